@@ -1,0 +1,8 @@
+add_executable(pdeface main.cpp)
+target_compile_options(pdeface PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface PRIVATE pdeface_core CLI11::CLI11)
+if(TARGET pdeface_fit AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fit_commands.cpp)
+  target_sources(pdeface PRIVATE fit_commands.cpp)
+  target_link_libraries(pdeface PRIVATE pdeface_fit)
+  target_compile_definitions(pdeface PRIVATE PDEFACE_HAVE_FIT)
+endif()

@@ -1,0 +1,155 @@
+// pdeface: the offline command-line tool. Subcommands synth and inspect (here), fit and
+// report (fit_commands.cpp, when the fit library is built). Every bad argument prints one
+// line naming the problem and exits with status 2.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "cli/cli_util.h"
+#include "core/action_units.h"
+#include "core/face_request.h"
+#include "core/gltf_writer.h"
+#include "core/model_facts.h"
+#include "core/model_io.h"
+#include "core/obj_writer.h"
+#include "core/tessellate.h"
+#ifdef PDEFACE_HAVE_FIT
+#include "cli/fit_commands.h"
+#endif
+
+namespace pdeface::cli {
+
+namespace {
+
+struct SynthArgs {
+  std::string model, format = "glb", out, expression;
+  std::vector<std::string> aus;
+  bool no_draco = false;
+  Resolution resolution;
+  DracoOptions draco;
+};
+
+int run_synth(const SynthArgs& a) {
+  auto model = load_model_file(a.model);
+  if (!model) return fail(model.status());
+  FaceRequest req;
+  for (const std::string& spec : a.aus) {
+    const size_t eq = spec.find('=');
+    const std::string name = spec.substr(0, eq);
+    double w = 1.0;
+    if (eq != std::string::npos) {
+      const std::string value = spec.substr(eq + 1);
+      if (!intensity_letter_weight(value, &w) && !parse_double(value, &w)) {
+        return fail(invalid_argument("weight '" + value + "' is not a number or an intensity letter A..E",
+                                     "--au " + name));
+      }
+    }
+    req.aus.emplace_back(name, w);
+  }
+  if (!a.expression.empty()) {
+    const size_t eq = a.expression.find('=');
+    req.expression = a.expression.substr(0, eq);
+    if (eq != std::string::npos && !parse_double(a.expression.substr(eq + 1), &req.expression_weight)) {
+      return fail(invalid_argument("weight is not a number", "--expression"));
+    }
+  }
+  auto resolved = resolve_request(*model, req);
+  if (!resolved) return fail(resolved.status());
+  for (const std::string& s : resolved->skipped) {
+    std::fprintf(stderr, "pdeface: note: model has no %s; the expression is made without it\n", s.c_str());
+  }
+  if (a.format != "glb" && a.format != "gltf" && a.format != "obj") {
+    return fail(invalid_argument("format must be glb, gltf or obj", "--format"));
+  }
+  PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
+  PDEFACE_CLI_TRY(validate_draco_options(a.draco));
+  auto samples = solve_surface(*model, compose(*model, resolved->weights), a.resolution);
+  if (!samples) return fail(samples.status());
+  const Mesh mesh = build_mesh(*samples, model->metres_per_unit(), a.resolution.u_per_patch);
+
+  std::string bytes;
+  if (a.format == "obj") {
+    bytes = write_obj(mesh, "pdeface synth: model " + model->id);
+  } else {
+    GltfOptions o;
+    o.binary = a.format == "glb";
+    o.draco = !a.no_draco;
+    o.draco_options = a.draco;
+    o.extras = {{"pdeface",
+                 {{"model", model->id},
+                  {"aus", resolved->named},
+                  {"skipped", resolved->skipped},
+                  {"resolution", {{"u_per_patch", a.resolution.u_per_patch}, {"v_samples", a.resolution.v_samples}}}}}};
+    auto g = write_gltf(mesh, o);
+    if (!g) return fail(g.status());
+    bytes = std::move(g).value();
+  }
+  PDEFACE_CLI_TRY(write_file_atomic(a.out, bytes));
+  std::fprintf(stderr, "pdeface: wrote %s (%zu bytes, %zu vertices, %zu triangles)\n", a.out.c_str(), bytes.size(),
+               mesh.vertex_count(), mesh.triangle_count());
+  return 0;
+}
+
+int run_inspect(const std::string& path) {
+  auto bytes = read_file(path);
+  if (!bytes) return fail(bytes.status());
+  auto model = load_model_file(path);
+  if (!model) return fail(model.status());
+  std::cout << model_facts(*model, bytes->size()).dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"pdeface: facial expressions from PDE boundary curves"};
+  app.require_subcommand(1);
+
+  SynthArgs synth;
+  CLI::App* s = app.add_subcommand("synth", "Solve a face with action units and write a mesh");
+  s->add_option("--model", synth.model, "Model file (.pdef or JSON)")->required();
+  s->add_option("--au", synth.aus, "Action unit and weight, e.g. AU12=0.8, L6=0.4, AU4=C (repeatable)");
+  s->add_option("--expression", synth.expression, "Named expression with optional weight, e.g. happy=0.6");
+  s->add_option("--format", synth.format, "glb, gltf or obj")->capture_default_str();
+  s->add_flag("--no-draco", synth.no_draco, "Write glTF without KHR_draco_mesh_compression");
+  s->add_option("--u-per-patch", synth.resolution.u_per_patch, "Grid rows per patch (1..64)")->capture_default_str();
+  s->add_option("--v-samples", synth.resolution.v_samples, "Grid columns (3..512)")->capture_default_str();
+  s->add_option("--draco-position-bits", synth.draco.position_bits)->capture_default_str();
+  s->add_option("--draco-normal-bits", synth.draco.normal_bits)->capture_default_str();
+  s->add_option("--draco-texcoord-bits", synth.draco.texcoord_bits)->capture_default_str();
+  s->add_option("--draco-speed", synth.draco.speed, "0 (smallest) .. 10 (fastest)")->capture_default_str();
+  s->add_option("--out", synth.out, "Output file")->required();
+
+  std::string inspect_path;
+  CLI::App* in = app.add_subcommand("inspect", "Print a model's facts as JSON");
+  in->add_option("model", inspect_path, "Model file")->required();
+
+#ifdef PDEFACE_HAVE_FIT
+  add_fit_commands(app);
+#endif
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "pdeface: error: %s\n", e.what());
+    return 2;
+  }
+  if (s->parsed()) return run_synth(synth);
+  if (in->parsed()) return run_inspect(inspect_path);
+#ifdef PDEFACE_HAVE_FIT
+  if (const int status = run_fit_commands(app); status >= 0) return status;
+#endif
+  return 2;
+}
+
+}  // namespace pdeface::cli
+
+int main(int argc, char** argv) { return pdeface::cli::main(argc, argv); }

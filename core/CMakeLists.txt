@@ -1,0 +1,20 @@
+# pdeface_core: the pure engine (numbers in, meshes and bytes out). No sockets, no logging.
+add_library(pdeface_core STATIC
+  action_units.cpp
+  face_model.cpp
+  face_request.cpp
+  fourier_curve.cpp
+  gltf_writer.cpp
+  model_io.cpp
+  model_facts.cpp
+  obj_writer.cpp
+  pde_patch.cpp
+  status.cpp
+  synthetic_models.cpp
+  tessellate.cpp
+)
+target_include_directories(pdeface_core PUBLIC ${PDEFACE_SOURCE_DIR})
+target_compile_options(pdeface_core PRIVATE ${PDEFACE_WARNINGS})
+# draco/io headers include <Eigen/Geometry>; Eigen comes first so both resolve.
+target_link_libraries(pdeface_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json draco::draco ZLIB::ZLIB)
+set_target_properties(pdeface_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,106 @@
+#include "core/face_model.h"
+
+#include <cmath>
+#include <set>
+
+#include "core/pde_patch.h"
+
+namespace pdeface {
+
+double FaceModel::metres_per_unit() const {
+  if (units == "cm") return 0.01;
+  if (units == "mm") return 0.001;
+  return 1.0;
+}
+
+const Descriptor* FaceModel::find_descriptor(std::string_view descriptor_name) const {
+  const int i = descriptor_index(descriptor_name);
+  return i < 0 ? nullptr : &descriptors[size_t(i)];
+}
+
+int FaceModel::descriptor_index(std::string_view descriptor_name) const {
+  for (size_t i = 0; i < descriptors.size(); ++i) {
+    if (descriptors[i].name == descriptor_name) return int(i);
+  }
+  return -1;
+}
+
+namespace {
+
+bool valid_key(const std::string& s) {
+  if (s.empty() || s.size() > kMaxNameBytes) return false;
+  for (char c : s) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                    c == '_' || c == '-';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Status validate_model(const FaceModel& m) {
+  if (!valid_key(m.id)) return invalid_argument("id must be 1..64 characters of [A-Za-z0-9._-]", "id");
+  if (m.name.size() > kMaxTextBytes) return out_of_range("name is longer than 4096 bytes", "name");
+  if (m.source.size() > kMaxTextBytes) return out_of_range("source is longer than 4096 bytes", "source");
+  if (m.licence.size() > kMaxTextBytes) return out_of_range("licence is longer than 4096 bytes", "licence");
+  if (m.units != "m" && m.units != "cm" && m.units != "mm") {
+    return invalid_argument("units must be m, cm or mm", "units");
+  }
+  if (m.modes < 0 || m.modes > kMaxModes) return out_of_range("modes must be in 0..64", "modes");
+  if (!std::isfinite(m.smoothing) || m.smoothing < kMinSmoothing || m.smoothing > kMaxSmoothing) {
+    return out_of_range("smoothing must be in [0.05, 8]", "smoothing");
+  }
+  const int curves = m.curve_count();
+  if (curves < 4 || curves > kMaxCurves || (curves - 1) % 3 != 0) {
+    return invalid_argument("the number of curves must be 3P+1 (4.." + std::to_string(kMaxCurves) + ")",
+                            "neutral");
+  }
+  const int k = m.coefficient_count();
+  if (m.neutral.cols() != 3 * k) {
+    return invalid_argument("neutral needs 3*K = " + std::to_string(3 * k) + " columns", "neutral");
+  }
+  if (!m.neutral.allFinite()) return invalid_argument("a neutral coefficient is not finite", "neutral");
+  if (m.uv.size() != 0) {
+    if (m.uv.rows() != curves || m.uv.cols() != 2 * k) {
+      return invalid_argument("uv must be curves x 2K", "uv");
+    }
+    if (!m.uv.allFinite()) return invalid_argument("a uv coefficient is not finite", "uv");
+  }
+  if (m.descriptors.size() > size_t(kMaxDescriptors)) return out_of_range("too many descriptors", "descriptors");
+  std::set<std::string> names;
+  for (size_t i = 0; i < m.descriptors.size(); ++i) {
+    const Descriptor& d = m.descriptors[i];
+    const std::string field = "descriptors[" + std::to_string(i) + "]";
+    if (!valid_key(d.name)) return invalid_argument("name must be 1..64 characters of [A-Za-z0-9._-]", field);
+    if (!names.insert(d.name).second) return invalid_argument("duplicate descriptor name " + d.name, field);
+    if (d.delta.rows() != Eigen::Index(d.rows.size()) || d.delta.cols() != 3 * k) {
+      return invalid_argument("delta must be rows x 3K", field + "." + d.name);
+    }
+    for (size_t r = 0; r < d.rows.size(); ++r) {
+      if (d.rows[r] < 0 || d.rows[r] >= curves) return out_of_range("row index out of range", field + "." + d.name);
+      if (r > 0 && d.rows[r] <= d.rows[r - 1]) {
+        return invalid_argument("rows must be strictly ascending", field + "." + d.name);
+      }
+    }
+    if (!d.delta.allFinite()) return invalid_argument("a coefficient is not finite", field + "." + d.name);
+  }
+  return Status::ok();
+}
+
+Eigen::MatrixXd compose(const FaceModel& model, const DescriptorWeights& weights) {
+  Eigen::MatrixXd m = model.neutral;
+  for (const auto& [index, w] : weights) {
+    const Descriptor& d = model.descriptors[size_t(index)];
+    for (size_t r = 0; r < d.rows.size(); ++r) m.row(d.rows[r]) += w * d.delta.row(Eigen::Index(r));
+  }
+  return m;
+}
+
+size_t in_memory_bytes(const FaceModel& model) {
+  size_t n = size_t(model.neutral.size() + model.uv.size()) * sizeof(double);
+  for (const Descriptor& d : model.descriptors) n += size_t(d.delta.size()) * sizeof(double) + d.rows.size() * sizeof(int);
+  return n;
+}
+
+}  // namespace pdeface

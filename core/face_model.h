@@ -1,0 +1,69 @@
+// A PDE face: the neutral face's boundary-curve coefficients plus sparse action-unit
+// descriptors (method.md sections 2-3). Composition: M = M_f + sum_i w_i D_i.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/fourier_curve.h"
+#include "core/status.h"
+
+namespace pdeface {
+
+// Caps every model must respect (the loader enforces them before allocating).
+inline constexpr int kMaxCurves = 301;        // 3 * 100 patches + 1
+inline constexpr int kMaxDescriptors = 1024;
+inline constexpr size_t kMaxNameBytes = 64;    // descriptor names, ids, units
+inline constexpr size_t kMaxTextBytes = 4096;  // free text: name, source, licence
+
+// A sparse coefficient change: only the curves an action unit moves carry values.
+struct Descriptor {
+  std::string name;        // "AU12" (both sides), "L12" / "R12" (one side), or any other key
+  std::vector<int> rows;   // 0-based curve indices, strictly ascending
+  Eigen::MatrixXd delta;   // rows.size() x (3 K): the change of those curves' coefficients, model units
+};
+
+struct FaceModel {
+  std::string id;        // short key ("ict-hifi"); [A-Za-z0-9._-], 1..64 bytes
+  std::string name;      // human-readable title
+  std::string units = "m";  // unit of the position coefficients: "m", "cm" or "mm"
+  std::string source;    // where the data came from
+  std::string licence;   // the source data's licence note
+  int modes = 5;         // N
+  Closure closure = Closure::kReflect;
+  double smoothing = 1.0;  // the PDE's a
+  // curve_count x (3 K): position coefficients, layout of fourier_curve.h. curve_count = 3P + 1.
+  Eigen::MatrixXd neutral;
+  // Empty, or curve_count x (2 K): texture-coordinate curves (solved by the same PDE).
+  Eigen::MatrixXd uv;
+  std::vector<Descriptor> descriptors;
+
+  int curve_count() const { return int(neutral.rows()); }
+  int patch_count() const { return (curve_count() - 1) / 3; }
+  int coefficient_count() const { return pdeface::coefficient_count(closure, modes); }
+  // Metres per model unit.
+  double metres_per_unit() const;
+  // nullptr when absent. Names compare exactly (use canonical_au_name first).
+  const Descriptor* find_descriptor(std::string_view descriptor_name) const;
+  int descriptor_index(std::string_view descriptor_name) const;  // -1 when absent
+};
+
+// Checks every invariant: sizes, caps, finite numbers, ascending rows, unique names,
+// smoothing range, units. Returns the first violation, naming the field.
+Status validate_model(const FaceModel& model);
+
+// A request's weights, already resolved to descriptor indices of one model.
+using DescriptorWeights = std::vector<std::pair<int, double>>;
+
+// M = M_f + sum w_i D_i: a curve_count x 3K matrix.
+Eigen::MatrixXd compose(const FaceModel& model, const DescriptorWeights& weights);
+
+// Number of bytes of the model's numbers held in memory as doubles (neutral, uv, descriptors).
+size_t in_memory_bytes(const FaceModel& model);
+
+}  // namespace pdeface

@@ -1,0 +1,52 @@
+#include "core/face_request.h"
+
+#include <cmath>
+
+#include "core/action_units.h"
+
+namespace pdeface {
+
+namespace {
+
+Status check_weight(double w, const std::string& field) {
+  if (!std::isfinite(w)) return invalid_argument("weight must be a finite number", field);
+  if (w < kMinWeight || w > kMaxWeight) return out_of_range("weight must be in [0, 1]", field);
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequest& request) {
+  ResolvedRequest out;
+  std::map<int, double> by_index;
+  for (const auto& [raw, w] : request.aus) {
+    const std::string field = "aus." + raw.substr(0, 64);
+    auto name = canonical_au_name(raw, field);
+    if (!name) return name.status();
+    PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
+    const int index = model.descriptor_index(*name);
+    if (index < 0) return not_found("model '" + model.id + "' has no action unit " + *name, field);
+    by_index[index] += w;
+  }
+  if (!request.expression.empty() && request.expression != "neutral") {
+    const Expression* e = find_expression(request.expression);
+    if (!e) return not_found("unknown expression '" + request.expression.substr(0, 64) + "'", "expression");
+    PDEFACE_RETURN_IF_ERROR(check_weight(request.expression_weight, "expression_weight"));
+    for (const ExpressionAu& au : e->aus) {
+      const int index = model.descriptor_index(au.au);
+      if (index < 0) {
+        out.skipped.push_back(au.au);
+        continue;
+      }
+      by_index[index] += au.weight * request.expression_weight;
+    }
+  }
+  for (const auto& [index, w] : by_index) {
+    if (w == 0.0) continue;
+    out.weights.emplace_back(index, w);
+    out.named[model.descriptors[size_t(index)].name] = w;
+  }
+  return out;
+}
+
+}  // namespace pdeface

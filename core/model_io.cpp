@@ -1,0 +1,465 @@
+#include "core/model_io.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+namespace pdeface {
+
+namespace {
+
+constexpr char kMagic[4] = {'P', 'D', 'E', 'F'};
+constexpr size_t kHeaderBytes = 16;
+constexpr size_t kTrailerBytes = 4;
+constexpr uint16_t kFlagDeflate = 1;
+constexpr int kMinExponent = -80, kMaxExponent = 16;
+
+class Writer {
+ public:
+  void u8(uint8_t v) { s_.push_back(char(v)); }
+  void u16(uint16_t v) { for (int i = 0; i < 2; ++i) s_.push_back(char((v >> (8 * i)) & 0xff)); }
+  void u32(uint32_t v) { for (int i = 0; i < 4; ++i) s_.push_back(char((v >> (8 * i)) & 0xff)); }
+  void f64(double d) {
+    uint64_t v;
+    std::memcpy(&v, &d, 8);
+    for (int i = 0; i < 8; ++i) s_.push_back(char((v >> (8 * i)) & 0xff));
+  }
+  void str(const std::string& t) { u16(uint16_t(t.size())); s_ += t; }
+  void bytes(const std::string& t) { s_ += t; }
+  std::string& data() { return s_; }
+
+ private:
+  std::string s_;
+};
+
+class Reader {
+ public:
+  explicit Reader(std::string_view s) : s_(s) {}
+  bool ok() const { return ok_; }
+  size_t remaining() const { return s_.size() - pos_; }
+  bool need(size_t n) {
+    if (!ok_ || remaining() < n) ok_ = false;
+    return ok_;
+  }
+  uint8_t u8() { return need(1) ? uint8_t(s_[pos_++]) : 0; }
+  uint16_t u16() {
+    if (!need(2)) return 0;
+    const uint16_t v = uint16_t(uint8_t(s_[pos_]) | uint8_t(s_[pos_ + 1]) << 8);
+    pos_ += 2;
+    return v;
+  }
+  double f64() {
+    if (!need(8)) return 0;
+    uint64_t v = 0;
+    for (int i = 0; i < 8; ++i) v |= uint64_t(uint8_t(s_[pos_ + size_t(i)])) << (8 * i);
+    pos_ += 8;
+    double d;
+    std::memcpy(&d, &v, 8);
+    return d;
+  }
+  std::string str(size_t max_len) {
+    const uint16_t n = u16();
+    if (n > max_len || !need(n)) {
+      ok_ = false;
+      return {};
+    }
+    std::string out(s_.substr(pos_, n));
+    pos_ += n;
+    return out;
+  }
+  std::string_view take(size_t n) {
+    if (!need(n)) return {};
+    std::string_view out = s_.substr(pos_, n);
+    pos_ += n;
+    return out;
+  }
+
+ private:
+  std::string_view s_;
+  size_t pos_ = 0;
+  bool ok_ = true;
+};
+
+// Smallest power-of-two step 2^e with max|x| / 2^e <= 32767.
+int q16_exponent(const Eigen::MatrixXd& m) {
+  const double max_abs = m.size() == 0 ? 0.0 : m.cwiseAbs().maxCoeff();
+  if (max_abs == 0) return kMinExponent;
+  int e = int(std::ceil(std::log2(max_abs / 32767.0)));
+  while (std::ldexp(32767.0, e) < max_abs) ++e;
+  while (e > kMinExponent && std::ldexp(32767.0, e - 1) >= max_abs) --e;
+  return std::clamp(e, kMinExponent, kMaxExponent);
+}
+
+// Matrices: f64 row-major; or q16: exponent, then the int16 values column by column, each
+// column delta-coded down the curves (neighbouring curves are alike) and split into a plane of
+// low bytes and a plane of high bytes, which is what deflate compresses well.
+void put_matrix(Writer& w, const Eigen::MatrixXd& m, CoefficientEncoding enc) {
+  if (enc == CoefficientEncoding::kFloat64) {
+    for (Eigen::Index r = 0; r < m.rows(); ++r)
+      for (Eigen::Index c = 0; c < m.cols(); ++c) w.f64(m(r, c));
+    return;
+  }
+  const int e = q16_exponent(m);
+  w.u8(uint8_t(int8_t(e)));
+  std::string lo, hi;
+  for (Eigen::Index c = 0; c < m.cols(); ++c) {
+    uint16_t prev = 0;
+    for (Eigen::Index r = 0; r < m.rows(); ++r) {
+      const auto q = uint16_t(int16_t(std::lround(std::ldexp(m(r, c), -e))));
+      const auto d = uint16_t(q - prev);
+      prev = q;
+      lo.push_back(char(d & 0xff));
+      hi.push_back(char(d >> 8));
+    }
+  }
+  w.bytes(lo);
+  w.bytes(hi);
+}
+
+bool get_matrix(Reader& rd, Eigen::Index rows, Eigen::Index cols, CoefficientEncoding enc, Eigen::MatrixXd* out) {
+  out->resize(rows, cols);
+  const size_t count = size_t(rows * cols);
+  if (enc == CoefficientEncoding::kFloat64) {
+    if (!rd.need(count * 8)) return false;
+    for (Eigen::Index r = 0; r < rows; ++r)
+      for (Eigen::Index c = 0; c < cols; ++c) (*out)(r, c) = rd.f64();
+    return rd.ok();
+  }
+  const int e = int8_t(rd.u8());
+  if (!rd.ok() || e < kMinExponent || e > kMaxExponent) return false;
+  const std::string_view lo = rd.take(count), hi = rd.take(count);
+  if (!rd.ok()) return false;
+  size_t i = 0;
+  for (Eigen::Index c = 0; c < cols; ++c) {
+    uint16_t prev = 0;
+    for (Eigen::Index r = 0; r < rows; ++r, ++i) {
+      const auto d = uint16_t(uint8_t(lo[i]) | uint8_t(hi[i]) << 8);
+      prev = uint16_t(prev + d);
+      (*out)(r, c) = std::ldexp(double(int16_t(prev)), e);
+    }
+  }
+  return true;
+}
+
+Status corrupt(const std::string& what) { return data_loss("model file is corrupt: " + what, "model"); }
+
+}  // namespace
+
+Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& options) {
+  PDEFACE_RETURN_IF_ERROR(validate_model(model));
+  const int k = model.coefficient_count();
+  Writer p;
+  p.u8(uint8_t(options.encoding));
+  p.u8(uint8_t(model.closure));
+  p.u16(uint16_t(model.modes));
+  p.u16(uint16_t(model.curve_count()));
+  p.u16(uint16_t(model.descriptors.size()));
+  p.u8(model.uv.size() != 0 ? 1 : 0);
+  p.u8(0);
+  p.f64(model.smoothing);
+  p.str(model.id);
+  p.str(model.name);
+  p.str(model.units);
+  p.str(model.source);
+  p.str(model.licence);
+  put_matrix(p, model.neutral, options.encoding);
+  if (model.uv.size() != 0) put_matrix(p, model.uv, options.encoding);
+  for (const Descriptor& d : model.descriptors) {
+    p.str(d.name);
+    p.u16(uint16_t(d.rows.size()));
+    for (int r : d.rows) p.u16(uint16_t(r));
+    if (!d.rows.empty()) put_matrix(p, d.delta, options.encoding);
+  }
+  (void)k;
+  const std::string& raw = p.data();
+  std::string stored = raw;
+  if (options.deflate) {
+    uLongf len = compressBound(uLong(raw.size()));
+    stored.resize(len);
+    if (compress2(reinterpret_cast<Bytef*>(stored.data()), &len, reinterpret_cast<const Bytef*>(raw.data()),
+                  uLong(raw.size()), 9) != Z_OK) {
+      return internal_error("zlib compression failed");
+    }
+    stored.resize(len);
+  }
+  if (raw.size() > kMaxModelFileBytes) return out_of_range("model is larger than the format's cap", "model");
+  Writer out;
+  out.bytes(std::string(kMagic, 4));
+  out.u16(kPdefVersion);
+  out.u16(options.deflate ? kFlagDeflate : 0);
+  out.u32(uint32_t(stored.size()));
+  out.u32(uint32_t(raw.size()));
+  out.bytes(stored);
+  const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(out.data().data()), uInt(out.data().size()));
+  out.u32(uint32_t(crc));
+  return std::move(out.data());
+}
+
+Expected<FaceModel> load_pdef(std::string_view bytes) {
+  if (bytes.size() < kHeaderBytes + kTrailerBytes) return corrupt("truncated (shorter than the header)");
+  if (bytes.size() > kMaxModelFileBytes) return out_of_range("model file is larger than 64 MiB", "model");
+  if (std::memcmp(bytes.data(), kMagic, 4) != 0) return corrupt("not a .pdef file (bad magic)");
+  Reader h(bytes.substr(4, kHeaderBytes - 4));
+  const uint16_t version = h.u16();
+  const uint16_t flags = h.u16();
+  const uint32_t stored_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
+  const uint32_t raw_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
+  if (version != kPdefVersion) {
+    return data_loss("unsupported .pdef version " + std::to_string(version) + " (this build reads version 1)",
+                     "model");
+  }
+  if ((flags & ~kFlagDeflate) != 0) return corrupt("unknown flags");
+  if (size_t(stored_len) != bytes.size() - kHeaderBytes - kTrailerBytes) {
+    return corrupt("truncated or padded (payload size " + std::to_string(stored_len) + " does not match the file)");
+  }
+  if (raw_len > kMaxModelFileBytes) return corrupt("payload size over the cap");
+  Reader t(bytes.substr(bytes.size() - kTrailerBytes));
+  const uint32_t want_crc = uint32_t(t.u16()) | uint32_t(t.u16()) << 16;
+  const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - kTrailerBytes));
+  if (uint32_t(crc) != want_crc) return corrupt("checksum mismatch");
+
+  std::string inflated;
+  std::string_view payload = bytes.substr(kHeaderBytes, stored_len);
+  if (flags & kFlagDeflate) {
+    inflated.resize(raw_len);
+    uLongf len = raw_len;
+    if (uncompress(reinterpret_cast<Bytef*>(inflated.data()), &len, reinterpret_cast<const Bytef*>(payload.data()),
+                   uLong(payload.size())) != Z_OK ||
+        len != raw_len) {
+      return corrupt("compressed payload does not inflate to its stated size");
+    }
+    payload = inflated;
+  } else if (raw_len != stored_len) {
+    return corrupt("payload sizes disagree");
+  }
+
+  Reader rd(payload);
+  FaceModel m;
+  const uint8_t enc_byte = rd.u8();
+  const uint8_t closure = rd.u8();
+  const uint16_t modes = rd.u16();
+  const uint16_t curves = rd.u16();
+  const uint16_t descriptor_count = rd.u16();
+  const uint8_t has_uv = rd.u8();
+  const uint8_t reserved = rd.u8();
+  m.smoothing = rd.f64();
+  if (!rd.ok()) return corrupt("truncated header fields");
+  if (enc_byte > 1) return corrupt("unknown coefficient encoding");
+  if (closure > 1) return corrupt("unknown closure");
+  if (modes > kMaxModes) return corrupt("modes over the cap");
+  if (curves < 4 || curves > kMaxCurves || (curves - 1) % 3 != 0) return corrupt("bad curve count");
+  if (descriptor_count > kMaxDescriptors) return corrupt("descriptor count over the cap");
+  if (has_uv > 1 || reserved != 0) return corrupt("bad header flags");
+  const auto enc = CoefficientEncoding(enc_byte);
+  m.closure = Closure(closure);
+  m.modes = modes;
+  m.id = rd.str(kMaxNameBytes);
+  m.name = rd.str(kMaxTextBytes);
+  m.units = rd.str(kMaxNameBytes);
+  m.source = rd.str(kMaxTextBytes);
+  m.licence = rd.str(kMaxTextBytes);
+  if (!rd.ok()) return corrupt("truncated or oversized text fields");
+  const int k = coefficient_count(m.closure, m.modes);
+  if (!get_matrix(rd, curves, 3 * k, enc, &m.neutral)) return corrupt("truncated neutral coefficients");
+  if (has_uv && !get_matrix(rd, curves, 2 * k, enc, &m.uv)) return corrupt("truncated uv coefficients");
+  m.descriptors.resize(descriptor_count);
+  for (Descriptor& d : m.descriptors) {
+    d.name = rd.str(kMaxNameBytes);
+    const uint16_t rows = rd.u16();
+    if (!rd.ok() || rows > curves) return corrupt("bad descriptor header");
+    d.rows.resize(rows);
+    for (int& r : d.rows) r = rd.u16();
+    if (rows > 0) {
+      if (!get_matrix(rd, rows, 3 * k, enc, &d.delta)) return corrupt("truncated descriptor " + d.name);
+    } else {
+      d.delta.resize(0, 3 * k);
+    }
+    if (!rd.ok()) return corrupt("truncated descriptor");
+  }
+  if (rd.remaining() != 0) return corrupt("trailing bytes after the last descriptor");
+  const Status valid = validate_model(m);
+  if (!valid.is_ok()) return data_loss("model file is invalid: " + valid.to_string(), "model");
+  return m;
+}
+
+namespace {
+
+using json = nlohmann::json;
+
+json matrix_json(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    json row = json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+bool matrix_from_json(const json& j, Eigen::Index rows, Eigen::Index cols, Eigen::MatrixXd* out) {
+  if (!j.is_array() || Eigen::Index(j.size()) != rows) return false;
+  out->resize(rows, cols);
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    const json& row = j[size_t(r)];
+    if (!row.is_array() || Eigen::Index(row.size()) != cols) return false;
+    for (Eigen::Index c = 0; c < cols; ++c) {
+      if (!row[size_t(c)].is_number()) return false;
+      (*out)(r, c) = row[size_t(c)].get<double>();
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+Expected<std::string> save_model_json(const FaceModel& m) {
+  PDEFACE_RETURN_IF_ERROR(validate_model(m));
+  nlohmann::ordered_json j;
+  j["format"] = "pdeface-model";
+  j["version"] = kPdefVersion;
+  j["id"] = m.id;
+  j["name"] = m.name;
+  j["units"] = m.units;
+  j["source"] = m.source;
+  j["licence"] = m.licence;
+  j["modes"] = m.modes;
+  j["closure"] = closure_name(m.closure);
+  j["smoothing"] = m.smoothing;
+  j["neutral"] = matrix_json(m.neutral);
+  if (m.uv.size() != 0) j["uv"] = matrix_json(m.uv);
+  j["descriptors"] = nlohmann::ordered_json::array();
+  for (const Descriptor& d : m.descriptors) {
+    j["descriptors"].push_back({{"name", d.name}, {"rows", d.rows}, {"delta", matrix_json(d.delta)}});
+  }
+  return j.dump(1);
+}
+
+Expected<FaceModel> load_model_json(std::string_view text) {
+  if (text.size() > kMaxModelFileBytes) return out_of_range("model file is larger than 64 MiB", "model");
+  const json j = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) return invalid_argument("model JSON does not parse", "model");
+  auto str_field = [&](const char* key, std::string* out, size_t cap) -> Status {
+    if (!j.contains(key) || !j[key].is_string()) return invalid_argument("missing or not a string", key);
+    *out = j[key].get<std::string>();
+    if (out->size() > cap) return out_of_range("too long", key);
+    return Status::ok();
+  };
+  if (j.value("format", "") != "pdeface-model") return invalid_argument("must be \"pdeface-model\"", "format");
+  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int64_t>() != kPdefVersion) {
+    return invalid_argument("unsupported version (this build reads version 1)", "version");
+  }
+  FaceModel m;
+  PDEFACE_RETURN_IF_ERROR(str_field("id", &m.id, kMaxNameBytes));
+  PDEFACE_RETURN_IF_ERROR(str_field("name", &m.name, kMaxTextBytes));
+  PDEFACE_RETURN_IF_ERROR(str_field("units", &m.units, kMaxNameBytes));
+  PDEFACE_RETURN_IF_ERROR(str_field("source", &m.source, kMaxTextBytes));
+  PDEFACE_RETURN_IF_ERROR(str_field("licence", &m.licence, kMaxTextBytes));
+  if (!j.contains("modes") || !j["modes"].is_number_integer()) return invalid_argument("must be an integer", "modes");
+  const int64_t modes = j["modes"].get<int64_t>();
+  if (modes < 0 || modes > kMaxModes) return out_of_range("must be in 0..64", "modes");
+  m.modes = int(modes);
+  std::string closure;
+  PDEFACE_RETURN_IF_ERROR(str_field("closure", &closure, kMaxNameBytes));
+  auto c = parse_closure(closure);
+  if (!c) return c.status();
+  m.closure = *c;
+  if (!j.contains("smoothing") || !j["smoothing"].is_number()) return invalid_argument("must be a number", "smoothing");
+  m.smoothing = j["smoothing"].get<double>();
+  const Eigen::Index k = coefficient_count(m.closure, m.modes);
+  if (!j.contains("neutral") || !j["neutral"].is_array() || j["neutral"].size() > size_t(kMaxCurves)) {
+    return invalid_argument("must be an array of at most 301 curves", "neutral");
+  }
+  const auto curves = Eigen::Index(j["neutral"].size());
+  if (!matrix_from_json(j["neutral"], curves, 3 * k, &m.neutral)) {
+    return invalid_argument("must be curves x 3K numbers", "neutral");
+  }
+  if (j.contains("uv") && !matrix_from_json(j["uv"], curves, 2 * k, &m.uv)) {
+    return invalid_argument("must be curves x 2K numbers", "uv");
+  }
+  if (!j.contains("descriptors") || !j["descriptors"].is_array() || j["descriptors"].size() > size_t(kMaxDescriptors)) {
+    return invalid_argument("must be an array of at most 1024 descriptors", "descriptors");
+  }
+  for (size_t i = 0; i < j["descriptors"].size(); ++i) {
+    const json& dj = j["descriptors"][i];
+    const std::string field = "descriptors[" + std::to_string(i) + "]";
+    if (!dj.is_object() || !dj.contains("name") || !dj["name"].is_string() || !dj.contains("rows") ||
+        !dj["rows"].is_array() || dj["rows"].size() > size_t(curves)) {
+      return invalid_argument("needs name, rows and delta", field);
+    }
+    Descriptor d;
+    d.name = dj["name"].get<std::string>();
+    for (const json& r : dj["rows"]) {
+      if (!r.is_number_integer()) return invalid_argument("rows must be integers", field);
+      const int64_t v = r.get<int64_t>();
+      if (v < 0 || v >= curves) return out_of_range("row index out of range", field);
+      d.rows.push_back(int(v));
+    }
+    if (!dj.contains("delta") || !matrix_from_json(dj["delta"], Eigen::Index(d.rows.size()), 3 * k, &d.delta)) {
+      return invalid_argument("delta must be rows x 3K numbers", field);
+    }
+    m.descriptors.push_back(std::move(d));
+  }
+  PDEFACE_RETURN_IF_ERROR(validate_model(m));
+  return m;
+}
+
+Expected<std::string> read_file(const std::string& path, size_t max_bytes) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return io_error("cannot open " + path + ": " + std::strerror(errno), path);
+  std::string out;
+  char buf[65536];
+  while (in) {
+    in.read(buf, sizeof(buf));
+    out.append(buf, size_t(in.gcount()));
+    if (out.size() > max_bytes) return out_of_range(path + " is larger than " + std::to_string(max_bytes) + " bytes", path);
+  }
+  if (in.bad()) return io_error("cannot read " + path, path);
+  return out;
+}
+
+Status write_file_atomic(const std::string& path, std::string_view bytes) {
+  std::string tmp = path + ".tmp.XXXXXX";
+  const int fd = mkstemp(tmp.data());
+  if (fd < 0) return io_error("cannot create a temporary file beside " + path + ": " + std::strerror(errno), path);
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string err = std::strerror(errno);
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      return io_error("cannot write " + path + ": " + err, path);
+    }
+    done += size_t(n);
+  }
+  if (::fchmod(fd, 0644) != 0 || ::fsync(fd) != 0 || ::close(fd) != 0) {
+    ::unlink(tmp.c_str());
+    return io_error("cannot flush " + path, path);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string err = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    return io_error("cannot rename onto " + path + ": " + err, path);
+  }
+  return Status::ok();
+}
+
+Expected<FaceModel> load_model_file(const std::string& path) {
+  auto bytes = read_file(path);
+  if (!bytes) return bytes.status();
+  Expected<FaceModel> m = bytes->size() >= 4 && bytes->compare(0, 4, "PDEF") == 0 ? load_pdef(*bytes)
+                                                                                  : load_model_json(*bytes);
+  if (!m) return Status(m.status().code(), path + ": " + m.status().message(), m.status().field());
+  return m;
+}
+
+}  // namespace pdeface

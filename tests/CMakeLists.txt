@@ -1,0 +1,27 @@
+include(GoogleTest)
+
+add_executable(pdeface_core_tests
+  core_fourier_curve_test.cpp
+  core_model_io_test.cpp
+  core_pde_patch_test.cpp
+  core_tessellate_test.cpp
+  core_writers_test.cpp
+)
+target_compile_options(pdeface_core_tests PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface_core_tests PRIVATE pdeface_core GTest::gtest_main)
+gtest_discover_tests(pdeface_core_tests DISCOVERY_TIMEOUT 60)
+
+# The CLI, run as users' scripts run it.
+add_test(NAME cli.synth_and_inspect
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${CMAKE_CURRENT_BINARY_DIR}/cli)
+
+add_executable(pdeface_make_test_model make_test_model.cpp)
+target_link_libraries(pdeface_make_test_model PRIVATE pdeface_core)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fit/CMakeLists.txt)
+  add_subdirectory(fit)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
+  add_subdirectory(server)
+endif()

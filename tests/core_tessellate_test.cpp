@@ -1,0 +1,146 @@
+#include <map>
+#include <set>
+#include <tuple>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "core/synthetic_models.h"
+#include "core/tessellate.h"
+
+namespace pdeface {
+namespace {
+
+std::vector<FaceModel> test_models() {
+  return {make_analytic_head_model(), make_analytic_head_model(8, 41, 2.0), make_six_patch_model(), make_cylinder_model()};
+}
+
+double max_rel(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  const double scale = std::max(1e-300, b.cwiseAbs().maxCoeff());
+  return (a - b).cwiseAbs().maxCoeff() / scale;
+}
+
+TEST(Tessellate, FastPathEqualsDirectSolve) {
+  for (const FaceModel& m : test_models()) {
+    if (m.descriptors.empty()) continue;
+    const Resolution res{7, 33};
+    auto basis = FaceBasis::create(m, res);
+    ASSERT_TRUE(basis.has_value()) << basis.status().to_string();
+    const DescriptorWeights weights = {{0, 0.8}, {2, 0.3}, {5, 1.0}, {int(m.descriptors.size()) - 1, 0.45}};
+    const SurfaceSamples fast = basis->evaluate(weights);
+    auto direct = solve_surface(m, compose(m, weights), res);
+    ASSERT_TRUE(direct.has_value());
+    EXPECT_LT(max_rel(fast.position, direct->position), 1e-9);
+    EXPECT_LT(max_rel(fast.tangent_u, direct->tangent_u), 1e-9);
+    EXPECT_LT(max_rel(fast.tangent_v, direct->tangent_v), 1e-9);
+    EXPECT_LT(max_rel(fast.tangent_u_above, direct->tangent_u_above), 1e-9);
+  }
+}
+
+TEST(Tessellate, CompositionIsLinear) {
+  const FaceModel m = make_analytic_head_model();
+  const Resolution res{5, 21};
+  auto base = solve_surface(m, m.neutral, res);
+  auto one = solve_surface(m, compose(m, {{5, 1.0}}), res);
+  auto half = solve_surface(m, compose(m, {{5, 0.5}}), res);
+  auto mix = solve_surface(m, compose(m, {{5, 0.5}, {0, 0.25}}), res);
+  auto other = solve_surface(m, compose(m, {{0, 1.0}}), res);
+  const Eigen::MatrixXd d1 = one->position - base->position;
+  EXPECT_LT(max_rel(half->position - base->position, 0.5 * d1), 1e-9);
+  EXPECT_LT(max_rel(mix->position - base->position, 0.5 * d1 + 0.25 * (other->position - base->position)), 1e-9);
+  EXPECT_GT(d1.cwiseAbs().maxCoeff(), 1e-4);  // AU12 moves the surface by millimetres
+}
+
+TEST(Tessellate, SeamsAreWeldedAndEdgesManifold) {
+  for (const FaceModel& m : test_models()) {
+    const Resolution res{6, 25};
+    auto s = solve_surface(m, m.neutral, res);
+    ASSERT_TRUE(s.has_value());
+    const Mesh mesh = build_mesh(*s, 1.0, res.u_per_patch);
+    ASSERT_EQ(mesh.vertex_count(), size_t(m.patch_count() * res.u_per_patch + 1) * size_t(res.v_samples));
+    // No two vertices share a position (the shared curves are one row, not two).
+    std::set<std::tuple<float, float, float>> seen;
+    for (size_t i = 0; i < mesh.vertex_count(); ++i) {
+      seen.insert({mesh.positions[3 * i], mesh.positions[3 * i + 1], mesh.positions[3 * i + 2]});
+    }
+    EXPECT_EQ(seen.size(), mesh.vertex_count()) << m.id;
+    // Every edge is used by one triangle (border) or two (interior), never more; interior
+    // edges are traversed once in each direction (consistent winding).
+    std::map<std::pair<uint32_t, uint32_t>, int> directed;
+    for (size_t t = 0; t < mesh.triangle_count(); ++t) {
+      for (int e = 0; e < 3; ++e) {
+        const uint32_t a = mesh.indices[3 * t + size_t(e)], b = mesh.indices[3 * t + size_t((e + 1) % 3)];
+        ++directed[{a, b}];
+      }
+    }
+    size_t border = 0;
+    for (const auto& [edge, count] : directed) {
+      EXPECT_EQ(count, 1) << "edge traversed twice in one direction";
+      if (!directed.count({edge.second, edge.first})) ++border;
+    }
+    // A reflect grid is open on all four sides; a periodic one only at top and bottom.
+    const size_t expected_border = m.closure == Closure::kReflect
+                                       ? size_t(2 * (mesh.rows - 1) + 2 * (mesh.cols - 1))
+                                       : size_t(2 * mesh.cols);
+    EXPECT_EQ(border, expected_border) << m.id;
+  }
+}
+
+TEST(Tessellate, NormalsAreUnitAndFaceTheViewer) {
+  const FaceModel m = make_analytic_head_model();
+  const Resolution res{8, 41};
+  auto s = solve_surface(m, m.neutral, res);
+  const Mesh mesh = build_mesh(*s, 1.0, res.u_per_patch);
+  double z_sum = 0;
+  for (size_t i = 0; i < mesh.vertex_count(); ++i) {
+    const Eigen::Vector3f n(mesh.normals[3 * i], mesh.normals[3 * i + 1], mesh.normals[3 * i + 2]);
+    EXPECT_NEAR(n.norm(), 1.0f, 1e-6f);
+    z_sum += n.z();
+  }
+  EXPECT_GT(z_sum / double(mesh.vertex_count()), 0.5);
+  // The winding agrees with the normals: each triangle's geometric normal points the way its
+  // vertices' normals do.
+  size_t agree = 0;
+  for (size_t t = 0; t < mesh.triangle_count(); ++t) {
+    Eigen::Vector3f p[3], nsum = Eigen::Vector3f::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const size_t v = mesh.indices[3 * t + size_t(k)];
+      p[k] = Eigen::Vector3f(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
+      nsum += Eigen::Vector3f(mesh.normals[3 * v], mesh.normals[3 * v + 1], mesh.normals[3 * v + 2]);
+    }
+    if ((p[1] - p[0]).cross(p[2] - p[0]).dot(nsum) > 0) ++agree;
+  }
+  EXPECT_EQ(agree, mesh.triangle_count());
+}
+
+TEST(Tessellate, SeamNormalsAverageBothPatches) {
+  // On a shared curve the vertex normal is the mean of the two patches' normals, so the
+  // shading has no crease there: it matches neither side alone when the sides differ.
+  const FaceModel m = make_analytic_head_model();
+  const Resolution res{4, 17};
+  auto s = solve_surface(m, m.neutral, res);
+  const Mesh mesh = build_mesh(*s, 1.0, res.u_per_patch);
+  const int r = res.u_per_patch * 3;  // a seam row
+  const int c = 8;
+  const Eigen::Index i = Eigen::Index(r) * res.v_samples + c;
+  const Eigen::Vector3d tv = s->tangent_v.row(i).transpose();
+  const Eigen::Vector3d below = Eigen::Vector3d(s->tangent_u.row(i).transpose()).cross(tv).normalized();
+  const Eigen::Vector3d above =
+      Eigen::Vector3d(s->tangent_u_above.row(Eigen::Index(2) * res.v_samples + c).transpose()).cross(tv).normalized();
+  const Eigen::Vector3d want = (below + above).normalized();
+  const Eigen::Vector3d got(mesh.normals[size_t(i) * 3], mesh.normals[size_t(i) * 3 + 1], mesh.normals[size_t(i) * 3 + 2]);
+  EXPECT_LT((got - want).norm(), 1e-6);
+}
+
+TEST(Tessellate, ResolutionCapsAreEnforced) {
+  const FaceModel m = make_analytic_head_model();
+  EXPECT_FALSE(solve_surface(m, m.neutral, {0, 10}).has_value());
+  EXPECT_FALSE(solve_surface(m, m.neutral, {kMaxUPerPatch + 1, 10}).has_value());
+  EXPECT_FALSE(solve_surface(m, m.neutral, {10, 2}).has_value());
+  auto r = solve_surface(m, m.neutral, {10, kMaxVSamples + 1});
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.status().field(), "resolution.v_samples");
+}
+
+}  // namespace
+}  // namespace pdeface

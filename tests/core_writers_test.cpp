@@ -1,0 +1,159 @@
+#include <draco/compression/decode.h>
+
+#include <cmath>
+#include <cstring>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#define TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
+#define TINYGLTF_NO_EXTERNAL_IMAGE
+#define TINYGLTF_IMPLEMENTATION
+#include <tiny_gltf.h>
+
+#include "core/gltf_writer.h"
+#include "core/obj_writer.h"
+#include "core/synthetic_models.h"
+
+namespace pdeface {
+namespace {
+
+Mesh head_mesh(const Resolution& res) {
+  const FaceModel m = make_analytic_head_model();
+  auto s = solve_surface(m, compose(m, {{5, 1.0}}), res);
+  return build_mesh(*s, m.metres_per_unit(), res.u_per_patch);
+}
+
+nlohmann::json glb_json(const std::string& glb) {
+  uint32_t len;
+  std::memcpy(&len, glb.data() + 12, 4);
+  return nlohmann::json::parse(glb.substr(20, len));
+}
+
+TEST(GltfWriter, DracoRoundTripWithDracosDecoder) {
+  const Mesh mesh = head_mesh({4, 21});
+  for (int bits : {11, 14, 16}) {
+    DracoOptions o;
+    o.position_bits = bits;
+    auto encoded = encode_draco(mesh, o);
+    ASSERT_TRUE(encoded.has_value());
+    draco::DecoderBuffer buf;
+    buf.Init(encoded->data(), encoded->size());
+    draco::Decoder dec;
+    auto decoded = dec.DecodeMeshFromBuffer(&buf);
+    ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg();
+    const draco::Mesh& dm = *decoded.value();
+    ASSERT_EQ(dm.num_points(), mesh.vertex_count());
+    ASSERT_EQ(dm.num_faces(), mesh.triangle_count());
+    // Quantization step: the bounding box's largest side over 2^bits - 1.
+    float lo[3] = {1e9f, 1e9f, 1e9f}, hi[3] = {-1e9f, -1e9f, -1e9f};
+    for (size_t i = 0; i < mesh.vertex_count(); ++i) {
+      for (int d = 0; d < 3; ++d) {
+        lo[d] = std::min(lo[d], mesh.positions[3 * i + size_t(d)]);
+        hi[d] = std::max(hi[d], mesh.positions[3 * i + size_t(d)]);
+      }
+    }
+    const double range = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+    const double step = range / ((1 << bits) - 1);
+    const draco::PointAttribute* pos = dm.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+    ASSERT_NE(pos, nullptr);
+    // Draco reorders points; every decoded point must lie within one step of an original.
+    for (uint32_t p = 0; p < dm.num_points(); ++p) {
+      float x[3];
+      pos->GetMappedValue(draco::PointIndex(p), x);
+      double best = 1e9;
+      for (size_t i = 0; i < mesh.vertex_count(); ++i) {
+        double d2 = 0;
+        for (int d = 0; d < 3; ++d) d2 += std::pow(double(x[d]) - mesh.positions[3 * i + size_t(d)], 2);
+        best = std::min(best, d2);
+      }
+      ASSERT_LE(std::sqrt(best), step * std::sqrt(3.0)) << "bits " << bits;
+    }
+  }
+}
+
+TEST(GltfWriter, TinyGltfReadsBackEveryVariant) {
+  const Mesh mesh = head_mesh({5, 25});
+  for (bool binary : {true, false}) {
+    for (bool draco : {false, true}) {
+      GltfOptions o;
+      o.binary = binary;
+      o.draco = draco;
+      o.extras = {{"pdeface", {{"aus", {{"AU12", 1.0}}}}}};
+      auto out = write_gltf(mesh, o);
+      ASSERT_TRUE(out.has_value());
+      tinygltf::TinyGLTF loader;
+      tinygltf::Model model;
+      std::string err, warn;
+      const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn,
+                                                           reinterpret_cast<const unsigned char*>(out->data()),
+                                                           unsigned(out->size()))
+                             : loader.LoadASCIIFromString(&model, &err, &warn, out->data(), unsigned(out->size()), "");
+      ASSERT_TRUE(ok) << err;
+      ASSERT_EQ(model.meshes.size(), 1u);
+      const auto& prim = model.meshes[0].primitives[0];
+      const auto& pos = model.accessors[size_t(prim.attributes.at("POSITION"))];
+      EXPECT_EQ(pos.count, mesh.vertex_count());
+      EXPECT_EQ(model.accessors[size_t(prim.indices)].count, mesh.indices.size());
+      EXPECT_TRUE(model.meshes[0].extras.Has("pdeface"));
+      if (draco) {
+        EXPECT_EQ(model.extensionsRequired, std::vector<std::string>{"KHR_draco_mesh_compression"});
+        EXPECT_TRUE(prim.extensions.count("KHR_draco_mesh_compression"));
+      } else {
+        // Plain buffers hold the exact float data.
+        const auto& view = model.bufferViews[size_t(pos.bufferView)];
+        const auto& buffer = model.buffers[size_t(view.buffer)];
+        EXPECT_EQ(std::memcmp(buffer.data.data() + view.byteOffset, mesh.positions.data(), mesh.positions.size() * 4), 0);
+      }
+    }
+  }
+}
+
+TEST(GltfWriter, OutputIsDeterministicAndDracoIsSmaller) {
+  const Mesh mesh = head_mesh({12, 73});
+  GltfOptions plain;
+  plain.draco = false;
+  GltfOptions draco;
+  auto a = write_gltf(mesh, draco), b = write_gltf(mesh, draco), c = write_gltf(mesh, plain);
+  EXPECT_EQ(*a, *b);
+  EXPECT_LT(a->size() * 4, c->size());
+  const auto j = glb_json(*a);
+  EXPECT_EQ(j["asset"]["version"], "2.0");
+}
+
+TEST(GltfWriter, RejectsBadDracoOptions) {
+  const Mesh mesh = head_mesh({2, 9});
+  GltfOptions o;
+  o.draco_options.position_bits = 31;
+  auto r = write_gltf(mesh, o);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.status().field(), "draco.position_bits");
+  o.draco_options.position_bits = 14;
+  o.draco_options.speed = 11;
+  EXPECT_EQ(write_gltf(mesh, o).status().field(), "draco.speed");
+}
+
+TEST(ObjWriter, WritesEveryVertexAndFace) {
+  const Mesh mesh = head_mesh({3, 11});
+  const std::string obj = write_obj(mesh, "test");
+  size_t v = 0, f = 0, vn = 0, vt = 0;
+  for (size_t i = 0; i < obj.size();) {
+    const size_t e = obj.find('\n', i);
+    const std::string_view line(obj.data() + i, e - i);
+    if (line.starts_with("v ")) ++v;
+    if (line.starts_with("vn ")) ++vn;
+    if (line.starts_with("vt ")) ++vt;
+    if (line.starts_with("f ")) ++f;
+    i = e + 1;
+  }
+  EXPECT_EQ(v, mesh.vertex_count());
+  EXPECT_EQ(vn, mesh.vertex_count());
+  EXPECT_EQ(vt, mesh.vertex_count());
+  EXPECT_EQ(f, mesh.triangle_count());
+  EXPECT_TRUE(obj.starts_with("# test\n"));
+}
+
+}  // namespace
+}  // namespace pdeface
