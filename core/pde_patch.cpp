@@ -51,17 +51,16 @@ ModeSystem::ModeSystem(double lambda, BoundaryForm form) : lambda_(lambda) {
       m(3, j) = basis_value<long double>(l, j, 1.0L, 1);
     }
   }
-  inverse_ = m.fullPivLu().inverse().cast<double>();
+  inverse_ = m.fullPivLu().inverse();
 }
 
-double ModeSystem::basis(int j, double u, int order) const { return basis_value<double>(lambda_, j, u, order); }
 
 std::array<double, 4> ModeSystem::weights(double u, int order) const {
   // A(u) = phi(u)^T inverse * c, so the weights are inverse^T phi(u).
-  Eigen::Vector4d phi;
-  for (int j = 0; j < 4; ++j) phi(j) = basis(j, u, order);
-  const Eigen::Vector4d w = inverse_.transpose() * phi;
-  return {w(0), w(1), w(2), w(3)};
+  Eigen::Matrix<long double, 4, 1> phi;
+  for (int j = 0; j < 4; ++j) phi(j) = basis_value<long double>(lambda_, j, u, order);
+  const Eigen::Matrix<long double, 4, 1> w = inverse_.transpose() * phi;
+  return {double(w(0)), double(w(1)), double(w(2)), double(w(3))};
 }
 
 PatchSolver::PatchSolver(double smoothing, int modes, Closure closure, BoundaryForm form)

@@ -46,10 +46,10 @@ class ModeSystem {
   double lambda() const { return lambda_; }
 
  private:
-  // The order-th u-derivative of basis function j at u.
-  double basis(int j, double u, int order) const;
   double lambda_;
-  Eigen::Matrix4d inverse_;  // coefficients = inverse_ * conditions
+  // coefficients = inverse_ * conditions; kept in extended precision because its entries grow
+  // like 1/lambda^3 for small lambda and cancel when weights are formed.
+  Eigen::Matrix<long double, 4, 4> inverse_;
 };
 
 // All modes of a patch for a given smoothing a, N modes and closure.

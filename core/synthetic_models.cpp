@@ -128,7 +128,7 @@ FaceModel make_analytic_head_model(int modes, int samples_per_curve, double smoo
   for (const SyntheticAu& au : aus) {
     auto move = [&au](double t, double across) -> Eigen::Vector3d {
       const double ft = std::exp(-std::pow((t - au.t_centre) / au.t_width, 2));
-      auto bump = [&](double centre, double sign) {
+      auto bump = [&](double centre, double sign) -> Eigen::Vector3d {
         Eigen::Vector3d d = au.move;
         d.x() *= sign;
         return d * std::exp(-std::pow(across - centre, 2) / (au.across_width * au.across_width));

@@ -25,3 +25,7 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
   add_subdirectory(server)
 endif()
+
+add_test(NAME gltf.validator
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf_validator_test.sh ${CMAKE_CURRENT_BINARY_DIR}/validator)

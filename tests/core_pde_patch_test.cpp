@@ -40,7 +40,7 @@ TEST(PdePatch, PassesThroughItsFourCurvesAtTheKnots) {
 
 // (d2/du2 + a^2 d2/dv2)^2 X by a 13-point finite-difference stencil (two 5-point Laplacians).
 double residual_ratio(const PatchSolver& s, const Eigen::MatrixXd& conds, double u, double v) {
-  const double a = s.smoothing(), h = 2e-3;
+  const double a = s.smoothing(), h = 1e-3;
   auto x = [&](double uu, double vv) { return s.evaluate(conds, 3, uu, vv); };
   auto lap = [&](double uu, double vv) {
     return Eigen::VectorXd((x(uu + h, vv) - 2 * x(uu, vv) + x(uu - h, vv)) / (h * h) +

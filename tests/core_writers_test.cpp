@@ -11,6 +11,7 @@
 #define TINYGLTF_NO_STB_IMAGE_WRITE
 #define TINYGLTF_NO_EXTERNAL_IMAGE
 #define TINYGLTF_IMPLEMENTATION
+#define TINYGLTF_ENABLE_DRACO  // tinygltf decodes KHR_draco_mesh_compression with Draco itself
 #include <tiny_gltf.h>
 
 #include "core/gltf_writer.h"
@@ -91,7 +92,7 @@ TEST(GltfWriter, TinyGltfReadsBackEveryVariant) {
                                                            reinterpret_cast<const unsigned char*>(out->data()),
                                                            unsigned(out->size()))
                              : loader.LoadASCIIFromString(&model, &err, &warn, out->data(), unsigned(out->size()), "");
-      ASSERT_TRUE(ok) << err;
+      ASSERT_TRUE(ok) << "binary=" << binary << " draco=" << draco << ": " << err << warn;
       ASSERT_EQ(model.meshes.size(), 1u);
       const auto& prim = model.meshes[0].primitives[0];
       const auto& pos = model.accessors[size_t(prim.attributes.at("POSITION"))];
