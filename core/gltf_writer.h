@@ -14,13 +14,15 @@ namespace pdeface {
 
 // Draco settings. Defaults (measured in docs/BENCHMARKS.md): 14-bit positions keep the
 // quantization step of a 0.25 m face near 15 um (below 0.02 mm), 10-bit normals (under
-// 0.2 degrees), 12-bit texture coordinates (1/4096 of the texture), speed 5 for both
-// encoding and decoding (Draco's own default of its command-line encoder).
+// 0.2 degrees), 12-bit texture coordinates (1/4096 of the texture), speed 7 for both
+// encoding and decoding: on the default 8,833-vertex face it gives the same bytes as speed
+// 5 (Draco's command-line default) in about two thirds of the time, while 8..10 switch to a
+// weaker predictor and grow the output by half (bench/core_bench.cpp BM_DracoEncode).
 struct DracoOptions {
   int position_bits = 14;  // 1..30
   int normal_bits = 10;    // 1..30
   int texcoord_bits = 12;  // 1..30
-  int speed = 5;           // 0 (smallest, slowest) .. 10 (fastest)
+  int speed = 7;           // 0 .. 10 (fastest); see above
 };
 Status validate_draco_options(const DracoOptions& options);
 

@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+add_executable(pdeface_core_bench core_bench.cpp)
+target_compile_options(pdeface_core_bench PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface_core_bench PRIVATE pdeface_core benchmark::benchmark)
+target_compile_definitions(pdeface_core_bench PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")

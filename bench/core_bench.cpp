@@ -1,0 +1,135 @@
+// Core benchmarks (Google Benchmark): direct solve against the fast path, mesh building,
+// Draco encoding at each speed and quantization, and plain glb writing, all on one model
+// at the default resolution. Reply bytes are reported as the "bytes" counter.
+//   build/bench/pdeface_core_bench [--model FILE] [Google Benchmark flags]
+// Without --model it uses models/ict-hifi.pdef when present, else the synthetic head.
+#include <benchmark/benchmark.h>
+
+#include <cstring>
+#include <filesystem>
+#include <string>
+
+#include "core/gltf_writer.h"
+#include "core/model_io.h"
+#include "core/obj_writer.h"
+#include "core/synthetic_models.h"
+#include "core/tessellate.h"
+
+namespace pdeface {
+namespace {
+
+FaceModel g_model;
+DescriptorWeights g_weights;
+
+const Resolution kDefault{};
+
+void BM_DirectSolve(benchmark::State& state) {
+  for (auto _ : state) {
+    auto s = solve_surface(g_model, compose(g_model, g_weights), kDefault);
+    benchmark::DoNotOptimize(s);
+  }
+}
+BENCHMARK(BM_DirectSolve)->Unit(benchmark::kMicrosecond);
+
+void BM_FastPath(benchmark::State& state) {
+  auto basis = FaceBasis::create(g_model, kDefault);
+  for (auto _ : state) {
+    SurfaceSamples s = basis->evaluate(g_weights);
+    benchmark::DoNotOptimize(s);
+  }
+}
+BENCHMARK(BM_FastPath)->Unit(benchmark::kMicrosecond);
+
+void BM_BuildMesh(benchmark::State& state) {
+  auto basis = FaceBasis::create(g_model, kDefault);
+  const SurfaceSamples s = basis->evaluate(g_weights);
+  for (auto _ : state) {
+    Mesh m = build_mesh(s, g_model.metres_per_unit(), kDefault.u_per_patch);
+    benchmark::DoNotOptimize(m);
+  }
+}
+BENCHMARK(BM_BuildMesh)->Unit(benchmark::kMicrosecond);
+
+Mesh default_mesh() {
+  auto basis = FaceBasis::create(g_model, kDefault);
+  return build_mesh(basis->evaluate(g_weights), g_model.metres_per_unit(), kDefault.u_per_patch);
+}
+
+// Args: position bits, speed.
+void BM_DracoEncode(benchmark::State& state) {
+  const Mesh mesh = default_mesh();
+  DracoOptions o;
+  o.position_bits = int(state.range(0));
+  o.speed = int(state.range(1));
+  size_t bytes = 0;
+  for (auto _ : state) {
+    auto e = encode_draco(mesh, o);
+    bytes = e->size();
+    benchmark::DoNotOptimize(e);
+  }
+  state.counters["bytes"] = double(bytes);
+}
+BENCHMARK(BM_DracoEncode)
+    ->ArgNames({"pos_bits", "speed"})
+    ->ArgsProduct({{11, 14, 16}, {0, 5, 7, 10}})
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_WriteGlbPlain(benchmark::State& state) {
+  const Mesh mesh = default_mesh();
+  GltfOptions o;
+  o.draco = false;
+  size_t bytes = 0;
+  for (auto _ : state) {
+    auto g = write_gltf(mesh, o);
+    bytes = g->size();
+    benchmark::DoNotOptimize(g);
+  }
+  state.counters["bytes"] = double(bytes);
+}
+BENCHMARK(BM_WriteGlbPlain)->Unit(benchmark::kMicrosecond);
+
+void BM_WriteObj(benchmark::State& state) {
+  const Mesh mesh = default_mesh();
+  size_t bytes = 0;
+  for (auto _ : state) {
+    std::string s = write_obj(mesh);
+    bytes = s.size();
+    benchmark::DoNotOptimize(s);
+  }
+  state.counters["bytes"] = double(bytes);
+}
+BENCHMARK(BM_WriteObj)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace pdeface
+
+int main(int argc, char** argv) {
+  std::string path;
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (std::strcmp(argv[i], "--model") == 0) {
+      path = argv[i + 1];
+      for (int j = i; j + 2 < argc + 0; ++j) argv[j] = argv[j + 2];
+      argc -= 2;
+      break;
+    }
+  }
+  if (path.empty() && std::filesystem::exists(PDEFACE_MODELS_DIR "/ict-hifi.pdef")) path = PDEFACE_MODELS_DIR "/ict-hifi.pdef";
+  if (!path.empty()) {
+    auto m = pdeface::load_model_file(path);
+    if (!m) {
+      std::fprintf(stderr, "%s\n", m.status().to_string().c_str());
+      return 2;
+    }
+    pdeface::g_model = std::move(m).value();
+  } else {
+    pdeface::g_model = pdeface::make_analytic_head_model();
+  }
+  // A representative request: the first three descriptors at 0.7 (happy-like mixes touch
+  // two or three AUs).
+  for (int i = 0; i < std::min<int>(3, int(pdeface::g_model.descriptors.size())); ++i) pdeface::g_weights.emplace_back(i, 0.7);
+  std::fprintf(stderr, "model: %s (%s)\n", pdeface::g_model.id.c_str(), path.empty() ? "synthetic" : path.c_str());
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
