@@ -11,7 +11,11 @@ packages=(
   libcli11-dev libcpp-httplib-dev libmeshoptimizer-dev zlib1g-dev libbenchmark-dev
   python3 curl
 )
-[ -f scripts/packages.extra ] && mapfile -t -O "${#packages[@]}" packages < <(grep -v '^#' scripts/packages.extra | tr ' ' '\n' | grep .)
+# Each part of the project lists the further Debian packages it needs in scripts/packages.d/.
+for list in scripts/packages.d/*.txt; do
+  [ -e "$list" ] || continue
+  while read -r p; do packages+=("$p"); done < <(grep -v '^#' "$list" | tr ' ' '\n' | grep .)
+done
 command -v node > /dev/null || packages+=(nodejs npm)
 
 missing=()
@@ -26,9 +30,13 @@ if [ "${#missing[@]}" -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive "${as_root[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-if [ ! -d node_modules ] || [ package-lock.json -nt node_modules ]; then
-  npm ci --no-audit --no-fund
-fi
+# npm packages, from each lock file (no CDN: everything served or run locally).
+for dir in . clients/web; do
+  [ -f "$dir/package-lock.json" ] || continue
+  if [ ! -d "$dir/node_modules" ] || [ "$dir/package-lock.json" -nt "$dir/node_modules" ]; then
+    npm ci --prefix "$dir" --no-audit --no-fund
+  fi
+done
 
 if [ "${1:-}" != "--no-build" ]; then
   cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
