@@ -11,6 +11,7 @@ endif()
 
 option(PDEFACE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(PDEFACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PDEFACE_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 
 # Every dependency is a Debian package found on the system; nothing is downloaded.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -40,6 +41,10 @@ endif()
 add_subdirectory(cli)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
+endif()
+
+if(PDEFACE_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 if(PDEFACE_BUILD_TESTS)

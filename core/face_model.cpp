@@ -37,6 +37,11 @@ bool valid_key(const std::string& s) {
   return true;
 }
 
+// Finite and within kMaxCoefficientMagnitude (an empty matrix passes).
+bool bounded(const Eigen::MatrixXd& m) {
+  return m.allFinite() && (m.size() == 0 || m.cwiseAbs().maxCoeff() <= kMaxCoefficientMagnitude);
+}
+
 }  // namespace
 
 Status validate_model(const FaceModel& m) {
@@ -60,12 +65,12 @@ Status validate_model(const FaceModel& m) {
   if (m.neutral.cols() != 3 * k) {
     return invalid_argument("neutral needs 3*K = " + std::to_string(3 * k) + " columns", "neutral");
   }
-  if (!m.neutral.allFinite()) return invalid_argument("a neutral coefficient is not finite", "neutral");
+  if (!bounded(m.neutral)) return invalid_argument("a neutral coefficient is not finite or over 1e6", "neutral");
   if (m.uv.size() != 0) {
     if (m.uv.rows() != curves || m.uv.cols() != 2 * k) {
       return invalid_argument("uv must be curves x 2K", "uv");
     }
-    if (!m.uv.allFinite()) return invalid_argument("a uv coefficient is not finite", "uv");
+    if (!bounded(m.uv)) return invalid_argument("a uv coefficient is not finite or over 1e6", "uv");
   }
   if (m.descriptors.size() > size_t(kMaxDescriptors)) return out_of_range("too many descriptors", "descriptors");
   std::set<std::string> names;
@@ -83,7 +88,7 @@ Status validate_model(const FaceModel& m) {
         return invalid_argument("rows must be strictly ascending", field + "." + d.name);
       }
     }
-    if (!d.delta.allFinite()) return invalid_argument("a coefficient is not finite", field + "." + d.name);
+    if (!bounded(d.delta)) return invalid_argument("a coefficient is not finite or over 1e6", field + "." + d.name);
   }
   return Status::ok();
 }

@@ -20,6 +20,10 @@ inline constexpr int kMaxCurves = 301;        // 3 * 100 patches + 1
 inline constexpr int kMaxDescriptors = 1024;
 inline constexpr size_t kMaxNameBytes = 64;    // descriptor names, ids, units
 inline constexpr size_t kMaxTextBytes = 4096;  // free text: name, source, licence
+// Largest |coefficient| accepted, in model units (1 km in metres, 1 m in mm): far above any face,
+// and small enough that every surface point, even with 1024 descriptors at weight 2 on one
+// curve, stays finite in the writers' single-precision floats.
+inline constexpr double kMaxCoefficientMagnitude = 1e6;
 
 // A sparse coefficient change: only the curves an action unit moves carry values.
 struct Descriptor {

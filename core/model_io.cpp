@@ -352,7 +352,10 @@ Expected<FaceModel> load_model_json(std::string_view text) {
     if (out->size() > cap) return out_of_range("too long", key);
     return Status::ok();
   };
-  if (j.value("format", "") != "pdeface-model") return invalid_argument("must be \"pdeface-model\"", "format");
+  // Checked by type first: json::value() throws when the key holds another type.
+  if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "pdeface-model") {
+    return invalid_argument("must be \"pdeface-model\"", "format");
+  }
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int64_t>() != kPdefVersion) {
     return invalid_argument("unsupported version (this build reads version 1)", "version");
   }

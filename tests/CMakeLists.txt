@@ -26,6 +26,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
   add_subdirectory(server)
 endif()
 
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hardening/CMakeLists.txt)
+  add_subdirectory(hardening)
+endif()
+
 add_test(NAME gltf.validator
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf_validator_test.sh ${CMAKE_CURRENT_BINARY_DIR}/validator)

@@ -1,0 +1,22 @@
+// Fuzz entry points, one per parser of untrusted bytes. Each takes any bytes, must return
+// without crashing, leaking or tripping a sanitizer, and aborts (a finding) when a property
+// the parser promises is broken. They are plain functions so that libFuzzer mains
+// (fuzz_main.cpp) and the GoogleTest replay of the corpora (tests/hardening/) share them.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace pdeface::fuzz {
+
+// core/model_io.h load_pdef. Input starting with "PDEF" is a whole file; anything else is
+// taken as an uncompressed payload and wrapped in a valid header and checksum first, so that
+// mutations reach the payload parser instead of dying at the CRC check. A model that loads
+// must re-save (float64, exact) and load back equal, and its neutral surface must be finite.
+int model_pdef(const uint8_t* data, size_t size);
+
+// core/model_io.h load_model_json. A model that loads must round-trip through save_model_json
+// exactly and solve to a finite surface.
+int model_json(const uint8_t* data, size_t size);
+
+}  // namespace pdeface::fuzz

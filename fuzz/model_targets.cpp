@@ -1,0 +1,112 @@
+// Fuzz entry points for the model-file loaders (core/model_io.h).
+#include <zlib.h>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <string_view>
+
+#include "core/model_io.h"
+#include "core/tessellate.h"
+#include "fuzz/fuzz_check.h"
+#include "fuzz/fuzz_targets.h"
+
+namespace pdeface::fuzz {
+
+namespace {
+
+void put_u16(std::string& s, uint16_t v) {
+  s.push_back(char(v & 0xff));
+  s.push_back(char(v >> 8));
+}
+void put_u32(std::string& s, uint32_t v) {
+  put_u16(s, uint16_t(v & 0xffff));
+  put_u16(s, uint16_t(v >> 16));
+}
+
+// A .pdef file around an uncompressed payload, with a correct header and checksum
+// (proto/model-format.md).
+std::string wrap_payload(std::string_view payload) {
+  std::string f = "PDEF";
+  put_u16(f, kPdefVersion);
+  put_u16(f, 0);  // flags: not deflated
+  put_u32(f, uint32_t(payload.size()));
+  put_u32(f, uint32_t(payload.size()));
+  f.append(payload);
+  put_u32(f, uint32_t(crc32(0L, reinterpret_cast<const Bytef*>(f.data()), uInt(f.size()))));
+  return f;
+}
+
+bool same_model(const FaceModel& a, const FaceModel& b) {
+  if (a.id != b.id || a.name != b.name || a.units != b.units || a.source != b.source || a.licence != b.licence ||
+      a.modes != b.modes || a.closure != b.closure || a.smoothing != b.smoothing || a.neutral != b.neutral ||
+      a.uv.size() != b.uv.size() || a.descriptors.size() != b.descriptors.size()) {
+    return false;
+  }
+  if (a.uv.size() != 0 && a.uv != b.uv) return false;
+  for (size_t i = 0; i < a.descriptors.size(); ++i) {
+    const Descriptor &x = a.descriptors[i], &y = b.descriptors[i];
+    if (x.name != y.name || x.rows != y.rows || x.delta.rows() != y.delta.rows() || x.delta.cols() != y.delta.cols())
+      return false;
+    if (x.delta.size() != 0 && x.delta != y.delta) return false;
+  }
+  return true;
+}
+
+// What every loaded model promises the server: it solves, at the smallest grid, to finite
+// positions and unit normals, neutral and with every descriptor at the largest summed weight.
+void check_solves(const FaceModel& m) {
+  const Resolution res{1, 3};
+  DescriptorWeights all;
+  for (size_t i = 0; i < m.descriptors.size(); ++i) all.emplace_back(int(i), 2.0);
+  for (const DescriptorWeights& w : {DescriptorWeights{}, all}) {
+    auto samples = solve_surface(m, compose(m, w), res);
+    PDEFACE_FUZZ_CHECK(samples.has_value());
+    const Mesh mesh = build_mesh(*samples, m.metres_per_unit(), res.u_per_patch);
+    for (float p : mesh.positions) PDEFACE_FUZZ_CHECK(std::isfinite(p));
+    for (float n : mesh.normals) PDEFACE_FUZZ_CHECK(std::isfinite(n));
+  }
+}
+
+}  // namespace
+
+int model_pdef(const uint8_t* data, size_t size) {
+  std::string_view bytes(reinterpret_cast<const char*>(data), size);
+  std::string wrapped;
+  if (bytes.substr(0, 4) != "PDEF") {
+    wrapped = wrap_payload(bytes);
+    bytes = wrapped;
+  }
+  auto m = load_pdef(bytes);
+  if (!m) {
+    PDEFACE_FUZZ_CHECK(!m.status().message().empty());
+    return 0;
+  }
+  PDEFACE_FUZZ_CHECK(validate_model(*m).is_ok());
+  auto saved = save_pdef(*m, {CoefficientEncoding::kFloat64, /*deflate=*/false});
+  PDEFACE_FUZZ_CHECK(saved.has_value());
+  auto again = load_pdef(*saved);
+  PDEFACE_FUZZ_CHECK(again.has_value());
+  PDEFACE_FUZZ_CHECK(same_model(*m, *again));
+  check_solves(*m);
+  return 0;
+}
+
+int model_json(const uint8_t* data, size_t size) {
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  auto m = load_model_json(text);
+  if (!m) {
+    PDEFACE_FUZZ_CHECK(!m.status().message().empty());
+    return 0;
+  }
+  PDEFACE_FUZZ_CHECK(validate_model(*m).is_ok());
+  auto saved = save_model_json(*m);
+  PDEFACE_FUZZ_CHECK(saved.has_value());
+  auto again = load_model_json(*saved);
+  PDEFACE_FUZZ_CHECK(again.has_value());
+  PDEFACE_FUZZ_CHECK(same_model(*m, *again));
+  check_solves(*m);
+  return 0;
+}
+
+}  // namespace pdeface::fuzz
