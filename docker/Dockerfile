@@ -1,0 +1,55 @@
+# pdeface-server image: Debian 12 (bookworm), multi-stage, runs as a non-root user.
+#
+#   docker build -f docker/Dockerfile -t pdeface:latest .      # from the repository root
+#   docker run --rm -p 127.0.0.1:8080:8080 pdeface:latest
+#
+# The build stage installs exactly what scripts/setup.sh installs on a developer machine (it
+# runs setup.sh itself, so the package lists in setup.sh and scripts/packages.d/ are the one
+# source of truth) and builds and tests the release. The runtime stage holds the server, the
+# bundled models and the web front-end, plus only the shared libraries the binary links.
+
+FROM debian:bookworm AS build
+ENV DEBIAN_FRONTEND=noninteractive
+# setup.sh needs only these to start; it installs everything else it lists.
+RUN apt-get update -q \
+ && apt-get install -y -q --no-install-recommends ca-certificates git \
+ && rm -rf /var/lib/apt/lists/*
+WORKDIR /src
+COPY . .
+RUN scripts/setup.sh \
+ && ctest --test-dir build --output-on-failure -j "$(nproc)" -R '^[A-Z][A-Za-z0-9_]*\.'
+# The Debian packages that own the server's shared libraries: the runtime stage installs these.
+RUN ldd build/server/pdeface-server | awk '/=> \//{print $3}' | xargs -r dpkg -S \
+    | cut -d: -f1 | sort -u > /runtime-packages.txt \
+ && mkdir -p /out/bin /out/share/pdeface \
+ && cp build/server/pdeface-server build/cli/pdeface /out/bin/ \
+ && cp -r models /out/share/pdeface/models \
+ && if [ -d clients/web/dist ]; then cp -r clients/web/dist /out/share/pdeface/web; \
+    elif [ -d clients/web ]; then cp -r clients/web /out/share/pdeface/web; \
+         rm -rf /out/share/pdeface/web/node_modules; fi
+
+FROM debian:bookworm-slim AS runtime
+ENV DEBIAN_FRONTEND=noninteractive
+COPY --from=build /runtime-packages.txt /tmp/runtime-packages.txt
+RUN apt-get update -q \
+ && xargs -a /tmp/runtime-packages.txt apt-get install -y -q --no-install-recommends \
+ && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages.txt \
+ && groupadd --system --gid 10001 pdeface \
+ && useradd --system --uid 10001 --gid pdeface --no-create-home --home-dir /nonexistent \
+            --shell /usr/sbin/nologin pdeface
+COPY --from=build /out/bin/ /usr/local/bin/
+COPY --from=build /out/share/pdeface/ /usr/local/share/pdeface/
+USER 10001:10001
+WORKDIR /usr/local/share/pdeface
+EXPOSE 8080
+# Inside a container the server must listen beyond loopback (its default is 127.0.0.1);
+# publish the port on the host's loopback, or put it behind the proxy (compose.yaml).
+# --admin-token is not set: admin routes stay closed unless PDEFACE_ADMIN_TOKEN is given.
+ENTRYPOINT ["/usr/local/bin/pdeface-server"]
+CMD ["--bind", "0.0.0.0", "--port", "8080", \
+     "--model", "/usr/local/share/pdeface/models", "--web-root", "/usr/local/share/pdeface/web"]
+# No curl in the image: bash's /dev/tcp is enough for a readiness probe.
+HEALTHCHECK --interval=10s --timeout=3s --start-period=20s --retries=3 \
+  CMD ["/bin/bash", "-c", "exec 3<>/dev/tcp/127.0.0.1/8080 && printf 'GET /readyz HTTP/1.0\\r\\n\\r\\n' >&3 && head -1 <&3 | grep -q ' 200 '"]
+# SIGTERM drains in-flight requests and exits 0 (docker stop sends it).
+STOPSIGNAL SIGTERM

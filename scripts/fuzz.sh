@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets (fuzz/, clang-14, ASan + UBSan) in build-fuzz/ and runs each for
+# a bounded time on a scratch copy of its committed corpus. Fails on any crash, leak, timeout
+# or sanitizer report; the reproducer is left in build-fuzz/artifacts/<target>/ (copy it to
+# fuzz/regressions/<target>/ and add a named test in tests/hardening/, see README).
+#
+# usage: scripts/fuzz.sh [--seconds N] [--merge] [target...]
+#   --seconds N  time per target (default 60; CI smoke: scripts/test.sh)
+#   --merge      afterwards, merge new coverage-increasing inputs into fuzz/corpus/<target>/
+#                (minimised with -merge=1; review the diff before committing: keep it small)
+#   target       model_pdef, model_json, obj, request (default: every target this tree builds)
+# Longer run (documented in README): scripts/fuzz.sh --seconds 3600 --merge
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=60
+merge=0
+targets=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seconds) seconds="$2"; shift 2 ;;
+    --merge) merge=1; shift ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    *) targets+=("$1"); shift ;;
+  esac
+done
+cxx="${PDEFACE_FUZZ_CXX:-$(command -v clang++-14 || command -v clang++)}"
+[ -x "$cxx" ] || { echo "fuzz: clang++-14 not found (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 1; }
+
+cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DPDEFACE_FUZZ=ON -DPDEFACE_BUILD_TESTS=OFF > /dev/null
+cmake --build build-fuzz -j "${PDEFACE_JOBS:-$(nproc)}" --target fuzzers
+[ ${#targets[@]} -gt 0 ] || read -r -a targets < <(tr ';' ' ' < build-fuzz/fuzz/fuzzers.txt)
+
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+failed=()
+for t in "${targets[@]}"; do
+  bin="build-fuzz/fuzz/fuzz_$t"
+  [ -x "$bin" ] || { echo "fuzz: no target $t in this tree" >&2; failed+=("$t"); continue; }
+  work="build-fuzz/run/$t"
+  art="build-fuzz/artifacts/$t"
+  rm -rf "$work"
+  mkdir -p "$work" "$art"
+  cp fuzz/corpus/"$t"/* "$work"/ 2> /dev/null || true
+  extra=()
+  [ -f "fuzz/dict/$t.dict" ] && extra+=(-dict="fuzz/dict/$t.dict")
+  [ -d "fuzz/regressions/$t" ] && extra+=("fuzz/regressions/$t")
+  echo "fuzz: $t for ${seconds}s"
+  # -timeout: one input taking 10 s is a finding (a hang); -rss_limit_mb: so is 2 GiB.
+  # The scratch corpus comes first: libFuzzer adds new inputs to the first directory only.
+  if "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+       -artifact_prefix="$art/" "$work" "${extra[@]}" > "build-fuzz/run/$t.log" 2>&1; then
+    # The figures the README and reports quote: executions, coverage, corpus size.
+    grep -E '^#[0-9]+ +DONE' "build-fuzz/run/$t.log" | tail -1 || true
+    grep -E 'stat::(number_of_executed_units|average_exec_per_sec|new_units_added|peak_rss_mb)' "build-fuzz/run/$t.log" | tr '\n' ' '
+    echo
+  else
+    echo "fuzz: $t FAILED; log build-fuzz/run/$t.log, reproducer in $art/:" >&2
+    grep -E 'ERROR|runtime error|fuzz property|what\(\)|SUMMARY' "build-fuzz/run/$t.log" | head -5 >&2 || true
+    ls "$art" >&2
+    failed+=("$t")
+  fi
+  if [ "$merge" = 1 ]; then
+    mkdir -p fuzz/corpus/"$t"
+    "$bin" -merge=1 fuzz/corpus/"$t" "$work" > "build-fuzz/run/$t.merge.log" 2>&1
+    echo "fuzz: $t corpus now $(ls fuzz/corpus/"$t" | wc -l) files, $(du -sh fuzz/corpus/"$t" | cut -f1)"
+  fi
+done
+if [ ${#failed[@]} -gt 0 ]; then
+  echo "fuzz: failures in ${failed[*]}" >&2
+  exit 1
+fi
+echo "fuzz: ${#targets[@]} targets ran ${seconds}s each without a finding"
