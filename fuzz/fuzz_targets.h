@@ -19,4 +19,9 @@ int model_pdef(const uint8_t* data, size_t size);
 // exactly and solve to a finite surface.
 int model_json(const uint8_t* data, size_t size);
 
+// fit/obj_reader.h parse_obj (built when fit/ is in the tree). A mesh that parses has
+// vertices and triangles, finite positions and every index in range; an error names the
+// file and is never empty.
+int obj(const uint8_t* data, size_t size);
+
 }  // namespace pdeface::fuzz

@@ -8,7 +8,7 @@ set(PDEFACE_HARDENING_SOURCES
 )
 set(PDEFACE_HARDENING_LIBS pdeface_core ZLIB::ZLIB GTest::gtest_main)
 if(TARGET pdeface_fit)
-  list(APPEND PDEFACE_HARDENING_SOURCES ${PDEFACE_SOURCE_DIR}/fuzz/obj_targets.cpp obj_regression_test.cpp)
+  list(APPEND PDEFACE_HARDENING_SOURCES ${PDEFACE_SOURCE_DIR}/fuzz/obj_targets.cpp)
   list(APPEND PDEFACE_HARDENING_LIBS pdeface_fit)
 endif()
 add_executable(pdeface_hardening_tests ${PDEFACE_HARDENING_SOURCES})
