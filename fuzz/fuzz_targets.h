@@ -24,4 +24,11 @@ int model_json(const uint8_t* data, size_t size);
 // file and is never empty.
 int obj(const uint8_t* data, size_t size);
 
+// server/synthesis_request.h (built when server/ is in the tree): input starting with '{' or
+// whitespace is a POST /v1/synthesize body, anything else a GET /v1/face query string
+// ("aus=AU12:0.8&format=obj", percent-decoded as the HTTP layer would). A request that
+// parses is prepared against a small analytic head; one that prepares has its resolution
+// within the caps, and (when small) renders to a non-empty mesh of the promised size.
+int request(const uint8_t* data, size_t size);
+
 }  // namespace pdeface::fuzz
