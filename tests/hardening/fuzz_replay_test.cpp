@@ -44,5 +44,8 @@ TEST(FuzzReplay, ModelJsonCorpusAndCrashes) { EXPECT_GT(replay("model_json", pde
 #ifdef PDEFACE_FUZZ_HAVE_FIT
 TEST(FuzzReplay, ObjCorpusAndCrashes) { EXPECT_GT(replay("obj", pdeface::fuzz::obj), 0); }
 #endif
+#ifdef PDEFACE_FUZZ_HAVE_SERVER
+TEST(FuzzReplay, RequestCorpusAndCrashes) { EXPECT_GT(replay("request", pdeface::fuzz::request), 0); }
+#endif
 
 }  // namespace
