@@ -453,6 +453,14 @@ Status write_file_atomic(const std::string& path, std::string_view bytes) {
     ::unlink(tmp.c_str());
     return io_error("cannot rename onto " + path + ": " + err, path);
   }
+  // The rename itself must survive a crash too: flush the directory entry.
+  const size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    (void)::fsync(dfd);  // best effort: some file systems refuse fsync on directories
+    ::close(dfd);
+  }
   return Status::ok();
 }
 
