@@ -19,14 +19,17 @@ COPY . .
 RUN scripts/setup.sh \
  && ctest --test-dir build --output-on-failure -j "$(nproc)" -R '^[A-Z][A-Za-z0-9_]*\.'
 # The Debian packages that own the server's shared libraries: the runtime stage installs these.
-RUN ldd build/server/pdeface-server | awk '/=> \//{print $3}' | xargs -r dpkg -S \
-    | cut -d: -f1 | sort -u > /runtime-packages.txt \
- && mkdir -p /out/bin /out/share/pdeface \
+# (ldd may print /lib paths that dpkg registered under /usr/lib, or a symlink: try each.)
+RUN for f in $(ldd build/server/pdeface-server | awk '/=> \//{print $3}'); do \
+      dpkg -S "$f" 2>/dev/null || dpkg -S "/usr$f" 2>/dev/null || dpkg -S "$(readlink -f "$f")"; \
+    done | cut -d: -f1 | sort -u > /runtime-packages.txt \
+ && mkdir -p /out/bin /out/share/pdeface/proto /out/share/pdeface/clients \
  && cp build/server/pdeface-server build/cli/pdeface /out/bin/ \
  && cp -r models /out/share/pdeface/models \
- && if [ -d clients/web/dist ]; then cp -r clients/web/dist /out/share/pdeface/web; \
-    elif [ -d clients/web ]; then cp -r clients/web /out/share/pdeface/web; \
-         rm -rf /out/share/pdeface/web/node_modules; fi
+ && cp proto/openapi.yaml /out/share/pdeface/proto/ \
+ && if [ -d clients/web/dist ]; then cp -r clients/web/dist /out/share/pdeface/clients/web; \
+    elif [ -d clients/web ]; then cp -r clients/web /out/share/pdeface/clients/web; \
+         rm -rf /out/share/pdeface/clients/web/node_modules; fi
 
 FROM debian:bookworm-slim AS runtime
 ENV DEBIAN_FRONTEND=noninteractive
@@ -43,11 +46,12 @@ USER 10001:10001
 WORKDIR /usr/local/share/pdeface
 EXPOSE 8080
 # Inside a container the server must listen beyond loopback (its default is 127.0.0.1);
-# publish the port on the host's loopback, or put it behind the proxy (compose.yaml).
-# --admin-token is not set: admin routes stay closed unless PDEFACE_ADMIN_TOKEN is given.
+# publish the port on the host's loopback, or put it behind the proxy (compose.yaml). The
+# server finds the bundled models, the OpenAPI text and the web client in
+# /usr/local/share/pdeface (beside its bin/). Admin routes stay closed unless
+# PDEFACE_ADMIN_TOKEN is set.
 ENTRYPOINT ["/usr/local/bin/pdeface-server"]
-CMD ["--bind", "0.0.0.0", "--port", "8080", \
-     "--model", "/usr/local/share/pdeface/models", "--web-root", "/usr/local/share/pdeface/web"]
+CMD ["--bind", "0.0.0.0", "--port", "8080"]
 # No curl in the image: bash's /dev/tcp is enough for a readiness probe.
 HEALTHCHECK --interval=10s --timeout=3s --start-period=20s --retries=3 \
   CMD ["/bin/bash", "-c", "exec 3<>/dev/tcp/127.0.0.1/8080 && printf 'GET /readyz HTTP/1.0\\r\\n\\r\\n' >&3 && head -1 <&3 | grep -q ' 200 '"]

@@ -30,9 +30,9 @@ spec:
         - name: pdeface
           image: pdeface:latest
           imagePullPolicy: IfNotPresent
-          args: ["--bind", "0.0.0.0", "--port", "8080",
-                 "--model", "/usr/local/share/pdeface/models",
-                 "--web-root", "/usr/local/share/pdeface/web"]
+          # Bundled models from the image (/usr/local/share/pdeface/models); mount others and
+          # pass --model FILE to serve them.
+          args: ["--bind", "0.0.0.0", "--port", "8080"]
           env:
             # Optional: enables POST /admin/reload with this bearer token. Without the
             # Secret the variable is unset and admin routes stay closed.
