@@ -6,7 +6,8 @@
 # usage: scripts/replicas.sh [--seconds N] [--server PATH] [--port P] [--keep]
 #   --seconds N   load duration (default 20); the replica dies at N/3
 #   --server PATH pdeface-server binary (default build/server/pdeface-server)
-#   --port P      nginx listens on 127.0.0.1:P, replicas on P+1..P+3 (default 28480)
+#   --port P      nginx listens on 127.0.0.1:P, replicas on P+1..P+3 (default: a free
+#                 block of four ports chosen at random in 20000..59999)
 #   --keep        leave the scratch directory (logs, nginx.conf) for inspection
 # Needs nginx and wrk (scripts/packages.d/hardening.txt). Prints wrk's summary and the
 # client-side counts; exit 0 only with no failed request.
@@ -14,7 +15,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=20
 server=build/server/pdeface-server
-port=28480
+port=auto
 keep=0
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -27,8 +28,16 @@ while [ $# -gt 0 ]; do
   esac
 done
 for tool in nginx wrk curl; do
-  command -v "$tool" > /dev/null || [ -x "/usr/sbin/$tool" ] || { echo "replicas: $tool is missing (scripts/setup.sh)" >&2; exit 1; }
+  # 77: skipped (ctest's SKIP_RETURN_CODE), not failed, where the tools are not installed.
+  command -v "$tool" > /dev/null || [ -x "/usr/sbin/$tool" ] || { echo "replicas: $tool is missing (scripts/setup.sh)" >&2; exit 77; }
 done
+port_free() { ! (exec 3<> "/dev/tcp/127.0.0.1/$1") 2> /dev/null; }
+if [ "$port" = auto ]; then
+  for _ in $(seq 1 50); do
+    port=$((20000 + (RANDOM % 4000) * 10))
+    port_free "$port" && port_free $((port + 1)) && port_free $((port + 2)) && port_free $((port + 3)) && break
+  done
+fi
 nginx_bin=$(command -v nginx || echo /usr/sbin/nginx)
 [ -x "$server" ] || { echo "replicas: no server at $server (build first)" >&2; exit 1; }
 server=$(cd "$(dirname "$server")" && pwd)/$(basename "$server")
