@@ -1,0 +1,232 @@
+// The animation panel: a rig (GET /v1/rig: the neutral face with one exact morph target per
+// action unit) and animations (POST /v1/animate: a glb whose animation drives the morph
+// weights) played here with three.js's AnimationMixer, with a timeline. Blends go between any
+// two expressions, or the current sliders, in action-unit space.
+//
+// Those routes come with the rigs issue; a server without them answers 404 and the panel
+// says so instead of failing.
+
+import { ApiError, animate, rig } from './api.js';
+import { renderLastReply } from './storage.js';
+
+const NEUTRAL = 'neutral';
+const SLIDERS = '(the sliders now)';
+
+export class AnimationPanel {
+  // ctx: {viewer, $, state, showError, setStatus, resolution(), currentAus(), currentPreset(),
+  //       recipes(), backToLive(), afterShow()}
+  constructor(ctx) {
+    this.ctx = ctx;
+    this.rigCache = new Map(); // "model|u|v" -> parsed glTF of the rig
+    this.available = null;     // null unknown, true, false (routes answered 404)
+    this.controller = null;
+    const { $ } = ctx;
+    this.el = {
+      message: $('anim-message'), from: $('anim-from'), to: $('anim-to'), duration: $('anim-duration'),
+      interp: $('anim-interp'), blend: $('anim-blend'), sequence: $('anim-sequence'), play: $('anim-play'),
+      time: $('anim-time'), timeOut: $('anim-time-out'), loop: $('anim-loop'), rigLocal: $('anim-rig-local'),
+      stop: $('anim-stop'),
+    };
+    const el = this.el;
+    el.blend.addEventListener('click', () => this.blend());
+    el.sequence.addEventListener('click', () => this.sequence());
+    el.play.addEventListener('click', () => this.setPlaying(!ctx.viewer.playing));
+    el.time.addEventListener('input', () => {
+      ctx.viewer.seek(Number(el.time.value));
+      this.showTime(Number(el.time.value));
+    });
+    el.loop.addEventListener('change', () => ctx.viewer.setLoop(el.loop.checked));
+    el.rigLocal.addEventListener('click', () => this.enterRig());
+    el.stop.addEventListener('click', () => {
+      this.leave();
+      ctx.backToLive();
+    });
+    ctx.viewer.onFrame = (t, duration, ended) => {
+      el.time.value = String(t);
+      this.showTime(t);
+      if (ended) this.markPlaying(false);
+    };
+  }
+
+  setModel(model, groups) {
+    this.model = model;
+    this.groups = groups;
+    const names = [NEUTRAL, ...this.ctx.state.expressions.map((e) => e.name), SLIDERS];
+    for (const [select, chosen] of [[this.el.from, NEUTRAL], [this.el.to, names.includes('happy') ? 'happy' : names[1]]]) {
+      const keep = select.value;
+      select.replaceChildren();
+      for (const n of names) {
+        const o = document.createElement('option');
+        o.value = n;
+        o.textContent = n;
+        select.append(o);
+      }
+      select.value = names.includes(keep) ? keep : chosen;
+    }
+  }
+
+  // Asks whether the server has the rig routes (HEAD /v1/rig on a tiny rig). A 404 disables
+  // the panel with a message; anything else leaves it on (errors then show on use).
+  async probe() {
+    if (!this.model) return;
+    const first = (this.model.aus || [])[0];
+    const params = new URLSearchParams({ model: this.model.id, u_per_patch: '3', v_samples: '19' });
+    if (first) params.set('aus', first.name);
+    try {
+      const r = await fetch('/v1/rig?' + params, { method: 'HEAD' });
+      this.setAvailable(r.status !== 404);
+    } catch {
+      this.setAvailable(true);
+    }
+  }
+
+  setAvailable(yes) {
+    this.available = yes;
+    for (const b of [this.el.blend, this.el.sequence, this.el.rigLocal]) b.disabled = !yes;
+    this.el.message.textContent = yes ? ''
+      : 'Animation is not available from this server: /v1/rig and /v1/animate answered 404 (they come with the rigs issue). Everything else on the page works without them.';
+    document.body.dataset.animation = yes ? 'available' : 'unavailable';
+  }
+
+  keyframe(t, which) {
+    if (which === SLIDERS) {
+      const k = { t, aus: this.ctx.currentAus() };
+      const preset = this.ctx.currentPreset();
+      if (preset) {
+        k.expression = preset.name;
+        k.expression_weight = preset.weight;
+      }
+      return k;
+    }
+    return { t, expression: which };
+  }
+
+  blend() {
+    const d = Math.min(10, Math.max(0.2, Number(this.el.duration.value) || 1.5));
+    this.play([this.keyframe(0, this.el.from.value), this.keyframe(d, this.el.to.value)]);
+  }
+
+  // The thesis's four generated expressions one after another, each straight into the next
+  // (the transition the thesis's blendshapes could not make without passing neutral).
+  sequence() {
+    const names = ['happy', 'sad', 'fear', 'disgust'].filter((n) => this.ctx.state.expressions.some((e) => e.name === n));
+    const step = 0.8;
+    const keys = [this.keyframe(0, NEUTRAL)];
+    names.forEach((n, i) => keys.push(this.keyframe(step * (i + 1), n)));
+    keys.push(this.keyframe(step * (names.length + 1), NEUTRAL));
+    this.play(keys);
+  }
+
+  body(keyframes) {
+    const res = this.ctx.resolution();
+    return {
+      model: this.model.id,
+      keyframes,
+      interpolation: this.el.interp.value,
+      fps: 30,
+      u_per_patch: res.u_per_patch,
+      v_samples: res.v_samples,
+    };
+  }
+
+  async play(keyframes) {
+    const { viewer, setStatus, showError, state } = this.ctx;
+    if (this.controller) this.controller.abort();
+    const controller = (this.controller = new AbortController());
+    setStatus('Fetching the animation…');
+    try {
+      const reply = await animate(this.body(keyframes), controller.signal);
+      const gltf = await viewer.parse(reply.body);
+      if (controller.signal.aborted) return;
+      if (!gltf.animations.length) throw new Error('the animation reply holds no animation');
+      state.mode = 'animation';
+      viewer.show(gltf);
+      this.ctx.afterShow();
+      const clip = gltf.animations[0];
+      viewer.playClip(clip, { loop: this.el.loop.checked });
+      this.el.time.max = String(clip.duration);
+      this.el.time.step = String(Math.max(0.01, clip.duration / 200));
+      this.el.time.value = '0';
+      this.el.time.disabled = false;
+      this.el.play.disabled = false;
+      this.el.stop.disabled = false;
+      this.showTime(0);
+      renderLastReply(this.ctx.$('last-reply-list'), reply, [['keyframes', String(keyframes.length)], ['duration', `${clip.duration.toFixed(2)} s`]]);
+      document.body.dataset.animationLoaded = String(clip.duration);
+      setStatus(`Animation: ${keyframes.map((k) => k.expression || 'sliders').join(' → ')}, ${clip.duration.toFixed(2)} s. Press Play or move the timeline.`);
+      showError(null);
+    } catch (e) {
+      if (e.name === 'AbortError') return;
+      if (e instanceof ApiError && e.status === 404 && e.route === '/v1/animate') this.setAvailable(false);
+      setStatus('The animation request failed.');
+      showError(e);
+    }
+  }
+
+  // Downloads the rig (once per model and resolution) and shows it; the sliders then set its
+  // morph weights locally, with no request per move.
+  async enterRig() {
+    const { viewer, setStatus, showError, state } = this.ctx;
+    const res = this.ctx.resolution();
+    const key = `${this.model.id}|${res.u_per_patch}|${res.v_samples}`;
+    try {
+      let gltf = this.rigCache.get(key);
+      if (!gltf) {
+        setStatus('Fetching the rig…');
+        const names = (this.model.aus || []).map((a) => a.name);
+        const reply = await rig({ model: this.model.id, aus: names.join(','), names: 'facs', u_per_patch: res.u_per_patch, v_samples: res.v_samples });
+        gltf = await viewer.parse(reply.body);
+        this.rigCache.set(key, gltf);
+        renderLastReply(this.ctx.$('last-reply-list'), reply, [['morph targets', String(names.length)]]);
+      }
+      state.mode = 'rig';
+      viewer.show(gltf);
+      this.ctx.afterShow();
+      this.el.stop.disabled = false;
+      this.el.play.disabled = true;
+      this.el.time.disabled = true;
+      this.driveRig();
+      const n = viewer.mesh.morphTargetInfluences ? viewer.mesh.morphTargetInfluences.length : 0;
+      setStatus(`Rig: ${n} morph targets. The sliders now drive it here, with no requests.`);
+      showError(null);
+    } catch (e) {
+      if (e instanceof ApiError && e.status === 404 && e.route.startsWith('/v1/rig')) this.setAvailable(false);
+      showError(e);
+    }
+  }
+
+  // Morph weights from the sliders plus the preset's recipe times its weight.
+  driveRig() {
+    const weights = { ...this.ctx.currentAus() };
+    const preset = this.ctx.currentPreset();
+    if (preset) {
+      const recipe = this.ctx.recipes().get(preset.name) || {};
+      for (const [au, w] of Object.entries(recipe)) weights[au] = (weights[au] || 0) + w * preset.weight;
+    }
+    this.ctx.viewer.setMorphWeights(weights);
+  }
+
+  setPlaying(playing) {
+    this.ctx.viewer.setPlaying(playing);
+    this.markPlaying(playing);
+  }
+
+  markPlaying(playing) {
+    this.el.play.setAttribute('aria-pressed', String(playing));
+    this.el.play.textContent = playing ? 'Pause' : 'Play';
+  }
+
+  showTime(t) {
+    this.el.timeOut.textContent = `${t.toFixed(2)} s`;
+    this.el.time.setAttribute('aria-valuetext', `${t.toFixed(2)} seconds`);
+  }
+
+  leave() {
+    this.ctx.viewer.stopAnimation();
+    this.markPlaying(false);
+    this.el.play.disabled = true;
+    this.el.time.disabled = true;
+    this.el.stop.disabled = true;
+    delete document.body.dataset.animationLoaded;
+  }
+}

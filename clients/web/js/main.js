@@ -1,0 +1,260 @@
+// Wires the page: loads the catalogue (models, AUs, expressions, storage), builds the
+// controls, and asks POST /v1/synthesize for a new face whenever they change (debounced; the
+// latest request wins, older ones are aborted). Errors from the service are shown as they
+// come: code, message and the field they name.
+
+import { ApiError, getJson, listOf, synthesize, LatestOnly } from './api.js';
+import { Viewer, PATCH_COLOURS } from './viewer.js';
+import { groupAus, renderAuControls, recipeOf, describeRecipe } from './controls.js';
+import { renderStorage, renderLastReply } from './storage.js';
+import { AnimationPanel } from './animation.js';
+
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  models: [],
+  model: null,        // GET /v1/models/{id}
+  catalogue: [],      // GET /v1/aus
+  expressions: [],    // GET /v1/expressions
+  groups: [],
+  aus: null,          // slider set from renderAuControls
+  meshSeq: 0,         // faces shown so far (tests wait on it)
+  requestSeq: 0,
+  mode: 'live',       // 'live' | 'animation' | 'rig' (what the viewer shows)
+};
+
+const viewer = new Viewer($('view'));
+const latest = new LatestOnly(120);
+
+export function showError(e) {
+  const box = $('error');
+  if (!e) {
+    box.hidden = true;
+    box.replaceChildren();
+    return;
+  }
+  box.replaceChildren();
+  const strong = document.createElement('strong');
+  strong.textContent = e instanceof ApiError ? (e.status ? `Error ${e.status}` : 'Network error') : 'Error';
+  box.append(strong, ' ');
+  if (e instanceof ApiError && e.code) {
+    const code = document.createElement('code');
+    code.textContent = e.code;
+    box.append(code, ': ');
+  }
+  box.append(e.message || String(e));
+  if (e instanceof ApiError && e.field) {
+    box.append(' (field ');
+    const f = document.createElement('code');
+    f.textContent = e.field;
+    box.append(f, ')');
+  }
+  if (e instanceof ApiError && e.route) box.append(` — ${e.route.split('?')[0]}`);
+  box.hidden = false;
+}
+
+function setStatus(text) {
+  $('status').textContent = text;
+}
+
+function resolution() {
+  return { u_per_patch: Number($('u-per-patch').value), v_samples: Number($('v-samples').value) };
+}
+
+function currentView() {
+  return document.querySelector('input[name=view]:checked').value;
+}
+
+// The request the controls describe (POST /v1/synthesize's body).
+export function meshRequest() {
+  const request = { model: state.model.id, aus: state.aus.read(), format: 'glb', resolution: resolution() };
+  const preset = $('preset').value;
+  if (preset) {
+    request.expression = preset;
+    request.expression_weight = Number($('preset-weight').value);
+  }
+  // Patches and curves are found by the vertices' grid order, which Draco's edgebreaker
+  // reorders: those views ask for the mesh uncompressed.
+  const view = currentView();
+  request.compression = view === 'patches' || view === 'curves' ? 'none' : $('compression').value;
+  return request;
+}
+
+function requestMesh(delayMs) {
+  if (!state.model) return;
+  if (state.mode === 'rig') {
+    animation.driveRig();
+    return;
+  }
+  if (state.mode === 'animation') animation.leave();
+  latest.schedule(async (signal) => {
+    const request = meshRequest();
+    const seq = ++state.requestSeq;
+    document.body.dataset.busy = 'true';
+    setStatus('Synthesizing…');
+    try {
+      const reply = await synthesize(request, signal);
+      const gltf = await viewer.parse(reply.body);
+      if (signal.aborted || seq !== state.requestSeq) return;
+      viewer.show(gltf);
+      updateViewNote();
+      state.meshSeq += 1;
+      document.body.dataset.meshSeq = String(state.meshSeq);
+      renderLastReply($('last-reply-list'), reply, [['compression', request.compression]]);
+      const meta = viewer.mesh.userData.pdeface || {};
+      const skipped = (meta.skipped || []).length ? ` The model lacks ${meta.skipped.join(', ')}; made without them.` : '';
+      setStatus(`Face ${state.meshSeq}: ${Object.keys(request.aus).length} action units` +
+        `${request.expression ? ` + ${request.expression} × ${request.expression_weight}` : ''}.${skipped}`);
+      showError(null);
+    } catch (e) {
+      if (e.name === 'AbortError' || signal.aborted) return;
+      setStatus('The last request failed; the face shown is the one before it.');
+      showError(e);
+    } finally {
+      if (seq === state.requestSeq) delete document.body.dataset.busy;
+    }
+  }, delayMs);
+}
+
+function updateViewNote() {
+  const view = currentView();
+  const note = viewer.setView(view);
+  let text = note;
+  if (!note && view === 'curves') text = `${viewer.curveCount} boundary curves; yellow: curves shared by two patches; red: curves the focused action unit moves.`;
+  if (!note && view === 'patches' && viewer.grid) text = `${viewer.grid.patches} patches of ${viewer.grid.uPerPatch} grid rows each.`;
+  $('view-note').textContent = text;
+  const legend = $('legend');
+  legend.hidden = view !== 'patches';
+  if (view === 'patches' && !legend.children.length) {
+    PATCH_COLOURS.forEach((c, i) => {
+      const item = document.createElement('span');
+      const sw = document.createElement('span');
+      sw.className = 'swatch';
+      sw.style.background = c;
+      item.append(sw, `patch ${i + 1}`);
+      legend.append(item);
+    });
+  }
+}
+
+function onViewChange() {
+  const view = currentView();
+  const needsGrid = view === 'patches' || view === 'curves';
+  // Leaving or entering a grid view changes the compression asked for: fetch again if the
+  // mesh shown cannot be drawn that way.
+  if (state.mode === 'live' && ((needsGrid && !viewer.grid) || (!needsGrid && viewer.grid && $('compression').value === 'draco'))) {
+    requestMesh(0);
+  }
+  updateViewNote();
+}
+
+async function loadModel(id) {
+  const model = await getJson(`/v1/models/${encodeURIComponent(id)}`);
+  state.model = model;
+  state.groups = groupAus(model.aus || [], state.catalogue);
+  state.aus = renderAuControls(state.groups, $('aus-upper'), $('aus-lower'), {
+    onChange: () => requestMesh(),
+    onFocus: (g) => viewer.setTouchedCurves(g.curves),
+  });
+  animation.setModel(model, state.groups);
+}
+
+function fillPresets() {
+  const select = $('preset');
+  for (const e of state.expressions) {
+    const o = document.createElement('option');
+    o.value = e.name;
+    o.textContent = e.name + (e.source ? ` — ${e.source}` : '');
+    select.append(o);
+  }
+}
+
+const animation = new AnimationPanel({
+  viewer,
+  $,
+  state,
+  showError,
+  setStatus,
+  resolution,
+  currentAus: () => state.aus.read(),
+  currentPreset: () => ($('preset').value ? { name: $('preset').value, weight: Number($('preset-weight').value) } : null),
+  recipes: () => new Map(state.expressions.map((e) => [e.name, recipeOf(e)])),
+  backToLive: () => {
+    state.mode = 'live';
+    viewer.framed = true;
+    requestMesh(0);
+  },
+  afterShow: () => updateViewNote(),
+});
+
+function wire() {
+  for (const input of document.querySelectorAll('input[name=view]')) input.addEventListener('change', onViewChange);
+  $('preset').addEventListener('change', () => {
+    const e = state.expressions.find((x) => x.name === $('preset').value);
+    $('preset-recipe').textContent = e ? describeRecipe(e) : '';
+    requestMesh();
+  });
+  $('preset-weight').addEventListener('input', () => {
+    $('preset-weight-out').textContent = Number($('preset-weight').value).toFixed(2);
+    if ($('preset').value) requestMesh();
+  });
+  $('reset-aus').addEventListener('click', () => {
+    state.aus.reset();
+    $('preset').value = '';
+    $('preset-recipe').textContent = '';
+    requestMesh(0);
+  });
+  for (const id of ['u-per-patch', 'v-samples', 'compression']) $(id).addEventListener('change', () => requestMesh(0));
+  $('model').addEventListener('change', async () => {
+    try {
+      await loadModel($('model').value);
+      viewer.framed = false;
+      requestMesh(0);
+    } catch (e) {
+      showError(e);
+    }
+  });
+  $('orbit-left').addEventListener('click', () => viewer.orbit(-Math.PI / 12));
+  $('orbit-right').addEventListener('click', () => viewer.orbit(Math.PI / 12));
+  $('zoom-in').addEventListener('click', () => viewer.zoom(0.85));
+  $('zoom-out').addEventListener('click', () => viewer.zoom(1 / 0.85));
+  $('reset-view').addEventListener('click', () => viewer.frame());
+}
+
+async function start() {
+  wire();
+  try {
+    const [models, catalogue, expressions] = await Promise.all([
+      getJson('/v1/models'), getJson('/v1/aus'), getJson('/v1/expressions'),
+    ]);
+    state.models = listOf(models, 'models');
+    state.catalogue = listOf(catalogue, 'aus');
+    state.expressions = listOf(expressions, 'expressions');
+    const select = $('model');
+    for (const m of state.models) {
+      const o = document.createElement('option');
+      o.value = m.id;
+      o.textContent = m.name ? `${m.name} (${m.id})` : m.id;
+      select.append(o);
+    }
+    const preferred = (models && models.default) || (state.models.find((m) => m.default) || state.models[0] || {}).id;
+    if (!preferred) throw new Error('the service lists no models');
+    select.value = preferred;
+    fillPresets();
+    await loadModel(preferred);
+    requestMesh(0);
+  } catch (e) {
+    setStatus('The page could not load the service’s catalogue.');
+    showError(e);
+  }
+  getJson('/v1/storage')
+    .then((s) => renderStorage($('storage'), s))
+    .catch((e) => {
+      $('storage').textContent = `Storage figures unavailable: ${e.message}`;
+    });
+  animation.probe();
+}
+
+// For tests and for curious developers in the console.
+window.pdeface = { state, viewer, meshRequest };
+start();

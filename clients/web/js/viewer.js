@@ -1,0 +1,389 @@
+// The three.js view: a lit, orbitable face, and the method's views of it (wireframe, the ten
+// patches in distinct colours as in the thesis's figure 4-8a, the 31 boundary curves as lines).
+// Renders on demand (camera moves, new mesh, animation frames) rather than in a constant loop,
+// so an idle page costs nothing.
+
+import * as THREE from 'three';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+
+// Ten well-separated hues for the ten patches (forehead = patch 1 ... chin = patch 10).
+export const PATCH_COLOURS = [
+  '#e6194b', '#f58231', '#ffe119', '#3cb44b', '#42d4f4',
+  '#4363d8', '#911eb4', '#f032e6', '#a9a9a9', '#9a6324',
+];
+const SKIN = new THREE.Color('#d9a68a');
+const CURVE_COLOUR = new THREE.Color('#ffffff');
+const SHARED_CURVE_COLOUR = new THREE.Color('#ffd166');
+const TOUCHED_CURVE_COLOUR = new THREE.Color('#ff3b3b');
+
+export class Viewer {
+  constructor(canvas) {
+    this.canvas = canvas;
+    // preserveDrawingBuffer lets tests (and users' screenshots) read the canvas after a frame.
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color('#0c0e11');
+    this.camera = new THREE.PerspectiveCamera(30, 1, 0.01, 20);
+    this.camera.position.set(0, 0, 1);
+
+    this.scene.add(new THREE.HemisphereLight('#ffffff', '#3a3030', 1.2));
+    const key = new THREE.DirectionalLight('#ffffff', 2.2);
+    key.position.set(0.6, 0.8, 1.2);
+    this.scene.add(key);
+    const fill = new THREE.DirectionalLight('#b0c8ff', 0.8);
+    fill.position.set(-1, 0.2, 0.6);
+    this.scene.add(fill);
+
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.listenToKeyEvents(canvas);
+    this.controls.addEventListener('change', () => this.render());
+
+    const draco = new DRACOLoader();
+    draco.setDecoderPath('./node_modules/three/examples/jsm/libs/draco/');
+    this.loader = new GLTFLoader();
+    this.loader.setDRACOLoader(draco);
+
+    this.root = new THREE.Group(); // what is shown: the face and its overlays
+    this.scene.add(this.root);
+    this.mesh = null;          // THREE.Mesh of the face shown
+    this.grid = null;          // {rows, cols, uPerPatch} when the vertex order is the grid's
+    this.view = 'shaded';
+    this.touchedCurves = [];   // 1-based curve numbers to highlight in the curves view
+    this.framed = false;
+    this.mixer = null;
+    this.lastTick = 0;         // performance.now() of the last animation frame
+    this.onFrame = null;       // called with the mixer time while an animation plays
+    this.renderCount = 0;
+
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+  }
+
+  resize() {
+    const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
+    if (!w || !h) return;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.render();
+  }
+
+  render() {
+    this.renderer.render(this.scene, this.camera);
+    this.renderCount += 1;
+  }
+
+  parse(buffer) {
+    return this.loader.parseAsync(buffer, './');
+  }
+
+  // Shows a parsed glTF: its first mesh becomes the face. The first face shown frames the
+  // camera; later ones keep the user's view.
+  show(gltf) {
+    this.stopAnimation();
+    this.clear();
+    let mesh = null;
+    gltf.scene.traverse((o) => { if (!mesh && o.isMesh) mesh = o; });
+    if (!mesh) throw new Error('the reply holds no mesh');
+    this.gltfScene = gltf.scene;
+    this.mesh = mesh;
+    this.root.add(gltf.scene);
+    this.grid = gridOf(mesh);
+    this.applyView();
+    if (!this.framed) {
+      this.frame();
+      this.framed = true;
+    }
+    this.render();
+    return mesh;
+  }
+
+  clear() {
+    for (const child of [...this.root.children]) {
+      this.root.remove(child);
+      child.traverse((o) => {
+        if (o.geometry) o.geometry.dispose();
+        if (o.material) [].concat(o.material).forEach((m) => m.dispose());
+      });
+    }
+    this.mesh = null;
+    this.overlay = null;
+  }
+
+  frame() {
+    const box = new THREE.Box3().setFromObject(this.root);
+    if (box.isEmpty()) return;
+    const centre = box.getCenter(new THREE.Vector3());
+    const size = box.getSize(new THREE.Vector3()).length();
+    this.controls.target.copy(centre);
+    const distance = size / (2 * Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2))) * 1.05;
+    this.camera.position.set(centre.x, centre.y, centre.z + distance);
+    this.camera.near = distance / 100;
+    this.camera.far = distance * 100;
+    this.camera.updateProjectionMatrix();
+    this.controls.update();
+    this.render();
+  }
+
+  orbit(radians) {
+    const offset = this.camera.position.clone().sub(this.controls.target);
+    offset.applyAxisAngle(new THREE.Vector3(0, 1, 0), radians);
+    this.camera.position.copy(this.controls.target).add(offset);
+    this.controls.update();
+  }
+
+  zoom(factor) {
+    const offset = this.camera.position.clone().sub(this.controls.target).multiplyScalar(factor);
+    this.camera.position.copy(this.controls.target).add(offset);
+    this.controls.update();
+  }
+
+  // view: 'shaded' | 'wireframe' | 'patches' | 'curves'. Returns a note for the user when the
+  // view cannot be drawn from this mesh (patches and curves need grid vertex order).
+  setView(view) {
+    this.view = view;
+    const note = this.applyView();
+    this.render();
+    return note;
+  }
+
+  setTouchedCurves(curves) {
+    this.touchedCurves = curves || [];
+    if (this.view === 'curves') {
+      this.applyView();
+      this.render();
+    }
+  }
+
+  applyView() {
+    const mesh = this.mesh;
+    if (!mesh) return '';
+    if (this.overlay) {
+      this.overlay.removeFromParent();
+      this.overlay.geometry.dispose();
+      this.overlay.material.dispose();
+      this.overlay = null;
+    }
+    const morphs = !!mesh.morphTargetInfluences;
+    const wantPatches = this.view === 'patches' && this.grid;
+    const material = new THREE.MeshStandardMaterial({
+      color: wantPatches ? '#ffffff' : SKIN,
+      roughness: 0.6,
+      metalness: 0.0,
+      side: THREE.DoubleSide,
+      wireframe: this.view === 'wireframe',
+      vertexColors: !!wantPatches,
+      flatShading: false,
+    });
+    if (mesh.material) [].concat(mesh.material).forEach((m) => m.dispose());
+    mesh.material = material;
+    if (wantPatches) {
+      this.ensurePatchColours();
+    }
+    if (this.view === 'curves' && this.grid) {
+      this.overlay = this.curveLines();
+      mesh.add(this.overlay);
+    }
+    if ((this.view === 'patches' || this.view === 'curves') && !this.grid) {
+      return morphs ? 'The animated rig is not in grid order: patch and curve views need a live face.'
+        : 'This mesh is not in grid order, so patches and curves cannot be drawn.';
+    }
+    return '';
+  }
+
+  // Colours each vertex by its patch. Triangles of the grid share vertices only within a
+  // patch band except on the shared rows, so the geometry is de-indexed and each triangle is
+  // coloured by the patch its lowest row belongs to: the seams are crisp, as in figure 4-8a.
+  ensurePatchColours() {
+    const mesh = this.mesh;
+    if (mesh.userData.patchColoured) return;
+    const { cols, uPerPatch } = this.grid;
+    const indexed = mesh.geometry;
+    const index = indexed.index;
+    if (!index) return;
+    // The grid's vertex order is gone from the de-indexed geometry: keep the grid positions
+    // and normals for the curve lines.
+    mesh.userData.gridPositions = this.gridPositions;
+    mesh.userData.gridNormals = this.gridNormals;
+    const flat = indexed.toNonIndexed();
+    const colours = new Float32Array(flat.attributes.position.count * 3);
+    const palette = PATCH_COLOURS.map((c) => new THREE.Color(c).convertSRGBToLinear());
+    for (let t = 0; t < index.count / 3; t++) {
+      let minRow = Infinity;
+      for (let k = 0; k < 3; k++) minRow = Math.min(minRow, Math.floor(index.getX(3 * t + k) / cols));
+      const c = palette[Math.min(Math.floor(minRow / uPerPatch), palette.length - 1)];
+      for (let k = 0; k < 3; k++) colours.set([c.r, c.g, c.b], (3 * t + k) * 3);
+    }
+    flat.setAttribute('color', new THREE.BufferAttribute(colours, 3));
+    mesh.geometry = flat;
+    indexed.dispose();
+    mesh.userData.patchColoured = true;
+  }
+
+  // The boundary curves of the solved surface: patch p's curves lie at u = 0, 1/3, 2/3, 1, i.e.
+  // grid rows p*u + k*u/3. Shared curves (4, 7, ..., 28) are drawn in a second colour, and the
+  // curves the focused action unit touches in a third.
+  curveLines() {
+    const { rows, cols, uPerPatch } = this.grid;
+    const pos = this.gridPositions;
+    const nrm = this.gridNormals;
+    const step = uPerPatch / 3;
+    const vertices = [], colours = [];
+    const touched = new Set(this.touchedCurves);
+    let curve = 0;
+    for (let k = 0; ; k++) {
+      const row = Math.round(k * step);
+      if (row > rows - 1) break;
+      curve += 1;
+      const shared = k % 3 === 0 && row > 0 && row < rows - 1;
+      const colour = touched.has(curve) ? TOUCHED_CURVE_COLOUR : shared ? SHARED_CURVE_COLOUR : CURVE_COLOUR;
+      for (let c = 0; c + 1 < cols; c++) {
+        for (const j of [row * cols + c, row * cols + c + 1]) {
+          // Lift the line a fraction of a millimetre off the surface so it is not hidden by it.
+          vertices.push(pos[3 * j] + nrm[3 * j] * 4e-4, pos[3 * j + 1] + nrm[3 * j + 1] * 4e-4, pos[3 * j + 2] + nrm[3 * j + 2] * 4e-4);
+          colours.push(colour.r, colour.g, colour.b);
+        }
+      }
+    }
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute(vertices, 3));
+    g.setAttribute('color', new THREE.Float32BufferAttribute(colours, 3));
+    const lines = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: true }));
+    lines.userData.curveCount = curve;
+    return lines;
+  }
+
+  get curveCount() {
+    return this.overlay ? this.overlay.userData.curveCount : 0;
+  }
+
+  // Plays a clip of the shown glTF with an AnimationMixer. onFrame(time) follows it.
+  playClip(clip, { loop = true } = {}) {
+    this.stopAnimation();
+    this.mixer = new THREE.AnimationMixer(this.gltfScene);
+    this.action = this.mixer.clipAction(clip);
+    this.action.setLoop(loop ? THREE.LoopRepeat : THREE.LoopOnce, Infinity);
+    this.action.clampWhenFinished = true;
+    this.action.play();
+    this.action.paused = true;
+    this.mixer.setTime(0);
+    this.render();
+  }
+
+  setPlaying(playing) {
+    if (!this.action) return;
+    this.action.paused = !playing;
+    if (playing) {
+      if (!this.action.isRunning() && this.action.time >= this.action.getClip().duration) this.seek(0);
+      this.action.paused = false;
+      this.action.enabled = true;
+      this.lastTick = performance.now();
+      this.renderer.setAnimationLoop(() => this.tick());
+    } else {
+      this.renderer.setAnimationLoop(null);
+    }
+  }
+
+  get playing() {
+    return !!this.action && !this.action.paused;
+  }
+
+  setLoop(loop) {
+    if (this.action) this.action.setLoop(loop ? THREE.LoopRepeat : THREE.LoopOnce, Infinity);
+  }
+
+  tick() {
+    const now = performance.now();
+    this.mixer.update((now - this.lastTick) / 1000);
+    this.lastTick = now;
+    this.render();
+    const clip = this.action.getClip();
+    if (this.onFrame) this.onFrame(this.action.time, clip.duration);
+    if (this.action.paused || !this.action.isRunning()) {
+      this.renderer.setAnimationLoop(null);
+      if (this.onFrame) this.onFrame(this.action.time, clip.duration, true);
+    }
+  }
+
+  seek(time) {
+    if (!this.action) return;
+    const wasPaused = this.action.paused;
+    this.action.reset();
+    this.action.play();
+    this.mixer.setTime(time);
+    this.action.paused = wasPaused;
+    this.render();
+  }
+
+  stopAnimation() {
+    this.renderer.setAnimationLoop(null);
+    if (this.mixer) this.mixer.stopAllAction();
+    this.mixer = null;
+    this.action = null;
+  }
+
+  // Sets morph-target weights by name on the shown rig (local animation, no request).
+  setMorphWeights(weights) {
+    const mesh = this.mesh;
+    if (!mesh || !mesh.morphTargetDictionary) return;
+    mesh.morphTargetInfluences.fill(0);
+    for (const [name, w] of Object.entries(weights)) {
+      const i = mesh.morphTargetDictionary[name];
+      if (i !== undefined) mesh.morphTargetInfluences[i] = w;
+    }
+    this.render();
+  }
+
+  // A small grey-level fingerprint of what is on the canvas (for tests and for the page's
+  // own "did it change" checks): w x h values in 0..255.
+  fingerprint(w = 64, h = 64) {
+    const c = document.createElement('canvas');
+    c.width = w;
+    c.height = h;
+    const g = c.getContext('2d', { willReadFrequently: true });
+    g.drawImage(this.canvas, 0, 0, w, h);
+    const px = g.getImageData(0, 0, w, h).data;
+    const out = new Array(w * h);
+    for (let i = 0; i < w * h; i++) out[i] = Math.round((px[4 * i] + px[4 * i + 1] + px[4 * i + 2]) / 3);
+    return out;
+  }
+}
+
+// The grid of a mesh from the service, when its vertices are still in grid order (row-major,
+// rows = patches * u_per_patch + 1): plain glb keeps that order, Draco's edgebreaker does not.
+// The resolution comes from mesh.extras.pdeface (the service writes it there).
+function gridOf(mesh) {
+  const meta = mesh.userData && mesh.userData.pdeface;
+  const res = meta && meta.resolution;
+  const geometry = mesh.geometry;
+  if (!res || !geometry.index || mesh.morphTargetInfluences) return null;
+  const uPerPatch = res.u_per_patch, cols = res.v_samples;
+  const count = geometry.attributes.position.count;
+  if (!(uPerPatch > 0 && cols > 0) || count % cols !== 0) return null;
+  const rows = count / cols;
+  if ((rows - 1) % uPerPatch !== 0) return null;
+  // Grid order check: every triangle of the grid joins a vertex to its neighbours in the same
+  // or the next row (index differences 1, cols - 1, cols, cols + 1). Draco-reordered meshes
+  // fail this at once.
+  const index = geometry.index;
+  for (let t = 0; t < index.count; t += 3) {
+    const a = index.getX(t), b = index.getX(t + 1), c = index.getX(t + 2);
+    const lo = Math.min(a, b, c), hi = Math.max(a, b, c);
+    if (hi - lo > cols + 1 || Math.floor(hi / cols) - Math.floor(lo / cols) > 1) return null;
+  }
+  return { rows, cols, uPerPatch, patches: (rows - 1) / uPerPatch };
+}
+
+Object.defineProperty(Viewer.prototype, 'gridPositions', {
+  get() { return this.mesh.userData.gridPositions || this.mesh.geometry.attributes.position.array; },
+});
+Object.defineProperty(Viewer.prototype, 'gridNormals', {
+  get() {
+    const m = this.mesh;
+    if (!m.userData.gridNormals) m.userData.gridNormals = m.geometry.attributes.normal.array;
+    return m.userData.gridNormals;
+  },
+});
