@@ -1,0 +1,402 @@
+// Browser test of the web front-end (clients/web) against the real pdeface-server.
+//
+// Starts build/server/pdeface-server on a free loopback port with --web-root clients/web,
+// drives Debian's chromium (playwright-core, headless, software WebGL) and checks that:
+//   - the page loads from the server and shows a face (a mesh request, a rendering);
+//   - every control has an accessible name and is reachable with Tab;
+//   - a slider moved by keyboard sends a new mesh request and changes the rendering (pixels);
+//   - rapid slider moves leave the latest request's face on screen (debounced, latest wins);
+//   - a preset sends the expression; the patch and curve views draw 10 patches and 31 curves;
+//   - a request the service rejects shows its error (code, message, field) to the user;
+//   - the animation plays (AnimationMixer, timeline) when /v1/rig and /v1/animate exist, and
+//     otherwise the page says so visibly;
+//   - at 375x667 the page does not scroll sideways and the face stays on screen;
+//   - the console shows no errors beyond the 404/400 replies the test itself provokes.
+// Screenshots and a report go to the artifacts directory.
+//
+// usage: node web_test.mjs --server BIN --web-root DIR --artifacts DIR [--chromium PATH]
+// No wall-clock assertions: waits have generous deadlines only so that a hang fails.
+
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import net from 'node:net';
+import path from 'node:path';
+import { pathToFileURL } from 'node:url';
+
+const args = Object.fromEntries(
+  process.argv.slice(2).reduce((pairs, a, i, all) => (a.startsWith('--') ? [...pairs, [a.slice(2), all[i + 1]]] : pairs), []),
+);
+const serverBin = args.server;
+const webRoot = path.resolve(args['web-root']);
+const artifacts = path.resolve(args.artifacts || 'build/artifacts/web');
+const chromiumPath = args.chromium || '/usr/bin/chromium';
+const WAIT = 90_000; // deadline for any one wait; software WebGL on a shared machine is slow
+
+fs.mkdirSync(artifacts, { recursive: true });
+const report = { checks: [], notes: [] };
+const log = (...m) => console.log('[web-test]', ...m);
+
+function check(name, ok, detail = '') {
+  report.checks.push({ name, ok: !!ok, detail });
+  log(`${ok ? 'ok  ' : 'FAIL'} ${name}${detail ? ': ' + detail : ''}`);
+  if (!ok) throw new Error(`check failed: ${name} ${detail}`);
+}
+
+function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer();
+    s.unref();
+    s.on('error', reject);
+    s.listen(0, '127.0.0.1', () => {
+      const { port } = s.address();
+      s.close(() => resolve(port));
+    });
+  });
+}
+
+async function waitReady(base, child) {
+  const deadline = Date.now() + WAIT;
+  while (Date.now() < deadline) {
+    if (child.exitCode !== null) return false;
+    try {
+      const r = await fetch(base + '/readyz');
+      if (r.ok) return true;
+    } catch {
+      // not listening yet
+    }
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  return false;
+}
+
+// Starts the server on a free port; retries on a port lost to a race with another process.
+async function startServer() {
+  for (let attempt = 0; attempt < 5; attempt++) {
+    const port = await freePort();
+    const child = spawn(serverBin, ['--bind', '127.0.0.1', '--port', String(port), '--web-root', webRoot], {
+      stdio: ['ignore', 'pipe', 'pipe'],
+    });
+    const out = fs.createWriteStream(path.join(artifacts, 'server.log'), { flags: attempt ? 'a' : 'w' });
+    child.stdout.pipe(out);
+    child.stderr.pipe(out);
+    const base = `http://127.0.0.1:${port}`;
+    if (await waitReady(base, child)) return { child, base };
+    child.kill('SIGKILL');
+  }
+  throw new Error('pdeface-server did not become ready (see server.log)');
+}
+
+// Pixels that differ between two RGBA captures of the same size (any channel by more than 8).
+function pixelDiff(a, b) {
+  if (a.length !== b.length) return Infinity;
+  let n = 0;
+  for (let i = 0; i < a.length; i += 4) {
+    if (Math.abs(a[i] - b[i]) > 8 || Math.abs(a[i + 1] - b[i + 1]) > 8 || Math.abs(a[i + 2] - b[i + 2]) > 8) n++;
+  }
+  return n;
+}
+
+// The canvas's pixels (the renderer keeps its drawing buffer, so this reads the last frame).
+async function capture(page) {
+  const data = await page.evaluate(() => {
+    const c = document.getElementById('view');
+    const t = document.createElement('canvas');
+    t.width = c.width;
+    t.height = c.height;
+    const g = t.getContext('2d');
+    g.drawImage(c, 0, 0);
+    return Array.from(g.getImageData(0, 0, t.width, t.height).data);
+  });
+  return data;
+}
+
+async function shot(page, name, opts = {}) {
+  const file = path.join(artifacts, name);
+  await page.screenshot({ path: file, ...opts });
+  return file;
+}
+
+async function meshSeq(page) {
+  return Number(await page.evaluate(() => document.body.dataset.meshSeq || 0));
+}
+
+async function waitMesh(page, after) {
+  await page.waitForFunction((n) => Number(document.body.dataset.meshSeq || 0) > n && !document.body.dataset.busy, after, { timeout: WAIT });
+  return meshSeq(page);
+}
+
+async function main() {
+  const playwright = path.join(webRoot, 'node_modules/playwright-core/index.mjs');
+  if (!fs.existsSync(playwright)) throw new Error(`${playwright} is missing: run scripts/setup.sh (npm ci --prefix clients/web)`);
+  if (!fs.existsSync(path.join(webRoot, 'node_modules/three/build/three.module.js'))) throw new Error('three is missing from clients/web/node_modules: run scripts/setup.sh');
+  if (!fs.existsSync(chromiumPath)) throw new Error(`${chromiumPath} is missing: run scripts/setup.sh (Debian package chromium, scripts/packages.d/web.txt)`);
+  if (!serverBin || !fs.existsSync(serverBin)) throw new Error(`no server binary at ${serverBin}`);
+  const { chromium } = await import(pathToFileURL(playwright).href);
+  const { child, base } = await startServer();
+  log('server at', base);
+  // Playwright's launch() gives chromium a fresh, empty --user-data-dir of its own.
+  const browser = await chromium.launch({
+    executablePath: chromiumPath,
+    headless: true,
+    args: [
+      '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+    ],
+  });
+  const consoleErrors = [];
+  // Replies the test provokes on purpose (a rejected request, a missing route) make chromium
+  // log "Failed to load resource"; those are expected, and only those.
+  const expectedFailures = [];
+  const watch = (page, label) => {
+    page.on('console', (m) => {
+      if (m.type() !== 'error') return;
+      const url = (m.location() && m.location().url) || '';
+      const expected = /Failed to load resource/.test(m.text()) && expectedFailures.some((re) => re.test(url));
+      if (!expected) consoleErrors.push(`${label}: ${m.text()} ${url}`);
+      else report.notes.push(`expected console message (${label}): ${m.text()} ${url}`);
+    });
+    page.on('pageerror', (e) => consoleErrors.push(`${label}: page error: ${e.message}`));
+  };
+
+  try {
+    // ---- 1280 x 720 -------------------------------------------------------------------
+    const page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
+    watch(page, 'wide');
+    const synthRequests = [];
+    page.on('request', (r) => {
+      if (r.url().endsWith('/v1/synthesize') && r.method() === 'POST') synthRequests.push(JSON.parse(r.postData() || '{}'));
+    });
+    // The page asks HEAD /v1/rig to learn whether animation exists; a 404 there is expected.
+    expectedFailures.push(/\/v1\/rig\?/);
+    await page.goto(base + '/');
+    check('index.html served by pdeface-server', (await page.title()).includes('pdeface'));
+    const first = await waitMesh(page, 0);
+    check('first face shown after a mesh request', first >= 1 && synthRequests.length >= 1, `${synthRequests.length} request(s)`);
+    const threeServedLocally = await page.evaluate(() => performance.getEntriesByType('resource').map((e) => e.name).filter((n) => /three|draco/.test(n)));
+    check('three.js, GLTFLoader, DRACOLoader served from the server (no CDN)',
+      threeServedLocally.length > 0 && threeServedLocally.every((n) => n.startsWith(base + '/')), `${threeServedLocally.length} files`);
+    await shot(page, 'wide-initial.png');
+    const before = await capture(page);
+    const nonBackground = await page.evaluate(() => {
+      const fp = window.pdeface.viewer.fingerprint(64, 64);
+      return fp.filter((v) => v > 30).length;
+    });
+    check('the face is rendered (WebGL draws pixels)', nonBackground > 200, `${nonBackground}/4096 lit cells`);
+
+    // Every control has an accessible name.
+    const unlabeled = await page.evaluate(() => [...document.querySelectorAll('input, select, button, textarea')]
+      .filter((el) => {
+        const name = (el.labels && [...el.labels].map((l) => l.textContent).join(' ').trim())
+          || el.getAttribute('aria-label') || (el.getAttribute('aria-labelledby') && document.getElementById(el.getAttribute('aria-labelledby'))?.textContent)
+          || (el.tagName === 'BUTTON' && el.textContent.trim());
+        return !name;
+      }).map((el) => el.id || el.outerHTML.slice(0, 60)));
+    check('every control has a label', unlabeled.length === 0, unlabeled.join(', '));
+
+    // Every visible control is reachable with Tab (radio groups: one stop for the group).
+    const targets = await page.evaluate(() => {
+      const out = new Set();
+      for (const el of document.querySelectorAll('input, select, button, summary, canvas[tabindex]')) {
+        if (el.disabled || !el.checkVisibility()) continue;
+        if (el.type === 'radio') { if (el.checked) out.add(`radio:${el.name}`); continue; }
+        out.add(el.id || el.textContent.trim());
+      }
+      return [...out];
+    });
+    const reached = new Set();
+    await page.evaluate(() => document.activeElement && document.activeElement.blur());
+    for (let i = 0; i < targets.length * 2 + 10; i++) {
+      await page.keyboard.press('Tab');
+      const id = await page.evaluate(() => {
+        const el = document.activeElement;
+        if (!el || el === document.body) return '';
+        return el.type === 'radio' ? `radio:${el.name}` : el.id || el.textContent.trim();
+      });
+      reached.add(id);
+    }
+    const missed = targets.filter((t) => !reached.has(t));
+    check('every visible control is reachable with Tab', missed.length === 0, missed.length ? `missed ${missed.join(', ')}` : `${targets.length} controls`);
+
+    // A slider moved by keyboard: a new mesh request and a changed rendering.
+    const sliderId = await page.evaluate(() => {
+      const want = ['au-AU12', 'au-AU6', 'au-AU1'];
+      for (const id of want) if (document.getElementById(id)) return id;
+      const any = document.querySelector('#aus-lower input[type=range], #aus-upper input[type=range]');
+      return any && any.id;
+    });
+    check('the model has action-unit sliders', !!sliderId, sliderId || '');
+    const auName = sliderId.slice(3);
+    const nBefore = synthRequests.length;
+    const seq1 = await meshSeq(page);
+    await page.focus('#' + sliderId);
+    await page.keyboard.press('End');
+    const seq2 = await waitMesh(page, seq1);
+    const sent = synthRequests.slice(nBefore);
+    check(`keyboard (End on ${sliderId}) sends a new mesh request with ${auName} = 1`,
+      sent.length >= 1 && sent[sent.length - 1].aus && sent[sent.length - 1].aus[auName] === 1, JSON.stringify(sent[sent.length - 1]));
+    const after = await capture(page);
+    const changed = pixelDiff(before, after);
+    check('the rendering changed', changed > 20, `${changed} pixels differ`);
+    await shot(page, 'wide-slider-moved.png');
+
+    // Rapid moves: the face shown is the latest request's (the older ones were aborted or dropped).
+    await page.keyboard.press('Home');
+    for (let i = 0; i < 6; i++) await page.keyboard.press('ArrowRight');
+    await waitMesh(page, seq2);
+    await page.waitForFunction(() => !document.body.dataset.busy, null, { timeout: WAIT });
+    await page.waitForTimeout(400); // longer than the debounce: a pending request would have started
+    await page.waitForFunction(() => !document.body.dataset.busy, null, { timeout: WAIT });
+    const lastSent = synthRequests[synthRequests.length - 1];
+    const shownFor = await page.evaluate(() => window.pdeface.meshRequest());
+    check('after rapid moves the latest request wins', Math.abs((lastSent.aus[auName] ?? 0) - 0.3) < 1e-9 &&
+      JSON.stringify(lastSent) === JSON.stringify(shownFor), `last sent ${auName}=${lastSent.aus[auName]}`);
+
+    // A preset with its weight.
+    const presets = await page.evaluate(() => [...document.querySelectorAll('#preset option')].map((o) => o.value).filter(Boolean));
+    check('the thesis\'s four expressions and Table 5-3\'s six are presets',
+      ['happy', 'sad', 'fear', 'disgust'].every((n) => presets.includes(n)) && presets.length >= 10, presets.join(', '));
+    let seq = await meshSeq(page);
+    await page.selectOption('#preset', 'happy');
+    seq = await waitMesh(page, seq);
+    const withPreset = synthRequests[synthRequests.length - 1];
+    check('a preset sends its expression and weight', withPreset.expression === 'happy' && withPreset.expression_weight === 1);
+    await shot(page, 'wide-preset-happy.png');
+
+    // Views of the method, chosen with the keyboard (arrow keys move within the radio group).
+    await page.focus('input[name=view][value=shaded]');
+    await page.keyboard.press('ArrowRight'); // wireframe
+    await page.waitForTimeout(100);
+    await shot(page, 'wide-wireframe.png');
+    await page.keyboard.press('ArrowRight'); // patches: an uncompressed request (grid order)
+    seq = await waitMesh(page, seq);
+    const patches = await page.evaluate(() => window.pdeface.viewer.grid);
+    const facts = await page.evaluate(() => ({ patches: window.pdeface.state.model.patches, curves: window.pdeface.state.model.curves }));
+    check('patch view: the grid is known and has the model\'s patches', patches && patches.patches === facts.patches,
+      JSON.stringify(patches));
+    check('patch view asked for the mesh uncompressed', synthRequests[synthRequests.length - 1].compression === 'none');
+    await shot(page, 'wide-patches.png');
+    await page.keyboard.press('ArrowRight'); // curves
+    await page.waitForFunction(() => window.pdeface.viewer.curveCount > 0, null, { timeout: WAIT });
+    const curves = await page.evaluate(() => window.pdeface.viewer.curveCount);
+    check('curve view draws the model\'s boundary curves', curves === facts.curves, `${curves} curves (model: ${facts.curves})`);
+    await page.focus('#' + sliderId); // highlights the curves this AU moves
+    await page.waitForTimeout(100);
+    await shot(page, 'wide-curves.png');
+    await page.focus('input[name=view][value=curves]');
+    await page.keyboard.press('ArrowRight'); // wraps round to shaded
+    seq = await waitMesh(page, seq);
+
+    // A request the service rejects: its error is shown. A v_samples beyond the service's cap
+    // is added to the select by hand (the page offers none).
+    expectedFailures.push(/\/v1\/synthesize$/);
+    await page.focus('.mesh-options summary');
+    await page.keyboard.press('Enter'); // opens "Mesh options"
+    await page.evaluate(() => document.getElementById('v-samples').add(new Option('100000', '100000')));
+    await page.selectOption('#v-samples', '100000');
+    await page.waitForSelector('#error:not([hidden])', { timeout: WAIT });
+    const errorText = await page.textContent('#error');
+    check('a rejected request shows the service\'s error to the user', /Error 4\d\d/.test(errorText) && /v_samples/.test(errorText), errorText.trim());
+    await shot(page, 'wide-error.png');
+    await page.selectOption('#v-samples', '73');
+    seq = await waitMesh(page, seq);
+    check('the error goes away with the next good reply', await page.isHidden('#error'));
+    expectedFailures.pop();
+
+    // Animation.
+    const anim = await page.evaluate(() => document.body.dataset.animation);
+    if (anim === 'unavailable') {
+      const msg = await page.textContent('#anim-message');
+      check('without the rig routes the page says so visibly', (await page.isVisible('#anim-message')) && /404/.test(msg), msg);
+      report.notes.push('animation not played: /v1/rig answered 404 on this server');
+      await page.locator('#anim-message').scrollIntoViewIfNeeded();
+      await shot(page, 'wide-animation-unavailable.png');
+    } else {
+      await page.selectOption('#anim-from', 'neutral');
+      await page.selectOption('#anim-to', 'happy');
+      await page.focus('#anim-blend');
+      await page.keyboard.press('Enter');
+      await page.waitForFunction(() => document.body.dataset.animationLoaded, null, { timeout: WAIT });
+      const duration = Number(await page.evaluate(() => document.body.dataset.animationLoaded));
+      check('an animation from /v1/animate is loaded with a timeline', duration > 0, `${duration} s`);
+      const a0 = await capture(page);
+      await shot(page, 'wide-animation-start.png');
+      await page.focus('#anim-play');
+      await page.keyboard.press('Enter');
+      await page.waitForFunction(() => Number(document.getElementById('anim-time').value) > 0, null, { timeout: WAIT });
+      check('Play runs the AnimationMixer (the timeline advances)', true);
+      await page.keyboard.press('Enter'); // pause
+      await page.focus('#anim-time');
+      await page.keyboard.press('End');
+      await page.waitForTimeout(100);
+      const a1 = await capture(page);
+      const moved = pixelDiff(a0, a1);
+      check('the animation\'s last frame differs from its first', moved > 20, `${moved} pixels differ`);
+      await shot(page, 'wide-animation-end.png');
+      // The rig driven locally: no mesh request per slider move.
+      const n0 = synthRequests.length;
+      await page.focus('#anim-rig-local');
+      await page.keyboard.press('Enter');
+      await page.waitForFunction(() => window.pdeface.state.mode === 'rig', null, { timeout: WAIT });
+      const r0 = await capture(page);
+      await page.focus('#' + sliderId);
+      await page.keyboard.press('Home');
+      await page.waitForTimeout(300);
+      const r1 = await capture(page);
+      check('the rig follows the sliders locally, with no request', synthRequests.length === n0 && pixelDiff(r0, r1) > 20,
+        `${pixelDiff(r0, r1)} pixels differ`);
+      await page.click('#anim-stop');
+      await waitMesh(page, seq);
+    }
+    await page.close();
+
+    // ---- 375 x 667 (a phone) -------------------------------------------------------------
+    const phone = await browser.newPage({ viewport: { width: 375, height: 667 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+    watch(phone, 'phone');
+    await phone.goto(base + '/');
+    await waitMesh(phone, 0);
+    const layout = await phone.evaluate(() => {
+      const c = document.getElementById('view').getBoundingClientRect();
+      const wide = [...document.querySelectorAll('input, select, button')].filter((el) => el.checkVisibility())
+        .filter((el) => el.getBoundingClientRect().right > window.innerWidth + 1).map((el) => el.id || el.textContent);
+      return { scrollWidth: document.documentElement.scrollWidth, canvasH: c.height, canvasW: c.width, wide };
+    });
+    check('phone: no sideways scrolling', layout.scrollWidth <= 375, `scrollWidth ${layout.scrollWidth}`);
+    check('phone: every control fits the width', layout.wide.length === 0, layout.wide.join(', '));
+    check('phone: the face is on screen', layout.canvasH >= 150 && layout.canvasW >= 300, `${layout.canvasW}x${layout.canvasH}`);
+    await shot(phone, 'phone.png');
+    // The face stays in view while the sliders scroll under it.
+    await phone.focus('#' + sliderId);
+    await phone.keyboard.press('End');
+    await waitMesh(phone, 1);
+    const stillVisible = await phone.evaluate(() => {
+      const c = document.getElementById('view').getBoundingClientRect();
+      return c.top >= -1 && c.bottom <= window.innerHeight + 1;
+    });
+    check('phone: the face stays in view while a slider is used', stillVisible);
+    await shot(phone, 'phone-slider.png');
+    await shot(phone, 'phone-full.png', { fullPage: true });
+    await phone.close();
+
+    check('no console errors', consoleErrors.length === 0, consoleErrors.join(' | '));
+  } finally {
+    fs.writeFileSync(path.join(artifacts, 'report.json'), JSON.stringify(report, null, 2));
+    await browser.close();
+    child.kill('SIGTERM');
+  }
+}
+
+main().then(
+  () => {
+    log(`passed ${report.checks.length} checks; screenshots in ${artifacts}`);
+    process.exit(0);
+  },
+  (e) => {
+    console.error('[web-test] FAILED:', e.message);
+    try {
+      fs.writeFileSync(path.join(artifacts, 'report.json'), JSON.stringify({ ...report, error: e.message }, null, 2));
+    } catch {
+      // best effort
+    }
+    process.exit(1);
+  },
+);
