@@ -25,7 +25,7 @@ export class AnimationPanel {
       message: $('anim-message'), from: $('anim-from'), to: $('anim-to'), duration: $('anim-duration'),
       interp: $('anim-interp'), blend: $('anim-blend'), sequence: $('anim-sequence'), play: $('anim-play'),
       time: $('anim-time'), timeOut: $('anim-time-out'), loop: $('anim-loop'), rigLocal: $('anim-rig-local'),
-      stop: $('anim-stop'),
+      stop: $('anim-stop'), mix: $('anim-mix'), mixOut: $('anim-mix-out'),
     };
     const el = this.el;
     el.blend.addEventListener('click', () => this.blend());
@@ -37,6 +37,10 @@ export class AnimationPanel {
     });
     el.loop.addEventListener('change', () => ctx.viewer.setLoop(el.loop.checked));
     el.rigLocal.addEventListener('click', () => this.enterRig());
+    el.mix.addEventListener('input', () => {
+      el.mixOut.textContent = Number(el.mix.value).toFixed(2);
+      this.mixRig(Number(el.mix.value));
+    });
     el.stop.addEventListener('click', () => {
       this.leave();
       ctx.backToLive();
@@ -107,26 +111,18 @@ export class AnimationPanel {
   }
 
   // The thesis's four generated expressions one after another, each straight into the next
-  // (the transition the thesis's blendshapes could not make without passing neutral).
+  // (the transition the thesis's blendshapes could not make without passing neutral): the
+  // service's "thesis" preset, neutral -> happy -> sad -> fear -> disgust -> neutral.
   sequence() {
-    const names = ['happy', 'sad', 'fear', 'disgust'].filter((n) => this.ctx.state.expressions.some((e) => e.name === n));
-    const step = 0.8;
-    const keys = [this.keyframe(0, NEUTRAL)];
-    names.forEach((n, i) => keys.push(this.keyframe(step * (i + 1), n)));
-    keys.push(this.keyframe(step * (names.length + 1), NEUTRAL));
-    this.play(keys);
+    this.play({ preset: 'thesis' });
   }
 
-  body(keyframes) {
-    const res = this.ctx.resolution();
-    return {
-      model: this.model.id,
-      keyframes,
-      interpolation: this.el.interp.value,
-      fps: 30,
-      u_per_patch: res.u_per_patch,
-      v_samples: res.v_samples,
-    };
+  // POST /v1/animate's body for keyframes (an array) or a preset ({preset: name}).
+  body(keys) {
+    const body = { model: this.model.id, interpolation: this.el.interp.value };
+    if (Array.isArray(keys)) body.keyframes = keys;
+    else Object.assign(body, keys);
+    return body;
   }
 
   async play(keyframes) {
@@ -150,10 +146,12 @@ export class AnimationPanel {
       this.el.time.disabled = false;
       this.el.play.disabled = false;
       this.el.stop.disabled = false;
+      this.el.mix.disabled = true;
       this.showTime(0);
-      renderLastReply(this.ctx.$('last-reply-list'), reply, [['keyframes', String(keyframes.length)], ['duration', `${clip.duration.toFixed(2)} s`]]);
+      renderLastReply(this.ctx.$('last-reply-list'), reply, [['duration', `${clip.duration.toFixed(2)} s`], ['morph targets', String((viewer.mesh.morphTargetInfluences || []).length)]]);
       document.body.dataset.animationLoaded = String(clip.duration);
-      setStatus(`Animation: ${keyframes.map((k) => k.expression || 'sliders').join(' → ')}, ${clip.duration.toFixed(2)} s. Press Play or move the timeline.`);
+      const what = Array.isArray(keyframes) ? keyframes.map((k) => k.expression || 'sliders').join(' → ') : `preset ${keyframes.preset}`;
+      setStatus(`Animation: ${what}, ${clip.duration.toFixed(2)} s. Press Play or move the timeline.`);
       showError(null);
     } catch (e) {
       if (e.name === 'AbortError') return;
@@ -185,6 +183,7 @@ export class AnimationPanel {
       this.el.stop.disabled = false;
       this.el.play.disabled = true;
       this.el.time.disabled = true;
+      this.el.mix.disabled = false;
       this.driveRig();
       const n = viewer.mesh.morphTargetInfluences ? viewer.mesh.morphTargetInfluences.length : 0;
       setStatus(`Rig: ${n} morph targets. The sliders now drive it here, with no requests.`);
@@ -197,13 +196,30 @@ export class AnimationPanel {
 
   // Morph weights from the sliders plus the preset's recipe times its weight.
   driveRig() {
-    const weights = { ...this.ctx.currentAus() };
-    const preset = this.ctx.currentPreset();
-    if (preset) {
-      const recipe = this.ctx.recipes().get(preset.name) || {};
-      for (const [au, w] of Object.entries(recipe)) weights[au] = (weights[au] || 0) + w * preset.weight;
+    this.ctx.viewer.setMorphWeights(this.weightsOf(SLIDERS));
+  }
+
+  // The face's weights for a From/To choice: an expression's recipe, neutral, or the sliders.
+  weightsOf(which) {
+    if (which === NEUTRAL) return {};
+    if (which === SLIDERS) {
+      const w = { ...this.ctx.currentAus() };
+      const preset = this.ctx.currentPreset();
+      if (preset) {
+        for (const [au, x] of Object.entries(this.ctx.recipes().get(preset.name) || {})) w[au] = (w[au] || 0) + x * preset.weight;
+      }
+      return w;
     }
-    this.ctx.viewer.setMorphWeights(weights);
+    return { ...(this.ctx.recipes().get(which) || {}) };
+  }
+
+  // Linear blend in AU space between From and To at s in [0, 1], set on the rig locally.
+  mixRig(s) {
+    if (this.ctx.state.mode !== 'rig') return;
+    const a = this.weightsOf(this.el.from.value), b = this.weightsOf(this.el.to.value);
+    const w = {};
+    for (const au of new Set([...Object.keys(a), ...Object.keys(b)])) w[au] = (1 - s) * (a[au] || 0) + s * (b[au] || 0);
+    this.ctx.viewer.setMorphWeights(w);
   }
 
   setPlaying(playing) {
@@ -227,6 +243,7 @@ export class AnimationPanel {
     this.el.play.disabled = true;
     this.el.time.disabled = true;
     this.el.stop.disabled = true;
+    this.el.mix.disabled = true;
     delete document.body.dataset.animationLoaded;
   }
 }

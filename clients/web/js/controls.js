@@ -177,9 +177,13 @@ export function recipeOf(expression) {
   return out;
 }
 
-export function describeRecipe(expression) {
+// "happy = AU6 + AU12 (thesis 5.5)", and which AUs the model lacks (the service lists them
+// per model under expression.models[id].missing).
+export function describeRecipe(expression, modelId) {
   const r = recipeOf(expression);
   const parts = Object.entries(r).map(([au, w]) => (w === 1 ? au : `${au}×${w}`));
   const src = expression.source ? ` (${expression.source})` : '';
-  return parts.length ? `${expression.name} = ${parts.join(' + ')}${src}` : '';
+  const missing = expression.models && modelId && expression.models[modelId] ? expression.models[modelId].missing || [] : [];
+  const note = missing.length ? `; this model lacks ${missing.join(', ')}` : '';
+  return parts.length ? `${expression.name} = ${parts.join(' + ')}${src}${note}` : '';
 }

@@ -102,7 +102,8 @@ function requestMesh(delayMs) {
       document.body.dataset.meshSeq = String(state.meshSeq);
       renderLastReply($('last-reply-list'), reply, [['compression', request.compression]]);
       const meta = viewer.mesh.userData.pdeface || {};
-      const skipped = (meta.skipped || []).length ? ` The model lacks ${meta.skipped.join(', ')}; made without them.` : '';
+      const missing = reply.headers.get('x-skipped-aus') ? reply.headers.get('x-skipped-aus').split(',') : meta.skipped || [];
+      const skipped = missing.length ? ` The model lacks ${missing.join(', ')}; made without them.` : '';
       setStatus(`Face ${state.meshSeq}: ${Object.keys(request.aus).length} action units` +
         `${request.expression ? ` + ${request.expression} × ${request.expression_weight}` : ''}.${skipped}`);
       showError(null);
@@ -157,6 +158,7 @@ async function loadModel(id) {
     onFocus: (g) => viewer.setTouchedCurves(g.curves),
   });
   animation.setModel(model, state.groups);
+  if (state.storage) renderStorage($('storage'), state.storage, model.id);
 }
 
 function fillPresets() {
@@ -191,7 +193,7 @@ function wire() {
   for (const input of document.querySelectorAll('input[name=view]')) input.addEventListener('change', onViewChange);
   $('preset').addEventListener('change', () => {
     const e = state.expressions.find((x) => x.name === $('preset').value);
-    $('preset-recipe').textContent = e ? describeRecipe(e) : '';
+    $('preset-recipe').textContent = e ? describeRecipe(e, state.model && state.model.id) : '';
     requestMesh();
   });
   $('preset-weight').addEventListener('input', () => {
@@ -248,7 +250,10 @@ async function start() {
     showError(e);
   }
   getJson('/v1/storage')
-    .then((s) => renderStorage($('storage'), s))
+    .then((s) => {
+      state.storage = s;
+      renderStorage($('storage'), s, state.model && state.model.id);
+    })
     .catch((e) => {
       $('storage').textContent = `Storage figures unavailable: ${e.message}`;
     });

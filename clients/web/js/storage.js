@@ -32,8 +32,84 @@ function labelOf(path) {
   return path.join(' ').replace(/_/g, ' ').replace(/\bbytes\b/gi, '').replace(/\s+/g, ' ').trim() || 'bytes';
 }
 
-export function renderStorage(container, storage) {
+function barList(items, max) {
+  const list = document.createElement('ul');
+  list.className = 'bars';
+  for (const { label, value, kind } of items) {
+    const li = document.createElement('li');
+    li.className = kind;
+    const name = document.createElement('span');
+    name.textContent = label;
+    const num = document.createElement('span');
+    num.className = 'num';
+    num.textContent = formatBytes(value);
+    const bar = document.createElement('span');
+    bar.className = 'bar';
+    bar.setAttribute('aria-hidden', 'true');
+    const fill = document.createElement('span');
+    const frac = value > 1 ? Math.log10(value) / Math.log10(max) : 0;
+    fill.style.width = `${Math.max(1, Math.min(100, frac * 100)).toFixed(1)}%`;
+    bar.append(fill);
+    li.append(name, num, bar);
+    list.append(li);
+  }
+  return list;
+}
+
+function heading(text) {
+  const h = document.createElement('h4');
+  h.textContent = text;
+  return h;
+}
+
+// GET /v1/storage as the service writes it: {models: [{model, in_memory: {...}, pdef_file_bytes,
+// face: {obj_bytes, glb_bytes, draco_glb_bytes, vertices, ...}, ratios}], thesis: {...}}.
+// The entry of `modelId` is shown; any other shape falls back to a list of its byte counts.
+export function renderStorage(container, storage, modelId) {
   container.replaceChildren();
+  const entries = storage && Array.isArray(storage.models) ? storage.models : null;
+  const entry = entries && (entries.find((m) => m.model === modelId) || entries[0]);
+  if (!entry || !entry.face) return renderGeneric(container, storage);
+  const mem = entry.in_memory || {};
+  const face = entry.face;
+  const thesis = storage.thesis || {};
+  const model = [];
+  if (entry.pdef_file_bytes) model.push({ label: '.pdef model file', value: entry.pdef_file_bytes, kind: 'model' });
+  if (mem.neutral_bytes) model.push({ label: 'neutral curves (in memory)', value: mem.neutral_bytes, kind: 'model' });
+  if (mem.descriptors_bytes) {
+    const n = Array.isArray(mem.descriptors) ? ` (${mem.descriptors.length})` : '';
+    model.push({ label: `AU descriptors${n} (in memory)`, value: mem.descriptors_bytes, kind: 'model' });
+  }
+  const mesh = [
+    { label: 'OBJ text', value: face.obj_bytes, kind: 'mesh' },
+    { label: 'glb, uncompressed', value: face.glb_bytes, kind: 'mesh' },
+    { label: 'glb, Draco', value: face.draco_glb_bytes, kind: 'mesh' },
+  ].filter((x) => x.value);
+  const book = [];
+  if (thesis.neutral_bytes) book.push({ label: 'thesis: neutral PDE face', value: thesis.neutral_bytes, kind: 'thesis' });
+  if (thesis.mesh_bytes_min) book.push({ label: 'thesis: scanned mesh, from', value: thesis.mesh_bytes_min, kind: 'thesis' });
+  if (thesis.mesh_bytes_max) book.push({ label: 'thesis: scanned mesh, to', value: thesis.mesh_bytes_max, kind: 'thesis' });
+  const max = Math.max(1, ...[...model, ...mesh, ...book].map((x) => x.value));
+  container.append(heading(`Model ${entry.model}${entry.synthetic ? ' (synthetic)' : ''}`), barList(model, max));
+  const what = [face.expression, face.vertices && `${Number(face.vertices).toLocaleString('en')} vertices`].filter(Boolean).join(', ');
+  container.append(heading(`The same face as a mesh${what ? ` (${what})` : ''}`), barList(mesh, max));
+  if (book.length) container.append(heading('The thesis’s figures'), barList(book, max));
+  const r = entry.ratios || {};
+  const lines = [];
+  const x = (v) => `${Number(v).toPrecision(3)}×`;
+  if (r.obj_per_pdef_file) lines.push(`OBJ = ${x(r.obj_per_pdef_file)} the .pdef file`);
+  if (r.draco_glb_per_pdef_file) lines.push(`Draco glb = ${x(r.draco_glb_per_pdef_file)} the .pdef file`);
+  if (r.obj_per_draco_glb) lines.push(`OBJ = ${x(r.obj_per_draco_glb)} the Draco glb`);
+  if (r.obj_per_neutral_in_memory) lines.push(`OBJ = ${x(r.obj_per_neutral_in_memory)} the neutral curves in memory`);
+  if (lines.length) {
+    const p = document.createElement('p');
+    p.className = 'ratios';
+    p.textContent = lines.join('; ') + '. Bars on a log scale.';
+    container.append(p);
+  }
+}
+
+function renderGeneric(container, storage) {
   const { bytes, ratios } = leaves(storage);
   if (!bytes.length) {
     container.innerHTML = '<p class="hint">The service reported no byte counts.</p>';
@@ -42,30 +118,7 @@ export function renderStorage(container, storage) {
   const max = Math.max(...bytes.map((b) => b.value), 1);
   const order = { model: 0, mesh: 1, thesis: 2 };
   bytes.sort((a, b) => order[kindOf(a.path)] - order[kindOf(b.path)]);
-  const list = document.createElement('ul');
-  list.className = 'bars';
-  list.setAttribute('aria-label', 'Bytes, on a log scale');
-  for (const b of bytes) {
-    const kind = kindOf(b.path);
-    const li = document.createElement('li');
-    li.className = kind;
-    const name = document.createElement('span');
-    name.textContent = `${kind === 'thesis' ? '' : kind + ': '}${labelOf(b.path)}`;
-    const num = document.createElement('span');
-    num.className = 'num';
-    // The thesis's figures are in decimal kilobytes and megabytes; keep them readable as such.
-    num.textContent = formatBytes(b.value);
-    const bar = document.createElement('span');
-    bar.className = 'bar';
-    const fill = document.createElement('span');
-    const frac = b.value > 1 ? Math.log10(b.value) / Math.log10(max) : 0;
-    fill.style.width = `${Math.max(1, Math.min(100, frac * 100)).toFixed(1)}%`;
-    bar.append(fill);
-    bar.setAttribute('aria-hidden', 'true');
-    li.append(name, num, bar);
-    list.append(li);
-  }
-  container.append(list);
+  container.append(barList(bytes.map((b) => ({ label: `${kindOf(b.path)}: ${labelOf(b.path)}`, value: b.value, kind: kindOf(b.path) })), max));
   if (ratios.length) {
     const p = document.createElement('p');
     p.className = 'ratios';

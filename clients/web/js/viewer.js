@@ -7,6 +7,7 @@ import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 
 // Ten well-separated hues for the ten patches (forehead = patch 1 ... chin = patch 10).
 export const PATCH_COLOURS = [
@@ -45,6 +46,9 @@ export class Viewer {
     draco.setDecoderPath('./node_modules/three/examples/jsm/libs/draco/');
     this.loader = new GLTFLoader();
     this.loader.setDRACOLoader(draco);
+    // Rigs carry morph targets, which Draco cannot: the service may send them with
+    // EXT_meshopt_compression instead.
+    this.loader.setMeshoptDecoder(MeshoptDecoder);
 
     this.root = new THREE.Group(); // what is shown: the face and its overlays
     this.scene.add(this.root);
