@@ -332,18 +332,24 @@ async function main() {
       const moved = pixelDiff(a0, a1);
       check('the animation\'s last frame differs from its first', moved > 20, `${moved} pixels differ`);
       await shot(page, 'wide-animation-end.png');
-      // The rig driven locally: no mesh request per slider move.
+      // The rig driven locally: no mesh request per slider move. Start from neutral.
+      await page.click('#anim-stop');
+      seq = await waitMesh(page, seq);
+      await page.focus('#reset-aus');
+      await page.keyboard.press('Enter');
+      seq = await waitMesh(page, seq);
       const n0 = synthRequests.length;
       await page.focus('#anim-rig-local');
       await page.keyboard.press('Enter');
       await page.waitForFunction(() => window.pdeface.state.mode === 'rig', null, { timeout: WAIT });
       const r0 = await capture(page);
       await page.focus('#' + sliderId);
-      await page.keyboard.press('Home');
+      await page.keyboard.press('End');
       await page.waitForTimeout(300);
       const r1 = await capture(page);
       check('the rig follows the sliders locally, with no request', synthRequests.length === n0 && pixelDiff(r0, r1) > 20,
         `${pixelDiff(r0, r1)} pixels differ`);
+      await shot(page, 'wide-rig-local.png');
       await page.click('#anim-stop');
       await waitMesh(page, seq);
     }

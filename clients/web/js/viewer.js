@@ -317,7 +317,10 @@ export class Viewer {
     const wasPaused = this.action.paused;
     this.action.reset();
     this.action.play();
-    this.mixer.setTime(time);
+    // A looping action at exactly its duration wraps round to 0: stop just short of the end
+    // so that the timeline's last position shows the last pose.
+    const duration = this.action.getClip().duration;
+    this.mixer.setTime(Math.max(0, Math.min(time, duration - 1e-4)));
     this.action.paused = wasPaused;
     this.render();
   }
