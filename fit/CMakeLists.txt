@@ -1,0 +1,17 @@
+# pdeface_fit: fitting PDE face models from scans and measuring them (issue 3). Reads files;
+# core stays free of file access beyond its model I/O.
+add_library(pdeface_fit STATIC
+  curve_extraction.cpp
+  fit_config.cpp
+  fit_model.cpp
+  mesh_bvh.cpp
+  obj_reader.cpp
+  preprocess.cpp
+  report.cpp
+  surface_distance.cpp
+  surface_fit.cpp
+  svg_plot.cpp
+)
+target_include_directories(pdeface_fit PUBLIC ${PDEFACE_SOURCE_DIR})
+target_compile_options(pdeface_fit PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface_fit PUBLIC pdeface_core Eigen3::Eigen nlohmann_json::nlohmann_json ZLIB::ZLIB)

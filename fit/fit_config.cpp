@@ -1,0 +1,345 @@
+#include "fit/fit_config.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "fit/obj_reader.h"
+
+namespace pdeface::fit {
+namespace {
+
+using nlohmann::json;
+
+constexpr int kMaxAus = 512;
+constexpr int kMaxSamples = 4096;
+constexpr int kMaxVertexIndex = 100'000'000;
+
+// Small typed readers: each names the field on failure.
+Status get_number(const json& j, const char* key, const std::string& field, double& out, double lo, double hi) {
+  if (!j.contains(key)) return Status::ok();
+  const json& v = j.at(key);
+  if (!v.is_number()) return invalid_argument("must be a number", field + key);
+  const double x = v.get<double>();
+  if (!std::isfinite(x) || x < lo || x > hi) {
+    return out_of_range("must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]", field + key);
+  }
+  out = x;
+  return Status::ok();
+}
+
+Status get_int(const json& j, const char* key, const std::string& field, int& out, int lo, int hi) {
+  if (!j.contains(key)) return Status::ok();
+  const json& v = j.at(key);
+  if (!v.is_number_integer()) return invalid_argument("must be an integer", field + key);
+  const long long x = v.get<long long>();
+  if (x < lo || x > hi) {
+    return out_of_range("must be in " + std::to_string(lo) + ".." + std::to_string(hi), field + key);
+  }
+  out = int(x);
+  return Status::ok();
+}
+
+Status get_string(const json& j, const char* key, const std::string& field, std::string& out, size_t max_len = 4096) {
+  if (!j.contains(key)) return Status::ok();
+  const json& v = j.at(key);
+  if (!v.is_string()) return invalid_argument("must be a string", field + key);
+  out = v.get<std::string>();
+  if (out.size() > max_len) return out_of_range("longer than " + std::to_string(max_len) + " bytes", field + key);
+  return Status::ok();
+}
+
+Status get_index_list(const json& j, const char* key, const std::string& field, std::vector<int>& out) {
+  if (!j.contains(key)) return Status::ok();
+  const json& v = j.at(key);
+  if (!v.is_array() || v.size() > 100000) return invalid_argument("must be an array of vertex indices", field + key);
+  out.clear();
+  for (const json& e : v) {
+    if (!e.is_number_integer() || e.get<long long>() < 0 || e.get<long long>() > kMaxVertexIndex) {
+      return invalid_argument("must hold non-negative vertex indices", field + key);
+    }
+    out.push_back(e.get<int>());
+  }
+  return Status::ok();
+}
+
+Status parse_axis(const std::string& s, const std::string& field, int& axis, double& sign) {
+  if (s.size() != 2 || (s[0] != '+' && s[0] != '-') || s[1] < 'x' || s[1] > 'z') {
+    return invalid_argument("axis must be one of +x -x +y -y +z -z", field);
+  }
+  sign = s[0] == '+' ? 1.0 : -1.0;
+  axis = s[1] - 'x';
+  return Status::ok();
+}
+
+template <typename E>
+Status get_enum(const json& j, const char* key, const std::string& field, E& out,
+                std::initializer_list<std::pair<const char*, E>> names) {
+  if (!j.contains(key)) return Status::ok();
+  if (!j.at(key).is_string()) return invalid_argument("must be a string", field + key);
+  const std::string s = j.at(key).get<std::string>();
+  std::string allowed;
+  for (const auto& [name, value] : names) {
+    if (s == name) {
+      out = value;
+      return Status::ok();
+    }
+    allowed += std::string(allowed.empty() ? "" : ", ") + name;
+  }
+  return invalid_argument("unknown value '" + s.substr(0, 64) + "' (expected " + allowed + ")", field + key);
+}
+
+}  // namespace
+
+std::string shape_path(const FitConfig& config, const std::string& shape) {
+  std::string file = config.shape_file;
+  const size_t at = file.find("{name}");
+  if (at != std::string::npos) file.replace(at, 6, shape);
+  return (std::filesystem::path(config.data_dir) / file).string();
+}
+
+Expected<FitConfig> parse_fit_config(const std::string& text, const std::string& config_path,
+                                     const std::string& data_dir_override) {
+  const std::string where = config_path.empty() ? std::string("config") : config_path;
+  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return invalid_argument("config is not valid JSON", where);
+  if (!j.is_object()) return invalid_argument("config must be a JSON object", where);
+
+  FitConfig c;
+  c.config_path = config_path;
+  const std::filesystem::path base =
+      config_path.empty() ? std::filesystem::path(".") : std::filesystem::path(config_path).parent_path();
+  std::string data_dir = ".";
+  PDEFACE_RETURN_IF_ERROR(get_string(j, "data_dir", "", data_dir));
+  if (!data_dir_override.empty()) {
+    c.data_dir = data_dir_override;
+  } else {
+    const std::filesystem::path d(data_dir);
+    c.data_dir = (d.is_absolute() ? d : base / d).lexically_normal().string();
+  }
+
+  PDEFACE_RETURN_IF_ERROR(get_string(j, "id", "", c.id, 64));
+  PDEFACE_RETURN_IF_ERROR(get_string(j, "name", "", c.name));
+  PDEFACE_RETURN_IF_ERROR(get_string(j, "source", "", c.source));
+  PDEFACE_RETURN_IF_ERROR(get_string(j, "licence", "", c.licence));
+  std::string neutral;
+  PDEFACE_RETURN_IF_ERROR(get_string(j, "neutral", "", neutral));
+  if (neutral.empty()) return invalid_argument("the neutral mesh is required", "neutral");
+  c.neutral = (std::filesystem::path(c.data_dir) / neutral).string();
+  PDEFACE_RETURN_IF_ERROR(get_string(j, "shape_file", "", c.shape_file));
+
+  // Units and axes.
+  if (j.contains("units")) {
+    const json& u = j.at("units");
+    if (u.is_string()) {
+      const std::string s = u.get<std::string>();
+      if (s == "m") c.metres_per_unit = 1;
+      else if (s == "cm") c.metres_per_unit = 0.01;
+      else if (s == "mm") c.metres_per_unit = 0.001;
+      else return invalid_argument("units must be m, cm, mm or metres per unit", "units");
+    } else {
+      PDEFACE_RETURN_IF_ERROR(get_number(j, "units", "", c.metres_per_unit, 1e-9, 1e6));
+    }
+  }
+  if (j.contains("axes")) {
+    const json& a = j.at("axes");
+    if (!a.is_object()) return invalid_argument("must be an object {right, up, front}", "axes");
+    const char* keys[3] = {"right", "up", "front"};
+    bool used[3] = {false, false, false};
+    for (int k = 0; k < 3; ++k) {
+      std::string s = k == 0 ? "+x" : k == 1 ? "+y" : "+z";
+      PDEFACE_RETURN_IF_ERROR(get_string(a, keys[k], "axes.", s));
+      PDEFACE_RETURN_IF_ERROR(parse_axis(s, std::string("axes.") + keys[k], c.axis_source[size_t(k)],
+                                         c.axis_sign[size_t(k)]));
+      if (used[c.axis_source[size_t(k)]]) return invalid_argument("axes must name three different axes", "axes");
+      used[c.axis_source[size_t(k)]] = true;
+    }
+  }
+  if (j.contains("landmarks")) {
+    const json& l = j.at("landmarks");
+    if (!l.is_object()) return invalid_argument("must be an object", "landmarks");
+    PDEFACE_RETURN_IF_ERROR(get_int(l, "nose_tip", "landmarks.", c.nose_tip, 0, kMaxVertexIndex));
+    PDEFACE_RETURN_IF_ERROR(get_index_list(l, "level", "landmarks.", c.level_vertices));
+    PDEFACE_RETURN_IF_ERROR(get_index_list(l, "inner_face", "landmarks.", c.inner_face));
+    if (!c.level_vertices.empty() && c.level_vertices.size() != 4) {
+      return invalid_argument("needs 4 vertices: right, left, bottom, top", "landmarks.level");
+    }
+  }
+  if (c.nose_tip < 0) return invalid_argument("the nose tip vertex is required", "landmarks.nose_tip");
+  if (j.contains("surface_vertices")) {
+    std::vector<int> range;
+    PDEFACE_RETURN_IF_ERROR(get_index_list(j, "surface_vertices", "", range));
+    if (range.size() != 2 || range[0] > range[1]) {
+      return invalid_argument("must be [first, last] (inclusive)", "surface_vertices");
+    }
+    c.surface_first = range[0];
+    c.surface_last = range[1];
+  }
+  PDEFACE_RETURN_IF_ERROR(get_enum(j, "correspondence", "", c.correspondence,
+                                   {{"barycentric", Correspondence::kBarycentric},
+                                    {"closest-point", Correspondence::kClosestPoint}}));
+
+  // Action units.
+  if (j.contains("aus")) {
+    const json& aus = j.at("aus");
+    if (!aus.is_object() || aus.size() > size_t(kMaxAus)) return invalid_argument("must be an object of AU -> shapes", "aus");
+    for (auto it = aus.begin(); it != aus.end(); ++it) {
+      const std::string field = "aus." + it.key();
+      if (it.key().empty() || it.key().size() > 64) return invalid_argument("AU name must be 1..64 bytes", field);
+      AuSpec spec;
+      spec.name = it.key();
+      const json& list = it.value();
+      if (!list.is_array() || list.empty() || list.size() > 16) {
+        return invalid_argument("must be a list of 1..16 shapes", field);
+      }
+      for (const json& e : list) {
+        ShapeTerm term;
+        if (e.is_string()) {
+          term.shape = e.get<std::string>();
+        } else if (e.is_object()) {
+          PDEFACE_RETURN_IF_ERROR(get_string(e, "shape", field + ".", term.shape, 256));
+          PDEFACE_RETURN_IF_ERROR(get_number(e, "weight", field + ".", term.weight, -10, 10));
+        } else {
+          return invalid_argument("entries must be shape names or {shape, weight}", field);
+        }
+        if (term.shape.empty() || term.shape.size() > 256 || term.shape.find('/') != std::string::npos) {
+          return invalid_argument("bad shape name", field);
+        }
+        spec.terms.push_back(term);
+      }
+      c.aus.push_back(std::move(spec));
+    }
+  }
+
+  // Curves.
+  if (j.contains("curves")) {
+    const json& cv = j.at("curves");
+    if (!cv.is_object()) return invalid_argument("must be an object", "curves");
+    const std::string f = "curves.";
+    PDEFACE_RETURN_IF_ERROR(get_int(cv, "count", f, c.curves, 4, 301));
+    if ((c.curves - 1) % 3 != 0) return invalid_argument("must be 3 * patches + 1", "curves.count");
+    PDEFACE_RETURN_IF_ERROR(get_number(cv, "top", f, c.top, -10, 10));
+    PDEFACE_RETURN_IF_ERROR(get_number(cv, "bottom", f, c.bottom, -10, 10));
+    if (!(c.top > c.bottom)) return invalid_argument("top must be above bottom", "curves.top");
+    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "vertical_spacing", f, c.vertical_spacing,
+                                     {{"uniform", VerticalSpacing::kUniform}, {"arclength", VerticalSpacing::kArclength}}));
+    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "projection", f, c.projection,
+                                     {{"planar", Projection::kPlanar}, {"cylindrical", Projection::kCylindrical}}));
+    PDEFACE_RETURN_IF_ERROR(get_number(cv, "axis_depth", f, c.axis_depth, 1e-3, 100));
+    PDEFACE_RETURN_IF_ERROR(get_number(cv, "half_width_max", f, c.half_width_max, 1e-6, 1e9));
+    PDEFACE_RETURN_IF_ERROR(get_number(cv, "width_margin", f, c.width_margin, 0, 10));
+    PDEFACE_RETURN_IF_ERROR(get_int(cv, "width_smoothing", f, c.width_smoothing, 0, 50));
+    PDEFACE_RETURN_IF_ERROR(get_int(cv, "samples", f, c.samples, 3, kMaxSamples));
+    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "spacing", f, c.spacing,
+                                     {{"uniform", SampleSpacing::kUniform},
+                                      {"chebyshev", SampleSpacing::kChebyshev},
+                                      {"arclength", SampleSpacing::kArclength},
+                                      {"arclength-chebyshev", SampleSpacing::kArclengthChebyshev}}));
+  }
+  PDEFACE_RETURN_IF_ERROR(get_int(j, "modes", "", c.modes, 0, kMaxModes));
+  if (j.contains("closure")) {
+    std::string s;
+    PDEFACE_RETURN_IF_ERROR(get_string(j, "closure", "", s));
+    Expected<Closure> cl = parse_closure(s);
+    if (!cl) return cl.status();
+    c.closure = *cl;
+  }
+  if (j.contains("smoothing")) {
+    const json& s = j.at("smoothing");
+    if (s.is_string() && s.get<std::string>() == "auto") {
+      c.smoothing.reset();
+    } else {
+      double a = 1;
+      PDEFACE_RETURN_IF_ERROR(get_number(j, "smoothing", "", a, 0.05, 8.0));
+      c.smoothing = a;
+    }
+  }
+  if (j.contains("smoothing_candidates")) {
+    const json& s = j.at("smoothing_candidates");
+    if (!s.is_array() || s.empty() || s.size() > 64) return invalid_argument("must be a list of 1..64 numbers", "smoothing_candidates");
+    c.smoothing_candidates.clear();
+    for (const json& e : s) {
+      if (!e.is_number() || !(e.get<double>() >= 0.05 && e.get<double>() <= 8.0)) {
+        return out_of_range("values must be in [0.05, 8]", "smoothing_candidates");
+      }
+      c.smoothing_candidates.push_back(e.get<double>());
+    }
+  }
+  PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_threshold_mm", "", c.descriptor_threshold_mm, 0, 1000));
+  PDEFACE_RETURN_IF_ERROR(get_number(j, "coefficient_floor_mm", "", c.coefficient_floor_mm, 0, 1000));
+  PDEFACE_RETURN_IF_ERROR(get_enum(j, "fit", "", c.method, {{"curves", FitMethod::kCurves}, {"surface", FitMethod::kSurface}}));
+  PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_regularization", "", c.surface_regularization, 0, 1e6));
+  PDEFACE_RETURN_IF_ERROR(get_int(j, "surface_iterations", "", c.surface_iterations, 0, 10));
+  if (j.contains("uv")) {
+    if (!j.at("uv").is_boolean()) return invalid_argument("must be true or false", "uv");
+    c.fit_uv = j.at("uv").get<bool>();
+  }
+
+  if (j.contains("report")) {
+    const json& r = j.at("report");
+    if (!r.is_object()) return invalid_argument("must be an object", "report");
+    PDEFACE_RETURN_IF_ERROR(get_int(r, "u_per_patch", "report.", c.eval_u_per_patch, 1, 64));
+    PDEFACE_RETURN_IF_ERROR(get_int(r, "v_samples", "report.", c.eval_v_samples, 3, 512));
+    PDEFACE_RETURN_IF_ERROR(get_number(r, "coverage_mm", "report.", c.coverage_mm, 0, 1000));
+    PDEFACE_RETURN_IF_ERROR(get_number(r, "motion_min_mm", "report.", c.motion_min_mm, 0, 1000));
+    if (r.contains("cut_planes")) {
+      const json& cps = r.at("cut_planes");
+      if (!cps.is_array() || cps.size() > 16) return invalid_argument("must be a list", "report.cut_planes");
+      for (const json& e : cps) {
+        CutPlane cp;
+        if (!e.is_object()) return invalid_argument("entries must be objects", "report.cut_planes");
+        PDEFACE_RETURN_IF_ERROR(get_string(e, "name", "report.cut_planes.", cp.name, 64));
+        if (!e.contains("from") || !e.contains("to") || !e.at("from").is_array() || !e.at("to").is_array() ||
+            e.at("from").size() != 2 || e.at("to").size() != 2 || !e.at("from")[0].is_number() ||
+            !e.at("from")[1].is_number() || !e.at("to")[0].is_number() || !e.at("to")[1].is_number()) {
+          return invalid_argument("needs from: [x, y] and to: [x, y] in metres", "report.cut_planes." + cp.name);
+        }
+        cp.x0 = e.at("from")[0].get<double>();
+        cp.y0 = e.at("from")[1].get<double>();
+        cp.x1 = e.at("to")[0].get<double>();
+        cp.y1 = e.at("to")[1].get<double>();
+        c.cut_planes.push_back(cp);
+      }
+    }
+    if (r.contains("cut_plane_subjects")) {
+      const json& cs = r.at("cut_plane_subjects");
+      if (!cs.is_array() || cs.size() > 16) return invalid_argument("must be a list of names", "report.cut_plane_subjects");
+      c.cut_plane_subjects.clear();
+      for (const json& e : cs) {
+        if (!e.is_string()) return invalid_argument("must be a list of names", "report.cut_plane_subjects");
+        c.cut_plane_subjects.push_back(e.get<std::string>());
+      }
+    }
+    if (r.contains("goals")) {
+      const json& g = r.at("goals");
+      if (!g.is_object()) return invalid_argument("must be an object", "report.goals");
+      for (auto it = g.begin(); it != g.end(); ++it) {
+        if (!it.value().is_number()) return invalid_argument("must be a number", "report.goals." + it.key());
+        c.goals[it.key()] = it.value().get<double>();
+      }
+    }
+    if (r.contains("expressions")) {
+      const json& ex = r.at("expressions");
+      if (!ex.is_object()) return invalid_argument("must be an object name -> descriptors", "report.expressions");
+      for (auto it = ex.begin(); it != ex.end(); ++it) {
+        if (!it.value().is_array()) return invalid_argument("must be a list", "report.expressions." + it.key());
+        std::vector<std::string> names;
+        for (const json& e : it.value()) {
+          if (!e.is_string()) return invalid_argument("must list descriptor names", "report.expressions." + it.key());
+          names.push_back(e.get<std::string>());
+        }
+        c.report_expressions[it.key()] = names;
+      }
+    }
+  }
+  return c;
+}
+
+Expected<FitConfig> load_fit_config(const std::string& path, const std::string& data_dir_override) {
+  Expected<std::string> text = read_maybe_gzip(path, size_t(4) << 20);
+  if (!text) return text.status();
+  return parse_fit_config(*text, path, data_dir_override);
+}
+
+}  // namespace pdeface::fit

@@ -1,0 +1,111 @@
+// The fit configuration: which meshes to read, how to bring them into the model frame, where
+// the curves go, and which options the fit uses. Everything data-set specific lives in this
+// JSON file (models/ict.config.json for ICT-FaceKit); nothing is compiled in.
+//
+// Paths are relative to `data_dir`, which is itself relative to the config file's folder
+// unless `--data-dir` overrides it. Lengths in the "curves" block are metres in the
+// pre-processed frame (nose tip at the origin, face toward +z, y up). See fit/README.md.
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/fourier_curve.h"
+#include "core/status.h"
+
+namespace pdeface::fit {
+
+enum class Projection { kPlanar, kCylindrical };
+// How the samples are spread along a curve (v uniform in [0, pi], mapped to the curve by):
+//   kUniform: the projection parameter s linear in v;  kChebyshev: s ~ (1 - cos v) / 2;
+//   kArclength: 3-D arc length linear in v;  kArclengthChebyshev: arc length ~ (1 - cos v) / 2.
+enum class SampleSpacing { kUniform, kChebyshev, kArclength, kArclengthChebyshev };
+enum class VerticalSpacing { kUniform, kArclength };
+enum class Correspondence { kBarycentric, kClosestPoint };
+// kCurves: every curve is the least-squares Fourier fit of its own samples (the thesis).
+// kSurface: after the curve fit, all curves are refined together so the PDE surface itself
+// fits the source vertices in least squares (the surface is linear in the coefficients).
+enum class FitMethod { kCurves, kSurface };
+
+struct ShapeTerm {
+  std::string shape;  // shape name, expanded into a file name by shape_file
+  double weight = 1;  // AU = neutral + sum weight * (shape - neutral)
+};
+
+struct AuSpec {
+  std::string name;  // descriptor name: "AU12", "L12", ...
+  std::vector<ShapeTerm> terms;
+};
+
+struct CutPlane {
+  std::string name;
+  double x0, y0, x1, y1;  // end points of the cut line in the front view (m, model frame)
+};
+
+struct FitConfig {
+  std::string config_path;  // file it was read from ("" for in-memory configs)
+  std::string data_dir;     // resolved folder for mesh paths
+
+  std::string id = "face", name, source, licence;
+  std::string neutral;                    // path of the neutral mesh
+  std::string shape_file = "{name}.obj";  // pattern: {name} is replaced by the shape name
+  std::vector<AuSpec> aus;
+
+  // Pre-processing (thesis 4.3.1).
+  double metres_per_unit = 1;                 // from "units": "m", "cm", "mm" or a number
+  std::array<int, 3> axis_source = {0, 1, 2}; // source axis of model x, y, z
+  std::array<double, 3> axis_sign = {1, 1, 1};
+  int nose_tip = -1;                          // vertex index moved to the origin
+  std::vector<int> level_vertices;            // optional [right, left, bottom, top]: removes roll/yaw/pitch
+  int surface_first = 0, surface_last = -1;   // inclusive vertex range whose triangles form the face
+  std::vector<int> inner_face;                // vertices whose front-view hull is the "inner face"
+  Correspondence correspondence = Correspondence::kBarycentric;
+
+  // Curves (method.md section 2).
+  int curves = 31;
+  double top = 0.1, bottom = -0.1;            // heights of the first and last curve (m)
+  VerticalSpacing vertical_spacing = VerticalSpacing::kUniform;
+  Projection projection = Projection::kCylindrical;
+  double axis_depth = 0.1;                    // cylindrical: axis this far behind the nose tip (m)
+  double half_width_max = 1e9;                // cap on each side's extent (rad or m, per projection)
+  double width_margin = 0;                    // trimmed from each end of a curve (same unit)
+  int width_smoothing = 2;                    // half window (curves) of the extent smoothing
+  int samples = 37;
+  SampleSpacing spacing = SampleSpacing::kChebyshev;
+
+  int modes = 5;
+  Closure closure = Closure::kReflect;
+  std::optional<double> smoothing;            // fixed a, or chosen from smoothing_candidates
+  std::vector<double> smoothing_candidates = {0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0};
+  double descriptor_threshold_mm = 0.1;       // a descriptor keeps rows whose max |delta| exceeds this
+  double coefficient_floor_mm = 0;            // descriptor entries below this are set to zero
+  FitMethod method = FitMethod::kCurves;
+  double surface_regularization = 1e-3;       // kSurface: weight pulling curves toward their own fit
+  int surface_iterations = 2;
+  bool fit_uv = true;
+
+  // Report and measurement.
+  int eval_u_per_patch = 16, eval_v_samples = 129;
+  double coverage_mm = 4;
+  double motion_min_mm = 1;
+  std::vector<CutPlane> cut_planes;
+  std::map<std::string, std::vector<std::string>> report_expressions;  // name -> descriptors summed
+  std::vector<std::string> cut_plane_subjects = {"neutral"};           // "neutral", descriptors, expressions
+  // Goals the report checks: neutral_rms_mm, neutral_p95_mm, coverage, au_rms_ratio,
+  // motion_median, file_bytes (absent keys are not checked).
+  std::map<std::string, double> goals;
+};
+
+// Parses JSON text. `config_path` locates relative paths; data_dir_override (if not empty)
+// replaces "data_dir".
+Expected<FitConfig> parse_fit_config(const std::string& text, const std::string& config_path,
+                                     const std::string& data_dir_override = {});
+Expected<FitConfig> load_fit_config(const std::string& path, const std::string& data_dir_override = {});
+
+// Path of a shape's mesh file.
+std::string shape_path(const FitConfig& config, const std::string& shape);
+
+}  // namespace pdeface::fit

@@ -1,0 +1,307 @@
+#include "fit/fit_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+
+#include "core/fourier_curve.h"
+#include "fit/obj_reader.h"
+#include "fit/preprocess.h"
+#include "fit/surface_distance.h"
+#include "fit/surface_fit.h"
+
+namespace pdeface::fit {
+namespace {
+
+void say(const ProgressFn& progress, const std::string& text) {
+  if (progress) progress(text);
+}
+
+// Splits "AU12" into ("AU", 12); names without a trailing number get -1.
+std::pair<std::string, long> split_name(const std::string& s) {
+  size_t i = s.size();
+  while (i > 0 && std::isdigit(static_cast<unsigned char>(s[i - 1]))) --i;
+  if (i == s.size() || s.size() - i > 9) return {s, -1};
+  return {s.substr(0, i), std::stol(s.substr(i))};
+}
+
+int prefix_rank(const std::string& p) {
+  if (p == "AU") return 0;
+  if (p == "L") return 1;
+  if (p == "R") return 2;
+  return 3;
+}
+
+Expected<Eigen::RowVectorXd> fit_curve(const Eigen::MatrixXd& samples, Closure closure, int modes) {
+  if (closure == Closure::kReflect) return fit_fourier_curve(samples, closure, modes);
+  // Periodic closure of an open profile: trace it forward over [0, pi] and back over (pi, 2pi).
+  const Eigen::Index s = samples.rows();
+  const Eigen::Index total = 2 * (s - 1);
+  Eigen::MatrixXd closed(total, samples.cols());
+  Eigen::VectorXd v(total);
+  for (Eigen::Index j = 0; j < total; ++j) {
+    const Eigen::Index src = j < s ? j : total - j;
+    closed.row(j) = samples.row(src);
+    v[j] = std::numbers::pi * double(j) / double(s - 1);
+  }
+  return fit_fourier_curve(closed, v, closure, modes);
+}
+
+Expected<Eigen::MatrixXd> fit_curves(const std::vector<Eigen::MatrixXd>& samples, Closure closure, int modes) {
+  const int k = coefficient_count(closure, modes);
+  const int dims = int(samples[0].cols());
+  Eigen::MatrixXd out(Eigen::Index(samples.size()), dims * k);
+  for (size_t c = 0; c < samples.size(); ++c) {
+    Expected<Eigen::RowVectorXd> row = fit_curve(samples[c], closure, modes);
+    if (!row) return Status(row.status().code(), "curve " + std::to_string(c + 1) + ": " + row.status().message(), "curves");
+    out.row(Eigen::Index(c)) = *row;
+  }
+  return out;
+}
+
+}  // namespace
+
+bool descriptor_name_less(const std::string& a, const std::string& b) {
+  const auto [pa, na] = split_name(a);
+  const auto [pb, nb] = split_name(b);
+  const int ra = prefix_rank(pa), rb = prefix_rank(pb);
+  if (ra != rb) return ra < rb;
+  if (pa != pb) return pa < pb;
+  if (na != nb) return na < nb;
+  return a < b;
+}
+
+Expected<SourceData> load_source(const FitConfig& config, const ProgressFn& progress) {
+  SourceData src;
+  say(progress, "reading " + config.neutral);
+  Expected<TriangleMesh> neutral = read_obj_file(config.neutral);
+  if (!neutral) return neutral.status();
+  PDEFACE_RETURN_IF_ERROR(validate_mesh(*neutral));
+  Expected<ModelFrame> frame = neutral_frame(*neutral, config);
+  if (!frame) return frame.status();
+  const Eigen::MatrixX3d neutral_source = neutral->vertices;
+  src.neutral = std::move(*neutral);
+  src.neutral.vertices = frame->apply(neutral_source);
+
+  const int last = config.surface_last < 0 ? src.neutral.vertex_count() - 1 : config.surface_last;
+  if (last >= src.neutral.vertex_count()) {
+    return out_of_range("last vertex " + std::to_string(last) + " is beyond the neutral mesh (" +
+                            std::to_string(src.neutral.vertex_count()) + " vertices)",
+                        "surface_vertices");
+  }
+  src.surface_ids = surface_triangles(src.neutral, config.surface_first, last);
+  Eigen::MatrixX3i tris(Eigen::Index(src.surface_ids.size()), 3);
+  for (size_t k = 0; k < src.surface_ids.size(); ++k) tris.row(Eigen::Index(k)) = src.neutral.triangles.row(src.surface_ids[k]);
+  src.surface_bvh = std::make_unique<MeshBvh>(src.neutral.vertices, tris);
+  say(progress, "extracting " + std::to_string(config.curves) + " curves x " + std::to_string(config.samples) + " samples");
+  Expected<CurveSet> curves = extract_curves(*src.surface_bvh, src.surface_ids, config);
+  if (!curves) return curves.status();
+  src.curves = std::move(*curves);
+  src.covered = covered_vertices(src.curves, *src.surface_bvh, src.surface_ids, src.neutral.triangles,
+                                 src.neutral.vertex_count());
+
+  // Action-unit meshes: AU = neutral + sum w (shape - neutral), each shape read once.
+  std::map<std::string, TriangleMesh> shapes;
+  std::vector<AuSpec> aus = config.aus;
+  std::sort(aus.begin(), aus.end(), [](const AuSpec& a, const AuSpec& b) { return descriptor_name_less(a.name, b.name); });
+  int index = 0;
+  for (const AuSpec& spec : aus) {
+    ++index;
+    for (const ShapeTerm& term : spec.terms) {
+      if (shapes.count(term.shape)) continue;
+      const std::string path = shape_path(config, term.shape);
+      say(progress, "[" + std::to_string(index) + "/" + std::to_string(aus.size()) + "] reading " + path);
+      Expected<TriangleMesh> m = read_obj_file(path);
+      if (!m) return Status(m.status().code(), m.status().message(), m.status().field().empty() ? "aus." + spec.name : m.status().field());
+      PDEFACE_RETURN_IF_ERROR(validate_mesh(*m));
+      shapes.emplace(term.shape, std::move(*m));
+    }
+    SourceData::Au au;
+    au.name = spec.name;
+    const TriangleMesh& first = shapes.at(spec.terms[0].shape);
+    const bool same = first.vertex_count() == src.neutral.vertex_count();
+    if (same) {
+      Eigen::MatrixX3d v = neutral_source;
+      for (const ShapeTerm& term : spec.terms) {
+        const TriangleMesh& m = shapes.at(term.shape);
+        if (m.vertex_count() != src.neutral.vertex_count()) {
+          return invalid_argument("shape " + term.shape + " has " + std::to_string(m.vertex_count()) +
+                                      " vertices, the neutral " + std::to_string(src.neutral.vertex_count()),
+                                  "aus." + spec.name);
+        }
+        v += term.weight * (m.vertices - neutral_source);
+      }
+      au.mesh = src.neutral;
+      au.mesh.name = spec.name;
+      au.mesh.vertices = frame->apply(v);
+      au.same_topology = true;
+    } else {
+      if (config.correspondence != Correspondence::kClosestPoint) {
+        return invalid_argument("shape " + spec.terms[0].shape + " does not share the neutral's topology; use "
+                                "\"correspondence\": \"closest-point\"",
+                                "aus." + spec.name);
+      }
+      if (spec.terms.size() != 1 || spec.terms[0].weight != 1.0) {
+        return invalid_argument("an AU of another topology must be one shape at weight 1", "aus." + spec.name);
+      }
+      au.mesh = first;
+      au.mesh.vertices = frame->apply(first.vertices);
+      au.same_topology = false;
+    }
+    src.aus.push_back(std::move(au));
+  }
+  return src;
+}
+
+std::vector<Eigen::MatrixXd> au_curve_samples(const FitConfig& config, const SourceData& source, const SourceData::Au& au) {
+  const int n = source.curves.curve_count();
+  std::vector<Eigen::MatrixXd> out(static_cast<size_t>(n));
+  if (config.correspondence == Correspondence::kBarycentric && au.same_topology) {
+    for (int c = 0; c < n; ++c) out[size_t(c)] = curve_positions(source.curves, c, au.mesh.vertices, au.mesh.triangles);
+    return out;
+  }
+  // Closest point (thesis appendix D): each neutral curve point moves to the nearest point of
+  // the AU mesh's face surface.
+  std::vector<int> ids = au.same_topology ? source.surface_ids
+                                          : surface_triangles(au.mesh, 0, au.mesh.vertex_count() - 1);
+  Eigen::MatrixX3i tris(Eigen::Index(ids.size()), 3);
+  for (size_t k = 0; k < ids.size(); ++k) tris.row(Eigen::Index(k)) = au.mesh.triangles.row(ids[k]);
+  MeshBvh bvh(au.mesh.vertices, tris);
+  for (int c = 0; c < n; ++c) {
+    Eigen::MatrixXd p = curve_positions(source.curves, c, source.neutral.vertices, source.neutral.triangles);
+    for (Eigen::Index j = 0; j < p.rows(); ++j) p.row(j) = bvh.closest_point(p.row(j).transpose()).point.transpose();
+    out[size_t(c)] = p;
+  }
+  return out;
+}
+
+Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& src, FitDiagnostics* diagnostics,
+                                   const ProgressFn& progress) {
+  FaceModel model;
+  model.id = config.id;
+  model.name = config.name;
+  model.units = "m";
+  model.source = config.source;
+  model.licence = config.licence;
+  model.modes = config.modes;
+  model.closure = config.closure;
+  model.smoothing = config.smoothing.value_or(config.smoothing_candidates.front());
+
+  const int n = src.curves.curve_count();
+  std::vector<Eigen::MatrixXd> neutral_samples(static_cast<size_t>(n));
+  for (int c = 0; c < n; ++c) {
+    neutral_samples[size_t(c)] = curve_positions(src.curves, c, src.neutral.vertices, src.neutral.triangles);
+  }
+  say(progress, "fitting the neutral face: " + std::to_string(n) + " curves, N = " + std::to_string(config.modes));
+  Expected<Eigen::MatrixXd> neutral = fit_curves(neutral_samples, config.closure, config.modes);
+  if (!neutral) return neutral.status();
+  const Eigen::MatrixXd curve_fit = *neutral;
+  model.neutral = curve_fit;
+
+  if (config.fit_uv && src.neutral.has_texcoords()) {
+    std::vector<Eigen::MatrixXd> uv(static_cast<size_t>(n));
+    for (int c = 0; c < n; ++c) uv[size_t(c)] = curve_texcoords(src.curves, c, src.neutral);
+    Expected<Eigen::MatrixXd> uv_fit = fit_curves(uv, config.closure, config.modes);
+    if (!uv_fit) return uv_fit.status();
+    model.uv = *uv_fit;
+  }
+
+  // Action-unit curve fits (independent of the smoothing).
+  std::vector<std::vector<Eigen::MatrixXd>> au_samples;
+  std::vector<Eigen::MatrixXd> au_fits;
+  for (size_t i = 0; i < src.aus.size(); ++i) {
+    au_samples.push_back(au_curve_samples(config, src, src.aus[i]));
+    Expected<Eigen::MatrixXd> m = fit_curves(au_samples.back(), config.closure, config.modes);
+    if (!m) return Status(m.status().code(), m.status().message(), "aus." + src.aus[i].name);
+    au_fits.push_back(*m);
+  }
+  say(progress, "fitted " + std::to_string(src.aus.size()) + " action units");
+
+  const Resolution eval{config.eval_u_per_patch, config.eval_v_samples};
+  std::vector<int> covered = src.covered;
+  Eigen::MatrixX3d covered_points(Eigen::Index(covered.size()), 3);
+  for (size_t i = 0; i < covered.size(); ++i) covered_points.row(Eigen::Index(i)) = src.neutral.vertices.row(covered[i]);
+  std::vector<int> all(covered.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = int(i);
+
+  // Surface refinement for one smoothing value: returns the neutral and AU coefficient matrices.
+  auto refine = [&](FaceModel& m, std::vector<Eigen::MatrixXd>* aus_out) -> Status {
+    m.neutral = curve_fit;
+    if (aus_out) *aus_out = au_fits;
+    if (config.method != FitMethod::kSurface) return Status::ok();
+    std::vector<SurfaceParameter> params(covered.size());
+    for (size_t i = 0; i < covered.size(); ++i) {
+      params[i] = parameter_from_projection(src.curves, covered_points.row(Eigen::Index(i)).transpose());
+    }
+    for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
+      Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), 1.0,
+                                                             config.surface_regularization);
+      if (!fitter) return fitter.status();
+      m.neutral = fitter->solve(covered_points, neutral_samples, curve_fit);
+      if (it + 1 < config.surface_iterations) {
+        Expected<PdeSurface> s = make_pde_surface(m, m.neutral, eval);
+        if (!s) return s.status();
+        for (size_t i = 0; i < covered.size(); ++i) {
+          params[i] = parameter_from_surface(*s, eval.u_per_patch, v_range(m.closure),
+                                             covered_points.row(Eigen::Index(i)).transpose());
+        }
+      } else if (aus_out) {
+        for (size_t a = 0; a < src.aus.size(); ++a) {
+          if (!src.aus[a].same_topology) continue;  // no vertex correspondence: keep the curve fit
+          Eigen::MatrixX3d targets(Eigen::Index(covered.size()), 3);
+          for (size_t i = 0; i < covered.size(); ++i) targets.row(Eigen::Index(i)) = src.aus[a].mesh.vertices.row(covered[i]);
+          (*aus_out)[a] = fitter->solve(targets, au_samples[a], au_fits[a]);
+        }
+      }
+    }
+    return Status::ok();
+  };
+
+  // Smoothing: fixed, or the candidate with the smallest neutral RMS.
+  std::vector<double> candidates = config.smoothing ? std::vector<double>{*config.smoothing} : config.smoothing_candidates;
+  double best_rms = 1e300, best_a = candidates.front();
+  for (double a : candidates) {
+    FaceModel trial = model;
+    trial.smoothing = a;
+    PDEFACE_RETURN_IF_ERROR(refine(trial, nullptr));
+    Expected<PdeSurface> s = make_pde_surface(trial, trial.neutral, eval);
+    if (!s) return s.status();
+    const DistanceStats st = distance_stats(distances_to(s->bvh, covered_points, all));
+    if (diagnostics) diagnostics->smoothing_rms_mm.emplace_back(a, st.rms_mm);
+    char line[160];
+    std::snprintf(line, sizeof line, "smoothing a = %.3g: neutral RMS %.3f mm, p95 %.3f mm", a, st.rms_mm, st.p95_mm);
+    say(progress, line);
+    if (st.rms_mm < best_rms) {
+      best_rms = st.rms_mm;
+      best_a = a;
+    }
+  }
+  model.smoothing = best_a;
+  std::vector<Eigen::MatrixXd> au_final;
+  PDEFACE_RETURN_IF_ERROR(refine(model, &au_final));
+
+  // Sparse descriptors.
+  const double threshold = config.descriptor_threshold_mm * 1e-3;
+  const double floor = config.coefficient_floor_mm * 1e-3;
+  for (size_t a = 0; a < src.aus.size(); ++a) {
+    const Eigen::MatrixXd delta = au_final[a] - model.neutral;
+    Descriptor d;
+    d.name = src.aus[a].name;
+    for (int c = 0; c < n; ++c) {
+      if (delta.row(c).cwiseAbs().maxCoeff() > threshold) d.rows.push_back(c);
+    }
+    d.delta.resize(Eigen::Index(d.rows.size()), delta.cols());
+    for (size_t r = 0; r < d.rows.size(); ++r) {
+      d.delta.row(Eigen::Index(r)) = delta.row(d.rows[r]);
+      for (Eigen::Index k = 0; k < delta.cols(); ++k) {
+        if (std::abs(d.delta(Eigen::Index(r), k)) < floor) d.delta(Eigen::Index(r), k) = 0;
+      }
+    }
+    model.descriptors.push_back(std::move(d));
+  }
+  PDEFACE_RETURN_IF_ERROR(validate_model(model));
+  return model;
+}
+
+}  // namespace pdeface::fit

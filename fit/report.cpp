@@ -1,0 +1,619 @@
+#include "fit/report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "core/action_units.h"
+#include "core/model_io.h"
+#include "core/tessellate.h"
+#include "fit/obj_reader.h"
+#include "fit/surface_distance.h"
+#include "fit/svg_plot.h"
+
+namespace pdeface::fit {
+namespace {
+
+using nlohmann::ordered_json;
+
+double round_to(double x, int digits) {
+  const double f = std::pow(10.0, digits);
+  return std::round(x * f) / f;
+}
+
+std::string fixed(double x, int digits = 3) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, x);
+  return b;
+}
+
+ordered_json stats_json(const DistanceStats& s) {
+  return {{"count", s.count}, {"rms_mm", round_to(s.rms_mm, 4)}, {"p95_mm", round_to(s.p95_mm, 4)},
+          {"max_mm", round_to(s.max_mm, 4)}, {"mean_mm", round_to(s.mean_mm, 4)}};
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// 1-based curve numbers as "1-7, 9".
+std::string ranges(const std::vector<int>& one_based) {
+  std::string out;
+  for (size_t i = 0; i < one_based.size();) {
+    size_t j = i;
+    while (j + 1 < one_based.size() && one_based[j + 1] == one_based[j] + 1) ++j;
+    if (!out.empty()) out += ", ";
+    out += std::to_string(one_based[i]);
+    if (j > i) out += "-" + std::to_string(one_based[j]);
+    i = j + 1;
+  }
+  return out.empty() ? "none" : out;
+}
+
+// Thesis Table 5-5 (method.md section 5): the AUs expected on each of the 31 curves.
+const std::vector<std::pair<std::pair<int, int>, std::vector<int>>>& table_5_5() {
+  static const std::vector<std::pair<std::pair<int, int>, std::vector<int>>> t = {
+      {{1, 3}, {1, 2}},          {{4, 6}, {1, 2, 4, 5}},        {{7, 7}, {4, 5}},
+      {{8, 8}, {4, 5, 6, 7, 9}}, {{9, 11}, {6, 7, 9}},          {{12, 12}, {6, 7, 9, 10}},
+      {{13, 14}, {9, 10}},       {{15, 18}, {9, 10, 12}},       {{19, 19}, {10, 12}},
+      {{20, 21}, {10, 12, 15}},  {{22, 24}, {10, 12, 15, 25, 26}}, {{25, 25}, {12, 15, 16, 17, 25, 26}},
+      {{26, 28}, {15, 16, 17, 25, 26}}, {{29, 29}, {16, 17}},   {{30, 30}, {17}},
+  };
+  return t;
+}
+
+// Thesis curves (1..31) of an AU number; empty when Table 5-5 does not list it.
+std::vector<int> thesis_curves(int au) {
+  std::vector<int> out;
+  for (const auto& [range, aus] : table_5_5()) {
+    if (std::find(aus.begin(), aus.end(), au) == aus.end()) continue;
+    for (int c = range.first; c <= range.second; ++c) out.push_back(c);
+  }
+  return out;
+}
+
+// Thesis curve numbers mapped onto a model with `curves` curves (same relative height).
+std::vector<int> mapped_thesis_curves(int au, int curves) {
+  const std::vector<int> t = thesis_curves(au);
+  std::vector<int> out;
+  for (int m = 1; m <= curves; ++m) {
+    const int c = int(std::lround(double(m - 1) / (curves - 1) * 30.0)) + 1;
+    if (std::find(t.begin(), t.end(), c) != t.end()) out.push_back(m);
+  }
+  return out;
+}
+
+Expected<size_t> saved_size(const FaceModel& m) {
+  Expected<std::string> b = save_pdef(m);
+  if (!b) return b.status();
+  return b->size();
+}
+
+// 2-D convex hull (monotone chain), counter-clockwise.
+std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> p) {
+  std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+  if (p.size() < 3) return p;
+  std::vector<Eigen::Vector2d> h(2 * p.size());
+  size_t k = 0;
+  auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+  };
+  for (size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && cross(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
+    h[k++] = p[i - 1];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+bool inside_hull(const std::vector<Eigen::Vector2d>& h, const Eigen::Vector2d& q) {
+  if (h.size() < 3) return false;
+  for (size_t i = 0; i < h.size(); ++i) {
+    const Eigen::Vector2d& a = h[i];
+    const Eigen::Vector2d& b = h[(i + 1) % h.size()];
+    if ((b.x() - a.x()) * (q.y() - a.y()) - (b.y() - a.y()) * (q.x() - a.x()) < 0) return false;
+  }
+  return true;
+}
+
+// Per-vertex texture coordinate: the first corner that references the vertex.
+Eigen::MatrixX2d vertex_uvs(const TriangleMesh& m, std::vector<char>& has) {
+  Eigen::MatrixX2d uv = Eigen::MatrixX2d::Zero(m.vertex_count(), 2);
+  has.assign(size_t(m.vertex_count()), 0);
+  if (!m.has_texcoords()) return uv;
+  for (int t = 0; t < m.triangle_count(); ++t) {
+    for (int c = 0; c < 3; ++c) {
+      const int v = m.triangles(t, c), w = m.tex_triangles(t, c);
+      if (w >= 0 && !has[size_t(v)]) {
+        uv.row(v) = m.texcoords.row(w);
+        has[size_t(v)] = 1;
+      }
+    }
+  }
+  return uv;
+}
+
+struct Subject {
+  std::string name;
+  Eigen::MatrixXd coefficients;   // PDE coefficients
+  Eigen::MatrixX3d source;        // source vertices (model frame), neutral topology
+  const TriangleMesh* mesh = nullptr;  // for other-topology AUs
+  bool same_topology = true;
+};
+
+}  // namespace
+
+Status write_report(const FitConfig& config, const std::string& model_path, const std::string& out_dir,
+                    const ProgressFn& progress) {
+  auto say = [&](const std::string& s) {
+    if (progress) progress(s);
+  };
+  Expected<std::string> model_bytes = read_file(model_path);
+  if (!model_bytes) return model_bytes.status();
+  Expected<FaceModel> loaded = load_model_file(model_path);
+  if (!loaded) return loaded.status();
+  const FaceModel& model = *loaded;
+  Expected<SourceData> source = load_source(config, progress);
+  if (!source) return source.status();
+  const SourceData& src = *source;
+  if (src.curves.curve_count() != model.curve_count()) {
+    return invalid_argument("the model has " + std::to_string(model.curve_count()) + " curves, the config " +
+                                std::to_string(src.curves.curve_count()),
+                            "--config");
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return io_error("cannot create folder: " + ec.message(), out_dir);
+
+  // Refit: does the config reproduce the model, and what did each smoothing value measure?
+  say("refitting to check reproducibility and the smoothing choice");
+  FitDiagnostics diag;
+  Expected<FaceModel> refit = fit_face_model(config, src, &diag, {});
+  if (!refit) return refit.status();
+  Expected<std::string> refit_bytes = save_pdef(*refit);
+  if (!refit_bytes) return refit_bytes.status();
+  const bool reproduces = *refit_bytes == *model_bytes;
+
+  const Resolution res{config.eval_u_per_patch, config.eval_v_samples};
+  Expected<PdeSurface> neutral_pde = make_pde_surface(model, model.neutral, res);
+  if (!neutral_pde) return neutral_pde.status();
+  const Eigen::MatrixX3d& nv = src.neutral.vertices;
+  const std::vector<int>& covered = src.covered;
+
+  ordered_json j;
+  j["model"] = {{"id", model.id}, {"file", std::filesystem::path(model_path).filename().string()},
+                {"file_bytes", model_bytes->size()}, {"curves", model.curve_count()}, {"patches", model.patch_count()},
+                {"modes", model.modes}, {"closure", closure_name(model.closure)},
+                {"smoothing", model.smoothing}, {"samples_per_curve", config.samples},
+                {"descriptors", model.descriptors.size()}, {"uv_curves", model.uv.rows() > 0},
+                {"refit_reproduces_model_bytes", reproduces}};
+  ordered_json sweep = ordered_json::array();
+  for (const auto& [a, rms] : diag.smoothing_rms_mm) sweep.push_back({{"a", a}, {"neutral_rms_mm", round_to(rms, 4)}});
+  j["smoothing_sweep"] = sweep;
+  j["evaluation"] = {{"u_per_patch", res.u_per_patch}, {"v_samples", res.v_samples},
+                     {"covered_vertices", covered.size()},
+                     {"note", "source vertices within the curves' extent and visible along the projection ray"}};
+
+  // Neutral.
+  say("measuring the neutral face");
+  const DistanceStats neutral_stats = distance_stats(distances_to(neutral_pde->bvh, nv, covered));
+  {
+    std::vector<int> all(size_t(neutral_pde->vertices.rows()));
+    for (size_t i = 0; i < all.size(); ++i) all[i] = int(i);
+    const DistanceStats back = distance_stats(distances_to(*src.surface_bvh, neutral_pde->vertices, all));
+    j["neutral"] = {{"source_to_pde", stats_json(neutral_stats)}, {"pde_to_source", stats_json(back)}};
+  }
+  // Inner face coverage.
+  std::vector<Eigen::Vector2d> marks;
+  for (int v : config.inner_face) {
+    if (v < src.neutral.vertex_count()) marks.push_back(src.curves.projection.parameters(nv.row(v).transpose()));
+  }
+  const std::vector<Eigen::Vector2d> hull = convex_hull(marks);
+  std::vector<int> inner;
+  std::vector<char> on_surface(size_t(src.neutral.vertex_count()), 0);
+  for (int t : src.surface_ids) {
+    for (int c = 0; c < 3; ++c) on_surface[size_t(src.neutral.triangles(t, c))] = 1;
+  }
+  int inner_visible = 0, inner_visible_within = 0, inner_within = 0;
+  for (int v = 0; v < src.neutral.vertex_count(); ++v) {
+    if (!on_surface[size_t(v)]) continue;
+    const Eigen::Vector3d p = nv.row(v).transpose();
+    const Eigen::Vector2d q = src.curves.projection.parameters(p);
+    if (!inside_hull(hull, q)) continue;
+    inner.push_back(v);
+    const bool within = neutral_pde->bvh.closest_point(p).distance <= config.coverage_mm * 1e-3;
+    inner_within += within;
+    Eigen::Vector3d o, d;
+    src.curves.projection.ray(q.x(), q.y(), o, d);
+    const SurfaceHit h = src.surface_bvh->raycast(o, d, src.curves.projection.reach());
+    if (h.valid() && (h.point - p).norm() <= 5e-4) {
+      ++inner_visible;
+      inner_visible_within += within;
+    }
+  }
+  const double coverage = inner_visible ? double(inner_visible_within) / inner_visible : 0.0;
+  const double coverage_all = inner.empty() ? 0.0 : double(inner_within) / double(inner.size());
+  j["coverage"] = {{"within_mm", config.coverage_mm}, {"inner_face_vertices_visible", inner_visible},
+                   {"share_visible", round_to(coverage, 4)}, {"inner_face_vertices_all", inner.size()},
+                   {"share_all", round_to(coverage_all, 4)},
+                   {"definition", "front-view convex hull of landmarks.inner_face (brows to chin, cheek to cheek)"}};
+
+  // Parameters of covered vertices on the neutral PDE surface (for motion and texture).
+  std::vector<SurfaceHit> neutral_hits(covered.size());
+  for (size_t i = 0; i < covered.size(); ++i) neutral_hits[i] = neutral_pde->bvh.closest_point(nv.row(covered[i]).transpose());
+
+  // Texture.
+  if (model.uv.rows() > 0 && src.neutral.has_texcoords()) {
+    std::vector<char> has;
+    const Eigen::MatrixX2d suv = vertex_uvs(src.neutral, has);
+    std::vector<double> err;
+    for (size_t i = 0; i < covered.size(); ++i) {
+      if (!has[size_t(covered[i])]) continue;
+      Eigen::Vector2d pu = Eigen::Vector2d::Zero();
+      for (int c = 0; c < 3; ++c) {
+        const int g = neutral_pde->triangles(neutral_hits[i].triangle, c);
+        pu += neutral_hits[i].barycentric[c] *
+              Eigen::Vector2d(neutral_pde->mesh.uvs[size_t(2 * g)], neutral_pde->mesh.uvs[size_t(2 * g + 1)]);
+      }
+      err.push_back((pu - suv.row(covered[i]).transpose()).norm());
+    }
+    std::vector<double> sorted = err;
+    std::sort(sorted.begin(), sorted.end());
+    const double p95 = sorted.empty() ? 0 : sorted[std::min(sorted.size() - 1, size_t(std::ceil(0.95 * double(sorted.size()))) - 1)];
+    const double mx = sorted.empty() ? 0 : sorted.back();
+    j["texture"] = {{"count", err.size()}, {"median_uv", round_to(median(err), 6)}, {"p95_uv", round_to(p95, 6)},
+                    {"max_uv", round_to(mx, 6)}, {"median_px_at_4096", round_to(median(err) * 4096, 2)},
+                    {"definition", "UV distance between the PDE face's UV at the closest surface point and the source vertex UV"}};
+  }
+
+  // Subjects: descriptors at weight 1 and the config's expressions.
+  std::map<std::string, const SourceData::Au*> au_by_name;
+  for (const auto& a : src.aus) au_by_name[a.name] = &a;
+  std::vector<Subject> subjects;
+  for (size_t i = 0; i < model.descriptors.size(); ++i) {
+    const Descriptor& d = model.descriptors[i];
+    auto it = au_by_name.find(d.name);
+    if (it == au_by_name.end()) continue;
+    Subject s;
+    s.name = d.name;
+    s.coefficients = compose(model, {{int(i), 1.0}});
+    s.same_topology = it->second->same_topology;
+    s.source = it->second->mesh.vertices;
+    s.mesh = &it->second->mesh;
+    subjects.push_back(std::move(s));
+  }
+  const size_t descriptor_subjects = subjects.size();
+  for (const auto& [name, parts] : config.report_expressions) {
+    Subject s;
+    s.name = name;
+    DescriptorWeights w;
+    s.source = nv;
+    bool ok = true;
+    for (const std::string& p : parts) {
+      const int idx = model.descriptor_index(p);
+      auto it = au_by_name.find(p);
+      if (idx < 0 || it == au_by_name.end() || !it->second->same_topology) {
+        ok = false;
+        break;
+      }
+      w.emplace_back(idx, 1.0);
+      s.source += it->second->mesh.vertices - nv;
+    }
+    if (!ok) continue;
+    s.coefficients = compose(model, w);
+    subjects.push_back(std::move(s));
+  }
+
+  const double neutral_rms = neutral_stats.rms_mm;
+  ordered_json aus = ordered_json::array(), exprs = ordered_json::array();
+  std::vector<double> all_motion, au_medians;
+  double worst_ratio = 0;
+  std::string worst_name;
+  std::map<std::string, PdeSurface> kept_surfaces;
+  std::set<std::string> plot_names(config.cut_plane_subjects.begin(), config.cut_plane_subjects.end());
+  Expected<size_t> full_size = saved_size(model);
+  if (!full_size) return full_size.status();
+  for (size_t si = 0; si < subjects.size(); ++si) {
+    const Subject& s = subjects[si];
+    say("[" + std::to_string(si + 1) + "/" + std::to_string(subjects.size()) + "] measuring " + s.name);
+    Expected<PdeSurface> pde = make_pde_surface(model, s.coefficients, res);
+    if (!pde) return pde.status();
+    ordered_json e;
+    e["name"] = s.name;
+    DistanceStats st;
+    if (s.same_topology) {
+      st = distance_stats(distances_to(pde->bvh, s.source, covered));
+    } else {
+      // Another topology: the AU mesh's own vertices inside the curves' extent.
+      std::vector<int> ids = surface_triangles(*s.mesh, 0, s.mesh->vertex_count() - 1);
+      Eigen::MatrixX3i tris(Eigen::Index(ids.size()), 3);
+      for (size_t k = 0; k < ids.size(); ++k) tris.row(Eigen::Index(k)) = s.mesh->triangles.row(ids[k]);
+      MeshBvh bvh(s.mesh->vertices, tris);
+      const std::vector<int> own = covered_vertices(src.curves, bvh, ids, s.mesh->triangles, s.mesh->vertex_count());
+      st = distance_stats(distances_to(pde->bvh, s.mesh->vertices, own));
+    }
+    e["source_to_pde"] = stats_json(st);
+    const double ratio = neutral_rms > 0 ? st.rms_mm / neutral_rms : 0;
+    e["rms_ratio_to_neutral"] = round_to(ratio, 4);
+    if (si < descriptor_subjects && ratio > worst_ratio) {
+      worst_ratio = ratio;
+      worst_name = s.name;
+    }
+    // Motion error.
+    if (s.same_topology) {
+      std::vector<double> rel;
+      double true_sum = 0;
+      for (size_t i = 0; i < covered.size(); ++i) {
+        const Eigen::Vector3d dt = (s.source.row(covered[i]) - nv.row(covered[i])).transpose();
+        if (dt.norm() <= config.motion_min_mm * 1e-3) continue;
+        Eigen::Vector3d dp = Eigen::Vector3d::Zero();
+        for (int c = 0; c < 3; ++c) {
+          const int g = neutral_pde->triangles(neutral_hits[i].triangle, c);
+          dp += neutral_hits[i].barycentric[c] * (pde->vertices.row(g) - neutral_pde->vertices.row(g)).transpose();
+        }
+        rel.push_back((dp - dt).norm() / dt.norm());
+        true_sum += dt.norm();
+      }
+      const double med = median(rel);
+      e["motion"] = {{"moved_vertices", rel.size()},
+                     {"median_relative_error", rel.empty() ? ordered_json() : ordered_json(round_to(med, 4))},
+                     {"mean_true_displacement_mm", rel.empty() ? 0.0 : round_to(1e3 * true_sum / double(rel.size()), 3)}};
+      if (si < descriptor_subjects && !rel.empty()) {
+        all_motion.insert(all_motion.end(), rel.begin(), rel.end());
+        au_medians.push_back(med);
+      }
+    }
+    if (si < descriptor_subjects) {
+      const Descriptor& d = *model.find_descriptor(s.name);
+      std::vector<int> rows1;
+      for (int r : d.rows) rows1.push_back(r + 1);
+      e["curves"] = ranges(rows1);
+      e["curve_count"] = rows1.size();
+      Expected<std::string> canon = canonical_au_name(s.name, "name");
+      if (canon) {
+        const int number = au_number(*canon);
+        const std::vector<int> t = mapped_thesis_curves(number, model.curve_count());
+        e["thesis_table_5_5"] = thesis_curves(number).empty() ? std::string("not listed") : ranges(t);
+      } else {
+        e["thesis_table_5_5"] = "not listed";
+      }
+      FaceModel without = model;
+      without.descriptors.erase(without.descriptors.begin() + model.descriptor_index(s.name));
+      Expected<size_t> ws = saved_size(without);
+      if (!ws) return ws.status();
+      e["bytes"] = *full_size - *ws;
+      aus.push_back(e);
+    } else {
+      exprs.push_back(e);
+    }
+    if (plot_names.count(s.name)) kept_surfaces.emplace(s.name, std::move(*pde));
+  }
+  j["action_units"] = aus;
+  j["expressions"] = exprs;
+  const double motion_median = median(au_medians);
+  j["motion_summary"] = {{"median_of_au_medians", au_medians.empty() ? ordered_json() : ordered_json(round_to(motion_median, 4))},
+                         {"median_all_vertices", all_motion.empty() ? ordered_json() : ordered_json(round_to(median(all_motion), 4))},
+                         {"worst_au_rms_ratio", round_to(worst_ratio, 4)}, {"worst_au", worst_name}};
+
+  // Bytes.
+  {
+    FaceModel neutral_only = model;
+    neutral_only.descriptors.clear();
+    FaceModel no_uv = neutral_only;
+    no_uv.uv.resize(0, 0);
+    Expected<size_t> n_only = saved_size(neutral_only), n_no_uv = saved_size(no_uv);
+    if (!n_only || !n_no_uv) return internal_error("cannot size the model", "report");
+    size_t source_gz = 0, source_raw = 0;
+    std::set<std::string> files = {config.neutral};
+    for (const AuSpec& a : config.aus) {
+      for (const ShapeTerm& t : a.terms) files.insert(shape_path(config, t.shape));
+    }
+    for (const std::string& f : files) {
+      source_gz += size_t(std::filesystem::file_size(f, ec));
+      Expected<std::string> raw = read_maybe_gzip(f, size_t(512) << 20);
+      if (raw) source_raw += raw->size();
+    }
+    Expected<std::string> neutral_raw = read_maybe_gzip(config.neutral, size_t(512) << 20);
+    j["bytes"] = {{"model_file", model_bytes->size()},
+                  {"neutral_with_uv", *n_only},
+                  {"neutral_without_uv", *n_no_uv},
+                  {"uv_curves", *n_only - *n_no_uv},
+                  {"descriptors_total", model_bytes->size() - *n_only},
+                  {"in_memory_doubles", in_memory_bytes(model)},
+                  {"source_meshes", files.size()},
+                  {"source_files_on_disk", source_gz},
+                  {"source_obj_uncompressed", source_raw},
+                  {"neutral_obj_uncompressed", neutral_raw ? neutral_raw->size() : 0},
+                  {"thesis_claim", "93 KB for a 31-curve neutral face, 18 KB for AU1 (6 curves)"}};
+  }
+
+  // Cut planes.
+  ordered_json cuts = ordered_json::array();
+  std::vector<std::string> svg_files;
+  for (const std::string& name : config.cut_plane_subjects) {
+    const PdeSurface* pde = nullptr;
+    Eigen::MatrixX3d verts = nv;
+    if (name == "neutral") {
+      pde = &*neutral_pde;
+    } else {
+      auto it = kept_surfaces.find(name);
+      if (it == kept_surfaces.end()) continue;
+      pde = &it->second;
+      for (const Subject& s : subjects) {
+        if (s.name == name && s.same_topology) verts = s.source;
+      }
+    }
+    Eigen::MatrixX3i tris(Eigen::Index(src.surface_ids.size()), 3);
+    for (size_t k = 0; k < src.surface_ids.size(); ++k) tris.row(Eigen::Index(k)) = src.neutral.triangles.row(src.surface_ids[k]);
+    MeshBvh source_bvh(verts, tris);
+    for (const CutPlane& cp : config.cut_planes) {
+      PlotSeries orig{"original mesh", "#1f77b4", {}, {}, true}, fitted{"PDE face", "#d62728", {}, {}, true};
+      ordered_json pts = ordered_json::array();
+      Eigen::Vector3d first_o, first_p;
+      bool have_o = false, have_p = false;
+      const double len = std::hypot(cp.x1 - cp.x0, cp.y1 - cp.y0);
+      for (int k = 0; k < 20; ++k) {
+        const double t = k / 19.0;
+        const double x = cp.x0 + t * (cp.x1 - cp.x0), y = cp.y0 + t * (cp.y1 - cp.y0);
+        const Eigen::Vector3d o(x, y, 1.0), d(0, 0, -1);
+        const SurfaceHit ho = source_bvh.raycast(o, d, 2.0), hp = pde->bvh.raycast(o, d, 2.0);
+        double dist_o = std::nan(""), dist_p = std::nan("");
+        if (ho.valid()) {
+          if (!have_o) first_o = ho.point, have_o = true;
+          dist_o = 1e3 * (ho.point - first_o).norm();
+        }
+        if (hp.valid()) {
+          if (!have_p) first_p = hp.point, have_p = true;
+          dist_p = 1e3 * (hp.point - first_p).norm();
+        }
+        orig.x.push_back(1e3 * t * len);
+        orig.y.push_back(dist_o);
+        fitted.x.push_back(1e3 * t * len);
+        fitted.y.push_back(dist_p);
+        pts.push_back({{"along_mm", round_to(1e3 * t * len, 3)},
+                       {"original_mm", std::isfinite(dist_o) ? ordered_json(round_to(dist_o, 3)) : ordered_json()},
+                       {"pde_mm", std::isfinite(dist_p) ? ordered_json(round_to(dist_p, 3)) : ordered_json()},
+                       {"depth_gap_mm", ho.valid() && hp.valid() ? ordered_json(round_to(1e3 * (hp.point.z() - ho.point.z()), 3))
+                                                                 : ordered_json()}});
+      }
+      const std::string file = "cut-" + name + "-" + cp.name + ".svg";
+      const std::string svg = svg_line_plot(model.id + ": " + name + ", cut plane " + cp.name +
+                                                " (20 points, thesis fig. 4-11)",
+                                            "position along the cut line in the front view (mm)",
+                                            "distance from the first point (mm)", {orig, fitted});
+      PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / file).string(), svg));
+      svg_files.push_back(file);
+      cuts.push_back({{"subject", name}, {"plane", cp.name}, {"from", {cp.x0, cp.y0}}, {"to", {cp.x1, cp.y1}},
+                      {"svg", file}, {"points", pts}});
+    }
+  }
+  j["cut_planes"] = cuts;
+
+  // Goals.
+  ordered_json goals = ordered_json::array();
+  auto goal = [&](const char* key, const std::string& what, double value, bool at_most) {
+    auto it = config.goals.find(key);
+    if (it == config.goals.end()) return;
+    const bool met = at_most ? value <= it->second : value >= it->second;
+    goals.push_back({{"goal", what}, {"target", it->second}, {"value", round_to(value, 4)}, {"met", met}});
+  };
+  goal("neutral_rms_mm", "neutral RMS (mm) <=", neutral_stats.rms_mm, true);
+  goal("neutral_p95_mm", "neutral 95th percentile (mm) <=", neutral_stats.p95_mm, true);
+  goal("coverage", "coverage (share of inner face within 4 mm) >=", coverage, false);
+  goal("au_rms_ratio", "worst AU RMS / neutral RMS <=", worst_ratio, true);
+  goal("motion_median", "median AU motion error (median of per-AU medians) <=", motion_median, true);
+  goal("file_bytes", "model file bytes <=", double(model_bytes->size()), true);
+  j["goals"] = goals;
+
+  PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / "report.json").string(), j.dump(2) + "\n"));
+
+  // Markdown.
+  std::string md;
+  md += "# Report: " + model.id + "\n\n";
+  md += "Model `" + j["model"]["file"].get<std::string>() + "`: " + std::to_string(model_bytes->size()) + " bytes, " +
+        std::to_string(model.curve_count()) + " curves (" + std::to_string(model.patch_count()) + " patches), N = " +
+        std::to_string(model.modes) + ", closure " + closure_name(model.closure) + ", smoothing a = " +
+        fixed(model.smoothing, 3) + ", " + std::to_string(config.samples) + " samples per curve, " +
+        std::to_string(model.descriptors.size()) + " descriptors" + (model.uv.rows() ? ", UV curves" : "") + ".\n";
+  md += std::string("Refitting from the config reproduces the model byte for byte: ") + (reproduces ? "yes" : "NO") + ".\n\n";
+  md += "Distances are point-to-surface, in mm, from the " + std::to_string(covered.size()) +
+        " source vertices the curves cover (inside the curves' extent and visible along the projection ray) to the PDE "
+        "surface tessellated at " + std::to_string(res.u_per_patch) + " rows per patch x " + std::to_string(res.v_samples) +
+        " columns.\n\n";
+  if (!goals.empty()) {
+    md += "## Goals\n\n| goal | target | reached | met |\n|---|---|---|---|\n";
+    for (const auto& g : goals) {
+      md += "| " + g["goal"].get<std::string>() + " | " + fixed(g["target"].get<double>(), 3) + " | " +
+            fixed(g["value"].get<double>(), 3) + " | " + (g["met"].get<bool>() ? "yes" : "**no**") + " |\n";
+    }
+    md += "\n";
+  }
+  md += "## Smoothing parameter\n\n| a | neutral RMS (mm) |\n|---|---|\n";
+  for (const auto& [a, rms] : diag.smoothing_rms_mm) md += "| " + fixed(a, 3) + " | " + fixed(rms, 3) + " |\n";
+  md += "\nChosen: a = " + fixed(model.smoothing, 3) + " (smallest neutral RMS).\n\n";
+  md += "## Neutral face\n\n| direction | count | RMS | p95 | max | mean |\n|---|---|---|---|---|---|\n";
+  for (const char* k : {"source_to_pde", "pde_to_source"}) {
+    const auto& s = j["neutral"][k];
+    md += std::string("| ") + (std::string(k) == "source_to_pde" ? "source -> PDE" : "PDE -> source") + " | " +
+          std::to_string(s["count"].get<int>()) + " | " + fixed(s["rms_mm"].get<double>()) + " | " +
+          fixed(s["p95_mm"].get<double>()) + " | " + fixed(s["max_mm"].get<double>()) + " | " +
+          fixed(s["mean_mm"].get<double>()) + " |\n";
+  }
+  md += "\nCoverage (inner face = front-view hull of the landmarks, brows to chin, cheek to cheek): " +
+        fixed(coverage, 4) + " of " + std::to_string(inner_visible) + " visible inner-face vertices within " +
+        fixed(config.coverage_mm, 1) + " mm (" + fixed(coverage_all, 4) + " of all " + std::to_string(inner.size()) +
+        " inner-face vertices, occluded folds such as nostrils included).\n\n";
+  if (j.contains("texture")) {
+    md += "Texture: UV error at the covered vertices, median " + fixed(j["texture"]["median_uv"].get<double>(), 5) +
+          " (" + fixed(j["texture"]["median_px_at_4096"].get<double>(), 2) + " px of a 4096 texture), p95 " +
+          fixed(j["texture"]["p95_uv"].get<double>(), 5) + ", max " + fixed(j["texture"]["max_uv"].get<double>(), 5) +
+          " (UV units).\n\n";
+  }
+  md += "## Action units at weight 1\n\n";
+  md += "RMS / p95 / max against each AU's own source mesh; ratio = RMS / neutral RMS; motion = median relative error "
+        "of the displacement over vertices moved more than " + fixed(config.motion_min_mm, 1) + " mm.\n\n";
+  md += "| AU | RMS | p95 | max | ratio | moved | motion err | curves (fit) | Table 5-5 | bytes |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& e : aus) {
+    const auto& s = e["source_to_pde"];
+    std::string motion = "-", moved = "-";
+    if (e.contains("motion")) {
+      moved = std::to_string(e["motion"]["moved_vertices"].get<int>());
+      if (!e["motion"]["median_relative_error"].is_null()) motion = fixed(e["motion"]["median_relative_error"].get<double>(), 3);
+    }
+    md += "| " + e["name"].get<std::string>() + " | " + fixed(s["rms_mm"].get<double>()) + " | " +
+          fixed(s["p95_mm"].get<double>()) + " | " + fixed(s["max_mm"].get<double>()) + " | " +
+          fixed(e["rms_ratio_to_neutral"].get<double>(), 2) + " | " + moved + " | " + motion + " | " +
+          e["curves"].get<std::string>() + " | " + e["thesis_table_5_5"].get<std::string>() + " | " +
+          std::to_string(e["bytes"].get<size_t>()) + " |\n";
+  }
+  md += "\nMotion error summary: median of per-AU medians " +
+        (au_medians.empty() ? std::string("-") : fixed(motion_median, 3)) + ", median over all moved vertices " +
+        (all_motion.empty() ? std::string("-") : fixed(median(all_motion), 3)) + "; worst AU RMS ratio " +
+        fixed(worst_ratio, 2) + " (" + worst_name + ").\n\n";
+  if (!exprs.empty()) {
+    md += "## Expressions\n\n| expression | RMS | p95 | max | ratio | motion err |\n|---|---|---|---|---|---|\n";
+    for (const auto& e : exprs) {
+      const auto& s = e["source_to_pde"];
+      std::string motion = "-";
+      if (e.contains("motion") && !e["motion"]["median_relative_error"].is_null()) {
+        motion = fixed(e["motion"]["median_relative_error"].get<double>(), 3);
+      }
+      md += "| " + e["name"].get<std::string>() + " | " + fixed(s["rms_mm"].get<double>()) + " | " +
+            fixed(s["p95_mm"].get<double>()) + " | " + fixed(s["max_mm"].get<double>()) + " | " +
+            fixed(e["rms_ratio_to_neutral"].get<double>(), 2) + " | " + motion + " |\n";
+    }
+    md += "\n";
+  }
+  const auto& b = j["bytes"];
+  md += "## Bytes\n\n| what | bytes |\n|---|---|\n";
+  for (const char* k : {"model_file", "neutral_with_uv", "neutral_without_uv", "uv_curves", "descriptors_total",
+                        "in_memory_doubles", "source_files_on_disk", "source_obj_uncompressed", "neutral_obj_uncompressed"}) {
+    md += std::string("| ") + k + " | " + std::to_string(b[k].get<size_t>()) + " |\n";
+  }
+  md += "\nThe thesis states 93 KB for its 31-curve neutral face and 18 KB for AU1 (6 curves).\n\n";
+  md += "## Cut planes (thesis figure 4-11)\n\n";
+  for (const auto& c : cuts) {
+    double worst = 0;
+    for (const auto& p : c["points"]) {
+      if (!p["depth_gap_mm"].is_null()) worst = std::max(worst, std::abs(p["depth_gap_mm"].get<double>()));
+    }
+    md += "- " + c["subject"].get<std::string>() + ", " + c["plane"].get<std::string>() + ": largest depth gap " +
+          fixed(worst, 2) + " mm over 20 points. ![](" + c["svg"].get<std::string>() + ")\n";
+  }
+  md += "\n";
+  return write_file_atomic((std::filesystem::path(out_dir) / "report.md").string(), md);
+}
+
+}  // namespace pdeface::fit

@@ -1,0 +1,143 @@
+#include "fit/surface_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace pdeface::fit {
+
+SurfaceParameter parameter_from_projection(const CurveSet& curves, const Eigen::Vector3d& p) {
+  const Eigen::Vector2d sy = curves.projection.parameters(p);
+  const auto& h = curves.heights;
+  const int n = int(h.size());
+  int i = 0;
+  while (i + 2 < n && sy.y() < h[size_t(i + 1)]) ++i;
+  const double t = std::clamp((h[size_t(i)] - sy.y()) / (h[size_t(i)] - h[size_t(i + 1)]), 0.0, 1.0);
+  auto v_on = [&](int c) {
+    const Eigen::VectorXd& s = curves.sample_s[size_t(c)];
+    const int m = int(s.size());
+    if (sy.x() <= s[0]) return 0.0;
+    if (sy.x() >= s[m - 1]) return std::numbers::pi;
+    int j = int(std::upper_bound(s.data(), s.data() + m, sy.x()) - s.data()) - 1;
+    j = std::clamp(j, 0, m - 2);
+    const double f = (sy.x() - s[j]) / std::max(1e-300, s[j + 1] - s[j]);
+    return std::numbers::pi * (j + f) / (m - 1);
+  };
+  SurfaceParameter out;
+  out.U = (i + t) / 3.0;
+  out.v = (1 - t) * v_on(i) + t * v_on(i + 1);
+  return out;
+}
+
+SurfaceParameter parameter_from_surface(const PdeSurface& surface, int u_per_patch, double v_max,
+                                        const Eigen::Vector3d& p) {
+  const SurfaceHit h = surface.bvh.closest_point(p);
+  SurfaceParameter out;
+  const int cols = surface.mesh.cols;
+  for (int c = 0; c < 3; ++c) {
+    const int vid = surface.triangles(h.triangle, c);
+    const int r = vid / cols, col = vid % cols;
+    out.U += h.barycentric[c] * double(r) / u_per_patch;
+    out.v += h.barycentric[c] * v_max * col / (cols - 1);
+  }
+  return out;
+}
+
+void SurfaceFitter::row(double U, double v, std::vector<int>& cols, std::vector<double>& vals) const {
+  int p = std::clamp(int(std::floor(U)), 0, patches_ - 1);
+  const double u = std::clamp(U - p, 0.0, 1.0);
+  Eigen::VectorXd phi(k_);
+  fourier_basis(closure_, modes_, v, 0, phi);
+  cols.clear();
+  vals.clear();
+  std::vector<std::array<double, 4>> w(static_cast<size_t>(modes_ + 1));
+  for (int n = 0; n <= modes_; ++n) w[size_t(n)] = solver_[0].weights(n, u, 0);
+  for (int j = 0; j < 4; ++j) {
+    for (int k = 0; k < k_; ++k) {
+      const double x = w[size_t(mode_of_coefficient(closure_, k))][size_t(j)] * phi[k];
+      cols.push_back((3 * p + j) * k_ + k);
+      vals.push_back(x);
+    }
+  }
+}
+
+Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
+                                              int samples_per_curve, double mu, double ridge) {
+  Expected<PatchSolver> solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
+  if (!solver) return solver.status();
+  SurfaceFitter f;
+  f.curves_ = model.curve_count();
+  f.patches_ = model.patch_count();
+  f.k_ = model.coefficient_count();
+  f.closure_ = model.closure;
+  f.modes_ = model.modes;
+  f.samples_ = samples_per_curve;
+  f.mu_ = mu;
+  f.ridge_ = ridge;
+  f.solver_.push_back(*solver);
+  const int unknowns = f.curves_ * f.k_;
+  Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(unknowns, unknowns);
+  std::vector<int> cols;
+  std::vector<double> vals;
+  auto accumulate = [&](double weight) {
+    for (size_t a = 0; a < cols.size(); ++a) {
+      for (size_t b = 0; b < cols.size(); ++b) ata(cols[a], cols[b]) += weight * vals[a] * vals[b];
+    }
+  };
+  for (const SurfaceParameter& sp : params) {
+    f.row(sp.U, sp.v, cols, vals);
+    accumulate(1.0);
+    f.cols_.push_back(cols);
+    f.vals_.push_back(vals);
+  }
+  // Curve samples: a point on curve c is X at U = c / 3 (the last curve closes the last patch).
+  for (int c = 0; c < f.curves_; ++c) {
+    for (int s = 0; s < samples_per_curve; ++s) {
+      const double v = std::numbers::pi * s / (samples_per_curve - 1);
+      Eigen::VectorXd phi(f.k_);
+      fourier_basis(f.closure_, f.modes_, v, 0, phi);
+      cols.clear();
+      vals.clear();
+      for (int k = 0; k < f.k_; ++k) {
+        cols.push_back(c * f.k_ + k);
+        vals.push_back(phi[k]);
+      }
+      accumulate(mu);
+      f.curve_cols_.push_back(cols);
+      f.curve_vals_.push_back(vals);
+    }
+  }
+  ata.diagonal().array() += ridge;
+  f.factor_.compute(ata);
+  if (f.factor_.info() != Eigen::Success) return internal_error("surface least-squares system is singular", "fit");
+  return f;
+}
+
+Eigen::MatrixXd SurfaceFitter::solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
+                                     const Eigen::MatrixXd& initial) const {
+  const int unknowns = curves_ * k_;
+  Eigen::MatrixXd out(curves_, 3 * k_);
+  for (int d = 0; d < 3; ++d) {
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(unknowns);
+    for (size_t i = 0; i < cols_.size(); ++i) {
+      for (size_t a = 0; a < cols_[i].size(); ++a) rhs[cols_[i][a]] += vals_[i][a] * points(Eigen::Index(i), d);
+    }
+    size_t r = 0;
+    for (int c = 0; c < curves_; ++c) {
+      for (int s = 0; s < samples_; ++s, ++r) {
+        const double target = curve_samples[size_t(c)](s, d);
+        for (size_t a = 0; a < curve_cols_[r].size(); ++a) rhs[curve_cols_[r][a]] += mu_ * curve_vals_[r][a] * target;
+      }
+    }
+    for (int c = 0; c < curves_; ++c) {
+      for (int k = 0; k < k_; ++k) rhs[c * k_ + k] += ridge_ * initial(c, k * 3 + d);
+    }
+    const Eigen::VectorXd x = factor_.solve(rhs);
+    for (int c = 0; c < curves_; ++c) {
+      for (int k = 0; k < k_; ++k) out(c, k * 3 + d) = x[c * k_ + k];
+    }
+  }
+  return out;
+}
+
+}  // namespace pdeface::fit

@@ -1,0 +1,64 @@
+// Least-squares refinement of all curves at once so that the PDE surface, not only its
+// boundary curves, fits the source (FitMethod::kSurface).
+//
+// The surface is linear in the coefficients (method.md section 1): a point at patch p, local u,
+// parameter v is X = sum_{j=0..3} sum_k w_j(n_k, u) phi_k(v) M[3p + j, k]. With parameters
+// assigned to the source vertices, the coefficients minimise
+//   sum_vertices |X(u_i, v_i) - p_i|^2 + mu * sum_curve_samples |C(v_s) - q_s|^2 + ridge |M - M0|^2,
+// one linear system per coordinate, factored once and reused for every action unit.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Cholesky>
+
+#include "core/face_model.h"
+#include "core/pde_patch.h"
+#include "core/status.h"
+#include "fit/curve_extraction.h"
+#include "fit/surface_distance.h"
+
+namespace pdeface::fit {
+
+// Surface parameters of a point: U = patch + local u in [0, P], v in the closure's range.
+struct SurfaceParameter {
+  double U = 0, v = 0;
+};
+
+// First guess from the projection: U from the height between curves, v by inverting each
+// bracketing curve's sample spacing.
+SurfaceParameter parameter_from_projection(const CurveSet& curves, const Eigen::Vector3d& p);
+
+// Parameters of the closest point of a tessellated PDE surface (grid of make_pde_surface).
+SurfaceParameter parameter_from_surface(const PdeSurface& surface, int u_per_patch, double v_max,
+                                        const Eigen::Vector3d& p);
+
+class SurfaceFitter {
+ public:
+  // model supplies modes, closure, smoothing and the curve count. params: one per data point.
+  // mu weights the curve samples (S per curve at v_j = pi j / (S-1)).
+  static Expected<SurfaceFitter> create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
+                                        int samples_per_curve, double mu, double ridge);
+  // points: params.size() x 3 targets; curve_samples: per curve S x 3; initial: curves x 3K (for
+  // the ridge). Returns curves x 3K.
+  Eigen::MatrixXd solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
+                        const Eigen::MatrixXd& initial) const;
+
+ private:
+  SurfaceFitter() = default;
+  // Non-zero design entries of a point: column = curve * K + k.
+  void row(double U, double v, std::vector<int>& cols, std::vector<double>& vals) const;
+  int curves_ = 0, patches_ = 0, k_ = 0, samples_ = 0;
+  double mu_ = 1, ridge_ = 0;
+  Closure closure_ = Closure::kReflect;
+  int modes_ = 0;
+  std::vector<PatchSolver> solver_;  // one element
+  std::vector<std::vector<int>> cols_;
+  std::vector<std::vector<double>> vals_;
+  std::vector<std::vector<int>> curve_cols_;
+  std::vector<std::vector<double>> curve_vals_;
+  Eigen::LDLT<Eigen::MatrixXd> factor_;
+};
+
+}  // namespace pdeface::fit
