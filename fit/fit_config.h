@@ -82,8 +82,14 @@ struct FitConfig {
   std::vector<double> smoothing_candidates = {0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0};
   double descriptor_threshold_mm = 0.1;       // a descriptor keeps rows whose max |delta| exceeds this
   double coefficient_floor_mm = 0;            // descriptor entries below this are set to zero
+  double quantum_mm = 0;                      // >0: neutral coefficients rounded to 2^k m <= quantum (smaller files)
+  double descriptor_quantum_mm = 0;           // >0: the same for descriptor deltas
+  int descriptor_modes = -1;                  // >=0: descriptor coefficients of higher modes are set to zero
+  int uv_modes = -1;                          // >=0: UV coefficients of higher modes are set to zero
+  double uv_quantum = 0;                      // >0: UV coefficients rounded to 2^k <= uv_quantum (UV units)
   FitMethod method = FitMethod::kCurves;
-  double surface_regularization = 1e-3;       // kSurface: weight pulling curves toward their own fit
+  double surface_regularization = 1e-6;       // kSurface: ridge pulling coefficients toward the curve fit
+  double surface_curve_weight = 1;            // kSurface: weight of the curve samples against the vertices
   int surface_iterations = 2;
   bool fit_uv = true;
 

@@ -235,7 +235,7 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
       params[i] = parameter_from_projection(src.curves, covered_points.row(Eigen::Index(i)).transpose());
     }
     for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
-      Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), 1.0,
+      Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                              config.surface_regularization);
       if (!fitter) return fitter.status();
       m.neutral = fitter->solve(covered_points, neutral_samples, curve_fit);
@@ -268,12 +268,15 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
     Expected<PdeSurface> s = make_pde_surface(trial, trial.neutral, eval);
     if (!s) return s.status();
     const DistanceStats st = distance_stats(distances_to(s->bvh, covered_points, all));
-    if (diagnostics) diagnostics->smoothing_rms_mm.emplace_back(a, st.rms_mm);
-    char line[160];
-    std::snprintf(line, sizeof line, "smoothing a = %.3g: neutral RMS %.3f mm, p95 %.3f mm", a, st.rms_mm, st.p95_mm);
+    const DistanceStats back = distance_stats(pde_to_source(*s, *src.surface_bvh, src.curves.projection));
+    const double score = std::sqrt(0.5 * (st.rms_mm * st.rms_mm + back.rms_mm * back.rms_mm));
+    if (diagnostics) diagnostics->smoothing_trials.push_back({a, st.rms_mm, back.rms_mm, score});
+    char line[200];
+    std::snprintf(line, sizeof line, "smoothing a = %.3g: neutral RMS source->PDE %.3f mm, PDE->source %.3f mm", a,
+                  st.rms_mm, back.rms_mm);
     say(progress, line);
-    if (st.rms_mm < best_rms) {
-      best_rms = st.rms_mm;
+    if (score < best_rms) {
+      best_rms = score;
       best_a = a;
     }
   }
@@ -299,6 +302,28 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
       }
     }
     model.descriptors.push_back(std::move(d));
+  }
+  // Size options: the q16 file step is a power of two, so values rounded to a coarser power of
+  // two share low zero bits that deflate removes; zeroed high modes cost almost nothing.
+  auto snap = [](Eigen::MatrixXd& m, double quantum) {
+    if (quantum <= 0) return;
+    const double step = std::ldexp(1.0, int(std::floor(std::log2(quantum))));
+    m = (m / step).array().round().matrix() * step;
+  };
+  auto cap_modes = [&](Eigen::MatrixXd& m, int dims, int max_mode) {
+    if (max_mode < 0) return;
+    for (int k = 0; k < model.coefficient_count(); ++k) {
+      if (mode_of_coefficient(model.closure, k) > max_mode) m.middleCols(k * dims, dims).setZero();
+    }
+  };
+  snap(model.neutral, config.quantum_mm * 1e-3);
+  for (Descriptor& d : model.descriptors) {
+    cap_modes(d.delta, 3, config.descriptor_modes);
+    snap(d.delta, config.descriptor_quantum_mm * 1e-3);
+  }
+  if (model.uv.size() > 0) {
+    cap_modes(model.uv, 2, config.uv_modes);
+    snap(model.uv, config.uv_quantum);
   }
   PDEFACE_RETURN_IF_ERROR(validate_model(model));
   return model;

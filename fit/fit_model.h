@@ -8,7 +8,7 @@
 //      fit them, and keep the rows of D = M_AU - M_f whose largest |delta| exceeds
 //      descriptor_threshold_mm;
 //   5. texture: the same curves sampled in the source UVs, fitted as 2-D curves (FaceModel::uv);
-//   6. smoothing a: the candidate with the smallest neutral RMS point-to-surface distance.
+//   6. smoothing a: the candidate with the smallest symmetric neutral RMS distance (FitDiagnostics).
 #pragma once
 
 #include <functional>
@@ -48,7 +48,13 @@ struct SourceData {
 Expected<SourceData> load_source(const FitConfig& config, const ProgressFn& progress = {});
 
 struct FitDiagnostics {
-  std::vector<std::pair<double, double>> smoothing_rms_mm;  // (a, neutral RMS) per candidate
+  struct Trial {
+    double a = 0;
+    double source_to_pde_rms_mm = 0, pde_to_source_rms_mm = 0, score_mm = 0;
+  };
+  // Per candidate a: both directions' neutral RMS and the score sqrt((s2p^2 + p2s^2) / 2)
+  // the choice minimises (one direction alone rewards a surface that folds between curves).
+  std::vector<Trial> smoothing_trials;
 };
 
 // Fits the model from loaded source data.

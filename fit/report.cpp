@@ -200,7 +200,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
                 {"descriptors", model.descriptors.size()}, {"uv_curves", model.uv.rows() > 0},
                 {"refit_reproduces_model_bytes", reproduces}};
   ordered_json sweep = ordered_json::array();
-  for (const auto& [a, rms] : diag.smoothing_rms_mm) sweep.push_back({{"a", a}, {"neutral_rms_mm", round_to(rms, 4)}});
+  for (const auto& t : diag.smoothing_trials) {
+    sweep.push_back({{"a", t.a}, {"source_to_pde_rms_mm", round_to(t.source_to_pde_rms_mm, 4)},
+                     {"pde_to_source_rms_mm", round_to(t.pde_to_source_rms_mm, 4)}, {"score_mm", round_to(t.score_mm, 4)}});
+  }
   j["smoothing_sweep"] = sweep;
   j["evaluation"] = {{"u_per_patch", res.u_per_patch}, {"v_samples", res.v_samples},
                      {"covered_vertices", covered.size()},
@@ -210,9 +213,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   say("measuring the neutral face");
   const DistanceStats neutral_stats = distance_stats(distances_to(neutral_pde->bvh, nv, covered));
   {
-    std::vector<int> all(size_t(neutral_pde->vertices.rows()));
-    for (size_t i = 0; i < all.size(); ++i) all[i] = int(i);
-    const DistanceStats back = distance_stats(distances_to(*src.surface_bvh, neutral_pde->vertices, all));
+    const DistanceStats back = distance_stats(pde_to_source(*neutral_pde, *src.surface_bvh, src.curves.projection));
     j["neutral"] = {{"source_to_pde", stats_json(neutral_stats)}, {"pde_to_source", stats_json(back)}};
   }
   // Inner face coverage.
@@ -540,9 +541,13 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     }
     md += "\n";
   }
-  md += "## Smoothing parameter\n\n| a | neutral RMS (mm) |\n|---|---|\n";
-  for (const auto& [a, rms] : diag.smoothing_rms_mm) md += "| " + fixed(a, 3) + " | " + fixed(rms, 3) + " |\n";
-  md += "\nChosen: a = " + fixed(model.smoothing, 3) + " (smallest neutral RMS).\n\n";
+  md += "## Smoothing parameter\n\n| a | neutral RMS source -> PDE | PDE -> source | score |\n|---|---|---|---|\n";
+  for (const auto& t : diag.smoothing_trials) {
+    md += "| " + fixed(t.a, 3) + " | " + fixed(t.source_to_pde_rms_mm) + " | " + fixed(t.pde_to_source_rms_mm) + " | " +
+          fixed(t.score_mm) + " |\n";
+  }
+  md += "\nChosen: a = " + fixed(model.smoothing, 3) + ", the smallest score sqrt((s2p^2 + p2s^2) / 2): one direction "
+        "alone would reward a surface that folds between the curves.\n\n";
   md += "## Neutral face\n\n| direction | count | RMS | p95 | max | mean |\n|---|---|---|---|---|---|\n";
   for (const char* k : {"source_to_pde", "pde_to_source"}) {
     const auto& s = j["neutral"][k];

@@ -51,6 +51,20 @@ std::vector<double> distances_to(const MeshBvh& surface, const Eigen::MatrixX3d&
   return out;
 }
 
+std::vector<double> pde_to_source(const PdeSurface& pde, const MeshBvh& source_surface, const ProjectionMap& projection) {
+  std::vector<double> out;
+  out.reserve(size_t(pde.vertices.rows()));
+  for (Eigen::Index i = 0; i < pde.vertices.rows(); ++i) {
+    const Eigen::Vector3d q = pde.vertices.row(i).transpose();
+    const Eigen::Vector2d sy = projection.parameters(q);
+    Eigen::Vector3d o, d;
+    projection.ray(sy.x(), sy.y(), o, d);
+    if (!source_surface.raycast(o, d, projection.reach()).valid()) continue;
+    out.push_back(source_surface.closest_point(q).distance);
+  }
+  return out;
+}
+
 std::vector<int> covered_vertices(const CurveSet& curves, const MeshBvh& surface_bvh,
                                   const std::vector<int>& triangle_ids, const Eigen::MatrixX3i& triangles,
                                   int vertex_count) {

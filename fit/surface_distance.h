@@ -39,6 +39,10 @@ Expected<PdeSurface> make_pde_surface(const FaceModel& model, const Eigen::Matri
 // Distances (m) from points[indices[i]] to the surface.
 std::vector<double> distances_to(const MeshBvh& surface, const Eigen::MatrixX3d& points, const std::vector<int>& indices);
 
+// Distances (m) from the PDE surface's vertices to the source surface, leaving out vertices
+// over holes of the source (eyes, mouth): those whose projection ray misses the source.
+std::vector<double> pde_to_source(const PdeSurface& pde, const MeshBvh& source_surface, const ProjectionMap& projection);
+
 // The source vertices (model frame) that the curves cover: within the curves' extent in the
 // projection's parameter plane and visible along the projection ray (the first surface hit is
 // within 0.5 mm of the vertex), so folds the single-valued PDE sheet cannot show are left out.

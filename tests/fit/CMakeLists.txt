@@ -1,0 +1,15 @@
+add_executable(pdeface_fit_tests
+  fit_obj_reader_test.cpp
+  fit_curves_test.cpp
+  fit_inputs_test.cpp
+  fit_fixture_test.cpp
+)
+target_compile_options(pdeface_fit_tests PRIVATE ${PDEFACE_WARNINGS})
+target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data")
+target_link_libraries(pdeface_fit_tests PRIVATE pdeface_fit GTest::gtest_main)
+gtest_discover_tests(pdeface_fit_tests DISCOVERY_TIMEOUT 60)
+
+# fit and report on the committed fixture through the CLI.
+add_test(NAME cli.fit_and_report_fixture
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/fit_cli_test.sh ${PDEFACE_SOURCE_DIR}/tests/data/ict-face ${CMAKE_CURRENT_BINARY_DIR}/cli)

@@ -1,0 +1,100 @@
+// Bad fit inputs fail with a message naming the culprit: a config naming a missing file, a
+// mesh with NaN vertices, a mesh without faces.
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "fit/fit_config.h"
+#include "fit/fit_model.h"
+
+namespace pdeface::fit {
+namespace {
+
+std::string temp_dir() {
+  const std::filesystem::path d = std::filesystem::temp_directory_path() /
+                                  ("pdeface_fit_inputs_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  std::filesystem::create_directories(d);
+  return d.string();
+}
+
+void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+const char* kMesh = "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nv 0 0 0.2\nf 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\n";
+
+std::string config_json(const std::string& neutral, const std::string& au_shape) {
+  return R"({"neutral": ")" + neutral + R"(", "units": "m", "landmarks": {"nose_tip": 4},
+             "aus": {"AU1": [")" + au_shape + R"("]}, "shape_file": "{name}.obj",
+             "curves": {"count": 4, "top": 0.5, "bottom": -0.5, "projection": "planar", "samples": 9},
+             "modes": 2, "smoothing": 1.0})";
+}
+
+Status load(const std::string& dir, const std::string& json) {
+  write(dir + "/config.json", json);
+  Expected<FitConfig> c = load_fit_config(dir + "/config.json");
+  if (!c) return c.status();
+  Expected<SourceData> s = load_source(*c);
+  return s ? Status::ok() : s.status();
+}
+
+TEST(FitInputs, ValidInputsLoad) {
+  const std::string dir = temp_dir();
+  write(dir + "/neutral.obj", kMesh);
+  write(dir + "/smile.obj", kMesh);
+  const Status s = load(dir, config_json("neutral.obj", "smile"));
+  EXPECT_TRUE(s.is_ok()) << s.to_string();
+}
+
+TEST(FitInputs, MissingNeutralIsNamed) {
+  const std::string dir = temp_dir();
+  const Status s = load(dir, config_json("missing_neutral.obj", "smile"));
+  ASSERT_FALSE(s.is_ok());
+  EXPECT_NE(s.to_string().find("missing_neutral.obj"), std::string::npos) << s.to_string();
+}
+
+TEST(FitInputs, MissingShapeIsNamed) {
+  const std::string dir = temp_dir();
+  write(dir + "/neutral.obj", kMesh);
+  const Status s = load(dir, config_json("neutral.obj", "no_such_shape"));
+  ASSERT_FALSE(s.is_ok());
+  EXPECT_NE(s.to_string().find("no_such_shape.obj"), std::string::npos) << s.to_string();
+}
+
+TEST(FitInputs, MissingConfigIsNamed) {
+  Expected<FitConfig> c = load_fit_config("/nonexistent/fit.config.json");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.status().to_string().find("/nonexistent/fit.config.json"), std::string::npos);
+}
+
+TEST(FitInputs, NanVertexIsNamed) {
+  const std::string dir = temp_dir();
+  write(dir + "/neutral.obj", kMesh);
+  write(dir + "/nan_shape.obj", "v -1 -1 0\nv 1 -1 NaN\nv 1 1 0\nv -1 1 0\nv 0 0 0.2\nf 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\n");
+  const Status s = load(dir, config_json("neutral.obj", "nan_shape"));
+  ASSERT_FALSE(s.is_ok());
+  EXPECT_NE(s.to_string().find("nan_shape.obj:2"), std::string::npos) << s.to_string();
+}
+
+TEST(FitInputs, MeshWithoutFacesIsNamed) {
+  const std::string dir = temp_dir();
+  write(dir + "/faceless.obj", "v -1 -1 0\nv 1 -1 0\nv 1 1 0\n");
+  const Status s = load(dir, config_json("faceless.obj", "smile"));
+  ASSERT_FALSE(s.is_ok());
+  EXPECT_NE(s.to_string().find("faceless.obj"), std::string::npos) << s.to_string();
+  EXPECT_NE(s.to_string().find("no faces"), std::string::npos) << s.to_string();
+}
+
+TEST(FitInputs, BadConfigFieldIsNamed) {
+  Expected<FitConfig> c = parse_fit_config(R"({"neutral": "n.obj", "landmarks": {"nose_tip": 0}, "modes": -3})", "");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.status().field(), "modes");
+  c = parse_fit_config(R"({"neutral": "n.obj", "landmarks": {"nose_tip": 0}, "curves": {"count": 30}})", "");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.status().field(), "curves.count");
+  c = parse_fit_config("{not json", "x.json");
+  ASSERT_FALSE(c);
+}
+
+}  // namespace
+}  // namespace pdeface::fit
