@@ -4,7 +4,7 @@
 // come: code, message and the field they name.
 
 import { ApiError, getJson, listOf, synthesize, LatestOnly } from './api.js';
-import { Viewer, PATCH_COLOURS } from './viewer.js';
+import { Viewer, patchColour } from './viewer.js';
 import { groupAus, renderAuControls, recipeOf, describeRecipe } from './controls.js';
 import { renderStorage, renderLastReply } from './storage.js';
 import { AnimationPanel } from './animation.js';
@@ -125,16 +125,21 @@ function updateViewNote() {
   if (!note && view === 'patches' && viewer.grid) text = `${viewer.grid.patches} patches of ${viewer.grid.uPerPatch} grid rows each.`;
   $('view-note').textContent = text;
   const legend = $('legend');
-  legend.hidden = view !== 'patches';
-  if (view === 'patches' && !legend.children.length) {
-    PATCH_COLOURS.forEach((c, i) => {
+  legend.hidden = view !== 'patches' || !viewer.grid;
+  const patches = viewer.grid ? viewer.grid.patches : 0;
+  if (view === 'patches' && patches && legend.children.length !== patches) {
+    legend.replaceChildren();
+    for (let i = 0; i < patches; i++) {
       const item = document.createElement('span');
       const sw = document.createElement('span');
       sw.className = 'swatch';
-      sw.style.background = c;
-      item.append(sw, `patch ${i + 1}`);
+      sw.style.background = patchColour(i);
+      const word = document.createElement('span');
+      word.className = 'word';
+      word.textContent = 'patch ';
+      item.append(sw, word, String(i + 1));
       legend.append(item);
-    });
+    }
   }
 }
 
@@ -158,6 +163,8 @@ async function loadModel(id) {
     onFocus: (g) => viewer.setTouchedCurves(g.curves),
   });
   animation.setModel(model, state.groups);
+  $('view-patches-label').textContent = `${model.patches ?? ''} patches`.trim();
+  $('view-curves-label').textContent = `${model.curves ?? ''} boundary curves`.trim();
   if (state.storage) renderStorage($('storage'), state.storage, model.id);
 }
 

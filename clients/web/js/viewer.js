@@ -9,11 +9,13 @@ import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 
-// Ten well-separated hues for the ten patches (forehead = patch 1 ... chin = patch 10).
+// Distinct colours for the patches, forehead first (Sasha Trubetskoy's 20 distinct colours, in
+// his order, so that neighbouring patches contrast); models with more patches cycle them.
 export const PATCH_COLOURS = [
-  '#e6194b', '#f58231', '#ffe119', '#3cb44b', '#42d4f4',
-  '#4363d8', '#911eb4', '#f032e6', '#a9a9a9', '#9a6324',
+  '#e6194b', '#3cb44b', '#ffe119', '#4363d8', '#f58231', '#911eb4', '#42d4f4', '#f032e6', '#bfef45', '#fabed4',
+  '#469990', '#dcbeff', '#9a6324', '#fffac8', '#800000', '#aaffc3', '#808000', '#ffd8b1', '#000075', '#a9a9a9',
 ];
+export const patchColour = (p) => PATCH_COLOURS[p % PATCH_COLOURS.length];
 const SKIN = new THREE.Color('#d9a68a');
 const CURVE_COLOUR = new THREE.Color('#ffffff');
 const SHARED_CURVE_COLOUR = new THREE.Color('#ffd166');
@@ -214,11 +216,11 @@ export class Viewer {
     mesh.userData.gridNormals = this.gridNormals;
     const flat = indexed.toNonIndexed();
     const colours = new Float32Array(flat.attributes.position.count * 3);
-    const palette = PATCH_COLOURS.map((c) => new THREE.Color(c).convertSRGBToLinear());
+    const palette = PATCH_COLOURS.map((c) => new THREE.Color(c));
     for (let t = 0; t < index.count / 3; t++) {
       let minRow = Infinity;
       for (let k = 0; k < 3; k++) minRow = Math.min(minRow, Math.floor(index.getX(3 * t + k) / cols));
-      const c = palette[Math.min(Math.floor(minRow / uPerPatch), palette.length - 1)];
+      const c = palette[Math.floor(minRow / uPerPatch) % palette.length];
       for (let k = 0; k < 3; k++) colours.set([c.r, c.g, c.b], (3 * t + k) * 3);
     }
     flat.setAttribute('color', new THREE.BufferAttribute(colours, 3));
