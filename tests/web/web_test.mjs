@@ -183,6 +183,17 @@ async function main() {
     });
     check('the face is rendered (WebGL draws pixels)', nonBackground > 200, `${nonBackground}/4096 lit cells`);
 
+    // The storage panel: model bytes against mesh bytes, and the last reply's size and latency.
+    await page.waitForSelector('#storage .bars li', { timeout: WAIT });
+    const storage = await page.evaluate(() => ({
+      bars: [...document.querySelectorAll('#storage .bars li')].map((li) => li.className),
+      reply: document.getElementById('last-reply-list').textContent,
+    }));
+    check('storage panel: model bytes against mesh bytes', storage.bars.includes('model') && storage.bars.includes('mesh'),
+      `${storage.bars.length} bars`);
+    check('storage panel: the last reply\'s size and latency', /\d kB|\d MB|\d B/.test(storage.reply) && /\d+ ms/.test(storage.reply));
+    await page.locator('#storage-panel').screenshot({ path: path.join(artifacts, 'wide-storage-panel.png') });
+
     // Every control has an accessible name.
     const unlabeled = await page.evaluate(() => [...document.querySelectorAll('input, select, button, textarea')]
       .filter((el) => {

@@ -104,7 +104,8 @@ function requestMesh(delayMs) {
       const meta = viewer.mesh.userData.pdeface || {};
       const missing = reply.headers.get('x-skipped-aus') ? reply.headers.get('x-skipped-aus').split(',') : meta.skipped || [];
       const skipped = missing.length ? ` The model lacks ${missing.join(', ')}; made without them.` : '';
-      setStatus(`Face ${state.meshSeq}: ${Object.keys(request.aus).length} action units` +
+      const n = Object.keys(request.aus).length;
+      setStatus(`Face ${state.meshSeq}: ${n} action unit${n === 1 ? '' : 's'}` +
         `${request.expression ? ` + ${request.expression} × ${request.expression_weight}` : ''}.${skipped}`);
       showError(null);
     } catch (e) {

@@ -2,11 +2,12 @@
 // with the thesis's own figures beside them), and the last reply's size and latency.
 // The bars are drawn on a log scale: the model is kilobytes, the meshes are up to megabytes.
 
+// Decimal units, as the thesis writes its figures (93 KB, 3-5 MB).
 export function formatBytes(n) {
   if (!Number.isFinite(n)) return String(n);
-  if (n < 1024) return `${n} B`;
-  if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} KiB`;
-  return `${(n / 1024 / 1024).toFixed(2)} MiB`;
+  if (n < 1000) return `${n} B`;
+  if (n < 1e6) return `${(n / 1e3).toFixed(1)} kB`;
+  return `${(n / 1e6).toFixed(2)} MB`;
 }
 
 // Every numeric leaf whose path names bytes, as {path, value}; ratios separately.
@@ -131,7 +132,7 @@ function renderGeneric(container, storage) {
 export function renderLastReply(list, reply, extra = []) {
   const rows = [
     ['route', reply.route.split('?')[0]],
-    ['size', `${formatBytes(reply.bytes)} (${reply.bytes.toLocaleString('en')} bytes)`],
+    ['size', formatBytes(reply.bytes), `${reply.bytes.toLocaleString('en')} bytes`],
     ['latency', `${reply.latencyMs.toFixed(0)} ms`],
   ];
   const h = reply.headers;
@@ -143,11 +144,12 @@ export function renderLastReply(list, reply, extra = []) {
   if (cache) rows.push(['cache', cache]);
   rows.push(...extra);
   list.replaceChildren();
-  for (const [term, value] of rows) {
+  for (const [term, value, title] of rows) {
     const dt = document.createElement('dt');
     dt.textContent = term;
     const dd = document.createElement('dd');
     dd.textContent = value;
+    if (title) dd.title = title;
     list.append(dt, dd);
   }
 }
