@@ -271,6 +271,7 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
   PDEFACE_RETURN_IF_ERROR(get_enum(j, "fit", "", c.method, {{"curves", FitMethod::kCurves}, {"surface", FitMethod::kSurface}}));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_regularization", "", c.surface_regularization, 0, 1e6));
   PDEFACE_RETURN_IF_ERROR(get_int(j, "surface_iterations", "", c.surface_iterations, 0, 10));
+  PDEFACE_RETURN_IF_ERROR(get_int(j, "surface_au_iterations", "", c.surface_au_iterations, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_curve_weight", "", c.surface_curve_weight, 0, 1e6));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "quantum_mm", "", c.quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_quantum_mm", "", c.descriptor_quantum_mm, 0, 10));

@@ -91,6 +91,9 @@ struct FitConfig {
   double surface_regularization = 1e-6;       // kSurface: ridge pulling coefficients toward the curve fit
   double surface_curve_weight = 1;            // kSurface: weight of the curve samples against the vertices
   int surface_iterations = 2;
+  // kSurface: extra rounds per AU that re-parameterise the AU's vertices on its own PDE surface
+  // (closer surface, less exact material motion).
+  int surface_au_iterations = 0;
   bool fit_uv = true;
 
   // Report and measurement.

@@ -252,6 +252,20 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
           Eigen::MatrixX3d targets(Eigen::Index(covered.size()), 3);
           for (size_t i = 0; i < covered.size(); ++i) targets.row(Eigen::Index(i)) = src.aus[a].mesh.vertices.row(covered[i]);
           (*aus_out)[a] = fitter->solve(targets, au_samples[a], au_fits[a]);
+          for (int extra = 0; extra < config.surface_au_iterations; ++extra) {
+            Expected<PdeSurface> s = make_pde_surface(m, (*aus_out)[a], eval);
+            if (!s) return s.status();
+            std::vector<SurfaceParameter> au_params(covered.size());
+            for (size_t i = 0; i < covered.size(); ++i) {
+              au_params[i] = parameter_from_surface(*s, eval.u_per_patch, v_range(m.closure),
+                                                    targets.row(Eigen::Index(i)).transpose());
+            }
+            Expected<SurfaceFitter> au_fitter = SurfaceFitter::create(m, au_params, src.curves.samples(),
+                                                                      config.surface_curve_weight,
+                                                                      config.surface_regularization);
+            if (!au_fitter) return au_fitter.status();
+            (*aus_out)[a] = au_fitter->solve(targets, au_samples[a], au_fits[a]);
+          }
         }
       }
     }
