@@ -1,4 +1,4 @@
-add_executable(pdeface main.cpp)
+add_executable(pdeface main.cpp rig_commands.cpp)
 target_compile_options(pdeface PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface PRIVATE pdeface_core CLI11::CLI11)
 if(TARGET pdeface_fit AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fit_commands.cpp)

@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/cli_util.h"
+#include "cli/rig_commands.h"
 #include "core/action_units.h"
 #include "core/face_request.h"
 #include "core/gltf_writer.h"
@@ -128,6 +129,7 @@ int main(int argc, char** argv) {
   CLI::App* in = app.add_subcommand("inspect", "Print a model's facts as JSON");
   in->add_option("model", inspect_path, "Model file")->required();
 
+  add_rig_commands(app);
 #ifdef PDEFACE_HAVE_FIT
   add_fit_commands(app);
 #endif
@@ -144,6 +146,7 @@ int main(int argc, char** argv) {
   }
   if (s->parsed()) return run_synth(synth);
   if (in->parsed()) return run_inspect(inspect_path);
+  if (const int status = run_rig_commands(app); status >= 0) return status;
 #ifdef PDEFACE_HAVE_FIT
   if (const int status = run_fit_commands(app); status >= 0) return status;
 #endif

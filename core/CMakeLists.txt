@@ -1,6 +1,8 @@
 # pdeface_core: the pure engine (numbers in, meshes and bytes out). No sockets, no logging.
 add_library(pdeface_core STATIC
   action_units.cpp
+  animation.cpp
+  arkit.cpp
   face_model.cpp
   face_request.cpp
   fourier_curve.cpp
@@ -9,6 +11,7 @@ add_library(pdeface_core STATIC
   model_facts.cpp
   obj_writer.cpp
   pde_patch.cpp
+  rig.cpp
   status.cpp
   synthetic_models.cpp
   tessellate.cpp
@@ -16,5 +19,6 @@ add_library(pdeface_core STATIC
 target_include_directories(pdeface_core PUBLIC ${PDEFACE_SOURCE_DIR})
 target_compile_options(pdeface_core PRIVATE ${PDEFACE_WARNINGS})
 # draco/io headers include <Eigen/Geometry>; Eigen comes first so both resolve.
-target_link_libraries(pdeface_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json draco::draco ZLIB::ZLIB)
+target_link_libraries(pdeface_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json draco::draco ZLIB::ZLIB
+  meshoptimizer::meshoptimizer)
 set_target_properties(pdeface_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/action_units.h"
+#include "core/arkit.h"
 
 namespace pdeface {
 
@@ -21,6 +22,20 @@ Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequ
   std::map<int, double> by_index;
   for (const auto& [raw, w] : request.aus) {
     const std::string field = "aus." + raw.substr(0, 64);
+    if (const ArkitShape* shape = find_arkit_shape(raw)) {
+      // ARKit trackers send all 52 coefficients every frame, so a shape this model cannot
+      // make is skipped (and listed), never an error.
+      PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
+      if (w == 0.0) continue;
+      bool made = !shape->terms.empty();
+      for (const AuTerm& term : shape->terms) made = made && model.descriptor_index(term.au) >= 0;
+      if (!made) {
+        out.skipped.push_back(shape->name);
+        continue;
+      }
+      for (const AuTerm& term : shape->terms) by_index[model.descriptor_index(term.au)] += term.weight * w;
+      continue;
+    }
     auto name = canonical_au_name(raw, field);
     if (!name) return name.status();
     PDEFACE_RETURN_IF_ERROR(check_weight(w, field));

@@ -13,7 +13,8 @@
 namespace pdeface {
 
 struct FaceRequest {
-  // Raw AU names as the user wrote them ("AU12", "12", "L12") with weights; order kept for
+  // Raw AU names as the user wrote them ("AU12", "12", "L12", or ARKit / ICT shape names
+  // such as "mouthSmileLeft", "mouthSmile_L", see core/arkit.h) with weights; order kept for
   // error messages. Each weight must be finite and in [kMinWeight, kMaxWeight].
   std::vector<std::pair<std::string, double>> aus;
   std::string expression;          // empty, "neutral", or a name from expressions()
@@ -23,12 +24,15 @@ struct FaceRequest {
 struct ResolvedRequest {
   DescriptorWeights weights;                 // ascending descriptor index, no zero weights
   std::map<std::string, double> named;       // canonical descriptor name -> total weight
-  std::vector<std::string> skipped;          // expression AUs this model has no descriptor for
+  // Expression AUs this model has no descriptor for, and ARKit shapes (ARKit spelling) it
+  // cannot make, in request order.
+  std::vector<std::string> skipped;
 };
 
 // Canonicalises the names, checks the weights, expands the expression (its AUs the model
 // lacks are skipped and listed; explicit AUs the model lacks are a not_found error naming
-// "aus.<name>"), and sums weights per descriptor.
+// "aus.<name>"), maps ARKit names through ICT's table (a shape the model cannot make, or
+// one with no AU, is skipped and listed), and sums weights per descriptor.
 Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequest& request);
 
 }  // namespace pdeface

@@ -1,11 +1,14 @@
 #include "core/gltf_writer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
+#include <mutex>
 
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>
+#include <meshoptimizer.h>
 
 namespace pdeface {
 
@@ -89,13 +92,148 @@ Expected<std::string> encode_draco(const Mesh& mesh, const DracoOptions& options
   return std::string(buffer.data(), buffer.size());
 }
 
+namespace {
+
+enum class MeshoptMode { kAttributes, kTriangles };
+
+// Collects buffer views. Plain: one buffer (index 0) holding the data. Meshopt: buffer 0
+// holds the compressed streams and buffer 1 is the placeholder the parent views point into
+// (no data, marked as fallback), as EXT_meshopt_compression lays it out.
+class ViewBuilder {
+ public:
+  explicit ViewBuilder(bool meshopt) : meshopt_(meshopt) {
+    // The library keeps its bitstream versions in process-wide settings; pin the ones the
+    // extension specifies (vertex 0, index 1) once.
+    static std::once_flag pinned;
+    if (meshopt) std::call_once(pinned, [] {
+      meshopt_encodeVertexVersion(0);
+      meshopt_encodeIndexVersion(1);
+    });
+  }
+
+  // `bytes` of elements `stride` bytes each; `target` 0 for none; `vertex_stride` puts
+  // byteStride on the parent view (vertex attributes only).
+  Expected<int> add(const void* data, size_t bytes, size_t stride, int target, MeshoptMode mode,
+                    bool vertex_stride) {
+    if (!meshopt_) {
+      ojson v{{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", bytes}};
+      if (target) v["target"] = target;
+      bin_.append(static_cast<const char*>(data), bytes);
+      pad_to_4(bin_, '\0');
+      views_.push_back(v);
+      return int(views_.size() - 1);
+    }
+    const size_t count = bytes / stride;
+    std::string encoded;
+    if (mode == MeshoptMode::kAttributes) {
+      encoded.resize(meshopt_encodeVertexBufferBound(count, stride));
+      encoded.resize(meshopt_encodeVertexBuffer(reinterpret_cast<unsigned char*>(encoded.data()), encoded.size(),
+                                                data, count, stride));
+      if (encoded.empty() || uint8_t(encoded[0]) != 0xa0) return internal_error("meshopt vertex encoding failed");
+    } else {
+      // The codec takes 32-bit indices whatever the stored width.
+      std::vector<unsigned int> idx(count);
+      for (size_t i = 0; i < count; ++i) {
+        idx[i] = stride == 2 ? static_cast<const uint16_t*>(data)[i] : static_cast<const uint32_t*>(data)[i];
+      }
+      unsigned int max_index = 0;
+      for (unsigned int i : idx) max_index = std::max(max_index, i);
+      encoded.resize(meshopt_encodeIndexBufferBound(count, size_t(max_index) + 1));
+      encoded.resize(meshopt_encodeIndexBuffer(reinterpret_cast<unsigned char*>(encoded.data()), encoded.size(),
+                                               idx.data(), count));
+      // The extension's triangle bitstream is version 1 (header 0xe1).
+      if (encoded.empty() || uint8_t(encoded[0]) != 0xe1) return internal_error("meshopt index encoding failed");
+    }
+    ojson ext{{"buffer", 0},
+              {"byteOffset", bin_.size()},
+              {"byteLength", encoded.size()},
+              {"byteStride", stride},
+              {"mode", mode == MeshoptMode::kAttributes ? "ATTRIBUTES" : "TRIANGLES"},
+              {"count", count}};
+    bin_ += encoded;
+    pad_to_4(bin_, '\0');
+    ojson v{{"buffer", 1}, {"byteOffset", fallback_bytes_}, {"byteLength", bytes}};
+    if (vertex_stride) v["byteStride"] = stride;
+    if (target) v["target"] = target;
+    v["extensions"] = {{"EXT_meshopt_compression", ext}};
+    fallback_bytes_ += (bytes + 3) / 4 * 4;
+    views_.push_back(v);
+    return int(views_.size() - 1);
+  }
+  // Appends raw bytes as one view (for the Draco bitstream, plain only).
+  int add_raw(const std::string& bytes) {
+    views_.push_back({{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", bytes.size()}});
+    bin_ += bytes;
+    pad_to_4(bin_, '\0');
+    return int(views_.size() - 1);
+  }
+  ojson& views() { return views_; }
+  std::string& bin() { return bin_; }
+  size_t fallback_bytes() const { return fallback_bytes_; }
+
+ private:
+  bool meshopt_;
+  ojson views_ = ojson::array();
+  std::string bin_;
+  size_t fallback_bytes_ = 0;
+};
+
+bool all_finite(const std::vector<float>& v) {
+  return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+}
+
+Status validate_extras(const GltfOptions& o, size_t vertices) {
+  if (o.draco && o.meshopt) return invalid_argument("draco and meshopt cannot both be on", "compression");
+  if (o.targets.empty()) {
+    if (o.animation) return invalid_argument("an animation needs morph targets", "animation");
+    if (!o.default_weights.empty()) return invalid_argument("weights need morph targets", "weights");
+    return Status::ok();
+  }
+  if (o.draco) {
+    return invalid_argument("KHR_draco_mesh_compression cannot carry morph targets; use meshopt or none",
+                            "compression");
+  }
+  if (!o.extras.is_null() && !o.extras.is_object()) return invalid_argument("must be an object", "extras");
+  const bool normals = !o.targets[0].normals.empty();
+  for (size_t i = 0; i < o.targets.size(); ++i) {
+    const MorphTarget& t = o.targets[i];
+    const std::string field = "targets[" + std::to_string(i) + "]";
+    if (t.positions.size() != vertices * 3) return invalid_argument("positions must hold 3 per vertex", field);
+    if (normals != !t.normals.empty()) return invalid_argument("all targets or none must have normals", field);
+    if (normals && t.normals.size() != vertices * 3) return invalid_argument("normals must hold 3 per vertex", field);
+    if (!all_finite(t.positions) || !all_finite(t.normals)) return invalid_argument("non-finite delta", field);
+  }
+  if (!o.default_weights.empty() &&
+      (o.default_weights.size() != o.targets.size() || !all_finite(o.default_weights))) {
+    return invalid_argument("one finite weight per target", "weights");
+  }
+  if (o.animation) {
+    const WeightsAnimation& a = *o.animation;
+    if (a.times.empty()) return invalid_argument("at least one key", "animation.times");
+    for (size_t i = 0; i < a.times.size(); ++i) {
+      if (!std::isfinite(a.times[i]) || a.times[i] < 0 || (i > 0 && !(a.times[i] > a.times[i - 1]))) {
+        return invalid_argument("times must be finite, >= 0 and strictly increasing", "animation.times");
+      }
+    }
+    const size_t per_key = o.targets.size() * (a.cubic_spline ? 3 : 1);
+    if (a.values.size() != a.times.size() * per_key || !all_finite(a.values)) {
+      return invalid_argument("values must hold " + std::to_string(per_key) + " finite numbers per key",
+                              "animation.values");
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
 Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
   const size_t n = mesh.vertex_count();
   if (n == 0 || mesh.triangle_count() == 0) return invalid_argument("the mesh is empty", "mesh");
+  PDEFACE_RETURN_IF_ERROR(validate_extras(options, n));
   const bool small_indices = n <= 65535;
 
-  std::string bin;
-  ojson accessors = ojson::array(), views = ojson::array();
+  ViewBuilder vb(options.meshopt);
+  ojson accessors = ojson::array();
   ojson prim{{"attributes", ojson::object()}, {"material", 0}, {"mode", 4}};
 
   ojson pos = accessor(kFloat, n, "VEC3");
@@ -105,31 +243,34 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
   ojson tex = accessor(kFloat, n, "VEC2");
   ojson idx = accessor(small_indices ? kUint16 : kUint32, mesh.indices.size(), "SCALAR");
 
+  auto add_view = [&](const void* data, size_t bytes, size_t stride, int target, MeshoptMode mode) {
+    return vb.add(data, bytes, stride, target, mode, target == kArrayBuffer);
+  };
+  auto set_view = [](ojson& acc, const Expected<int>& view) -> Status {
+    if (!view) return view.status();
+    acc["bufferView"] = *view;
+    return Status::ok();
+  };
+
   if (options.draco) {
     auto encoded = encode_draco(mesh, options.draco_options);
     if (!encoded) return encoded.status();
-    bin = std::move(encoded).value();
-    views.push_back({{"buffer", 0}, {"byteOffset", 0}, {"byteLength", bin.size()}});
-    pad_to_4(bin, '\0');
+    vb.add_raw(*encoded);
     // Draco attribute ids follow the order encode_draco adds them in.
     prim["extensions"] = {{"KHR_draco_mesh_compression",
                            {{"bufferView", 0}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}}}};
   } else {
-    auto add_view = [&](const void* data, size_t bytes, int target) {
-      ojson v{{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", bytes}, {"target", target}};
-      bin.append(static_cast<const char*>(data), bytes);
-      pad_to_4(bin, '\0');
-      views.push_back(v);
-      return int(views.size() - 1);
-    };
-    pos["bufferView"] = add_view(mesh.positions.data(), mesh.positions.size() * 4, kArrayBuffer);
-    nrm["bufferView"] = add_view(mesh.normals.data(), mesh.normals.size() * 4, kArrayBuffer);
-    tex["bufferView"] = add_view(mesh.uvs.data(), mesh.uvs.size() * 4, kArrayBuffer);
+    const auto attr = MeshoptMode::kAttributes;
+    PDEFACE_RETURN_IF_ERROR(set_view(pos, add_view(mesh.positions.data(), mesh.positions.size() * 4, 12, kArrayBuffer, attr)));
+    PDEFACE_RETURN_IF_ERROR(set_view(nrm, add_view(mesh.normals.data(), mesh.normals.size() * 4, 12, kArrayBuffer, attr)));
+    PDEFACE_RETURN_IF_ERROR(set_view(tex, add_view(mesh.uvs.data(), mesh.uvs.size() * 4, 8, kArrayBuffer, attr)));
     if (small_indices) {
       std::vector<uint16_t> i16(mesh.indices.begin(), mesh.indices.end());
-      idx["bufferView"] = add_view(i16.data(), i16.size() * 2, kElementArrayBuffer);
+      PDEFACE_RETURN_IF_ERROR(set_view(
+          idx, add_view(i16.data(), i16.size() * 2, 2, kElementArrayBuffer, MeshoptMode::kTriangles)));
     } else {
-      idx["bufferView"] = add_view(mesh.indices.data(), mesh.indices.size() * 4, kElementArrayBuffer);
+      PDEFACE_RETURN_IF_ERROR(set_view(idx, add_view(mesh.indices.data(), mesh.indices.size() * 4, 4,
+                                                     kElementArrayBuffer, MeshoptMode::kTriangles)));
     }
   }
   accessors.push_back(pos);
@@ -139,30 +280,98 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
   prim["attributes"] = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
   prim["indices"] = 3;
 
+  // Morph targets: POSITION (with min/max, as glTF requires) and optionally NORMAL deltas.
+  if (!options.targets.empty()) {
+    ojson targets = ojson::array();
+    for (const MorphTarget& t : options.targets) {
+      ojson tp = accessor(kFloat, n, "VEC3");
+      tp["min"] = min_max(t.positions, 3, false);
+      tp["max"] = min_max(t.positions, 3, true);
+      PDEFACE_RETURN_IF_ERROR(set_view(tp, add_view(t.positions.data(), t.positions.size() * 4, 12, kArrayBuffer,
+                                                    MeshoptMode::kAttributes)));
+      ojson entry{{"POSITION", accessors.size()}};
+      accessors.push_back(tp);
+      if (!t.normals.empty()) {
+        ojson tn = accessor(kFloat, n, "VEC3");
+        PDEFACE_RETURN_IF_ERROR(set_view(tn, add_view(t.normals.data(), t.normals.size() * 4, 12, kArrayBuffer,
+                                                      MeshoptMode::kAttributes)));
+        entry["NORMAL"] = accessors.size();
+        accessors.push_back(tn);
+      }
+      targets.push_back(entry);
+    }
+    prim["targets"] = targets;
+  }
+
+  ojson animations;
+  if (options.animation) {
+    const WeightsAnimation& a = *options.animation;
+    ojson in = accessor(kFloat, a.times.size(), "SCALAR");
+    in["min"] = {double(a.times.front())};
+    in["max"] = {double(a.times.back())};
+    PDEFACE_RETURN_IF_ERROR(set_view(in, add_view(a.times.data(), a.times.size() * 4, 4, 0, MeshoptMode::kAttributes)));
+    const size_t in_index = accessors.size();
+    accessors.push_back(in);
+    ojson out = accessor(kFloat, a.values.size(), "SCALAR");
+    PDEFACE_RETURN_IF_ERROR(set_view(out, add_view(a.values.data(), a.values.size() * 4, 4, 0, MeshoptMode::kAttributes)));
+    const size_t out_index = accessors.size();
+    accessors.push_back(out);
+    animations = ojson::array();
+    animations.push_back(
+        {{"name", a.name},
+         {"channels", {{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}}},
+         {"samplers",
+          {{{"input", in_index}, {"output", out_index}, {"interpolation", a.cubic_spline ? "CUBICSPLINE" : "LINEAR"}}}}});
+  }
+
   ojson gltf;
   gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
   if (options.draco) {
     gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
     gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  } else if (options.meshopt) {
+    // No uncompressed copy is stored, so loaders must support the extension.
+    gltf["extensionsUsed"] = {"EXT_meshopt_compression"};
+    gltf["extensionsRequired"] = {"EXT_meshopt_compression"};
   }
   gltf["scene"] = 0;
   gltf["scenes"] = {{{"nodes", {0}}}};
   gltf["nodes"] = {{{"mesh", 0}, {"name", options.mesh_name}}};
   ojson m{{"name", options.mesh_name}, {"primitives", {prim}}};
-  if (!options.extras.is_null()) m["extras"] = options.extras;
+  if (!options.targets.empty()) {
+    ojson weights = ojson::array();
+    for (size_t i = 0; i < options.targets.size(); ++i) {
+      weights.push_back(options.default_weights.empty() ? 0.0 : double(options.default_weights[i]));
+    }
+    m["weights"] = weights;
+    ojson extras = options.extras.is_null() ? ojson::object() : options.extras;
+    ojson names = ojson::array();
+    for (const MorphTarget& t : options.targets) names.push_back(t.name);
+    extras["targetNames"] = names;
+    m["extras"] = extras;
+  } else if (!options.extras.is_null()) {
+    m["extras"] = options.extras;
+  }
   gltf["meshes"] = {m};
   gltf["materials"] = {{{"name", "skin"},
                         {"pbrMetallicRoughness",
                          {{"baseColorFactor", {0.8, 0.62, 0.52, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.6}}}}};
+  if (!animations.is_null()) gltf["animations"] = animations;
   gltf["accessors"] = accessors;
-  gltf["bufferViews"] = views;
+  gltf["bufferViews"] = vb.views();
 
+  const std::string& bin = vb.bin();
+  ojson buffers = ojson::array();
   if (!options.binary) {
-    gltf["buffers"] = {{{"byteLength", bin.size()},
-                        {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}}};
-    return gltf.dump();
+    buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
+  } else {
+    buffers.push_back({{"byteLength", bin.size()}});
   }
-  gltf["buffers"] = {{{"byteLength", bin.size()}}};
+  if (options.meshopt) {
+    buffers.push_back({{"byteLength", vb.fallback_bytes()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
+  }
+  gltf["buffers"] = buffers;
+  if (!options.binary) return gltf.dump();
   std::string json = gltf.dump();
   pad_to_4(json, ' ');
   std::string out;

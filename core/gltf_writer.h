@@ -1,9 +1,13 @@
 // glTF 2.0 writers: binary .glb or .gltf JSON (buffer as a data: URI), plain or compressed with
-// KHR_draco_mesh_compression (then listed in extensionsRequired). Positions in metres.
+// KHR_draco_mesh_compression or EXT_meshopt_compression (either then listed in
+// extensionsRequired). Optionally with morph targets (blendshapes) and one animation of their
+// weights. Positions in metres.
 // Output bytes are a deterministic function of the mesh and the options (ETags rely on it).
 #pragma once
 
+#include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,13 +28,37 @@ struct DracoOptions {
 };
 Status validate_draco_options(const DracoOptions& options);
 
+// One morph target of the mesh: per-vertex changes added to the base at weight 1.
+struct MorphTarget {
+  std::string name;              // listed in mesh.extras.targetNames (three.js, Blender read it)
+  std::vector<float> positions;  // 3 per vertex, metres; required
+  std::vector<float> normals;    // empty, or 3 per vertex: change of the unit normal at weight 1
+};
+
+// An animation of the morph-target weights (one channel, path "weights", on the mesh's node).
+struct WeightsAnimation {
+  std::string name = "pdeface";
+  std::vector<float> times;  // seconds, finite, >= 0, strictly increasing; at least 1
+  // Key-major. LINEAR: times.size() x targets. CUBICSPLINE: times.size() x 3 x targets, per key
+  // the in-tangents, the values, the out-tangents (glTF's layout; tangents in weight/second).
+  std::vector<float> values;
+  bool cubic_spline = false;
+};
+
 struct GltfOptions {
   bool binary = true;  // .glb; false: .gltf JSON with an embedded base64 buffer
-  bool draco = true;   // KHR_draco_mesh_compression
+  bool draco = true;   // KHR_draco_mesh_compression; cannot carry morph targets or animations
   DracoOptions draco_options;
+  // EXT_meshopt_compression on every buffer view (lossless: the float data decode bit-exact),
+  // required, no uncompressed fallback. Exclusive with draco.
+  bool meshopt = false;
   std::string mesh_name = "pdeface";
   // Put in mesh.extras (for example {"pdeface": {"model": ..., "aus": {...}}}); null for none.
+  // With morph targets it must be null or an object; "targetNames" is added to it.
   nlohmann::ordered_json extras;
+  std::vector<MorphTarget> targets;    // all with normals or all without
+  std::vector<float> default_weights;  // mesh.weights: empty (all 0) or one per target
+  std::optional<WeightsAnimation> animation;  // needs targets
 };
 
 Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options);

@@ -1,0 +1,150 @@
+#include "cli/rig_commands.h"
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/cli_util.h"
+#include "core/animation.h"
+#include "core/model_io.h"
+#include "core/rig.h"
+#include "core/tessellate.h"
+
+namespace pdeface::cli {
+
+namespace {
+
+struct RigArgs {
+  std::string model, out, format = "glb", names = "facs", compression = "none";
+  std::vector<std::string> aus;
+  bool no_normals = false;
+  Resolution resolution;
+  // animate only
+  std::string request, preset, interpolation;
+  double fps = -1;
+};
+
+RigArgs g_rig, g_animate;
+CLI::App* g_rig_cmd = nullptr;
+CLI::App* g_animate_cmd = nullptr;
+
+void add_common(CLI::App* c, RigArgs& a) {
+  c->add_option("--model", a.model, "Model file (.pdef or JSON)")->required();
+  c->add_option("--names", a.names, "Target names: facs (AU12, L12) or arkit (mouthSmileLeft)")->capture_default_str();
+  c->add_option("--compression", a.compression, "none or meshopt (EXT_meshopt_compression)")->capture_default_str();
+  c->add_option("--format", a.format, "glb or gltf")->capture_default_str();
+  c->add_flag("--no-normals", a.no_normals, "Leave out the morph targets' NORMAL deltas");
+  c->add_option("--u-per-patch", a.resolution.u_per_patch, "Grid rows per patch (1..64)")->capture_default_str();
+  c->add_option("--v-samples", a.resolution.v_samples, "Grid columns (3..512)")->capture_default_str();
+  c->add_option("--out", a.out, "Output file")->required();
+}
+
+Status check_common(const RigArgs& a, TargetNaming* naming) {
+  if (a.names != "facs" && a.names != "arkit") return invalid_argument("must be facs or arkit", "--names");
+  if (a.compression != "none" && a.compression != "meshopt") {
+    return invalid_argument("must be none or meshopt (Draco cannot carry morph targets)", "--compression");
+  }
+  if (a.format != "glb" && a.format != "gltf") return invalid_argument("must be glb or gltf", "--format");
+  *naming = a.names == "arkit" ? TargetNaming::kArkit : TargetNaming::kFacs;
+  return Status::ok();
+}
+
+int write_rig(const RigArgs& a, const FaceModel& model, const FaceBasis& basis, const RigPlan& plan,
+              const WeightsAnimation* animation, nlohmann::ordered_json extras) {
+  auto rig = build_rig(model, basis, plan, !a.no_normals);
+  if (!rig) return fail(rig.status());
+  RigWriteOptions o;
+  o.binary = a.format == "glb";
+  o.meshopt = a.compression == "meshopt";
+  o.extras = std::move(extras);
+  auto bytes = write_rig_gltf(*rig, o, animation);
+  if (!bytes) return fail(bytes.status());
+  PDEFACE_CLI_TRY(write_file_atomic(a.out, *bytes));
+  std::fprintf(stderr, "pdeface: wrote %s (%zu bytes, %zu vertices, %zu targets)\n", a.out.c_str(), bytes->size(),
+               rig->neutral.vertex_count(), rig->targets.size());
+  return 0;
+}
+
+nlohmann::ordered_json resolution_json(const Resolution& r) {
+  return {{"u_per_patch", r.u_per_patch}, {"v_samples", r.v_samples}};
+}
+
+int run_rig(const RigArgs& a) {
+  TargetNaming naming;
+  PDEFACE_CLI_TRY(check_common(a, &naming));
+  auto model = load_model_file(a.model);
+  if (!model) return fail(model.status());
+  PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
+  auto plan = plan_rig(*model, a.aus, naming);
+  if (!plan) return fail(plan.status());
+  auto basis = FaceBasis::create(*model, a.resolution);
+  if (!basis) return fail(basis.status());
+  nlohmann::ordered_json extras = {{"pdeface",
+                                    {{"model", model->id},
+                                     {"names", a.names},
+                                     {"unavailable", plan->unavailable},
+                                     {"resolution", resolution_json(a.resolution)}}}};
+  return write_rig(a, *model, *basis, *plan, nullptr, std::move(extras));
+}
+
+int run_animate(const RigArgs& a) {
+  TargetNaming naming;
+  PDEFACE_CLI_TRY(check_common(a, &naming));
+  if (a.request.empty() == a.preset.empty()) return fail(invalid_argument("give --request or --preset", "--request"));
+  nlohmann::json body = nlohmann::json::object();
+  if (!a.request.empty()) {
+    auto text = read_file(a.request, size_t(1) << 20);
+    if (!text) return fail(text.status());
+    body = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+    if (body.is_discarded()) return fail(invalid_argument("is not valid JSON", a.request));
+  } else {
+    body["preset"] = a.preset;
+  }
+  if (!a.interpolation.empty()) body["interpolation"] = a.interpolation;
+  if (a.fps >= 0) body["fps"] = a.fps;
+  auto request = parse_animation_json(body);
+  if (!request) return fail(request.status());
+  auto model = load_model_file(a.model);
+  if (!model) return fail(model.status());
+  PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
+  auto resolved = resolve_animation(*model, *request);
+  if (!resolved) return fail(resolved.status());
+  for (const std::string& s : resolved->skipped) {
+    std::fprintf(stderr, "pdeface: note: model has no %s; the keyframes are made without it\n", s.c_str());
+  }
+  auto basis = FaceBasis::create(*model, a.resolution);
+  if (!basis) return fail(basis.status());
+  const WeightsAnimation anim = weights_animation(*resolved, request->interpolation, request->fps);
+  nlohmann::ordered_json extras = {{"pdeface",
+                                    {{"model", model->id},
+                                     {"names", a.names},
+                                     {"interpolation", anim.cubic_spline ? "CUBICSPLINE" : "LINEAR"},
+                                     {"skipped", resolved->skipped},
+                                     {"resolution", resolution_json(a.resolution)}}}};
+  return write_rig(a, *model, *basis, animation_rig_plan(*model, *resolved, naming), &anim, std::move(extras));
+}
+
+}  // namespace
+
+void add_rig_commands(CLI::App& app) {
+  g_rig_cmd = app.add_subcommand("rig", "Write a glTF blendshape rig: the neutral face and one morph target per AU");
+  add_common(g_rig_cmd, g_rig);
+  g_rig_cmd->add_option("--au", g_rig.aus, "Target (AU12, L12, mouthSmileLeft, ...; repeatable; default: all)");
+
+  g_animate_cmd = app.add_subcommand("animate", "Write a glTF rig with an animation of its morph-target weights");
+  add_common(g_animate_cmd, g_animate);
+  g_animate_cmd->add_option("--request", g_animate.request, "JSON file: {\"keyframes\": [...], ...} as POST /v1/animate");
+  g_animate_cmd->add_option("--preset", g_animate.preset, "Keyframe preset: thesis or happy-disgust");
+  g_animate_cmd->add_option("--interpolation", g_animate.interpolation, "linear or cubic (overrides the request)");
+  g_animate_cmd->add_option("--fps", g_animate.fps, "Sample the curve at this rate and write LINEAR keys");
+}
+
+int run_rig_commands(CLI::App&) {
+  if (g_rig_cmd && g_rig_cmd->parsed()) return run_rig(g_rig);
+  if (g_animate_cmd && g_animate_cmd->parsed()) return run_animate(g_animate);
+  return -1;
+}
+
+}  // namespace pdeface::cli

@@ -1,0 +1,271 @@
+#include "core/animation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "core/action_units.h"
+#include "core/arkit.h"
+
+namespace pdeface {
+
+using json = nlohmann::json;
+
+Status validate_animation(const AnimationRequest& r) {
+  if (r.keyframes.empty()) return invalid_argument("at least one keyframe is needed", "keyframes");
+  if (r.keyframes.size() > kMaxKeyframes) {
+    return out_of_range("at most " + std::to_string(kMaxKeyframes) + " keyframes", "keyframes");
+  }
+  for (size_t i = 0; i < r.keyframes.size(); ++i) {
+    const double t = r.keyframes[i].t;
+    const std::string field = "keyframes[" + std::to_string(i) + "].t";
+    if (!std::isfinite(t)) return invalid_argument("must be a finite number of seconds", field);
+    if (t < 0) return out_of_range("must be >= 0", field);
+    if (t > kMaxAnimationSeconds) {
+      return out_of_range("animations last at most " + std::to_string(int(kMaxAnimationSeconds)) + " s", field);
+    }
+    if (i > 0 && t < r.keyframes[i - 1].t + kMinKeyGapSeconds) {
+      return invalid_argument("must be at least 0.001 s after the previous keyframe's t", field);
+    }
+  }
+  if (!std::isfinite(r.fps) || (r.fps != 0 && (r.fps < 1 || r.fps > kMaxFps))) {
+    return out_of_range("must be 0 (keys only) or in [1, " + std::to_string(int(kMaxFps)) + "]", "fps");
+  }
+  return Status::ok();
+}
+
+namespace {
+
+Expected<double> json_weight(const json& v, const std::string& field) {
+  if (v.is_number()) {
+    const double w = v.get<double>();
+    if (!std::isfinite(w)) return invalid_argument("must be a finite number", field);
+    return w;
+  }
+  double w = 0;
+  if (v.is_string() && intensity_letter_weight(v.get<std::string>(), &w)) return w;
+  return invalid_argument("must be a number or an intensity letter A..E", field);
+}
+
+Expected<Keyframe> parse_keyframe(const json& k, const std::string& at) {
+  if (!k.is_object()) return invalid_argument("must be an object", at);
+  Keyframe out;
+  bool has_t = false;
+  for (const auto& [key, v] : k.items()) {
+    const std::string field = at + "." + key.substr(0, 64);
+    if (key == "t") {
+      if (!v.is_number()) return invalid_argument("must be a number of seconds", field);
+      out.t = v.get<double>();
+      has_t = true;
+    } else if (key == "expression") {
+      if (!v.is_string()) return invalid_argument("must be a string", field);
+      out.face.expression = v.get<std::string>().substr(0, 64);
+    } else if (key == "expression_weight") {
+      auto w = json_weight(v, field);
+      if (!w) return w.status();
+      out.face.expression_weight = *w;
+    } else if (key == "aus") {
+      if (!v.is_object()) return invalid_argument("must be an object of name: weight", field);
+      if (v.size() > 128) return out_of_range("at most 128 entries", field);
+      for (const auto& [name, wv] : v.items()) {
+        auto w = json_weight(wv, field + "." + name.substr(0, 64));
+        if (!w) return w.status();
+        out.face.aus.emplace_back(name, *w);
+      }
+    } else {
+      return invalid_argument("unknown key (expected t, expression, expression_weight, aus)", field);
+    }
+  }
+  if (!has_t) return invalid_argument("is required", at + ".t");
+  return out;
+}
+
+}  // namespace
+
+Expected<AnimationRequest> parse_animation_json(const json& body, const std::vector<std::string>& allowed_extra) {
+  if (!body.is_object()) return invalid_argument("the request body must be a JSON object", "body");
+  AnimationRequest out;
+  bool has_keys = false, has_preset = false;
+  for (const auto& [key, v] : body.items()) {
+    if (key == "keyframes") {
+      if (!v.is_array()) return invalid_argument("must be an array", "keyframes");
+      if (v.size() > kMaxKeyframes) {
+        return out_of_range("at most " + std::to_string(kMaxKeyframes) + " keyframes", "keyframes");
+      }
+      for (size_t i = 0; i < v.size(); ++i) {
+        auto k = parse_keyframe(v[i], "keyframes[" + std::to_string(i) + "]");
+        if (!k) return k.status();
+        out.keyframes.push_back(std::move(k).value());
+      }
+      has_keys = true;
+    } else if (key == "preset") {
+      if (!v.is_string()) return invalid_argument("must be a string", "preset");
+      auto keys = animation_preset(v.get<std::string>());
+      if (!keys) return keys.status();
+      out.keyframes = std::move(keys).value();
+      has_preset = true;
+    } else if (key == "interpolation") {
+      const std::string s = v.is_string() ? v.get<std::string>() : "";
+      if (s == "linear") {
+        out.interpolation = Interpolation::kLinear;
+      } else if (s == "cubic") {
+        out.interpolation = Interpolation::kCubic;
+      } else {
+        return invalid_argument("must be \"linear\" or \"cubic\"", "interpolation");
+      }
+    } else if (key == "fps") {
+      if (!v.is_number()) return invalid_argument("must be a number", "fps");
+      out.fps = v.get<double>();
+    } else if (std::find(allowed_extra.begin(), allowed_extra.end(), key) == allowed_extra.end()) {
+      return invalid_argument("unknown key", key.substr(0, 64));
+    }
+  }
+  if (has_keys && has_preset) return invalid_argument("give keyframes or a preset, not both", "preset");
+  if (!has_keys && !has_preset) return invalid_argument("is required (or give a preset)", "keyframes");
+  PDEFACE_RETURN_IF_ERROR(validate_animation(out));
+  return out;
+}
+
+const std::vector<std::string>& animation_preset_names() {
+  static const std::vector<std::string> kNames = {"thesis", "happy-disgust"};
+  return kNames;
+}
+
+Expected<std::vector<Keyframe>> animation_preset(std::string_view name) {
+  auto key = [](double t, const std::string& expression) {
+    Keyframe k;
+    k.t = t;
+    k.face.expression = expression;
+    return k;
+  };
+  if (name == "thesis") {
+    return std::vector<Keyframe>{key(0, "neutral"), key(1, "happy"),   key(2, "sad"),
+                                 key(3, "fear"),    key(4, "disgust"), key(5, "neutral")};
+  }
+  if (name == "happy-disgust") {
+    Keyframe disgust = key(1.6, "");
+    disgust.face.aus = {{"AU9", 1.0}, {"AU17", 0.7}};
+    return std::vector<Keyframe>{key(0, "neutral"), key(0.8, "happy"), disgust};
+  }
+  return not_found("unknown preset '" + std::string(name.substr(0, 64)) + "' (presets: thesis, happy-disgust)",
+                   "preset");
+}
+
+Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const AnimationRequest& request) {
+  PDEFACE_RETURN_IF_ERROR(validate_animation(request));
+  std::vector<DescriptorWeights> per_key;
+  std::set<int> used;
+  ResolvedAnimation out;
+  std::set<std::string> skipped;
+  for (size_t i = 0; i < request.keyframes.size(); ++i) {
+    auto r = resolve_request(model, request.keyframes[i].face);
+    if (!r) {
+      // Name the keyframe: "keyframes[2].aus.AU99".
+      const Status& s = r.status();
+      return Status(s.code(), s.message(), "keyframes[" + std::to_string(i) + "]." + s.field());
+    }
+    for (const auto& [index, w] : r->weights) used.insert(index);
+    for (const std::string& s : r->skipped) {
+      if (skipped.insert(s).second) out.skipped.push_back(s);
+    }
+    per_key.push_back(r->weights);
+    out.times.push_back(request.keyframes[i].t);
+  }
+  if (used.empty()) return invalid_argument("every keyframe is neutral: there is nothing to animate", "keyframes");
+  out.descriptors.assign(used.begin(), used.end());
+  std::map<int, Eigen::Index> column;
+  for (size_t c = 0; c < out.descriptors.size(); ++c) column[out.descriptors[c]] = Eigen::Index(c);
+  out.weights = Eigen::MatrixXd::Zero(Eigen::Index(per_key.size()), Eigen::Index(out.descriptors.size()));
+  for (size_t k = 0; k < per_key.size(); ++k) {
+    for (const auto& [index, w] : per_key[k]) out.weights(Eigen::Index(k), column[index]) = w;
+  }
+  return out;
+}
+
+RigPlan animation_rig_plan(const FaceModel& model, const ResolvedAnimation& a, TargetNaming naming) {
+  RigPlan plan;
+  for (int index : a.descriptors) {
+    const std::string& name = model.descriptors[size_t(index)].name;
+    std::string target = name;
+    if (naming == TargetNaming::kArkit) {
+      const std::string arkit = arkit_name_for_au(name);
+      if (!arkit.empty()) target = arkit;
+    }
+    plan.targets.push_back({target, {{index, 1.0}}});
+  }
+  return plan;
+}
+
+Eigen::MatrixXd monotone_tangents(const std::vector<double>& t, const Eigen::MatrixXd& y) {
+  const Eigen::Index n = y.rows();
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(n, y.cols());
+  for (Eigen::Index k = 1; k + 1 < n; ++k) {
+    const double h0 = t[size_t(k)] - t[size_t(k - 1)], h1 = t[size_t(k + 1)] - t[size_t(k)];
+    for (Eigen::Index c = 0; c < y.cols(); ++c) {
+      const double d0 = (y(k, c) - y(k - 1, c)) / h0, d1 = (y(k + 1, c) - y(k, c)) / h1;
+      if (d0 * d1 <= 0) continue;  // a local extremum or a flat side: the curve stops there
+      // Weighted harmonic mean (Fritsch-Butland, as PCHIP does): monotone on both sides.
+      const double w0 = 2 * h1 + h0, w1 = h1 + 2 * h0;
+      m(k, c) = (w0 + w1) / (w0 / d0 + w1 / d1);
+    }
+  }
+  return m;
+}
+
+Eigen::VectorXd sample_weights(const ResolvedAnimation& a, Interpolation interpolation, double t) {
+  const size_t n = a.times.size();
+  if (n == 1 || t <= a.times.front()) return a.weights.row(0).transpose();
+  if (t >= a.times.back()) return a.weights.row(Eigen::Index(n - 1)).transpose();
+  const size_t k = size_t(std::upper_bound(a.times.begin(), a.times.end(), t) - a.times.begin()) - 1;
+  const double h = a.times[k + 1] - a.times[k];
+  const double s = (t - a.times[k]) / h;
+  const Eigen::VectorXd y0 = a.weights.row(Eigen::Index(k)).transpose();
+  const Eigen::VectorXd y1 = a.weights.row(Eigen::Index(k + 1)).transpose();
+  if (interpolation == Interpolation::kLinear) return (1 - s) * y0 + s * y1;
+  const Eigen::MatrixXd m = monotone_tangents(a.times, a.weights);
+  const double s2 = s * s, s3 = s2 * s;
+  // glTF's CUBICSPLINE: tangents are in value per second, hence the factor h.
+  return (2 * s3 - 3 * s2 + 1) * y0 + h * (s3 - 2 * s2 + s) * m.row(Eigen::Index(k)).transpose() +
+         (-2 * s3 + 3 * s2) * y1 + h * (s3 - s2) * m.row(Eigen::Index(k + 1)).transpose();
+}
+
+WeightsAnimation weights_animation(const ResolvedAnimation& a, Interpolation interpolation, double fps) {
+  WeightsAnimation out;
+  const Eigen::Index targets = Eigen::Index(a.descriptors.size());
+  if (fps > 0 && a.times.size() > 1) {
+    // Sampled: every 1/fps from the first key, and the last key exactly (dropping a sample
+    // that would fall within half a frame of it).
+    std::vector<double> times;
+    const double t0 = a.times.front(), t1 = a.times.back();
+    for (long i = 0;; ++i) {
+      const double t = t0 + double(i) / fps;
+      if (t > t1 - 0.5 / fps) break;
+      times.push_back(t);
+    }
+    times.push_back(t1);
+    for (double t : times) {
+      out.times.push_back(float(t));
+      const Eigen::VectorXd w = sample_weights(a, interpolation, t);
+      for (Eigen::Index c = 0; c < targets; ++c) out.values.push_back(float(w(c)));
+    }
+    return out;
+  }
+  for (double t : a.times) out.times.push_back(float(t));
+  if (interpolation == Interpolation::kLinear || a.times.size() == 1) {
+    for (Eigen::Index k = 0; k < a.weights.rows(); ++k) {
+      for (Eigen::Index c = 0; c < targets; ++c) out.values.push_back(float(a.weights(k, c)));
+    }
+    return out;
+  }
+  out.cubic_spline = true;
+  const Eigen::MatrixXd m = monotone_tangents(a.times, a.weights);
+  for (Eigen::Index k = 0; k < a.weights.rows(); ++k) {
+    for (Eigen::Index c = 0; c < targets; ++c) out.values.push_back(float(m(k, c)));  // in-tangent
+    for (Eigen::Index c = 0; c < targets; ++c) out.values.push_back(float(a.weights(k, c)));
+    for (Eigen::Index c = 0; c < targets; ++c) out.values.push_back(float(m(k, c)));  // out-tangent
+  }
+  return out;
+}
+
+}  // namespace pdeface

@@ -1,0 +1,162 @@
+#include "core/rig.h"
+
+#include <set>
+
+#include "core/action_units.h"
+#include "core/arkit.h"
+
+namespace pdeface {
+
+namespace {
+
+// The target's name under `naming` for a recipe of one descriptor at weight 1.
+std::string name_for_descriptor(const std::string& descriptor, TargetNaming naming) {
+  if (naming == TargetNaming::kFacs) return descriptor;
+  const std::string arkit = arkit_name_for_au(descriptor);
+  return arkit.empty() ? descriptor : arkit;
+}
+
+// The recipe of an ARKit shape in this model, or empty when the model cannot make it.
+DescriptorWeights arkit_recipe(const FaceModel& model, const ArkitShape& shape) {
+  DescriptorWeights recipe;
+  for (const AuTerm& t : shape.terms) {
+    const int index = model.descriptor_index(t.au);
+    if (index < 0) return {};
+    recipe.emplace_back(index, t.weight);
+  }
+  return recipe;
+}
+
+Expected<RigTargetPlan> plan_one(const FaceModel& model, const std::string& raw, TargetNaming naming) {
+  const std::string field = "aus." + raw.substr(0, 64);
+  // A descriptor named exactly so (fitted models may use keys of their own).
+  if (const int index = model.descriptor_index(raw); index >= 0) {
+    return RigTargetPlan{name_for_descriptor(raw, naming), {{index, 1.0}}};
+  }
+  if (const ArkitShape* shape = find_arkit_shape(raw)) {
+    if (shape->terms.empty()) {
+      return not_found(std::string(shape->name) + " has no action unit in ICT's table", field);
+    }
+    DescriptorWeights recipe = arkit_recipe(model, *shape);
+    if (recipe.empty()) {
+      return not_found("model '" + model.id + "' cannot make " + shape->name + " (needs " + shape->terms[0].au + ")",
+                       field);
+    }
+    std::string name = shape->name;
+    if (naming == TargetNaming::kFacs && shape->terms.size() == 1 && shape->terms[0].weight == 1.0) {
+      name = shape->terms[0].au;
+    }
+    return RigTargetPlan{name, recipe};
+  }
+  auto canonical = canonical_au_name(raw, field);
+  if (!canonical) return canonical.status();
+  const int index = model.descriptor_index(*canonical);
+  if (index < 0) return not_found("model '" + model.id + "' has no action unit " + *canonical, field);
+  return RigTargetPlan{name_for_descriptor(*canonical, naming), {{index, 1.0}}};
+}
+
+}  // namespace
+
+Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string>& requested, TargetNaming naming) {
+  RigPlan plan;
+  if (requested.size() > kMaxRigTargets) {
+    return out_of_range("at most " + std::to_string(kMaxRigTargets) + " targets per rig", "aus");
+  }
+  if (requested.empty()) {
+    if (naming == TargetNaming::kFacs) {
+      for (size_t i = 0; i < model.descriptors.size(); ++i) {
+        plan.targets.push_back({model.descriptors[i].name, {{int(i), 1.0}}});
+      }
+    } else {
+      for (const ArkitShape& shape : arkit_shapes()) {
+        DescriptorWeights recipe = arkit_recipe(model, shape);
+        if (recipe.empty()) {
+          plan.unavailable.push_back(shape.name);
+        } else {
+          plan.targets.push_back({shape.name, recipe});
+        }
+      }
+    }
+    if (plan.targets.size() > kMaxRigTargets) {
+      return out_of_range("the model has more than " + std::to_string(kMaxRigTargets) + " targets; list them in aus",
+                          "aus");
+    }
+    return plan;
+  }
+  std::set<std::string> seen;
+  for (const std::string& raw : requested) {
+    auto one = plan_one(model, raw, naming);
+    if (!one) return one.status();
+    if (!seen.insert(one->name).second) {
+      return invalid_argument("target " + one->name + " is listed twice", "aus." + raw.substr(0, 64));
+    }
+    plan.targets.push_back(std::move(one).value());
+  }
+  return plan;
+}
+
+Expected<Rig> build_rig(const FaceModel& model, const FaceBasis& basis, const RigPlan& plan, bool normals) {
+  const int upp = basis.resolution().u_per_patch;
+  const double mpu = model.metres_per_unit();
+  const size_t vertices = size_t(basis.neutral().position.rows());
+  const size_t per_target = vertices * 3 * sizeof(float) * (normals ? 2 : 1);
+  if (plan.targets.size() > kMaxRigTargets || plan.targets.size() * per_target > kMaxRigDeltaBytes) {
+    return out_of_range("the rig's morph targets would exceed " + std::to_string(kMaxRigDeltaBytes >> 20) +
+                            " MiB; ask for fewer targets or a coarser resolution",
+                        "aus");
+  }
+  for (const RigTargetPlan& t : plan.targets) {
+    for (const auto& [index, w] : t.recipe) {
+      if (index < 0 || size_t(index) >= model.descriptors.size()) {
+        return invalid_argument("descriptor index out of range", "targets." + t.name);
+      }
+    }
+  }
+  Rig rig;
+  rig.neutral = build_mesh(basis.neutral(), mpu, upp);
+  for (const RigTargetPlan& t : plan.targets) {
+    MorphTarget target;
+    target.name = t.name;
+    Eigen::MatrixX3d delta = Eigen::MatrixX3d::Zero(Eigen::Index(vertices), 3);
+    for (const auto& [index, w] : t.recipe) delta += w * basis.position_delta(index);
+    target.positions.resize(vertices * 3);
+    for (size_t i = 0; i < vertices; ++i) {
+      for (int d = 0; d < 3; ++d) target.positions[i * 3 + size_t(d)] = float(delta(Eigen::Index(i), d) * mpu);
+    }
+    if (normals) {
+      const Mesh moved = build_mesh(basis.evaluate(t.recipe), mpu, upp);
+      // build_mesh orients each surface on its own; keep the neutral's orientation.
+      const float sign = moved.indices[1] == rig.neutral.indices[1] ? 1.0f : -1.0f;
+      target.normals.resize(vertices * 3);
+      for (size_t i = 0; i < vertices * 3; ++i) target.normals[i] = sign * moved.normals[i] - rig.neutral.normals[i];
+    }
+    rig.targets.push_back(std::move(target));
+  }
+  return rig;
+}
+
+Expected<std::string> write_rig_gltf(const Rig& rig, const RigWriteOptions& options,
+                                     const WeightsAnimation* animation) {
+  GltfOptions o;
+  o.binary = options.binary;
+  o.draco = false;
+  o.meshopt = options.meshopt;
+  o.mesh_name = options.mesh_name;
+  o.extras = options.extras;
+  o.targets = rig.targets;
+  if (animation) o.animation = *animation;
+  return write_gltf(rig.neutral, o);
+}
+
+std::vector<double> evaluate_rig_positions(const Mesh& neutral, const std::vector<MorphTarget>& targets,
+                                           const std::vector<double>& weights) {
+  std::vector<double> out(neutral.positions.begin(), neutral.positions.end());
+  for (size_t t = 0; t < targets.size() && t < weights.size(); ++t) {
+    if (weights[t] == 0.0) continue;
+    const std::vector<float>& d = targets[t].positions;
+    for (size_t i = 0; i < out.size() && i < d.size(); ++i) out[i] += weights[t] * double(d[i]);
+  }
+  return out;
+}
+
+}  // namespace pdeface

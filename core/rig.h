@@ -1,0 +1,79 @@
+// Blendshape rigs of a PDE face: the neutral mesh plus one morph target per action unit.
+// The surface is linear in its boundary-curve coefficients, so a descriptor's target (its
+// FaceBasis::position_delta) is exact at any resolution: neutral + sum_i w_i target_i is the
+// face the direct solve gives for weights w, to float rounding.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/face_model.h"
+#include "core/gltf_writer.h"
+#include "core/status.h"
+#include "core/tessellate.h"
+
+namespace pdeface {
+
+// How targets are named in mesh.extras.targetNames.
+//   kFacs:  the canonical AU ("AU12", "L12", "R12"); a target asked for by an ARKit name that is
+//           exactly one AU takes that AU's name (mouthSmileLeft -> "L12"), others keep the
+//           ARKit name (mouthRollLower is half of AU28).
+//   kArkit: the ARKit-52 name (core/arkit.h); a target that is no single ARKit shape keeps its
+//           FACS name ("AU12" = mouthSmileLeft + mouthSmileRight, "AU9" likewise).
+enum class TargetNaming { kFacs, kArkit };
+
+// Caps of one rig (documented in proto/openapi.yaml): targets, and bytes of all morph-target
+// data (positions and normals as float32) so that a rig never exceeds about 64 MiB.
+inline constexpr size_t kMaxRigTargets = 64;
+inline constexpr size_t kMaxRigDeltaBytes = size_t(64) << 20;
+
+struct RigTargetPlan {
+  std::string name;           // as it will appear in targetNames
+  DescriptorWeights recipe;   // the target = sum of weight * descriptor delta (one term, or 0.5 AU28)
+};
+
+struct RigPlan {
+  std::vector<RigTargetPlan> targets;
+  // With the default ARKit list: the ARKit shapes this model cannot make, in Apple's order.
+  std::vector<std::string> unavailable;
+};
+
+// Resolves target names as users write them (FACS: "AU12", "12", "L12"; ARKit / ICT:
+// "mouthSmileLeft", "mouthSmile_L") against `model`. Empty `requested`: every descriptor of the
+// model in its order (kFacs), or every ARKit shape the model can make, in Apple's order
+// (kArkit). Errors name the field "aus.<name>": a name that is neither (invalid_argument), an
+// AU the model lacks or an ARKit shape it cannot make (not_found), a duplicate target name
+// (invalid_argument), more than kMaxRigTargets (out_of_range, field "aus").
+Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string>& requested, TargetNaming naming);
+
+struct Rig {
+  Mesh neutral;                      // build_mesh of the basis's neutral samples (metres)
+  std::vector<MorphTarget> targets;  // one per plan entry, same order
+};
+
+// Builds the rig at the basis's resolution. Position deltas are exact (metres, float32 of the
+// double-precision delta). With `normals`, each target also carries
+// normal(neutral + target at weight 1) - normal(neutral): exact at weights 0 and 1 of a single
+// target; in between a renderer's renormalised linear blend approximates the true normal.
+// Fails with out_of_range (field "aus") when the morph data would exceed kMaxRigDeltaBytes.
+Expected<Rig> build_rig(const FaceModel& model, const FaceBasis& basis, const RigPlan& plan, bool normals);
+
+// How a rig is written. Draco cannot carry morph targets, so the choice is plain float32
+// buffers or EXT_meshopt_compression (lossless here; then a required extension).
+struct RigWriteOptions {
+  bool binary = true;    // .glb; false: .gltf with an embedded buffer
+  bool meshopt = false;  // EXT_meshopt_compression
+  std::string mesh_name = "pdeface";
+  nlohmann::ordered_json extras;  // mesh.extras (an object or null); targetNames is added
+};
+
+// glTF bytes of the rig, with `animation` (targets in the rig's order) when non-null.
+Expected<std::string> write_rig_gltf(const Rig& rig, const RigWriteOptions& options,
+                                     const WeightsAnimation* animation = nullptr);
+
+// The rig evaluated at per-target weights (one per target) as a viewer does it: base +
+// sum w_i delta_i per vertex, summed in double from the float32 data (metres, 3 per vertex).
+std::vector<double> evaluate_rig_positions(const Mesh& neutral, const std::vector<MorphTarget>& targets,
+                                           const std::vector<double>& weights);
+
+}  // namespace pdeface
