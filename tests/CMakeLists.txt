@@ -19,6 +19,9 @@ add_test(NAME cli.synth_and_inspect
 add_executable(pdeface_make_test_model make_test_model.cpp)
 target_link_libraries(pdeface_make_test_model PRIVATE pdeface_core)
 
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rig/CMakeLists.txt)
+  add_subdirectory(rig)
+endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fit/CMakeLists.txt)
   add_subdirectory(fit)
 endif()

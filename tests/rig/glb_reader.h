@@ -1,0 +1,113 @@
+// A small reader of the glTF files core/gltf_writer.cpp writes, for tests: the JSON, and the
+// bytes of any buffer view, decoded with meshoptimizer's own decoders when the view uses
+// EXT_meshopt_compression. Independent of the writer's code paths.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <meshoptimizer.h>
+#include <nlohmann/json.hpp>
+
+#include "core/status.h"
+
+namespace pdeface::test {
+
+struct GltfFile {
+  nlohmann::json json;
+  std::string bin;  // buffer 0 (GLB BIN chunk or the decoded data: URI)
+
+  // The uncompressed bytes of buffer view `view`; an error when a decoder refuses the data.
+  Expected<std::string> view_bytes(int view) const {
+    const nlohmann::json& v = json.at("bufferViews").at(size_t(view));
+    const size_t length = v.at("byteLength").get<size_t>();
+    if (v.contains("extensions") && v["extensions"].contains("EXT_meshopt_compression")) {
+      const nlohmann::json& e = v["extensions"]["EXT_meshopt_compression"];
+      if (e.at("buffer").get<int>() != 0) return data_loss("compressed data not in buffer 0");
+      const size_t offset = e.value("byteOffset", size_t(0)), clen = e.at("byteLength").get<size_t>();
+      const size_t stride = e.at("byteStride").get<size_t>(), count = e.at("count").get<size_t>();
+      if (offset + clen > bin.size() || stride * count != length) return data_loss("bad meshopt view");
+      std::string out(length, '\0');
+      const auto* src = reinterpret_cast<const unsigned char*>(bin.data() + offset);
+      const std::string mode = e.at("mode").get<std::string>();
+      int rc = -1;
+      if (mode == "ATTRIBUTES") {
+        rc = meshopt_decodeVertexBuffer(out.data(), count, stride, src, clen);
+      } else if (mode == "TRIANGLES") {
+        rc = meshopt_decodeIndexBuffer(out.data(), count, stride, src, clen);
+      }
+      if (rc != 0) return data_loss("meshopt decoder refused view " + std::to_string(view));
+      return out;
+    }
+    if (v.at("buffer").get<int>() != 0) return data_loss("plain view not in buffer 0");
+    const size_t offset = v.value("byteOffset", size_t(0));
+    if (offset + length > bin.size()) return data_loss("view past the buffer");
+    return bin.substr(offset, length);
+  }
+
+  // Accessor `index` as floats (FLOAT) or widened indices (UNSIGNED_SHORT / UNSIGNED_INT).
+  template <typename T>
+  Expected<std::vector<T>> accessor(int index) const {
+    const nlohmann::json& a = json.at("accessors").at(size_t(index));
+    auto bytes = view_bytes(a.at("bufferView").get<int>());
+    if (!bytes) return bytes.status();
+    const int type = a.at("componentType").get<int>();
+    const std::string t = a.at("type").get<std::string>();
+    const size_t comps = t == "SCALAR" ? 1 : t == "VEC2" ? 2 : t == "VEC3" ? 3 : 4;
+    const size_t n = a.at("count").get<size_t>() * comps;
+    std::vector<T> out(n);
+    for (size_t i = 0; i < n; ++i) {
+      if (type == 5126) {
+        float f;
+        std::memcpy(&f, bytes->data() + 4 * i, 4);
+        out[i] = T(f);
+      } else if (type == 5123) {
+        uint16_t u;
+        std::memcpy(&u, bytes->data() + 2 * i, 2);
+        out[i] = T(u);
+      } else {
+        uint32_t u;
+        std::memcpy(&u, bytes->data() + 4 * i, 4);
+        out[i] = T(u);
+      }
+    }
+    return out;
+  }
+};
+
+inline Expected<GltfFile> read_gltf(const std::string& bytes) {
+  GltfFile f;
+  if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0) {
+    uint32_t json_len = 0;
+    std::memcpy(&json_len, bytes.data() + 12, 4);
+    if (20 + size_t(json_len) + 8 > bytes.size()) return data_loss("truncated glb");
+    f.json = nlohmann::json::parse(bytes.substr(20, json_len), nullptr, false);
+    uint32_t bin_len = 0;
+    std::memcpy(&bin_len, bytes.data() + 20 + json_len, 4);
+    if (28 + size_t(json_len) + bin_len > bytes.size()) return data_loss("truncated BIN chunk");
+    f.bin = bytes.substr(28 + json_len, bin_len);
+  } else {
+    f.json = nlohmann::json::parse(bytes, nullptr, false);
+    if (f.json.is_discarded()) return data_loss("not JSON");
+    const std::string uri = f.json.at("buffers").at(0).at("uri").get<std::string>();
+    const std::string prefix = "data:application/octet-stream;base64,";
+    if (uri.compare(0, prefix.size(), prefix) != 0) return data_loss("unexpected uri");
+    static const std::string kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    uint32_t acc = 0;
+    int bits = 0;
+    for (size_t i = prefix.size(); i < uri.size() && uri[i] != '='; ++i) {
+      acc = acc << 6 | uint32_t(kAlphabet.find(uri[i]));
+      bits += 6;
+      if (bits >= 8) {
+        bits -= 8;
+        f.bin.push_back(char((acc >> bits) & 0xff));
+      }
+    }
+  }
+  if (f.json.is_discarded()) return data_loss("bad JSON chunk");
+  return f;
+}
+
+}  // namespace pdeface::test

@@ -1,0 +1,283 @@
+// Rigs: targets are exact PDE blendshapes, read back from the written glTF (plain and
+// EXT_meshopt_compression) they reproduce the direct solve at any weights, and the writer
+// refuses what glTF cannot carry.
+#include <cmath>
+#include <random>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "core/face_request.h"
+#include "core/rig.h"
+#include "core/synthetic_models.h"
+#include "tests/rig/glb_reader.h"
+
+namespace pdeface {
+namespace {
+
+using test::GltfFile;
+using test::read_gltf;
+
+const FaceModel& head() {
+  static const FaceModel m = make_analytic_head_model();
+  return m;
+}
+
+std::vector<std::string> names_of(const RigPlan& p) {
+  std::vector<std::string> out;
+  for (const auto& t : p.targets) out.push_back(t.name);
+  return out;
+}
+
+// The direct solve (no basis) of the face with `weights`, as /v1/synthesize builds it.
+Mesh direct_mesh(const FaceModel& m, const DescriptorWeights& weights, const Resolution& res) {
+  auto s = solve_surface(m, compose(m, weights), res);
+  EXPECT_TRUE(s.has_value());
+  return build_mesh(*s, m.metres_per_unit(), res.u_per_patch);
+}
+
+TEST(RigPlan, DefaultFacsIsEveryDescriptorInOrder) {
+  auto p = plan_rig(head(), {}, TargetNaming::kFacs);
+  ASSERT_TRUE(p.has_value());
+  ASSERT_EQ(p->targets.size(), head().descriptors.size());
+  for (size_t i = 0; i < p->targets.size(); ++i) {
+    EXPECT_EQ(p->targets[i].name, head().descriptors[i].name);
+    EXPECT_EQ(p->targets[i].recipe, (DescriptorWeights{{int(i), 1.0}}));
+  }
+}
+
+TEST(RigPlan, DefaultArkitIsEveryShapeTheModelCanMake) {
+  auto p = plan_rig(head(), {}, TargetNaming::kArkit);
+  ASSERT_TRUE(p.has_value());
+  // The analytic head has AU1, L12, R12 and AU17 as single ARKit shapes; AU2, AU4, AU6, AU9,
+  // AU15 exist only bilaterally, so their one-sided ARKit shapes are unavailable.
+  EXPECT_EQ(names_of(*p), (std::vector<std::string>{"mouthSmileLeft", "mouthSmileRight", "mouthShrugLower",
+                                                     "browInnerUp"}));
+  EXPECT_EQ(p->unavailable.size() + p->targets.size(), 52u);
+  EXPECT_NE(std::find(p->unavailable.begin(), p->unavailable.end(), "jawOpen"), p->unavailable.end());
+}
+
+TEST(RigPlan, NamesFollowTheChosenVocabulary) {
+  auto facs = plan_rig(head(), {"12", "mouthSmile_L", "R12", "browInnerUp"}, TargetNaming::kFacs);
+  ASSERT_TRUE(facs.has_value());
+  EXPECT_EQ(names_of(*facs), (std::vector<std::string>{"AU12", "L12", "R12", "AU1"}));
+  auto arkit = plan_rig(head(), {"AU12", "L12", "mouthSmileRight", "AU1"}, TargetNaming::kArkit);
+  ASSERT_TRUE(arkit.has_value());
+  // AU12 is two ARKit shapes, so it keeps its FACS name.
+  EXPECT_EQ(names_of(*arkit), (std::vector<std::string>{"AU12", "mouthSmileLeft", "mouthSmileRight", "browInnerUp"}));
+  EXPECT_EQ(arkit->targets[1].recipe, (DescriptorWeights{{head().descriptor_index("L12"), 1.0}}));
+}
+
+TEST(RigPlan, ErrorsNameTheTarget) {
+  struct Case {
+    std::vector<std::string> aus;
+    StatusCode code;
+    std::string field;
+  } cases[] = {
+      {{"AU12", "AU99"}, StatusCode::kNotFound, "aus.AU99"},
+      {{"jawOpen"}, StatusCode::kNotFound, "aus.jawOpen"},      // model has no AU27
+      {{"tongueOut"}, StatusCode::kNotFound, "aus.tongueOut"},  // no AU at all
+      {{"smile"}, StatusCode::kInvalidArgument, "aus.smile"},
+      {{"L12", "mouthSmileLeft"}, StatusCode::kInvalidArgument, "aus.mouthSmileLeft"},
+  };
+  for (const Case& c : cases) {
+    auto p = plan_rig(head(), c.aus, TargetNaming::kFacs);
+    ASSERT_FALSE(p.has_value()) << c.field;
+    EXPECT_EQ(p.status().code(), c.code) << c.field;
+    EXPECT_EQ(p.status().field(), c.field);
+  }
+  std::vector<std::string> many(kMaxRigTargets + 1, "AU12");
+  EXPECT_EQ(plan_rig(head(), many, TargetNaming::kFacs).status().code(), StatusCode::kOutOfRange);
+}
+
+// The property the issue asks for: neutral + sum w_i target_i, read back from the file, is the
+// direct solve of the same weights within 1e-6 m per vertex, over random weights, several
+// resolutions, and both encodings (which must decode to identical data).
+TEST(Rig, ReadBackRigEqualsDirectSolveAtAnyWeights) {
+  const FaceModel& m = head();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  for (const Resolution res : {Resolution{12, 73}, Resolution{3, 17}, Resolution{7, 40}}) {
+    auto basis = FaceBasis::create(m, res);
+    ASSERT_TRUE(basis.has_value());
+    auto plan = plan_rig(m, {}, TargetNaming::kFacs);
+    auto rig = build_rig(m, *basis, *plan, true);
+    ASSERT_TRUE(rig.has_value());
+    std::vector<std::vector<float>> positions_by_encoding;
+    for (bool meshopt : {false, true}) {
+      for (bool binary : {true, false}) {
+        RigWriteOptions o;
+        o.meshopt = meshopt;
+        o.binary = binary;
+        auto bytes = write_rig_gltf(*rig, o);
+        ASSERT_TRUE(bytes.has_value());
+        auto file = read_gltf(*bytes);
+        ASSERT_TRUE(file.has_value());
+        const auto& prim = file->json["meshes"][0]["primitives"][0];
+        auto base = file->accessor<float>(prim["attributes"]["POSITION"].get<int>());
+        ASSERT_TRUE(base.has_value()) << base.status().to_string();
+        ASSERT_EQ(prim["targets"].size(), m.descriptors.size());
+        std::vector<std::vector<float>> deltas;
+        for (const auto& t : prim["targets"]) {
+          auto d = file->accessor<float>(t["POSITION"].get<int>());
+          ASSERT_TRUE(d.has_value());
+          deltas.push_back(*d);
+        }
+        std::vector<float> all = *base;
+        for (const auto& d : deltas) all.insert(all.end(), d.begin(), d.end());
+        positions_by_encoding.push_back(all);
+        for (int trial = 0; trial < 4; ++trial) {
+          DescriptorWeights w;
+          for (size_t i = 0; i < deltas.size(); ++i) {
+            if (uni(rng) < 0.7) w.emplace_back(int(i), uni(rng));
+          }
+          const Mesh expect = direct_mesh(m, w, res);
+          double worst = 0;
+          for (size_t v = 0; v < base->size(); ++v) {
+            double x = (*base)[v];
+            for (const auto& [i, wi] : w) x += wi * double(deltas[size_t(i)][v]);
+            worst = std::max(worst, std::abs(x - double(expect.positions[v])));
+          }
+          EXPECT_LT(worst, 1e-6) << "resolution " << res.u_per_patch << "x" << res.v_samples;
+        }
+      }
+    }
+    for (const auto& p : positions_by_encoding) EXPECT_EQ(p, positions_by_encoding[0]) << "encodings disagree";
+  }
+}
+
+TEST(Rig, MeshoptDecodesEveryViewToThePlainBytes) {
+  const FaceModel& m = head();
+  auto basis = FaceBasis::create(m, {5, 31});
+  auto rig = build_rig(m, *basis, *plan_rig(m, {}, TargetNaming::kFacs), true);
+  ASSERT_TRUE(rig.has_value());
+  RigWriteOptions plain, packed;
+  packed.meshopt = true;
+  auto a = read_gltf(*write_rig_gltf(*rig, plain));
+  auto b = read_gltf(*write_rig_gltf(*rig, packed));
+  ASSERT_TRUE(a.has_value() && b.has_value());
+  ASSERT_EQ(a->json["bufferViews"].size(), b->json["bufferViews"].size());
+  for (size_t v = 0; v < a->json["bufferViews"].size(); ++v) {
+    auto x = a->view_bytes(int(v)), y = b->view_bytes(int(v));
+    ASSERT_TRUE(x.has_value() && y.has_value()) << y.status().to_string();
+    EXPECT_EQ(*x, *y) << "view " << v;
+  }
+  EXPECT_EQ(b->json["extensionsRequired"], nlohmann::json::array({"EXT_meshopt_compression"}));
+  // The parent views point into the placeholder buffer, which is marked as the fallback.
+  EXPECT_TRUE(b->json["buffers"][1]["extensions"]["EXT_meshopt_compression"]["fallback"].get<bool>());
+  EXPECT_FALSE(b->json["buffers"][1].contains("uri"));
+  for (const auto& v : b->json["bufferViews"]) {
+    EXPECT_EQ(v["buffer"], 1);
+    if (v.value("target", 0) == 34962) {
+      EXPECT_EQ(v["byteStride"], v["extensions"]["EXT_meshopt_compression"]["byteStride"]);
+    }
+    if (v.value("target", 0) == 34963) {
+      EXPECT_FALSE(v.contains("byteStride"));
+    }
+  }
+  // Truncated compressed data is refused by the decoder, never read past.
+  GltfFile cut = *b;
+  cut.bin.resize(cut.bin.size() / 2);
+  bool refused = false;
+  for (size_t v = 0; v < cut.json["bufferViews"].size(); ++v) refused = refused || !cut.view_bytes(int(v)).has_value();
+  EXPECT_TRUE(refused);
+}
+
+TEST(Rig, NamesWeightsAndDeterminism) {
+  const FaceModel& m = head();
+  auto basis = FaceBasis::create(m, {4, 21});
+  auto plan = plan_rig(m, {"AU12", "mouthSmileLeft", "R12"}, TargetNaming::kFacs);
+  auto rig = build_rig(m, *basis, *plan, false);
+  RigWriteOptions o;
+  o.extras = {{"pdeface", {{"model", m.id}}}};
+  auto bytes = write_rig_gltf(*rig, o);
+  ASSERT_TRUE(bytes.has_value());
+  EXPECT_EQ(*bytes, *write_rig_gltf(*rig, o));
+  auto f = read_gltf(*bytes);
+  const auto& mesh = f->json["meshes"][0];
+  EXPECT_EQ(mesh["extras"]["targetNames"], nlohmann::json::array({"AU12", "L12", "R12"}));
+  EXPECT_EQ(mesh["extras"]["pdeface"]["model"], m.id);
+  EXPECT_EQ(mesh["weights"], nlohmann::json::array({0.0, 0.0, 0.0}));
+  EXPECT_FALSE(mesh["primitives"][0]["targets"][0].contains("NORMAL"));
+  EXPECT_FALSE(f->json.contains("extensionsUsed"));
+  // glTF requires min/max on morph-target POSITION accessors.
+  const int acc = mesh["primitives"][0]["targets"][0]["POSITION"].get<int>();
+  EXPECT_TRUE(f->json["accessors"][size_t(acc)].contains("min"));
+}
+
+// Normal deltas are exact where a blendshape player can be exact: at weight 1 of one target,
+// neutral + delta is the normal of the solved face. In between, the renormalised linear blend
+// stays close to the true normal (measured on the analytic head: at most 0.52 degrees at
+// weight 0.5; the bound has margin).
+TEST(Rig, NormalTargetsAreExactAtWeightOneAndCloseBetween) {
+  const FaceModel& m = head();
+  const Resolution res{8, 41};
+  auto basis = FaceBasis::create(m, res);
+  auto rig = build_rig(m, *basis, *plan_rig(m, {}, TargetNaming::kFacs), true);
+  ASSERT_TRUE(rig.has_value());
+  for (size_t t = 0; t < rig->targets.size(); ++t) {
+    for (double w : {1.0, 0.5}) {
+      const Mesh expect = direct_mesh(m, {{int(t), w}}, res);
+      double worst_deg = 0;
+      for (size_t v = 0; v < rig->neutral.vertex_count(); ++v) {
+        Eigen::Vector3d blended, truth;
+        for (int d = 0; d < 3; ++d) {
+          blended(d) = rig->neutral.normals[3 * v + size_t(d)] + w * rig->targets[t].normals[3 * v + size_t(d)];
+          truth(d) = expect.normals[3 * v + size_t(d)];
+        }
+        // atan2 of |a x b| and a . b stays accurate for tiny angles (acos does not).
+        const double angle = std::atan2(blended.cross(truth).norm(), blended.dot(truth));
+        worst_deg = std::max(worst_deg, angle * 180.0 / M_PI);
+      }
+      if (w == 1.0) {
+        EXPECT_LT(worst_deg, 1e-4) << m.descriptors[t].name;
+      } else {
+        EXPECT_LT(worst_deg, 2.0) << m.descriptors[t].name;
+      }
+    }
+  }
+}
+
+TEST(GltfWriterTargets, RefusesWhatGltfCannotCarry) {
+  const FaceModel& m = head();
+  auto basis = FaceBasis::create(m, {2, 9});
+  auto rig = build_rig(m, *basis, *plan_rig(m, {"AU12"}, TargetNaming::kFacs), false);
+  GltfOptions o;  // Draco on by default
+  o.targets = rig->targets;
+  EXPECT_EQ(write_gltf(rig->neutral, o).status().field(), "compression");
+  o.draco = false;
+  o.targets[0].positions.pop_back();
+  EXPECT_EQ(write_gltf(rig->neutral, o).status().field(), "targets[0]");
+  o.targets = rig->targets;
+  o.animation = WeightsAnimation{};
+  o.animation->times = {0.0f, 1.0f};
+  o.animation->values = {0.0f};
+  EXPECT_EQ(write_gltf(rig->neutral, o).status().field(), "animation.values");
+  o.animation->times = {1.0f, 0.5f};
+  o.animation->values = {0.0f, 1.0f};
+  EXPECT_EQ(write_gltf(rig->neutral, o).status().field(), "animation.times");
+  GltfOptions none;
+  none.draco = false;
+  none.animation = WeightsAnimation{};
+  EXPECT_EQ(write_gltf(rig->neutral, none).status().field(), "animation");
+  GltfOptions both;
+  both.meshopt = true;
+  EXPECT_EQ(write_gltf(rig->neutral, both).status().field(), "compression");
+}
+
+TEST(Rig, RefusesRigsOverTheByteCap) {
+  FaceModel m = head();
+  m.descriptors.resize(1);  // one descriptor keeps the largest basis cheap to build
+  auto basis = FaceBasis::create(m, {64, 512});
+  ASSERT_TRUE(basis.has_value());
+  // 641 * 512 vertices * 24 bytes is about 7.9 MB per target with normals: 8 fit in 64 MiB, 9 do not.
+  RigPlan plan;
+  for (int i = 0; i < 9; ++i) plan.targets.push_back({"t" + std::to_string(i), {{0, 1.0}}});
+  auto r = build_rig(m, *basis, plan, true);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.status().code(), StatusCode::kOutOfRange);
+  EXPECT_EQ(r.status().field(), "aus");
+}
+
+}  // namespace
+}  // namespace pdeface
