@@ -461,6 +461,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     MeshBvh source_bvh(verts, tris);
     for (const CutPlane& cp : config.cut_planes) {
       PlotSeries orig{"original mesh", "#1f77b4", {}, {}, true}, fitted{"PDE face", "#d62728", {}, {}, true};
+      PlotSeries orig_z = orig, fitted_z = fitted;
       ordered_json pts = ordered_json::array();
       Eigen::Vector3d first_o, first_p;
       bool have_o = false, have_p = false;
@@ -479,6 +480,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
           if (!have_p) first_p = hp.point, have_p = true;
           dist_p = 1e3 * (hp.point - first_p).norm();
         }
+        orig_z.x.push_back(1e3 * t * len);
+        orig_z.y.push_back(ho.valid() ? 1e3 * ho.point.z() : std::nan(""));
+        fitted_z.x.push_back(1e3 * t * len);
+        fitted_z.y.push_back(hp.valid() ? 1e3 * hp.point.z() : std::nan(""));
         orig.x.push_back(1e3 * t * len);
         orig.y.push_back(dist_o);
         fitted.x.push_back(1e3 * t * len);
@@ -496,8 +501,13 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
                                             "distance from the first point (mm)", {orig, fitted});
       PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / file).string(), svg));
       svg_files.push_back(file);
+      const std::string depth_file = "cut-" + name + "-" + cp.name + "-depth.svg";
+      const std::string depth_svg = svg_line_plot(model.id + ": " + name + ", cut plane " + cp.name + ", depth profile",
+                                                  "position along the cut line in the front view (mm)",
+                                                  "depth z (mm, nose tip = 0)", {orig_z, fitted_z});
+      PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / depth_file).string(), depth_svg));
       cuts.push_back({{"subject", name}, {"plane", cp.name}, {"from", {cp.x0, cp.y0}}, {"to", {cp.x1, cp.y1}},
-                      {"svg", file}, {"points", pts}});
+                      {"svg", file}, {"depth_svg", depth_file}, {"points", pts}});
     }
   }
   j["cut_planes"] = cuts;
@@ -615,7 +625,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       if (!p["depth_gap_mm"].is_null()) worst = std::max(worst, std::abs(p["depth_gap_mm"].get<double>()));
     }
     md += "- " + c["subject"].get<std::string>() + ", " + c["plane"].get<std::string>() + ": largest depth gap " +
-          fixed(worst, 2) + " mm over 20 points. ![](" + c["svg"].get<std::string>() + ")\n";
+          fixed(worst, 2) + " mm over 20 points. ![](" + c["svg"].get<std::string>() + ") ![](" +
+          c["depth_svg"].get<std::string>() + ")\n";
   }
   md += "\n";
   return write_file_atomic((std::filesystem::path(out_dir) / "report.md").string(), md);
