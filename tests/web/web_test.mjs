@@ -385,11 +385,14 @@ async function main() {
     await phone.focus('#' + sliderId);
     await phone.keyboard.press('End');
     await waitMesh(phone, 1);
-    const stillVisible = await phone.evaluate(() => {
+    const phoneView = await phone.evaluate((id) => {
       const c = document.getElementById('view').getBoundingClientRect();
-      return c.top >= -1 && c.bottom <= window.innerHeight + 1;
-    });
-    check('phone: the face stays in view while a slider is used', stillVisible);
+      const stage = document.querySelector('.stage').getBoundingClientRect();
+      const s = document.getElementById(id).getBoundingClientRect();
+      return { face: c.top >= -1 && c.bottom <= window.innerHeight + 1, slider: s.top >= stage.bottom - 1 && s.bottom <= window.innerHeight + 1 };
+    }, sliderId);
+    check('phone: the face stays in view while a slider is used', phoneView.face);
+    check('phone: the focused slider is not hidden under the face', phoneView.slider);
     await shot(phone, 'phone-slider.png');
     await shot(phone, 'phone-full.png', { fullPage: true });
     await phone.close();
