@@ -121,7 +121,7 @@ async function meshSeq(page) {
 }
 
 async function waitMesh(page, after) {
-  await page.waitForFunction((n) => Number(document.body.dataset.meshSeq || 0) > n && !document.body.dataset.busy, after, { timeout: WAIT });
+  await page.waitForFunction((n) => Number(document.body.dataset.meshSeq || 0) > n && window.pdeface.idle(), after, { timeout: WAIT });
   return meshSeq(page);
 }
 
@@ -253,10 +253,7 @@ async function main() {
     // Rapid moves: the face shown is the latest request's (the older ones were aborted or dropped).
     await page.keyboard.press('Home');
     for (let i = 0; i < 6; i++) await page.keyboard.press('ArrowRight');
-    await waitMesh(page, seq2);
-    await page.waitForFunction(() => !document.body.dataset.busy, null, { timeout: WAIT });
-    await page.waitForTimeout(400); // longer than the debounce: a pending request would have started
-    await page.waitForFunction(() => !document.body.dataset.busy, null, { timeout: WAIT });
+    await waitMesh(page, seq2); // and no request waiting or in flight
     const lastSent = synthRequests[synthRequests.length - 1];
     const shownFor = await page.evaluate(() => window.pdeface.meshRequest());
     check('after rapid moves the latest request wins', Math.abs((lastSent.aus[auName] ?? 0) - 0.3) < 1e-9 &&

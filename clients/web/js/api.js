@@ -91,12 +91,15 @@ export class LatestOnly {
   constructor(delayMs) {
     this.delayMs = delayMs;
     this.timer = 0;
+    this.pending = false;
     this.controller = null;
   }
 
   schedule(task, delayMs = this.delayMs) {
     clearTimeout(this.timer);
+    this.pending = true;
     this.timer = setTimeout(() => {
+      this.pending = false;
       if (this.controller) this.controller.abort();
       const controller = new AbortController();
       this.controller = controller;
@@ -109,8 +112,14 @@ export class LatestOnly {
     }, delayMs);
   }
 
+  // True when no request is waiting for its delay or in flight.
+  idle() {
+    return !this.pending && !this.controller;
+  }
+
   cancel() {
     clearTimeout(this.timer);
+    this.pending = false;
     if (this.controller) this.controller.abort();
     this.controller = null;
   }

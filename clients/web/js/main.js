@@ -90,7 +90,6 @@ function requestMesh(delayMs) {
   latest.schedule(async (signal) => {
     const request = meshRequest();
     const seq = ++state.requestSeq;
-    document.body.dataset.busy = 'true';
     setStatus('Synthesizing…');
     try {
       const reply = await synthesize(request, signal);
@@ -112,8 +111,6 @@ function requestMesh(delayMs) {
       if (e.name === 'AbortError' || signal.aborted) return;
       setStatus('The last request failed; the face shown is the one before it.');
       showError(e);
-    } finally {
-      if (seq === state.requestSeq) delete document.body.dataset.busy;
     }
   }, delayMs);
 }
@@ -269,5 +266,5 @@ async function start() {
 }
 
 // For tests and for curious developers in the console.
-window.pdeface = { state, viewer, meshRequest };
+window.pdeface = { state, viewer, meshRequest, idle: () => latest.idle() };
 start();
