@@ -1,0 +1,30 @@
+# pdeface_server_lib: the HTTP service as a library (service layer + httplib adapter), tested
+# in-process by tests/server/. pdeface-server: main, which only wires it and handles signals.
+find_package(OpenSSL REQUIRED)  # SHA-256 for model checksums and ETags (httplib links it anyway)
+
+add_library(pdeface_server_lib STATIC
+  access_log.cpp
+  face_service.cpp
+  http_errors.cpp
+  http_server.cpp
+  metrics.cpp
+  model_registry.cpp
+  routes.cpp
+  sha256.cpp
+  synthesis_request.cpp
+)
+target_include_directories(pdeface_server_lib PUBLIC ${PDEFACE_SOURCE_DIR})
+target_compile_options(pdeface_server_lib PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface_server_lib
+  PUBLIC pdeface_core PkgConfig::HTTPLIB spdlog::spdlog nlohmann_json::nlohmann_json
+  PRIVATE OpenSSL::Crypto)
+# Where the bundled models and the web client live in the source tree (main also looks
+# beside the executable, so an installed or moved build still finds them).
+target_compile_definitions(pdeface_server_lib PUBLIC
+  PDEFACE_SOURCE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models"
+  PDEFACE_SOURCE_WEB_ROOT="${PDEFACE_SOURCE_DIR}/clients/web"
+  PDEFACE_SOURCE_OPENAPI="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml")
+
+add_executable(pdeface-server main.cpp)
+target_compile_options(pdeface-server PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface-server PRIVATE pdeface_server_lib CLI11::CLI11)

@@ -1,0 +1,109 @@
+// The service layer: everything the HTTP routes do, without HTTP. Holds the models, one
+// FaceBasis per (model, resolution) — the default resolution's built at start-up and kept,
+// others built on demand in a bounded LRU — and a bounded LRU of finished replies. Every
+// reply is a deterministic function of its canonical request (so cached, fresh and
+// concurrent replies are byte-identical, and the ETag names the bytes). Thread-safe.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/status.h"
+#include "core/tessellate.h"
+#include "server/lru_cache.h"
+#include "server/model_registry.h"
+#include "server/synthesis_request.h"
+
+namespace pdeface::server {
+
+struct ServiceOptions {
+  size_t reply_cache_bytes = 32u << 20;   // --cache-mb (default 32 MiB); 0 disables
+  // Budget of the on-demand bases (other resolutions than the default). A resolution whose
+  // basis would need more than half of it is always solved directly instead (the choice
+  // depends only on the model and the resolution, so replies stay deterministic).
+  size_t basis_cache_bytes = 256u << 20;
+};
+
+// A finished reply: the encoded mesh and what the HTTP headers need.
+struct MeshReply {
+  std::string body;
+  std::string content_type;  // model/gltf-binary, model/gltf+json, text/plain; charset=utf-8
+  std::string etag;          // quoted strong ETag: "\"<32 hex>\""
+  size_t vertex_count = 0;
+  size_t triangle_count = 0;
+  std::string model_id;
+  std::vector<std::string> skipped;  // expression AUs the model lacks (not in the bytes)
+};
+
+// A request resolved against its model: what the reply will be, before building it.
+struct PreparedRequest {
+  std::shared_ptr<const LoadedModel> model;
+  ResolvedRequest resolved;
+  Resolution resolution;
+  MeshFormat format = MeshFormat::kGlb;
+  bool draco = true;
+  DracoOptions draco_options;
+  // Canonical form: model id and checksum, resolution, format, compression (and Draco
+  // options when compressed), resolved weights sorted by descriptor name. The cache key.
+  std::string canonical;
+  std::string etag;  // from `canonical`
+};
+
+struct CacheStats {
+  uint64_t hits = 0, misses = 0;
+  size_t bytes = 0, capacity_bytes = 0, entries = 0, evictions = 0;
+  size_t bases = 0, basis_bytes = 0;
+};
+
+class FaceService {
+ public:
+  // Builds the default-resolution basis of every model. `registry` must not be empty.
+  static Expected<std::unique_ptr<FaceService>> create(ModelRegistry registry, ServiceOptions options = {});
+
+  // Resolves names and checks every value; errors name the field ("aus.AU99", "model",
+  // "resolution.v_samples", "draco.speed", ...).
+  Expected<PreparedRequest> prepare(const SynthesisRequest& request) const;
+  // The mesh for a prepared request, from the reply cache or built now. `cache_hit` may be null.
+  Expected<std::shared_ptr<const MeshReply>> render(const PreparedRequest& request, bool* cache_hit = nullptr);
+  Expected<std::shared_ptr<const MeshReply>> synthesize(const SynthesisRequest& request, bool* cache_hit = nullptr);
+
+  const ModelRegistry& registry() const { return registry_; }
+
+  // JSON documents of the read-only routes (shapes in proto/openapi.yaml).
+  nlohmann::ordered_json models_json() const;                    // {"default", "models": [...]}
+  Expected<nlohmann::ordered_json> model_json(const std::string& id) const;
+  nlohmann::ordered_json aus_json() const;
+  nlohmann::ordered_json expressions_json() const;
+  // Computed on first use (three encodings of one face per model), then kept.
+  nlohmann::ordered_json storage_json();
+
+  CacheStats cache_stats() const;
+
+ private:
+  FaceService(ModelRegistry registry, ServiceOptions options);
+  // nullptr: solve this resolution directly (its basis would be over budget).
+  Expected<std::shared_ptr<const FaceBasis>> basis_for(const LoadedModel& model, const Resolution& resolution);
+  Expected<std::shared_ptr<const MeshReply>> build(const PreparedRequest& request);
+
+  ModelRegistry registry_;
+  ServiceOptions options_;
+  std::map<std::string, std::shared_ptr<const FaceBasis>> default_bases_;  // by model id, immutable after create
+  LruCache<FaceBasis> bases_;
+  std::mutex building_mutex_;
+  std::condition_variable building_done_;
+  std::map<std::string, bool> building_;  // basis keys being built now (one builder per key)
+  LruCache<MeshReply> replies_;
+  std::atomic<uint64_t> hits_{0}, misses_{0};
+  std::once_flag storage_once_;
+  nlohmann::ordered_json storage_;
+};
+
+}  // namespace pdeface::server

@@ -1,0 +1,174 @@
+#include "server/http_server.h"
+
+#include <algorithm>
+#include <chrono>
+#include <exception>
+#include <filesystem>
+
+#include "server/access_log.h"
+#include "server/http_errors.h"
+
+namespace pdeface::server {
+
+namespace {
+
+// httplib runs pre-routing, the handler and the logger of one request on one thread, in
+// that order: the route's name and the start time travel between them here.
+thread_local const char* t_route = nullptr;
+thread_local std::chrono::steady_clock::time_point t_start;
+thread_local bool t_started = false;
+
+constexpr const char* kUnmatched = "unmatched";
+
+}  // namespace
+
+HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log,
+                       std::shared_ptr<spdlog::logger> log, std::vector<Route> extra_routes)
+    : options_(std::move(options)), access_log_(std::move(access_log)), log_(std::move(log)) {
+  const int threads = std::max(1, options_.threads);
+  http_.new_task_queue = [threads] { return new httplib::ThreadPool(size_t(threads)); };
+  http_.set_payload_max_length(options_.max_body_bytes);
+  http_.set_keep_alive_timeout(options_.keep_alive_timeout_s);
+  http_.set_keep_alive_max_count(options_.keep_alive_max_requests);
+  http_.set_read_timeout(options_.read_timeout_s);
+  http_.set_write_timeout(options_.write_timeout_s);
+
+  if (!options_.web_root.empty()) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(options_.web_root, ec)) {
+      // httplib refuses paths with ".." components (is_valid_path) before touching the disk.
+      http_.set_mount_point("/", options_.web_root);
+    } else {
+      log_->warn("web root {} is not a directory; not serving static files", options_.web_root);
+    }
+  }
+
+  http_.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    t_route = kUnmatched;
+    t_start = std::chrono::steady_clock::now();
+    t_started = true;
+    const std::string origin = req.get_header_value("Origin");
+    if (!origin.empty()) {
+      const auto& allowed = options_.cors_origins;
+      if (std::find(allowed.begin(), allowed.end(), origin) != allowed.end() ||
+          std::find(allowed.begin(), allowed.end(), "*") != allowed.end()) {
+        res.set_header("Access-Control-Allow-Origin", origin);
+        res.set_header("Access-Control-Expose-Headers", "ETag, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache, X-Skipped-Aus");
+      }
+      res.set_header("Vary", "Origin");
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+
+  std::vector<Route> routes = default_routes();
+  for (Route& r : extra_routes) routes.push_back(std::move(r));
+  for (const Route& route : routes) {
+    auto handler = [this, route](const httplib::Request& req, httplib::Response& res) {
+      t_route = route.name.c_str();
+      const RouteContext ctx = context();
+      if (route.needs_service && !ctx.service) {
+        return send_error(res, 503, "not_ready", "models are still loading", "");
+      }
+      route.handler(ctx, req, res);
+    };
+    if (route.method == "GET") {
+      http_.Get(route.pattern, handler);
+    } else if (route.method == "POST") {
+      http_.Post(route.pattern, handler);
+    } else if (route.method == "PUT") {
+      http_.Put(route.pattern, handler);
+    } else if (route.method == "DELETE") {
+      http_.Delete(route.pattern, handler);
+    }
+  }
+  // CORS preflight for every path.
+  http_.Options(".*", [this](const httplib::Request& req, httplib::Response& res) {
+    t_route = "OPTIONS";
+    if (!req.has_header("Origin")) {
+      res.status = 204;
+      res.set_header("Allow", "GET, HEAD, POST, OPTIONS");
+      return;
+    }
+    if (!res.has_header("Access-Control-Allow-Origin")) {
+      return send_error(res, 403, "cors_origin_not_allowed", "this origin is not in the server's --cors-origin list",
+                        "Origin");
+    }
+    res.status = 204;
+    res.set_header("Access-Control-Allow-Methods", "GET, HEAD, POST, OPTIONS");
+    res.set_header("Access-Control-Allow-Headers", "Content-Type, If-None-Match");
+    res.set_header("Access-Control-Max-Age", "600");
+  });
+
+  // Every 4xx/5xx that no handler gave a body (unknown route, body over the limit, a request
+  // httplib could not parse) gets the same JSON shape.
+  http_.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    std::string field;
+    if (res.status == 413) field = "body";
+    res.set_content(error_body(default_error_code(res.status), default_error_message(res.status), field),
+                    "application/json");
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+
+  http_.set_exception_handler([this](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+    std::string what = "unknown exception";
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    log_->error("internal fault in {} {}: {}", req.method, req.path, what);
+    res.headers.erase("ETag");
+    send_error(res, 500, "internal", "internal error (logged)", "");
+  });
+
+  http_.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+    double seconds = 0;
+    if (t_started) seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    std::string route = t_route ? t_route : kUnmatched;
+    if (route == kUnmatched && res.status < 400 && req.method == "GET") route = "static";
+    metrics_.record(route, res.status, seconds, res.body.size());
+    t_route = nullptr;
+    t_started = false;
+    access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now()));
+  });
+}
+
+HttpServer::~HttpServer() { stop(); }
+
+void HttpServer::set_service(std::shared_ptr<FaceService> service) {
+  std::lock_guard<std::mutex> lock(service_mutex_);
+  service_ = std::move(service);
+}
+
+RouteContext HttpServer::context() const {
+  RouteContext ctx;
+  {
+    std::lock_guard<std::mutex> lock(service_mutex_);
+    ctx.service = service_;
+  }
+  ctx.metrics = const_cast<Metrics*>(&metrics_);
+  ctx.log = log_.get();
+  ctx.openapi_text = &options_.openapi_text;
+  return ctx;
+}
+
+Expected<int> HttpServer::bind() {
+  if (options_.port < 0 || options_.port > 65535) return invalid_argument("port must be in 0..65535", "--port");
+  if (options_.port == 0) {
+    const int port = http_.bind_to_any_port(options_.bind);
+    if (port <= 0) return io_error("cannot bind " + options_.bind + " to any port", "--bind");
+    return port;
+  }
+  if (!http_.bind_to_port(options_.bind, options_.port)) {
+    return io_error("cannot bind " + options_.bind + ":" + std::to_string(options_.port), "--port");
+  }
+  return options_.port;
+}
+
+bool HttpServer::listen() { return http_.listen_after_bind(); }
+
+void HttpServer::stop() { http_.stop(); }
+
+}  // namespace pdeface::server

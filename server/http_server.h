@@ -1,0 +1,72 @@
+// The HTTP adapter: an httplib::Server with the route table, the one error handler (every
+// 4xx/5xx without a body gets the JSON error shape), the exception handler (500 in that
+// shape, logged), CORS by allow-list, the static web root, access logs in the Combined Log
+// Format, and metrics. Knows nothing of faces beyond calling the routes.
+#pragma once
+
+#include <atomic>
+#include <ctime>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "server/http.h"
+#include <spdlog/logger.h>
+
+#include "core/status.h"
+#include "server/face_service.h"
+#include "server/metrics.h"
+#include "server/routes.h"
+
+namespace pdeface::server {
+
+struct ServerOptions {
+  std::string bind = "127.0.0.1";
+  int port = 8080;                        // 0: any free port (bind() returns it)
+  int threads = 8;                        // worker threads (each serves one connection at a time)
+  size_t max_body_bytes = 64u << 10;      // POST bodies over this get 413
+  std::vector<std::string> cors_origins;  // exact origins allowed; "*" allows any
+  std::string web_root;                   // served at / when it is a directory; empty: none
+  std::string openapi_text;               // served at /openapi.yaml
+  time_t keep_alive_timeout_s = 5;        // idle keep-alive connections close after this
+  size_t keep_alive_max_requests = 100;   // requests per keep-alive connection
+  time_t read_timeout_s = 10;             // a client that stalls mid-request is dropped
+  time_t write_timeout_s = 10;
+};
+
+class HttpServer {
+ public:
+  // `access_log` gets one Combined Log Format line per request; `log` start-up, errors and
+  // internal faults. `extra_routes` are added after default_routes().
+  HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log, std::shared_ptr<spdlog::logger> log,
+             std::vector<Route> extra_routes = {});
+  ~HttpServer();
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
+
+  // Makes the service available: /readyz turns 200 and the /v1 routes answer.
+  void set_service(std::shared_ptr<FaceService> service);
+
+  // Binds options.bind:options.port; returns the port (the chosen one when port is 0).
+  Expected<int> bind();
+  // Accepts connections until stop(); in-flight requests finish before it returns.
+  bool listen();
+  // Stops accepting; safe from any thread (not from a signal handler).
+  void stop();
+  bool is_running() const { return http_.is_running(); }
+
+  Metrics& metrics() { return metrics_; }
+
+ private:
+  RouteContext context() const;
+
+  ServerOptions options_;
+  std::shared_ptr<spdlog::logger> access_log_, log_;
+  httplib::Server http_;
+  Metrics metrics_;
+  mutable std::mutex service_mutex_;
+  std::shared_ptr<FaceService> service_;
+};
+
+}  // namespace pdeface::server

@@ -1,0 +1,164 @@
+// pdeface-server: wires the models, the face service and the HTTP adapter together, and
+// stops cleanly on SIGTERM / SIGINT (stop accepting, let in-flight requests finish, exit 0).
+// Everything else lives in pdeface_server_lib.
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "core/model_io.h"
+#include "core/synthetic_models.h"
+#include "server/face_service.h"
+#include "server/http_server.h"
+#include "server/model_registry.h"
+
+namespace fs = std::filesystem;
+using namespace pdeface;
+using namespace pdeface::server;
+
+namespace {
+
+// Where the executable's repository checkout would keep `relative` (build/server/pdeface-server
+// -> <repo>/relative), then an installed layout (<prefix>/bin -> <prefix>/share/pdeface), then
+// the source tree this binary was built from.
+std::vector<std::string> candidate_paths(const std::string& relative, const char* source_path) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    out.push_back((exe.parent_path() / ".." / ".." / relative).lexically_normal().string());
+    out.push_back((exe.parent_path() / ".." / "share" / "pdeface" / relative).lexically_normal().string());
+  }
+  out.push_back(source_path);
+  return out;
+}
+
+std::string first_existing(const std::vector<std::string>& paths) {
+  for (const std::string& p : paths) {
+    std::error_code ec;
+    if (fs::exists(p, ec)) return p;
+  }
+  return {};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ServerOptions options;
+  std::vector<std::string> model_files;
+  int cache_mb = 32;
+  std::string web_root = "(default)";
+
+  CLI::App app{"pdeface-server: facial expressions as glTF/OBJ over HTTP (API v1, proto/openapi.yaml)"};
+  app.add_option("--bind", options.bind, "Address to listen on")->capture_default_str();
+  app.add_option("--port", options.port, "TCP port (0: any free port, printed at start-up)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65535));
+  app.add_option("--model", model_files, "Model file (.pdef or JSON), repeatable; the first is the default. "
+                                         "Default: the bundled models/ict-hifi.pdef and models/ict-thesis.pdef, "
+                                         "or the synthetic analytic head when they are absent");
+  app.add_option("--threads", options.threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 256));
+  app.add_option("--cache-mb", cache_mb, "Reply cache budget in MiB (0 disables)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65536));
+  app.add_option("--cors-origin", options.cors_origins, "Origin allowed to call the API from a browser, repeatable ('*': any)");
+  app.add_option("--web-root", web_root, "Directory served at / (default: clients/web of the source tree, if it exists; '' for none)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+
+  auto access = spdlog::stdout_logger_mt("access");
+  access->set_pattern("%v");
+  access->flush_on(spdlog::level::info);
+  auto log = spdlog::stderr_logger_mt("pdeface-server");
+  log->set_pattern("[%Y-%m-%dT%H:%M:%S.%e%z] [%l] %v");
+  log->flush_on(spdlog::level::info);
+
+  // Signals are taken by sigwait on this thread only: block them before any thread starts.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  if (web_root == "(default)") web_root = first_existing(candidate_paths("clients/web", PDEFACE_SOURCE_WEB_ROOT));
+  options.web_root = web_root;
+  const std::string openapi_path = first_existing(candidate_paths("proto/openapi.yaml", PDEFACE_SOURCE_OPENAPI));
+  if (!openapi_path.empty()) {
+    if (auto text = read_file(openapi_path, 1u << 20)) options.openapi_text = *text;
+  }
+
+  HttpServer server(options, access, log);
+  auto port = server.bind();
+  if (!port) {
+    log->error("{}", port.status().to_string());
+    return 2;
+  }
+  log->info("listening on http://{}:{}", options.bind, *port);
+  if (!options.web_root.empty()) log->info("serving {} at /", options.web_root);
+
+  std::atomic<bool> listen_failed{false};
+  std::thread listener([&] {
+    if (!server.listen()) {
+      listen_failed = true;
+      kill(getpid(), SIGTERM);  // wake the sigwait below
+    }
+  });
+  auto shutdown = [&](int code) {
+    server.stop();
+    listener.join();
+    log->info("stopped");
+    return code;
+  };
+
+  // Models load after the port is open: /healthz answers at once, /readyz once they are in.
+  ModelRegistry registry;
+  if (model_files.empty()) {
+    model_files = find_bundled_models(candidate_paths("models", PDEFACE_SOURCE_MODELS_DIR));
+    if (model_files.empty()) log->warn("no bundled models (models/ict-hifi.pdef, models/ict-thesis.pdef) found");
+  }
+  for (const std::string& f : model_files) {
+    if (Status s = registry.add_file(f); !s.is_ok()) {
+      log->error("cannot load model: {}", s.to_string());
+      return shutdown(2);
+    }
+  }
+  if (registry.empty()) {
+    (void)registry.add_model(make_analytic_head_model());
+    log->warn("serving the synthetic analytic head model instead");
+  }
+  ServiceOptions service_options;
+  service_options.reply_cache_bytes = size_t(cache_mb) << 20;
+  auto service = FaceService::create(std::move(registry), service_options);
+  if (!service) {
+    log->error("{}", service.status().to_string());
+    return shutdown(2);
+  }
+  for (const auto& m : (*service)->registry().models()) {
+    log->info("serving model {} ({}){} from {}", m->model.id, m->model.name,
+              m.get() == &(*service)->registry().default_model() ? " [default]" : "", m->origin);
+  }
+  server.set_service(std::shared_ptr<FaceService>(std::move(service).value()));
+  log->info("ready: {} threads, reply cache {} MiB, body limit {} bytes", options.threads, cache_mb,
+            options.max_body_bytes);
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  if (listen_failed) {
+    log->error("the listener failed");
+    return shutdown(1);
+  }
+  log->info("stopping on signal {}: no new connections, finishing in-flight requests", sig);
+  return shutdown(0);
+}

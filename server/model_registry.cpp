@@ -1,0 +1,73 @@
+#include "server/model_registry.h"
+
+#include <filesystem>
+
+#include "core/model_io.h"
+#include "server/sha256.h"
+
+namespace pdeface::server {
+
+std::vector<std::string> find_bundled_models(const std::vector<std::string>& dirs) {
+  namespace fs = std::filesystem;
+  for (const std::string& dir : dirs) {
+    std::vector<std::string> found;
+    for (const char* name : kBundledModelFiles) {
+      std::error_code ec;
+      const fs::path p = fs::path(dir) / name;
+      if (fs::is_regular_file(p, ec)) found.push_back(p.string());
+    }
+    if (!found.empty()) return found;
+  }
+  return {};
+}
+
+Status ModelRegistry::add_file(const std::string& path) {
+  auto bytes = read_file(path);
+  if (!bytes) return bytes.status();
+  auto model = bytes->size() >= 4 && bytes->compare(0, 4, "PDEF") == 0 ? load_pdef(*bytes) : load_model_json(*bytes);
+  if (!model) return Status(model.status().code(), path + ": " + model.status().message(), model.status().field());
+  PDEFACE_RETURN_IF_ERROR(validate_model(*model));
+  LoadedModel m;
+  m.model = std::move(model).value();
+  m.origin = path;
+  m.file_bytes = bytes->size();
+  m.checksum = sha256_hex(*bytes);
+  return add(std::move(m));
+}
+
+Status ModelRegistry::add_model(FaceModel model, const std::string& origin) {
+  PDEFACE_RETURN_IF_ERROR(validate_model(model));
+  auto bytes = save_pdef(model);
+  if (!bytes) return bytes.status();
+  // The checksum covers the exact numbers served (float64, not the Q16 file): two synthetic
+  // models that differ below Q16 resolution must not share ETags.
+  PdefWriteOptions exact;
+  exact.encoding = CoefficientEncoding::kFloat64;
+  exact.deflate = false;
+  auto exact_bytes = save_pdef(model, exact);
+  if (!exact_bytes) return exact_bytes.status();
+  LoadedModel m;
+  m.model = std::move(model);
+  m.origin = origin;
+  m.synthetic = true;
+  m.file_bytes = bytes->size();
+  m.checksum = sha256_hex(*exact_bytes);
+  return add(std::move(m));
+}
+
+Status ModelRegistry::add(LoadedModel loaded) {
+  if (find(loaded.model.id)) {
+    return invalid_argument("two models have the id '" + loaded.model.id + "'", "--model");
+  }
+  models_.push_back(std::make_shared<const LoadedModel>(std::move(loaded)));
+  return Status::ok();
+}
+
+const LoadedModel* ModelRegistry::find(const std::string& id) const {
+  for (const auto& m : models_) {
+    if (m->model.id == id) return m.get();
+  }
+  return nullptr;
+}
+
+}  // namespace pdeface::server

@@ -1,0 +1,186 @@
+#include "server/routes.h"
+
+#include <cstdio>
+
+#include "server/http_errors.h"
+
+namespace pdeface::server {
+
+namespace {
+
+using ojson = nlohmann::ordered_json;
+
+// Mesh replies are a pure function of the request and the model checksum (the ETag), but a
+// restarted server may serve another model under the same id: caches keep the bytes and
+// revalidate each time, which costs the server a name resolution and a 304.
+constexpr const char* kMeshCacheControl = "public, no-cache";
+
+}  // namespace
+
+std::vector<Route> default_routes() {
+  return {
+      {"GET", "/", "/", false, get_index},
+      {"GET", "/openapi.yaml", "/openapi.yaml", false, get_openapi},
+      {"GET", "/healthz", "/healthz", false, get_healthz},
+      {"GET", "/readyz", "/readyz", false, get_readyz},
+      {"GET", "/v1/models", "/v1/models", true, get_models},
+      {"GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", true, get_model},
+      {"GET", "/v1/aus", "/v1/aus", true, get_aus},
+      {"GET", "/v1/expressions", "/v1/expressions", true, get_expressions},
+      {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize},
+      {"GET", "/v1/face", "/v1/face", true, get_face},
+      {"GET", "/v1/storage", "/v1/storage", true, get_storage},
+      {"GET", "/metrics", "/metrics", false, get_metrics},
+  };
+}
+
+void send_json(httplib::Response& res, const ojson& body, int status) {
+  res.status = status;
+  res.set_content(body.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n", "application/json");
+}
+
+void send_error(httplib::Response& res, int http_status, const std::string& code, const std::string& message,
+                const std::string& field) {
+  res.status = http_status;
+  res.set_content(error_body(code, message, field), "application/json");
+}
+
+void send_error(httplib::Response& res, const Status& status) {
+  res.status = http_status(status.code());
+  res.set_content(error_body(status), "application/json");
+}
+
+bool etag_matches(const std::string& header, const std::string& etag) {
+  size_t i = 0;
+  while (i < header.size()) {
+    while (i < header.size() && (header[i] == ' ' || header[i] == ',' || header[i] == '\t')) ++i;
+    size_t j = i;
+    if (header.compare(i, 1, "*") == 0) return true;
+    if (header.compare(i, 2, "W/") == 0) j += 2;
+    if (j >= header.size() || header[j] != '"') return false;
+    const size_t close = header.find('"', j + 1);
+    if (close == std::string::npos) return false;
+    if (header.compare(j, close - j + 1, etag) == 0) return true;
+    i = close + 1;
+  }
+  return false;
+}
+
+void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
+               const Expected<SynthesisRequest>& request) {
+  if (!request) return send_error(res, request.status());
+  auto prepared = ctx.service->prepare(*request);
+  if (!prepared) return send_error(res, prepared.status());
+  res.set_header("ETag", prepared->etag);
+  res.set_header("Cache-Control", kMeshCacheControl);
+  if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
+    res.status = 304;
+    return;
+  }
+  bool hit = false;
+  auto reply = ctx.service->render(*prepared, &hit);
+  if (!reply) {
+    if (http_status((reply.status().code())) >= 500) ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
+    return send_error(res, reply.status());
+  }
+  const MeshReply& r = **reply;
+  res.status = 200;
+  res.set_header("X-Vertex-Count", std::to_string(r.vertex_count));
+  res.set_header("X-Triangle-Count", std::to_string(r.triangle_count));
+  res.set_header("X-Model", r.model_id);
+  res.set_header("X-Cache", hit ? "hit" : "miss");
+  if (!r.skipped.empty()) {
+    std::string s;
+    for (const std::string& a : r.skipped) s += (s.empty() ? "" : ",") + a;
+    res.set_header("X-Skipped-Aus", s);
+  }
+  res.set_content(r.body, r.content_type);
+}
+
+void get_index(const RouteContext&, const httplib::Request&, httplib::Response& res) {
+  send_json(res, {{"service", "pdeface"},
+                  {"api", "v1"},
+                  {"openapi", "/openapi.yaml"},
+                  {"routes",
+                   {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/aus", "/v1/expressions",
+                    "/v1/synthesize", "/v1/face", "/v1/storage", "/metrics"}}});
+}
+
+void get_openapi(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+  if (!ctx.openapi_text || ctx.openapi_text->empty()) {
+    return send_error(res, 404, "not_found", "the OpenAPI document was not found at start-up", "");
+  }
+  res.set_content(*ctx.openapi_text, "application/yaml");
+}
+
+void get_healthz(const RouteContext&, const httplib::Request&, httplib::Response& res) {
+  send_json(res, {{"status", "ok"}});
+}
+
+void get_readyz(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+  if (!ctx.service) return send_error(res, 503, "not_ready", "models are still loading", "");
+  ojson models = ojson::array();
+  for (const auto& m : ctx.service->registry().models()) models.push_back(m->model.id);
+  send_json(res, {{"status", "ready"}, {"models", std::move(models)}});
+}
+
+void get_models(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+  send_json(res, ctx.service->models_json());
+}
+
+void get_model(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto facts = ctx.service->model_json(req.matches[1]);
+  if (!facts) return send_error(res, facts.status());
+  send_json(res, *facts);
+}
+
+void get_aus(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+  send_json(res, ctx.service->aus_json());
+}
+
+void get_expressions(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+  send_json(res, ctx.service->expressions_json());
+}
+
+void post_synthesize(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  send_mesh(ctx, req, res, parse_synthesis_json(req.body));
+}
+
+void get_face(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  send_mesh(ctx, req, res, parse_synthesis_query(req.params));
+}
+
+void get_storage(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+  send_json(res, ctx.service->storage_json());
+}
+
+void get_metrics(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+  std::string text = ctx.metrics->prometheus_text();
+  if (ctx.service) {
+    const CacheStats s = ctx.service->cache_stats();
+    char buf[2048];
+    std::snprintf(buf, sizeof buf,
+                  "# HELP pdeface_cache_hits_total Mesh replies served from the reply cache.\n"
+                  "# TYPE pdeface_cache_hits_total counter\npdeface_cache_hits_total %llu\n"
+                  "# HELP pdeface_cache_misses_total Mesh replies built because the cache lacked them.\n"
+                  "# TYPE pdeface_cache_misses_total counter\npdeface_cache_misses_total %llu\n"
+                  "# HELP pdeface_cache_evictions_total Replies evicted from the reply cache.\n"
+                  "# TYPE pdeface_cache_evictions_total counter\npdeface_cache_evictions_total %zu\n"
+                  "# HELP pdeface_cache_bytes Bytes held by the reply cache.\n"
+                  "# TYPE pdeface_cache_bytes gauge\npdeface_cache_bytes %zu\n"
+                  "# HELP pdeface_cache_capacity_bytes Budget of the reply cache (--cache-mb).\n"
+                  "# TYPE pdeface_cache_capacity_bytes gauge\npdeface_cache_capacity_bytes %zu\n"
+                  "# HELP pdeface_cache_entries Replies in the reply cache.\n"
+                  "# TYPE pdeface_cache_entries gauge\npdeface_cache_entries %zu\n"
+                  "# HELP pdeface_bases Fast-path bases in memory (one per model and resolution).\n"
+                  "# TYPE pdeface_bases gauge\npdeface_bases %zu\n"
+                  "# HELP pdeface_basis_bytes Bytes held by fast-path bases.\n"
+                  "# TYPE pdeface_basis_bytes gauge\npdeface_basis_bytes %zu\n",
+                  static_cast<unsigned long long>(s.hits), static_cast<unsigned long long>(s.misses), s.evictions,
+                  s.bytes, s.capacity_bytes, s.entries, s.bases, s.basis_bytes);
+    text += buf;
+  }
+  res.set_content(text, "text/plain; version=0.0.4; charset=utf-8");
+}
+
+}  // namespace pdeface::server

@@ -1,0 +1,68 @@
+// The HTTP routes of API v1: one function per route, and the table that lists them. A
+// handler only translates HTTP: it parses the request, calls FaceService, and encodes the
+// reply or the one JSON error shape. To add a route, write a function and add a row to
+// default_routes() (or pass extra routes to HttpServer).
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "server/http.h"
+#include <nlohmann/json.hpp>
+#include <spdlog/logger.h>
+
+#include "core/status.h"
+#include "server/face_service.h"
+#include "server/metrics.h"
+
+namespace pdeface::server {
+
+// What every handler may use. `service` is null until the models are loaded (routes that
+// need it answer 503 before then; HttpServer checks that, handlers need not).
+struct RouteContext {
+  std::shared_ptr<FaceService> service;
+  Metrics* metrics = nullptr;
+  spdlog::logger* log = nullptr;
+  const std::string* openapi_text = nullptr;  // proto/openapi.yaml, empty when not found
+};
+
+using RouteHandler = std::function<void(const RouteContext&, const httplib::Request&, httplib::Response&)>;
+
+struct Route {
+  std::string method;    // "GET", "POST"
+  std::string pattern;   // httplib regex, e.g. R"(/v1/models/([^/]+))"
+  std::string name;      // metrics label, e.g. "/v1/models/{id}"
+  bool needs_service;    // answer 503 until the models are loaded
+  RouteHandler handler;
+};
+
+std::vector<Route> default_routes();
+
+// Reply helpers shared by the handlers.
+void send_json(httplib::Response& res, const nlohmann::ordered_json& body, int status = 200);
+void send_error(httplib::Response& res, const Status& status);
+void send_error(httplib::Response& res, int http_status, const std::string& code, const std::string& message,
+                const std::string& field);
+// Mesh reply: ETag, If-None-Match -> 304, Cache-Control, X-Vertex-Count, X-Triangle-Count.
+void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
+               const Expected<SynthesisRequest>& request);
+// True when an If-None-Match header value names `etag` (a list, W/ prefixes, or *).
+bool etag_matches(const std::string& if_none_match, const std::string& etag);
+
+// The routes, one function each.
+void get_index(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_openapi(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_healthz(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_readyz(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_models(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_model(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_aus(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_expressions(const RouteContext&, const httplib::Request&, httplib::Response&);
+void post_synthesize(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_face(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_storage(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_metrics(const RouteContext&, const httplib::Request&, httplib::Response&);
+
+}  // namespace pdeface::server
