@@ -159,6 +159,7 @@ int main(int argc, char** argv) {
     log->error("the listener failed");
     return shutdown(1);
   }
-  log->info("stopping on signal {}: no new connections, finishing in-flight requests", sig);
+  server.stop();
+  log->info("signal {}: stopped accepting; finishing in-flight requests", sig);
   return shutdown(0);
 }

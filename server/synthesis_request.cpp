@@ -13,7 +13,7 @@ namespace pdeface::server {
 
 namespace {
 
-using json = nlohmann::json;
+using json = nlohmann::ordered_json;  // keeps the user's order of "aus" for error messages
 
 std::string clip(std::string_view s) { return std::string(s.substr(0, 64)); }
 
@@ -108,6 +108,10 @@ Expected<double> parse_weight(std::string_view text, const std::string& field) {
   if (intensity_letter_weight(text, &w)) return w;
   if (text.empty() || text.size() > 64) {
     return invalid_argument("weight must be a number or a FACS intensity letter A..E", field);
+  }
+  // Decimal only (strtod alone would take "0x1", "nan" and leading spaces).
+  if (text.find_first_not_of("0123456789+-.eE") != std::string_view::npos) {
+    return invalid_argument("weight must be a decimal number or a FACS intensity letter A..E", field);
   }
   const std::string s(text);
   char* end = nullptr;

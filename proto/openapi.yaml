@@ -1,0 +1,652 @@
+# pdeface HTTP API v1. Served by pdeface-server (server/) at /openapi.yaml.
+# Tests (tests/server/) read this file and check real replies against its schemas, so it
+# keeps to plain YAML: block mappings and sequences, flow lists, one-line scalars.
+openapi: 3.1.0
+info:
+  title: pdeface expression synthesis
+  version: 1.0.0
+  description: "Facial expressions from PDE boundary curves (Bloor-Wilson surfaces) with FACS action units, returned as glTF 2.0 (optionally Draco-compressed) or OBJ. Every error has one shape: Error. Limits: request bodies at most 65536 bytes (413 over it), at most 128 AUs per request, each weight finite and in [0, 1] (an expression and explicit AUs on the same descriptor add up), resolution u_per_patch 1..64, v_samples 3..512 and at most 328192 grid vertices."
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /healthz:
+    get:
+      summary: "200 while the process serves HTTP (before models are loaded too)."
+      responses:
+        '200':
+          description: serving
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /readyz:
+    get:
+      summary: "200 once the models are loaded and the fast path is built; 503 before."
+      responses:
+        '200':
+          description: ready
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Ready'
+        '503':
+          description: models still loading
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /v1/models:
+    get:
+      summary: "Every served model's facts; the default model is the one requests without a model get."
+      responses:
+        '200':
+          description: the models
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ModelList'
+  /v1/models/{id}:
+    get:
+      summary: "One model's facts: curves, patches, modes, closure, smoothing, units, AUs with FACS names and the curves each moves (1-based), bytes."
+      parameters:
+        - name: id
+          in: path
+          required: true
+          schema:
+            type: string
+      responses:
+        '200':
+          description: the model
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ModelFacts'
+        '404':
+          description: "no such model (code not_found, field id)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /v1/aus:
+    get:
+      summary: "The FACS action-unit catalogue, which models have each AU (and which sides), and the intensity letters."
+      responses:
+        '200':
+          description: the catalogue
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/AuCatalogue'
+  /v1/expressions:
+    get:
+      summary: "Named expressions: the thesis's four recipes (section 5.5) and Table 5-3's six, with their AUs and which each model has."
+      responses:
+        '200':
+          description: the expressions
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ExpressionList'
+  /v1/synthesize:
+    post:
+      summary: "A face with action units and/or an expression, as glb (default, Draco-compressed by default), gltf or OBJ."
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/SynthesizeRequest'
+      parameters:
+        - name: If-None-Match
+          in: header
+          required: false
+          schema:
+            type: string
+      responses:
+        '200':
+          description: "the mesh; headers ETag (from the canonical request), Cache-Control (public, no-cache), Content-Length, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache (hit or miss), X-Skipped-Aus (expression AUs the model lacks, when any)"
+          content:
+            model/gltf-binary:
+              schema:
+                type: string
+                format: binary
+            model/gltf+json:
+              schema:
+                type: string
+            text/plain:
+              schema:
+                type: string
+        '304':
+          description: "If-None-Match named the reply's ETag; no body"
+        '400':
+          description: "malformed JSON, an unknown key, a wrong type, a weight that is not a finite number in [0, 1], a resolution over the cap, an unknown format or compression, bad Draco options (code invalid_argument or out_of_range; field names the input, e.g. aus.AU12)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '404':
+          description: "unknown model, AU or expression (code not_found; field model, aus.<name> or expression)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '413':
+          description: "body over 65536 bytes (code payload_too_large, field body)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '500':
+          description: "internal fault (code internal), logged"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /v1/face:
+    get:
+      summary: "The same as POST /v1/synthesize, from query parameters (for curl and HTTP caches). Each parameter at most once; unknown parameters are an error."
+      parameters:
+        - name: aus
+          in: query
+          required: false
+          description: "comma-separated NAME[:WEIGHT], e.g. AU12:0.8,L6:0.4,AU4:C (weight 1 when omitted)"
+          schema:
+            type: string
+        - name: expression
+          in: query
+          required: false
+          description: "NAME[:WEIGHT], e.g. happy:0.6"
+          schema:
+            type: string
+        - name: expression_weight
+          in: query
+          required: false
+          schema:
+            type: string
+        - name: model
+          in: query
+          required: false
+          schema:
+            type: string
+        - name: format
+          in: query
+          required: false
+          schema:
+            type: string
+            enum: [glb, gltf, obj]
+        - name: compression
+          in: query
+          required: false
+          schema:
+            type: string
+            enum: [draco, none]
+        - name: u_per_patch
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: v_samples
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: draco_position_bits
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: draco_normal_bits
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: draco_texcoord_bits
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: draco_speed
+          in: query
+          required: false
+          schema:
+            type: integer
+      responses:
+        '200':
+          description: "the mesh, with the headers of POST /v1/synthesize"
+          content:
+            model/gltf-binary:
+              schema:
+                type: string
+                format: binary
+        '304':
+          description: "If-None-Match named the reply's ETag"
+        '400':
+          description: bad input
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '404':
+          description: "unknown model, AU or expression"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /v1/storage:
+    get:
+      summary: "Storage figures: each model's bytes in memory (neutral, each descriptor, total) and on disk (.pdef), the same face (happy, default resolution) as OBJ, plain glb and Draco glb, the ratios, and the thesis's figures beside them."
+      responses:
+        '200':
+          description: the figures
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Storage'
+  /metrics:
+    get:
+      summary: "Prometheus text format: pdeface_http_requests_total{route,status}, pdeface_http_request_duration_seconds (histogram by route), pdeface_http_response_body_bytes_total{route}, pdeface_cache_hits_total, pdeface_cache_misses_total, cache and basis gauges."
+      responses:
+        '200':
+          description: metrics
+          content:
+            text/plain:
+              schema:
+                type: string
+  /openapi.yaml:
+    get:
+      summary: This document.
+      responses:
+        '200':
+          description: the document
+          content:
+            application/yaml:
+              schema:
+                type: string
+  /:
+    get:
+      summary: "The web client (index.html of --web-root) when there is one, else a JSON index of the routes."
+      responses:
+        '200':
+          description: the page or the index
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Index'
+components:
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      additionalProperties: false
+      properties:
+        error:
+          type: object
+          required: [code, message, field]
+          additionalProperties: false
+          properties:
+            code:
+              type: string
+              description: "invalid_argument, out_of_range, not_found, route_not_found, payload_too_large, bad_request, not_ready, cors_origin_not_allowed, internal"
+            message:
+              type: string
+            field:
+              type: [string, 'null']
+              description: "the input the error concerns (aus.AU12, resolution.v_samples, model, body), or null"
+    Health:
+      type: object
+      required: [status]
+      properties:
+        status:
+          type: string
+          enum: [ok]
+    Ready:
+      type: object
+      required: [status, models]
+      properties:
+        status:
+          type: string
+          enum: [ready]
+        models:
+          type: array
+          items:
+            type: string
+    Index:
+      type: object
+      required: [service, api, routes]
+      properties:
+        service:
+          type: string
+        api:
+          type: string
+        openapi:
+          type: string
+        routes:
+          type: array
+          items:
+            type: string
+    Resolution:
+      type: object
+      additionalProperties: false
+      properties:
+        u_per_patch:
+          type: integer
+          minimum: 1
+          maximum: 64
+          description: "grid rows per patch (default 12)"
+        v_samples:
+          type: integer
+          minimum: 3
+          maximum: 512
+          description: "grid columns (default 73)"
+    DracoOptions:
+      type: object
+      additionalProperties: false
+      properties:
+        position_bits:
+          type: integer
+          minimum: 1
+          maximum: 30
+          description: "default 14"
+        normal_bits:
+          type: integer
+          minimum: 1
+          maximum: 30
+          description: "default 10"
+        texcoord_bits:
+          type: integer
+          minimum: 1
+          maximum: 30
+          description: "default 12"
+        speed:
+          type: integer
+          minimum: 0
+          maximum: 10
+          description: "default 5"
+    SynthesizeRequest:
+      type: object
+      additionalProperties: false
+      properties:
+        model:
+          type: string
+          description: "model id (default: the server's default model, see /v1/models)"
+        aus:
+          type: object
+          description: "AU name to weight: AU12 or 12 (both sides), L12 / R12 (one side); a number in [0, 1] or a FACS intensity letter A=0.2, B=0.4, C=0.6, D=0.8, E=1.0"
+          additionalProperties:
+            type: [number, string]
+        expression:
+          type: string
+          description: "a name from /v1/expressions, or neutral"
+        expression_weight:
+          type: [number, string]
+          description: "default 1"
+        resolution:
+          $ref: '#/components/schemas/Resolution'
+        format:
+          type: string
+          enum: [glb, gltf, obj]
+          description: "default glb"
+        compression:
+          type: string
+          enum: [draco, none]
+          description: "default draco (glb and gltf); obj is never compressed"
+        draco:
+          $ref: '#/components/schemas/DracoOptions'
+    ModelAu:
+      type: object
+      required: [name, facs_name, side, region, curves, bytes_q16]
+      properties:
+        name:
+          type: string
+        facs_name:
+          type: string
+        side:
+          type: string
+          enum: [both, left, right]
+        region:
+          type: string
+          enum: [upper, lower, '']
+        curves:
+          type: array
+          items:
+            type: integer
+            minimum: 1
+        bytes_q16:
+          type: integer
+          minimum: 0
+    ModelFacts:
+      type: object
+      required: [id, name, curves, patches, modes, closure, smoothing, units, has_uv, source, licence, aus, bytes, default, synthetic, file, checksum_sha256, default_resolution]
+      properties:
+        id:
+          type: string
+        name:
+          type: string
+        curves:
+          type: integer
+          minimum: 4
+        patches:
+          type: integer
+          minimum: 1
+        modes:
+          type: integer
+          minimum: 0
+        closure:
+          type: string
+          enum: [reflect, periodic]
+        smoothing:
+          type: number
+        units:
+          type: string
+          enum: [m, cm, mm]
+        has_uv:
+          type: boolean
+        source:
+          type: string
+        licence:
+          type: string
+        aus:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelAu'
+        bytes:
+          type: object
+          required: [file, neutral_q16, uv_q16, descriptors_q16, in_memory_f64]
+          properties:
+            file:
+              type: integer
+              minimum: 0
+            neutral_q16:
+              type: integer
+              minimum: 0
+            uv_q16:
+              type: integer
+              minimum: 0
+            descriptors_q16:
+              type: integer
+              minimum: 0
+            in_memory_f64:
+              type: integer
+              minimum: 0
+        default:
+          type: boolean
+        synthetic:
+          type: boolean
+        file:
+          type: [string, 'null']
+          description: "the model file's name (null for a built-in synthetic model)"
+        checksum_sha256:
+          type: string
+        default_resolution:
+          $ref: '#/components/schemas/Resolution'
+    ModelList:
+      type: object
+      required: [default, models]
+      properties:
+        default:
+          type: string
+        models:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelFacts'
+    AuCatalogue:
+      type: object
+      required: [aus, intensity_letters, weight_range, naming]
+      properties:
+        aus:
+          type: array
+          items:
+            type: object
+            required: [au, number, facs_name, region, models]
+            properties:
+              au:
+                type: string
+              number:
+                type: integer
+                minimum: 1
+              facs_name:
+                type: string
+              region:
+                type: string
+                enum: [upper, lower, '']
+              models:
+                type: object
+                description: "model id to the descriptor names it has for this AU (AU12, L12, R12)"
+                additionalProperties:
+                  type: array
+                  items:
+                    type: string
+        intensity_letters:
+          type: object
+          required: [A, B, C, D, E]
+          additionalProperties:
+            type: number
+        weight_range:
+          type: array
+          items:
+            type: number
+        naming:
+          type: string
+    ExpressionList:
+      type: object
+      required: [expressions]
+      properties:
+        expressions:
+          type: array
+          items:
+            type: object
+            required: [name, source, aus, models]
+            properties:
+              name:
+                type: string
+              source:
+                type: string
+              aus:
+                type: array
+                items:
+                  type: object
+                  required: [au, weight, main]
+                  properties:
+                    au:
+                      type: string
+                    weight:
+                      type: number
+                    main:
+                      type: boolean
+              models:
+                type: object
+                additionalProperties:
+                  type: object
+                  required: [available, missing]
+                  properties:
+                    available:
+                      type: array
+                      items:
+                        type: string
+                    missing:
+                      type: array
+                      items:
+                        type: string
+    Storage:
+      type: object
+      required: [units, models, thesis]
+      properties:
+        units:
+          type: string
+          enum: [bytes]
+        models:
+          type: array
+          items:
+            type: object
+            required: [model, synthetic, in_memory, pdef_file_bytes, basis_bytes_default_resolution, face, ratios]
+            properties:
+              model:
+                type: string
+              synthetic:
+                type: boolean
+              in_memory:
+                type: object
+                required: [neutral_bytes, uv_bytes, descriptors_bytes, total_bytes, descriptors]
+                properties:
+                  neutral_bytes:
+                    type: integer
+                  uv_bytes:
+                    type: integer
+                  descriptors_bytes:
+                    type: integer
+                  total_bytes:
+                    type: integer
+                  descriptors:
+                    type: array
+                    items:
+                      type: object
+                      required: [name, curves, bytes]
+                      properties:
+                        name:
+                          type: string
+                        curves:
+                          type: integer
+                        bytes:
+                          type: integer
+              pdef_file_bytes:
+                type: integer
+                description: "bytes of the .pdef file (for a synthetic model: of the .pdef core would write)"
+              basis_bytes_default_resolution:
+                type: integer
+              face:
+                type: object
+                required: [expression, expression_weight, resolution, vertices, triangles, obj_bytes, glb_bytes, draco_glb_bytes]
+                properties:
+                  expression:
+                    type: string
+                  expression_weight:
+                    type: number
+                  resolution:
+                    $ref: '#/components/schemas/Resolution'
+                  vertices:
+                    type: integer
+                  triangles:
+                    type: integer
+                  obj_bytes:
+                    type: integer
+                  glb_bytes:
+                    type: integer
+                  draco_glb_bytes:
+                    type: integer
+              ratios:
+                type: object
+                required: [obj_per_pdef_file, glb_per_pdef_file, draco_glb_per_pdef_file, obj_per_draco_glb, glb_per_draco_glb, obj_per_neutral_in_memory]
+                additionalProperties:
+                  type: number
+        thesis:
+          type: object
+          required: [neutral_bytes, mesh_bytes_min, mesh_bytes_max, note]
+          properties:
+            neutral_bytes:
+              type: integer
+            mesh_bytes_min:
+              type: integer
+            mesh_bytes_max:
+              type: integer
+            note:
+              type: string

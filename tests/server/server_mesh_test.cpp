@@ -1,0 +1,225 @@
+// Mesh replies are the right mesh: a Draco glb decodes (Draco's own decoder) to the direct
+// solve's vertex count with positions within the quantization step; an uncompressed reply
+// equals the direct solve to float precision; ETags name the canonical request.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include <draco/compression/decode.h>
+#include <gtest/gtest.h>
+
+#include "core/face_request.h"
+#include "core/model_io.h"
+#include "core/synthetic_models.h"
+#include "core/tessellate.h"
+#include "server_test_support.h"
+
+namespace pdeface::server::testing {
+namespace {
+
+using json = nlohmann::json;
+
+// The direct solve of a request: core's compose + solve_surface + build_mesh, no server.
+Mesh direct_mesh(const FaceModel& model, const FaceRequest& req, const Resolution& res) {
+  auto resolved = resolve_request(model, req);
+  EXPECT_TRUE(resolved.has_value());
+  auto samples = solve_surface(model, compose(model, resolved->weights), res);
+  EXPECT_TRUE(samples.has_value());
+  return build_mesh(*samples, model.metres_per_unit(), res.u_per_patch);
+}
+
+std::vector<float> glb_positions(const Glb& g) {
+  const json& prim = g.json["meshes"][0]["primitives"][0];
+  const json& acc = g.json["accessors"][prim["attributes"]["POSITION"].get<int>()];
+  const json& view = g.json["bufferViews"][acc["bufferView"].get<int>()];
+  const size_t offset = view.value("byteOffset", 0) + acc.value("byteOffset", 0);
+  std::vector<float> out(acc["count"].get<size_t>() * 3);
+  std::memcpy(out.data(), g.bin.data() + offset, out.size() * sizeof(float));
+  return out;
+}
+
+TEST(ServerMesh, DracoGlbDecodesToTheDirectSolveWithinQuantization) {
+  TestServer s;
+  auto c = s.client();
+  const int bits = 14;
+  auto r = c.Post("/v1/synthesize",
+                  R"({"aus": {"AU12": 0.8, "L12": "C", "AU4": 0.3}, "expression": "happy", "expression_weight": 0.5,
+                      "format": "glb", "compression": "draco", "draco": {"position_bits": 14}})",
+                  "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  Glb g = read_glb(r->body);
+  const json& draco_ext = g.json["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"];
+  const json& view = g.json["bufferViews"][draco_ext["bufferView"].get<int>()];
+  const std::string bytes = g.bin.substr(view.value("byteOffset", 0), view["byteLength"].get<size_t>());
+
+  draco::DecoderBuffer buf;
+  buf.Init(bytes.data(), bytes.size());
+  draco::Decoder dec;
+  auto decoded = dec.DecodeMeshFromBuffer(&buf);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg();
+  const draco::Mesh& dm = *decoded.value();
+
+  FaceRequest req;
+  req.aus = {{"AU12", 0.8}, {"L12", 0.6}, {"AU4", 0.3}};
+  req.expression = "happy";
+  req.expression_weight = 0.5;
+  const Mesh direct = direct_mesh(make_analytic_head_model(), req, Resolution{});
+  ASSERT_EQ(dm.num_points(), direct.vertex_count());
+  ASSERT_EQ(dm.num_faces(), direct.triangle_count());
+  EXPECT_EQ(r->get_header_value("X-Vertex-Count"), std::to_string(direct.vertex_count()));
+
+  float lo[3] = {1e9f, 1e9f, 1e9f}, hi[3] = {-1e9f, -1e9f, -1e9f};
+  for (size_t i = 0; i < direct.vertex_count(); ++i) {
+    for (int d = 0; d < 3; ++d) {
+      lo[d] = std::min(lo[d], direct.positions[3 * i + size_t(d)]);
+      hi[d] = std::max(hi[d], direct.positions[3 * i + size_t(d)]);
+    }
+  }
+  const double step = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}) / ((1 << bits) - 1);
+  const draco::PointAttribute* pos = dm.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+  ASSERT_NE(pos, nullptr);
+  // Draco reorders points: each decoded point lies within one step (per axis) of a vertex of
+  // the direct solve, and each direct vertex is matched once.
+  std::vector<bool> used(direct.vertex_count(), false);
+  size_t matched = 0;
+  for (uint32_t p = 0; p < dm.num_points(); ++p) {
+    float x[3];
+    pos->GetMappedValue(draco::PointIndex(p), x);
+    double best = 1e9;
+    size_t best_i = 0;
+    for (size_t i = 0; i < direct.vertex_count(); ++i) {
+      double d2 = 0;
+      for (int d = 0; d < 3; ++d) d2 += std::pow(double(x[d]) - direct.positions[3 * i + size_t(d)], 2);
+      if (d2 < best && !used[i]) {
+        best = d2;
+        best_i = i;
+      }
+    }
+    ASSERT_LE(std::sqrt(best), step * std::sqrt(3.0)) << "point " << p;
+    used[best_i] = true;
+    ++matched;
+  }
+  EXPECT_EQ(matched, direct.vertex_count());
+}
+
+TEST(ServerMesh, UncompressedRepliesEqualTheDirectSolve) {
+  TestServer s;
+  auto c = s.client();
+  FaceRequest req;
+  req.aus = {{"AU12", 1.0}, {"R12", 0.4}};
+  // The default resolution (fast path built at start-up) and another one (built on demand).
+  for (const Resolution res : {Resolution{}, Resolution{5, 31}}) {
+    const std::string q = "/v1/face?aus=AU12:1,R12:0.4&compression=none&u_per_patch=" +
+                          std::to_string(res.u_per_patch) + "&v_samples=" + std::to_string(res.v_samples);
+    auto r = c.Get(q);
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+    const std::vector<float> got = glb_positions(read_glb(r->body));
+    const Mesh direct = direct_mesh(make_analytic_head_model(), req, res);
+    ASSERT_EQ(got.size(), direct.positions.size());
+    double worst = 0;
+    for (size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(double(got[i]) - direct.positions[i]));
+    EXPECT_LT(worst, 1e-6) << q;  // metres: float rounding of a 0.25 m face
+  }
+}
+
+TEST(ServerMesh, ModelLoadedFromAFileServesTheSameMesh) {
+  const std::string path = std::string(PDEFACE_TEST_TMP) + "/head.json";
+  std::filesystem::create_directories(PDEFACE_TEST_TMP);
+  auto text = save_model_json(make_analytic_head_model());
+  ASSERT_TRUE(text.has_value());
+  ASSERT_TRUE(write_file_atomic(path, *text).is_ok());
+  ModelRegistry registry;
+  ASSERT_TRUE(registry.add_file(path).is_ok());
+  EXPECT_FALSE(registry.default_model().synthetic);
+  EXPECT_EQ(registry.default_model().file_bytes, text->size());
+  auto service = FaceService::create(std::move(registry));
+  ASSERT_TRUE(service.has_value());
+  SynthesisRequest req;
+  req.face.aus = {{"AU12", 0.5}};
+  req.format = MeshFormat::kObj;
+  auto from_file = (*service)->synthesize(req);
+  ASSERT_TRUE(from_file.has_value());
+  auto in_memory = FaceService::create(test_registry());
+  ASSERT_TRUE(in_memory.has_value());
+  auto expected = (*in_memory)->synthesize(req);
+  ASSERT_TRUE(expected.has_value());
+  EXPECT_EQ((*from_file)->body, (*expected)->body);  // JSON numbers round-trip exactly
+  EXPECT_NE((*from_file)->etag, (*expected)->etag);  // another checksum: another ETag
+}
+
+TEST(ServerMesh, EtagsAndConditionalRequests) {
+  TestServer s;
+  auto c = s.client();
+  auto first = c.Get("/v1/face?aus=AU12:0.8");
+  ASSERT_TRUE(first);
+  const std::string etag = first->get_header_value("ETag");
+  EXPECT_EQ(first->get_header_value("X-Cache"), "miss");
+  // Spellings of the same canonical request share the ETag and the bytes.
+  for (const char* same : {"/v1/face?aus=12:0.8", "/v1/face?aus=au12:0.8&format=glb", "/v1/face?aus=AU12:0.8,AU4:0",
+                           "/v1/face?aus=AU12:0.8&model=analytic-head&compression=draco&u_per_patch=12&v_samples=73",
+                           "/v1/face?aus=AU12:0.8&draco_position_bits=14&draco_speed=5"}) {
+    auto r = c.Get(same);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->get_header_value("ETag"), etag) << same;
+    EXPECT_EQ(r->body, first->body) << same;
+    EXPECT_EQ(r->get_header_value("X-Cache"), "hit") << same;
+  }
+  // Anything that changes the bytes changes the ETag.
+  std::set<std::string> etags{etag};
+  for (const char* other : {"/v1/face?aus=AU12:0.7", "/v1/face?aus=L12:0.8", "/v1/face?aus=AU12:0.8&format=gltf",
+                            "/v1/face?aus=AU12:0.8&compression=none", "/v1/face?aus=AU12:0.8&format=obj",
+                            "/v1/face?aus=AU12:0.8&v_samples=72", "/v1/face?aus=AU12:0.8&draco_position_bits=13",
+                            "/v1/face?aus=AU12:0.8&draco_speed=4", "/v1/face?aus=AU12:0.8&model=six-patch&aus="}) {
+    auto r = c.Get(other);
+    ASSERT_TRUE(r);
+    if (r->status != 200) continue;  // six-patch has no AU12: covered in the error tests
+    EXPECT_TRUE(etags.insert(r->get_header_value("ETag")).second) << other;
+  }
+  // If-None-Match: the same ETag gives 304 without a body; lists, W/ and * too.
+  for (const std::string& inm : {etag, "\"x\", " + etag, "W/" + etag, std::string("*")}) {
+    auto r = c.Get("/v1/face?aus=AU12:0.8", {{"If-None-Match", inm}});
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 304) << inm;
+    EXPECT_TRUE(r->body.empty());
+    EXPECT_EQ(r->get_header_value("ETag"), etag);
+    EXPECT_EQ(r->get_header_value("Cache-Control"), "public, no-cache");
+  }
+  auto stale = c.Get("/v1/face?aus=AU12:0.8", {{"If-None-Match", "\"0123\""}});
+  ASSERT_TRUE(stale);
+  EXPECT_EQ(stale->status, 200);
+  EXPECT_EQ(stale->body, first->body);
+  auto post = c.Post("/v1/synthesize", {{"If-None-Match", etag}}, R"({"aus": {"AU12": 0.8}})", "application/json");
+  ASSERT_TRUE(post);
+  EXPECT_EQ(post->status, 304);
+}
+
+TEST(ServerMesh, ReplyCacheIsBoundedInBytesAndRepliesDoNotDependOnIt) {
+  TestServer::Config small;
+  small.service.reply_cache_bytes = 100 << 10;  // 100 KiB: a few Draco replies
+  TestServer s(small);
+  TestServer::Config none;
+  none.service.reply_cache_bytes = 0;
+  TestServer n(none);
+  auto c = s.client();
+  auto cn = n.client();
+  for (int round = 0; round < 2; ++round) {
+    for (int i = 0; i <= 10; ++i) {
+      const std::string q = "/v1/face?aus=AU12:" + std::to_string(i / 10.0);
+      auto a = c.Get(q);
+      auto b = cn.Get(q);
+      ASSERT_TRUE(a && b);
+      EXPECT_EQ(a->body, b->body) << q;
+      EXPECT_EQ(b->get_header_value("X-Cache"), "miss");
+    }
+  }
+  const CacheStats st = s.service()->cache_stats();
+  EXPECT_LE(st.bytes, size_t(100 << 10));
+  EXPECT_GT(st.evictions, 0u);
+  EXPECT_EQ(st.hits + st.misses, 22u);
+  EXPECT_EQ(n.service()->cache_stats().entries, 0u);
+}
+
+}  // namespace
+}  // namespace pdeface::server::testing

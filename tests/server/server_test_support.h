@@ -1,0 +1,75 @@
+// Shared by the server tests: a real HttpServer on an ephemeral loopback port with the
+// synthetic models, an OpenAPI reader (the YAML subset proto/openapi.yaml keeps to) and a
+// JSON Schema checker for the replies, and a GLB reader.
+#pragma once
+
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/logger.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
+
+#include "server/face_service.h"
+#include "server/http.h"
+#include "server/http_server.h"
+
+namespace pdeface::server::testing {
+
+// The models every test server serves: the analytic head (default) and the six-patch vase.
+ModelRegistry test_registry();
+
+class TestServer {
+ public:
+  struct Config {
+    ServiceOptions service;
+    ServerOptions http;
+    std::vector<Route> extra_routes;
+    bool load_models = true;  // false: start without a service (readyz 503)
+  };
+  TestServer() : TestServer(Config{}) {}
+  explicit TestServer(Config config);
+  ~TestServer();
+
+  httplib::Client client() const;
+  int port() const { return port_; }
+  HttpServer& http() { return *server_; }
+  std::shared_ptr<FaceService> service() const { return service_; }
+  // Makes the service available (for servers started with load_models = false).
+  void load_models();
+  // Access-log lines written so far.
+  std::vector<std::string> access_lines() const;
+  std::string app_log() const;
+
+ private:
+  std::shared_ptr<spdlog::sinks::ringbuffer_sink_mt> access_out_, app_out_;
+  std::shared_ptr<spdlog::logger> access_, app_;
+  std::unique_ptr<HttpServer> server_;
+  std::shared_ptr<FaceService> service_;
+  ServiceOptions service_options_;
+  std::thread thread_;
+  int port_ = 0;
+};
+
+// Parses the YAML subset of proto/openapi.yaml (block maps and sequences, flow lists,
+// one-line scalars, # comments) into JSON. Throws std::runtime_error on anything else.
+nlohmann::json parse_yaml_subset(const std::string& text);
+// proto/openapi.yaml of the source tree, parsed (once).
+const nlohmann::json& openapi();
+// The JSON schema of `path`'s `method` reply with `status` (application/json), resolved.
+nlohmann::json response_schema(const std::string& path, const std::string& method, int status);
+// Checks `value` against a JSON Schema subset (type, enum, required, properties,
+// additionalProperties, items, minimum, maximum, $ref into openapi()). Empty: valid.
+std::vector<std::string> schema_errors(const nlohmann::json& schema, const nlohmann::json& value);
+
+// The JSON chunk and the BIN chunk of a .glb; throws on a malformed file.
+struct Glb {
+  nlohmann::json json;
+  std::string bin;
+};
+Glb read_glb(const std::string& bytes);
+
+}  // namespace pdeface::server::testing
