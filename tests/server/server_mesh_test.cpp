@@ -145,7 +145,7 @@ TEST(ServerMesh, ModelLoadedFromAFileServesTheSameMesh) {
   ASSERT_TRUE(in_memory.has_value());
   auto expected = (*in_memory)->synthesize(req);
   ASSERT_TRUE(expected.has_value());
-  EXPECT_EQ((*from_file)->body, (*expected)->body);  // JSON numbers round-trip exactly
+  EXPECT_TRUE((*from_file)->body == (*expected)->body);  // JSON numbers round-trip exactly
   EXPECT_NE((*from_file)->etag, (*expected)->etag);  // another checksum: another ETag
 }
 
@@ -157,13 +157,19 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   const std::string etag = first->get_header_value("ETag");
   EXPECT_EQ(first->get_header_value("X-Cache"), "miss");
   // Spellings of the same canonical request share the ETag and the bytes.
-  for (const char* same : {"/v1/face?aus=12:0.8", "/v1/face?aus=au12:0.8&format=glb", "/v1/face?aus=AU12:0.8,AU4:0",
-                           "/v1/face?aus=AU12:0.8&model=analytic-head&compression=draco&u_per_patch=12&v_samples=73",
-                           "/v1/face?aus=AU12:0.8&draco_position_bits=14&draco_speed=5"}) {
+  const DracoOptions d;
+  const std::string defaults = "&draco_position_bits=" + std::to_string(d.position_bits) +
+                               "&draco_normal_bits=" + std::to_string(d.normal_bits) +
+                               "&draco_texcoord_bits=" + std::to_string(d.texcoord_bits) +
+                               "&draco_speed=" + std::to_string(d.speed);
+  for (const std::string& same : {std::string("/v1/face?aus=12:0.8"), std::string("/v1/face?aus=au12:0.8&format=glb"),
+                                  std::string("/v1/face?aus=AU12:0.8,AU4:0"),
+                                  std::string("/v1/face?aus=AU12:0.8&model=analytic-head&compression=draco&u_per_patch=12&v_samples=73"),
+                                  "/v1/face?aus=AU12:0.8" + defaults}) {
     auto r = c.Get(same);
     ASSERT_TRUE(r);
     EXPECT_EQ(r->get_header_value("ETag"), etag) << same;
-    EXPECT_EQ(r->body, first->body) << same;
+    EXPECT_TRUE(r->body == first->body) << same;
     EXPECT_EQ(r->get_header_value("X-Cache"), "hit") << same;
   }
   // Anything that changes the bytes changes the ETag.
@@ -171,7 +177,7 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   for (const char* other : {"/v1/face?aus=AU12:0.7", "/v1/face?aus=L12:0.8", "/v1/face?aus=AU12:0.8&format=gltf",
                             "/v1/face?aus=AU12:0.8&compression=none", "/v1/face?aus=AU12:0.8&format=obj",
                             "/v1/face?aus=AU12:0.8&v_samples=72", "/v1/face?aus=AU12:0.8&draco_position_bits=13",
-                            "/v1/face?aus=AU12:0.8&draco_speed=4", "/v1/face?aus=AU12:0.8&model=six-patch&aus="}) {
+                            "/v1/face?aus=AU12:0.8&draco_speed=0", "/v1/face?aus=AU12:0.8&model=six-patch&aus="}) {
     auto r = c.Get(other);
     ASSERT_TRUE(r);
     if (r->status != 200) continue;  // six-patch has no AU12: covered in the error tests
@@ -189,7 +195,7 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   auto stale = c.Get("/v1/face?aus=AU12:0.8", {{"If-None-Match", "\"0123\""}});
   ASSERT_TRUE(stale);
   EXPECT_EQ(stale->status, 200);
-  EXPECT_EQ(stale->body, first->body);
+  EXPECT_TRUE(stale->body == first->body);
   auto post = c.Post("/v1/synthesize", {{"If-None-Match", etag}}, R"({"aus": {"AU12": 0.8}})", "application/json");
   ASSERT_TRUE(post);
   EXPECT_EQ(post->status, 304);
@@ -210,7 +216,7 @@ TEST(ServerMesh, ReplyCacheIsBoundedInBytesAndRepliesDoNotDependOnIt) {
       auto a = c.Get(q);
       auto b = cn.Get(q);
       ASSERT_TRUE(a && b);
-      EXPECT_EQ(a->body, b->body) << q;
+      EXPECT_TRUE(a->body == b->body) << q;
       EXPECT_EQ(b->get_header_value("X-Cache"), "miss");
     }
   }

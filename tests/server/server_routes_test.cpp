@@ -174,7 +174,7 @@ TEST(ServerRoutes, MeshRoutesInEveryFormat) {
   auto a = c.Get("/v1/face?aus=AU12:0.8,L12:C");
   auto b = c.Get("/v1/face?aus=AU12:0.8,L12:C&format=glb&compression=draco");
   ASSERT_TRUE(a && b);
-  EXPECT_EQ(a->body, b->body);
+  EXPECT_TRUE(a->body == b->body);
   EXPECT_EQ(a->get_header_value("ETag"), b->get_header_value("ETag"));
   Glb g = read_glb(a->body);
   EXPECT_EQ(g.json["extensionsRequired"], json::array({"KHR_draco_mesh_compression"}));
@@ -183,7 +183,7 @@ TEST(ServerRoutes, MeshRoutesInEveryFormat) {
   auto p = c.Post("/v1/synthesize", R"({"aus": {"AU12": 0.8, "L12": "C"}})", "application/json");
   ASSERT_TRUE(p);
   ASSERT_EQ(p->status, 200) << p->body;
-  EXPECT_EQ(p->body, a->body);
+  EXPECT_TRUE(p->body == a->body);
   EXPECT_EQ(p->get_header_value("ETag"), a->get_header_value("ETag"));
 
   // The second model by id; expression AUs it lacks are skipped and named in a header.
