@@ -361,6 +361,20 @@ async function main() {
       await page.click('#anim-stop');
       await waitMesh(page, seq);
     }
+    // The camera by keyboard: Shift+arrows orbit when the face has focus, and the buttons.
+    const o0 = await capture(page);
+    await page.focus('#view');
+    for (let i = 0; i < 8; i++) await page.keyboard.press('Shift+ArrowLeft');
+    const o1 = await capture(page);
+    check('the face orbits by keyboard (Shift+arrows on the focused view)', pixelDiff(o0, o1) > 20, `${pixelDiff(o0, o1)} pixels differ`);
+    await page.focus('#reset-view');
+    await page.keyboard.press('Enter');
+    await page.focus('#orbit-right');
+    await page.keyboard.press('Enter');
+    await page.keyboard.press('Enter');
+    const o2 = await capture(page);
+    check('the orbit buttons work from the keyboard', pixelDiff(o0, o2) > 20, `${pixelDiff(o0, o2)} pixels differ`);
+    await shot(page, 'wide-orbited.png');
     await page.close();
 
     // ---- 375 x 667 (a phone) -------------------------------------------------------------
