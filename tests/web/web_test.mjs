@@ -375,6 +375,20 @@ async function main() {
     const o2 = await capture(page);
     check('the orbit buttons work from the keyboard', pixelDiff(o0, o2) > 20, `${pixelDiff(o0, o2)} pixels differ`);
     await shot(page, 'wide-orbited.png');
+
+    // Another model: its sliders replace the first's and the next request names it.
+    const models = await page.evaluate(() => [...document.querySelectorAll('#model option')].map((o) => o.value));
+    if (models.length > 1) {
+      const current = synthRequests[synthRequests.length - 1].model;
+      const other = models.find((m) => m !== current);
+      seq = await meshSeq(page);
+      await page.selectOption('#model', other);
+      seq = await waitMesh(page, seq);
+      const asked = synthRequests[synthRequests.length - 1];
+      const shownModel = await page.evaluate(() => window.pdeface.state.model.id);
+      check('choosing another model rebuilds the sliders and asks for its face', asked.model === other && shownModel === other, other);
+      await shot(page, 'wide-other-model.png');
+    }
     await page.close();
 
     // ---- 375 x 667 (a phone) -------------------------------------------------------------
