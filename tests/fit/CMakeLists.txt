@@ -13,3 +13,11 @@ gtest_discover_tests(pdeface_fit_tests DISCOVERY_TIMEOUT 60)
 add_test(NAME cli.fit_and_report_fixture
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/fit_cli_test.sh ${PDEFACE_SOURCE_DIR}/tests/data/ict-face ${CMAKE_CURRENT_BINARY_DIR}/cli)
+
+# Fuzzer for the OBJ reader (clang only): cmake -DPDEFACE_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++
+if(PDEFACE_FUZZ)
+  add_executable(pdeface_fit_obj_fuzz fit_obj_fuzz.cpp)
+  target_compile_options(pdeface_fit_obj_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(pdeface_fit_obj_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(pdeface_fit_obj_fuzz PRIVATE pdeface_fit)
+endif()

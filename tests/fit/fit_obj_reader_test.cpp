@@ -1,5 +1,7 @@
 // OBJ reader: valid input parses to the right triangles; hostile input fails cleanly with a
 // message naming the file and line.
+#include <cstdint>
+#include <cstdio>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -71,6 +73,42 @@ TEST(ObjReader, EveryPrefixParsesOrFailsCleanly) {
       EXPECT_FALSE(m.status().message().empty());
     }
   }
+}
+
+TEST(ObjReader, MutatedInputParsesOrFailsCleanly) {
+  // Deterministic byte mutations of a valid file (a cheap stand-in for the fuzzer).
+  const std::string base = std::string(kQuad) + "f 1 2 3\nf -1 -2 -3\nvt 0.5 0.5\n";
+  const char alphabet[] = "0123456789 -+./#\n\tefvnaiNIx";
+  uint32_t state = 12345;
+  auto next = [&state] { return state = state * 1664525u + 1013904223u; };
+  for (int trial = 0; trial < 5000; ++trial) {
+    std::string text = base;
+    const int edits = 1 + int(next() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const size_t at = next() % text.size();
+      text[at] = alphabet[next() % (sizeof(alphabet) - 1)];
+    }
+    Expected<TriangleMesh> m = parse_obj(text, "mutated.obj");
+    if (m) {
+      ASSERT_GT(m->triangle_count(), 0);
+      ASSERT_GE(m->triangles.minCoeff(), 0);
+      ASSERT_LT(m->triangles.maxCoeff(), m->vertex_count());
+      ASSERT_TRUE(m->vertices.allFinite());
+    }
+  }
+}
+
+TEST(ObjReader, TruncatedGzipFailsCleanly) {
+  const std::string path = ::testing::TempDir() + "/truncated.obj.gz";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    const unsigned char header[] = {0x1f, 0x8b, 0x08, 0x00, 0, 0, 0, 0, 0, 3, 0x4b, 0x4c};
+    std::fwrite(header, 1, sizeof header, f);
+    std::fclose(f);
+  }
+  Expected<TriangleMesh> m = read_obj_file(path);
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.status().to_string().find("truncated.obj.gz"), std::string::npos) << m.status().to_string();
 }
 
 TEST(ObjReader, MissingFileNamesIt) {
