@@ -4,11 +4,13 @@ find_package(OpenSSL REQUIRED)  # SHA-256 for model checksums and ETags (httplib
 
 add_library(pdeface_server_lib STATIC
   access_log.cpp
+  connection_pool.cpp
   face_service.cpp
   http_errors.cpp
   http_server.cpp
   metrics.cpp
   model_registry.cpp
+  model_reload.cpp
   routes.cpp
   sha256.cpp
   synthesis_request.cpp

@@ -5,6 +5,8 @@
 #include <exception>
 #include <filesystem>
 
+#include <sys/socket.h>
+
 #include "server/access_log.h"
 #include "server/http_errors.h"
 
@@ -24,9 +26,13 @@ constexpr const char* kUnmatched = "unmatched";
 
 HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log,
                        std::shared_ptr<spdlog::logger> log, std::vector<Route> extra_routes)
-    : options_(std::move(options)), access_log_(std::move(access_log)), log_(std::move(log)) {
-  const int threads = std::max(1, options_.threads);
-  http_.new_task_queue = [threads] { return new httplib::ThreadPool(size_t(threads)); };
+    : options_(std::move(options)), access_log_(std::move(access_log)), log_(std::move(log)),
+      compute_(std::max(1, options_.threads)) {
+  // A thread per connection (idle keep-alive ones must not starve new clients), a few kept
+  // warm; the CPU-heavy routes are bounded by compute_ instead.
+  const size_t max_connections = size_t(std::max(1, options_.max_connections));
+  const size_t warm = std::min(max_connections, size_t(std::max(1, options_.threads)));
+  http_.new_task_queue = [warm, max_connections] { return new ConnectionPool(warm, max_connections); };
   http_.set_payload_max_length(options_.max_body_bytes);
   http_.set_keep_alive_timeout(options_.keep_alive_timeout_s);
   http_.set_keep_alive_max_count(options_.keep_alive_max_requests);
@@ -69,6 +75,15 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       if (route.needs_service && !ctx.service) {
         return send_error(res, 503, "not_ready", "models are still loading", "");
       }
+      if (!route.compute) return route.handler(ctx, req, res);
+      if (!compute_.acquire(std::chrono::milliseconds(options_.compute_wait_ms))) {
+        res.set_header("Retry-After", "1");
+        return send_error(res, 503, "busy", "every compute slot is busy; retry", "");
+      }
+      struct Release {
+        ComputeGate& gate;
+        ~Release() { gate.release(); }
+      } release{compute_};
       route.handler(ctx, req, res);
     };
     if (route.method == "GET") {
@@ -156,15 +171,17 @@ RouteContext HttpServer::context() const {
 
 Expected<int> HttpServer::bind() {
   if (options_.port < 0 || options_.port > 65535) return invalid_argument("port must be in 0..65535", "--port");
-  if (options_.port == 0) {
-    const int port = http_.bind_to_any_port(options_.bind);
+  int port = options_.port;
+  if (port == 0) {
+    port = http_.bind_to_any_port(options_.bind);
     if (port <= 0) return io_error("cannot bind " + options_.bind + " to any port", "--bind");
-    return port;
+  } else if (!http_.bind_to_port(options_.bind, port)) {
+    return io_error("cannot bind " + options_.bind + ":" + std::to_string(port), "--port");
   }
-  if (!http_.bind_to_port(options_.bind, options_.port)) {
-    return io_error("cannot bind " + options_.bind + ":" + std::to_string(options_.port), "--port");
-  }
-  return options_.port;
+  // listen() again on a listening socket only changes its backlog (the kernel caps it at
+  // net.core.somaxconn): room for a burst of new connections as large as the thread cap.
+  ::listen(http_.listening_socket(), std::max(64, options_.max_connections));
+  return port;
 }
 
 bool HttpServer::listen() { return http_.listen_after_bind(); }

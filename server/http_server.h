@@ -15,6 +15,7 @@
 #include <spdlog/logger.h>
 
 #include "core/status.h"
+#include "server/connection_pool.h"
 #include "server/face_service.h"
 #include "server/metrics.h"
 #include "server/routes.h"
@@ -24,7 +25,12 @@ namespace pdeface::server {
 struct ServerOptions {
   std::string bind = "127.0.0.1";
   int port = 8080;                        // 0: any free port (bind() returns it)
-  int threads = 8;                        // worker threads (each serves one connection at a time)
+  // Mesh replies (solve + encode) computed at once; more wait up to compute_wait_ms, then 503.
+  int threads = 8;
+  // Connections served at once, each on its own thread (server/connection_pool.h), idle
+  // keep-alive ones included; more wait for a free thread in arrival order.
+  int max_connections = 1024;
+  int compute_wait_ms = 30000;
   size_t max_body_bytes = 64u << 10;      // POST bodies over this get 413
   std::vector<std::string> cors_origins;  // exact origins allowed; "*" allows any
   std::string web_root;                   // served at / when it is a directory; empty: none
@@ -34,6 +40,16 @@ struct ServerOptions {
   time_t read_timeout_s = 10;             // a client that stalls mid-request is dropped
   time_t write_timeout_s = 10;
 };
+
+namespace detail {
+// httplib::Server with its listening socket exposed, to widen the listen backlog: httplib
+// 0.11 listens with a backlog of 5, so a burst of connections beyond that waits for SYN
+// retransmits (1 s, then 3 s) however many threads are free.
+class ListeningServer : public httplib::Server {
+ public:
+  socket_t listening_socket() const { return svr_sock_; }
+};
+}  // namespace detail
 
 class HttpServer {
  public:
@@ -63,7 +79,8 @@ class HttpServer {
 
   ServerOptions options_;
   std::shared_ptr<spdlog::logger> access_log_, log_;
-  httplib::Server http_;
+  detail::ListeningServer http_;
+  ComputeGate compute_;
   Metrics metrics_;
   mutable std::mutex service_mutex_;
   std::shared_ptr<FaceService> service_;

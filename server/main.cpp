@@ -1,7 +1,10 @@
 // pdeface-server: wires the models, the face service and the HTTP adapter together, and
 // stops cleanly on SIGTERM / SIGINT (stop accepting, let in-flight requests finish, exit 0).
+// SIGHUP reloads the models (all or nothing: on any error the old ones stay). A model that
+// cannot be loaded at start-up is fatal (exit 2, naming the file and the fault).
 // Everything else lives in pdeface_server_lib.
 #include <pthread.h>
+#include <sys/resource.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -20,6 +23,7 @@
 #include "server/face_service.h"
 #include "server/http_server.h"
 #include "server/model_registry.h"
+#include "server/model_reload.h"
 
 namespace fs = std::filesystem;
 using namespace pdeface;
@@ -66,7 +70,18 @@ int main(int argc, char** argv) {
   app.add_option("--model", model_files, "Model file (.pdef or JSON), repeatable; the first is the default. "
                                          "Default: the bundled models/ict-hifi.pdef and models/ict-thesis.pdef, "
                                          "or the synthetic analytic head when they are absent");
-  app.add_option("--threads", options.threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 256));
+  app.add_option("--threads", options.threads, "Mesh replies computed at once (more wait, then get 503)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  app.add_option("--max-connections", options.max_connections,
+                 "Connections served at once, idle keep-alive ones included (a thread each)")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 16384));
+  std::string admin_token;
+  app.add_option("--admin-token", admin_token,
+                 "Bearer token that enables POST /admin/reload (prefer the environment variable: "
+                 "arguments show in ps); without one, admin routes do not exist")
+      ->envname("PDEFACE_ADMIN_TOKEN");
   app.add_option("--cache-mb", cache_mb, "Reply cache budget in MiB (0 disables)")
       ->capture_default_str()
       ->check(CLI::Range(0, 65536));
@@ -90,7 +105,21 @@ int main(int argc, char** argv) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  // A thread and a socket per connection: make sure the descriptor limit allows them.
+  if (rlimit nofile{}; getrlimit(RLIMIT_NOFILE, &nofile) == 0) {
+    const rlim_t want = rlim_t(options.max_connections) + 64;
+    if (nofile.rlim_cur < want) {
+      nofile.rlim_cur = std::min(want, nofile.rlim_max);
+      setrlimit(RLIMIT_NOFILE, &nofile);
+    }
+    if (nofile.rlim_cur < want) {
+      options.max_connections = int(std::max<rlim_t>(16, nofile.rlim_cur - 64));
+      log->warn("file descriptor limit {}: serving at most {} connections", nofile.rlim_cur, options.max_connections);
+    }
+  }
 
   if (web_root == "(default)") web_root = first_existing(candidate_paths("clients/web", PDEFACE_SOURCE_WEB_ROOT));
   options.web_root = web_root;
@@ -99,13 +128,28 @@ int main(int argc, char** argv) {
     if (auto text = read_file(openapi_path, 1u << 20)) options.openapi_text = *text;
   }
 
-  HttpServer server(options, access, log);
+  if (model_files.empty()) {
+    model_files = find_bundled_models(candidate_paths("models", PDEFACE_SOURCE_MODELS_DIR));
+    if (model_files.empty()) {
+      log->warn("no bundled models (models/ict-hifi.pdef, models/ict-thesis.pdef) found; "
+                "serving the synthetic analytic head model instead");
+    }
+  }
+  ServiceOptions service_options;
+  service_options.reply_cache_bytes = size_t(cache_mb) << 20;
+  HttpServer* serving = nullptr;
+  ModelReloader reloader(model_files, service_options,
+                         [&serving](std::shared_ptr<FaceService> s) { serving->set_service(std::move(s)); });
+
+  HttpServer server(options, access, log, admin_routes(admin_token, &reloader));
+  serving = &server;
   auto port = server.bind();
   if (!port) {
     log->error("{}", port.status().to_string());
     return 2;
   }
   log->info("listening on http://{}:{}", options.bind, *port);
+  if (!admin_token.empty()) log->info("admin routes enabled (POST /admin/reload with the admin token)");
   if (!options.web_root.empty()) log->info("serving {} at /", options.web_root);
 
   std::atomic<bool> listen_failed{false};
@@ -116,6 +160,9 @@ int main(int argc, char** argv) {
     }
   });
   auto shutdown = [&](int code) {
+    // stop() only acts once the accept loop runs: a fault found before then (a corrupt model)
+    // must wait for it, or the listener would start afterwards and never be stopped.
+    while (!server.is_running() && !listen_failed) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     server.stop();
     listener.join();
     log->info("stopped");
@@ -123,38 +170,32 @@ int main(int argc, char** argv) {
   };
 
   // Models load after the port is open: /healthz answers at once, /readyz once they are in.
-  ModelRegistry registry;
-  if (model_files.empty()) {
-    model_files = find_bundled_models(candidate_paths("models", PDEFACE_SOURCE_MODELS_DIR));
-    if (model_files.empty()) log->warn("no bundled models (models/ict-hifi.pdef, models/ict-thesis.pdef) found");
-  }
-  for (const std::string& f : model_files) {
-    if (Status s = registry.add_file(f); !s.is_ok()) {
-      log->error("cannot load model: {}", s.to_string());
-      return shutdown(2);
-    }
-  }
-  if (registry.empty()) {
-    (void)registry.add_model(make_analytic_head_model());
-    log->warn("serving the synthetic analytic head model instead");
-  }
-  ServiceOptions service_options;
-  service_options.reply_cache_bytes = size_t(cache_mb) << 20;
-  auto service = FaceService::create(std::move(registry), service_options);
+  auto service = load_service(model_files, service_options);
   if (!service) {
-    log->error("{}", service.status().to_string());
+    log->error("cannot load model: {}", service.status().to_string());
     return shutdown(2);
   }
   for (const auto& m : (*service)->registry().models()) {
     log->info("serving model {} ({}){} from {}", m->model.id, m->model.name,
               m.get() == &(*service)->registry().default_model() ? " [default]" : "", m->origin);
   }
-  server.set_service(std::shared_ptr<FaceService>(std::move(service).value()));
+  server.set_service(std::move(service).value());
   log->info("ready: {} threads, reply cache {} MiB, body limit {} bytes", options.threads, cache_mb,
             options.max_body_bytes);
 
   int sig = 0;
-  sigwait(&signals, &sig);
+  for (;;) {
+    sigwait(&signals, &sig);
+    if (sig != SIGHUP || listen_failed) break;
+    auto ids = reloader.reload();
+    if (!ids) {
+      log->error("SIGHUP: reload failed, still serving the previous models: {}", ids.status().to_string());
+    } else {
+      std::string list;
+      for (const std::string& id : *ids) list += (list.empty() ? "" : ", ") + id;
+      log->info("SIGHUP: reloaded models: {}", list);
+    }
+  }
   if (listen_failed) {
     log->error("the listener failed");
     return shutdown(1);

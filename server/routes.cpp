@@ -27,9 +27,9 @@ std::vector<Route> default_routes() {
       {"GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", true, get_model},
       {"GET", "/v1/aus", "/v1/aus", true, get_aus},
       {"GET", "/v1/expressions", "/v1/expressions", true, get_expressions},
-      {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize},
-      {"GET", "/v1/face", "/v1/face", true, get_face},
-      {"GET", "/v1/storage", "/v1/storage", true, get_storage},
+      {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize, true},
+      {"GET", "/v1/face", "/v1/face", true, get_face, true},
+      {"GET", "/v1/storage", "/v1/storage", true, get_storage, true},
       {"GET", "/metrics", "/metrics", false, get_metrics},
   };
 }

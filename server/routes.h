@@ -36,6 +36,7 @@ struct Route {
   std::string name;      // metrics label, e.g. "/v1/models/{id}"
   bool needs_service;    // answer 503 until the models are loaded
   RouteHandler handler;
+  bool compute = false;  // builds meshes: runs under HttpServer's bounded compute slots
 };
 
 std::vector<Route> default_routes();

@@ -1,0 +1,82 @@
+#include "server/connection_pool.h"
+
+#include <algorithm>
+
+namespace pdeface::server {
+
+ConnectionPool::ConnectionPool(size_t min_threads, size_t max_threads, std::chrono::milliseconds idle_exit)
+    : min_threads_(std::max<size_t>(1, min_threads)),
+      max_threads_(std::max(max_threads, std::max<size_t>(1, min_threads))),
+      idle_exit_(idle_exit) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (size_t i = 0; i < min_threads_; ++i) spawn_locked();
+}
+
+ConnectionPool::~ConnectionPool() { shutdown(); }
+
+void ConnectionPool::spawn_locked() {
+  threads_.emplace_front();
+  auto self = threads_.begin();
+  *self = std::thread([this, self] { worker(self); });
+}
+
+void ConnectionPool::reap_locked() {
+  for (std::thread& t : finished_) {
+    if (t.joinable()) t.join();  // already exited: returns at once
+  }
+  finished_.clear();
+}
+
+void ConnectionPool::enqueue(std::function<void()> fn) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  reap_locked();
+  jobs_.push_back(std::move(fn));
+  // Every queued connection needs a thread of its own now: idle ones first, then new ones.
+  if (jobs_.size() > idle_ && threads_.size() < max_threads_) spawn_locked();
+  wake_.notify_one();
+}
+
+void ConnectionPool::worker(std::list<std::thread>::iterator self) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  for (;;) {
+    ++idle_;
+    const bool woke = wake_.wait_for(lock, idle_exit_, [&] { return shutdown_ || !jobs_.empty(); });
+    --idle_;
+    if (jobs_.empty()) {
+      if (shutdown_) break;
+      if (!woke && threads_.size() > min_threads_) break;  // idle too long: shrink
+      continue;
+    }
+    std::function<void()> job = std::move(jobs_.front());
+    jobs_.pop_front();
+    lock.unlock();
+    job();
+    job = nullptr;  // release what the connection held before going idle
+    lock.lock();
+  }
+  // Hand our own handle to whoever reaps next (a thread cannot join itself).
+  finished_.push_back(std::move(*self));
+  threads_.erase(self);
+  exited_.notify_all();
+}
+
+void ConnectionPool::shutdown() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  shutdown_ = true;
+  wake_.notify_all();
+  // Workers finish the queued connections, then exit; wait until all have.
+  exited_.wait(lock, [&] { return threads_.empty(); });
+  reap_locked();
+}
+
+size_t ConnectionPool::threads() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return threads_.size();
+}
+
+size_t ConnectionPool::busy() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return threads_.size() - idle_;
+}
+
+}  // namespace pdeface::server

@@ -1,0 +1,70 @@
+// The task queue the HTTP server runs connections on. httplib ties a connection to one thread
+// for its whole life, keep-alive idling included, so a fixed pool of N threads is starved by
+// N idle keep-alive clients (new clients then wait out the keep-alive timeout). This pool
+// gives every connection a thread of its own, made on demand up to `max_threads` and reused
+// afterwards; threads idle longer than `idle_exit` above `min_threads` exit. Beyond
+// `max_threads` connections wait in arrival order. CPU-heavy work is bounded separately
+// (ComputeGate), so thousands of connections never mean thousands of concurrent solves.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <functional>
+#include <list>
+#include <mutex>
+#include <semaphore>
+#include <thread>
+#include <vector>
+
+#include "server/http.h"
+
+namespace pdeface::server {
+
+class ConnectionPool : public httplib::TaskQueue {
+ public:
+  ConnectionPool(size_t min_threads, size_t max_threads,
+                 std::chrono::milliseconds idle_exit = std::chrono::seconds(30));
+  ~ConnectionPool() override;
+  ConnectionPool(const ConnectionPool&) = delete;
+  ConnectionPool& operator=(const ConnectionPool&) = delete;
+
+  void enqueue(std::function<void()> fn) override;
+  // Runs the queued connections to completion, then joins every thread.
+  void shutdown() override;
+
+  size_t threads() const;  // live threads
+  size_t busy() const;     // threads serving a connection now
+
+ private:
+  void spawn_locked();
+  void worker(std::list<std::thread>::iterator self);
+  void reap_locked();
+
+  const size_t min_threads_, max_threads_;
+  const std::chrono::milliseconds idle_exit_;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::condition_variable exited_;
+  std::deque<std::function<void()>> jobs_;
+  std::list<std::thread> threads_;
+  std::vector<std::thread> finished_;  // exited workers, joined on the next enqueue / shutdown
+  size_t idle_ = 0;
+  bool shutdown_ = false;
+};
+
+// At most `slots` holders at once (the solve + encode of a mesh reply holds one): bounds CPU
+// oversubscription and the peak memory of replies in flight to slots x the largest reply.
+class ComputeGate {
+ public:
+  explicit ComputeGate(int slots) : slots_(slots < 1 ? 1 : slots) {}
+  // Waits up to `timeout` for a slot; false when none freed up (the caller answers 503).
+  bool acquire(std::chrono::milliseconds timeout) { return slots_.try_acquire_for(timeout); }
+  void release() { slots_.release(); }
+
+ private:
+  std::counting_semaphore<4096> slots_;
+};
+
+}  // namespace pdeface::server

@@ -1,0 +1,183 @@
+#include "net_util.h"
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <cstring>
+#include <regex>
+
+extern char** environ;
+
+namespace pdeface::hardening {
+
+int connect_loopback(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return -1;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(uint16_t(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+bool send_all(int fd, const std::string& bytes) {
+  size_t at = 0;
+  while (at < bytes.size()) {
+    const ssize_t n = ::send(fd, bytes.data() + at, bytes.size() - at, MSG_NOSIGNAL);
+    if (n <= 0) return false;
+    at += size_t(n);
+  }
+  return true;
+}
+
+RawReply read_reply(int fd, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  std::string got;
+  RawReply r;
+  size_t header_end = std::string::npos;
+  size_t want = 0;
+  char buf[65536];
+  for (;;) {
+    if (header_end == std::string::npos) {
+      header_end = got.find("\r\n\r\n");
+      if (header_end != std::string::npos) {
+        const std::string head = got.substr(0, header_end);
+        if (std::sscanf(head.c_str(), "HTTP/1.%*d %d", &r.status) != 1) r.status = -1;
+        size_t pos = head.find("\r\n");
+        while (pos != std::string::npos) {
+          const size_t next = head.find("\r\n", pos + 2);
+          const std::string line = head.substr(pos + 2, next == std::string::npos ? std::string::npos : next - pos - 2);
+          const size_t colon = line.find(':');
+          if (colon != std::string::npos) {
+            std::string name = line.substr(0, colon);
+            std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
+            size_t v = colon + 1;
+            while (v < line.size() && line[v] == ' ') ++v;
+            r.headers[name] = line.substr(v);
+          }
+          pos = next;
+        }
+        want = r.headers.count("content-length") ? std::strtoull(r.headers["content-length"].c_str(), nullptr, 10) : 0;
+      }
+    }
+    if (header_end != std::string::npos && got.size() >= header_end + 4 + want) {
+      r.body = got.substr(header_end + 4, want);
+      return r;
+    }
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return {};
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, int(left.count())) <= 0) return {};
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) return {};
+    got.append(buf, size_t(n));
+  }
+}
+
+RawReply raw_request(int port, const std::string& request, std::chrono::milliseconds timeout) {
+  const int fd = connect_loopback(port);
+  if (fd < 0) return {};
+  RawReply r;
+  if (send_all(fd, request)) r = read_reply(fd, timeout);
+  ::close(fd);
+  return r;
+}
+
+std::string get_request(const std::string& target, const std::string& extra_headers) {
+  return "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" + extra_headers + "\r\n";
+}
+
+long raise_fd_limit() {
+  rlimit r{};
+  if (::getrlimit(RLIMIT_NOFILE, &r) != 0) return -1;
+  r.rlim_cur = r.rlim_max;
+  ::setrlimit(RLIMIT_NOFILE, &r);
+  ::getrlimit(RLIMIT_NOFILE, &r);
+  return long(r.rlim_cur);
+}
+
+ServerProcess::ServerProcess(const std::vector<std::string>& args, const std::vector<std::string>& env) {
+  // Everything the child needs is built before fork: in a multi-threaded parent the child may
+  // only make async-signal-safe calls (no malloc) until it execs.
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  std::vector<char*> envp;
+  for (char** e = environ; *e; ++e) envp.push_back(*e);
+  for (const std::string& e : env) envp.push_back(const_cast<char*>(e.c_str()));
+  envp.push_back(nullptr);
+  int p[2];
+  if (::pipe2(p, O_CLOEXEC) != 0) return;
+  pid_ = ::fork();
+  if (pid_ == 0) {
+    ::dup2(p[1], 2);
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::execve(argv[0], argv.data(), envp.data());
+    ::_exit(127);
+  }
+  ::close(p[1]);
+  err_ = ::fdopen(p[0], "r");
+}
+
+ServerProcess::~ServerProcess() {
+  if (pid_ > 0 && !exited_) {
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+  }
+  if (err_) std::fclose(err_);
+}
+
+bool ServerProcess::wait_for_log(const std::string& needle) {
+  // Each wait looks only at what arrived after the previous match.
+  for (;;) {
+    const size_t at = log_.find(needle, scanned_);
+    if (at != std::string::npos) {
+      scanned_ = at + needle.size();
+      return true;
+    }
+    char line[8192];
+    if (!err_ || !std::fgets(line, sizeof line, err_)) return false;
+    log_ += line;
+    std::smatch m;
+    const std::string l(line);
+    if (port_ == 0 && std::regex_search(l, m, std::regex(R"(listening on http://[0-9.]+:(\d+))"))) {
+      port_ = std::stoi(m[1].str());
+    }
+  }
+}
+
+int ServerProcess::port() {
+  if (port_ == 0) wait_for_log("listening on http://");
+  return port_;
+}
+
+int ServerProcess::signal(int sig) { return pid_ > 0 ? ::kill(pid_, sig) : -1; }
+
+int ServerProcess::wait_exit() {
+  if (pid_ <= 0) return -1;
+  int status = 0;
+  if (::waitpid(pid_, &status, 0) != pid_) return -1;
+  exited_ = true;
+  char line[8192];
+  while (err_ && std::fgets(line, sizeof line, err_)) log_ += line;
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+}  // namespace pdeface::hardening

@@ -1,0 +1,57 @@
+// Raw loopback HTTP for the hardening tests: requests exactly as written (no client-side path
+// normalisation, deliberate malformations), kept-open connections, and the real server
+// binary as a child process.
+#pragma once
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace pdeface::hardening {
+
+// A connected loopback TCP socket, or -1.
+int connect_loopback(int port);
+bool send_all(int fd, const std::string& bytes);
+
+struct RawReply {
+  int status = 0;  // 0: no (complete) reply
+  std::map<std::string, std::string> headers;  // names lower-cased
+  std::string body;
+};
+// Reads one reply (Content-Length bodies) within `timeout`; status 0 on timeout or close.
+RawReply read_reply(int fd, std::chrono::milliseconds timeout);
+// One request on a fresh connection (closed afterwards).
+RawReply raw_request(int port, const std::string& request, std::chrono::milliseconds timeout = std::chrono::seconds(10));
+std::string get_request(const std::string& target, const std::string& extra_headers = {});
+
+// Raises RLIMIT_NOFILE's soft limit to the hard limit; returns the new soft limit.
+long raise_fd_limit();
+
+// pdeface-server as a child: stderr collected line by line.
+class ServerProcess {
+ public:
+  ServerProcess(const std::vector<std::string>& args, const std::vector<std::string>& env = {});
+  ~ServerProcess();
+  // Reads stderr until a line contains `needle` (true) or the child closes it (false).
+  bool wait_for_log(const std::string& needle);
+  // Port from "listening on http://127.0.0.1:PORT" (waits for that line).
+  int port();
+  int signal(int sig);
+  // Waits for exit; returns the exit status (128 + signal when killed), -1 on error.
+  int wait_exit();
+  const std::string& log() const { return log_; }
+
+ private:
+  pid_t pid_ = -1;
+  FILE* err_ = nullptr;
+  std::string log_;
+  size_t scanned_ = 0;
+  int port_ = 0;
+  bool exited_ = false;
+};
+
+}  // namespace pdeface::hardening
