@@ -3,3 +3,9 @@ add_executable(pdeface_core_bench core_bench.cpp)
 target_compile_options(pdeface_core_bench PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface_core_bench PRIVATE pdeface_core benchmark::benchmark)
 target_compile_definitions(pdeface_core_bench PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
+
+# One face encoded every way, timed side by side (read by bench/side_by_side.sh).
+add_executable(pdeface_encode_probe encode_probe.cpp)
+target_compile_options(pdeface_encode_probe PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface_encode_probe PRIVATE pdeface_core)
+target_compile_definitions(pdeface_encode_probe PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
