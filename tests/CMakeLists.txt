@@ -29,3 +29,7 @@ endif()
 add_test(NAME gltf.validator
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf_validator_test.sh ${CMAKE_CURRENT_BINARY_DIR}/validator)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/loadtest/CMakeLists.txt)
+  add_subdirectory(loadtest)
+endif()

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# A short, deterministic run of pdeface-loadtest against a real pdeface-server on an ephemeral
+# loopback port: every reply must check (status, headers, a glb whose Draco mesh decodes, the
+# same bytes for the same request) and every storage claim must hold. No timing is asserted.
+#   loadtest_test.sh SERVER LOADTEST WORKDIR
+set -euo pipefail
+server=$1 loadtest=$2 dir=$3
+mkdir -p "$dir"
+"$server" --bind 127.0.0.1 --port 0 --threads 4 > "$dir/access.log" 2> "$dir/server.log" &
+pid=$!
+trap 'kill -TERM "$pid" 2> /dev/null || true; wait "$pid" 2> /dev/null || true' EXIT
+
+port=
+for _ in $(seq 300); do
+  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$dir/server.log" | head -n 1)
+  [ -n "$port" ] && break
+  kill -0 "$pid" 2> /dev/null || { cat "$dir/server.log"; echo "loadtest_test: the server exited"; exit 1; }
+  sleep 0.1
+done
+[ -n "$port" ] || { cat "$dir/server.log"; echo "loadtest_test: no port in the server log"; exit 1; }
+
+# 240 requests: 60 % repeated from 12 combinations, the rest unique; half POST, half GET.
+"$loadtest" --port "$port" --requests 240 --threads 3 --repeat-fraction 0.6 --distinct 12 --seed 7 --wait 120
