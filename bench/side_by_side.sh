@@ -1,0 +1,195 @@
+#!/usr/bin/env bash
+# Side by side, in one run, each figure a ratio of two things measured here and now (so it
+# holds on a noisy, shared machine):
+#   (1) cached replies of pdeface-server against Debian's nginx serving the same glb bytes as
+#       a static file, both on loopback under the same wrk settings (rounds interleaved);
+#   (2) uncached requests' p50 latency (one client, every request unique) against the Draco
+#       encode time alone of the same mesh (pdeface_encode_probe, same process settings);
+#   (3) our Draco bytes and encode time against Google's draco tools (draco_encoder on the
+#       OBJ, draco_transcoder on the plain glb, at the same quantization) and gltfpack (-cc,
+#       -vp 14: meshopt compression, not Draco) on the same mesh;
+#   (4) the storage claims (pdeface-loadtest against /v1/storage) and the server's resident
+#       memory after the cache has been filled, with the default cache.
+# Needs: wrk, nginx, draco_encoder/draco_transcoder, gltfpack, hyperfine (scripts/packages.d/bench.txt).
+#   bench/side_by_side.sh [BUILD_DIR]     env: DURATION=10 CONNECTIONS=16 WRK_THREADS=2 ROUNDS=3
+#                                              SERVER_ARGS="..." (extra pdeface-server flags)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build}
+server_bin=$build/server/pdeface-server
+loadtest=$build/clients/loadtest/pdeface-loadtest
+probe=$build/bench/pdeface_encode_probe
+cli=$build/cli/pdeface
+duration=${DURATION:-10}
+conns=${CONNECTIONS:-16}
+wrk_threads=${WRK_THREADS:-2}
+rounds=${ROUNDS:-3}
+# The sample face: two AUs, the shape of the unique requests of pdeface-loadtest.
+aus_query="AU6:0.5,AU12:0.5"
+probe_aus=(--au AU6=0.5 --au AU12=0.5)
+
+for t in wrk nginx draco_encoder gltfpack hyperfine curl python3; do
+  command -v "$t" > /dev/null || [ -x "/usr/sbin/$t" ] || { echo "side_by_side: $t is missing (scripts/packages.d/bench.txt)"; exit 2; }
+done
+for b in "$server_bin" "$loadtest" "$probe" "$cli"; do [ -x "$b" ] || { echo "side_by_side: build $b first"; exit 2; }; done
+nginx_bin=$(command -v nginx || echo /usr/sbin/nginx)
+
+work=$(mktemp -d /tmp/pdeface-sbs.XXXXXX)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -TERM "$p" 2> /dev/null || true; done
+  for p in "${pids[@]}"; do wait "$p" 2> /dev/null || true; done
+}
+trap cleanup EXIT
+
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+ratio() { python3 -c "import sys; a, b = float(sys.argv[1]), float(sys.argv[2]); print(f'{a / b:.3f}' if b else 'nan')" "$1" "$2"; }
+median() { python3 -c 'import sys, statistics; print(statistics.median(float(x) for x in sys.argv[1:]))' "$@"; }
+verdict() { python3 -c "import sys; v, op, t = float(sys.argv[1]), sys.argv[2], float(sys.argv[3]); print('met' if (v >= t if op == '>=' else v <= t) else 'MISSED')" "$1" "$2" "$3"; }
+get() { sed -n "s/^$1 //p" "$2" | head -n 1; }
+# wrk's "Requests/sec" line.
+wrk_rps() { wrk -t "$wrk_threads" -c "$conns" -d "${duration}s" --latency "$1" > "$2" 2>&1; sed -n 's/^Requests\/sec: *//p' "$2"; }
+
+echo "== machine: $(nproc) cores, $(sed -n 's/^model name\s*: //p' /proc/cpuinfo | head -n 1), $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "== work dir $work"
+
+# --- the server ---------------------------------------------------------------------------------
+# shellcheck disable=SC2086
+"$server_bin" --bind 127.0.0.1 --port 0 ${SERVER_ARGS:-} > "$work/access.log" 2> "$work/server.log" &
+server_pid=$!
+pids+=("$server_pid")
+port=
+for _ in $(seq 600); do
+  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$work/server.log" | head -n 1)
+  [ -n "$port" ] && curl -sf "http://127.0.0.1:$port/readyz" > /dev/null && break
+  sleep 0.1
+done
+curl -sf "http://127.0.0.1:$port/readyz" > /dev/null || { cat "$work/server.log"; exit 1; }
+model=$(curl -s "http://127.0.0.1:$port/v1/models" | python3 -c 'import json, sys; print(json.load(sys.stdin)["default"])')
+echo "== pdeface-server pid $server_pid on port $port, model $model, flags: ${SERVER_ARGS:-(defaults)}"
+face_url="http://127.0.0.1:$port/v1/face?aus=$aus_query&format=glb&compression=draco"
+curl -s -o "$work/face.glb" "$face_url"   # the bytes nginx will serve; also warms our cache
+curl -s -o "$work/face2.glb" -D "$work/face.headers" "$face_url"
+cmp -s "$work/face.glb" "$work/face2.glb" || { echo "side_by_side: two replies to one request differ"; exit 1; }
+grep -qi '^x-cache: hit' "$work/face.headers" || echo "   (note: the second reply was not marked X-Cache: hit)"
+
+# --- (1) cached replies against nginx static -----------------------------------------------------
+nport=$(free_port)
+mkdir -p "$work/nginx/www/v1" "$work/nginx/tmp"
+cp "$work/face.glb" "$work/nginx/www/face.glb"
+cat > "$work/nginx/nginx.conf" << EOF
+worker_processes auto;
+daemon off;
+pid $work/nginx/nginx.pid;
+error_log $work/nginx/error.log warn;
+events { worker_connections 1024; }
+http {
+  access_log $work/nginx/access.log;
+  client_body_temp_path $work/nginx/tmp/body;
+  proxy_temp_path $work/nginx/tmp/proxy;
+  fastcgi_temp_path $work/nginx/tmp/fastcgi;
+  uwsgi_temp_path $work/nginx/tmp/uwsgi;
+  scgi_temp_path $work/nginx/tmp/scgi;
+  sendfile on;
+  server {
+    listen 127.0.0.1:$nport;
+    root $work/nginx/www;
+    location = /face.glb { default_type model/gltf-binary; }
+  }
+}
+EOF
+chmod -R a+rX "$work"
+"$nginx_bin" -c "$work/nginx/nginx.conf" -e "$work/nginx/error.log" &
+pids+=("$!")
+for _ in $(seq 100); do curl -sf -o "$work/nginx.glb" "http://127.0.0.1:$nport/face.glb" && break; sleep 0.1; done
+cmp -s "$work/face.glb" "$work/nginx.glb" || { echo "side_by_side: nginx does not serve the same bytes"; cat "$work/nginx/error.log"; exit 1; }
+glb_bytes=$(stat -c %s "$work/face.glb")
+echo "== (1) cached: wrk -t $wrk_threads -c $conns -d ${duration}s, $rounds interleaved rounds, the same $glb_bytes-byte glb"
+ours=() theirs=()
+for r in $(seq "$rounds"); do
+  ours+=("$(wrk_rps "$face_url" "$work/wrk-ours-$r.txt")")
+  theirs+=("$(wrk_rps "http://127.0.0.1:$nport/face.glb" "$work/wrk-nginx-$r.txt")")
+  echo "   round $r: pdeface ${ours[-1]} req/s (p50 $(sed -n 's/^ *50% *//p' "$work/wrk-ours-$r.txt")), nginx ${theirs[-1]} req/s (p50 $(sed -n 's/^ *50% *//p' "$work/wrk-nginx-$r.txt"))"
+done
+cached_ours=$(median "${ours[@]}")
+cached_nginx=$(median "${theirs[@]}")
+cached_ratio=$(ratio "$cached_ours" "$cached_nginx")
+grep -h "Non-2xx\|Socket errors" "$work"/wrk-*.txt || true
+
+# --- (2) uncached p50 against the Draco encode alone -----------------------------------------------
+echo "== (2) uncached: one client, every request unique (300 requests), against encode_draco of the same mesh"
+"$probe" "${probe_aus[@]}" --out-dir "$work/probe1" > "$work/probe1.txt"
+"$loadtest" --port "$port" --threads 1 --requests 300 --repeat-fraction 0 --post-fraction 0.5 --no-claims --quiet > "$work/uncached.txt"
+"$probe" "${probe_aus[@]}" --out-dir "$work/probe2" > "$work/probe2.txt"
+encode_ms=$(python3 -c "import sys; print((float(sys.argv[1]) + float(sys.argv[2])) / 2000)" "$(get ours_encode_us "$work/probe1.txt")" "$(get ours_encode_us "$work/probe2.txt")")
+fast_ms=$(python3 -c "import sys; print((float(sys.argv[1]) + float(sys.argv[2])) / 2000)" "$(get fast_path_us "$work/probe1.txt")" "$(get fast_path_us "$work/probe2.txt")")
+uncached_p50=$(get "result unique_p50_ms" "$work/uncached.txt")
+uncached_ratio=$(ratio "$uncached_p50" "$encode_ms")
+grep -E '^(load|latency)' "$work/uncached.txt" | sed 's/^/   /'
+echo "   encode_draco alone: $encode_ms ms (median, mean of before/after); fast path + build_mesh $fast_ms ms"
+
+# --- (3) our Draco against Google's tools and gltfpack ---------------------------------------------
+echo "== (3) the same mesh through Google's draco tools and gltfpack (qp 14, qn 10, qt 12; our speed 7 = -cl 3)"
+p=$work/probe1
+draco_encoder -i "$p/face.obj" -o "$work/ref.drc" -qp 14 -qn 10 -qt 12 -cl 3 > "$work/draco_encoder.txt" 2>&1
+draco_encoder -i "$p/face.obj" -o "$work/ref-cl7.drc" -qp 14 -qn 10 -qt 12 > "$work/draco_encoder7.txt" 2>&1
+ref_drc=$(stat -c %s "$work/ref.drc")
+ref_drc7=$(stat -c %s "$work/ref-cl7.drc")
+ref_cli_ms=$(sed -n 's/.*(\([0-9]*\) ms to encode).*/\1/p' "$work/draco_encoder.txt")
+if command -v draco_transcoder > /dev/null; then
+  draco_transcoder -i "$p/plain.glb" -o "$work/transcoded.glb" -qp 14 -qn 10 -qt 12 > /dev/null 2>&1
+  transcoded=$(stat -c %s "$work/transcoded.glb")
+else
+  transcoded=
+  echo "   draco_transcoder is not in this Debian build"
+fi
+gltfpack -i "$p/plain.glb" -o "$work/gltfpack.glb" -cc -vp 14 > /dev/null 2>&1
+gltfpack_bytes=$(stat -c %s "$work/gltfpack.glb")
+ours_drc=$(get ours_drc_bytes "$p.txt")
+ours_glb=$(get ours_glb_bytes "$p.txt")
+ref_inproc=$(get ref_drc_bytes "$p.txt")
+ours_enc_us=$(get ours_encode_us "$p.txt")
+ref_enc_us=$(get ref_encode_us "$p.txt")
+echo "   Draco bitstream: ours $ours_drc B, draco_encoder -cl 3 $ref_drc B (ratio $(ratio "$ours_drc" "$ref_drc")), draco_encoder default -cl 7 $ref_drc7 B, Google's Encoder in-process on draco's OBJ reading $ref_inproc B"
+[ -n "$transcoded" ] && echo "   glb: ours $ours_glb B, draco_transcoder $transcoded B (ratio $(ratio "$ours_glb" "$transcoded")), gltfpack -cc -vp 14 $gltfpack_bytes B (ratio $(ratio "$ours_glb" "$gltfpack_bytes")), plain $(get plain_glb_bytes "$p.txt") B, OBJ $(get obj_bytes "$p.txt") B"
+echo "   encode time in-process: ours $ours_enc_us us, Google's Encoder on the OBJ-read mesh $ref_enc_us us (ratio $(ratio "$ours_enc_us" "$ref_enc_us")); draco_encoder reports ${ref_cli_ms} ms"
+model_file=models/ict-hifi.pdef
+[ -f "$model_file" ] || { model_file=$work/model.pdef; "$build/tests/pdeface_make_test_model" "$model_file"; }
+cmds=(-n "pdeface synth (load model, solve, Draco glb)" "$cli synth --model $model_file --au AU6=0.5 --au AU12=0.5 --out $work/cli.glb"
+      -n "draco_encoder (OBJ -> drc)" "draco_encoder -i $p/face.obj -o $work/h.drc -qp 14 -qn 10 -qt 12 -cl 3")
+[ -n "$transcoded" ] && cmds+=(-n "draco_transcoder (glb -> Draco glb)" "draco_transcoder -i $p/plain.glb -o $work/h.glb -qp 14 -qn 10 -qt 12")
+cmds+=(-n "gltfpack -cc -vp 14 (glb -> meshopt glb)" "gltfpack -i $p/plain.glb -o $work/g.glb -cc -vp 14")
+hyperfine -N --warmup 3 --min-runs 15 --export-json "$work/hyperfine.json" "${cmds[@]}" > "$work/hyperfine.txt" 2>&1 || true
+python3 - "$work/hyperfine.json" << 'EOF' || echo "   (hyperfine failed: see $work/hyperfine.txt)"
+import json, sys
+r = json.load(open(sys.argv[1]))["results"]
+base = r[0]["mean"]
+for x in r:
+    print(f"   whole command: {x['command']:<45} {1000 * x['mean']:7.2f} ms +- {1000 * x['stddev']:.2f}  ({x['mean'] / base:.2f}x ours)")
+EOF
+
+# --- (4) storage claims and resident memory --------------------------------------------------------
+echo "== (4) storage claims (pdeface-loadtest) and resident memory after filling the default cache"
+"$loadtest" --port "$port" --threads 2 --requests 1500 --repeat-fraction 0.2 --quiet > "$work/claims.txt" || true
+grep -E '^(load|latency|claims)' "$work/claims.txt" | sed 's/^/   /'
+rss_kb=$(sed -n 's/^VmRSS:\s*\([0-9]*\) kB/\1/p' "/proc/$server_pid/status")
+hwm_kb=$(sed -n 's/^VmHWM:\s*\([0-9]*\) kB/\1/p' "/proc/$server_pid/status")
+cache_line=$(curl -s "http://127.0.0.1:$port/metrics" | grep -E '^pdeface_cache_(bytes|entries)' | tr '\n' ' ' || true)
+echo "   server VmRSS $((rss_kb / 1024)) MiB, peak VmHWM $((hwm_kb / 1024)) MiB; $cache_line"
+model_per_faces=$(get "result model_per_faces" "$work/claims.txt")
+neutral_per_face=$(get "result neutral_per_face" "$work/claims.txt")
+
+# --- summary ---------------------------------------------------------------------------------------
+draco_ratio=$(ratio "$ours_drc" "$ref_drc")
+hwm_mb=$(python3 -c "print($hwm_kb / 1024)")
+echo
+echo "== summary (target, reached, verdict)"
+printf '   %-62s %-10s %-10s %s\n' "cached throughput / nginx static" ">= 0.5" "$cached_ratio" "$(verdict "$cached_ratio" '>=' 0.5)"
+printf '   %-62s %-10s %-10s %s\n' "uncached p50 / Draco encode of the same mesh" "<= 1.25" "$uncached_ratio" "$(verdict "$uncached_ratio" '<=' 1.25)"
+printf '   %-62s %-10s %-10s %s\n' "Draco bytes / draco_encoder's (same quantization and speed)" "<= 1.05" "$draco_ratio" "$(verdict "$draco_ratio" '<=' 1.05)"
+[ -n "$transcoded" ] && printf '   %-62s %-10s %-10s %s\n' "Draco glb bytes / draco_transcoder's glb" "<= 1.05" "$(ratio "$ours_glb" "$transcoded")" "$(verdict "$(ratio "$ours_glb" "$transcoded")" '<=' 1.05)"
+printf '   %-62s %-10s %-10s %s\n' "whole model / its faces as uncompressed glb" "<= 0.01" "$model_per_faces" "$(verdict "${model_per_faces:-1}" '<=' 0.01)"
+printf '   %-62s %-10s %-10s %s\n' "neutral part / one uncompressed face" "<= 0.02" "$neutral_per_face" "$(verdict "${neutral_per_face:-1}" '<=' 0.02)"
+printf '   %-62s %-10s %-10s %s\n' "server peak resident memory, MiB (default cache, filled)" "<= 64" "$hwm_mb" "$(verdict "$hwm_mb" '<=' 64)"
+echo "   raw: cached $cached_ours vs nginx $cached_nginx req/s; uncached p50 $uncached_p50 ms vs encode $encode_ms ms"
+echo "== logs and outputs kept in $work"
