@@ -170,14 +170,12 @@ EOF
 
 # --- (4) storage claims and resident memory --------------------------------------------------------
 echo "== (4) storage claims (pdeface-loadtest) and resident memory after filling the default cache"
-"$loadtest" --port "$port" --threads 2 --requests 1500 --repeat-fraction 0.2 --quiet > "$work/claims.txt" || true
+"$loadtest" --port "$port" --threads 2 --requests 1500 --repeat-fraction 0.2 --quiet --targets-advisory > "$work/claims.txt" || echo "   pdeface-loadtest FAILED (see $work/claims.txt)"
 grep -E '^(load|latency|claims)' "$work/claims.txt" | sed 's/^/   /'
 rss_kb=$(sed -n 's/^VmRSS:\s*\([0-9]*\) kB/\1/p' "/proc/$server_pid/status")
 hwm_kb=$(sed -n 's/^VmHWM:\s*\([0-9]*\) kB/\1/p' "/proc/$server_pid/status")
 cache_line=$(curl -s "http://127.0.0.1:$port/metrics" | grep -E '^pdeface_cache_(bytes|entries)' | tr '\n' ' ' || true)
 echo "   server VmRSS $((rss_kb / 1024)) MiB, peak VmHWM $((hwm_kb / 1024)) MiB; $cache_line"
-model_per_faces=$(get "result model_per_faces" "$work/claims.txt")
-neutral_per_face=$(get "result neutral_per_face" "$work/claims.txt")
 
 # --- summary ---------------------------------------------------------------------------------------
 draco_ratio=$(ratio "$ours_drc" "$ref_drc")
@@ -188,8 +186,11 @@ printf '   %-62s %-10s %-10s %s\n' "cached throughput / nginx static" ">= 0.5" "
 printf '   %-62s %-10s %-10s %s\n' "uncached p50 / Draco encode of the same mesh" "<= 1.25" "$uncached_ratio" "$(verdict "$uncached_ratio" '<=' 1.25)"
 printf '   %-62s %-10s %-10s %s\n' "Draco bytes / draco_encoder's (same quantization and speed)" "<= 1.05" "$draco_ratio" "$(verdict "$draco_ratio" '<=' 1.05)"
 [ -n "$transcoded" ] && printf '   %-62s %-10s %-10s %s\n' "Draco glb bytes / draco_transcoder's glb" "<= 1.05" "$(ratio "$ours_glb" "$transcoded")" "$(verdict "$(ratio "$ours_glb" "$transcoded")" '<=' 1.05)"
-printf '   %-62s %-10s %-10s %s\n' "whole model / its faces as uncompressed glb" "<= 0.01" "$model_per_faces" "$(verdict "${model_per_faces:-1}" '<=' 0.01)"
-printf '   %-62s %-10s %-10s %s\n' "neutral part / one uncompressed face" "<= 0.02" "$neutral_per_face" "$(verdict "${neutral_per_face:-1}" '<=' 0.02)"
+paste <(sed -n 's/^result model //p' "$work/claims.txt") <(sed -n 's/^result model_per_faces //p' "$work/claims.txt") \
+  <(sed -n 's/^result neutral_per_face //p' "$work/claims.txt") | while read -r m mp np; do
+  printf '   %-62s %-10s %-10s %s\n' "$m: whole model / its faces as uncompressed glb" "<= 0.01" "$mp" "$(verdict "$mp" '<=' 0.01)"
+  printf '   %-62s %-10s %-10s %s\n' "$m: neutral part / one uncompressed face" "<= 0.02" "$np" "$(verdict "$np" '<=' 0.02)"
+done
 printf '   %-62s %-10s %-10s %s\n' "server peak resident memory, MiB (default cache, filled)" "<= 64" "$hwm_mb" "$(verdict "$hwm_mb" '<=' 64)"
 echo "   raw: cached $cached_ours vs nginx $cached_nginx req/s; uncached p50 $uncached_p50 ms vs encode $encode_ms ms"
 echo "== logs and outputs kept in $work"

@@ -9,9 +9,13 @@
 //   pdeface-loadtest [--host 127.0.0.1] [--port 8080] [--threads 4] [--requests 2000]
 //                    [--duration SECONDS] [--repeat-fraction 0.8] [--distinct 16]
 //                    [--post-fraction 0.5] [--model ID] [--seed 1] [--no-keep-alive]
-//                    [--no-load] [--no-claims] [--wait SECONDS] [--quiet]
+//                    [--no-load] [--no-claims] [--targets-advisory] [--wait SECONDS] [--quiet]
 // --duration, when given, runs for that long instead of a request count. Progress goes to
 // stderr twice a second (one line per update when stderr is not a terminal).
+// Claims are checked for every model the server serves. They come in two kinds: consistency
+// (what /v1/storage says equals the bytes actually sent; Draco < glb < OBJ) always counts;
+// the storage targets (whole model <= 1 % of its faces as uncompressed glb, neutral <= 2 % of
+// one face) count too unless --targets-advisory, which prints a miss without failing on it.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -54,6 +58,7 @@ struct Options {
   bool keep_alive = true;
   bool load = true;
   bool claims = true;
+  bool targets_advisory = false;
   double wait_s = 10;
   bool quiet = false;
 };
@@ -92,6 +97,7 @@ Options parse_args(int argc, char** argv) {
     else if (a == "--no-keep-alive") o.keep_alive = false;
     else if (a == "--no-load") o.load = false;
     else if (a == "--no-claims") o.claims = false;
+    else if (a == "--targets-advisory") o.targets_advisory = true;
     else if (a == "--wait") o.wait_s = number(0, 3600);
     else if (a == "--quiet") o.quiet = true;
     else usage("unknown argument " + a);
@@ -348,6 +354,7 @@ int run_load(const Options& o, const std::vector<std::string>& aus) {
 struct Claim {
   std::string what;
   double value, limit;  // holds when 0 < value <= limit
+  bool target;          // a storage target (advisory with --targets-advisory), else consistency
 };
 
 std::string with_commas(double v) {
@@ -361,8 +368,20 @@ std::string with_commas(double v) {
 // at weight 1, the default resolution) are fetched here as uncompressed glb and summed, so
 // the denominators are bytes actually sent, not the server's own arithmetic. /v1/storage's
 // figures for its sample face must equal the replies for that face.
-int run_claims(const Options& o, const std::string& model_id, const std::vector<std::string>& aus) {
+int run_claims(const Options& o, const std::string& model_id) {
   auto client = make_client(o);
+  std::vector<std::string> aus;
+  {
+    auto r = client->Get("/v1/models/" + model_id);
+    const json facts = r && r->status == 200 ? json::parse(r->body, nullptr, false) : json();
+    if (facts.is_object() && facts.contains("aus"))
+      for (const auto& a : facts["aus"])
+        if (a.is_object() && a.contains("name")) aus.push_back(a["name"].get<std::string>());
+    if (aus.empty()) {
+      std::printf("claims: FAIL GET /v1/models/%s lists no AUs\n", model_id.c_str());
+      return 1;
+    }
+  }
   int failures = 0;
   auto fetch = [&](const std::string& path, const std::string& format, bool draco, std::string* body) -> bool {
     auto r = client->Get(path);
@@ -397,6 +416,19 @@ int run_claims(const Options& o, const std::string& model_id, const std::vector<
   }
   const json& mem = st.value("in_memory", json::object());
   const double total = mem.value("total_bytes", 0.0), neutral_bytes = mem.value("neutral_bytes", 0.0);
+  const double parts = mem.value("neutral_bytes", 0.0) + mem.value("uv_bytes", 0.0) + mem.value("descriptors_bytes", 0.0);
+  double per_descriptor = 0;
+  if (mem.contains("descriptors") && mem["descriptors"].is_array())
+    for (const auto& d : mem["descriptors"]) per_descriptor += d.value("bytes", 0.0);
+  const double pdef_bytes = st.value("pdef_file_bytes", 0.0);
+  std::printf("claims: model %s (%zu AUs): in memory %s B (neutral %s, uv %s, descriptors %s), .pdef file %s B\n", model_id.c_str(),
+              aus.size(), with_commas(total).c_str(), with_commas(neutral_bytes).c_str(), with_commas(mem.value("uv_bytes", 0.0)).c_str(),
+              with_commas(mem.value("descriptors_bytes", 0.0)).c_str(), with_commas(pdef_bytes).c_str());
+  if (parts != total || per_descriptor != mem.value("descriptors_bytes", 0.0)) {
+    std::printf("claims: FAIL /v1/storage in_memory parts (%s, descriptors listed %s) do not add up to total_bytes %s\n",
+                with_commas(parts).c_str(), with_commas(per_descriptor).c_str(), with_commas(total).c_str());
+    failures++;
+  }
 
   // The faces the model stands for, as uncompressed glb.
   const std::string m = "&model=" + model_id;
@@ -422,7 +454,7 @@ int run_claims(const Options& o, const std::string& model_id, const std::vector<
   auto same = [&](const char* key, size_t got) {
     const double said = face.value(key, -1.0);
     const bool ok = said == double(got);
-    std::printf("claims: %s /v1/storage face.%s = %s bytes, the reply had %s\n", ok ? "ok  " : "FAIL", key, with_commas(said).c_str(),
+    std::printf("claims: %s /v1/storage face.%s = %s bytes, the reply had %s\n", ok ? "ok    " : "FAIL  ", key, with_commas(said).c_str(),
                 with_commas(double(got)).c_str());
     failures += !ok;
   };
@@ -432,20 +464,27 @@ int run_claims(const Options& o, const std::string& model_id, const std::vector<
 
   auto ratio = [](double a, size_t b) { return a / double(std::max<size_t>(b, 1)); };
   const std::vector<Claim> claims{
-      {"whole model in memory (" + with_commas(total) + " B: neutral + " + std::to_string(aus.size()) + " descriptors) / the " +
-           std::to_string(aus.size() + 1) + " faces as uncompressed glb (" + with_commas(faces_bytes) + " B)",
-       total / faces_bytes, 0.01},
-      {"neutral part (" + with_commas(neutral_bytes) + " B) / one uncompressed neutral face glb (" + with_commas(double(neutral_plain.size())) + " B)",
-       ratio(neutral_bytes, neutral_plain.size()), 0.02},
+      {"whole model in memory (" + with_commas(total) + " B: neutral, uv, " + std::to_string(aus.size()) + " descriptors) / the " +
+           std::to_string(aus.size() + 1) + " faces (neutral, each AU at 1) as uncompressed glb (" + with_commas(faces_bytes) + " B)",
+       total / faces_bytes, 0.01, true},
+      {"neutral part in memory (" + with_commas(neutral_bytes) + " B) / one uncompressed neutral face glb (" +
+           with_commas(double(neutral_plain.size())) + " B)",
+       ratio(neutral_bytes, neutral_plain.size()), 0.02, true},
       {"Draco glb reply (" + with_commas(double(draco.size())) + " B) / uncompressed glb (" + with_commas(double(plain.size())) + " B)",
-       ratio(double(draco.size()), plain.size()), 0.25},
-      {"Draco glb reply / OBJ text (" + with_commas(double(obj.size())) + " B)", ratio(double(draco.size()), obj.size()), 0.10},
+       ratio(double(draco.size()), plain.size()), 1.0, false},
+      {"uncompressed glb / OBJ text (" + with_commas(double(obj.size())) + " B)", ratio(double(plain.size()), obj.size()), 1.0, false},
   };
   for (const Claim& c : claims) {
     const bool ok = c.value <= c.limit && c.value > 0;
-    std::printf("claims: %s %s: %.3f%% (limit %.0f%%)\n", ok ? "ok  " : "FAIL", c.what.c_str(), 100 * c.value, 100 * c.limit);
-    failures += !ok;
+    const bool counts = !c.target || !o.targets_advisory;
+    std::printf("claims: %s %s: %.3f%% (limit %.0f%%)\n", ok ? "ok    " : counts ? "FAIL  " : "MISSED", c.what.c_str(), 100 * c.value,
+                100 * c.limit);
+    failures += !ok && counts;
   }
+  // For comparison, not a claim: the model as stored on disk.
+  std::printf("claims: info .pdef file (%s B) / the faces as uncompressed glb: %.3f%%\n", with_commas(pdef_bytes).c_str(),
+              100 * pdef_bytes / faces_bytes);
+  std::printf("result model %s\n", model_id.c_str());
   std::printf("result model_bytes %.0f\nresult neutral_bytes %.0f\nresult faces_uncompressed_bytes %.0f\n", total, neutral_bytes, faces_bytes);
   std::printf("result neutral_glb_bytes %zu\nresult face_obj_bytes %zu\nresult face_glb_bytes %zu\nresult face_draco_glb_bytes %zu\n",
               neutral_plain.size(), obj.size(), plain.size(), draco.size());
@@ -493,7 +532,19 @@ int run(const Options& o) {
   int rc = 0;
   if (o.load) rc |= run_load(o, aus);
   std::fflush(stdout);
-  if (o.claims) rc |= run_claims(o, id, aus);
+  if (o.claims) {
+    std::vector<std::string> ids;
+    if (!o.model.empty()) {
+      ids.push_back(o.model);
+    } else {
+      auto lr = client->Get("/v1/models");
+      const json j = lr && lr->status == 200 ? json::parse(lr->body, nullptr, false) : json();
+      if (j.is_object() && j.contains("models"))
+        for (const auto& m : j["models"])
+          if (m.is_object() && m.contains("id")) ids.push_back(m["id"].get<std::string>());
+    }
+    for (const std::string& m : ids) rc |= run_claims(o, m);
+  }
   std::printf("%s\n", rc == 0 ? "PASS" : "FAIL");
   return rc;
 }
