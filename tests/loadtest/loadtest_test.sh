@@ -6,6 +6,7 @@
 set -euo pipefail
 server=$1 loadtest=$2 dir=$3
 mkdir -p "$dir"
+rm -f "$dir/server.log" "$dir/access.log"  # else a previous run's port could be read before the new log exists
 "$server" --bind 127.0.0.1 --port 0 --threads 4 > "$dir/access.log" 2> "$dir/server.log" &
 pid=$!
 trap 'kill -TERM "$pid" 2> /dev/null || true; wait "$pid" 2> /dev/null || true' EXIT
