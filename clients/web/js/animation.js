@@ -119,7 +119,9 @@ export class AnimationPanel {
 
   // POST /v1/animate's body for keyframes (an array) or a preset ({preset: name}).
   body(keys) {
-    const body = { model: this.model.id, interpolation: this.el.interp.value };
+    // Morph targets cannot be Draco-compressed; EXT_meshopt_compression (decoded by three's
+    // MeshoptDecoder) makes the rig 2-3.5x smaller than plain float32 buffers.
+    const body = { model: this.model.id, interpolation: this.el.interp.value, resolution: this.ctx.resolution(), compression: 'meshopt' };
     if (Array.isArray(keys)) body.keyframes = keys;
     else Object.assign(body, keys);
     return body;
@@ -172,7 +174,10 @@ export class AnimationPanel {
       if (!gltf) {
         setStatus('Fetching the rig…');
         const names = (this.model.aus || []).map((a) => a.name);
-        const reply = await rig({ model: this.model.id, aus: names.join(','), names: 'facs', u_per_patch: res.u_per_patch, v_samples: res.v_samples });
+        const reply = await rig({
+          model: this.model.id, aus: names.join(','), names: 'facs', compression: 'meshopt',
+          u_per_patch: res.u_per_patch, v_samples: res.v_samples,
+        });
         gltf = await viewer.parse(reply.body);
         this.rigCache.set(key, gltf);
         renderLastReply(this.ctx.$('last-reply-list'), reply, [['morph targets', String(names.length)]]);

@@ -17,6 +17,7 @@ export const PATCH_COLOURS = [
 ];
 export const patchColour = (p) => PATCH_COLOURS[p % PATCH_COLOURS.length];
 const SKIN = new THREE.Color('#d9a68a');
+const WIRE = new THREE.Color('#a8d4ff');
 const CURVE_COLOUR = new THREE.Color('#ffffff');
 const SHARED_CURVE_COLOUR = new THREE.Color('#ffd166');
 const TOUCHED_CURVE_COLOUR = new THREE.Color('#ff3b3b');
@@ -176,7 +177,7 @@ export class Viewer {
     const morphs = !!mesh.morphTargetInfluences;
     const wantPatches = this.view === 'patches' && this.grid;
     const material = new THREE.MeshStandardMaterial({
-      color: wantPatches ? '#ffffff' : SKIN,
+      color: wantPatches ? '#ffffff' : this.view === 'wireframe' ? WIRE : SKIN,
       roughness: 0.6,
       metalness: 0.0,
       side: THREE.DoubleSide,
