@@ -23,7 +23,17 @@ const state = {
   mode: 'live',       // 'live' | 'animation' | 'rig' (what the viewer shows)
 };
 
-const viewer = new Viewer($('view'));
+// Without WebGL there is nothing to draw on: say so rather than leave "Loading…" up.
+function makeViewer() {
+  try {
+    return new Viewer($('view'));
+  } catch (e) {
+    setStatus('This browser cannot show the face.');
+    showError(new Error(`WebGL is not available here (${e.message}); the service's API still works, see the links below.`));
+    throw e;
+  }
+}
+const viewer = makeViewer();
 const latest = new LatestOnly(120);
 
 export function showError(e) {
