@@ -263,6 +263,16 @@ export class Viewer {
     return lines;
   }
 
+  // The grid-ordered positions and normals of the face shown (kept aside once the patch view
+  // de-indexes the geometry).
+  get gridPositions() {
+    return this.mesh.userData.gridPositions || this.mesh.geometry.attributes.position.array;
+  }
+
+  get gridNormals() {
+    return this.mesh.userData.gridNormals || this.mesh.geometry.attributes.normal.array;
+  }
+
   get curveCount() {
     return this.overlay ? this.overlay.userData.curveCount : 0;
   }
@@ -386,14 +396,3 @@ function gridOf(mesh) {
   }
   return { rows, cols, uPerPatch, patches: (rows - 1) / uPerPatch };
 }
-
-Object.defineProperty(Viewer.prototype, 'gridPositions', {
-  get() { return this.mesh.userData.gridPositions || this.mesh.geometry.attributes.position.array; },
-});
-Object.defineProperty(Viewer.prototype, 'gridNormals', {
-  get() {
-    const m = this.mesh;
-    if (!m.userData.gridNormals) m.userData.gridNormals = m.geometry.attributes.normal.array;
-    return m.userData.gridNormals;
-  },
-});
