@@ -32,6 +32,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   http_.set_keep_alive_max_count(options_.keep_alive_max_requests);
   http_.set_read_timeout(options_.read_timeout_s);
   http_.set_write_timeout(options_.write_timeout_s);
+  http_.set_tcp_nodelay(options_.tcp_nodelay);
 
   if (!options_.web_root.empty()) {
     std::error_code ec;

@@ -33,6 +33,11 @@ struct ServerOptions {
   size_t keep_alive_max_requests = 100;   // requests per keep-alive connection
   time_t read_timeout_s = 10;             // a client that stalls mid-request is dropped
   time_t write_timeout_s = 10;
+  // TCP_NODELAY on accepted sockets. httplib writes a reply's headers and body in separate
+  // send() calls; with Nagle on, the body's last segment waits for the client's delayed ACK
+  // (about 40 ms on Linux), so a cached reply took 44 ms instead of 0.2 ms
+  // (docs/BENCHMARKS.md, bench/side_by_side.sh).
+  bool tcp_nodelay = true;
 };
 
 class HttpServer {
