@@ -51,9 +51,10 @@ Status check_common(const RigArgs& a, TargetNaming* naming) {
   return Status::ok();
 }
 
-int write_rig(const RigArgs& a, const FaceModel& model, const FaceBasis& basis, const RigPlan& plan,
-              const WeightsAnimation* animation, nlohmann::ordered_json extras) {
-  auto rig = build_rig(model, basis, plan, !a.no_normals);
+int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, const WeightsAnimation* animation,
+              nlohmann::ordered_json extras) {
+  // No basis: only the plan's descriptors are solved.
+  auto rig = build_rig(model, a.resolution, plan, !a.no_normals);
   if (!rig) return fail(rig.status());
   RigWriteOptions o;
   o.binary = a.format == "glb";
@@ -79,14 +80,12 @@ int run_rig(const RigArgs& a) {
   PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
   auto plan = plan_rig(*model, a.aus, naming);
   if (!plan) return fail(plan.status());
-  auto basis = FaceBasis::create(*model, a.resolution);
-  if (!basis) return fail(basis.status());
   nlohmann::ordered_json extras = {{"pdeface",
                                     {{"model", model->id},
                                      {"names", a.names},
                                      {"unavailable", plan->unavailable},
                                      {"resolution", resolution_json(a.resolution)}}}};
-  return write_rig(a, *model, *basis, *plan, nullptr, std::move(extras));
+  return write_rig(a, *model, *plan, nullptr, std::move(extras));
 }
 
 int run_animate(const RigArgs& a) {
@@ -114,8 +113,6 @@ int run_animate(const RigArgs& a) {
   for (const std::string& s : resolved->skipped) {
     std::fprintf(stderr, "pdeface: note: model has no %s; the keyframes are made without it\n", s.c_str());
   }
-  auto basis = FaceBasis::create(*model, a.resolution);
-  if (!basis) return fail(basis.status());
   const WeightsAnimation anim = weights_animation(*resolved, request->interpolation, request->fps);
   nlohmann::ordered_json extras = {{"pdeface",
                                     {{"model", model->id},
@@ -123,7 +120,7 @@ int run_animate(const RigArgs& a) {
                                      {"interpolation", anim.cubic_spline ? "CUBICSPLINE" : "LINEAR"},
                                      {"skipped", resolved->skipped},
                                      {"resolution", resolution_json(a.resolution)}}}};
-  return write_rig(a, *model, *basis, animation_rig_plan(*model, *resolved, naming), &anim, std::move(extras));
+  return write_rig(a, *model, animation_rig_plan(*model, *resolved, naming), &anim, std::move(extras));
 }
 
 }  // namespace

@@ -95,10 +95,28 @@ Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string
   return plan;
 }
 
-Expected<Rig> build_rig(const FaceModel& model, const FaceBasis& basis, const RigPlan& plan, bool normals) {
-  const int upp = basis.resolution().u_per_patch;
+namespace {
+
+// a += w * b for every field of the samples (all linear in the coefficients).
+void add_scaled(SurfaceSamples& a, double w, const SurfaceSamples& b) {
+  a.position += w * b.position;
+  a.tangent_u += w * b.tangent_u;
+  a.tangent_v += w * b.tangent_v;
+  a.tangent_u_above += w * b.tangent_u_above;
+}
+
+}  // namespace
+
+Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, const RigPlan& plan, bool normals,
+                        const FaceBasis* basis) {
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
+  if (basis && (basis->resolution().u_per_patch != resolution.u_per_patch ||
+                basis->resolution().v_samples != resolution.v_samples)) {
+    return invalid_argument("the basis is for another resolution", "resolution");
+  }
+  const int upp = resolution.u_per_patch;
   const double mpu = model.metres_per_unit();
-  const size_t vertices = size_t(basis.neutral().position.rows());
+  const size_t vertices = size_t(model.patch_count() * upp + 1) * size_t(resolution.v_samples);
   const size_t per_target = vertices * 3 * sizeof(float) * (normals ? 2 : 1);
   if (plan.targets.size() > kMaxRigTargets || plan.targets.size() * per_target > kMaxRigDeltaBytes) {
     return out_of_range("the rig's morph targets would exceed " + std::to_string(kMaxRigDeltaBytes >> 20) +
@@ -112,23 +130,54 @@ Expected<Rig> build_rig(const FaceModel& model, const FaceBasis& basis, const Ri
       }
     }
   }
+  SurfaceSamples neutral;
+  if (basis) {
+    neutral = basis->neutral();
+  } else {
+    auto s = solve_surface(model, model.neutral, resolution);
+    if (!s) return s.status();
+    neutral = std::move(s).value();
+  }
+  // Descriptor fields carry no uv: texture coordinates do not move with expressions.
+  FaceModel delta_model = model;
+  delta_model.uv.resize(0, 0);
+  delta_model.descriptors.clear();
+
   Rig rig;
-  rig.neutral = build_mesh(basis.neutral(), mpu, upp);
+  rig.neutral = build_mesh(neutral, mpu, upp);
   for (const RigTargetPlan& t : plan.targets) {
     MorphTarget target;
     target.name = t.name;
-    Eigen::MatrixX3d delta = Eigen::MatrixX3d::Zero(Eigen::Index(vertices), 3);
-    for (const auto& [index, w] : t.recipe) delta += w * basis.position_delta(index);
+    SurfaceSamples moved;
+    Eigen::MatrixX3d delta;
+    if (basis) {
+      delta = Eigen::MatrixX3d::Zero(Eigen::Index(vertices), 3);
+      for (const auto& [index, w] : t.recipe) delta += w * basis->position_delta(index);
+      if (normals) moved = basis->evaluate(t.recipe);
+    } else {
+      Eigen::MatrixXd coeffs = Eigen::MatrixXd::Zero(model.neutral.rows(), model.neutral.cols());
+      for (const auto& [index, w] : t.recipe) {
+        const Descriptor& d = model.descriptors[size_t(index)];
+        for (size_t r = 0; r < d.rows.size(); ++r) coeffs.row(d.rows[r]) += w * d.delta.row(Eigen::Index(r));
+      }
+      auto field = solve_surface(delta_model, coeffs, resolution);
+      if (!field) return field.status();
+      delta = field->position;
+      if (normals) {
+        moved = neutral;
+        add_scaled(moved, 1.0, *field);
+      }
+    }
     target.positions.resize(vertices * 3);
     for (size_t i = 0; i < vertices; ++i) {
       for (int d = 0; d < 3; ++d) target.positions[i * 3 + size_t(d)] = float(delta(Eigen::Index(i), d) * mpu);
     }
     if (normals) {
-      const Mesh moved = build_mesh(basis.evaluate(t.recipe), mpu, upp);
+      const Mesh moved_mesh = build_mesh(moved, mpu, upp);
       // build_mesh orients each surface on its own; keep the neutral's orientation.
-      const float sign = moved.indices[1] == rig.neutral.indices[1] ? 1.0f : -1.0f;
+      const float sign = moved_mesh.indices[1] == rig.neutral.indices[1] ? 1.0f : -1.0f;
       target.normals.resize(vertices * 3);
-      for (size_t i = 0; i < vertices * 3; ++i) target.normals[i] = sign * moved.normals[i] - rig.neutral.normals[i];
+      for (size_t i = 0; i < vertices * 3; ++i) target.normals[i] = sign * moved_mesh.normals[i] - rig.neutral.normals[i];
     }
     rig.targets.push_back(std::move(target));
   }

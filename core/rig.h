@@ -51,12 +51,17 @@ struct Rig {
   std::vector<MorphTarget> targets;  // one per plan entry, same order
 };
 
-// Builds the rig at the basis's resolution. Position deltas are exact (metres, float32 of the
-// double-precision delta). With `normals`, each target also carries
-// normal(neutral + target at weight 1) - normal(neutral): exact at weights 0 and 1 of a single
-// target; in between a renderer's renormalised linear blend approximates the true normal.
-// Fails with out_of_range (field "aus") when the morph data would exceed kMaxRigDeltaBytes.
-Expected<Rig> build_rig(const FaceModel& model, const FaceBasis& basis, const RigPlan& plan, bool normals);
+// Builds the rig at `resolution`. Position deltas are exact (metres, float32 of the
+// double-precision delta: the descriptor's FaceBasis::position_delta). With `normals`, each
+// target also carries normal(neutral + target at weight 1) - normal(neutral): exact at weights
+// 0 and 1 of a single target; in between a renderer's renormalised linear blend approximates
+// the true normal (within 0.6 degrees at weight 0.5 on the analytic head).
+// `basis` (optional, of `model` at `resolution`) is reused when given; without it only the
+// plan's descriptors are solved, one at a time, so memory stays near one surface's samples
+// plus the output. Fails with out_of_range (field "aus") when the morph data would exceed
+// kMaxRigDeltaBytes, before solving anything.
+Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, const RigPlan& plan, bool normals,
+                        const FaceBasis* basis = nullptr);
 
 // How a rig is written. Draco cannot carry morph targets, so the choice is plain float32
 // buffers or EXT_meshopt_compression (lossless here; then a required extension).

@@ -101,8 +101,16 @@ TEST(Rig, ReadBackRigEqualsDirectSolveAtAnyWeights) {
     auto basis = FaceBasis::create(m, res);
     ASSERT_TRUE(basis.has_value());
     auto plan = plan_rig(m, {}, TargetNaming::kFacs);
-    auto rig = build_rig(m, *basis, *plan, true);
+    auto rig = build_rig(m, res, *plan, true, &*basis);
     ASSERT_TRUE(rig.has_value());
+    // Without a basis (only the plan's descriptors solved) the rig is the same numbers.
+    auto direct = build_rig(m, res, *plan, true);
+    ASSERT_TRUE(direct.has_value());
+    EXPECT_EQ(direct->neutral.positions, rig->neutral.positions);
+    for (size_t t = 0; t < rig->targets.size(); ++t) {
+      EXPECT_EQ(direct->targets[t].positions, rig->targets[t].positions);
+      EXPECT_EQ(direct->targets[t].normals, rig->targets[t].normals);
+    }
     std::vector<std::vector<float>> positions_by_encoding;
     for (bool meshopt : {false, true}) {
       for (bool binary : {true, false}) {
@@ -148,8 +156,7 @@ TEST(Rig, ReadBackRigEqualsDirectSolveAtAnyWeights) {
 
 TEST(Rig, MeshoptDecodesEveryViewToThePlainBytes) {
   const FaceModel& m = head();
-  auto basis = FaceBasis::create(m, {5, 31});
-  auto rig = build_rig(m, *basis, *plan_rig(m, {}, TargetNaming::kFacs), true);
+  auto rig = build_rig(m, {5, 31}, *plan_rig(m, {}, TargetNaming::kFacs), true);
   ASSERT_TRUE(rig.has_value());
   RigWriteOptions plain, packed;
   packed.meshopt = true;
@@ -185,9 +192,8 @@ TEST(Rig, MeshoptDecodesEveryViewToThePlainBytes) {
 
 TEST(Rig, NamesWeightsAndDeterminism) {
   const FaceModel& m = head();
-  auto basis = FaceBasis::create(m, {4, 21});
   auto plan = plan_rig(m, {"AU12", "mouthSmileLeft", "R12"}, TargetNaming::kFacs);
-  auto rig = build_rig(m, *basis, *plan, false);
+  auto rig = build_rig(m, {4, 21}, *plan, false);
   RigWriteOptions o;
   o.extras = {{"pdeface", {{"model", m.id}}}};
   auto bytes = write_rig_gltf(*rig, o);
@@ -212,8 +218,7 @@ TEST(Rig, NamesWeightsAndDeterminism) {
 TEST(Rig, NormalTargetsAreExactAtWeightOneAndCloseBetween) {
   const FaceModel& m = head();
   const Resolution res{8, 41};
-  auto basis = FaceBasis::create(m, res);
-  auto rig = build_rig(m, *basis, *plan_rig(m, {}, TargetNaming::kFacs), true);
+  auto rig = build_rig(m, res, *plan_rig(m, {}, TargetNaming::kFacs), true);
   ASSERT_TRUE(rig.has_value());
   for (size_t t = 0; t < rig->targets.size(); ++t) {
     for (double w : {1.0, 0.5}) {
@@ -240,8 +245,7 @@ TEST(Rig, NormalTargetsAreExactAtWeightOneAndCloseBetween) {
 
 TEST(GltfWriterTargets, RefusesWhatGltfCannotCarry) {
   const FaceModel& m = head();
-  auto basis = FaceBasis::create(m, {2, 9});
-  auto rig = build_rig(m, *basis, *plan_rig(m, {"AU12"}, TargetNaming::kFacs), false);
+  auto rig = build_rig(m, {2, 9}, *plan_rig(m, {"AU12"}, TargetNaming::kFacs), false);
   GltfOptions o;  // Draco on by default
   o.targets = rig->targets;
   EXPECT_EQ(write_gltf(rig->neutral, o).status().field(), "compression");
@@ -266,14 +270,12 @@ TEST(GltfWriterTargets, RefusesWhatGltfCannotCarry) {
 }
 
 TEST(Rig, RefusesRigsOverTheByteCap) {
-  FaceModel m = head();
-  m.descriptors.resize(1);  // one descriptor keeps the largest basis cheap to build
-  auto basis = FaceBasis::create(m, {64, 512});
-  ASSERT_TRUE(basis.has_value());
-  // 641 * 512 vertices * 24 bytes is about 7.9 MB per target with normals: 8 fit in 64 MiB, 9 do not.
+  const FaceModel& m = head();
+  // 641 * 512 vertices * 24 bytes is about 7.9 MB per target with normals: 8 fit in 64 MiB, 9 do
+  // not, and the refusal comes before any solving.
   RigPlan plan;
   for (int i = 0; i < 9; ++i) plan.targets.push_back({"t" + std::to_string(i), {{0, 1.0}}});
-  auto r = build_rig(m, *basis, plan, true);
+  auto r = build_rig(m, {64, 512}, plan, true);
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.status().code(), StatusCode::kOutOfRange);
   EXPECT_EQ(r.status().field(), "aus");
