@@ -107,6 +107,20 @@ void add_scaled(SurfaceSamples& a, double w, const SurfaceSamples& b) {
 
 }  // namespace
 
+Status check_rig_size(const FaceModel& model, const Resolution& resolution, size_t targets, bool normals) {
+  const size_t vertices = size_t(model.patch_count() * resolution.u_per_patch + 1) * size_t(resolution.v_samples);
+  const size_t per_target = vertices * 3 * sizeof(float) * (normals ? 2 : 1);
+  if (targets > kMaxRigTargets) {
+    return out_of_range("at most " + std::to_string(kMaxRigTargets) + " targets per rig", "aus");
+  }
+  if (targets * per_target > kMaxRigDeltaBytes) {
+    return out_of_range("the rig's morph targets would exceed " + std::to_string(kMaxRigDeltaBytes >> 20) +
+                            " MiB; ask for fewer targets or a coarser resolution",
+                        "aus");
+  }
+  return Status::ok();
+}
+
 Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, const RigPlan& plan, bool normals,
                         const FaceBasis* basis) {
   PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
@@ -117,12 +131,7 @@ Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, co
   const int upp = resolution.u_per_patch;
   const double mpu = model.metres_per_unit();
   const size_t vertices = size_t(model.patch_count() * upp + 1) * size_t(resolution.v_samples);
-  const size_t per_target = vertices * 3 * sizeof(float) * (normals ? 2 : 1);
-  if (plan.targets.size() > kMaxRigTargets || plan.targets.size() * per_target > kMaxRigDeltaBytes) {
-    return out_of_range("the rig's morph targets would exceed " + std::to_string(kMaxRigDeltaBytes >> 20) +
-                            " MiB; ask for fewer targets or a coarser resolution",
-                        "aus");
-  }
+  PDEFACE_RETURN_IF_ERROR(check_rig_size(model, resolution, plan.targets.size(), normals));
   for (const RigTargetPlan& t : plan.targets) {
     for (const auto& [index, w] : t.recipe) {
       if (index < 0 || size_t(index) >= model.descriptors.size()) {

@@ -51,6 +51,9 @@ struct Rig {
   std::vector<MorphTarget> targets;  // one per plan entry, same order
 };
 
+// out_of_range (field "aus") when `targets` targets at `resolution` would exceed the caps.
+Status check_rig_size(const FaceModel& model, const Resolution& resolution, size_t targets, bool normals);
+
 // Builds the rig at `resolution`. Position deltas are exact (metres, float32 of the
 // double-precision delta: the descriptor's FaceBasis::position_delta). With `normals`, each
 // target also carries normal(neutral + target at weight 1) - normal(neutral): exact at weights

@@ -242,6 +242,132 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Storage'
+  /v1/rig:
+    get:
+      summary: "A blendshape rig: the neutral PDE face with one morph target per action unit (the exact PDE displacement, POSITION and optionally NORMAL deltas), target names in mesh.extras.targetNames, mesh.weights all 0. Uncompressed by default (every viewer reads it); compression=meshopt gives EXT_meshopt_compression (lossless, required, no fallback). Draco cannot carry morph targets. Caps: at most 64 targets and 64 MiB of morph data."
+      parameters:
+        - name: aus
+          in: query
+          required: false
+          description: "comma-separated targets, FACS (AU12, 12, L12) or ARKit / ICT names (mouthSmileLeft, mouthSmile_L); default: every descriptor of the model (names=facs) or every ARKit-52 shape the model can make (names=arkit)"
+          schema:
+            type: string
+        - name: names
+          in: query
+          required: false
+          description: "facs (AU12, L12; default) or arkit (mouthSmileLeft; a target that is no single ARKit shape, e.g. AU12, keeps its FACS name)"
+          schema:
+            type: string
+            enum: [facs, arkit]
+        - name: model
+          in: query
+          required: false
+          schema:
+            type: string
+        - name: format
+          in: query
+          required: false
+          schema:
+            type: string
+            enum: [glb, gltf]
+        - name: compression
+          in: query
+          required: false
+          schema:
+            type: string
+            enum: [none, meshopt]
+        - name: normals
+          in: query
+          required: false
+          description: "true (default): NORMAL morph targets, exact at weight 1; false: POSITION only"
+          schema:
+            type: string
+        - name: u_per_patch
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: v_samples
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: If-None-Match
+          in: header
+          required: false
+          schema:
+            type: string
+      responses:
+        '200':
+          description: "the rig; headers as for meshes (ETag, Cache-Control, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache) plus X-Morph-Targets"
+          content:
+            model/gltf-binary:
+              schema:
+                type: string
+                format: binary
+            model/gltf+json:
+              schema:
+                type: string
+        '304':
+          description: "If-None-Match named the reply's ETag; no body"
+        '400':
+          description: "an unknown parameter or value (names, format, compression draco, normals), a weight in aus, a resolution or target count over the cap (field names the input)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '404':
+          description: "unknown model, an AU the model lacks or an ARKit shape it cannot make (field aus.<name>)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /v1/animate:
+    post:
+      summary: "The rig of the AUs the keyframes use plus one glTF animation (channel path weights) of their morph-target weights. Keyframes are interpolated in AU space, so one expression blends into the next without passing through neutral. interpolation linear: LINEAR keys; cubic: CUBICSPLINE with monotone (PCHIP) tangents, zero at the ends, no overshoot; with fps the curve is sampled and written as LINEAR keys. Caps: 256 keyframes, 60 s, keys at least 0.001 s apart, fps 1..120."
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/AnimateRequest'
+      parameters:
+        - name: If-None-Match
+          in: header
+          required: false
+          schema:
+            type: string
+      responses:
+        '200':
+          description: "the animated rig (glb or gltf); headers as GET /v1/rig, X-Skipped-Aus when keyframes name AUs or ARKit shapes the model lacks"
+          content:
+            model/gltf-binary:
+              schema:
+                type: string
+                format: binary
+            model/gltf+json:
+              schema:
+                type: string
+        '304':
+          description: "If-None-Match named the reply's ETag; no body"
+        '400':
+          description: "malformed JSON, an unknown key, keyframes out of order or over the caps, all keyframes neutral, bad fps or interpolation (field names the input, e.g. keyframes[2].t)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '404':
+          description: "unknown model, preset, expression or AU (field e.g. keyframes[1].aus.AU99)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '413':
+          description: "body over 65536 bytes (code payload_too_large, field body)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /metrics:
     get:
       summary: "Prometheus text format: pdeface_http_requests_total{route,status}, pdeface_http_request_duration_seconds (histogram by route), pdeface_http_response_body_bytes_total{route}, pdeface_cache_hits_total, pdeface_cache_misses_total, cache and basis gauges."
@@ -324,6 +450,54 @@ components:
           type: array
           items:
             type: string
+    AnimateRequest:
+      type: object
+      additionalProperties: false
+      properties:
+        keyframes:
+          type: array
+          items:
+            $ref: '#/components/schemas/Keyframe'
+        preset:
+          type: string
+          enum: [thesis, happy-disgust]
+          description: "instead of keyframes. thesis: neutral (0 s), happy (1), sad (2), fear (3), disgust (4), neutral (5); happy-disgust: neutral (0), happy (0.8), AU9 1 + AU17 0.7 (1.6)"
+        interpolation:
+          type: string
+          enum: [linear, cubic]
+        fps:
+          type: number
+          description: "0 or absent: one glTF key per keyframe; 1..120: the curve sampled at this rate, written as LINEAR"
+        model:
+          type: string
+        names:
+          type: string
+          enum: [facs, arkit]
+        format:
+          type: string
+          enum: [glb, gltf]
+        compression:
+          type: string
+          enum: [none, meshopt]
+        normals:
+          type: boolean
+        resolution:
+          $ref: '#/components/schemas/Resolution'
+    Keyframe:
+      type: object
+      additionalProperties: false
+      required: [t]
+      properties:
+        t:
+          type: number
+          description: "seconds, 0..60, increasing"
+        expression:
+          type: string
+        expression_weight:
+          type: number
+        aus:
+          type: object
+          description: "name to weight, as in SynthesizeRequest (FACS or ARKit names)"
     Resolution:
       type: object
       additionalProperties: false
@@ -371,7 +545,7 @@ components:
           description: "model id (default: the server's default model, see /v1/models)"
         aus:
           type: object
-          description: "AU name to weight: AU12 or 12 (both sides), L12 / R12 (one side); a number in [0, 1] or a FACS intensity letter A=0.2, B=0.4, C=0.6, D=0.8, E=1.0"
+          description: "AU name to weight: AU12 or 12 (both sides), L12 / R12 (one side), or an ARKit-52 / ICT name (mouthSmileLeft, mouthSmile_L, browInnerUp, jawOpen; Left is the subject's left) mapped through ICT's table, skipped (X-Skipped-Aus) when the model cannot make it; a number in [0, 1] or a FACS intensity letter A=0.2, B=0.4, C=0.6, D=0.8, E=1.0"
           additionalProperties:
             type: [number, string]
         expression:

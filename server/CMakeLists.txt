@@ -9,6 +9,9 @@ add_library(pdeface_server_lib STATIC
   http_server.cpp
   metrics.cpp
   model_registry.cpp
+  rig_request.cpp
+  rig_routes.cpp
+  rig_service.cpp
   routes.cpp
   sha256.cpp
   synthesis_request.cpp

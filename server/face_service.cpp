@@ -252,7 +252,9 @@ ojson FaceService::aus_json() const {
   return {{"aus", std::move(aus)},
           {"intensity_letters", std::move(letters)},
           {"weight_range", {kMinWeight, kMaxWeight}},
-          {"naming", "AU12 or 12: both sides; L12 / R12 (or AU12L / AU12R): one side"}};
+          {"naming",
+           "AU12 or 12: both sides; L12 / R12 (or AU12L / AU12R): one side; ARKit-52 and ICT names "
+           "(mouthSmileLeft, mouthSmile_L, browInnerUp, jawOpen) map through ICT's table, Left = the subject's left"}};
 }
 
 ojson FaceService::expressions_json() const {

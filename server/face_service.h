@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,7 @@
 #include "core/tessellate.h"
 #include "server/lru_cache.h"
 #include "server/model_registry.h"
+#include "server/rig_request.h"
 #include "server/synthesis_request.h"
 
 namespace pdeface::server {
@@ -57,6 +59,18 @@ struct PreparedRequest {
   std::string etag;  // from `canonical`
 };
 
+// A rig or animation request resolved against its model (server/rig_service.cpp).
+struct PreparedRig {
+  std::shared_ptr<const LoadedModel> model;
+  RigPlan plan;
+  Resolution resolution;
+  RigRequest options;                         // format, compression, normals, naming
+  std::optional<WeightsAnimation> animation;  // POST /v1/animate only
+  std::vector<std::string> skipped;           // keyframe AUs / ARKit shapes the model lacks
+  std::string canonical;                      // the cache key; names every byte of the reply
+  std::string etag;
+};
+
 struct CacheStats {
   uint64_t hits = 0, misses = 0;
   size_t bytes = 0, capacity_bytes = 0, entries = 0, evictions = 0;
@@ -75,6 +89,12 @@ class FaceService {
   Expected<std::shared_ptr<const MeshReply>> render(const PreparedRequest& request, bool* cache_hit = nullptr);
   Expected<std::shared_ptr<const MeshReply>> synthesize(const SynthesisRequest& request, bool* cache_hit = nullptr);
 
+  // Blendshape rigs and animations (GET /v1/rig, POST /v1/animate): resolved and checked
+  // first (errors name the field), then built or taken from the reply cache.
+  Expected<PreparedRig> prepare_rig(const RigRequest& request) const;
+  Expected<PreparedRig> prepare_animation(const AnimateRequest& request) const;
+  Expected<std::shared_ptr<const MeshReply>> render_rig(const PreparedRig& request, bool* cache_hit = nullptr);
+
   const ModelRegistry& registry() const { return registry_; }
 
   // JSON documents of the read-only routes (shapes in proto/openapi.yaml).
@@ -92,6 +112,8 @@ class FaceService {
   // nullptr: solve this resolution directly (its basis would be over budget).
   Expected<std::shared_ptr<const FaceBasis>> basis_for(const LoadedModel& model, const Resolution& resolution);
   Expected<std::shared_ptr<const MeshReply>> build(const PreparedRequest& request);
+  Expected<std::shared_ptr<const LoadedModel>> find_model(const std::string& id) const;  // "" = default
+  Expected<std::shared_ptr<const MeshReply>> build_rig_reply(const PreparedRig& request) const;
 
   ModelRegistry registry_;
   ServiceOptions options_;

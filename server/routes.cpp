@@ -30,6 +30,8 @@ std::vector<Route> default_routes() {
       {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize},
       {"GET", "/v1/face", "/v1/face", true, get_face},
       {"GET", "/v1/storage", "/v1/storage", true, get_storage},
+      {"GET", "/v1/rig", "/v1/rig", true, get_rig},
+      {"POST", "/v1/animate", "/v1/animate", true, post_animate},
       {"GET", "/metrics", "/metrics", false, get_metrics},
   };
 }
@@ -103,7 +105,7 @@ void get_index(const RouteContext&, const httplib::Request&, httplib::Response& 
                   {"openapi", "/openapi.yaml"},
                   {"routes",
                    {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/aus", "/v1/expressions",
-                    "/v1/synthesize", "/v1/face", "/v1/storage", "/metrics"}}});
+                    "/v1/synthesize", "/v1/face", "/v1/storage", "/v1/rig", "/v1/animate", "/metrics"}}});
 }
 
 void get_openapi(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {

@@ -63,6 +63,9 @@ void get_expressions(const RouteContext&, const httplib::Request&, httplib::Resp
 void post_synthesize(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_face(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_storage(const RouteContext&, const httplib::Request&, httplib::Response&);
+// Blendshape rigs and their animations (server/rig_routes.cpp).
+void get_rig(const RouteContext&, const httplib::Request&, httplib::Response&);
+void post_animate(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_metrics(const RouteContext&, const httplib::Request&, httplib::Response&);
 
 }  // namespace pdeface::server

@@ -5,6 +5,7 @@ add_executable(pdeface_server_tests
   server_concurrency_test.cpp
   server_errors_test.cpp
   server_mesh_test.cpp
+  server_rig_test.cpp
   server_routes_test.cpp
   server_signal_test.cpp
   server_units_test.cpp

@@ -1,0 +1,58 @@
+// GET /v1/rig and POST /v1/animate (declared in routes.h): parse, prepare, ETag / 304, render,
+// reply with the mesh headers plus X-Morph-Targets.
+#include "server/routes.h"
+
+namespace pdeface::server {
+
+namespace {
+
+// As for meshes (routes.cpp): replies are a function of the ETag; caches revalidate.
+constexpr const char* kRigCacheControl = "public, no-cache";
+
+void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
+              const Expected<PreparedRig>& prepared) {
+  if (!prepared) return send_error(res, prepared.status());
+  res.set_header("ETag", prepared->etag);
+  res.set_header("Cache-Control", kRigCacheControl);
+  if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
+    res.status = 304;
+    return;
+  }
+  bool hit = false;
+  auto reply = ctx.service->render_rig(*prepared, &hit);
+  if (!reply) {
+    if (reply.status().code() == StatusCode::kInternal) {
+      ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
+    }
+    return send_error(res, reply.status());
+  }
+  const MeshReply& r = **reply;
+  res.status = 200;
+  res.set_header("X-Vertex-Count", std::to_string(r.vertex_count));
+  res.set_header("X-Triangle-Count", std::to_string(r.triangle_count));
+  res.set_header("X-Morph-Targets", std::to_string(prepared->plan.targets.size()));
+  res.set_header("X-Model", r.model_id);
+  res.set_header("X-Cache", hit ? "hit" : "miss");
+  if (!r.skipped.empty()) {
+    std::string s;
+    for (const std::string& a : r.skipped) s += (s.empty() ? "" : ",") + a;
+    res.set_header("X-Skipped-Aus", s);
+  }
+  res.set_content(r.body, r.content_type);
+}
+
+}  // namespace
+
+void get_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto request = parse_rig_query(req.params);
+  if (!request) return send_error(res, request.status());
+  send_rig(ctx, req, res, ctx.service->prepare_rig(*request));
+}
+
+void post_animate(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto request = parse_animate_json(req.body);
+  if (!request) return send_error(res, request.status());
+  send_rig(ctx, req, res, ctx.service->prepare_animation(*request));
+}
+
+}  // namespace pdeface::server

@@ -1,0 +1,143 @@
+// FaceService's rigs and animations (declared in face_service.h): the same resolve, canonical
+// key, ETag and reply cache as meshes, around core/rig.h and core/animation.h.
+#include <cstdio>
+
+#include "server/face_service.h"
+#include "server/sha256.h"
+
+namespace pdeface::server {
+
+namespace {
+
+using ojson = nlohmann::ordered_json;
+
+std::string g17(double w) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", w);
+  return buf;
+}
+
+const char* naming_name(TargetNaming n) { return n == TargetNaming::kArkit ? "arkit" : "facs"; }
+
+// Everything of the rig that reaches the bytes, in a fixed order.
+std::string rig_canonical(const PreparedRig& p) {
+  const FaceModel& m = p.model->model;
+  std::string c = "model=" + m.id + " sha256=" + p.model->checksum + " resolution=" +
+                  std::to_string(p.resolution.u_per_patch) + "x" + std::to_string(p.resolution.v_samples) +
+                  " format=" + (p.options.binary ? "glb" : "gltf") +
+                  " compression=" + (p.options.meshopt ? "meshopt" : "none") +
+                  " normals=" + (p.options.normals ? "1" : "0") + " names=" + naming_name(p.options.naming) +
+                  " targets=";
+  for (const RigTargetPlan& t : p.plan.targets) {
+    c += t.name + "=";
+    for (const auto& [i, w] : t.recipe) c += m.descriptors[size_t(i)].name + "*" + g17(w) + "+";
+    c += ";";
+  }
+  c += " unavailable=" + std::to_string(p.plan.unavailable.size());
+  return c;
+}
+
+}  // namespace
+
+Expected<std::shared_ptr<const LoadedModel>> FaceService::find_model(const std::string& id) const {
+  if (id.empty()) return registry_.models().front();
+  for (const auto& m : registry_.models()) {
+    if (m->model.id == id) return m;
+  }
+  return not_found("unknown model '" + id.substr(0, 64) + "' (see /v1/models)", "model");
+}
+
+Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
+  PreparedRig p;
+  auto model = find_model(req.model);
+  if (!model) return model.status();
+  p.model = *model;
+  p.options = req;
+  p.resolution = req.resolution.value_or(Resolution{});
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
+  auto plan = plan_rig(p.model->model, req.aus, req.naming);
+  if (!plan) return plan.status();
+  p.plan = std::move(plan).value();
+  PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.normals));
+  p.canonical = "pdeface/v1 rig " + rig_canonical(p);
+  p.etag = "\"" + sha256_hex(p.canonical).substr(0, 32) + "\"";
+  return p;
+}
+
+Expected<PreparedRig> FaceService::prepare_animation(const AnimateRequest& req) const {
+  PreparedRig p;
+  auto model = find_model(req.rig.model);
+  if (!model) return model.status();
+  p.model = *model;
+  p.options = req.rig;
+  p.resolution = req.rig.resolution.value_or(Resolution{});
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
+  auto resolved = resolve_animation(p.model->model, req.animation);
+  if (!resolved) return resolved.status();
+  p.skipped = resolved->skipped;
+  p.plan = animation_rig_plan(p.model->model, *resolved, req.rig.naming);
+  if (p.plan.targets.size() > kMaxRigTargets) {
+    return out_of_range("the keyframes use more than " + std::to_string(kMaxRigTargets) + " action units", "keyframes");
+  }
+  PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.rig.normals));
+  p.animation = weights_animation(*resolved, req.animation.interpolation, req.animation.fps);
+  // The track's numbers are part of the bytes: hash them into the key.
+  std::string track = p.animation->cubic_spline ? "CUBICSPLINE" : "LINEAR";
+  for (float t : p.animation->times) track += " " + g17(t);
+  track += " |";
+  for (float v : p.animation->values) track += " " + g17(v);
+  p.canonical = "pdeface/v1 animate " + rig_canonical(p) + " track=" + sha256_hex(track);
+  p.etag = "\"" + sha256_hex(p.canonical).substr(0, 32) + "\"";
+  return p;
+}
+
+Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const PreparedRig& p) const {
+  const FaceModel& model = p.model->model;
+  // The default resolution's basis is always in memory; other resolutions solve only the
+  // rig's descriptors (no basis of every descriptor is built for one rig).
+  const bool default_resolution =
+      p.resolution.u_per_patch == Resolution{}.u_per_patch && p.resolution.v_samples == Resolution{}.v_samples;
+  const FaceBasis* basis = default_resolution ? default_bases_.at(model.id).get() : nullptr;
+  auto rig = build_rig(model, p.resolution, p.plan, p.options.normals, basis);
+  if (!rig) return rig.status();
+  RigWriteOptions o;
+  o.binary = p.options.binary;
+  o.meshopt = p.options.meshopt;
+  ojson info = {{"model", model.id},
+                {"names", naming_name(p.options.naming)},
+                {"resolution", {{"u_per_patch", p.resolution.u_per_patch}, {"v_samples", p.resolution.v_samples}}}};
+  if (p.animation) {
+    info["interpolation"] = p.animation->cubic_spline ? "CUBICSPLINE" : "LINEAR";
+    info["skipped"] = p.skipped;
+  } else {
+    info["unavailable"] = p.plan.unavailable;
+  }
+  o.extras = {{"pdeface", std::move(info)}};
+  auto bytes = write_rig_gltf(*rig, o, p.animation ? &*p.animation : nullptr);
+  if (!bytes) return Status(StatusCode::kInternal, "glTF encoding failed: " + bytes.status().message());
+  auto reply = std::make_shared<MeshReply>();
+  reply->body = std::move(bytes).value();
+  reply->content_type = o.binary ? "model/gltf-binary" : "model/gltf+json";
+  reply->etag = p.etag;
+  reply->vertex_count = rig->neutral.vertex_count();
+  reply->triangle_count = rig->neutral.triangle_count();
+  reply->model_id = model.id;
+  reply->skipped = p.skipped;
+  return std::shared_ptr<const MeshReply>(std::move(reply));
+}
+
+Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const PreparedRig& p, bool* cache_hit) {
+  if (auto hit = replies_.get(p.canonical)) {
+    ++hits_;
+    if (cache_hit) *cache_hit = true;
+    return hit;
+  }
+  ++misses_;
+  if (cache_hit) *cache_hit = false;
+  auto reply = build_rig_reply(p);
+  if (!reply) return reply.status();
+  replies_.put(p.canonical, *reply, (*reply)->body.size() + sizeof(MeshReply));
+  return reply;
+}
+
+}  // namespace pdeface::server
