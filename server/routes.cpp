@@ -71,8 +71,15 @@ void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Re
   if (!request) return send_error(res, request.status());
   auto prepared = ctx.service->prepare(*request);
   if (!prepared) return send_error(res, prepared.status());
-  res.set_header("ETag", prepared->etag);
+  // httplib gzip/brotli-compresses text replies (OBJ) for clients that accept it: that is
+  // another representation, so its validator is weak (as nginx does) and caches vary on it.
+  const std::string accept = req.get_header_value("Accept-Encoding");
+  const bool may_compress = request->format == MeshFormat::kObj &&
+                            (accept.find("gzip") != std::string::npos || accept.find("br") != std::string::npos ||
+                             accept.find("deflate") != std::string::npos);
+  res.set_header("ETag", may_compress ? "W/" + prepared->etag : prepared->etag);
   res.set_header("Cache-Control", kMeshCacheControl);
+  res.set_header("Vary", "Accept-Encoding");
   if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
     res.status = 304;
     return;

@@ -201,6 +201,34 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   EXPECT_EQ(post->status, 304);
 }
 
+TEST(ServerMesh, CompressedObjRepliesHaveAWeakEtag) {
+  TestServer s;
+  auto c = s.client();
+  auto plain = c.Get("/v1/face?aus=AU12:0.8&format=obj", {{"Accept-Encoding", "identity"}});
+  ASSERT_TRUE(plain);
+  const std::string strong = plain->get_header_value("ETag");
+  EXPECT_EQ(strong.rfind("\"", 0), 0u);
+  EXPECT_FALSE(plain->has_header("Content-Encoding"));
+  auto gz = c.Get("/v1/face?aus=AU12:0.8&format=obj", {{"Accept-Encoding", "gzip"}});
+  ASSERT_TRUE(gz);
+  EXPECT_EQ(gz->get_header_value("Content-Encoding"), "gzip");
+  EXPECT_EQ(gz->get_header_value("ETag"), "W/" + strong);
+  EXPECT_TRUE(gz->body == plain->body);  // the client inflated it
+  bool varies = false;
+  for (size_t i = 0; i < gz->get_header_value_count("Vary"); ++i) {
+    varies = varies || gz->get_header_value("Vary", i) == "Accept-Encoding";
+  }
+  EXPECT_TRUE(varies);
+  auto again = c.Get("/v1/face?aus=AU12:0.8&format=obj", {{"Accept-Encoding", "gzip"}, {"If-None-Match", "W/" + strong}});
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 304);
+  // glb is never compressed by the server: its ETag stays strong.
+  auto glb = c.Get("/v1/face?aus=AU12:0.8", {{"Accept-Encoding", "gzip"}});
+  ASSERT_TRUE(glb);
+  EXPECT_FALSE(glb->has_header("Content-Encoding"));
+  EXPECT_EQ(glb->get_header_value("ETag").rfind("\"", 0), 0u);
+}
+
 TEST(ServerMesh, ReplyCacheIsBoundedInBytesAndRepliesDoNotDependOnIt) {
   TestServer::Config small;
   small.service.reply_cache_bytes = 100 << 10;  // 100 KiB: a few Draco replies
