@@ -90,6 +90,7 @@ struct FitConfig {
   FitMethod method = FitMethod::kCurves;
   double surface_regularization = 1e-6;       // kSurface: ridge pulling coefficients toward the curve fit
   double surface_curve_weight = 1;            // kSurface: weight of the curve samples against the vertices
+  double surface_seam_weight = 0;             // kSurface: weight of slope continuity across patch seams
   int surface_iterations = 2;
   // kSurface: extra rounds per AU that re-parameterise the AU's vertices on its own PDE surface
   // (closer surface, less exact material motion).

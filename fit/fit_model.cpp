@@ -236,7 +236,8 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
     }
     for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
       Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
-                                                             config.surface_regularization);
+                                                             config.surface_regularization, config.surface_seam_weight,
+                                                             src.curves.heights);
       if (!fitter) return fitter.status();
       m.neutral = fitter->solve(covered_points, neutral_samples, curve_fit);
       if (it + 1 < config.surface_iterations) {
@@ -262,7 +263,8 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
             }
             Expected<SurfaceFitter> au_fitter = SurfaceFitter::create(m, au_params, src.curves.samples(),
                                                                       config.surface_curve_weight,
-                                                                      config.surface_regularization);
+                                                                      config.surface_regularization,
+                                                                      config.surface_seam_weight, src.curves.heights);
             if (!au_fitter) return au_fitter.status();
             (*aus_out)[a] = au_fitter->solve(targets, au_samples[a], au_fits[a]);
           }

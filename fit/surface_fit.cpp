@@ -62,7 +62,8 @@ void SurfaceFitter::row(double U, double v, std::vector<int>& cols, std::vector<
 }
 
 Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
-                                              int samples_per_curve, double mu, double ridge) {
+                                              int samples_per_curve, double mu, double ridge, double seam,
+                                              const std::vector<double>& heights) {
   Expected<PatchSolver> solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
   if (!solver) return solver.status();
   SurfaceFitter f;
@@ -105,6 +106,32 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
       accumulate(mu);
       f.curve_cols_.push_back(cols);
       f.curve_vals_.push_back(vals);
+    }
+  }
+  // Seams: slope continuity across each shared curve, mode by mode (the Fourier basis is
+  // orthogonal in v, so matching coefficients matches the slopes along the whole curve).
+  if (seam > 0 && int(heights.size()) == f.curves_) {
+    for (int p = 0; p + 1 < f.patches_; ++p) {
+      const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
+      const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
+      for (int k = 0; k < f.k_; ++k) {
+        const int n = mode_of_coefficient(f.closure_, k);
+        const std::array<double, 4> above = f.solver_[0].weights(n, 1.0, 1);
+        const std::array<double, 4> below = f.solver_[0].weights(n, 0.0, 1);
+        cols.clear();
+        vals.clear();
+        for (int j = 0; j < 4; ++j) {
+          cols.push_back((3 * p + j) * f.k_ + k);
+          vals.push_back(above[size_t(j)] / h_above);
+        }
+        // Curve 3p + 3 is the last of the patch above and the first of the patch below.
+        vals[3] -= below[0] / h_below;
+        for (int j = 1; j < 4; ++j) {
+          cols.push_back((3 * p + 3 + j) * f.k_ + k);
+          vals.push_back(-below[size_t(j)] / h_below);
+        }
+        accumulate(seam);
+      }
     }
   }
   ata.diagonal().array() += ridge;

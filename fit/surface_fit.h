@@ -37,9 +37,13 @@ SurfaceParameter parameter_from_surface(const PdeSurface& surface, int u_per_pat
 class SurfaceFitter {
  public:
   // model supplies modes, closure, smoothing and the curve count. params: one per data point.
-  // mu weights the curve samples (S per curve at v_j = pi j / (S-1)).
+  // mu weights the curve samples (S per curve at v_j = pi j / (S-1)). seam > 0 adds
+  // seam * |dX/dy above - dX/dy below|^2 per Fourier coefficient at every shared curve, the
+  // u-slopes scaled by the patches' heights (`heights`: curve heights, m): patches meet with
+  // position continuity only, and without this term the fit leaves creases at the seams.
   static Expected<SurfaceFitter> create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
-                                        int samples_per_curve, double mu, double ridge);
+                                        int samples_per_curve, double mu, double ridge, double seam = 0,
+                                        const std::vector<double>& heights = {});
   // points: params.size() x 3 targets; curve_samples: per curve S x 3; initial: curves x 3K (for
   // the ridge). Returns curves x 3K.
   Eigen::MatrixXd solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,

@@ -11,6 +11,8 @@
 #include <gtest/gtest.h>
 
 #include "core/fourier_curve.h"
+#include "core/tessellate.h"
+#include "fit/surface_distance.h"
 #include "fit/curve_extraction.h"
 #include "fit/fit_model.h"
 #include "fit/mesh_bvh.h"
@@ -87,6 +89,7 @@ SourceData source_for(const FitConfig& c, const TriangleMesh& mesh) {
   Expected<CurveSet> curves = extract_curves(*s.surface_bvh, s.surface_ids, c);
   EXPECT_TRUE(curves) << curves.status().to_string();
   s.curves = std::move(*curves);
+  s.covered = covered_vertices(s.curves, *s.surface_bvh, s.surface_ids, mesh.triangles, mesh.vertex_count());
   return s;
 }
 
@@ -163,6 +166,34 @@ TEST(FitCurves, ClosestPointSamplesLieOnTheAuMesh) {
   Expected<FaceModel> model = fit_face_model(c, src);
   ASSERT_TRUE(model) << model.status().to_string();
   EXPECT_EQ(model->descriptors.size(), 1u);
+}
+
+// Largest jump of the u-slope across the seam rows (uniform curve spacing, so equal scales).
+double seam_slope_jump(const FaceModel& m) {
+  Expected<SurfaceSamples> s = solve_surface(m, m.neutral, {8, 33});
+  EXPECT_TRUE(s) << s.status().to_string();
+  double worst = 0;
+  for (int p = 1; p < m.patch_count(); ++p) {
+    for (int c = 0; c < s->cols; ++c) {
+      const int row = p * 8;
+      worst = std::max(worst, (s->tangent_u.row(row * s->cols + c) - s->tangent_u_above.row((p - 1) * s->cols + c)).norm());
+    }
+  }
+  return worst;
+}
+
+TEST(FitCurves, SeamWeightSmoothsPatchJoins) {
+  FitConfig c = synthetic_config();
+  c.method = FitMethod::kSurface;
+  c.surface_iterations = 1;
+  const SourceData src = source_for(c, synthetic_mesh(c, 0.0));
+  ASSERT_GT(src.covered.size(), 20u);
+  Expected<FaceModel> plain = fit_face_model(c, src);
+  ASSERT_TRUE(plain) << plain.status().to_string();
+  c.surface_seam_weight = 1.0;
+  Expected<FaceModel> smooth = fit_face_model(c, src);
+  ASSERT_TRUE(smooth) << smooth.status().to_string();
+  EXPECT_LT(seam_slope_jump(*smooth), 0.5 * seam_slope_jump(*plain));
 }
 
 TEST(FitCurves, ClosestPointFindsNearestSurfacePoint) {
