@@ -19,11 +19,17 @@ add_test(NAME cli.synth_and_inspect
 add_executable(pdeface_make_test_model make_test_model.cpp)
 target_link_libraries(pdeface_make_test_model PRIVATE pdeface_core)
 
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rig/CMakeLists.txt)
+  add_subdirectory(rig)
+endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fit/CMakeLists.txt)
   add_subdirectory(fit)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
   add_subdirectory(server)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt)
+  add_subdirectory(web)
 endif()
 
 add_test(NAME gltf.validator
