@@ -205,6 +205,30 @@ TEST(ServerArkit, SynthesizeAndFaceAcceptArkitNames) {
   EXPECT_EQ(query->get_header_value("X-Skipped-Aus"), "tongueOut");
 }
 
+// The wire parsers take hostile input: every prefix and every one-byte mutation of a good
+// body, and random query values, give a value or an error, never a crash (ASan/UBSan builds
+// check the rest).
+TEST(ServerRig, ParsersSurviveMutatedInput) {
+  const std::string body = R"({"keyframes": [{"t": 0, "expression": "neutral"}, {"t": 0.8, "aus": {"AU12": 1,
+      "mouthSmile_L": "C"}}], "interpolation": "cubic", "fps": 30, "model": "analytic-head", "names": "arkit",
+      "compression": "meshopt", "normals": false, "resolution": {"u_per_patch": 3, "v_samples": 9}})";
+  ASSERT_TRUE(parse_animate_json(body).has_value());
+  for (size_t n = 0; n < body.size(); ++n) (void)parse_animate_json(body.substr(0, n));
+  const char replacements[] = {'"', '{', '}', '[', ']', ',', ':', '-', '9', 'e', '\\', '\0', 'x'};
+  for (size_t i = 0; i < body.size(); ++i) {
+    for (char r : replacements) {
+      std::string b = body;
+      b[i] = r;
+      (void)parse_animate_json(b);
+    }
+  }
+  const std::string values[] = {"", ",", ",,", "AU12,", "x:1", std::string(300, 'A'), "-1", "99999999999", "1e3",
+                                "true", "meshopt", "arkit", "%00"};
+  for (const char* key : {"aus", "names", "format", "compression", "normals", "u_per_patch", "v_samples", "model"}) {
+    for (const std::string& v : values) (void)parse_rig_query({{key, v}});
+  }
+}
+
 TEST(ServerRig, IndexListsTheNewRoutes) {
   TestServer s;
   auto c = s.client();
