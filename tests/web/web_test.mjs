@@ -2,14 +2,17 @@
 //
 // Starts build/server/pdeface-server on a free loopback port with --web-root clients/web,
 // drives Debian's chromium (playwright-core, headless, software WebGL) and checks that:
-//   - the page loads from the server and shows a face (a mesh request, a rendering);
+//   - the page loads from the server and shows a face (a mesh request, a rendering), with
+//     three.js and the Draco decoder served by the server itself (no CDN);
+//   - the storage panel shows model bytes against mesh bytes and the last reply's size and latency;
 //   - every control has an accessible name and is reachable with Tab;
 //   - a slider moved by keyboard sends a new mesh request and changes the rendering (pixels);
 //   - rapid slider moves leave the latest request's face on screen (debounced, latest wins);
 //   - a preset sends the expression; the patch and curve views draw 10 patches and 31 curves;
 //   - a request the service rejects shows its error (code, message, field) to the user;
 //   - the animation plays (AnimationMixer, timeline) when /v1/rig and /v1/animate exist, and
-//     otherwise the page says so visibly;
+//     the rig follows the sliders with no request; otherwise the page says so visibly;
+//   - the camera orbits by keyboard; another model's sliders and face replace the first's;
 //   - at 375x667 the page does not scroll sideways and the face stays on screen;
 //   - the console shows no errors beyond the 404/400 replies the test itself provokes.
 // Screenshots and a report go to the artifacts directory.

@@ -152,8 +152,10 @@ export class AnimationPanel {
       this.showTime(0);
       renderLastReply(this.ctx.$('last-reply-list'), reply, [['duration', `${clip.duration.toFixed(2)} s`], ['morph targets', String((viewer.mesh.morphTargetInfluences || []).length)]]);
       document.body.dataset.animationLoaded = String(clip.duration);
+      const skipped = reply.headers.get('x-skipped-aus');
       const what = Array.isArray(keyframes) ? keyframes.map((k) => k.expression || 'sliders').join(' → ') : `preset ${keyframes.preset}`;
-      setStatus(`Animation: ${what}, ${clip.duration.toFixed(2)} s. Press Play or move the timeline.`);
+      setStatus(`Animation: ${what}, ${clip.duration.toFixed(2)} s. Press Play or move the timeline.` +
+        (skipped ? ` The model lacks ${skipped.split(',').join(', ')}; made without them.` : ''));
       showError(null);
     } catch (e) {
       if (e.name === 'AbortError') return;
