@@ -361,6 +361,23 @@ async function main() {
       check('the rig follows the sliders locally, with no request', synthRequests.length === n0 && pixelDiff(r0, r1) > 20,
         `${pixelDiff(r0, r1)} pixels differ`);
       await shot(page, 'wide-rig-local.png');
+      // A blend between two expressions on the rig, here, in AU space.
+      await page.selectOption('#anim-from', 'happy');
+      await page.selectOption('#anim-to', 'sad');
+      await page.focus('#anim-mix');
+      await page.keyboard.press('Home');
+      const m0 = await capture(page);
+      await page.keyboard.press('End');
+      const m1 = await capture(page);
+      check('From -> To blends happy into sad on the rig, with no request', synthRequests.length === n0 && pixelDiff(m0, m1) > 20,
+        `${pixelDiff(m0, m1)} pixels differ`);
+      await shot(page, 'wide-rig-blend-sad.png');
+      // The thesis's four expressions in sequence (the service's "thesis" preset).
+      await page.focus('#anim-sequence');
+      await page.keyboard.press('Enter');
+      await page.waitForFunction((d) => document.body.dataset.animationLoaded && document.body.dataset.animationLoaded !== d, String(duration), { timeout: WAIT });
+      const seqDuration = Number(await page.evaluate(() => document.body.dataset.animationLoaded));
+      check('the thesis\'s four expressions play in sequence', seqDuration > duration, `${seqDuration} s`);
       await page.click('#anim-stop');
       await waitMesh(page, seq);
     }
