@@ -17,6 +17,7 @@ export const PATCH_COLOURS = [
 ];
 export const patchColour = (p) => PATCH_COLOURS[p % PATCH_COLOURS.length];
 const SKIN = new THREE.Color('#d9a68a');
+const WIRE = new THREE.Color('#a8d4ff');
 const CURVE_COLOUR = new THREE.Color('#ffffff');
 const SHARED_CURVE_COLOUR = new THREE.Color('#ffd166');
 const TOUCHED_CURVE_COLOUR = new THREE.Color('#ff3b3b');
@@ -176,7 +177,7 @@ export class Viewer {
     const morphs = !!mesh.morphTargetInfluences;
     const wantPatches = this.view === 'patches' && this.grid;
     const material = new THREE.MeshStandardMaterial({
-      color: wantPatches ? '#ffffff' : SKIN,
+      color: wantPatches ? '#ffffff' : this.view === 'wireframe' ? WIRE : SKIN,
       roughness: 0.6,
       metalness: 0.0,
       side: THREE.DoubleSide,
@@ -260,6 +261,16 @@ export class Viewer {
     const lines = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: true }));
     lines.userData.curveCount = curve;
     return lines;
+  }
+
+  // The grid-ordered positions and normals of the face shown (kept aside once the patch view
+  // de-indexes the geometry).
+  get gridPositions() {
+    return this.mesh.userData.gridPositions || this.mesh.geometry.attributes.position.array;
+  }
+
+  get gridNormals() {
+    return this.mesh.userData.gridNormals || this.mesh.geometry.attributes.normal.array;
   }
 
   get curveCount() {
@@ -385,14 +396,3 @@ function gridOf(mesh) {
   }
   return { rows, cols, uPerPatch, patches: (rows - 1) / uPerPatch };
 }
-
-Object.defineProperty(Viewer.prototype, 'gridPositions', {
-  get() { return this.mesh.userData.gridPositions || this.mesh.geometry.attributes.position.array; },
-});
-Object.defineProperty(Viewer.prototype, 'gridNormals', {
-  get() {
-    const m = this.mesh;
-    if (!m.userData.gridNormals) m.userData.gridNormals = m.geometry.attributes.normal.array;
-    return m.userData.gridNormals;
-  },
-});
