@@ -124,9 +124,11 @@ export class Viewer {
     const box = new THREE.Box3().setFromObject(this.root);
     if (box.isEmpty()) return;
     const centre = box.getCenter(new THREE.Vector3());
-    const size = box.getSize(new THREE.Vector3()).length();
+    const size = box.getSize(new THREE.Vector3());
     this.controls.target.copy(centre);
-    const distance = size / (2 * Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2))) * 1.05;
+    // Fit the face's height and width in the view with a margin, from in front of its depth.
+    const t = Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    const distance = Math.max(size.y / (2 * t), size.x / (2 * t * this.camera.aspect)) * 1.2 + size.z / 2;
     this.camera.position.set(centre.x, centre.y, centre.z + distance);
     this.camera.near = distance / 100;
     this.camera.far = distance * 100;
