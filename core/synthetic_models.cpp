@@ -112,6 +112,8 @@ FaceModel make_analytic_head_model(int modes, int samples_per_curve, double smoo
   m.neutral.resize(curves, 3 * k);
   for (int i = 0; i < curves; ++i) m.neutral.row(i) = sample_curve(i, [](double, double) { return Eigen::Vector3d::Zero(); });
 
+  // across = cos v runs from -1 (the subject's left, +x) to +1 (right, -x): x = -width * across.
+  // Lip corners pulled outwards therefore move +x on the left (across < 0), -x on the right.
   const double up = 0.004, out = 0.004;
   const SyntheticAu aus[] = {
       {"AU1", 0.15, 0.06, 0.15, 0.2, {0, up, 0}, true},
@@ -119,9 +121,9 @@ FaceModel make_analytic_head_model(int modes, int samples_per_curve, double smoo
       {"AU4", 0.2, 0.05, 0.2, 0.25, {0, -0.6 * up, -0.002}, true},
       {"AU6", 0.5, 0.08, 0.55, 0.2, {0, 0.5 * up, 0.002}, true},
       {"AU9", 0.45, 0.07, 0.12, 0.15, {0, 0.5 * up, 0.001}, true},
-      {"AU12", 0.7, 0.06, 0.4, 0.15, {out, up, 0}, true},
-      {"L12", 0.7, 0.06, -0.4, 0.15, {-out, up, 0}, false},
-      {"R12", 0.7, 0.06, 0.4, 0.15, {out, up, 0}, false},
+      {"AU12", 0.7, 0.06, 0.4, 0.15, {-out, up, 0}, true},
+      {"L12", 0.7, 0.06, -0.4, 0.15, {out, up, 0}, false},
+      {"R12", 0.7, 0.06, 0.4, 0.15, {-out, up, 0}, false},
       {"AU15", 0.74, 0.06, 0.4, 0.15, {0, -up, 0}, true},
       {"AU17", 0.85, 0.06, 0.0, 0.3, {0, 0.6 * up, 0.002}, true},
   };

@@ -144,3 +144,25 @@ TEST(Tessellate, ResolutionCapsAreEnforced) {
 
 }  // namespace
 }  // namespace pdeface
+
+namespace pdeface {
+namespace {
+
+TEST(SyntheticHead, OneSidedSmilePullsTheSubjectsLeftCornerOutwards) {
+  // FACS L12 is the subject's left, +x for a face looking down +z; "outwards" is away from
+  // the midline. The vertex L12 moves most must lie at +x and move further to +x.
+  const FaceModel m = make_analytic_head_model();
+  auto basis = FaceBasis::create(m, {8, 41});
+  ASSERT_TRUE(basis.has_value());
+  for (const char* name : {"L12", "R12"}) {
+    const Eigen::MatrixX3d d = basis->position_delta(m.descriptor_index(name));
+    Eigen::Index i;
+    d.rowwise().norm().maxCoeff(&i);
+    const double x = basis->neutral().position(i, 0);
+    EXPECT_GT(x * d(i, 0), 0) << name << " moves its lip corner towards the midline";
+    EXPECT_EQ(x > 0, name[0] == 'L') << name;
+  }
+}
+
+}  // namespace
+}  // namespace pdeface
