@@ -54,13 +54,14 @@ echo "== machine: $(nproc) cores, $(sed -n 's/^model name\s*: //p' /proc/cpuinfo
 echo "== work dir $work"
 
 # --- the server ---------------------------------------------------------------------------------
+: > "$work/server.log"
 # shellcheck disable=SC2086
 "$server_bin" --bind 127.0.0.1 --port 0 ${SERVER_ARGS:-} > "$work/access.log" 2> "$work/server.log" &
 server_pid=$!
 pids+=("$server_pid")
 port=
 for _ in $(seq 600); do
-  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$work/server.log" | head -n 1)
+  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$work/server.log" | head -n 1 || true)
   [ -n "$port" ] && curl -sf "http://127.0.0.1:$port/readyz" > /dev/null && break
   sleep 0.1
 done

@@ -6,14 +6,17 @@
 set -euo pipefail
 server=$1 loadtest=$2 dir=$3
 mkdir -p "$dir"
-rm -f "$dir/server.log" "$dir/access.log"  # else a previous run's port could be read before the new log exists
+# Empty logs first: else a previous run's port could be read, or (with set -e) sed could fail on
+# a log the server has not opened yet.
+: > "$dir/server.log"
+: > "$dir/access.log"
 "$server" --bind 127.0.0.1 --port 0 --threads 4 > "$dir/access.log" 2> "$dir/server.log" &
 pid=$!
 trap 'kill -TERM "$pid" 2> /dev/null || true; wait "$pid" 2> /dev/null || true' EXIT
 
 port=
 for _ in $(seq 300); do
-  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$dir/server.log" | head -n 1)
+  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$dir/server.log" | head -n 1 || true)
   [ -n "$port" ] && break
   kill -0 "$pid" 2> /dev/null || { cat "$dir/server.log"; echo "loadtest_test: the server exited"; exit 1; }
   sleep 0.1
