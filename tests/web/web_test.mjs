@@ -36,6 +36,9 @@ const chromiumPath = args.chromium || '/usr/bin/chromium';
 const WAIT = 90_000; // deadline for any one wait; software WebGL on a shared machine is slow
 
 fs.mkdirSync(artifacts, { recursive: true });
+// Only this run's screenshots stay: an older run's (say, of a server without the rig routes)
+// would mislead.
+for (const f of fs.readdirSync(artifacts)) if (f.endsWith('.png')) fs.rmSync(path.join(artifacts, f));
 const report = { checks: [], notes: [] };
 const log = (...m) => console.log('[web-test]', ...m);
 
