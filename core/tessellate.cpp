@@ -1,5 +1,6 @@
 #include "core/tessellate.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -123,6 +124,23 @@ Expected<SurfaceSamples> solve_surface(const FaceModel& model, const Eigen::Matr
     }
   }
   return s;
+}
+
+std::vector<double> seam_crease_degrees(const SurfaceSamples& s, int u_per_patch, int edge_cols) {
+  std::vector<double> out;
+  const int first = s.wraps ? 0 : edge_cols, last = s.wraps ? s.cols : s.cols - edge_cols;
+  for (int r = u_per_patch; r < s.rows - 1; r += u_per_patch) {
+    const Eigen::Index seam = r / u_per_patch - 1;
+    for (int c = first; c < last; ++c) {
+      const Eigen::Index i = Eigen::Index(r) * s.cols + c;
+      const Eigen::Vector3d tv = s.tangent_v.row(i).transpose();
+      const Eigen::Vector3d below = Eigen::Vector3d(s.tangent_u.row(i).transpose()).cross(tv).normalized();
+      const Eigen::Vector3d above =
+          Eigen::Vector3d(s.tangent_u_above.row(seam * s.cols + c).transpose()).cross(tv).normalized();
+      out.push_back(std::acos(std::clamp(below.dot(above), -1.0, 1.0)) * 180.0 / std::numbers::pi);
+    }
+  }
+  return out;
 }
 
 Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch) {

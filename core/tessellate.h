@@ -64,6 +64,11 @@ struct Mesh {
 Expected<SurfaceSamples> solve_surface(const FaceModel& model, const Eigen::MatrixXd& coefficients,
                                        const Resolution& resolution);
 
+// Creases: for every vertex of every shared curve (all columns but `edge_cols` at each side
+// of a kReflect grid), the angle in degrees between the normals of the two patches that meet
+// there. Patches are only position-continuous, so this is how visible their seams are.
+std::vector<double> seam_crease_degrees(const SurfaceSamples& samples, int u_per_patch, int edge_cols = 3);
+
 // Turns samples into a mesh: metres, unit normals (averaged across seams), indices, UVs
 // (the model's uv curves when present, else parametric: s = v / range, t = row / (rows-1)).
 Mesh build_mesh(const SurfaceSamples& samples, double metres_per_unit, int u_per_patch);

@@ -255,6 +255,22 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   std::vector<SurfaceHit> neutral_hits(covered.size());
   for (size_t i = 0; i < covered.size(); ++i) neutral_hits[i] = neutral_pde->bvh.closest_point(nv.row(covered[i]).transpose());
 
+  // Creases along the shared curves of the neutral face, at the report's tessellation.
+  {
+    auto crease_samples = solve_surface(model, model.neutral, res);
+    if (!crease_samples) return crease_samples.status();
+    std::vector<double> deg = seam_crease_degrees(*crease_samples, res.u_per_patch);
+    std::sort(deg.begin(), deg.end());
+    if (!deg.empty()) {
+      double mean = 0;
+      for (double d : deg) mean += d;
+      mean /= double(deg.size());
+      auto pct = [&](double q) { return deg[std::min(deg.size() - 1, size_t(q * double(deg.size())))]; };
+      j["creases"] = {{"unit", "degrees"}, {"count", deg.size()}, {"mean", round_to(mean, 2)},
+                      {"median", round_to(pct(0.5), 2)}, {"p95", round_to(pct(0.95), 2)}, {"max", round_to(deg.back(), 2)}};
+    }
+  }
+
   // Texture.
   if (model.uv.rows() > 0 && src.neutral.has_texcoords()) {
     std::vector<char> has;
@@ -570,6 +586,13 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
         fixed(coverage, 4) + " of " + std::to_string(inner_visible) + " visible inner-face vertices within " +
         fixed(config.coverage_mm, 1) + " mm (" + fixed(coverage_all, 4) + " of all " + std::to_string(inner.size()) +
         " inner-face vertices, occluded folds such as nostrils included).\n\n";
+  if (j.contains("creases")) {
+    const auto& c = j["creases"];
+    md += "Creases: angle between the two patches' normals along every shared curve (" +
+          std::to_string(c["count"].get<int>()) + " points, 3 side columns left out), mean " +
+          fixed(c["mean"].get<double>(), 2) + " deg, median " + fixed(c["median"].get<double>(), 2) + ", p95 " +
+          fixed(c["p95"].get<double>(), 2) + ", max " + fixed(c["max"].get<double>(), 2) + " deg.\n\n";
+  }
   if (j.contains("texture")) {
     md += "Texture: UV error at the covered vertices, median " + fixed(j["texture"]["median_uv"].get<double>(), 5) +
           " (" + fixed(j["texture"]["median_px_at_4096"].get<double>(), 2) + " px of a 4096 texture), p95 " +
