@@ -14,8 +14,9 @@
 // stderr twice a second (one line per update when stderr is not a terminal).
 // Claims are checked for every model the server serves. They come in two kinds: consistency
 // (what /v1/storage says equals the bytes actually sent; Draco < glb < OBJ) always counts;
-// the storage targets (whole model <= 1 % of its faces as uncompressed glb, neutral <= 2 % of
-// one face) count too unless --targets-advisory, which prints a miss without failing on it.
+// the storage targets (whole model as stored <= 1 % of its faces as uncompressed glb, neutral as
+// stored <= 2 % of one face) count too unless --targets-advisory, which prints a miss without
+// failing on it.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -371,9 +372,12 @@ std::string with_commas(double v) {
 int run_claims(const Options& o, const std::string& model_id) {
   auto client = make_client(o);
   std::vector<std::string> aus;
+  double neutral_stored = 0;  // the neutral's quantized coefficients as the .pdef stores them
   {
     auto r = client->Get("/v1/models/" + model_id);
     const json facts = r && r->status == 200 ? json::parse(r->body, nullptr, false) : json();
+    if (facts.is_object() && facts.contains("bytes") && facts["bytes"].is_object())
+      neutral_stored = facts["bytes"].value("neutral_q16", 0.0);
     if (facts.is_object() && facts.contains("aus"))
       for (const auto& a : facts["aus"])
         if (a.is_object() && a.contains("name")) aus.push_back(a["name"].get<std::string>());
@@ -463,13 +467,17 @@ int run_claims(const Options& o, const std::string& model_id) {
   same("draco_glb_bytes", draco.size());
 
   auto ratio = [](double a, size_t b) { return a / double(std::max<size_t>(b, 1)); };
+  // The targets are storage claims (the thesis's 93 KB is a file size), so they take the model
+  // as stored: the .pdef file, and the neutral's 16-bit coefficients inside it (before deflate).
+  // What the server holds in memory, as doubles, is printed beside them for comparison.
   const std::vector<Claim> claims{
-      {"whole model in memory (" + with_commas(total) + " B: neutral, uv, " + std::to_string(aus.size()) + " descriptors) / the " +
-           std::to_string(aus.size() + 1) + " faces (neutral, each AU at 1) as uncompressed glb (" + with_commas(faces_bytes) + " B)",
-       total / faces_bytes, 0.01, true},
-      {"neutral part in memory (" + with_commas(neutral_bytes) + " B) / one uncompressed neutral face glb (" +
+      {"whole model as stored (.pdef " + with_commas(pdef_bytes) + " B: neutral, uv, " + std::to_string(aus.size()) +
+           " descriptors) / the " + std::to_string(aus.size() + 1) + " faces (neutral, each AU at 1) as uncompressed glb (" +
+           with_commas(faces_bytes) + " B)",
+       pdef_bytes / faces_bytes, 0.01, true},
+      {"neutral part as stored (" + with_commas(neutral_stored) + " B of 16-bit coefficients) / one uncompressed neutral face glb (" +
            with_commas(double(neutral_plain.size())) + " B)",
-       ratio(neutral_bytes, neutral_plain.size()), 0.02, true},
+       ratio(neutral_stored, neutral_plain.size()), 0.02, true},
       {"Draco glb reply (" + with_commas(double(draco.size())) + " B) / uncompressed glb (" + with_commas(double(plain.size())) + " B)",
        ratio(double(draco.size()), plain.size()), 1.0, false},
       {"uncompressed glb / OBJ text (" + with_commas(double(obj.size())) + " B)", ratio(double(plain.size()), obj.size()), 1.0, false},
@@ -481,15 +489,19 @@ int run_claims(const Options& o, const std::string& model_id) {
                 100 * c.limit);
     failures += !ok && counts;
   }
-  // For comparison, not a claim: the model as stored on disk.
-  std::printf("claims: info .pdef file (%s B) / the faces as uncompressed glb: %.3f%%\n", with_commas(pdef_bytes).c_str(),
-              100 * pdef_bytes / faces_bytes);
+  // For comparison, not a claim: the model as the server holds it in memory (doubles).
+  std::printf("claims: info whole model in memory (%s B) / the faces as uncompressed glb: %.3f%%\n", with_commas(total).c_str(),
+              100 * total / faces_bytes);
+  std::printf("claims: info neutral in memory (%s B) / one uncompressed neutral face glb: %.3f%%\n",
+              with_commas(neutral_bytes).c_str(), 100 * ratio(neutral_bytes, neutral_plain.size()));
   std::printf("result model %s\n", model_id.c_str());
   std::printf("result model_bytes %.0f\nresult neutral_bytes %.0f\nresult faces_uncompressed_bytes %.0f\n", total, neutral_bytes, faces_bytes);
   std::printf("result neutral_glb_bytes %zu\nresult face_obj_bytes %zu\nresult face_glb_bytes %zu\nresult face_draco_glb_bytes %zu\n",
               neutral_plain.size(), obj.size(), plain.size(), draco.size());
-  std::printf("result model_per_faces %.6f\nresult neutral_per_face %.6f\nresult claims_failed %d\n", total / faces_bytes,
-              ratio(neutral_bytes, neutral_plain.size()), failures);
+  std::printf("result model_per_faces %.6f\nresult neutral_per_face %.6f\nresult claims_failed %d\n", pdef_bytes / faces_bytes,
+              ratio(neutral_stored, neutral_plain.size()), failures);
+  std::printf("result model_in_memory_per_faces %.6f\nresult neutral_in_memory_per_face %.6f\n", total / faces_bytes,
+              ratio(neutral_bytes, neutral_plain.size()));
   return failures == 0 ? 0 : 1;
 }
 

@@ -24,7 +24,6 @@ done
 [ -n "$port" ] || { cat "$dir/server.log"; echo "loadtest_test: no port in the server log"; exit 1; }
 
 # 240 requests: 60 % repeated from 12 combinations, the rest unique; half POST, half GET.
-# The storage targets (1 % / 2 %) are measured figures of whichever models are bundled; they
-# are printed (MISSED when missed) and recorded in docs/BENCHMARKS.md, but do not fail this
-# correctness test. Every consistency claim and every reply does.
-"$loadtest" --port "$port" --requests 240 --threads 3 --repeat-fraction 0.6 --distinct 12 --seed 7 --wait 120 --targets-advisory
+# Every reply, every consistency claim and the storage targets (each model as stored <= 1 % of
+# its faces as uncompressed glb, its neutral <= 2 % of one face) fail this test when they fail.
+"$loadtest" --port "$port" --requests 240 --threads 3 --repeat-fraction 0.6 --distinct 12 --seed 7 --wait 120
