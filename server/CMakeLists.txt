@@ -11,6 +11,9 @@ add_library(pdeface_server_lib STATIC
   metrics.cpp
   model_registry.cpp
   model_reload.cpp
+  rig_request.cpp
+  rig_routes.cpp
+  rig_service.cpp
   routes.cpp
   sha256.cpp
   synthesis_request.cpp

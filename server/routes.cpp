@@ -30,6 +30,8 @@ std::vector<Route> default_routes() {
       {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize, true},
       {"GET", "/v1/face", "/v1/face", true, get_face, true},
       {"GET", "/v1/storage", "/v1/storage", true, get_storage, true},
+      {"GET", "/v1/rig", "/v1/rig", true, get_rig, true},
+      {"POST", "/v1/animate", "/v1/animate", true, post_animate, true},
       {"GET", "/metrics", "/metrics", false, get_metrics},
   };
 }
@@ -71,8 +73,15 @@ void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Re
   if (!request) return send_error(res, request.status());
   auto prepared = ctx.service->prepare(*request);
   if (!prepared) return send_error(res, prepared.status());
-  res.set_header("ETag", prepared->etag);
+  // httplib gzip/brotli-compresses text replies (OBJ) for clients that accept it: that is
+  // another representation, so its validator is weak (as nginx does) and caches vary on it.
+  const std::string accept = req.get_header_value("Accept-Encoding");
+  const bool may_compress = request->format == MeshFormat::kObj &&
+                            (accept.find("gzip") != std::string::npos || accept.find("br") != std::string::npos ||
+                             accept.find("deflate") != std::string::npos);
+  res.set_header("ETag", may_compress ? "W/" + prepared->etag : prepared->etag);
   res.set_header("Cache-Control", kMeshCacheControl);
+  res.set_header("Vary", "Accept-Encoding");
   if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
     res.status = 304;
     return;
@@ -103,7 +112,7 @@ void get_index(const RouteContext&, const httplib::Request&, httplib::Response& 
                   {"openapi", "/openapi.yaml"},
                   {"routes",
                    {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/aus", "/v1/expressions",
-                    "/v1/synthesize", "/v1/face", "/v1/storage", "/metrics"}}});
+                    "/v1/synthesize", "/v1/face", "/v1/storage", "/v1/rig", "/v1/animate", "/metrics"}}});
 }
 
 void get_openapi(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {

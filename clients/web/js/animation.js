@@ -119,7 +119,9 @@ export class AnimationPanel {
 
   // POST /v1/animate's body for keyframes (an array) or a preset ({preset: name}).
   body(keys) {
-    const body = { model: this.model.id, interpolation: this.el.interp.value };
+    // Morph targets cannot be Draco-compressed; EXT_meshopt_compression (decoded by three's
+    // MeshoptDecoder) makes the rig 2-3.5x smaller than plain float32 buffers.
+    const body = { model: this.model.id, interpolation: this.el.interp.value, resolution: this.ctx.resolution(), compression: 'meshopt' };
     if (Array.isArray(keys)) body.keyframes = keys;
     else Object.assign(body, keys);
     return body;
@@ -150,8 +152,10 @@ export class AnimationPanel {
       this.showTime(0);
       renderLastReply(this.ctx.$('last-reply-list'), reply, [['duration', `${clip.duration.toFixed(2)} s`], ['morph targets', String((viewer.mesh.morphTargetInfluences || []).length)]]);
       document.body.dataset.animationLoaded = String(clip.duration);
+      const skipped = reply.headers.get('x-skipped-aus');
       const what = Array.isArray(keyframes) ? keyframes.map((k) => k.expression || 'sliders').join(' → ') : `preset ${keyframes.preset}`;
-      setStatus(`Animation: ${what}, ${clip.duration.toFixed(2)} s. Press Play or move the timeline.`);
+      setStatus(`Animation: ${what}, ${clip.duration.toFixed(2)} s. Press Play or move the timeline.` +
+        (skipped ? ` The model lacks ${skipped.split(',').join(', ')}; made without them.` : ''));
       showError(null);
     } catch (e) {
       if (e.name === 'AbortError') return;
@@ -172,7 +176,10 @@ export class AnimationPanel {
       if (!gltf) {
         setStatus('Fetching the rig…');
         const names = (this.model.aus || []).map((a) => a.name);
-        const reply = await rig({ model: this.model.id, aus: names.join(','), names: 'facs', u_per_patch: res.u_per_patch, v_samples: res.v_samples });
+        const reply = await rig({
+          model: this.model.id, aus: names.join(','), names: 'facs', compression: 'meshopt',
+          u_per_patch: res.u_per_patch, v_samples: res.v_samples,
+        });
         gltf = await viewer.parse(reply.body);
         this.rigCache.set(key, gltf);
         renderLastReply(this.ctx.$('last-reply-list'), reply, [['morph targets', String(names.length)]]);

@@ -17,6 +17,7 @@ export const PATCH_COLOURS = [
 ];
 export const patchColour = (p) => PATCH_COLOURS[p % PATCH_COLOURS.length];
 const SKIN = new THREE.Color('#d9a68a');
+const WIRE = new THREE.Color('#a8d4ff');
 const CURVE_COLOUR = new THREE.Color('#ffffff');
 const SHARED_CURVE_COLOUR = new THREE.Color('#ffd166');
 const TOUCHED_CURVE_COLOUR = new THREE.Color('#ff3b3b');
@@ -123,9 +124,11 @@ export class Viewer {
     const box = new THREE.Box3().setFromObject(this.root);
     if (box.isEmpty()) return;
     const centre = box.getCenter(new THREE.Vector3());
-    const size = box.getSize(new THREE.Vector3()).length();
+    const size = box.getSize(new THREE.Vector3());
     this.controls.target.copy(centre);
-    const distance = size / (2 * Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2))) * 1.05;
+    // Fit the face's height and width in the view with a margin, from in front of its depth.
+    const t = Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    const distance = Math.max(size.y / (2 * t), size.x / (2 * t * this.camera.aspect)) * 1.2 + size.z / 2;
     this.camera.position.set(centre.x, centre.y, centre.z + distance);
     this.camera.near = distance / 100;
     this.camera.far = distance * 100;
@@ -176,7 +179,7 @@ export class Viewer {
     const morphs = !!mesh.morphTargetInfluences;
     const wantPatches = this.view === 'patches' && this.grid;
     const material = new THREE.MeshStandardMaterial({
-      color: wantPatches ? '#ffffff' : SKIN,
+      color: wantPatches ? '#ffffff' : this.view === 'wireframe' ? WIRE : SKIN,
       roughness: 0.6,
       metalness: 0.0,
       side: THREE.DoubleSide,
@@ -260,6 +263,16 @@ export class Viewer {
     const lines = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: true }));
     lines.userData.curveCount = curve;
     return lines;
+  }
+
+  // The grid-ordered positions and normals of the face shown (kept aside once the patch view
+  // de-indexes the geometry).
+  get gridPositions() {
+    return this.mesh.userData.gridPositions || this.mesh.geometry.attributes.position.array;
+  }
+
+  get gridNormals() {
+    return this.mesh.userData.gridNormals || this.mesh.geometry.attributes.normal.array;
   }
 
   get curveCount() {
@@ -385,14 +398,3 @@ function gridOf(mesh) {
   }
   return { rows, cols, uPerPatch, patches: (rows - 1) / uPerPatch };
 }
-
-Object.defineProperty(Viewer.prototype, 'gridPositions', {
-  get() { return this.mesh.userData.gridPositions || this.mesh.geometry.attributes.position.array; },
-});
-Object.defineProperty(Viewer.prototype, 'gridNormals', {
-  get() {
-    const m = this.mesh;
-    if (!m.userData.gridNormals) m.userData.gridNormals = m.geometry.attributes.normal.array;
-    return m.userData.gridNormals;
-  },
-});
