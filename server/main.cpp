@@ -153,16 +153,20 @@ int main(int argc, char** argv) {
   if (!options.web_root.empty()) log->info("serving {} at /", options.web_root);
 
   std::atomic<bool> listen_failed{false};
+  std::atomic<bool> listener_done{false};
   std::thread listener([&] {
     if (!server.listen()) {
       listen_failed = true;
       kill(getpid(), SIGTERM);  // wake the sigwait below
     }
+    listener_done = true;
   });
   auto shutdown = [&](int code) {
     // stop() only acts once the accept loop runs: a fault found before then (a corrupt model)
-    // must wait for it, or the listener would start afterwards and never be stopped.
-    while (!server.is_running() && !listen_failed) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    // must wait for it, or the listener would start afterwards and never be stopped. The wait
+    // ends too when the listener has already returned (a stop() that came first, or a listen
+    // error): waiting on is_running() alone would then never end.
+    while (!server.is_running() && !listener_done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     server.stop();
     listener.join();
     log->info("stopped");

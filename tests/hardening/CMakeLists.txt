@@ -29,6 +29,7 @@ gtest_discover_tests(pdeface_hardening_tests DISCOVERY_TIMEOUT 60 PROPERTIES LAB
 if(TARGET pdeface_server_lib)
   add_executable(pdeface_hardening_server_tests
     net_util.cpp
+    ${PDEFACE_SOURCE_DIR}/tests/server/server_process.cpp
     server_connections_test.cpp
     server_faults_test.cpp
     server_security_test.cpp

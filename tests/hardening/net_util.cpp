@@ -16,8 +16,6 @@
 #include <cstring>
 #include <regex>
 
-extern char** environ;
-
 namespace pdeface::hardening {
 
 int connect_loopback(int port) {
@@ -108,76 +106,6 @@ long raise_fd_limit() {
   ::setrlimit(RLIMIT_NOFILE, &r);
   ::getrlimit(RLIMIT_NOFILE, &r);
   return long(r.rlim_cur);
-}
-
-ServerProcess::ServerProcess(const std::vector<std::string>& args, const std::vector<std::string>& env) {
-  // Everything the child needs is built before fork: in a multi-threaded parent the child may
-  // only make async-signal-safe calls (no malloc) until it execs.
-  std::vector<char*> argv;
-  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  std::vector<char*> envp;
-  for (char** e = environ; *e; ++e) envp.push_back(*e);
-  for (const std::string& e : env) envp.push_back(const_cast<char*>(e.c_str()));
-  envp.push_back(nullptr);
-  int p[2];
-  if (::pipe2(p, O_CLOEXEC) != 0) return;
-  pid_ = ::fork();
-  if (pid_ == 0) {
-    ::dup2(p[1], 2);
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
-    ::execve(argv[0], argv.data(), envp.data());
-    ::_exit(127);
-  }
-  ::close(p[1]);
-  err_ = ::fdopen(p[0], "r");
-}
-
-ServerProcess::~ServerProcess() {
-  if (pid_ > 0 && !exited_) {
-    ::kill(pid_, SIGKILL);
-    ::waitpid(pid_, nullptr, 0);
-  }
-  if (err_) std::fclose(err_);
-}
-
-bool ServerProcess::wait_for_log(const std::string& needle) {
-  // Each wait looks only at what arrived after the previous match.
-  for (;;) {
-    const size_t at = log_.find(needle, scanned_);
-    if (at != std::string::npos) {
-      scanned_ = at + needle.size();
-      return true;
-    }
-    char line[8192];
-    if (!err_ || !std::fgets(line, sizeof line, err_)) return false;
-    log_ += line;
-    std::smatch m;
-    const std::string l(line);
-    if (port_ == 0 && std::regex_search(l, m, std::regex(R"(listening on http://[0-9.]+:(\d+))"))) {
-      port_ = std::stoi(m[1].str());
-    }
-  }
-}
-
-int ServerProcess::port() {
-  if (port_ == 0) wait_for_log("listening on http://");
-  return port_;
-}
-
-int ServerProcess::signal(int sig) { return pid_ > 0 ? ::kill(pid_, sig) : -1; }
-
-int ServerProcess::wait_exit() {
-  if (pid_ <= 0) return -1;
-  int status = 0;
-  if (::waitpid(pid_, &status, 0) != pid_) return -1;
-  exited_ = true;
-  char line[8192];
-  while (err_ && std::fgets(line, sizeof line, err_)) log_ += line;
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return -1;
 }
 
 }  // namespace pdeface::hardening

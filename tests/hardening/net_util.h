@@ -6,10 +6,11 @@
 #include <sys/types.h>
 
 #include <chrono>
-#include <cstdio>
 #include <map>
 #include <string>
 #include <vector>
+
+#include "server_process.h"
 
 namespace pdeface::hardening {
 
@@ -31,27 +32,7 @@ std::string get_request(const std::string& target, const std::string& extra_head
 // Raises RLIMIT_NOFILE's soft limit to the hard limit; returns the new soft limit.
 long raise_fd_limit();
 
-// pdeface-server as a child: stderr collected line by line.
-class ServerProcess {
- public:
-  ServerProcess(const std::vector<std::string>& args, const std::vector<std::string>& env = {});
-  ~ServerProcess();
-  // Reads stderr until a line contains `needle` (true) or the child closes it (false).
-  bool wait_for_log(const std::string& needle);
-  // Port from "listening on http://127.0.0.1:PORT" (waits for that line).
-  int port();
-  int signal(int sig);
-  // Waits for exit; returns the exit status (128 + signal when killed), -1 on error.
-  int wait_exit();
-  const std::string& log() const { return log_; }
-
- private:
-  pid_t pid_ = -1;
-  FILE* err_ = nullptr;
-  std::string log_;
-  size_t scanned_ = 0;
-  int port_ = 0;
-  bool exited_ = false;
-};
+// pdeface-server as a child process (tests/server/server_process.h).
+using server::testing::ServerProcess;
 
 }  // namespace pdeface::hardening

@@ -7,6 +7,7 @@ add_executable(pdeface_server_tests
   server_mesh_test.cpp
   server_rig_test.cpp
   server_routes_test.cpp
+  server_process.cpp
   server_signal_test.cpp
   server_units_test.cpp
 )

@@ -1,14 +1,12 @@
 // The real pdeface-server binary as a child process: SIGTERM stops accepting, lets the
 // in-flight request finish (its reply arrives whole), and the process exits 0.
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
+#include <sys/time.h>
 #include <unistd.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <regex>
 #include <string>
@@ -17,21 +15,10 @@
 
 #include "core/model_io.h"
 #include "core/synthetic_models.h"
-#include "server_test_support.h"
+#include "server_process.h"
 
 namespace pdeface::server::testing {
 namespace {
-
-// Reads the child's stderr line by line until a line matches `pattern` (or EOF).
-std::string read_until(FILE* f, const std::regex& pattern, std::smatch* m, std::string* all) {
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, f)) {
-    std::string line(buf);
-    *all += line;
-    if (std::regex_search(line, *m, pattern)) return line;
-  }
-  return {};
-}
 
 int connect_to(int port) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -43,6 +30,9 @@ int connect_to(int port) {
     ::close(fd);
     return -1;
   }
+  // A reply that never comes fails the test instead of hanging it.
+  timeval limit{60, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &limit, sizeof limit);
   return fd;
 }
 
@@ -74,29 +64,10 @@ TEST(ServerSignal, SigtermFinishesInFlightRequestsAndExitsZero) {
   ASSERT_TRUE(bytes.has_value());
   ASSERT_TRUE(write_file_atomic(model, *bytes).is_ok());
 
-  int err_pipe[2];
-  ASSERT_EQ(::pipe(err_pipe), 0);
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::dup2(err_pipe[1], 2);
-    ::close(err_pipe[0]);
-    ::close(err_pipe[1]);
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
-    ::execl(PDEFACE_SERVER_BINARY, PDEFACE_SERVER_BINARY, "--port", "0", "--model", model.c_str(), "--web-root", "",
-            "--threads", "2", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  ::close(err_pipe[1]);
-  FILE* err = ::fdopen(err_pipe[0], "r");
-  std::string log;
-  std::smatch m;
-  read_until(err, std::regex(R"(listening on http://127\.0\.0\.1:(\d+))"), &m, &log);
-  ASSERT_FALSE(m.empty()) << log;
-  const int port = std::stoi(m[1].str());
-  read_until(err, std::regex("ready:"), &m, &log);
-  ASSERT_FALSE(m.empty()) << log;
+  ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--model", model, "--web-root", "", "--threads", "2"});
+  const int port = server.port();
+  ASSERT_GT(port, 0) << server.log();
+  ASSERT_TRUE(server.wait_for_log("ready:")) << server.log();
 
   // An in-flight request: headers with Expect: 100-continue; the server's "100 Continue"
   // proves a worker has parsed them and now waits for the body.
@@ -108,9 +79,8 @@ TEST(ServerSignal, SigtermFinishesInFlightRequestsAndExitsZero) {
   const std::string cont = recv_until(fd, "\r\n\r\n");
   ASSERT_EQ(cont.rfind("HTTP/1.1 100 Continue", 0), 0u) << cont;
 
-  ASSERT_EQ(::kill(pid, SIGTERM), 0);
-  read_until(err, std::regex("stopped accepting"), &m, &log);
-  ASSERT_FALSE(m.empty()) << log;
+  ASSERT_EQ(server.signal(SIGTERM), 0);
+  ASSERT_TRUE(server.wait_for_log("stopped accepting")) << server.log();
   // No new connections once it has stopped accepting...
   const int late = connect_to(port);
   EXPECT_LT(late, 0);
@@ -133,15 +103,8 @@ TEST(ServerSignal, SigtermFinishesInFlightRequestsAndExitsZero) {
   EXPECT_EQ(rest.rfind("# pdeface: model analytic-head", 0), 0u);
   ::close(fd);
 
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status)) << log;
-  EXPECT_EQ(WEXITSTATUS(status), 0) << log;
-  std::string tail;
-  char line[4096];
-  while (std::fgets(line, sizeof line, err)) tail += line;
-  std::fclose(err);
-  EXPECT_NE((log + tail).find("stopped"), std::string::npos);
+  EXPECT_EQ(server.wait_exit(), 0) << server.log();
+  EXPECT_TRUE(server.wait_for_log("stopped")) << server.log();
 }
 
 }  // namespace
