@@ -13,6 +13,7 @@
 # Needs: wrk, nginx, draco_encoder/draco_transcoder, gltfpack, hyperfine (scripts/packages.d/bench.txt).
 #   bench/side_by_side.sh [BUILD_DIR]     env: DURATION=10 CONNECTIONS=16 WRK_THREADS=2 ROUNDS=3
 #                                              SERVER_ARGS="..." (extra pdeface-server flags)
+#                                              PARTS=1234 (the parts to run: PARTS=1 for (1) alone)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}
@@ -24,14 +25,22 @@ duration=${DURATION:-10}
 conns=${CONNECTIONS:-16}
 wrk_threads=${WRK_THREADS:-2}
 rounds=${ROUNDS:-3}
+parts=${PARTS:-1234}
+[[ $parts =~ ^[1-4]+$ ]] || { echo "side_by_side: PARTS is a string of part numbers 1-4, e.g. PARTS=1 or PARTS=24"; exit 2; }
+part() { [[ $parts == *$1* ]]; }
 # The sample face: two AUs, the shape of the unique requests of pdeface-loadtest.
 aus_query="AU6:0.5,AU12:0.5"
 probe_aus=(--au AU6=0.5 --au AU12=0.5)
 
-for t in wrk nginx draco_encoder gltfpack hyperfine curl python3; do
+tools=(curl python3) bins=("$server_bin")
+part 1 && tools+=(wrk nginx)
+part 2 && bins+=("$loadtest" "$probe")
+part 3 && tools+=(draco_encoder gltfpack hyperfine) && bins+=("$probe" "$cli")
+part 4 && bins+=("$loadtest")
+for t in "${tools[@]}"; do
   command -v "$t" > /dev/null || [ -x "/usr/sbin/$t" ] || { echo "side_by_side: $t is missing (scripts/packages.d/bench.txt)"; exit 2; }
 done
-for b in "$server_bin" "$loadtest" "$probe" "$cli"; do [ -x "$b" ] || { echo "side_by_side: build $b first"; exit 2; }; done
+for b in "${bins[@]}"; do [ -x "$b" ] || { echo "side_by_side: build $b first"; exit 2; }; done
 nginx_bin=$(command -v nginx || echo /usr/sbin/nginx)
 
 work=$(mktemp -d /tmp/pdeface-sbs.XXXXXX)
@@ -51,7 +60,7 @@ get() { sed -n "s/^$1 //p" "$2" | head -n 1; }
 wrk_rps() { wrk -t "$wrk_threads" -c "$conns" -d "${duration}s" --latency "$1" > "$2" 2>&1; sed -n 's/^Requests\/sec: *//p' "$2"; }
 
 echo "== machine: $(nproc) cores, $(sed -n 's/^model name\s*: //p' /proc/cpuinfo | head -n 1), $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "== work dir $work"
+echo "== work dir $work; parts $parts; commit $(git rev-parse --short HEAD 2> /dev/null || echo '?')$(git diff --quiet HEAD -- 2> /dev/null || echo ' (with uncommitted changes)')"
 
 # --- the server ---------------------------------------------------------------------------------
 : > "$work/server.log"
@@ -75,6 +84,7 @@ cmp -s "$work/face.glb" "$work/face2.glb" || { echo "side_by_side: two replies t
 grep -qi '^x-cache: hit' "$work/face.headers" || echo "   (note: the second reply was not marked X-Cache: hit)"
 
 # --- (1) cached replies against nginx static -----------------------------------------------------
+if part 1; then
 nport=$(free_port)
 mkdir -p "$work/nginx/www/v1" "$work/nginx/tmp"
 cp "$work/face.glb" "$work/nginx/www/face.glb"
@@ -116,8 +126,10 @@ cached_ours=$(median "${ours[@]}")
 cached_nginx=$(median "${theirs[@]}")
 cached_ratio=$(ratio "$cached_ours" "$cached_nginx")
 grep -h "Non-2xx\|Socket errors" "$work"/wrk-*.txt || true
+fi
 
 # --- (2) uncached p50 against the Draco encode alone -----------------------------------------------
+if part 2; then
 echo "== (2) uncached: one client, every request unique (300 requests), against encode_draco of the same mesh"
 "$probe" "${probe_aus[@]}" --out-dir "$work/probe1" > "$work/probe1.txt"
 "$loadtest" --port "$port" --threads 1 --requests 300 --repeat-fraction 0 --post-fraction 0.5 --no-claims --quiet > "$work/uncached.txt"
@@ -128,10 +140,13 @@ uncached_p50=$(get "result unique_p50_ms" "$work/uncached.txt")
 uncached_ratio=$(ratio "$uncached_p50" "$encode_ms")
 grep -E '^(load|latency)' "$work/uncached.txt" | sed 's/^/   /'
 echo "   encode_draco alone: $encode_ms ms (median, mean of before/after); fast path + build_mesh $fast_ms ms"
+fi
 
 # --- (3) our Draco against Google's tools and gltfpack ---------------------------------------------
+if part 3; then
 echo "== (3) the same mesh through Google's draco tools and gltfpack (qp 14, qn 10, qt 12; our speed 7 = -cl 3)"
 p=$work/probe1
+[ -f "$p.txt" ] || "$probe" "${probe_aus[@]}" --out-dir "$p" > "$p.txt"
 draco_encoder -i "$p/face.obj" -o "$work/ref.drc" -qp 14 -qn 10 -qt 12 -cl 3 > "$work/draco_encoder.txt" 2>&1
 draco_encoder -i "$p/face.obj" -o "$work/ref-cl7.drc" -qp 14 -qn 10 -qt 12 > "$work/draco_encoder7.txt" 2>&1
 ref_drc=$(stat -c %s "$work/ref.drc")
@@ -168,8 +183,10 @@ base = r[0]["mean"]
 for x in r:
     print(f"   whole command: {x['command']:<45} {1000 * x['mean']:7.2f} ms +- {1000 * x['stddev']:.2f}  ({x['mean'] / base:.2f}x ours)")
 EOF
+fi
 
 # --- (4) storage claims and resident memory --------------------------------------------------------
+if part 4; then
 echo "== (4) storage claims (pdeface-loadtest) and resident memory after filling the default cache"
 "$loadtest" --port "$port" --threads 2 --requests 1500 --repeat-fraction 0.2 --quiet --targets-advisory > "$work/claims.txt" || echo "   pdeface-loadtest FAILED (see $work/claims.txt)"
 grep -E '^(load|latency|claims)' "$work/claims.txt" | sed 's/^/   /'
@@ -177,21 +194,28 @@ rss_kb=$(sed -n 's/^VmRSS:\s*\([0-9]*\) kB/\1/p' "/proc/$server_pid/status")
 hwm_kb=$(sed -n 's/^VmHWM:\s*\([0-9]*\) kB/\1/p' "/proc/$server_pid/status")
 cache_line=$(curl -s "http://127.0.0.1:$port/metrics" | grep -E '^pdeface_cache_(bytes|entries)' | tr '\n' ' ' || true)
 echo "   server VmRSS $((rss_kb / 1024)) MiB, peak VmHWM $((hwm_kb / 1024)) MiB; $cache_line"
+fi
 
 # --- summary ---------------------------------------------------------------------------------------
-draco_ratio=$(ratio "$ours_drc" "$ref_drc")
-hwm_mb=$(python3 -c "print($hwm_kb / 1024)")
+row() { printf '   %-62s %-10s %-10s %s\n' "$1" "$2 $3" "$4" "$(verdict "$4" "$2" "$3")"; }
 echo
 echo "== summary (target, reached, verdict)"
-printf '   %-62s %-10s %-10s %s\n' "cached throughput / nginx static" ">= 0.5" "$cached_ratio" "$(verdict "$cached_ratio" '>=' 0.5)"
-printf '   %-62s %-10s %-10s %s\n' "uncached p50 / Draco encode of the same mesh" "<= 1.25" "$uncached_ratio" "$(verdict "$uncached_ratio" '<=' 1.25)"
-printf '   %-62s %-10s %-10s %s\n' "Draco bytes / draco_encoder's (same quantization and speed)" "<= 1.05" "$draco_ratio" "$(verdict "$draco_ratio" '<=' 1.05)"
-[ -n "$transcoded" ] && printf '   %-62s %-10s %-10s %s\n' "Draco glb bytes / draco_transcoder's glb" "<= 1.05" "$(ratio "$ours_glb" "$transcoded")" "$(verdict "$(ratio "$ours_glb" "$transcoded")" '<=' 1.05)"
-paste <(sed -n 's/^result model //p' "$work/claims.txt") <(sed -n 's/^result model_per_faces //p' "$work/claims.txt") \
-  <(sed -n 's/^result neutral_per_face //p' "$work/claims.txt") | while read -r m mp np; do
-  printf '   %-62s %-10s %-10s %s\n' "$m: whole model / its faces as uncompressed glb" "<= 0.01" "$mp" "$(verdict "$mp" '<=' 0.01)"
-  printf '   %-62s %-10s %-10s %s\n' "$m: neutral part / one uncompressed face" "<= 0.02" "$np" "$(verdict "$np" '<=' 0.02)"
-done
-printf '   %-62s %-10s %-10s %s\n' "server peak resident memory, MiB (default cache, filled)" "<= 64" "$hwm_mb" "$(verdict "$hwm_mb" '<=' 64)"
-echo "   raw: cached $cached_ours vs nginx $cached_nginx req/s; uncached p50 $uncached_p50 ms vs encode $encode_ms ms"
+part 1 && row "cached throughput / nginx static" '>=' 0.5 "$cached_ratio"
+part 2 && row "uncached p50 / Draco encode of the same mesh" '<=' 1.25 "$uncached_ratio"
+if part 3; then
+  row "Draco bytes / draco_encoder's (same quantization and speed)" '<=' 1.05 "$(ratio "$ours_drc" "$ref_drc")"
+  [ -n "$transcoded" ] && row "Draco glb bytes / draco_transcoder's glb" '<=' 1.05 "$(ratio "$ours_glb" "$transcoded")"
+fi
+if part 4; then
+  paste <(sed -n 's/^result model //p' "$work/claims.txt") <(sed -n 's/^result model_per_faces //p' "$work/claims.txt") \
+    <(sed -n 's/^result neutral_per_face //p' "$work/claims.txt") | while read -r m mp np; do
+    row "$m: whole model / its faces as uncompressed glb" '<=' 0.01 "$mp"
+    row "$m: neutral part / one uncompressed face" '<=' 0.02 "$np"
+  done
+  row "server peak resident memory, MiB (default cache, filled)" '<=' 64 "$(python3 -c "print($hwm_kb / 1024)")"
+fi
+raw=()
+part 1 && raw+=("cached $cached_ours vs nginx $cached_nginx req/s")
+part 2 && raw+=("uncached p50 $uncached_p50 ms vs encode $encode_ms ms")
+printf '   raw: %s\n' "$(IFS=';'; echo "${raw[*]}" | sed 's/;/; /g')"
 echo "== logs and outputs kept in $work"
