@@ -1,5 +1,8 @@
 #include "server/access_log.h"
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <ctime>
 
 namespace pdeface::server {
@@ -38,10 +41,47 @@ std::string combined_log_line(const httplib::Request& req, const httplib::Respon
   std::strftime(date, sizeof date, "%d/%b/%Y:%H:%M:%S +0000", &tm);
   std::string target = req.target.empty() ? req.path : req.target;
   const std::string host = req.remote_addr.empty() ? "-" : req.remote_addr;
-  const std::string bytes = res.body.empty() ? "-" : std::to_string(res.body.size());
+  const size_t body_bytes = reply_body_bytes(res);
+  const std::string bytes = body_bytes == 0 ? "-" : std::to_string(body_bytes);
   return host + " - - [" + date + "] \"" + sanitize(req.method) + " " + sanitize(target) + " " +
          sanitize(req.version) + "\" " + std::to_string(res.status) + " " + bytes + " \"" +
          header_or_dash(req, "Referer") + "\" \"" + header_or_dash(req, "User-Agent") + "\"";
+}
+
+size_t reply_body_bytes(const httplib::Response& res) {
+  return res.body.empty() && res.content_provider_ ? res.content_length_ : res.body.size();
+}
+
+BufferedLineSink::BufferedLineSink(int fd, size_t buffer_bytes) : fd_(fd), capacity_(buffer_bytes) {
+  buffer_.reserve(capacity_);
+}
+
+BufferedLineSink::~BufferedLineSink() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  flush_();
+}
+
+void BufferedLineSink::sink_it_(const spdlog::details::log_msg& msg) {
+  spdlog::memory_buf_t line;
+  formatter_->format(msg, line);
+  if (buffer_.size() + line.size() > capacity_) flush_();
+  if (line.size() > capacity_) return write_all(line.data(), line.size());
+  buffer_.append(line.data(), line.size());
+}
+
+void BufferedLineSink::flush_() {
+  write_all(buffer_.data(), buffer_.size());
+  buffer_.clear();
+}
+
+void BufferedLineSink::write_all(const char* data, size_t n) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd_, data, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return;
+    data += w;
+    n -= size_t(w);
+  }
 }
 
 }  // namespace pdeface::server

@@ -20,6 +20,7 @@
 
 #include "core/model_io.h"
 #include "core/synthetic_models.h"
+#include "server/access_log.h"
 #include "server/face_service.h"
 #include "server/http_server.h"
 #include "server/model_registry.h"
@@ -93,9 +94,11 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
 
-  auto access = spdlog::stdout_logger_mt("access");
+  // Access lines are buffered (one write() per 64 KiB, not per request: the cached path's
+  // largest syscall cost, docs/BENCHMARKS.md (1)), written at least every second and on exit.
+  auto access = std::make_shared<spdlog::logger>("access", std::make_shared<BufferedLineSink>(STDOUT_FILENO));
   access->set_pattern("%v");
-  access->flush_on(spdlog::level::info);
+  spdlog::register_logger(access);
   auto log = spdlog::stderr_logger_mt("pdeface-server");
   log->set_pattern("[%Y-%m-%dT%H:%M:%S.%e%z] [%l] %v");
   log->flush_on(spdlog::level::info);
@@ -107,6 +110,12 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // After the mask: the flusher thread must not take the signals. The guard flushes every
+  // logger on each way out of main, after the server (declared later) has stopped.
+  spdlog::flush_every(std::chrono::seconds(1));
+  struct FlushLogs {
+    ~FlushLogs() { spdlog::shutdown(); }
+  } flush_logs;
 
   // A thread and a socket per connection: make sure the descriptor limit allows them.
   if (rlimit nofile{}; getrlimit(RLIMIT_NOFILE, &nofile) == 0) {

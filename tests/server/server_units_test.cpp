@@ -1,7 +1,12 @@
 // The pieces without a socket: request parsing, the LRU cache, ETag matching, the YAML
 // reader the schema tests rely on.
-#include <gtest/gtest.h>
+#include <sys/select.h>
+#include <unistd.h>
 
+#include <gtest/gtest.h>
+#include <spdlog/logger.h>
+
+#include "server/access_log.h"
 #include "server/lru_cache.h"
 #include "server/routes.h"
 #include "server/synthesis_request.h"
@@ -71,6 +76,49 @@ TEST(ServerUnits, JsonParserSurvivesEveryTruncatedPrefix) {
     auto r = parse_synthesis_json(body.substr(0, n));
     EXPECT_FALSE(r.has_value()) << n;
   }
+}
+
+// What a reader of the access log's file sees: whole lines only, once the buffer would
+// overflow, on flush, and on destruction; a line longer than the buffer goes out alone.
+TEST(ServerUnits, BufferedLineSinkWritesWholeLines) {
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  auto drain = [&] {
+    std::string out;
+    char buf[4096];
+    for (;;) {
+      // Non-blocking read of what is in the pipe now.
+      fd_set set;
+      FD_ZERO(&set);
+      FD_SET(fds[0], &set);
+      timeval zero{0, 0};
+      if (select(fds[0] + 1, &set, nullptr, nullptr, &zero) <= 0) return out;
+      const ssize_t n = read(fds[0], buf, sizeof buf);
+      if (n <= 0) return out;
+      out.append(buf, size_t(n));
+    }
+  };
+  {
+    auto sink = std::make_shared<BufferedLineSink>(fds[1], 100);
+    spdlog::logger log("test", sink);
+    log.set_pattern("%v");
+    const std::string line29(28, 'a');  // 29 bytes with the newline
+    for (int i = 0; i < 3; ++i) log.info(line29);
+    EXPECT_EQ(drain(), "");  // 87 bytes buffered
+    log.info(line29);        // would make 116: the three whole lines go first
+    EXPECT_EQ(drain(), line29 + "\n" + line29 + "\n" + line29 + "\n");
+    log.flush();
+    EXPECT_EQ(drain(), line29 + "\n");
+    log.info("short");
+    const std::string long_line(150, 'b');
+    log.info(long_line);  // over the buffer: "short" first, then the long line alone
+    EXPECT_EQ(drain(), "short\n" + long_line + "\n");
+    log.info("last");
+    EXPECT_EQ(drain(), "");
+  }
+  EXPECT_EQ(drain(), "last\n");  // the sink flushed on destruction
+  close(fds[0]);
+  close(fds[1]);
 }
 
 TEST(ServerUnits, LruCacheEvictsLeastRecentlyUsedWithinItsBytes) {
