@@ -36,7 +36,7 @@ struct ServerOptions {
   std::string web_root;                   // served at / when it is a directory; empty: none
   std::string openapi_text;               // served at /openapi.yaml
   time_t keep_alive_timeout_s = 5;        // idle keep-alive connections close after this
-  size_t keep_alive_max_requests = 100;   // requests per keep-alive connection
+  size_t keep_alive_max_requests = 1000;  // requests per keep-alive connection (nginx's default)
   time_t read_timeout_s = 10;             // a client that stalls mid-request is dropped
   time_t write_timeout_s = 10;
   // TCP_NODELAY on accepted sockets. httplib writes a reply's headers and body in separate
