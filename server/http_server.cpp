@@ -144,7 +144,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     if (t_started) seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     std::string route = t_route ? t_route : kUnmatched;
     if (route == kUnmatched && res.status < 400 && req.method == "GET") route = "static";
-    metrics_.record(route, res.status, seconds, res.body.size());
+    metrics_.record(route, res.status, seconds, reply_body_bytes(res));
     t_route = nullptr;
     t_started = false;
     access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now()));

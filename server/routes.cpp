@@ -103,7 +103,17 @@ void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Re
     for (const std::string& a : r.skipped) s += (s.empty() ? "" : ",") + a;
     res.set_header("X-Skipped-Aus", s);
   }
-  res.set_content(r.body, r.content_type);
+  // A glb or glTF reply is sent from the cached bytes themselves (no copy per request), held
+  // alive by the provider. httplib compresses only bodies in res.body (OBJ is text) and
+  // answers Range requests out of range with 416 only for them, so those keep the copy.
+  if (request->format == MeshFormat::kObj || !req.ranges.empty() || r.body.empty()) {
+    return res.set_content(r.body, r.content_type);
+  }
+  res.set_content_provider(
+      r.body.size(), r.content_type.c_str(),
+      [held = *reply](size_t offset, size_t length, httplib::DataSink& sink) {
+        return sink.write(held->body.data() + offset, length);
+      });
 }
 
 void get_index(const RouteContext&, const httplib::Request&, httplib::Response& res) {

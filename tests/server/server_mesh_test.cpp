@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <thread>
 
 #include <draco/compression/decode.h>
 #include <gtest/gtest.h>
@@ -199,6 +200,61 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   auto post = c.Post("/v1/synthesize", {{"If-None-Match", etag}}, R"({"aus": {"AU12": 0.8}})", "application/json");
   ASSERT_TRUE(post);
   EXPECT_EQ(post->status, 304);
+}
+
+// HEAD and Range on mesh replies, fresh and cached, glb and glTF: a HEAD names the length
+// of the GET without sending it; a single range is the slice of the GET's bytes, a range
+// past the end is 416. Cached glb/glTF replies are sent from the cache without a copy, so
+// this pins what httplib does with both kinds of body.
+TEST(ServerMesh, HeadAndRangeMatchTheFullReply) {
+  TestServer s;
+  auto c = s.client();
+  for (const char* path : {"/v1/face?aus=AU12:0.6", "/v1/face?aus=AU12:0.6&format=gltf&compression=none",
+                           "/v1/face?aus=AU12:0.6&format=obj"}) {
+    auto full = c.Get(path);
+    ASSERT_TRUE(full);
+    ASSERT_EQ(full->status, 200) << path;
+    const std::string& bytes = full->body;
+    ASSERT_GT(bytes.size(), 200u);
+    EXPECT_EQ(full->get_header_value("Content-Length"), std::to_string(bytes.size())) << path;
+    for (int round = 0; round < 2; ++round) {  // the second round: all cache hits
+      auto head = c.Head(path);
+      ASSERT_TRUE(head);
+      EXPECT_EQ(head->status, 200) << path;
+      EXPECT_TRUE(head->body.empty());
+      EXPECT_EQ(head->get_header_value("Content-Length"), std::to_string(bytes.size())) << path;
+      EXPECT_EQ(head->get_header_value("Content-Type"), full->get_header_value("Content-Type"));
+      EXPECT_EQ(head->get_header_value("ETag"), full->get_header_value("ETag"));
+      EXPECT_EQ(head->get_header_value("X-Cache"), "hit");
+
+      auto again = c.Get(path);
+      ASSERT_TRUE(again);
+      EXPECT_TRUE(again->body == bytes) << path;
+      EXPECT_EQ(again->get_header_value("Content-Length"), std::to_string(bytes.size()));
+
+      auto part = c.Get(path, {{"Range", "bytes=10-109"}});
+      ASSERT_TRUE(part);
+      EXPECT_TRUE(part->body == bytes.substr(10, 100)) << path;
+      EXPECT_EQ(part->get_header_value("Content-Range"), "bytes 10-109/" + std::to_string(bytes.size())) << path;
+      EXPECT_EQ(part->get_header_value("Content-Length"), "100");
+      auto tail = c.Get(path, {{"Range", "bytes=-50"}});
+      ASSERT_TRUE(tail);
+      EXPECT_TRUE(tail->body == bytes.substr(bytes.size() - 50)) << path;
+      auto past = c.Get(path, {{"Range", "bytes=" + std::to_string(bytes.size() + 10) + "-"}});
+      ASSERT_TRUE(past);
+      EXPECT_EQ(past->status, 416) << path;
+    }
+  }
+  // The access log counts the bytes of a cached reply sent without a copy.
+  auto cached = c.Get("/v1/face?aus=AU12:0.6");
+  ASSERT_TRUE(cached);
+  EXPECT_EQ(cached->get_header_value("X-Cache"), "hit");
+  const size_t requests = 3 * (1 + 2 * 5) + 1;
+  while (s.access_lines().size() < requests) std::this_thread::yield();
+  const std::string line = s.access_lines().back();
+  EXPECT_NE(line.find("\"GET /v1/face?aus=AU12:0.6 HTTP/1.1\" 200 " + std::to_string(cached->body.size()) + " "),
+            std::string::npos)
+      << line;
 }
 
 TEST(ServerMesh, CompressedObjRepliesHaveAWeakEtag) {
