@@ -12,6 +12,16 @@ std::string lower(std::string_view s) {
   return out;
 }
 
+// `a` equals `lower_b` (already lower case) ignoring the case of `a`; no allocation, since
+// every AU name of every request is looked up here against ~60 shapes.
+bool equals_lower(std::string_view a, std::string_view lower_b) {
+  if (a.size() != lower_b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(a[i])) != static_cast<unsigned char>(lower_b[i])) return false;
+  }
+  return true;
+}
+
 bool ends_with(std::string_view s, std::string_view suffix) {
   return s.size() >= suffix.size() && s.substr(s.size() - suffix.size()) == suffix;
 }
@@ -89,14 +99,14 @@ const ArkitShape* find_arkit_shape(std::string_view name) {
   if (name.empty() || name.size() > 64) return nullptr;
   const std::string key = lower(name);
   for (const ArkitShape& s : ict_extra_shapes()) {
-    if (lower(s.name) == key) return &s;
+    if (equals_lower(s.name, key)) return &s;
   }
   // ICT writes Left/Right as a _L/_R suffix: mouthSmile_L is ARKit's mouthSmileLeft.
   std::string arkit = key;
   if (ends_with(key, "_l")) arkit = key.substr(0, key.size() - 2) + "left";
   if (ends_with(key, "_r")) arkit = key.substr(0, key.size() - 2) + "right";
   for (const ArkitShape& s : arkit_shapes()) {
-    if (lower(s.name) == arkit) return &s;
+    if (equals_lower(s.name, arkit)) return &s;
   }
   return nullptr;
 }
