@@ -4,16 +4,18 @@
 
 #include <cerrno>
 #include <ctime>
+#include <string_view>
 
 namespace pdeface::server {
 
 namespace {
 
 // Quotes and control bytes from clients must not forge log fields.
-std::string sanitize(const std::string& s) {
+std::string sanitize(std::string_view s) {
+  s = s.substr(0, 2048);
   std::string out;
   out.reserve(s.size());
-  for (unsigned char c : s.substr(0, 2048)) {
+  for (unsigned char c : s) {
     if (c == '"' || c == '\\' || c < 0x20 || c == 0x7f) {
       char buf[8];
       std::snprintf(buf, sizeof buf, "\\x%02x", c);
@@ -34,18 +36,40 @@ std::string header_or_dash(const httplib::Request& req, const char* name) {
 
 std::string combined_log_line(const httplib::Request& req, const httplib::Response& res,
                               std::chrono::system_clock::time_point when) {
+  // The date is formatted once per second and thread (gmtime_r + strftime per line showed
+  // in profiles of the cached path).
+  thread_local std::time_t last = -1;
+  thread_local char date[64];
   const std::time_t t = std::chrono::system_clock::to_time_t(when);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char date[64];
-  std::strftime(date, sizeof date, "%d/%b/%Y:%H:%M:%S +0000", &tm);
-  std::string target = req.target.empty() ? req.path : req.target;
-  const std::string host = req.remote_addr.empty() ? "-" : req.remote_addr;
+  if (t != last) {
+    std::tm tm{};
+    gmtime_r(&t, &tm);
+    std::strftime(date, sizeof date, "%d/%b/%Y:%H:%M:%S +0000", &tm);
+    last = t;
+  }
+  const std::string& target = req.target.empty() ? req.path : req.target;
   const size_t body_bytes = reply_body_bytes(res);
-  const std::string bytes = body_bytes == 0 ? "-" : std::to_string(body_bytes);
-  return host + " - - [" + date + "] \"" + sanitize(req.method) + " " + sanitize(target) + " " +
-         sanitize(req.version) + "\" " + std::to_string(res.status) + " " + bytes + " \"" +
-         header_or_dash(req, "Referer") + "\" \"" + header_or_dash(req, "User-Agent") + "\"";
+  std::string line;
+  line.reserve(128 + target.size());
+  line += req.remote_addr.empty() ? std::string_view("-") : std::string_view(req.remote_addr);
+  line += " - - [";
+  line += date;
+  line += "] \"";
+  line += sanitize(req.method);
+  line += ' ';
+  line += sanitize(target);
+  line += ' ';
+  line += sanitize(req.version);
+  line += "\" ";
+  line += std::to_string(res.status);
+  line += ' ';
+  line += body_bytes == 0 ? "-" : std::to_string(body_bytes);
+  line += " \"";
+  line += header_or_dash(req, "Referer");
+  line += "\" \"";
+  line += header_or_dash(req, "User-Agent");
+  line += '"';
+  return line;
 }
 
 size_t reply_body_bytes(const httplib::Response& res) {
