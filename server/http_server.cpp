@@ -154,8 +154,12 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
 HttpServer::~HttpServer() { stop(); }
 
 void HttpServer::set_service(std::shared_ptr<FaceService> service) {
+  auto prepared = service && options_.prepared_cache_bytes > 0
+                      ? std::make_shared<LruCache<PreparedRequest>>(options_.prepared_cache_bytes)
+                      : nullptr;
   std::lock_guard<std::mutex> lock(service_mutex_);
   service_ = std::move(service);
+  prepared_ = std::move(prepared);
 }
 
 RouteContext HttpServer::context() const {
@@ -163,6 +167,7 @@ RouteContext HttpServer::context() const {
   {
     std::lock_guard<std::mutex> lock(service_mutex_);
     ctx.service = service_;
+    ctx.prepared = prepared_;
   }
   ctx.metrics = const_cast<Metrics*>(&metrics_);
   ctx.log = log_.get();

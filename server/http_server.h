@@ -44,6 +44,8 @@ struct ServerOptions {
   // (about 40 ms on Linux), so a cached reply took 44 ms instead of 0.2 ms
   // (docs/BENCHMARKS.md, bench/side_by_side.sh).
   bool tcp_nodelay = true;
+  // Budget of GET /v1/face's prepared requests by target (RouteContext::prepared); 0: none.
+  size_t prepared_cache_bytes = 1u << 20;
 };
 
 namespace detail {
@@ -89,6 +91,7 @@ class HttpServer {
   Metrics metrics_;
   mutable std::mutex service_mutex_;
   std::shared_ptr<FaceService> service_;
+  std::shared_ptr<LruCache<PreparedRequest>> prepared_;  // for service_ only
 };
 
 }  // namespace pdeface::server

@@ -17,8 +17,20 @@ constexpr const char* kMeshCacheControl = "public, no-cache";
 
 }  // namespace
 
+size_t prepared_request_bytes(const PreparedRequest& p) {
+  size_t bytes = sizeof(PreparedRequest) + p.canonical.size() + p.etag.size() +
+                 p.resolved.weights.size() * sizeof(p.resolved.weights[0]);
+  for (const auto& [name, w] : p.resolved.named) bytes += 64 + name.size();  // a map node
+  for (const std::string& name : p.resolved.skipped) bytes += sizeof(std::string) + name.size();
+  return bytes;
+}
+
 std::vector<Route> default_routes() {
+  // httplib tries each route's regex in this order: the busy ones first (the patterns do
+  // not overlap, so the order changes nothing else).
   return {
+      {"GET", "/v1/face", "/v1/face", true, get_face, true},
+      {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize, true},
       {"GET", "/", "/", false, get_index},
       {"GET", "/openapi.yaml", "/openapi.yaml", false, get_openapi},
       {"GET", "/healthz", "/healthz", false, get_healthz},
@@ -27,8 +39,6 @@ std::vector<Route> default_routes() {
       {"GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", true, get_model},
       {"GET", "/v1/aus", "/v1/aus", true, get_aus},
       {"GET", "/v1/expressions", "/v1/expressions", true, get_expressions},
-      {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize, true},
-      {"GET", "/v1/face", "/v1/face", true, get_face, true},
       {"GET", "/v1/storage", "/v1/storage", true, get_storage, true},
       {"GET", "/v1/rig", "/v1/rig", true, get_rig, true},
       {"POST", "/v1/animate", "/v1/animate", true, post_animate, true},
@@ -73,21 +83,28 @@ void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Re
   if (!request) return send_error(res, request.status());
   auto prepared = ctx.service->prepare(*request);
   if (!prepared) return send_error(res, prepared.status());
+  send_prepared(ctx, req, res, *prepared);
+}
+
+void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
+                   const PreparedRequest& prepared) {
   // httplib gzip/brotli-compresses text replies (OBJ) for clients that accept it: that is
   // another representation, so its validator is weak (as nginx does) and caches vary on it.
-  const std::string accept = req.get_header_value("Accept-Encoding");
-  const bool may_compress = request->format == MeshFormat::kObj &&
-                            (accept.find("gzip") != std::string::npos || accept.find("br") != std::string::npos ||
-                             accept.find("deflate") != std::string::npos);
-  res.set_header("ETag", may_compress ? "W/" + prepared->etag : prepared->etag);
+  const bool is_obj = prepared.format == MeshFormat::kObj;
+  std::string accept;
+  if (is_obj) accept = req.get_header_value("Accept-Encoding");
+  const bool may_compress = is_obj && (accept.find("gzip") != std::string::npos ||
+                                       accept.find("br") != std::string::npos ||
+                                       accept.find("deflate") != std::string::npos);
+  res.set_header("ETag", may_compress ? "W/" + prepared.etag : prepared.etag);
   res.set_header("Cache-Control", kMeshCacheControl);
   res.set_header("Vary", "Accept-Encoding");
-  if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
+  if (etag_matches(req.get_header_value("If-None-Match"), prepared.etag)) {
     res.status = 304;
     return;
   }
   bool hit = false;
-  auto reply = ctx.service->render(*prepared, &hit);
+  auto reply = ctx.service->render(prepared, &hit);
   if (!reply) {
     if (http_status((reply.status().code())) >= 500) ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
     return send_error(res, reply.status());
@@ -106,7 +123,7 @@ void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Re
   // A glb or glTF reply is sent from the cached bytes themselves (no copy per request), held
   // alive by the provider. httplib compresses only bodies in res.body (OBJ is text) and
   // answers Range requests out of range with 416 only for them, so those keep the copy.
-  if (request->format == MeshFormat::kObj || !req.ranges.empty() || r.body.empty()) {
+  if (is_obj || !req.ranges.empty() || r.body.empty()) {
     return res.set_content(r.body, r.content_type);
   }
   res.set_content_provider(
@@ -166,7 +183,18 @@ void post_synthesize(const RouteContext& ctx, const httplib::Request& req, httpl
 }
 
 void get_face(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
-  send_mesh(ctx, req, res, parse_synthesis_query(req.params));
+  // The query string alone determines the prepared request (for this service): a repeated
+  // target skips parsing, name resolution and the ETag's hash.
+  if (ctx.prepared) {
+    if (auto p = ctx.prepared->get(req.target)) return send_prepared(ctx, req, res, *p);
+  }
+  auto request = parse_synthesis_query(req.params);
+  if (!request) return send_error(res, request.status());
+  auto prepared = ctx.service->prepare(*request);
+  if (!prepared) return send_error(res, prepared.status());
+  auto held = std::make_shared<const PreparedRequest>(std::move(prepared).value());
+  if (ctx.prepared) ctx.prepared->put(req.target, held, prepared_request_bytes(*held));
+  send_prepared(ctx, req, res, *held);
 }
 
 void get_storage(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {

@@ -15,6 +15,7 @@
 
 #include "core/status.h"
 #include "server/face_service.h"
+#include "server/lru_cache.h"
 #include "server/metrics.h"
 
 namespace pdeface::server {
@@ -26,6 +27,9 @@ struct RouteContext {
   Metrics* metrics = nullptr;
   spdlog::logger* log = nullptr;
   const std::string* openapi_text = nullptr;  // proto/openapi.yaml, empty when not found
+  // GET /v1/face's prepared requests by request target, valid for `service` only (HttpServer
+  // makes a new one with each service). Null: prepare every request.
+  std::shared_ptr<LruCache<PreparedRequest>> prepared;
 };
 
 using RouteHandler = std::function<void(const RouteContext&, const httplib::Request&, httplib::Response&)>;
@@ -49,6 +53,11 @@ void send_error(httplib::Response& res, int http_status, const std::string& code
 // Mesh reply: ETag, If-None-Match -> 304, Cache-Control, X-Vertex-Count, X-Triangle-Count.
 void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
                const Expected<SynthesisRequest>& request);
+// The same for a request already prepared (by this context's service).
+void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
+                   const PreparedRequest& prepared);
+// What a PreparedRequest costs in memory, roughly (its LruCache charge).
+size_t prepared_request_bytes(const PreparedRequest& p);
 // True when an If-None-Match header value names `etag` (a list, W/ prefixes, or *).
 bool etag_matches(const std::string& if_none_match, const std::string& etag);
 

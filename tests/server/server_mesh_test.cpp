@@ -257,6 +257,38 @@ TEST(ServerMesh, HeadAndRangeMatchTheFullReply) {
       << line;
 }
 
+// GET /v1/face remembers prepared requests by target: a repeat is the same reply, and a new
+// service (a reload) never answers from the old one's models.
+TEST(ServerMesh, RepeatedTargetsAnswerFromTheCurrentService) {
+  TestServer s;
+  auto c = s.client();
+  const std::string target = "/v1/face?aus=AU12:0.5,AU6:0.25";
+  auto first = c.Get(target);
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->status, 200);
+  for (int i = 0; i < 3; ++i) {
+    auto again = c.Get(target);
+    ASSERT_TRUE(again);
+    EXPECT_EQ(again->status, 200);
+    EXPECT_EQ(again->get_header_value("ETag"), first->get_header_value("ETag"));
+    EXPECT_EQ(again->get_header_value("X-Cache"), "hit");
+    EXPECT_TRUE(again->body == first->body);
+    auto not_modified = c.Get(target, {{"If-None-Match", first->get_header_value("ETag")}});
+    ASSERT_TRUE(not_modified);
+    EXPECT_EQ(not_modified->status, 304);
+  }
+  // The six-patch vase alone: it has no AU12, so the same target is now a 404.
+  ModelRegistry vase_only;
+  ASSERT_TRUE(vase_only.add_model(make_six_patch_model()).is_ok());
+  auto vase = FaceService::create(std::move(vase_only));
+  ASSERT_TRUE(vase);
+  s.http().set_service(std::shared_ptr<FaceService>(std::move(vase).value()));
+  auto after = c.Get(target);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->status, 404);
+  EXPECT_EQ(json::parse(after->body)["error"]["field"], "aus.AU12");
+}
+
 TEST(ServerMesh, CompressedObjRepliesHaveAWeakEtag) {
   TestServer s;
   auto c = s.client();
