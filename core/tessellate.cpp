@@ -32,98 +32,148 @@ int Mesh::patch_of_triangle(size_t t) const {
   return band / u_per_patch;
 }
 
-namespace {
-
-using RowMajorK3 = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-// Basis tables over the grid's columns: value, d/dv, d2/dv2 (cols x K each).
-struct VBasis {
-  Eigen::MatrixXd b0, b1, b2;
-};
-
-VBasis make_v_basis(Closure closure, int modes, int cols) {
-  const int k = coefficient_count(closure, modes);
-  VBasis vb{Eigen::MatrixXd(cols, k), Eigen::MatrixXd(cols, k), Eigen::MatrixXd(cols, k)};
-  Eigen::VectorXd tmp(k);
-  for (int c = 0; c < cols; ++c) {
-    const double v = closure == Closure::kReflect ? std::numbers::pi * c / (cols - 1)
-                                                  : 2.0 * std::numbers::pi * c / cols;
-    fourier_basis(closure, modes, v, 0, tmp);
-    vb.b0.row(c) = tmp.transpose();
-    fourier_basis(closure, modes, v, 1, tmp);
-    vb.b1.row(c) = tmp.transpose();
-    fourier_basis(closure, modes, v, 2, tmp);
-    vb.b2.row(c) = tmp.transpose();
-  }
-  return vb;
-}
-
-// Evaluates one grid row from the patch's u-function coefficients (1 x D*K rows).
-template <typename Block>
-void fill_row(const VBasis& vb, const Eigen::RowVectorXd& coeffs, int dims, Block out, bool reflect_ends,
-              int order) {
-  const Eigen::Index k = vb.b0.cols();
-  const Eigen::Map<const RowMajorK3> a(coeffs.data(), k, dims);  // K x D
-  const Eigen::MatrixXd& b = order == 0 ? vb.b0 : vb.b1;
-  out = b * a;
-  if (reflect_ends && order == 1) {
-    // X_v vanishes at v = 0 and v = pi on a cosine series; use the limit direction instead.
-    const Eigen::Index last = b.rows() - 1;
-    out.row(0) = vb.b2.row(0) * a;
-    out.row(last) = -(vb.b2.row(last) * a);
-  }
-}
-
-}  // namespace
-
-Expected<SurfaceSamples> solve_surface(const FaceModel& model, const Eigen::MatrixXd& coefficients,
-                                       const Resolution& resolution) {
-  const int patches = model.patch_count();
-  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, patches));
-  const int k = model.coefficient_count();
-  if (coefficients.rows() != model.curve_count() || coefficients.cols() != 3 * k) {
-    return invalid_argument("coefficient matrix must be curves x 3K", "coefficients");
-  }
-  auto solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
-  if (!solver) return solver.status();
-
+Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Resolution& resolution) {
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
+  auto patch = PatchSolver::create(model.smoothing, model.modes, model.closure);
+  if (!patch) return patch.status();
+  SurfaceSolver s;
+  s.resolution_ = resolution;
+  s.patches_ = model.patch_count();
+  s.curves_ = model.curve_count();
+  s.modes_ = model.modes;
+  s.k_ = model.coefficient_count();
+  s.reflect_ = model.closure == Closure::kReflect;
+  for (int k = 0; k < s.k_; ++k) s.mode_of_k_.push_back(mode_of_coefficient(model.closure, k));
   const int upp = resolution.u_per_patch;
-  const int rows = patches * upp + 1;
-  const int cols = resolution.v_samples;
-  const bool reflect = model.closure == Closure::kReflect;
-  const bool has_uv = model.uv.size() != 0;
-  const VBasis vb = make_v_basis(model.closure, model.modes, cols);
-
-  SurfaceSamples s;
-  s.rows = rows;
-  s.cols = cols;
-  s.wraps = !reflect;
-  s.position.resize(Eigen::Index(rows) * cols, 3);
-  s.tangent_u.resize(s.position.rows(), 3);
-  s.tangent_v.resize(s.position.rows(), 3);
-  s.tangent_u_above.resize(Eigen::Index(patches - 1) * cols, 3);
-  if (has_uv) s.uv.resize(s.position.rows(), 2);
-
-  for (int r = 0; r < rows; ++r) {
-    const int p = r == rows - 1 ? patches - 1 : r / upp;
-    const double u = double(r - p * upp) / upp;
-    const auto conds = coefficients.middleRows(3 * p, 4);
-    const Eigen::Index first = Eigen::Index(r) * cols;
-    fill_row(vb, solver->coefficients_at(conds, 3, u, 0), 3, s.position.middleRows(first, cols), reflect, 0);
-    fill_row(vb, solver->coefficients_at(conds, 3, u, 1), 3, s.tangent_u.middleRows(first, cols), reflect, 0);
-    fill_row(vb, solver->coefficients_at(conds, 3, u, 0), 3, s.tangent_v.middleRows(first, cols), reflect, 1);
-    if (has_uv) {
-      fill_row(vb, solver->coefficients_at(model.uv.middleRows(3 * p, 4), 2, u, 0), 2, s.uv.middleRows(first, cols),
-               reflect, 0);
+  s.weights_.resize(size_t(2) * size_t(upp + 1) * size_t(s.modes_ + 1));
+  for (int order = 0; order < 2; ++order) {
+    for (int i = 0; i <= upp; ++i) {
+      for (int n = 0; n <= s.modes_; ++n) {
+        s.weights_[(size_t(order) * size_t(upp + 1) + size_t(i)) * size_t(s.modes_ + 1) + size_t(n)] =
+            patch->weights(n, double(i) / upp, order);
+      }
     }
-    if (p > 0 && r == p * upp) {
-      // Shared curve: the patch above meets it at u = 1 with its own X_u.
-      const auto above = coefficients.middleRows(3 * (p - 1), 4);
-      fill_row(vb, solver->coefficients_at(above, 3, 1.0, 1), 3,
-               s.tangent_u_above.middleRows(Eigen::Index(p - 1) * cols, cols), reflect, 0);
+  }
+  const int cols = resolution.v_samples;
+  s.b0_.resize(cols, s.k_);
+  s.b1_.resize(cols, s.k_);
+  s.b2_.resize(cols, s.k_);
+  Eigen::VectorXd tmp(s.k_);
+  for (int c = 0; c < cols; ++c) {
+    const double v = s.reflect_ ? std::numbers::pi * c / (cols - 1) : 2.0 * std::numbers::pi * c / cols;
+    fourier_basis(model.closure, model.modes, v, 0, tmp);
+    s.b0_.row(c) = tmp.transpose();
+    fourier_basis(model.closure, model.modes, v, 1, tmp);
+    s.b1_.row(c) = tmp.transpose();
+    fourier_basis(model.closure, model.modes, v, 2, tmp);
+    s.b2_.row(c) = tmp.transpose();
+  }
+  return s;
+}
+
+size_t SurfaceSolver::bytes() const {
+  return weights_.size() * sizeof(weights_[0]) + size_t(b0_.size() + b1_.size() + b2_.size()) * sizeof(double) +
+         mode_of_k_.size() * sizeof(int);
+}
+
+Status SurfaceSolver::check(const Eigen::MatrixXd& m, int dims, const char* field) const {
+  if (m.rows() != curves_ || m.cols() != Eigen::Index(dims) * k_) {
+    return invalid_argument(std::string(field) + " matrix must be curves x " + std::to_string(dims) + "K", field);
+  }
+  return Status::ok();
+}
+
+void SurfaceSolver::row_coefficients(const Eigen::MatrixXd& m, int dims, int d, int order,
+                                     Eigen::MatrixXd& out) const {
+  // Row r lies in patch p at u = i / upp; its coefficient k of component d is
+  // sum_j w_j(n_k, u) * (curve 3p + j's coefficient k of component d).
+  const int upp = resolution_.u_per_patch;
+  const int grid_rows = rows();
+  out.resize(k_, grid_rows);
+  for (int r = 0; r < grid_rows; ++r) {
+    const int p = r == grid_rows - 1 ? patches_ - 1 : r / upp;
+    const int i = r - p * upp;
+    for (int k = 0; k < k_; ++k) {
+      const std::array<double, 4>& w = weight(order, i, mode_of_k_[size_t(k)]);
+      const Eigen::Index c = Eigen::Index(k) * dims + d;
+      out(k, r) = w[0] * m(3 * p, c) + w[1] * m(3 * p + 1, c) + w[2] * m(3 * p + 2, c) + w[3] * m(3 * p + 3, c);
+    }
+  }
+}
+
+void SurfaceSolver::above_coefficients(const Eigen::MatrixXd& m, int d, Eigen::MatrixXd& out) const {
+  const int upp = resolution_.u_per_patch;
+  out.resize(k_, patches_ - 1);
+  for (int p = 1; p < patches_; ++p) {
+    const int q = p - 1;  // the patch above the shared curve 3p, at its u = 1
+    for (int k = 0; k < k_; ++k) {
+      const std::array<double, 4>& w = weight(1, upp, mode_of_k_[size_t(k)]);
+      const Eigen::Index c = Eigen::Index(k) * 3 + d;
+      out(k, q) = w[0] * m(3 * q, c) + w[1] * m(3 * q + 1, c) + w[2] * m(3 * q + 2, c) + w[3] * m(3 * q + 3, c);
+    }
+  }
+}
+
+Expected<Eigen::MatrixX3d> SurfaceSolver::positions(const Eigen::MatrixXd& coefficients) const {
+  PDEFACE_RETURN_IF_ERROR(check(coefficients, 3, "coefficients"));
+  const Eigen::Index cols = resolution_.v_samples, grid_rows = rows();
+  Eigen::MatrixX3d out(grid_rows * cols, 3);
+  Eigen::MatrixXd a;
+  for (int d = 0; d < 3; ++d) {
+    row_coefficients(coefficients, 3, d, 0, a);
+    // Column d of a rows*cols x 3 column-major matrix is a cols x rows grid (index r*cols + c).
+    Eigen::Map<Eigen::MatrixXd>(out.col(d).data(), cols, grid_rows).noalias() = b0_ * a;
+  }
+  return out;
+}
+
+Expected<SurfaceSamples> SurfaceSolver::solve(const Eigen::MatrixXd& coefficients, const Eigen::MatrixXd* uv) const {
+  PDEFACE_RETURN_IF_ERROR(check(coefficients, 3, "coefficients"));
+  if (uv && uv->size() != 0) PDEFACE_RETURN_IF_ERROR(check(*uv, 2, "uv"));
+  const Eigen::Index cols = resolution_.v_samples, grid_rows = rows();
+  SurfaceSamples s;
+  s.rows = int(grid_rows);
+  s.cols = int(cols);
+  s.wraps = !reflect_;
+  s.position.resize(grid_rows * cols, 3);
+  s.tangent_u.resize(grid_rows * cols, 3);
+  s.tangent_v.resize(grid_rows * cols, 3);
+  s.tangent_u_above.resize(Eigen::Index(patches_ - 1) * cols, 3);
+  Eigen::MatrixXd a;
+  for (int d = 0; d < 3; ++d) {
+    row_coefficients(coefficients, 3, d, 0, a);
+    Eigen::Map<Eigen::MatrixXd>(s.position.col(d).data(), cols, grid_rows).noalias() = b0_ * a;
+    Eigen::Map<Eigen::MatrixXd> tv(s.tangent_v.col(d).data(), cols, grid_rows);
+    tv.noalias() = b1_ * a;
+    if (reflect_) {
+      // X_v vanishes at v = 0 and v = pi on a cosine series; use the limit direction instead:
+      // +X_vv at v = 0, -X_vv at v = pi.
+      tv.row(0).noalias() = b2_.row(0) * a;
+      tv.row(cols - 1).noalias() = -(b2_.row(cols - 1) * a);
+    }
+    row_coefficients(coefficients, 3, d, 1, a);
+    Eigen::Map<Eigen::MatrixXd>(s.tangent_u.col(d).data(), cols, grid_rows).noalias() = b0_ * a;
+    if (patches_ > 1) {
+      // Shared curves: the patch above meets them at u = 1 with its own X_u.
+      above_coefficients(coefficients, d, a);
+      Eigen::Map<Eigen::MatrixXd>(s.tangent_u_above.col(d).data(), cols, patches_ - 1).noalias() = b0_ * a;
+    }
+  }
+  if (uv && uv->size() != 0) {
+    s.uv.resize(grid_rows * cols, 2);
+    for (int d = 0; d < 2; ++d) {
+      row_coefficients(*uv, 2, d, 0, a);
+      Eigen::Map<Eigen::MatrixXd>(s.uv.col(d).data(), cols, grid_rows).noalias() = b0_ * a;
     }
   }
   return s;
+}
+
+Expected<SurfaceSamples> solve_surface(const FaceModel& model, const Eigen::MatrixXd& coefficients,
+                                       const Resolution& resolution) {
+  auto solver = SurfaceSolver::create(model, resolution);
+  if (!solver) return solver.status();
+  return solver->solve(coefficients, &model.uv);
 }
 
 std::vector<double> seam_crease_degrees(const SurfaceSamples& s, int u_per_patch, int edge_cols) {
@@ -205,82 +255,42 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
 }
 
 Expected<FaceBasis> FaceBasis::create(const FaceModel& model, const Resolution& resolution) {
+  auto solver = SurfaceSolver::create(model, resolution);
+  if (!solver) return solver.status();
   FaceBasis fb;
-  fb.resolution_ = resolution;
-  fb.patch_count_ = model.patch_count();
-  auto neutral = solve_surface(model, model.neutral, resolution);
+  fb.solver_ = std::move(solver).value();
+  fb.neutral_ = model.neutral;
+  fb.descriptors_ = model.descriptors;
+  // One solve checks the shapes before anything is served; texture coordinates do not move
+  // with expressions, so the neutral's are kept and shared by every evaluation.
+  auto neutral = fb.solver_.solve(model.neutral, &model.uv);
   if (!neutral) return neutral.status();
-  fb.neutral_ = std::move(neutral).value();
-
-  // The surface is linear in the coefficients, so a descriptor's field is the surface of its
-  // delta alone (zero elsewhere, and no uv: texture coordinates do not move with expressions).
-  FaceModel delta_model = model;
-  delta_model.uv.resize(0, 0);
-  delta_model.descriptors.clear();
-  const int upp = resolution.u_per_patch;
-  const int cols = resolution.v_samples;
-  for (const Descriptor& d : model.descriptors) {
-    Eigen::MatrixXd coeffs = Eigen::MatrixXd::Zero(model.neutral.rows(), model.neutral.cols());
-    for (size_t r = 0; r < d.rows.size(); ++r) coeffs.row(d.rows[r]) = d.delta.row(Eigen::Index(r));
-    auto full = solve_surface(delta_model, coeffs, resolution);
-    if (!full) return full.status();
-    DescriptorField f;
-    if (d.rows.empty()) {
-      f.row_begin = f.row_end = 0;
-    } else {
-      // Curve c is a boundary of patches (c-3)/3 .. c/3 (clamped); their grid rows are affected.
-      const int p_lo = std::max(0, (d.rows.front() - 1) / 3);
-      const int p_hi = std::min(fb.patch_count_ - 1, d.rows.back() / 3);
-      f.row_begin = p_lo * upp;
-      f.row_end = (p_hi + 1) * upp + 1;
-    }
-    const Eigen::Index first = Eigen::Index(f.row_begin) * cols;
-    const Eigen::Index count = Eigen::Index(f.row_end - f.row_begin) * cols;
-    f.delta.rows = f.row_end - f.row_begin;
-    f.delta.cols = cols;
-    f.delta.wraps = full->wraps;
-    f.delta.position = full->position.middleRows(first, count);
-    f.delta.tangent_u = full->tangent_u.middleRows(first, count);
-    f.delta.tangent_v = full->tangent_v.middleRows(first, count);
-    f.delta.tangent_u_above = full->tangent_u_above;
-    fb.fields_.push_back(std::move(f));
-  }
+  fb.uv_ = std::move(neutral->uv);
   return fb;
 }
 
 SurfaceSamples FaceBasis::evaluate(const DescriptorWeights& weights) const {
-  SurfaceSamples s = neutral_;
-  const int cols = resolution_.v_samples;
+  Eigen::MatrixXd m = neutral_;
   for (const auto& [index, w] : weights) {
-    const DescriptorField& f = fields_[size_t(index)];
-    if (f.row_end == f.row_begin) continue;
-    const Eigen::Index first = Eigen::Index(f.row_begin) * cols;
-    const Eigen::Index count = f.delta.position.rows();
-    s.position.middleRows(first, count) += w * f.delta.position;
-    s.tangent_u.middleRows(first, count) += w * f.delta.tangent_u;
-    s.tangent_v.middleRows(first, count) += w * f.delta.tangent_v;
-    s.tangent_u_above += w * f.delta.tangent_u_above;
+    const Descriptor& d = descriptors_[size_t(index)];
+    for (size_t r = 0; r < d.rows.size(); ++r) m.row(d.rows[r]) += w * d.delta.row(Eigen::Index(r));
   }
+  // The shapes were checked in create(); solve cannot fail on them.
+  SurfaceSamples s = std::move(solver_.solve(m)).value();
+  s.uv = uv_;
   return s;
 }
 
 Eigen::MatrixX3d FaceBasis::position_delta(int descriptor) const {
-  const DescriptorField& f = fields_[size_t(descriptor)];
-  Eigen::MatrixX3d out = Eigen::MatrixX3d::Zero(neutral_.position.rows(), 3);
-  if (f.row_end > f.row_begin) {
-    out.middleRows(Eigen::Index(f.row_begin) * resolution_.v_samples, f.delta.position.rows()) = f.delta.position;
-  }
-  return out;
+  const Descriptor& d = descriptors_[size_t(descriptor)];
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(neutral_.rows(), neutral_.cols());
+  for (size_t r = 0; r < d.rows.size(); ++r) m.row(d.rows[r]) = d.delta.row(Eigen::Index(r));
+  return std::move(solver_.positions(m)).value();
 }
 
 size_t FaceBasis::bytes() const {
-  auto samples_bytes = [](const SurfaceSamples& s) {
-    return size_t(s.position.size() + s.tangent_u.size() + s.tangent_v.size() + s.tangent_u_above.size() +
-                  s.uv.size()) *
-           sizeof(double);
-  };
-  size_t n = samples_bytes(neutral_);
-  for (const DescriptorField& f : fields_) n += samples_bytes(f.delta);
+  size_t n = solver_.bytes() + size_t(neutral_.size() + uv_.size()) * sizeof(double);
+  for (const Descriptor& d : descriptors_) n += size_t(d.delta.size()) * sizeof(double) + d.rows.size() * sizeof(int);
   return n;
 }
 

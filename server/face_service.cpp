@@ -29,12 +29,15 @@ bool is_default(const Resolution& r) {
   return r.u_per_patch == d.u_per_patch && r.v_samples == d.v_samples;
 }
 
-// Upper bound of FaceBasis::bytes() (every descriptor field as if it covered all rows).
+// Upper bound of FaceBasis::bytes(): the solver's tables, the model's coefficients and the
+// neutral's texture coordinates on the grid.
 size_t basis_bytes_bound(const FaceModel& m, const Resolution& r) {
   const size_t rows = size_t(m.patch_count()) * size_t(r.u_per_patch) + 1;
-  const size_t per_field = (rows * size_t(r.v_samples) * (9 + (m.uv.size() ? 2 : 0)) +
-                            size_t(m.patch_count()) * size_t(r.v_samples) * 3) * sizeof(double);
-  return per_field * (1 + m.descriptors.size());
+  const size_t k = size_t(m.coefficient_count());
+  const size_t tables = (2 * (size_t(r.u_per_patch) + 1) * (size_t(m.modes) + 1) * 4 + 3 * size_t(r.v_samples) * k) *
+                        sizeof(double);
+  const size_t uv = m.uv.size() ? rows * size_t(r.v_samples) * 2 * sizeof(double) : 0;
+  return tables + in_memory_bytes(m) + uv;
 }
 
 ojson resolution_json(const Resolution& r) { return {{"u_per_patch", r.u_per_patch}, {"v_samples", r.v_samples}}; }

@@ -28,10 +28,11 @@ namespace pdeface::server {
 
 struct ServiceOptions {
   size_t reply_cache_bytes = 32u << 20;   // --cache-mb (default 32 MiB); 0 disables
-  // Budget of the on-demand bases (other resolutions than the default). A resolution whose
-  // basis would need more than half of it is always solved directly instead (the choice
-  // depends only on the model and the resolution, so replies stay deterministic).
-  size_t basis_cache_bytes = 256u << 20;
+  // Budget of the on-demand bases (other resolutions than the default; each is the solver's
+  // tables, the model's coefficients and the grid's texture coordinates: well under 1 MB at
+  // the default resolution, 5 MB at the largest). A resolution whose basis would need more
+  // than half of it is solved directly instead (same bytes: the choice only saves time).
+  size_t basis_cache_bytes = 16u << 20;
 };
 
 // A finished reply: the encoded mesh and what the HTTP headers need.

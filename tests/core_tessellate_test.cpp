@@ -1,4 +1,6 @@
+#include <cmath>
 #include <map>
+#include <numbers>
 #include <set>
 #include <tuple>
 
@@ -34,6 +36,48 @@ TEST(Tessellate, FastPathEqualsDirectSolve) {
     EXPECT_LT(max_rel(fast.tangent_u, direct->tangent_u), 1e-9);
     EXPECT_LT(max_rel(fast.tangent_v, direct->tangent_v), 1e-9);
     EXPECT_LT(max_rel(fast.tangent_u_above, direct->tangent_u_above), 1e-9);
+  }
+}
+
+// The grid solver (weight tables + matrix products) against PatchSolver::evaluate at every
+// grid point, sample by sample: positions, X_u (both sides of shared curves), X_v, and the
+// reflect-end limit direction X_vv, uv.
+TEST(Tessellate, GridSolveEqualsPointwiseEvaluation) {
+  for (const FaceModel& m : test_models()) {
+    const Resolution res{5, 17};
+    const Eigen::MatrixXd coeffs = m.descriptors.empty() ? m.neutral : compose(m, {{0, 0.7}});
+    auto s = solve_surface(m, coeffs, res);
+    ASSERT_TRUE(s.has_value()) << s.status().to_string();
+    auto patch = PatchSolver::create(m.smoothing, m.modes, m.closure);
+    ASSERT_TRUE(patch.has_value());
+    const bool reflect = m.closure == Closure::kReflect;
+    const int upp = res.u_per_patch, cols = res.v_samples, patches = m.patch_count();
+    const double scale = coeffs.cwiseAbs().maxCoeff();
+    double worst = 0;
+    auto check = [&](const Eigen::VectorXd& want, auto got_row) {
+      for (int d = 0; d < int(want.size()); ++d) worst = std::max(worst, std::abs(want(d) - got_row(d)) / scale);
+    };
+    for (int r = 0; r < s->rows; ++r) {
+      const int p = r == s->rows - 1 ? patches - 1 : r / upp;
+      const double u = double(r - p * upp) / upp;
+      const auto conds = coeffs.middleRows(3 * p, 4);
+      for (int c = 0; c < cols; ++c) {
+        const double v = reflect ? std::numbers::pi * c / (cols - 1) : 2.0 * std::numbers::pi * c / cols;
+        const Eigen::Index i = Eigen::Index(r) * cols + c;
+        check(patch->evaluate(conds, 3, u, v, 0, 0), s->position.row(i));
+        check(patch->evaluate(conds, 3, u, v, 1, 0), s->tangent_u.row(i));
+        const bool end = reflect && (c == 0 || c == cols - 1);
+        Eigen::VectorXd xv = patch->evaluate(conds, 3, u, v, 0, end ? 2 : 1);
+        if (end && c == cols - 1) xv = -xv;
+        check(xv, s->tangent_v.row(i));
+        if (m.uv.size() != 0) check(patch->evaluate(m.uv.middleRows(3 * p, 4), 2, u, v, 0, 0), s->uv.row(i));
+        if (p > 0 && r == p * upp) {
+          check(patch->evaluate(coeffs.middleRows(3 * (p - 1), 4), 3, 1.0, v, 1, 0),
+                s->tangent_u_above.row(Eigen::Index(p - 1) * cols + c));
+        }
+      }
+    }
+    EXPECT_LT(worst, 1e-11) << m.id;
   }
 }
 
@@ -154,11 +198,12 @@ TEST(SyntheticHead, OneSidedSmilePullsTheSubjectsLeftCornerOutwards) {
   const FaceModel m = make_analytic_head_model();
   auto basis = FaceBasis::create(m, {8, 41});
   ASSERT_TRUE(basis.has_value());
+  const SurfaceSamples neutral = basis->neutral();
   for (const char* name : {"L12", "R12"}) {
     const Eigen::MatrixX3d d = basis->position_delta(m.descriptor_index(name));
     Eigen::Index i;
     d.rowwise().norm().maxCoeff(&i);
-    const double x = basis->neutral().position(i, 0);
+    const double x = neutral.position(i, 0);
     EXPECT_GT(x * d(i, 0), 0) << name << " moves its lip corner towards the midline";
     EXPECT_EQ(x > 0, name[0] == 'L') << name;
   }
