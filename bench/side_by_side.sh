@@ -2,7 +2,8 @@
 # Side by side, in one run, each figure a ratio of two things measured here and now (so it
 # holds on a noisy, shared machine):
 #   (1) cached replies of pdeface-server against Debian's nginx serving the same glb bytes as
-#       a static file, both on loopback under the same wrk settings (rounds interleaved);
+#       a static file, both on loopback under the same wrk settings (rounds interleaved), with
+#       each server's CPU time per request (user + system, from /proc) beside its rate;
 #   (2) uncached requests' p50 latency (one client, every request unique) against the Draco
 #       encode time alone of the same mesh (pdeface_encode_probe, same process settings);
 #   (3) our Draco bytes and encode time against Google's draco tools (draco_encoder on the
@@ -58,6 +59,29 @@ verdict() { python3 -c "import sys; v, op, t = float(sys.argv[1]), sys.argv[2], 
 get() { sed -n "s/^$1 //p" "$2" | head -n 1; }
 # wrk's "Requests/sec" line.
 wrk_rps() { wrk -t "$wrk_threads" -c "$conns" -d "${duration}s" --latency "$1" > "$2" 2>&1; sed -n 's/^Requests\/sec: *//p' "$2"; }
+# CPU seconds (user + system) used so far by the processes given and their children (nginx's
+# workers), from /proc.
+cpu_seconds() {
+  python3 - "$@" << 'EOF'
+import os, sys
+roots = {int(p) for p in sys.argv[1:]}
+total = 0
+for d in os.listdir("/proc"):
+    if not d.isdigit():
+        continue
+    try:
+        f = open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()
+    except OSError:
+        continue
+    if int(d) in roots or int(f[1]) in roots:  # f[1]: the parent's pid
+        total += int(f[11]) + int(f[12])         # utime, stime (fields 14 and 15)
+print(total / os.sysconf("SC_CLK_TCK"))
+EOF
+}
+# CPU microseconds per request of one wrk round: CPU seconds before, after, wrk output file.
+us_per_request() {
+  python3 -c "import sys, re; n = int(re.search(r'(\d+) requests in', open(sys.argv[3]).read()).group(1)); print(f'{1e6 * (float(sys.argv[2]) - float(sys.argv[1])) / n:.1f}')" "$@"
+}
 
 echo "== machine: $(nproc) cores, $(sed -n 's/^model name\s*: //p' /proc/cpuinfo | head -n 1), $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "== work dir $work; parts $parts; commit $(git rev-parse --short HEAD 2> /dev/null || echo '?')$(git diff --quiet HEAD -- 2> /dev/null || echo ' (with uncommitted changes)')"
@@ -111,16 +135,22 @@ http {
 EOF
 chmod -R a+rX "$work"
 "$nginx_bin" -c "$work/nginx/nginx.conf" -e "$work/nginx/error.log" &
-pids+=("$!")
+nginx_pid=$!
+pids+=("$nginx_pid")
 for _ in $(seq 100); do curl -sf -o "$work/nginx.glb" "http://127.0.0.1:$nport/face.glb" && break; sleep 0.1; done
 cmp -s "$work/face.glb" "$work/nginx.glb" || { echo "side_by_side: nginx does not serve the same bytes"; cat "$work/nginx/error.log"; exit 1; }
 glb_bytes=$(stat -c %s "$work/face.glb")
 echo "== (1) cached: wrk -t $wrk_threads -c $conns -d ${duration}s, $rounds interleaved rounds, the same $glb_bytes-byte glb"
 ours=() theirs=()
 for r in $(seq "$rounds"); do
+  c0=$(cpu_seconds "$server_pid")
   ours+=("$(wrk_rps "$face_url" "$work/wrk-ours-$r.txt")")
+  c1=$(cpu_seconds "$server_pid")
+  n0=$(cpu_seconds "$nginx_pid")
   theirs+=("$(wrk_rps "http://127.0.0.1:$nport/face.glb" "$work/wrk-nginx-$r.txt")")
-  echo "   round $r: pdeface ${ours[-1]} req/s (p50 $(sed -n 's/^ *50% *//p' "$work/wrk-ours-$r.txt")), nginx ${theirs[-1]} req/s (p50 $(sed -n 's/^ *50% *//p' "$work/wrk-nginx-$r.txt"))"
+  n1=$(cpu_seconds "$nginx_pid")
+  echo "   round $r: pdeface ${ours[-1]} req/s (p50 $(sed -n 's/^ *50% *//p' "$work/wrk-ours-$r.txt"), $(us_per_request "$c0" "$c1" "$work/wrk-ours-$r.txt") us CPU/request)," \
+       "nginx ${theirs[-1]} req/s (p50 $(sed -n 's/^ *50% *//p' "$work/wrk-nginx-$r.txt"), $(us_per_request "$n0" "$n1" "$work/wrk-nginx-$r.txt") us CPU/request)"
 done
 cached_ours=$(median "${ours[@]}")
 cached_nginx=$(median "${theirs[@]}")
