@@ -17,7 +17,7 @@ namespace pdeface::server::testing {
 using Clock = std::chrono::steady_clock;
 
 ServerProcess::ServerProcess(const std::vector<std::string>& args, const std::vector<std::string>& env,
-                             std::chrono::milliseconds deadline)
+                             std::chrono::milliseconds deadline, const std::string& stdout_path)
     : deadline_(deadline) {
   // Everything the child needs is built before fork: in a multi-threaded parent the child may
   // only make async-signal-safe calls (no malloc) until it execs.
@@ -28,13 +28,14 @@ ServerProcess::ServerProcess(const std::vector<std::string>& args, const std::ve
   for (char** e = environ; *e; ++e) envp.push_back(*e);
   for (const std::string& e : env) envp.push_back(const_cast<char*>(e.c_str()));
   envp.push_back(nullptr);
+  const char* out_path = stdout_path.empty() ? "/dev/null" : stdout_path.c_str();
   int p[2];
   if (::pipe2(p, O_CLOEXEC) != 0) return;
   pid_ = ::fork();
   if (pid_ == 0) {
     ::dup2(p[1], 2);
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
+    const int out = ::open(out_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(out, 1);
     ::execve(argv[0], argv.data(), envp.data());
     ::_exit(127);
   }

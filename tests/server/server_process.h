@@ -14,9 +14,11 @@ namespace pdeface::server::testing {
 class ServerProcess {
  public:
   // argv[0] is the binary; `env` entries (NAME=value) are added to this process's environment.
-  // stdout (the access log) goes to /dev/null, stderr is collected.
+  // stdout (the access log) goes to `stdout_path` (truncated), or /dev/null when it is empty;
+  // stderr is collected.
   explicit ServerProcess(const std::vector<std::string>& args, const std::vector<std::string>& env = {},
-                         std::chrono::milliseconds deadline = std::chrono::seconds(120));
+                         std::chrono::milliseconds deadline = std::chrono::seconds(120),
+                         const std::string& stdout_path = "");
   ~ServerProcess();  // SIGKILLs a child still running
   ServerProcess(const ServerProcess&) = delete;
   ServerProcess& operator=(const ServerProcess&) = delete;

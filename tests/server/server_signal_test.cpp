@@ -64,7 +64,9 @@ TEST(ServerSignal, SigtermFinishesInFlightRequestsAndExitsZero) {
   ASSERT_TRUE(bytes.has_value());
   ASSERT_TRUE(write_file_atomic(model, *bytes).is_ok());
 
-  ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--model", model, "--web-root", "", "--threads", "2"});
+  const std::string access_log = std::string(PDEFACE_TEST_TMP) + "/signal-access.log";
+  ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--model", model, "--web-root", "", "--threads", "2"},
+                       {}, std::chrono::seconds(120), access_log);
   const int port = server.port();
   ASSERT_GT(port, 0) << server.log();
   ASSERT_TRUE(server.wait_for_log("ready:")) << server.log();
@@ -105,6 +107,12 @@ TEST(ServerSignal, SigtermFinishesInFlightRequestsAndExitsZero) {
 
   EXPECT_EQ(server.wait_exit(), 0) << server.log();
   EXPECT_TRUE(server.wait_for_log("stopped")) << server.log();
+  // The access log is buffered: its lines, the in-flight request's last, are written by exit.
+  const auto written = read_file(access_log, 1u << 20);
+  ASSERT_TRUE(written.has_value());
+  EXPECT_NE(written->find("\"POST /v1/synthesize HTTP/1.1\" 200 " + std::to_string(want) + " "), std::string::npos)
+      << *written;
+  EXPECT_EQ(written->back(), '\n');
 }
 
 }  // namespace
