@@ -2,6 +2,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "core/action_units.h"
 #include "core/model_facts.h"
@@ -11,6 +14,14 @@
 namespace pdeface::server {
 
 namespace {
+
+// Returns the allocator's free pages to the system (glibc: every arena, pages in the middle
+// of the heap included); a no-op elsewhere.
+void release_free_memory() {
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
+}
 
 using ojson = nlohmann::ordered_json;
 
@@ -107,6 +118,19 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   return p;
 }
 
+void FaceService::after_build() {
+  // A build's temporaries (samples, mesh, Draco's buffers: a few MB) are freed around the
+  // replies the cache keeps, so the heap cannot shrink from its top and fragments: without
+  // this, 90 sequential uncached faces left ~35 MB of free but resident memory. Trimming on
+  // every build would make the next one fault its working set back in (~1 ms); every
+  // kTrimEvery builds costs that once per batch.
+  constexpr uint32_t kTrimEvery = 4;
+  if (builds_since_trim_.fetch_add(1) + 1 >= kTrimEvery) {
+    builds_since_trim_ = 0;
+    release_free_memory();
+  }
+}
+
 Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedRequest& p, bool* cache_hit) {
   if (auto hit = replies_.get(p.canonical)) {
     ++hits_;
@@ -120,8 +144,9 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedReq
   ++misses_;
   if (cache_hit) *cache_hit = false;
   auto reply = build(p);
+  after_build();
   if (!reply) return reply.status();
-  replies_.put(p.canonical, *reply, (*reply)->body.size() + sizeof(MeshReply));
+  replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());
   return reply;
 }
 
@@ -199,6 +224,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
     reply->body = std::move(bytes).value();
     reply->content_type = o.binary ? "model/gltf-binary" : "model/gltf+json";
   }
+  reply->body.shrink_to_fit();  // encoders grow their output: keep no slack in the cache
   return std::shared_ptr<const MeshReply>(std::move(reply));
 }
 

@@ -44,6 +44,12 @@ struct MeshReply {
   size_t triangle_count = 0;
   std::string model_id;
   std::vector<std::string> skipped;  // expression AUs the model lacks (not in the bytes)
+  // What the reply holds in memory (allocated capacities, not sizes): the cache counts this.
+  size_t held_bytes() const {
+    size_t n = sizeof(MeshReply) + body.capacity() + content_type.capacity() + etag.capacity() + model_id.capacity();
+    for (const std::string& s : skipped) n += sizeof(s) + s.capacity();
+    return n;
+  }
 };
 
 // A request resolved against its model: what the reply will be, before building it.
@@ -125,6 +131,9 @@ class FaceService {
   std::map<std::string, bool> building_;  // basis keys being built now (one builder per key)
   LruCache<MeshReply> replies_;
   std::atomic<uint64_t> hits_{0}, misses_{0};
+  // Every kTrimEvery builds the allocator hands its free pages back (release_free_memory).
+  std::atomic<uint32_t> builds_since_trim_{0};
+  void after_build();
   std::once_flag storage_once_;
   nlohmann::ordered_json storage_;
 };

@@ -123,6 +123,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   reply->triangle_count = rig->neutral.triangle_count();
   reply->model_id = model.id;
   reply->skipped = p.skipped;
+  reply->body.shrink_to_fit();  // encoders grow their output: keep no slack in the cache
   return std::shared_ptr<const MeshReply>(std::move(reply));
 }
 
@@ -135,8 +136,9 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const Prepare
   ++misses_;
   if (cache_hit) *cache_hit = false;
   auto reply = build_rig_reply(p);
+  after_build();
   if (!reply) return reply.status();
-  replies_.put(p.canonical, *reply, (*reply)->body.size() + sizeof(MeshReply));
+  replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());
   return reply;
 }
 
