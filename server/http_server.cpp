@@ -98,7 +98,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     }
   }
   // CORS preflight for every path.
-  http_.Options(".*", [this](const httplib::Request& req, httplib::Response& res) {
+  http_.Options(".*", [](const httplib::Request& req, httplib::Response& res) {
     t_route = "OPTIONS";
     if (!req.has_header("Origin")) {
       res.status = 204;

@@ -111,7 +111,10 @@ Expected<AnimateRequest> parse_animate_json(std::string_view body) {
   if (j.is_discarded()) return invalid_argument("the body is not valid JSON", "body");
   if (!j.is_object()) return invalid_argument("the body must be a JSON object", "body");
   AnimateRequest r;
-  for (const auto& [key, v] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Named references, not structured bindings: clang 14 (the fuzz build) cannot capture those.
+    const std::string& key = item.key();
+    const json& v = item.value();
     auto text = [&]() -> Expected<std::string> {
       if (!v.is_string()) return invalid_argument("must be a string", key);
       return clip(v.get<std::string>());
