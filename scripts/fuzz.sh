@@ -29,7 +29,8 @@ cxx="${PDEFACE_FUZZ_CXX:-$(command -v clang++-14 || command -v clang++)}"
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DPDEFACE_FUZZ=ON -DPDEFACE_BUILD_TESTS=OFF > /dev/null
 cmake --build build-fuzz -j "${PDEFACE_JOBS:-$(nproc)}" --target fuzzers
-[ ${#targets[@]} -gt 0 ] || read -r -a targets < <(tr ';' ' ' < build-fuzz/fuzz/fuzzers.txt)
+# (the list has no trailing newline: echo one, or read would fail the script under set -e)
+[ ${#targets[@]} -gt 0 ] || read -r -a targets < <(tr ';' ' ' < build-fuzz/fuzz/fuzzers.txt; echo)
 
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
