@@ -65,7 +65,8 @@ FaceService::FaceService(ModelRegistry registry, ServiceOptions options)
     : registry_(std::move(registry)),
       options_(options),
       bases_(options.basis_cache_bytes),
-      replies_(options.reply_cache_bytes) {}
+      replies_(options.reply_cache_bytes),
+      trim_thread_([this] { trimmer(); }) {}
 
 Expected<std::unique_ptr<FaceService>> FaceService::create(ModelRegistry registry, ServiceOptions options) {
   if (registry.empty()) return invalid_argument("no models to serve", "--model");
@@ -121,14 +122,39 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
 void FaceService::after_build() {
   // A build's temporaries (samples, mesh, Draco's buffers: a few MB) are freed around the
   // replies the cache keeps, so the heap cannot shrink from its top and fragments: without
-  // this, 90 sequential uncached faces left ~35 MB of free but resident memory. Trimming on
-  // every build would make the next one fault its working set back in (~1 ms); every
-  // kTrimEvery builds costs that once per batch.
+  // this, 90 sequential uncached faces left ~35 MB of free but resident memory. Trimming after
+  // every build would make each next one fault its working set back in; every kTrimEvery
+  // builds costs that once per batch.
   constexpr uint32_t kTrimEvery = 4;
   if (builds_since_trim_.fetch_add(1) + 1 >= kTrimEvery) {
     builds_since_trim_ = 0;
-    release_free_memory();
+    {
+      std::lock_guard<std::mutex> lock(trim_mutex_);
+      trim_due_ = true;
+    }
+    trim_wake_.notify_one();
   }
+}
+
+void FaceService::trimmer() {
+  std::unique_lock<std::mutex> lock(trim_mutex_);
+  for (;;) {
+    trim_wake_.wait(lock, [&] { return trim_due_ || trim_stop_; });
+    if (trim_stop_) return;
+    trim_due_ = false;
+    lock.unlock();
+    release_free_memory();
+    lock.lock();
+  }
+}
+
+FaceService::~FaceService() {
+  {
+    std::lock_guard<std::mutex> lock(trim_mutex_);
+    trim_stop_ = true;
+  }
+  trim_wake_.notify_one();
+  if (trim_thread_.joinable()) trim_thread_.join();
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedRequest& p, bool* cache_hit) {

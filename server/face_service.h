@@ -13,6 +13,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -86,6 +87,9 @@ struct CacheStats {
 
 class FaceService {
  public:
+  ~FaceService();
+  FaceService(const FaceService&) = delete;
+  FaceService& operator=(const FaceService&) = delete;
   // Builds the default-resolution basis of every model. `registry` must not be empty.
   static Expected<std::unique_ptr<FaceService>> create(ModelRegistry registry, ServiceOptions options = {});
 
@@ -131,9 +135,15 @@ class FaceService {
   std::map<std::string, bool> building_;  // basis keys being built now (one builder per key)
   LruCache<MeshReply> replies_;
   std::atomic<uint64_t> hits_{0}, misses_{0};
-  // Every kTrimEvery builds the allocator hands its free pages back (release_free_memory).
+  // Every kTrimEvery builds the allocator hands its free pages back (release_free_memory), on
+  // a thread of its own so no request waits for it.
   std::atomic<uint32_t> builds_since_trim_{0};
   void after_build();
+  void trimmer();
+  std::mutex trim_mutex_;
+  std::condition_variable trim_wake_;
+  bool trim_due_ = false, trim_stop_ = false;
+  std::thread trim_thread_;
   std::once_flag storage_once_;
   nlohmann::ordered_json storage_;
 };
