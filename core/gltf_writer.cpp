@@ -49,10 +49,11 @@ ojson accessor(int component_type, size_t count, const char* type) {
 }  // namespace
 
 Status validate_draco_options(const DracoOptions& o) {
-  auto bits_ok = [](int b) { return b >= 1 && b <= 30; };
-  if (!bits_ok(o.position_bits)) return out_of_range("must be an integer in 1..30", "draco.position_bits");
-  if (!bits_ok(o.normal_bits)) return out_of_range("must be an integer in 1..30", "draco.normal_bits");
-  if (!bits_ok(o.texcoord_bits)) return out_of_range("must be an integer in 1..30", "draco.texcoord_bits");
+  auto bits_ok = [](int b) { return b >= 1 && b <= kMaxDracoBits; };
+  const std::string range = "must be an integer in 1.." + std::to_string(kMaxDracoBits);
+  if (!bits_ok(o.position_bits)) return out_of_range(range, "draco.position_bits");
+  if (!bits_ok(o.normal_bits)) return out_of_range(range, "draco.normal_bits");
+  if (!bits_ok(o.texcoord_bits)) return out_of_range(range, "draco.texcoord_bits");
   if (o.speed < 0 || o.speed > 10) return out_of_range("must be an integer in 0..10", "draco.speed");
   return Status::ok();
 }

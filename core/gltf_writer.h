@@ -16,6 +16,12 @@
 
 namespace pdeface {
 
+// Largest quantization any attribute may ask for. Draco's entropy coder allocates symbol
+// histograms of about 2^(bits+1) entries: at 30 bits (Draco's own limit) that is gigabytes for
+// any mesh (the request fuzzer found it: 3.4 GB for a 12-vertex face with 30-bit texcoords);
+// at 20 bits about 8 MB, and 20 bits is already 0.3 um steps over a face.
+inline constexpr int kMaxDracoBits = 20;
+
 // Draco settings. Defaults (measured in docs/BENCHMARKS.md): 14-bit positions keep the
 // quantization step of a 0.25 m face near 15 um (below 0.02 mm), 10-bit normals (under
 // 0.2 degrees), 12-bit texture coordinates (1/4096 of the texture), speed 7 for both
@@ -23,9 +29,9 @@ namespace pdeface {
 // 5 (Draco's command-line default) in about two thirds of the time, while 8..10 switch to a
 // weaker predictor and grow the output by half (bench/core_bench.cpp BM_DracoEncode).
 struct DracoOptions {
-  int position_bits = 14;  // 1..30
-  int normal_bits = 10;    // 1..30
-  int texcoord_bits = 12;  // 1..30
+  int position_bits = 14;  // 1..kMaxDracoBits
+  int normal_bits = 10;    // 1..kMaxDracoBits
+  int texcoord_bits = 12;  // 1..kMaxDracoBits
   int speed = 7;           // 0 .. 10 (fastest); see above
 };
 Status validate_draco_options(const DracoOptions& options);

@@ -519,17 +519,17 @@ components:
         position_bits:
           type: integer
           minimum: 1
-          maximum: 30
+          maximum: 20
           description: "default 14"
         normal_bits:
           type: integer
           minimum: 1
-          maximum: 30
+          maximum: 20
           description: "default 10"
         texcoord_bits:
           type: integer
           minimum: 1
-          maximum: 30
+          maximum: 20
           description: "default 12"
         speed:
           type: integer

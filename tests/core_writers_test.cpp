@@ -127,7 +127,7 @@ TEST(GltfWriter, OutputIsDeterministicAndDracoIsSmaller) {
 TEST(GltfWriter, RejectsBadDracoOptions) {
   const Mesh mesh = head_mesh({2, 9});
   GltfOptions o;
-  o.draco_options.position_bits = 31;
+  o.draco_options.position_bits = kMaxDracoBits + 1;
   auto r = write_gltf(mesh, o);
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.status().field(), "draco.position_bits");

@@ -1,10 +1,11 @@
-// Named regression tests for what fuzzing the model loaders found (fuzz/regressions/). Each
+// Named regression tests for what fuzzing the model loaders and the requests found (fuzz/regressions/). Each
 // test states the property that broke; the raw crash inputs are replayed too
 // (fuzz_replay_test.cpp).
 #include <gtest/gtest.h>
 
 #include <string>
 
+#include "core/gltf_writer.h"
 #include "core/model_io.h"
 #include "core/synthetic_models.h"
 #include "core/tessellate.h"
@@ -54,6 +55,27 @@ TEST(ModelJsonRegression, ModelAtTheCoefficientCapSolvesToFiniteFloats) {
   const Mesh mesh = build_mesh(*s, m.metres_per_unit(), 2);
   for (float p : mesh.positions) ASSERT_TRUE(std::isfinite(p));
   for (float n : mesh.normals) ASSERT_TRUE(std::isfinite(n));
+}
+
+// fuzz/regressions/request/draco-30-bit-texcoords-oom.json: a request for 30-bit texture
+// coordinates (then within the documented 1..30) made Draco's entropy coder allocate 3.4 GB
+// for a 12-vertex face. Quantization is now capped at kMaxDracoBits, and the cap itself
+// encodes (the replay test runs the reproducer through the request path: now a 400).
+TEST(DracoRegression, QuantizationOverTheCapIsRefusedAndTheCapEncodes) {
+  DracoOptions o;
+  o.texcoord_bits = kMaxDracoBits + 1;
+  EXPECT_EQ(validate_draco_options(o).field(), "draco.texcoord_bits");
+  o.texcoord_bits = 30;
+  EXPECT_EQ(validate_draco_options(o).field(), "draco.texcoord_bits");
+  o = DracoOptions{};
+  o.position_bits = o.normal_bits = o.texcoord_bits = kMaxDracoBits;
+  ASSERT_TRUE(validate_draco_options(o).is_ok());
+  const FaceModel m = make_analytic_head_model();
+  auto s = solve_surface(m, m.neutral, {2, 6});
+  ASSERT_TRUE(s.has_value());
+  auto bytes = encode_draco(build_mesh(*s, m.metres_per_unit(), 2), o);
+  ASSERT_TRUE(bytes.has_value()) << bytes.status().to_string();
+  EXPECT_GT(bytes->size(), 0u);
 }
 
 }  // namespace

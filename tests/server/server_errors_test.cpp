@@ -60,7 +60,7 @@ TEST(ServerErrors, BadJsonBodies) {
       {R"({"format": "stl"})", {400, "invalid_argument", "format"}},
       {R"({"compression": "zip"})", {400, "invalid_argument", "compression"}},
       {R"({"format": "obj", "compression": "draco"})", {400, "invalid_argument", "compression"}},
-      {R"({"draco": {"position_bits": 31}})", {400, "out_of_range", "draco.position_bits"}},
+      {R"({"draco": {"position_bits": 21}})", {400, "out_of_range", "draco.position_bits"}},
       {R"({"draco": {"speed": 11}})", {400, "out_of_range", "draco.speed"}},
       {R"({"draco": {"level": 3}})", {400, "invalid_argument", "draco.level"}},
       {R"({"colour": "red"})", {400, "invalid_argument", "colour"}},
