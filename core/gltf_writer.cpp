@@ -49,11 +49,15 @@ ojson accessor(int component_type, size_t count, const char* type) {
 }  // namespace
 
 Status validate_draco_options(const DracoOptions& o) {
-  auto bits_ok = [](int b) { return b >= 1 && b <= kMaxDracoBits; };
-  const std::string range = "must be an integer in 1.." + std::to_string(kMaxDracoBits);
-  if (!bits_ok(o.position_bits)) return out_of_range(range, "draco.position_bits");
-  if (!bits_ok(o.normal_bits)) return out_of_range(range, "draco.normal_bits");
-  if (!bits_ok(o.texcoord_bits)) return out_of_range(range, "draco.texcoord_bits");
+  auto check = [](int bits, int lowest, const char* field) {
+    if (bits >= lowest && bits <= kMaxDracoBits) return Status::ok();
+    return out_of_range("must be an integer in " + std::to_string(lowest) + ".." + std::to_string(kMaxDracoBits),
+                        field);
+  };
+  PDEFACE_RETURN_IF_ERROR(check(o.position_bits, 1, "draco.position_bits"));
+  // Draco's octahedral normal coding needs two bits at least (one fails the encode).
+  PDEFACE_RETURN_IF_ERROR(check(o.normal_bits, 2, "draco.normal_bits"));
+  PDEFACE_RETURN_IF_ERROR(check(o.texcoord_bits, 1, "draco.texcoord_bits"));
   if (o.speed < 0 || o.speed > 10) return out_of_range("must be an integer in 0..10", "draco.speed");
   return Status::ok();
 }

@@ -30,7 +30,7 @@ inline constexpr int kMaxDracoBits = 20;
 // weaker predictor and grow the output by half (bench/core_bench.cpp BM_DracoEncode).
 struct DracoOptions {
   int position_bits = 14;  // 1..kMaxDracoBits
-  int normal_bits = 10;    // 1..kMaxDracoBits
+  int normal_bits = 10;    // 2..kMaxDracoBits
   int texcoord_bits = 12;  // 1..kMaxDracoBits
   int speed = 7;           // 0 .. 10 (fastest); see above
 };

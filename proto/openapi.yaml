@@ -523,7 +523,7 @@ components:
           description: "default 14"
         normal_bits:
           type: integer
-          minimum: 1
+          minimum: 2
           maximum: 20
           description: "default 10"
         texcoord_bits:

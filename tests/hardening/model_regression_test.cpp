@@ -78,5 +78,20 @@ TEST(DracoRegression, QuantizationOverTheCapIsRefusedAndTheCapEncodes) {
   EXPECT_GT(bytes->size(), 0u);
 }
 
+// fuzz/regressions/request/draco-1-bit-normals.txt: draco_normal_bits=1 validated and then
+// failed inside Draco ("Failed to encode point attributes"), a 500. It is a 400 naming the
+// field now, and 2 bits encode.
+TEST(DracoRegression, OneBitNormalsAreRefusedTwoEncode) {
+  DracoOptions o;
+  o.normal_bits = 1;
+  EXPECT_EQ(validate_draco_options(o).field(), "draco.normal_bits");
+  o.normal_bits = 2;
+  ASSERT_TRUE(validate_draco_options(o).is_ok());
+  const FaceModel m = make_analytic_head_model();
+  auto s = solve_surface(m, m.neutral, {2, 5});
+  ASSERT_TRUE(s.has_value());
+  EXPECT_TRUE(encode_draco(build_mesh(*s, m.metres_per_unit(), 2), o).has_value());
+}
+
 }  // namespace
 }  // namespace pdeface
