@@ -199,36 +199,79 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
   m.cols = s.cols;
   m.u_per_patch = u_per_patch;
   m.wraps = s.wraps;
-  const Eigen::Index n = Eigen::Index(s.rows) * s.cols;
-  m.positions.resize(size_t(n) * 3);
-  m.normals.resize(size_t(n) * 3);
-  m.uvs.resize(size_t(n) * 2);
+  const size_t cols = size_t(s.cols), n = size_t(s.rows) * cols;
+  m.positions.resize(n * 3);
+  m.normals.resize(n * 3);
+  m.uvs.resize(n * 2);
+
+  // One pass over the grid with raw column pointers (the sample matrices are column-major,
+  // n x 3): the arithmetic is Eigen's cross / normalized / norm written out in the same
+  // order, so the floats are the ones a per-vertex Vector3d loop gives, without its cost.
+  const double* const px = s.position.col(0).data();
+  const double* const py = s.position.col(1).data();
+  const double* const pz = s.position.col(2).data();
+  const double* const ux = s.tangent_u.col(0).data();
+  const double* const uy = s.tangent_u.col(1).data();
+  const double* const uz = s.tangent_u.col(2).data();
+  const double* const vx = s.tangent_v.col(0).data();
+  const double* const vy = s.tangent_v.col(1).data();
+  const double* const vz = s.tangent_v.col(2).data();
+  const bool has_above = s.tangent_u_above.size() != 0;
+  const double* const ax = has_above ? s.tangent_u_above.col(0).data() : nullptr;
+  const double* const ay = has_above ? s.tangent_u_above.col(1).data() : nullptr;
+  const double* const az = has_above ? s.tangent_u_above.col(2).data() : nullptr;
+  const bool has_uv = s.uv.size() != 0;
+  const double* const su = has_uv ? s.uv.col(0).data() : nullptr;
+  const double* const sv = has_uv ? s.uv.col(1).data() : nullptr;
+  float* pos = m.positions.data();
+  float* nrm = m.normals.data();
+  float* tex = m.uvs.data();
 
   double z_sum = 0;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const int r = int(i / s.cols);
-    const Eigen::Vector3d tv = s.tangent_v.row(i).transpose();
-    Eigen::Vector3d normal = Eigen::Vector3d(s.tangent_u.row(i).transpose()).cross(tv);
-    if (r > 0 && r < s.rows - 1 && r % u_per_patch == 0) {
-      // Seam: average the unit normals of the two patches that share this curve.
-      const Eigen::Index j = Eigen::Index(r / u_per_patch - 1) * s.cols + (i % s.cols);
-      const Eigen::Vector3d other = Eigen::Vector3d(s.tangent_u_above.row(j).transpose()).cross(tv);
-      normal = normal.normalized() + other.normalized();
-    }
-    const double len = normal.norm();
-    normal = (len > 0 && std::isfinite(len)) ? Eigen::Vector3d(normal / len) : Eigen::Vector3d(0, 0, 1);
-    z_sum += normal.z();
-    for (int d = 0; d < 3; ++d) {
-      m.positions[size_t(i) * 3 + size_t(d)] = float(s.position(i, d) * metres_per_unit);
-      m.normals[size_t(i) * 3 + size_t(d)] = float(normal(d));
-    }
-    if (s.uv.size() != 0) {
-      m.uvs[size_t(i) * 2] = float(s.uv(i, 0));
-      m.uvs[size_t(i) * 2 + 1] = float(s.uv(i, 1));
-    } else {
-      const int c = int(i % s.cols);
-      m.uvs[size_t(i) * 2] = float(s.wraps ? double(c) / s.cols : double(c) / (s.cols - 1));
-      m.uvs[size_t(i) * 2 + 1] = float(double(r) / (s.rows - 1));
+  for (int r = 0; r < s.rows; ++r) {
+    const bool seam = r > 0 && r < s.rows - 1 && r % u_per_patch == 0;
+    const size_t row0 = size_t(r) * cols;
+    const size_t above0 = seam ? size_t(r / u_per_patch - 1) * cols : 0;
+    const float t = float(double(r) / (s.rows - 1));
+    for (size_t c = 0; c < cols; ++c) {
+      const size_t i = row0 + c;
+      const double tvx = vx[i], tvy = vy[i], tvz = vz[i];
+      double nx = uy[i] * tvz - uz[i] * tvy;
+      double ny = uz[i] * tvx - ux[i] * tvz;
+      double nz = ux[i] * tvy - uy[i] * tvx;
+      if (seam) {
+        // Seam: average the unit normals of the two patches that share this curve.
+        const size_t j = above0 + c;
+        const double ox = ay[j] * tvz - az[j] * tvy;
+        const double oy = az[j] * tvx - ax[j] * tvz;
+        const double oz = ax[j] * tvy - ay[j] * tvx;
+        const double n2 = nx * nx + ny * ny + nz * nz;
+        const double o2 = ox * ox + oy * oy + oz * oz;
+        const double nl = n2 > 0 ? std::sqrt(n2) : 1.0, ol = o2 > 0 ? std::sqrt(o2) : 1.0;
+        nx = nx / nl + ox / ol;
+        ny = ny / nl + oy / ol;
+        nz = nz / nl + oz / ol;
+      }
+      const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+      if (len > 0 && std::isfinite(len)) {
+        nx /= len, ny /= len, nz /= len;
+      } else {
+        nx = 0, ny = 0, nz = 1;
+      }
+      z_sum += nz;
+      pos[3 * i] = float(px[i] * metres_per_unit);
+      pos[3 * i + 1] = float(py[i] * metres_per_unit);
+      pos[3 * i + 2] = float(pz[i] * metres_per_unit);
+      nrm[3 * i] = float(nx);
+      nrm[3 * i + 1] = float(ny);
+      nrm[3 * i + 2] = float(nz);
+      if (has_uv) {
+        tex[2 * i] = float(su[i]);
+        tex[2 * i + 1] = float(sv[i]);
+      } else {
+        tex[2 * i] = float(s.wraps ? double(c) / s.cols : double(c) / (s.cols - 1));
+        tex[2 * i + 1] = t;
+      }
     }
   }
   const bool flip = z_sum < 0;
@@ -236,19 +279,22 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
     for (float& x : m.normals) x = -x;
   }
 
-  const int quads = s.wraps ? s.cols : s.cols - 1;
-  m.indices.reserve(size_t(s.rows - 1) * size_t(quads) * 6);
+  // The index buffer depends only on (rows, cols, wraps, flip): written in place, no growth.
+  const size_t quads = s.wraps ? cols : cols - 1;
+  m.indices.resize(size_t(s.rows - 1) * quads * 6);
+  uint32_t* out = m.indices.data();
   for (int r = 0; r + 1 < s.rows; ++r) {
-    for (int c = 0; c < quads; ++c) {
-      const int c1 = (c + 1) % s.cols;
-      const uint32_t a = uint32_t(r * s.cols + c), b = uint32_t(r * s.cols + c1);
-      const uint32_t d = uint32_t((r + 1) * s.cols + c), e = uint32_t((r + 1) * s.cols + c1);
+    const uint32_t row = uint32_t(size_t(r) * cols), next = uint32_t(size_t(r + 1) * cols);
+    for (size_t c = 0; c < quads; ++c) {
+      const uint32_t c0 = uint32_t(c), c1 = c + 1 == cols ? 0u : uint32_t(c + 1);
+      const uint32_t a = row + c0, b = row + c1, d = next + c0, e = next + c1;
       // X_u x X_v is the front: (r,c) -> (r+1,c) -> (r,c+1) is counter-clockwise seen from it.
       if (!flip) {
-        m.indices.insert(m.indices.end(), {a, d, b, b, d, e});
+        out[0] = a, out[1] = d, out[2] = b, out[3] = b, out[4] = d, out[5] = e;
       } else {
-        m.indices.insert(m.indices.end(), {a, b, d, b, e, d});
+        out[0] = a, out[1] = b, out[2] = d, out[3] = b, out[4] = e, out[5] = d;
       }
+      out += 6;
     }
   }
   return m;
