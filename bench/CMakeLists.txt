@@ -1,5 +1,5 @@
 find_package(benchmark REQUIRED)
-add_executable(pdeface_core_bench core_bench.cpp)
+add_executable(pdeface_core_bench core_bench.cpp bench_model.cpp)
 target_compile_options(pdeface_core_bench PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface_core_bench PRIVATE pdeface_core benchmark::benchmark)
 target_compile_definitions(pdeface_core_bench PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
@@ -12,7 +12,7 @@ target_compile_definitions(pdeface_encode_probe PRIVATE PDEFACE_MODELS_DIR="${PD
 
 # Whole requests in-process and over loopback, beside the Draco encode they contain.
 if(TARGET pdeface_server_lib)
-  add_executable(pdeface_server_bench server_bench.cpp)
+  add_executable(pdeface_server_bench server_bench.cpp bench_model.cpp)
   target_compile_options(pdeface_server_bench PRIVATE ${PDEFACE_WARNINGS})
   target_link_libraries(pdeface_server_bench PRIVATE pdeface_server_lib benchmark::benchmark)
   target_compile_definitions(pdeface_server_bench PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")

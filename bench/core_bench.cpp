@@ -5,14 +5,11 @@
 // Without --model it uses models/ict-hifi.pdef when present, else the synthetic head.
 #include <benchmark/benchmark.h>
 
-#include <cstring>
-#include <filesystem>
 #include <string>
 
+#include "bench/bench_model.h"
 #include "core/gltf_writer.h"
-#include "core/model_io.h"
 #include "core/obj_writer.h"
-#include "core/synthetic_models.h"
 #include "core/tessellate.h"
 
 namespace pdeface {
@@ -104,30 +101,13 @@ BENCHMARK(BM_WriteObj)->Unit(benchmark::kMicrosecond);
 }  // namespace pdeface
 
 int main(int argc, char** argv) {
-  std::string path;
-  for (int i = 1; i + 1 < argc; ++i) {
-    if (std::strcmp(argv[i], "--model") == 0) {
-      path = argv[i + 1];
-      for (int j = i; j + 2 < argc + 0; ++j) argv[j] = argv[j + 2];
-      argc -= 2;
-      break;
-    }
-  }
-  if (path.empty() && std::filesystem::exists(PDEFACE_MODELS_DIR "/ict-hifi.pdef")) path = PDEFACE_MODELS_DIR "/ict-hifi.pdef";
-  if (!path.empty()) {
-    auto m = pdeface::load_model_file(path);
-    if (!m) {
-      std::fprintf(stderr, "%s\n", m.status().to_string().c_str());
-      return 2;
-    }
-    pdeface::g_model = std::move(m).value();
-  } else {
-    pdeface::g_model = pdeface::make_analytic_head_model();
-  }
+  pdeface::bench::BenchModel chosen = pdeface::bench::take_bench_model(&argc, argv);
+  pdeface::g_model = std::move(chosen.model);
+  const std::string path = chosen.origin;
   // A representative request: the first three descriptors at 0.7 (happy-like mixes touch
   // two or three AUs).
   for (int i = 0; i < std::min<int>(3, int(pdeface::g_model.descriptors.size())); ++i) pdeface::g_weights.emplace_back(i, 0.7);
-  std::fprintf(stderr, "model: %s (%s)\n", pdeface::g_model.id.c_str(), path.empty() ? "synthetic" : path.c_str());
+  std::fprintf(stderr, "model: %s (%s)\n", pdeface::g_model.id.c_str(), path.c_str());
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

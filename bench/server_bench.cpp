@@ -11,8 +11,6 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -21,9 +19,8 @@
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
 
+#include "bench/bench_model.h"
 #include "core/gltf_writer.h"
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
 #include "core/tessellate.h"
 #include "server/face_service.h"
 #include "server/http.h"  // httplib, after Eigen (resolv.h's _res macro breaks Eigen otherwise)
@@ -144,28 +141,11 @@ class RatioReporter : public benchmark::ConsoleReporter {
 }  // namespace pdeface
 
 int main(int argc, char** argv) {
-  std::string path;
-  for (int i = 1; i + 1 < argc; ++i) {
-    if (std::strcmp(argv[i], "--model") == 0) {
-      path = argv[i + 1];
-      for (int j = i; j + 2 < argc; ++j) argv[j] = argv[j + 2];
-      argc -= 2;
-      break;
-    }
-  }
-  if (path.empty() && std::filesystem::exists(PDEFACE_MODELS_DIR "/ict-hifi.pdef")) path = PDEFACE_MODELS_DIR "/ict-hifi.pdef";
-  if (!path.empty()) {
-    auto m = pdeface::load_model_file(path);
-    if (!m) {
-      std::fprintf(stderr, "%s\n", m.status().to_string().c_str());
-      return 2;
-    }
-    pdeface::g_model = std::move(m).value();
-  } else {
-    pdeface::g_model = pdeface::make_analytic_head_model();
-  }
+  pdeface::bench::BenchModel chosen = pdeface::bench::take_bench_model(&argc, argv);
+  pdeface::g_model = std::move(chosen.model);
+  const std::string path = chosen.origin;
   std::fprintf(stderr, "model: %s (%s), request aus=%s, default resolution and Draco options\n", pdeface::g_model.id.c_str(),
-               path.empty() ? "synthetic" : path.c_str(), pdeface::kAus);
+               path.c_str(), pdeface::kAus);
   benchmark::Initialize(&argc, argv);
   pdeface::RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);

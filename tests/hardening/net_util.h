@@ -14,9 +14,8 @@
 
 namespace pdeface::hardening {
 
-// A connected loopback TCP socket, or -1.
-int connect_loopback(int port);
-bool send_all(int fd, const std::string& bytes);
+using server::testing::connect_loopback;
+using server::testing::send_all;
 
 struct RawReply {
   int status = 0;  // 0: no (complete) reply

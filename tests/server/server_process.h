@@ -11,6 +11,11 @@
 
 namespace pdeface::server::testing {
 
+// A connected loopback TCP socket to `port`, or -1.
+int connect_loopback(int port);
+// Sends all of `bytes` (no SIGPIPE); false when the peer is gone.
+bool send_all(int fd, const std::string& bytes);
+
 class ServerProcess {
  public:
   // argv[0] is the binary; `env` entries (NAME=value) are added to this process's environment.

@@ -1,7 +1,5 @@
 // The real pdeface-server binary as a child process: SIGTERM stops accepting, lets the
 // in-flight request finish (its reply arrives whole), and the process exits 0.
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/time.h>
@@ -20,29 +18,14 @@
 namespace pdeface::server::testing {
 namespace {
 
+// A loopback connection whose reads give up after 60 s: a reply that never comes fails the
+// test instead of hanging it.
 int connect_to(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(uint16_t(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  // A reply that never comes fails the test instead of hanging it.
+  const int fd = connect_loopback(port);
+  if (fd < 0) return -1;
   timeval limit{60, 0};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &limit, sizeof limit);
   return fd;
-}
-
-void send_all(int fd, const std::string& s) {
-  size_t at = 0;
-  while (at < s.size()) {
-    const ssize_t n = ::send(fd, s.data() + at, s.size() - at, MSG_NOSIGNAL);
-    ASSERT_GT(n, 0);
-    at += size_t(n);
-  }
 }
 
 // Reads until `needle` has arrived or the peer closes.
@@ -76,8 +59,8 @@ TEST(ServerSignal, SigtermFinishesInFlightRequestsAndExitsZero) {
   const std::string body = R"({"aus": {"AU12": 0.8}, "format": "obj"})";
   const int fd = connect_to(port);
   ASSERT_GE(fd, 0);
-  send_all(fd, "POST /v1/synthesize HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-               "Expect: 100-continue\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n");
+  ASSERT_TRUE(send_all(fd, "POST /v1/synthesize HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+               "Expect: 100-continue\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n"));
   const std::string cont = recv_until(fd, "\r\n\r\n");
   ASSERT_EQ(cont.rfind("HTTP/1.1 100 Continue", 0), 0u) << cont;
 
@@ -88,7 +71,7 @@ TEST(ServerSignal, SigtermFinishesInFlightRequestsAndExitsZero) {
   EXPECT_LT(late, 0);
   if (late >= 0) ::close(late);
   // ...but the request in flight completes with its whole reply.
-  send_all(fd, body);
+  ASSERT_TRUE(send_all(fd, body));
   const std::string reply = recv_until(fd, "\r\n\r\n");
   ASSERT_EQ(reply.rfind("HTTP/1.1 200 OK", 0), 0u) << reply.substr(0, 300);
   std::smatch len;
