@@ -26,19 +26,8 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     }
     return send_error(res, reply.status());
   }
-  const MeshReply& r = **reply;
-  res.status = 200;
-  res.set_header("X-Vertex-Count", std::to_string(r.vertex_count));
-  res.set_header("X-Triangle-Count", std::to_string(r.triangle_count));
-  res.set_header("X-Morph-Targets", std::to_string(prepared->plan.targets.size()));
-  res.set_header("X-Model", r.model_id);
-  res.set_header("X-Cache", hit ? "hit" : "miss");
-  if (!r.skipped.empty()) {
-    std::string s;
-    for (const std::string& a : r.skipped) s += (s.empty() ? "" : ",") + a;
-    res.set_header("X-Skipped-Aus", s);
-  }
-  res.set_content(r.body, r.content_type);
+  send_mesh_reply(req, res, *reply, hit, false,
+                  {{"X-Morph-Targets", std::to_string(prepared->plan.targets.size())}});
 }
 
 }  // namespace

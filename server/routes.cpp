@@ -109,12 +109,18 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
     if (http_status((reply.status().code())) >= 500) ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
     return send_error(res, reply.status());
   }
-  const MeshReply& r = **reply;
+  send_mesh_reply(req, res, *reply, hit, is_obj);
+}
+
+void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const std::shared_ptr<const MeshReply>& reply,
+                     bool cache_hit, bool compressible, const std::vector<std::pair<std::string, std::string>>& extra) {
+  const MeshReply& r = *reply;
   res.status = 200;
   res.set_header("X-Vertex-Count", std::to_string(r.vertex_count));
   res.set_header("X-Triangle-Count", std::to_string(r.triangle_count));
+  for (const auto& [name, value] : extra) res.set_header(name, value);
   res.set_header("X-Model", r.model_id);
-  res.set_header("X-Cache", hit ? "hit" : "miss");
+  res.set_header("X-Cache", cache_hit ? "hit" : "miss");
   if (!r.skipped.empty()) {
     std::string s;
     for (const std::string& a : r.skipped) s += (s.empty() ? "" : ",") + a;
@@ -123,12 +129,12 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
   // A glb or glTF reply is sent from the cached bytes themselves (no copy per request), held
   // alive by the provider. httplib compresses only bodies in res.body (OBJ is text) and
   // answers Range requests out of range with 416 only for them, so those keep the copy.
-  if (is_obj || !req.ranges.empty() || r.body.empty()) {
+  if (compressible || !req.ranges.empty() || r.body.empty()) {
     return res.set_content(r.body, r.content_type);
   }
   res.set_content_provider(
       r.body.size(), r.content_type.c_str(),
-      [held = *reply](size_t offset, size_t length, httplib::DataSink& sink) {
+      [held = reply](size_t offset, size_t length, httplib::DataSink& sink) {
         return sink.write(held->body.data() + offset, length);
       });
 }

@@ -54,6 +54,11 @@ void send_error(httplib::Response& res, int http_status, const std::string& code
 void send_mesh(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
                const Expected<SynthesisRequest>& request);
 // The same for a request already prepared (by this context's service).
+// 200 with a built mesh reply: its X- headers (`extra` ones after the counts), and its bytes,
+// sent from the cached reply itself unless httplib may compress (`compressible`) or cut them.
+void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const std::shared_ptr<const MeshReply>& reply,
+                     bool cache_hit, bool compressible,
+                     const std::vector<std::pair<std::string, std::string>>& extra = {});
 void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
                    const PreparedRequest& prepared);
 // What a PreparedRequest costs in memory, roughly (its LruCache charge).

@@ -251,10 +251,11 @@ TEST(ServerMesh, HeadAndRangeMatchTheFullReply) {
   EXPECT_EQ(cached->get_header_value("X-Cache"), "hit");
   const size_t requests = 3 * (1 + 2 * 5) + 1;
   while (s.access_lines().size() < requests) std::this_thread::yield();
-  const std::string line = s.access_lines().back();
-  EXPECT_NE(line.find("\"GET /v1/face?aus=AU12:0.6 HTTP/1.1\" 200 " + std::to_string(cached->body.size()) + " "),
-            std::string::npos)
-      << line;
+  // Lines of requests on different connections may land in either order: look at them all.
+  const std::string want = "\"GET /v1/face?aus=AU12:0.6 HTTP/1.1\" 200 " + std::to_string(cached->body.size()) + " ";
+  const std::vector<std::string> lines = s.access_lines();
+  EXPECT_TRUE(std::any_of(lines.begin(), lines.end(), [&](const std::string& l) { return l.find(want) != std::string::npos; }))
+      << "no access-log line with " << want;
 }
 
 // GET /v1/face remembers prepared requests by target: a repeat is the same reply, and a new
