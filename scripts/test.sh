@@ -4,6 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
-# Not yet part of CI (issue 8 is open): scripts/sanitize.sh (the unit suites under ASan + UBSan)
-# fails one test, ServerSignal.SigtermFinishesInFlightRequestsAndExitsZero aborts under ASan,
-# and scripts/fuzz.sh has not completed a run on this tree. Run both by hand until they pass.
+# The unit suites again under ASan + UBSan (build-asan/), then every libFuzzer target for 30 s
+# on its committed corpus and regressions (build-fuzz/): any report fails the run.
+scripts/sanitize.sh
+scripts/fuzz.sh --seconds 30
