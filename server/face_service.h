@@ -28,7 +28,9 @@
 namespace pdeface::server {
 
 struct ServiceOptions {
-  size_t reply_cache_bytes = 32u << 20;   // --cache-mb (default 32 MiB); 0 disables
+  // --cache-mb (default 24 MiB: about 400 Draco faces; with the ~14 MB of code and models and
+  // the compute slots' working memory it keeps the server within 64 MB); 0 disables
+  size_t reply_cache_bytes = 24u << 20;
   // Budget of the on-demand bases (other resolutions than the default; each is the solver's
   // tables, the model's coefficients and the grid's texture coordinates: well under 1 MB at
   // the default resolution, 5 MB at the largest). A resolution whose basis would need more

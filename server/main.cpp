@@ -60,7 +60,7 @@ std::string first_existing(const std::vector<std::string>& paths) {
 int main(int argc, char** argv) {
   ServerOptions options;
   std::vector<std::string> model_files;
-  int cache_mb = 32;
+  int cache_mb = int(ServiceOptions{}.reply_cache_bytes >> 20);
   std::string web_root = "(default)";
 
   CLI::App app{"pdeface-server: facial expressions as glTF/OBJ over HTTP (API v1, proto/openapi.yaml)"};
