@@ -4,7 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
-# The unit suites again under ASan + UBSan (build-asan/), then every libFuzzer target for 30 s
+# The unit suites again under ASan + UBSan (build-asan/), then every libFuzzer target for 60 s
 # on its committed corpus and regressions (build-fuzz/): any report fails the run.
 scripts/sanitize.sh
-scripts/fuzz.sh --seconds 30
+scripts/fuzz.sh --seconds 60
