@@ -12,6 +12,8 @@
 #   bench/profile_cached.sh [BUILD_DIR]    env: DURATION=6 CONNECTIONS=16 WRK_THREADS=2 SERVER_ARGS="..."
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# shellcheck source=bench/server_lib.sh
+source bench/server_lib.sh
 build=${1:-build}
 server_bin=$build/server/pdeface-server
 duration=${DURATION:-6}
@@ -31,13 +33,7 @@ echo "== machine: $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cu
 # shellcheck disable=SC2086
 "$server_bin" --bind 127.0.0.1 --port 0 ${SERVER_ARGS:-} > "$work/access.log" 2> "$work/server.log" &
 server_pid=$!
-port=
-for _ in $(seq 600); do
-  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$work/server.log" | head -n 1 || true)
-  [ -n "$port" ] && curl -sf "http://127.0.0.1:$port/readyz" > /dev/null && break
-  sleep 0.1
-done
-curl -sf "http://127.0.0.1:$port/readyz" > /dev/null || { cat "$work/server.log"; exit 1; }
+port=$(ready_port "$work/server.log") || exit 1
 url="http://127.0.0.1:$port/v1/face?aus=AU6:0.5,AU12:0.5&format=glb&compression=draco"
 curl -s -o /dev/null "$url"  # warms the cache
 

@@ -5,18 +5,15 @@
 #   bench/rss_after_load.sh [BUILD_DIR] [NAME=value...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# shellcheck source=bench/server_lib.sh
+source bench/server_lib.sh
 build=build
 if [ $# -gt 0 ] && [ -d "$1" ]; then build=$1; shift; fi
 work=$(mktemp -d /tmp/pdeface-rss.XXXXXX)
 env "$@" "$build/server/pdeface-server" --bind 127.0.0.1 --port 0 --web-root "" > /dev/null 2> "$work/server.log" &
 pid=$!
 trap 'kill -TERM $pid 2> /dev/null || true; wait $pid 2> /dev/null || true' EXIT
-port=
-for _ in $(seq 600); do
-  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$work/server.log" | head -n 1 || true)
-  [ -n "$port" ] && curl -sf "http://127.0.0.1:$port/readyz" > /dev/null && break
-  sleep 0.1
-done
+port=$(ready_port "$work/server.log") || exit 1
 mem() { grep -E '^(VmRSS|VmHWM)' "/proc/$pid/status" | tr -s ' \t' ' ' | tr '\n' ' '; }
 echo "ready: $(mem)"
 "$build/clients/loadtest/pdeface-loadtest" --port "$port" --threads 2 --requests 1500 --repeat-fraction 0.2 \

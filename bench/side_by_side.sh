@@ -17,6 +17,8 @@
 #                                              PARTS=1234 (the parts to run: PARTS=1 for (1) alone)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# shellcheck source=bench/server_lib.sh
+source bench/server_lib.sh
 build=${1:-build}
 server_bin=$build/server/pdeface-server
 loadtest=$build/clients/loadtest/pdeface-loadtest
@@ -92,13 +94,7 @@ echo "== work dir $work; parts $parts; commit $(git rev-parse --short HEAD 2> /d
 "$server_bin" --bind 127.0.0.1 --port 0 ${SERVER_ARGS:-} > "$work/access.log" 2> "$work/server.log" &
 server_pid=$!
 pids+=("$server_pid")
-port=
-for _ in $(seq 600); do
-  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$work/server.log" | head -n 1 || true)
-  [ -n "$port" ] && curl -sf "http://127.0.0.1:$port/readyz" > /dev/null && break
-  sleep 0.1
-done
-curl -sf "http://127.0.0.1:$port/readyz" > /dev/null || { cat "$work/server.log"; exit 1; }
+port=$(ready_port "$work/server.log") || exit 1
 model=$(curl -s "http://127.0.0.1:$port/v1/models" | python3 -c 'import json, sys; print(json.load(sys.stdin)["default"])')
 echo "== pdeface-server pid $server_pid on port $port, model $model, flags: ${SERVER_ARGS:-(defaults)}"
 face_url="http://127.0.0.1:$port/v1/face?aus=$aus_query&format=glb&compression=draco"
