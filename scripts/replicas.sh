@@ -6,8 +6,10 @@
 # usage: scripts/replicas.sh [--seconds N] [--server PATH] [--port P] [--keep]
 #   --seconds N   load duration (default 20); the replica dies at N/3
 #   --server PATH pdeface-server binary (default build/server/pdeface-server)
-#   --port P      nginx listens on 127.0.0.1:P, replicas on P+1..P+3 (default: a free
-#                 block of four ports chosen at random in 20000..59999)
+#   --port P      nginx listens on 127.0.0.1:P (default: a free port chosen at random below
+#                 the kernel's ephemeral range, so no client socket of a parallel test can
+#                 take it; retried on another port if nginx cannot bind). The replicas bind
+#                 port 0 and report the port the kernel gave them.
 #   --keep        leave the scratch directory (logs, nginx.conf) for inspection
 # Needs nginx and wrk (scripts/packages.d/hardening.txt). Prints wrk's summary and the
 # client-side counts; exit 0 only with no failed request.
@@ -32,12 +34,19 @@ for tool in nginx wrk curl; do
   command -v "$tool" > /dev/null || [ -x "/usr/sbin/$tool" ] || { echo "replicas: $tool is missing (scripts/setup.sh)" >&2; exit 77; }
 done
 port_free() { ! (exec 3<> "/dev/tcp/127.0.0.1/$1") 2> /dev/null; }
-if [ "$port" = auto ]; then
-  for _ in $(seq 1 50); do
-    port=$((20000 + (RANDOM % 4000) * 10))
-    port_free "$port" && port_free $((port + 1)) && port_free $((port + 2)) && port_free $((port + 3)) && break
+# Ports below net.ipv4.ip_local_port_range are never handed out to connecting sockets.
+ephemeral_low=$(awk '{print $1}' /proc/sys/net/ipv4/ip_local_port_range 2> /dev/null || echo 32768)
+pick_port() {
+  local p
+  for _ in $(seq 1 100); do
+    p=$((10000 + RANDOM % (ephemeral_low - 10000)))
+    port_free "$p" && { echo "$p"; return 0; }
   done
-fi
+  echo "replicas: no free port below $ephemeral_low" >&2
+  return 1
+}
+fixed_port=0
+if [ "$port" = auto ]; then port=$(pick_port); else fixed_port=1; fi
 nginx_bin=$(command -v nginx || echo /usr/sbin/nginx)
 [ -x "$server" ] || { echo "replicas: no server at $server (build first)" >&2; exit 1; }
 server=$(cd "$(dirname "$server")" && pwd)/$(basename "$server")
@@ -54,36 +63,46 @@ cleanup() {
 }
 trap cleanup EXIT
 
-wait_ready() {  # url, seconds
-  for _ in $(seq 1 $(( $2 * 10 ))); do
-    curl -fsS -o /dev/null --max-time 1 "$1" 2> /dev/null && return 0
-    sleep 0.1
-  done
-  echo "replicas: $1 not ready after $2 s" >&2
-  return 1
-}
-
+source bench/server_lib.sh  # ready_port
+replica_ports=()
 for i in 1 2 3; do
-  "$server" --bind 127.0.0.1 --port $((port + i)) > "$dir/replica$i.log" 2>&1 &
+  "$server" --bind 127.0.0.1 --port 0 > "$dir/replica$i.log" 2>&1 &
   pids+=($!)
 done
-for i in 1 2 3; do wait_ready "http://127.0.0.1:$((port + i))/readyz" 30; done
+for i in 1 2 3; do replica_ports+=("$(ready_port "$dir/replica$i.log")"); done
 
 # docker/nginx.conf with loopback paths: the lines marked @replicas-sh are rewritten.
 mkdir -p "$dir/tmp"
-awk -v dir="$dir" -v port="$port" '
-  /@replicas-sh pid/        { print "pid " dir "/nginx.pid;"; next }
-  /@replicas-sh error_log/  { print "error_log " dir "/nginx-error.log warn;"; next }
-  /@replicas-sh access_log/ { print "  access_log " dir "/nginx-access.log combined;"; next }
-  /@replicas-sh temp/       { sub(/\/tmp\//, dir "/tmp/"); sub(/#.*/, ""); print; next }
-  /@replicas-sh upstream/   { for (i = 1; i <= 3; i++) print "    server 127.0.0.1:" port + i " max_fails=1 fail_timeout=5s;"; next }
-  /@replicas-sh listen/     { print "    listen 127.0.0.1:" port ";"; next }
-  { print }' docker/nginx.conf > "$dir/nginx.conf"
-"$nginx_bin" -t -q -p "$dir" -e "$dir/nginx-error.log" -c "$dir/nginx.conf"
-"$nginx_bin" -p "$dir" -e "$dir/nginx-error.log" -c "$dir/nginx.conf" -g 'daemon off;' &
-nginx_pid=$!
-wait_ready "http://127.0.0.1:$port/healthz" 10
-echo "replicas: 3 replicas on 127.0.0.1:$((port + 1))..$((port + 3)) behind nginx on 127.0.0.1:$port"
+for attempt in 1 2 3 4 5; do
+  awk -v dir="$dir" -v port="$port" -v upstreams="${replica_ports[*]}" '
+    /@replicas-sh pid/        { print "pid " dir "/nginx.pid;"; next }
+    /@replicas-sh error_log/  { print "error_log " dir "/nginx-error.log warn;"; next }
+    /@replicas-sh access_log/ { print "  access_log " dir "/nginx-access.log combined;"; next }
+    /@replicas-sh temp/       { sub(/\/tmp\//, dir "/tmp/"); sub(/#.*/, ""); print; next }
+    /@replicas-sh upstream/   { n = split(upstreams, u, " "); for (i = 1; i <= n; i++) print "    server 127.0.0.1:" u[i] " max_fails=1 fail_timeout=5s;"; next }
+    /@replicas-sh listen/     { print "    listen 127.0.0.1:" port ";"; next }
+    { print }' docker/nginx.conf > "$dir/nginx.conf"
+  "$nginx_bin" -t -q -p "$dir" -e "$dir/nginx-error.log" -c "$dir/nginx.conf"
+  "$nginx_bin" -p "$dir" -e "$dir/nginx-error.log" -c "$dir/nginx.conf" -g 'daemon off;' 2> "$dir/nginx-start.log" &
+  nginx_pid=$!
+  # Ready, or gone: it could not bind because something took the port after pick_port looked.
+  for _ in $(seq 1 100); do
+    curl -fsS -o /dev/null --max-time 1 "http://127.0.0.1:$port/healthz" 2> /dev/null && break 2
+    kill -0 "$nginx_pid" 2> /dev/null || break
+    sleep 0.1
+  done
+  cat "$dir/nginx-start.log" >&2
+  kill "$nginx_pid" 2> /dev/null || true
+  wait "$nginx_pid" 2> /dev/null || true
+  nginx_pid=""
+  if [ "$fixed_port" = 1 ] || [ "$attempt" = 5 ]; then
+    echo "replicas: nginx did not start on 127.0.0.1:$port" >&2
+    exit 1
+  fi
+  port=$(pick_port)
+  echo "replicas: retrying nginx on 127.0.0.1:$port" >&2
+done
+echo "replicas: 3 replicas on 127.0.0.1 ports ${replica_ports[*]} behind nginx on 127.0.0.1:$port"
 
 # Load: wrk (keep-alive, GET and POST synthesis) plus a curl loop that checks each status.
 base="http://127.0.0.1:$port"

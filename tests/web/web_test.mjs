@@ -22,7 +22,6 @@
 
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
-import net from 'node:net';
 import path from 'node:path';
 import { pathToFileURL } from 'node:url';
 
@@ -48,18 +47,6 @@ function check(name, ok, detail = '') {
   if (!ok) throw new Error(`check failed: ${name} ${detail}`);
 }
 
-function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer();
-    s.unref();
-    s.on('error', reject);
-    s.listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
-
 async function waitReady(base, child) {
   const deadline = Date.now() + WAIT;
   while (Date.now() < deadline) {
@@ -68,27 +55,43 @@ async function waitReady(base, child) {
       const r = await fetch(base + '/readyz');
       if (r.ok) return true;
     } catch {
-      // not listening yet
+      // not answering yet
     }
     await new Promise((r) => setTimeout(r, 100));
   }
   return false;
 }
 
-// Starts the server on a free port; retries on a port lost to a race with another process.
+// Starts the server on port 0 and reads the port the kernel gave it from its log ("listening on
+// http://127.0.0.1:PORT"), so the test can never reach another process that took a probed port.
 async function startServer() {
-  for (let attempt = 0; attempt < 5; attempt++) {
-    const port = await freePort();
-    const child = spawn(serverBin, ['--bind', '127.0.0.1', '--port', String(port), '--web-root', webRoot], {
-      stdio: ['ignore', 'pipe', 'pipe'],
+  const child = spawn(serverBin, ['--bind', '127.0.0.1', '--port', '0', '--web-root', webRoot], {
+    stdio: ['ignore', 'pipe', 'pipe'],
+  });
+  const out = fs.createWriteStream(path.join(artifacts, 'server.log'));
+  child.stdout.pipe(out);
+  child.stderr.pipe(out);
+  const port = await new Promise((resolve) => {
+    let text = '';
+    const timer = setTimeout(() => resolve(null), WAIT);
+    const onData = (chunk) => {
+      text += chunk;
+      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(text);
+      if (m) {
+        clearTimeout(timer);
+        child.stderr.off('data', onData);
+        resolve(Number(m[1]));
+      }
+    };
+    child.stderr.on('data', onData);
+    child.on('exit', () => {
+      clearTimeout(timer);
+      resolve(null);
     });
-    const out = fs.createWriteStream(path.join(artifacts, 'server.log'), { flags: attempt ? 'a' : 'w' });
-    child.stdout.pipe(out);
-    child.stderr.pipe(out);
-    const base = `http://127.0.0.1:${port}`;
-    if (await waitReady(base, child)) return { child, base };
-    child.kill('SIGKILL');
-  }
+  });
+  const base = `http://127.0.0.1:${port}`;
+  if (port !== null && (await waitReady(base, child))) return { child, base };
+  child.kill('SIGKILL');
   throw new Error('pdeface-server did not become ready (see server.log)');
 }
 
