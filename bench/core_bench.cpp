@@ -58,6 +58,7 @@ void BM_DracoEncode(benchmark::State& state) {
   DracoOptions o;
   o.position_bits = int(state.range(0));
   o.speed = int(state.range(1));
+  o.normal_prediction = state.range(2) ? NormalPrediction::kGeometric : NormalPrediction::kDifference;
   size_t bytes = 0;
   for (auto _ : state) {
     auto e = encode_draco(mesh, o);
@@ -67,8 +68,8 @@ void BM_DracoEncode(benchmark::State& state) {
   state.counters["bytes"] = double(bytes);
 }
 BENCHMARK(BM_DracoEncode)
-    ->ArgNames({"pos_bits", "speed"})
-    ->ArgsProduct({{11, 14, 16}, {0, 5, 7, 10}})
+    ->ArgNames({"pos_bits", "speed", "geometric_normals"})
+    ->ArgsProduct({{11, 14, 16}, {0, 3, 5, 7, 10}, {0, 1}})
     ->Unit(benchmark::kMicrosecond);
 
 void BM_WriteGlbPlain(benchmark::State& state) {

@@ -11,7 +11,7 @@
 //   plain_glb_bytes, obj_bytes
 //
 //   pdeface_encode_probe [--model FILE] [--au NAME=W]... [--speed S] [--qp B] [--qn B] [--qt B]
-//                        [--repeat N] --out-dir DIR
+//                        [--normal-prediction geometric|difference] [--repeat N] --out-dir DIR
 // Without --model: models/ict-hifi.pdef when present, else the synthetic head.
 #include <algorithm>
 #include <chrono>
@@ -76,6 +76,11 @@ int main(int argc, char** argv) {
     else if (a == "--qp") draco.position_bits = std::atoi(next().c_str());
     else if (a == "--qn") draco.normal_bits = std::atoi(next().c_str());
     else if (a == "--qt") draco.texcoord_bits = std::atoi(next().c_str());
+    else if (a == "--normal-prediction") {
+      const auto np = pdeface::parse_normal_prediction(next());
+      if (!np) die("--normal-prediction wants geometric or difference");
+      draco.normal_prediction = *np;
+    }
     else if (a == "--au") {
       const std::string v = next();
       const auto eq = v.find('=');
@@ -133,6 +138,10 @@ int main(int argc, char** argv) {
   enc.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, draco.normal_bits);
   enc.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, draco.texcoord_bits);
   enc.SetSpeedOptions(draco.speed, draco.speed);
+  enc.SetAttributePredictionScheme(draco::GeometryAttribute::NORMAL,
+                                   draco.normal_prediction == pdeface::NormalPrediction::kGeometric
+                                       ? draco::MESH_PREDICTION_GEOMETRIC_NORMAL
+                                       : draco::PREDICTION_DIFFERENCE);
   size_t ref_bytes = 0;
   const double ref_us = median_us(repeat, [&] {
     draco::EncoderBuffer buffer;
@@ -143,7 +152,8 @@ int main(int argc, char** argv) {
   std::printf("model %s\n", model.id.c_str());
   std::printf("mesh_vertices %zu\nmesh_triangles %zu\n", mesh.vertex_count(), mesh.triangle_count());
   std::printf("ref_mesh_points %u\nref_mesh_faces %u\n", ref_mesh.value()->num_points(), ref_mesh.value()->num_faces());
-  std::printf("draco_speed %d\nqp %d\nqn %d\nqt %d\n", draco.speed, draco.position_bits, draco.normal_bits, draco.texcoord_bits);
+  std::printf("draco_speed %d\nqp %d\nqn %d\nqt %d\nnormal_prediction %s\n", draco.speed, draco.position_bits,
+              draco.normal_bits, draco.texcoord_bits, pdeface::normal_prediction_name(draco.normal_prediction));
   std::printf("fast_path_us %.1f\n", fast_us);
   std::printf("ours_encode_us %.1f\nours_drc_bytes %zu\n", enc_us, drc.size());
   std::printf("ours_glb_us %.1f\nours_glb_bytes %zu\n", glb_us, glb.size());

@@ -165,12 +165,15 @@ fast_ms=$(python3 -c "import sys; print((float(sys.argv[1]) + float(sys.argv[2])
 uncached_p50=$(get "result unique_p50_ms" "$work/uncached.txt")
 uncached_ratio=$(ratio "$uncached_p50" "$encode_ms")
 grep -E '^(load|latency)' "$work/uncached.txt" | sed 's/^/   /'
+overhead_ms=$(python3 -c "import sys; print(f'{float(sys.argv[1]) - float(sys.argv[2]):.3f}')" "$uncached_p50" "$encode_ms")
 echo "   encode_draco alone: $encode_ms ms (median, mean of before/after); fast path + build_mesh $fast_ms ms"
+echo "   overhead (uncached p50 - encode): $overhead_ms ms"
 fi
 
 # --- (3) our Draco against Google's tools and gltfpack ---------------------------------------------
 if part 3; then
-echo "== (3) the same mesh through Google's draco tools and gltfpack (qp 14, qn 10, qt 12; our speed 7 = -cl 3)"
+echo "== (3) the same mesh through Google's draco tools and gltfpack (qp 14, qn 10, qt 12; our speed 7 = -cl 3,"
+echo "   with geometric normal prediction, which Draco's tools use only at -cl 7 and up)"
 p=$work/probe1
 [ -f "$p.txt" ] || "$probe" "${probe_aus[@]}" --out-dir "$p" > "$p.txt"
 draco_encoder -i "$p/face.obj" -o "$work/ref.drc" -qp 14 -qn 10 -qt 12 -cl 3 > "$work/draco_encoder.txt" 2>&1
@@ -192,7 +195,7 @@ ours_glb=$(get ours_glb_bytes "$p.txt")
 ref_inproc=$(get ref_drc_bytes "$p.txt")
 ours_enc_us=$(get ours_encode_us "$p.txt")
 ref_enc_us=$(get ref_encode_us "$p.txt")
-echo "   Draco bitstream: ours $ours_drc B, draco_encoder -cl 3 $ref_drc B (ratio $(ratio "$ours_drc" "$ref_drc")), draco_encoder default -cl 7 $ref_drc7 B, Google's Encoder in-process on draco's OBJ reading $ref_inproc B"
+echo "   Draco bitstream: ours $ours_drc B, Google's Encoder in-process on draco's OBJ reading at our settings $ref_inproc B (ratio $(ratio "$ours_drc" "$ref_inproc")), draco_encoder -cl 3 $ref_drc B (ratio $(ratio "$ours_drc" "$ref_drc")), draco_encoder default -cl 7 $ref_drc7 B (ratio $(ratio "$ours_drc" "$ref_drc7"))"
 [ -n "$transcoded" ] && echo "   glb: ours $ours_glb B, draco_transcoder $transcoded B (ratio $(ratio "$ours_glb" "$transcoded")), gltfpack -cc -vp 14 $gltfpack_bytes B (ratio $(ratio "$ours_glb" "$gltfpack_bytes")), plain $(get plain_glb_bytes "$p.txt") B, OBJ $(get obj_bytes "$p.txt") B"
 echo "   encode time in-process: ours $ours_enc_us us, Google's Encoder on the OBJ-read mesh $ref_enc_us us (ratio $(ratio "$ours_enc_us" "$ref_enc_us")); draco_encoder reports ${ref_cli_ms} ms"
 model_file=models/ict-hifi.pdef
@@ -229,7 +232,8 @@ echo "== summary (target, reached, verdict)"
 part 1 && row "cached throughput / nginx static" '>=' 0.5 "$cached_ratio"
 part 2 && row "uncached p50 / Draco encode of the same mesh" '<=' 1.25 "$uncached_ratio"
 if part 3; then
-  row "Draco bytes / draco_encoder's (same quantization and speed)" '<=' 1.05 "$(ratio "$ours_drc" "$ref_drc")"
+  row "Draco bytes / Google's Encoder's (same settings, in-process)" '<=' 1.05 "$(ratio "$ours_drc" "$ref_inproc")"
+  row "Draco bytes / draco_encoder's default -cl 7" '<=' 1.05 "$(ratio "$ours_drc" "$ref_drc7")"
   [ -n "$transcoded" ] && row "Draco glb bytes / draco_transcoder's glb" '<=' 1.05 "$(ratio "$ours_glb" "$transcoded")"
 fi
 if part 4; then
@@ -242,6 +246,6 @@ if part 4; then
 fi
 raw=()
 part 1 && raw+=("cached $cached_ours vs nginx $cached_nginx req/s")
-part 2 && raw+=("uncached p50 $uncached_p50 ms vs encode $encode_ms ms")
+part 2 && raw+=("uncached p50 $uncached_p50 ms vs encode $encode_ms ms (overhead $overhead_ms ms)")
 printf '   raw: %s\n' "$(IFS=';'; echo "${raw[*]}" | sed 's/;/; /g')"
 echo "== logs and outputs kept in $work"

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -123,6 +124,11 @@ int main(int argc, char** argv) {
   s->add_option("--draco-normal-bits", synth.draco.normal_bits)->capture_default_str();
   s->add_option("--draco-texcoord-bits", synth.draco.texcoord_bits)->capture_default_str();
   s->add_option("--draco-speed", synth.draco.speed, "0 (smallest) .. 10 (fastest)")->capture_default_str();
+  s->add_option("--draco-normal-prediction", synth.draco.normal_prediction, "geometric or difference")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, pdeface::NormalPrediction>{
+          {"geometric", pdeface::NormalPrediction::kGeometric},
+          {"difference", pdeface::NormalPrediction::kDifference}}))
+      ->default_str("geometric");
   s->add_option("--out", synth.out, "Output file")->required();
 
   std::string inspect_path;

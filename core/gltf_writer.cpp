@@ -48,6 +48,16 @@ ojson accessor(int component_type, size_t count, const char* type) {
 
 }  // namespace
 
+const char* normal_prediction_name(NormalPrediction p) {
+  return p == NormalPrediction::kGeometric ? "geometric" : "difference";
+}
+
+std::optional<NormalPrediction> parse_normal_prediction(std::string_view name) {
+  if (name == "geometric") return NormalPrediction::kGeometric;
+  if (name == "difference") return NormalPrediction::kDifference;
+  return std::nullopt;
+}
+
 Status validate_draco_options(const DracoOptions& o) {
   auto check = [](int bits, int lowest, const char* field) {
     if (bits >= lowest && bits <= kMaxDracoBits) return Status::ok();
@@ -90,6 +100,10 @@ Expected<std::string> encode_draco(const Mesh& mesh, const DracoOptions& options
   enc.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, options.normal_bits);
   enc.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, options.texcoord_bits);
   enc.SetSpeedOptions(options.speed, options.speed);
+  enc.SetAttributePredictionScheme(draco::GeometryAttribute::NORMAL,
+                                   options.normal_prediction == NormalPrediction::kGeometric
+                                       ? draco::MESH_PREDICTION_GEOMETRIC_NORMAL
+                                       : draco::PREDICTION_DIFFERENCE);
   enc.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
   draco::EncoderBuffer buffer;
   const draco::Status st = enc.EncodeMeshToBuffer(dm, &buffer);

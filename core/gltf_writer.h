@@ -7,6 +7,7 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -22,18 +23,31 @@ namespace pdeface {
 // at 20 bits about 8 MB, and 20 bits is already 0.3 um steps over a face.
 inline constexpr int kMaxDracoBits = 20;
 
-// Draco settings. Defaults (measured in docs/BENCHMARKS.md): 14-bit positions keep the
-// quantization step of a 0.25 m face near 15 um (below 0.02 mm), 10-bit normals (under
-// 0.2 degrees), 12-bit texture coordinates (1/4096 of the texture), speed 7 for both
-// encoding and decoding: on the default 8,833-vertex face it gives the same bytes as speed
-// 5 (Draco's command-line default) in about two thirds of the time, while 8..10 switch to a
-// weaker predictor and grow the output by half (bench/core_bench.cpp BM_DracoEncode).
+// How Draco predicts each normal before coding the correction.
+enum class NormalPrediction {
+  kGeometric,   // from the decoded positions around the vertex (MESH_PREDICTION_GEOMETRIC_NORMAL)
+  kDifference,  // from the previous normal in traversal order (Draco's choice at speed >= 4)
+};
+
+// Draco settings. Defaults (measured in docs/BENCHMARKS.md, `pdeface_encode_probe`): 14-bit
+// positions keep the quantization step of a 0.25 m face near 15 um (below 0.02 mm), 10-bit
+// normals (under 0.2 degrees), 12-bit texture coordinates (1/4096 of the texture), speed 7 for
+// encoding and decoding with geometric normal prediction. Draco itself picks geometric normal
+// prediction only at speed < 4, where everything else gets slower too; asked for at speed 7 it
+// makes the 13,213-vertex bundled face 15 % smaller than speed 7's own choice (50.6 KB against
+// 59.8 KB) and 6 % smaller than speed 3 (53.9 KB), for about 1.5 x the encode time of speed 7
+// and less than speed 3's. Speeds 5..7 give the same bytes; 8..10 switch positions to a weaker
+// predictor and grow the output by half (bench/core_bench.cpp BM_DracoEncode).
 struct DracoOptions {
   int position_bits = 14;  // 1..kMaxDracoBits
   int normal_bits = 10;    // 2..kMaxDracoBits
   int texcoord_bits = 12;  // 1..kMaxDracoBits
   int speed = 7;           // 0 .. 10 (fastest); see above
+  NormalPrediction normal_prediction = NormalPrediction::kGeometric;
 };
+// "geometric" / "difference", and back.
+const char* normal_prediction_name(NormalPrediction p);
+std::optional<NormalPrediction> parse_normal_prediction(std::string_view name);
 Status validate_draco_options(const DracoOptions& options);
 
 // One morph target of the mesh: per-vertex changes added to the base at weight 1.

@@ -210,6 +210,12 @@ paths:
           required: false
           schema:
             type: integer
+        - name: draco_normal_prediction
+          in: query
+          required: false
+          schema:
+            type: string
+            enum: [geometric, difference]
       responses:
         '200':
           description: "the mesh, with the headers of POST /v1/synthesize"
@@ -535,7 +541,11 @@ components:
           type: integer
           minimum: 0
           maximum: 10
-          description: "default 5"
+          description: "default 7 (0 smallest .. 10 fastest)"
+        normal_prediction:
+          type: string
+          enum: [geometric, difference]
+          description: "default geometric: each normal predicted from the decoded positions around it (15 % smaller replies than difference, about 1.5 x its encode time; docs/BENCHMARKS.md)"
     SynthesizeRequest:
       type: object
       additionalProperties: false

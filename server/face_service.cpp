@@ -110,7 +110,8 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   if (p.draco) {
     const DracoOptions& o = p.draco_options;
     c += " draco=" + std::to_string(o.position_bits) + "," + std::to_string(o.normal_bits) + "," +
-         std::to_string(o.texcoord_bits) + "," + std::to_string(o.speed);
+         std::to_string(o.texcoord_bits) + "," + std::to_string(o.speed) + "," +
+         normal_prediction_name(o.normal_prediction);
   }
   c += " weights=";
   for (const auto& [name, w] : p.resolved.named) c += name + ":" + format_weight(w) + ";";

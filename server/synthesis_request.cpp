@@ -182,13 +182,21 @@ Expected<SynthesisRequest> parse_synthesis_json(std::string_view body) {
       for (auto a = v.begin(); a != v.end(); ++a) {
         const std::string field = "draco." + clip(a.key());
         DracoOptions& o = r.draco_options;
+        if (a.key() == "normal_prediction") {
+          auto s = json_string(a.value(), field, 64);
+          if (!s) return s.status();
+          auto np = parse_normal_prediction(*s);
+          if (!np) return invalid_argument("must be \"geometric\" or \"difference\"", field);
+          o.normal_prediction = *np;
+          continue;
+        }
         int* dst = a.key() == "position_bits"   ? &o.position_bits
                    : a.key() == "normal_bits"   ? &o.normal_bits
                    : a.key() == "texcoord_bits" ? &o.texcoord_bits
                    : a.key() == "speed"         ? &o.speed
                                                 : nullptr;
         if (!dst) {
-          return invalid_argument("unknown key (expected position_bits, normal_bits, texcoord_bits, speed)", field);
+          return invalid_argument("unknown key (expected position_bits, normal_bits, texcoord_bits, speed, normal_prediction)", field);
         }
         auto n = json_int(a.value(), field);
         if (!n) return n.status();
@@ -262,6 +270,10 @@ Expected<SynthesisRequest> parse_synthesis_query(const std::multimap<std::string
       if (!n) return n.status();
       (key == "u_per_patch" ? res.u_per_patch : res.v_samples) = *n;
       res_given = true;
+    } else if (key == "draco_normal_prediction") {
+      auto np = parse_normal_prediction(v);
+      if (!np) return invalid_argument("must be \"geometric\" or \"difference\"", "draco.normal_prediction");
+      r.draco_options.normal_prediction = *np;
     } else if (key == "draco_position_bits" || key == "draco_normal_bits" || key == "draco_texcoord_bits" ||
                key == "draco_speed") {
       const std::string sub = key.substr(6);

@@ -38,6 +38,7 @@ Expected<SynthesisRequest> parse_synthesis_json(std::string_view body);
 // GET /v1/face query parameters: aus=AU12:0.8,L6:0.4,AU4:C  expression=happy[:0.6]
 // expression_weight=  format=  compression=  model=  u_per_patch=  v_samples=
 // draco_position_bits=  draco_normal_bits=  draco_texcoord_bits=  draco_speed=
+// draco_normal_prediction=geometric|difference
 // Each parameter at most once.
 Expected<SynthesisRequest> parse_synthesis_query(const std::multimap<std::string, std::string>& params);
 

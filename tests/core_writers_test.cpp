@@ -1,5 +1,6 @@
 #include <draco/compression/decode.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -72,6 +73,59 @@ TEST(GltfWriter, DracoRoundTripWithDracosDecoder) {
       }
       ASSERT_LE(std::sqrt(best), step * std::sqrt(3.0)) << "bits " << bits;
     }
+  }
+}
+
+// Both normal predictions, at Draco's slowest, its own default, ours and its fastest speed:
+// every decoded normal is within the 10-bit quantization of the original's (the prediction only
+// changes how the correction is coded, never the value), and geometric prediction, the default,
+// is the smaller bitstream on a smooth face.
+TEST(GltfWriter, NormalPredictionsDecodeToTheSameNormals) {
+  const Mesh mesh = head_mesh({6, 41});
+  for (int speed : {0, 3, 7, 10}) {
+    size_t bytes[2] = {0, 0};
+    for (NormalPrediction np : {NormalPrediction::kGeometric, NormalPrediction::kDifference}) {
+      DracoOptions o;
+      o.speed = speed;
+      o.normal_prediction = np;
+      const std::string what = std::string(normal_prediction_name(np)) + " speed " + std::to_string(speed);
+      auto encoded = encode_draco(mesh, o);
+      ASSERT_TRUE(encoded.has_value()) << what << ": " << encoded.status().to_string();
+      bytes[np == NormalPrediction::kGeometric ? 0 : 1] = encoded->size();
+      draco::DecoderBuffer buf;
+      buf.Init(encoded->data(), encoded->size());
+      draco::Decoder dec;
+      auto decoded = dec.DecodeMeshFromBuffer(&buf);
+      ASSERT_TRUE(decoded.ok()) << what << ": " << decoded.status().error_msg();
+      const draco::Mesh& dm = *decoded.value();
+      ASSERT_EQ(dm.num_points(), mesh.vertex_count()) << what;
+      const draco::PointAttribute* pos = dm.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+      const draco::PointAttribute* nrm = dm.GetNamedAttribute(draco::GeometryAttribute::NORMAL);
+      ASSERT_TRUE(pos && nrm) << what;
+      double worst_deg = 0;
+      for (uint32_t p = 0; p < dm.num_points(); ++p) {
+        float x[3], n[3];
+        pos->GetMappedValue(draco::PointIndex(p), x);
+        nrm->GetMappedValue(draco::PointIndex(p), n);
+        size_t best_i = 0;
+        double best = 1e30;
+        for (size_t i = 0; i < mesh.vertex_count(); ++i) {
+          double d2 = 0;
+          for (int d = 0; d < 3; ++d) d2 += std::pow(double(x[d]) - mesh.positions[3 * i + size_t(d)], 2);
+          if (d2 < best) best = d2, best_i = i;
+        }
+        double dot = 0, len = 0;
+        for (int d = 0; d < 3; ++d) {
+          dot += double(n[d]) * mesh.normals[3 * best_i + size_t(d)];
+          len += double(n[d]) * n[d];
+        }
+        worst_deg = std::max(worst_deg, std::acos(std::clamp(dot / std::sqrt(len), -1.0, 1.0)) * 180 / M_PI);
+      }
+      // 10-bit octahedral coding: steps of about 0.18 degrees; half a degree allows the odd
+      // vertex whose position lies within a quantization step of a neighbour's.
+      EXPECT_LT(worst_deg, 0.5) << what;
+    }
+    EXPECT_LT(bytes[0], bytes[1]) << "speed " << speed << ": geometric " << bytes[0] << " B, difference " << bytes[1] << " B";
   }
 }
 

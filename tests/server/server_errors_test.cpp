@@ -62,6 +62,8 @@ TEST(ServerErrors, BadJsonBodies) {
       {R"({"format": "obj", "compression": "draco"})", {400, "invalid_argument", "compression"}},
       {R"({"draco": {"position_bits": 21}})", {400, "out_of_range", "draco.position_bits"}},
       {R"({"draco": {"speed": 11}})", {400, "out_of_range", "draco.speed"}},
+      {R"({"draco": {"normal_prediction": "parallelogram"}})", {400, "invalid_argument", "draco.normal_prediction"}},
+      {R"({"draco": {"normal_prediction": 1}})", {400, "invalid_argument", "draco.normal_prediction"}},
       {R"({"draco": {"level": 3}})", {400, "invalid_argument", "draco.level"}},
       {R"({"colour": "red"})", {400, "invalid_argument", "colour"}},
       {R"({"aus": {"AU12": 0.5})", {400, "invalid_argument", "body"}},
@@ -114,6 +116,7 @@ TEST(ServerErrors, BadQueries) {
       {"v_samples=-3", {400, "out_of_range", "resolution.v_samples"}},
       {"draco_position_bits=0", {400, "out_of_range", "draco.position_bits"}},
       {"draco_speed=fast", {400, "invalid_argument", "draco.speed"}},
+      {"draco_normal_prediction=Geometric", {400, "invalid_argument", "draco.normal_prediction"}},
       {"formt=obj", {400, "invalid_argument", "formt"}},
   };
   for (const auto& [query, e] : cases) expect_error(c.Get("/v1/face?" + query), e, query);

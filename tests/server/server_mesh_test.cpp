@@ -162,7 +162,7 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   const std::string defaults = "&draco_position_bits=" + std::to_string(d.position_bits) +
                                "&draco_normal_bits=" + std::to_string(d.normal_bits) +
                                "&draco_texcoord_bits=" + std::to_string(d.texcoord_bits) +
-                               "&draco_speed=" + std::to_string(d.speed);
+                               "&draco_speed=" + std::to_string(d.speed) + "&draco_normal_prediction=geometric";
   for (const std::string& same : {std::string("/v1/face?aus=12:0.8"), std::string("/v1/face?aus=au12:0.8&format=glb"),
                                   std::string("/v1/face?aus=AU12:0.8,AU4:0"),
                                   std::string("/v1/face?aus=AU12:0.8&model=analytic-head&compression=draco&u_per_patch=12&v_samples=73"),
@@ -178,7 +178,8 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   for (const char* other : {"/v1/face?aus=AU12:0.7", "/v1/face?aus=L12:0.8", "/v1/face?aus=AU12:0.8&format=gltf",
                             "/v1/face?aus=AU12:0.8&compression=none", "/v1/face?aus=AU12:0.8&format=obj",
                             "/v1/face?aus=AU12:0.8&v_samples=72", "/v1/face?aus=AU12:0.8&draco_position_bits=13",
-                            "/v1/face?aus=AU12:0.8&draco_speed=0", "/v1/face?aus=AU12:0.8&model=six-patch&aus="}) {
+                            "/v1/face?aus=AU12:0.8&draco_speed=0", "/v1/face?aus=AU12:0.8&draco_normal_prediction=difference",
+                            "/v1/face?aus=AU12:0.8&model=six-patch&aus="}) {
     auto r = c.Get(other);
     ASSERT_TRUE(r);
     if (r->status != 200) continue;  // six-patch has no AU12: covered in the error tests
