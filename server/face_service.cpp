@@ -2,6 +2,9 @@
 
 #include <cstdio>
 #include <filesystem>
+
+#include <fcntl.h>
+#include <unistd.h>
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
@@ -21,6 +24,20 @@ void release_free_memory() {
 #if defined(__GLIBC__)
   malloc_trim(0);
 #endif
+}
+
+// This process's resident set in bytes (/proc/self/statm), 0 where that cannot be read.
+size_t resident_bytes() {
+  const int fd = ::open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;
+  char buf[128];
+  const ssize_t n = ::read(fd, buf, sizeof buf - 1);
+  ::close(fd);
+  if (n <= 0) return 0;
+  buf[n] = '\0';
+  unsigned long size = 0, resident = 0;
+  if (std::sscanf(buf, "%lu %lu", &size, &resident) != 2) return 0;
+  return size_t(resident) * size_t(::sysconf(_SC_PAGESIZE));
 }
 
 using ojson = nlohmann::ordered_json;
@@ -121,30 +138,35 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
 }
 
 void FaceService::after_build() {
-  // A build's temporaries (samples, mesh, Draco's buffers: a few MB) are freed around the
-  // replies the cache keeps, so the heap cannot shrink from its top and fragments: without
-  // this, 90 sequential uncached faces left ~35 MB of free but resident memory. Trimming after
-  // every build would make each next one fault its working set back in; every kTrimEvery
-  // builds costs that once per batch.
-  constexpr uint32_t kTrimEvery = 4;
-  if (builds_since_trim_.fetch_add(1) + 1 >= kTrimEvery) {
-    builds_since_trim_ = 0;
-    {
-      std::lock_guard<std::mutex> lock(trim_mutex_);
-      trim_due_ = true;
-    }
-    trim_wake_.notify_one();
+  {
+    std::lock_guard<std::mutex> lock(trim_mutex_);
+    trim_due_ = true;
   }
+  trim_wake_.notify_one();
 }
 
 void FaceService::trimmer() {
+  // A build's temporaries (samples, mesh, Draco's buffers: a few MB) are freed around the
+  // replies the cache keeps, so the heap cannot shrink from its top and fragments: without
+  // trimming, 90 sequential uncached faces left ~35 MB of free but resident memory. Trimming
+  // after every few builds kept that down but made the next build fault its working set back
+  // in (0.6 ms of a 9 ms uncached request, measured with pdeface_server_bench). So the free
+  // pages go back only when the resident set has grown kTrimSlack past where the last trim
+  // left it: the working set stays warm and the free-but-resident part stays under the slack.
+  constexpr size_t kTrimSlack = size_t(8) << 20;
+  size_t floor = resident_bytes();
   std::unique_lock<std::mutex> lock(trim_mutex_);
   for (;;) {
     trim_wake_.wait(lock, [&] { return trim_due_ || trim_stop_; });
     if (trim_stop_) return;
     trim_due_ = false;
     lock.unlock();
-    release_free_memory();
+    const size_t now = resident_bytes();
+    if (now == 0 || now > floor + kTrimSlack) {  // 0: no /proc, trim every time
+      release_free_memory();
+      floor = resident_bytes();
+      trims_.fetch_add(1, std::memory_order_relaxed);
+    }
     lock.lock();
   }
 }
@@ -407,6 +429,7 @@ CacheStats FaceService::cache_stats() const {
   s.bases = bases_.size() + default_bases_.size();
   s.basis_bytes = bases_.used_bytes();
   for (const auto& [_, b] : default_bases_) s.basis_bytes += b->bytes();
+  s.allocator_trims = trims_.load(std::memory_order_relaxed);
   return s;
 }
 

@@ -85,6 +85,7 @@ struct CacheStats {
   uint64_t hits = 0, misses = 0;
   size_t bytes = 0, capacity_bytes = 0, entries = 0, evictions = 0;
   size_t bases = 0, basis_bytes = 0;
+  uint64_t allocator_trims = 0;  // times free heap pages went back to the system (see trimmer())
 };
 
 class FaceService {
@@ -137,10 +138,10 @@ class FaceService {
   std::map<std::string, bool> building_;  // basis keys being built now (one builder per key)
   LruCache<MeshReply> replies_;
   std::atomic<uint64_t> hits_{0}, misses_{0};
-  // Every kTrimEvery builds the allocator hands its free pages back (release_free_memory), on
-  // a thread of its own so no request waits for it.
-  std::atomic<uint32_t> builds_since_trim_{0};
+  // After each build the trimmer thread looks at the resident set and hands the allocator's
+  // free pages back once it has grown past a slack (see trimmer()); no request waits for it.
   void after_build();
+  std::atomic<uint64_t> trims_{0};
   void trimmer();
   std::mutex trim_mutex_;
   std::condition_variable trim_wake_;

@@ -228,9 +228,12 @@ void get_metrics(const RouteContext& ctx, const httplib::Request&, httplib::Resp
                   "# HELP pdeface_bases Fast-path bases in memory (one per model and resolution).\n"
                   "# TYPE pdeface_bases gauge\npdeface_bases %zu\n"
                   "# HELP pdeface_basis_bytes Bytes held by fast-path bases.\n"
-                  "# TYPE pdeface_basis_bytes gauge\npdeface_basis_bytes %zu\n",
+                  "# TYPE pdeface_basis_bytes gauge\npdeface_basis_bytes %zu\n"
+                  "# HELP pdeface_allocator_trims_total Times free heap pages were handed back to the system.\n"
+                  "# TYPE pdeface_allocator_trims_total counter\npdeface_allocator_trims_total %llu\n",
                   static_cast<unsigned long long>(s.hits), static_cast<unsigned long long>(s.misses), s.evictions,
-                  s.bytes, s.capacity_bytes, s.entries, s.bases, s.basis_bytes);
+                  s.bytes, s.capacity_bytes, s.entries, s.bases, s.basis_bytes,
+                  static_cast<unsigned long long>(s.allocator_trims));
     text += buf;
   }
   res.set_content(text, "text/plain; version=0.0.4; charset=utf-8");

@@ -218,6 +218,7 @@ TEST(ServerRoutes, MetricsCountRequestsCacheAndBytes) {
   EXPECT_NE(m.find("pdeface_cache_hits_total 1\n"), std::string::npos);
   EXPECT_NE(m.find("pdeface_cache_misses_total 1\n"), std::string::npos);
   EXPECT_NE(m.find("pdeface_http_response_body_bytes_total{route=\"/v1/face\"}"), std::string::npos);
+  EXPECT_NE(m.find("\npdeface_allocator_trims_total "), std::string::npos);
   // Every non-comment line is "name{labels} value" or "name value".
   std::istringstream in(m);
   for (std::string line; std::getline(in, line);) {
