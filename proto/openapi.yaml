@@ -418,7 +418,7 @@ components:
           properties:
             code:
               type: string
-              description: "invalid_argument, out_of_range, not_found, route_not_found, payload_too_large, bad_request, not_ready, cors_origin_not_allowed, internal"
+              description: "invalid_argument, out_of_range, not_found, route_not_found, method_not_allowed (405, with an Allow header), payload_too_large, bad_request, not_ready, cors_origin_not_allowed, internal"
             message:
               type: string
             field:

@@ -87,6 +87,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       } release{compute_};
       route.handler(ctx, req, res);
     };
+    route_methods_.emplace_back(std::regex(route.pattern), route.method);
     if (route.method == "GET") {
       http_.Get(route.pattern, handler);
     } else if (route.method == "POST") {
@@ -117,8 +118,27 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
 
   // Every 4xx/5xx that no handler gave a body (unknown route, body over the limit, a request
   // httplib could not parse) gets the same JSON shape.
-  http_.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+  http_.set_error_handler(httplib::Server::HandlerWithResponse([this](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    if (res.status == 404) {
+      // A path the API knows, asked with a method it does not take: 405 with an Allow header.
+      std::vector<std::string> allowed;
+      for (const auto& [pattern, method] : route_methods_) {
+        if (!std::regex_match(req.path, pattern)) continue;
+        if (std::find(allowed.begin(), allowed.end(), method) == allowed.end()) allowed.push_back(method);
+        if (method == "GET" && std::find(allowed.begin(), allowed.end(), "HEAD") == allowed.end()) allowed.push_back("HEAD");
+      }
+      if (!allowed.empty()) {
+        allowed.push_back("OPTIONS");
+        std::string list;
+        for (const std::string& m : allowed) list += (list.empty() ? "" : ", ") + m;
+        res.status = 405;
+        res.set_header("Allow", list);
+        res.set_content(error_body("method_not_allowed", req.method.substr(0, 16) + " is not allowed here; use " + list, "method"),
+                        "application/json");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
     std::string field;
     if (res.status == 413) field = "body";
     res.set_content(error_body(default_error_code(res.status), default_error_message(res.status), field),

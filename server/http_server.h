@@ -8,7 +8,9 @@
 #include <ctime>
 #include <memory>
 #include <mutex>
+#include <regex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "server/http.h"
@@ -89,6 +91,8 @@ class HttpServer {
   detail::ListeningServer http_;
   ComputeGate compute_;
   Metrics metrics_;
+  // Every route's pattern and method, for the 405 of a known path asked with another method.
+  std::vector<std::pair<std::regex, std::string>> route_methods_;
   mutable std::mutex service_mutex_;
   std::shared_ptr<FaceService> service_;
   std::shared_ptr<LruCache<PreparedRequest>> prepared_;  // for service_ only

@@ -136,9 +136,18 @@ TEST(ServerErrors, BodyOverTheLimitAndUnknownRoutes) {
 
   expect_error(c.Get("/v2/face"), {404, "route_not_found", nullptr}, "GET /v2/face");
   expect_error(c.Get("/v1/models/"), {404, "route_not_found", nullptr}, "GET /v1/models/");
-  expect_error(c.Post("/v1/face", "{}", "application/json"), {404, "route_not_found", nullptr}, "POST /v1/face");
-  expect_error(c.Delete("/v1/models"), {404, "route_not_found", nullptr}, "DELETE /v1/models");
-  expect_error(c.Get("/v1/synthesize"), {404, "route_not_found", nullptr}, "GET /v1/synthesize");
+  // A known path with a method it does not take: 405, with the methods it does take.
+  const std::pair<httplib::Result, std::string> wrong_method[] = {
+      {c.Post("/v1/face", "{}", "application/json"), "GET, HEAD, OPTIONS"},
+      {c.Delete("/v1/models"), "GET, HEAD, OPTIONS"},
+      {c.Put("/v1/models/analytic-head", "{}", "application/json"), "GET, HEAD, OPTIONS"},
+      {c.Get("/v1/synthesize"), "POST, OPTIONS"},
+  };
+  for (const auto& [r, allow] : wrong_method) {
+    expect_error(r, {405, "method_not_allowed", "method"}, allow);
+    EXPECT_EQ(r->get_header_value("Allow"), allow);
+  }
+  expect_error(c.Post("/v2/face", "{}", "application/json"), {404, "route_not_found", nullptr}, "POST /v2/face");
   // Still serving.
   auto h = c.Get("/healthz");
   ASSERT_TRUE(h);
