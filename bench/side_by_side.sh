@@ -166,6 +166,9 @@ uncached_p50=$(get "result unique_p50_ms" "$work/uncached.txt")
 uncached_ratio=$(ratio "$uncached_p50" "$encode_ms")
 grep -E '^(load|latency)' "$work/uncached.txt" | sed 's/^/   /'
 overhead_ms=$(python3 -c "import sys; print(f'{float(sys.argv[1]) - float(sys.argv[2]):.3f}')" "$uncached_p50" "$encode_ms")
+# The same requests against the server's own Draco encode of each reply (Server-Timing), taken
+# at the same moment as the latency: immune to the load changing between probe and loadtest.
+built_ratio=$(get "result built_p50_over_encode" "$work/uncached.txt" || true)
 echo "   encode_draco alone: $encode_ms ms (median, mean of before/after); fast path + build_mesh $fast_ms ms"
 echo "   overhead (uncached p50 - encode): $overhead_ms ms"
 fi
@@ -230,7 +233,8 @@ row() { printf '   %-62s %-10s %-10s %s\n' "$1" "$2 $3" "$4" "$(verdict "$4" "$2
 echo
 echo "== summary (target, reached, verdict)"
 part 1 && row "cached throughput / nginx static" '>=' 0.5 "$cached_ratio"
-part 2 && row "uncached p50 / Draco encode of the same mesh" '<=' 1.25 "$uncached_ratio"
+part 2 && row "uncached p50 / Draco encode of the same mesh (probe)" '<=' 1.25 "$uncached_ratio"
+part 2 && [ -n "$built_ratio" ] && row "uncached p50 / server's own encode (Server-Timing)" '<=' 1.25 "$built_ratio"
 if part 3; then
   row "Draco bytes / Google's Encoder's (same settings, in-process)" '<=' 1.05 "$(ratio "$ours_drc" "$ref_inproc")"
   row "Draco bytes / draco_encoder's default -cl 7" '<=' 1.05 "$(ratio "$ours_drc" "$ref_drc7")"

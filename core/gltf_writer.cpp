@@ -272,9 +272,13 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
   };
 
   if (options.draco) {
-    auto encoded = encode_draco(mesh, options.draco_options);
-    if (!encoded) return encoded.status();
-    vb.add_raw(*encoded);
+    if (options.draco_bitstream) {
+      vb.add_raw(*options.draco_bitstream);
+    } else {
+      auto encoded = encode_draco(mesh, options.draco_options);
+      if (!encoded) return encoded.status();
+      vb.add_raw(*encoded);
+    }
     // Draco attribute ids follow the order encode_draco adds them in.
     prim["extensions"] = {{"KHR_draco_mesh_compression",
                            {{"bufferView", 0}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}}}};

@@ -71,6 +71,9 @@ struct GltfOptions {
   bool binary = true;  // .glb; false: .gltf JSON with an embedded base64 buffer
   bool draco = true;   // KHR_draco_mesh_compression; cannot carry morph targets or animations
   DracoOptions draco_options;
+  // With draco: the mesh's bitstream from encode_draco(mesh, draco_options), when the caller
+  // has encoded it already (to time the encode apart); null: write_gltf encodes it.
+  const std::string* draco_bitstream = nullptr;
   // EXT_meshopt_compression on every buffer view (lossless: the float data decode bit-exact),
   // required, no uncompressed fallback. Exclusive with draco.
   bool meshopt = false;

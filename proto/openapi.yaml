@@ -104,7 +104,7 @@ paths:
             type: string
       responses:
         '200':
-          description: "the mesh; headers ETag (from the canonical request; weak, W/, on an OBJ reply to a client that accepts gzip, br or deflate, which the server may compress), Vary (Accept-Encoding), Cache-Control (public, no-cache), Content-Length, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache (hit or miss), X-Skipped-Aus (expression AUs the model lacks, when any)"
+          description: "the mesh; headers ETag (from the canonical request; weak, W/, on an OBJ reply to a client that accepts gzip, br or deflate, which the server may compress), Vary (Accept-Encoding), Cache-Control (public, no-cache), Content-Length, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache (hit or miss), X-Skipped-Aus (expression AUs the model lacks, when any), Server-Timing (on a miss `solve;dur=MS, draco;dur=MS, build;dur=MS`: the surface, the Draco encode alone, the whole build, in milliseconds; on a hit `cache;desc=\"hit\"`)"
           content:
             model/gltf-binary:
               schema:

@@ -1,5 +1,6 @@
 #include "server/face_service.h"
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 
@@ -153,7 +154,7 @@ void FaceService::trimmer() {
   // in (0.6 ms of a 9 ms uncached request, measured with pdeface_server_bench). So the free
   // pages go back only when the resident set has grown kTrimSlack past where the last trim
   // left it: the working set stays warm and the free-but-resident part stays under the slack.
-  constexpr size_t kTrimSlack = size_t(8) << 20;
+  constexpr size_t kTrimSlack = size_t(4) << 20;
   size_t floor = resident_bytes();
   std::unique_lock<std::mutex> lock(trim_mutex_);
   for (;;) {
@@ -234,6 +235,9 @@ Expected<std::shared_ptr<const FaceBasis>> FaceService::basis_for(const LoadedMo
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequest& p) {
+  using Clock = std::chrono::steady_clock;
+  const auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
+  const auto started = Clock::now();
   const FaceModel& model = p.model->model;
   auto basis = basis_for(*p.model, p.resolution);
   if (!basis) return basis.status();
@@ -248,6 +252,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
   const Mesh mesh = build_mesh(samples, model.metres_per_unit(), p.resolution.u_per_patch);
 
   auto reply = std::make_shared<MeshReply>();
+  reply->solve_ms = ms_since(started);
   reply->vertex_count = mesh.vertex_count();
   reply->triangle_count = mesh.triangle_count();
   reply->etag = p.etag;
@@ -268,12 +273,23 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
     // Only what the canonical request determines goes in the bytes (ETags name them).
     o.extras = {{"pdeface",
                  {{"model", model.id}, {"aus", named_json(p.resolved.named)}, {"resolution", resolution_json(p.resolution)}}}};
+    std::string bitstream;
+    if (o.draco) {
+      // Encoded here rather than inside write_gltf, to time the Draco encode on its own.
+      const auto encode_started = Clock::now();
+      auto encoded = encode_draco(mesh, o.draco_options);
+      if (!encoded) return Status(StatusCode::kInternal, "Draco encoding failed: " + encoded.status().message());
+      reply->encode_ms = ms_since(encode_started);
+      bitstream = std::move(encoded).value();
+      o.draco_bitstream = &bitstream;
+    }
     auto bytes = write_gltf(mesh, o);
     if (!bytes) return Status(StatusCode::kInternal, "glTF encoding failed: " + bytes.status().message());
     reply->body = std::move(bytes).value();
     reply->content_type = o.binary ? "model/gltf-binary" : "model/gltf+json";
   }
   reply->body.shrink_to_fit();  // encoders grow their output: keep no slack in the cache
+  reply->build_ms = ms_since(started);
   return std::shared_ptr<const MeshReply>(std::move(reply));
 }
 

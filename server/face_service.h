@@ -47,6 +47,9 @@ struct MeshReply {
   size_t triangle_count = 0;
   std::string model_id;
   std::vector<std::string> skipped;  // expression AUs the model lacks (not in the bytes)
+  // How long building it took, milliseconds (sent as Server-Timing on the miss): the surface
+  // (basis, solve, normals), the Draco encode alone (0 without Draco), the whole build.
+  double solve_ms = 0, encode_ms = 0, build_ms = 0;
   // What the reply holds in memory (allocated capacities, not sizes): the cache counts this.
   size_t held_bytes() const {
     size_t n = sizeof(MeshReply) + body.capacity() + content_type.capacity() + etag.capacity() + model_id.capacity();

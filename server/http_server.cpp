@@ -60,7 +60,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       if (std::find(allowed.begin(), allowed.end(), origin) != allowed.end() ||
           std::find(allowed.begin(), allowed.end(), "*") != allowed.end()) {
         res.set_header("Access-Control-Allow-Origin", origin);
-        res.set_header("Access-Control-Expose-Headers", "ETag, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache, X-Skipped-Aus");
+        res.set_header("Access-Control-Expose-Headers", "ETag, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache, X-Skipped-Aus, Server-Timing");
       }
       res.set_header("Vary", "Origin");
     }

@@ -1,5 +1,6 @@
 // FaceService's rigs and animations (declared in face_service.h): the same resolve, canonical
 // key, ETag and reply cache as meshes, around core/rig.h and core/animation.h.
+#include <chrono>
 #include <cstdio>
 
 #include "server/face_service.h"
@@ -98,8 +99,12 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   const bool default_resolution =
       p.resolution.u_per_patch == Resolution{}.u_per_patch && p.resolution.v_samples == Resolution{}.v_samples;
   const FaceBasis* basis = default_resolution ? default_bases_.at(model.id).get() : nullptr;
+  using Clock = std::chrono::steady_clock;
+  const auto started = Clock::now();
+  const auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
   auto rig = build_rig(model, p.resolution, p.plan, p.options.normals, basis);
   if (!rig) return rig.status();
+  const double solve_ms = ms_since(started);
   RigWriteOptions o;
   o.binary = p.options.binary;
   o.meshopt = p.options.meshopt;
@@ -124,6 +129,8 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   reply->model_id = model.id;
   reply->skipped = p.skipped;
   reply->body.shrink_to_fit();  // encoders grow their output: keep no slack in the cache
+  reply->solve_ms = solve_ms;
+  reply->build_ms = ms_since(started);
   return std::shared_ptr<const MeshReply>(std::move(reply));
 }
 

@@ -121,6 +121,20 @@ void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const 
   for (const auto& [name, value] : extra) res.set_header(name, value);
   res.set_header("X-Model", r.model_id);
   res.set_header("X-Cache", cache_hit ? "hit" : "miss");
+  // W3C Server Timing: browsers' developer tools show it; pdeface-loadtest sets each uncached
+  // reply's latency against the Draco encode of that very mesh with it.
+  if (cache_hit) {
+    res.set_header("Server-Timing", "cache;desc=\"hit\"");
+  } else if (r.build_ms > 0) {
+    char timing[160];
+    if (r.encode_ms > 0) {
+      std::snprintf(timing, sizeof timing, "solve;dur=%.3f, draco;dur=%.3f, build;dur=%.3f", r.solve_ms, r.encode_ms,
+                    r.build_ms);
+    } else {
+      std::snprintf(timing, sizeof timing, "solve;dur=%.3f, build;dur=%.3f", r.solve_ms, r.build_ms);
+    }
+    res.set_header("Server-Timing", timing);
+  }
   if (!r.skipped.empty()) {
     std::string s;
     for (const std::string& a : r.skipped) s += (s.empty() ? "" : ",") + a;

@@ -129,6 +129,18 @@ TEST(GltfWriter, NormalPredictionsDecodeToTheSameNormals) {
   }
 }
 
+TEST(GltfWriter, AGivenBitstreamGivesTheSameBytes) {
+  const Mesh mesh = head_mesh({5, 25});
+  GltfOptions o;
+  auto own = write_gltf(mesh, o);
+  ASSERT_TRUE(own.has_value());
+  const std::string bitstream = encode_draco(mesh, o.draco_options).value();
+  o.draco_bitstream = &bitstream;
+  auto given = write_gltf(mesh, o);
+  ASSERT_TRUE(given.has_value());
+  EXPECT_TRUE(*own == *given);
+}
+
 TEST(GltfWriter, TinyGltfReadsBackEveryVariant) {
   const Mesh mesh = head_mesh({5, 25});
   for (bool binary : {true, false}) {

@@ -188,7 +188,17 @@ struct Sample {
   double ms;
   size_t bytes;
   bool repeated;
+  double encode_ms;  // the server's Draco encode of this reply (Server-Timing draco;dur), or < 0
 };
+
+// "draco;dur=7.7" in a Server-Timing header: the milliseconds, or -1 without it.
+double server_timing_ms(const std::string& header, const std::string& name) {
+  const std::string key = name + ";dur=";
+  for (size_t at = header.find(key); at != std::string::npos; at = header.find(key, at + 1)) {
+    if (at == 0 || header[at - 1] == ' ' || header[at - 1] == ',') return std::atof(header.c_str() + at + key.size());
+  }
+  return -1;
+}
 
 class Checker {
  public:
@@ -279,7 +289,8 @@ int run_load(const Options& o, const std::vector<std::string>& aus) {
           std::fprintf(stderr, "\nloadtest: %s %s: %s\n", post ? "POST /v1/synthesize" : "GET /v1/face", c.key().c_str(), err.c_str());
         if (!r) client = make_client(o);  // a dropped connection: start a new one
       } else {
-        samples[size_t(tid)].push_back({ms, r->body.size(), repeated});
+        samples[size_t(tid)].push_back(
+            {ms, r->body.size(), repeated, server_timing_ms(r->get_header_value("Server-Timing"), "draco")});
       }
       done++;
     }
@@ -314,9 +325,15 @@ int run_load(const Options& o, const std::vector<std::string>& aus) {
   progress.join();
 
   std::vector<double> all, rep, uniq;
+  std::vector<double> built_ms, built_encode_ms, built_ratio;  // replies built for the request
   size_t bytes_all = 0, bytes_rep = 0, bytes_uniq = 0;
   for (const auto& v : samples)
     for (const Sample& s : v) {
+      if (!s.repeated && s.encode_ms > 0) {
+        built_ms.push_back(s.ms);
+        built_encode_ms.push_back(s.encode_ms);
+        built_ratio.push_back(s.ms / s.encode_ms);
+      }
       all.push_back(s.ms);
       bytes_all += s.bytes;
       (s.repeated ? rep : uniq).push_back(s.ms);
@@ -343,6 +360,17 @@ int run_load(const Options& o, const std::vector<std::string>& aus) {
               errors.load(), pa.p50, pa.p90, pa.p99);
   std::printf("result unique_p50_ms %.4f\nresult repeated_p50_ms %.4f\nresult bytes_per_reply %.0f\n", pu.p50, pr.p50,
               all.empty() ? 0.0 : double(bytes_all) / double(all.size()));
+  if (!built_ms.empty()) {
+    // Each unique reply the server built says how long its Draco encode took (Server-Timing):
+    // the latency against the encode of that very mesh, measured at the same moment.
+    const double lat = percentiles(built_ms).p50, enc = percentiles(built_encode_ms).p50;
+    std::printf("latency built     n=%-7zu p50 %.3f ms against the server's own Draco encode p50 %.3f ms: %.3f x "
+                "(median of per-request ratios %.3f x)\n",
+                built_ms.size(), lat, enc, lat / enc, percentiles(built_ratio).p50);
+    std::printf("result built_p50_ms %.4f\nresult built_encode_p50_ms %.4f\nresult built_p50_over_encode %.4f\n"
+                "result built_ratio_p50 %.4f\n",
+                lat, enc, lat / enc, percentiles(built_ratio).p50);
+  }
   if (!error_kinds.empty()) {
     std::printf("errors by kind:\n");
     for (const auto& [k, c] : error_kinds) std::printf("  %ld x %s\n", c, k.c_str());

@@ -143,9 +143,9 @@ TEST(ServerErrors, BodyOverTheLimitAndUnknownRoutes) {
       {c.Put("/v1/models/analytic-head", "{}", "application/json"), "GET, HEAD, OPTIONS"},
       {c.Get("/v1/synthesize"), "POST, OPTIONS"},
   };
-  for (const auto& [r, allow] : wrong_method) {
-    expect_error(r, {405, "method_not_allowed", "method"}, allow);
-    EXPECT_EQ(r->get_header_value("Allow"), allow);
+  for (const auto& [reply, allow] : wrong_method) {
+    expect_error(reply, {405, "method_not_allowed", "method"}, allow);
+    EXPECT_EQ(reply->get_header_value("Allow"), allow);
   }
   expect_error(c.Post("/v2/face", "{}", "application/json"), {404, "route_not_found", nullptr}, "POST /v2/face");
   // Still serving.

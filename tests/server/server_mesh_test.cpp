@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <regex>
+#include <set>
 #include <thread>
 
 #include <draco/compression/decode.h>
@@ -157,6 +159,18 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   ASSERT_TRUE(first);
   const std::string etag = first->get_header_value("ETag");
   EXPECT_EQ(first->get_header_value("X-Cache"), "miss");
+  {
+    // Server-Timing on the miss: the surface, the Draco encode alone and the whole build, each
+    // a positive number of milliseconds, the parts within the whole.
+    std::smatch m;
+    const std::string timing = first->get_header_value("Server-Timing");
+    ASSERT_TRUE(std::regex_match(timing, m, std::regex(R"(solve;dur=([0-9.]+), draco;dur=([0-9.]+), build;dur=([0-9.]+))")))
+        << timing;
+    const double solve = std::stod(m[1]), draco = std::stod(m[2]), build = std::stod(m[3]);
+    EXPECT_GT(solve, 0);
+    EXPECT_GT(draco, 0);
+    EXPECT_LE(solve + draco, build + 0.002) << timing;  // printed to 1 us
+  }
   // Spellings of the same canonical request share the ETag and the bytes.
   const DracoOptions d;
   const std::string defaults = "&draco_position_bits=" + std::to_string(d.position_bits) +
@@ -172,6 +186,7 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
     EXPECT_EQ(r->get_header_value("ETag"), etag) << same;
     EXPECT_TRUE(r->body == first->body) << same;
     EXPECT_EQ(r->get_header_value("X-Cache"), "hit") << same;
+    EXPECT_EQ(r->get_header_value("Server-Timing"), "cache;desc=\"hit\"") << same;
   }
   // Anything that changes the bytes changes the ETag.
   std::set<std::string> etags{etag};
