@@ -1,5 +1,6 @@
 #include "server/face_service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -152,8 +153,8 @@ void FaceService::trimmer() {
   // trimming, 90 sequential uncached faces left ~35 MB of free but resident memory. Trimming
   // after every few builds kept that down but made the next build fault its working set back
   // in (0.6 ms of a 9 ms uncached request, measured with pdeface_server_bench). So the free
-  // pages go back only when the resident set has grown kTrimSlack past where the last trim
-  // left it: the working set stays warm and the free-but-resident part stays under the slack.
+  // pages go back only when the resident set has grown kTrimSlack past the lowest it has been
+  // since the last trim: the working set stays warm and the free-but-resident part stays under the slack.
   constexpr size_t kTrimSlack = size_t(4) << 20;
   size_t floor = resident_bytes();
   std::unique_lock<std::mutex> lock(trim_mutex_);
@@ -167,6 +168,8 @@ void FaceService::trimmer() {
       release_free_memory();
       floor = resident_bytes();
       trims_.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      floor = std::min(floor, now);  // memory given back meanwhile (evictions, a reload) lowers it
     }
     lock.lock();
   }
