@@ -201,6 +201,7 @@ async function main() {
     check('storage panel: model bytes against mesh bytes', storage.bars.includes('model') && storage.bars.includes('mesh'),
       `${storage.bars.length} bars`);
     check('storage panel: the last reply\'s size and latency', /\d kB|\d MB|\d B/.test(storage.reply) && /\d+ ms/.test(storage.reply));
+    check('storage panel: the server\'s own timing (Server-Timing)', /server(solve\s[\d.]+\sms · (Draco\s[\d.]+\sms · )?build\s[\d.]+\sms|cache hit)/.test(storage.reply), storage.reply);
     await page.locator('#storage-panel').screenshot({ path: path.join(artifacts, 'wide-storage-panel.png') });
 
     // Every control has an accessible name.

@@ -128,6 +128,21 @@ function renderGeneric(container, storage) {
   }
 }
 
+// A Server-Timing header ("solve;dur=0.61, draco;dur=7.80, build;dur=8.52" or
+// 'cache;desc="hit"') in words, or null without one.
+function serverTiming(header) {
+  if (!header) return null;
+  const labels = { solve: 'solve', draco: 'Draco', build: 'build' };
+  const parts = [];
+  for (const metric of header.split(',')) {
+    const [name, ...params] = metric.trim().split(';');
+    const dur = params.map((p) => /^dur=([0-9.]+)$/.exec(p.trim())).find(Boolean);
+    if (name === 'cache') parts.push('cache hit');
+    else if (dur && labels[name]) parts.push(`${labels[name]}\u00a0${Number(dur[1]).toFixed(1)}\u00a0ms`);  // kept on one line
+  }
+  return parts.length ? parts.join(' · ') : null;
+}
+
 // reply: {bytes, latencyMs, headers, route}; extra: [[term, value]...] appended.
 export function renderLastReply(list, reply, extra = []) {
   const rows = [
@@ -142,6 +157,8 @@ export function renderLastReply(list, reply, extra = []) {
   if (triangles) rows.push(['triangles', triangles]);
   const cache = h.get('x-cache');
   if (cache) rows.push(['cache', cache]);
+  const timing = serverTiming(h.get('server-timing'));
+  if (timing) rows.push(['server', timing, 'Server-Timing: where the server spent its time on this reply']);
   rows.push(...extra);
   list.replaceChildren();
   for (const [term, value, title] of rows) {
