@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -26,6 +27,18 @@ Mesh head_mesh(const Resolution& res) {
   const FaceModel m = make_analytic_head_model();
   auto s = solve_surface(m, compose(m, {{5, 1.0}}), res);
   return build_mesh(*s, m.metres_per_unit(), res.u_per_patch);
+}
+
+// The vertex of `mesh` nearest to x (Draco reorders points): its index and squared distance.
+std::pair<size_t, double> nearest_vertex(const Mesh& mesh, const float x[3]) {
+  size_t best_i = 0;
+  double best = 1e30;
+  for (size_t i = 0; i < mesh.vertex_count(); ++i) {
+    double d2 = 0;
+    for (int d = 0; d < 3; ++d) d2 += std::pow(double(x[d]) - mesh.positions[3 * i + size_t(d)], 2);
+    if (d2 < best) best = d2, best_i = i;
+  }
+  return {best_i, best};
 }
 
 nlohmann::json glb_json(const std::string& glb) {
@@ -65,13 +78,7 @@ TEST(GltfWriter, DracoRoundTripWithDracosDecoder) {
     for (uint32_t p = 0; p < dm.num_points(); ++p) {
       float x[3];
       pos->GetMappedValue(draco::PointIndex(p), x);
-      double best = 1e9;
-      for (size_t i = 0; i < mesh.vertex_count(); ++i) {
-        double d2 = 0;
-        for (int d = 0; d < 3; ++d) d2 += std::pow(double(x[d]) - mesh.positions[3 * i + size_t(d)], 2);
-        best = std::min(best, d2);
-      }
-      ASSERT_LE(std::sqrt(best), step * std::sqrt(3.0)) << "bits " << bits;
+      ASSERT_LE(std::sqrt(nearest_vertex(mesh, x).second), step * std::sqrt(3.0)) << "bits " << bits;
     }
   }
 }
@@ -107,13 +114,7 @@ TEST(GltfWriter, NormalPredictionsDecodeToTheSameNormals) {
         float x[3], n[3];
         pos->GetMappedValue(draco::PointIndex(p), x);
         nrm->GetMappedValue(draco::PointIndex(p), n);
-        size_t best_i = 0;
-        double best = 1e30;
-        for (size_t i = 0; i < mesh.vertex_count(); ++i) {
-          double d2 = 0;
-          for (int d = 0; d < 3; ++d) d2 += std::pow(double(x[d]) - mesh.positions[3 * i + size_t(d)], 2);
-          if (d2 < best) best = d2, best_i = i;
-        }
+        const size_t best_i = nearest_vertex(mesh, x).first;
         double dot = 0, len = 0;
         for (int d = 0; d < 3; ++d) {
           dot += double(n[d]) * mesh.normals[3 * best_i + size_t(d)];
