@@ -4,6 +4,7 @@
 //   mesh_vertices, mesh_triangles            the face at the default resolution
 //   fast_path_us                             FaceBasis::evaluate + build_mesh, median
 //   ours_encode_us, ours_drc_bytes           encode_draco (our settings), median
+//   ours_decode_us                           draco::Decoder on that bitstream, median
 //   ours_glb_us, ours_glb_bytes              write_gltf with Draco, median
 //   ref_encode_us, ref_drc_bytes             Google's Draco encoder on the mesh read back from
 //                                            the OBJ by draco's own reader (what draco_encoder
@@ -23,6 +24,7 @@
 #include <vector>
 
 #include <Eigen/Geometry>  // draco/io headers need it first
+#include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/io/mesh_io.h>
 
@@ -114,6 +116,13 @@ int main(int argc, char** argv) {
 
   std::string drc, glb;
   const double enc_us = median_us(repeat, [&] { drc = pdeface::encode_draco(mesh, draco).value(); });
+  // What a client pays: draco::Decoder on our bitstream (the wasm decoder in a browser is slower).
+  const double dec_us = median_us(repeat, [&] {
+    draco::DecoderBuffer in;
+    in.Init(drc.data(), drc.size());
+    draco::Decoder decoder;
+    if (!decoder.DecodeMeshFromBuffer(&in).ok()) die("our bitstream does not decode");
+  });
   pdeface::GltfOptions go;
   go.draco_options = draco;
   const double glb_us = median_us(repeat, [&] { glb = pdeface::write_gltf(mesh, go).value(); });
@@ -156,6 +165,7 @@ int main(int argc, char** argv) {
               draco.normal_bits, draco.texcoord_bits, pdeface::normal_prediction_name(draco.normal_prediction));
   std::printf("fast_path_us %.1f\n", fast_us);
   std::printf("ours_encode_us %.1f\nours_drc_bytes %zu\n", enc_us, drc.size());
+  std::printf("ours_decode_us %.1f\n", dec_us);
   std::printf("ours_glb_us %.1f\nours_glb_bytes %zu\n", glb_us, glb.size());
   std::printf("ref_encode_us %.1f\nref_drc_bytes %zu\n", ref_us, ref_bytes);
   std::printf("plain_glb_bytes %zu\nobj_bytes %zu\n", plain.size(), obj.size());
