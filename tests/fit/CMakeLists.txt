@@ -5,7 +5,8 @@ add_executable(pdeface_fit_tests
   fit_fixture_test.cpp
 )
 target_compile_options(pdeface_fit_tests PRIVATE ${PDEFACE_WARNINGS})
-target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data")
+target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data"
+                           PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 target_link_libraries(pdeface_fit_tests PRIVATE pdeface_fit GTest::gtest_main)
 gtest_discover_tests(pdeface_fit_tests DISCOVERY_TIMEOUT 60)
 

@@ -13,8 +13,11 @@ namespace pdeface::fit {
 namespace {
 
 std::string temp_dir() {
-  const std::filesystem::path d = std::filesystem::temp_directory_path() /
-                                  ("pdeface_fit_inputs_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  // One directory per test: ctest runs these tests in parallel, and each writes its own
+  // config.json.
+  const std::filesystem::path d = std::filesystem::path(PDEFACE_TEST_TMP) /
+                                  ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d.string();
 }

@@ -35,8 +35,12 @@ TEST(Security, BindsLoopbackUnlessTold) {
 class StaticRoot : public ::testing::Test {
  protected:
   void SetUp() override {
-    base_ = fs::path(PDEFACE_TEST_TMP) / "traversal";
-    fs::remove_all(base_);
+    // One directory per test: ctest runs the tests of this fixture in parallel, and a
+    // shared one would be removed by one test's SetUp under the other's server.
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    scratch_ = fs::path(PDEFACE_TEST_TMP) / (std::string("traversal-") + info->name());
+    fs::remove_all(scratch_);
+    base_ = scratch_ / "root";
     fs::create_directories(base_ / "web" / "sub");
     std::ofstream(base_ / "web" / "index.html") << "<h1>pdeface</h1>";
     std::ofstream(base_ / "web" / "sub" / "page.html") << "<p>sub</p>";
@@ -47,6 +51,7 @@ class StaticRoot : public ::testing::Test {
     config.http.web_root = (base_ / "web").string();
     server_ = std::make_unique<TestServer>(config);
   }
+  fs::path scratch_;
   fs::path base_;
   std::unique_ptr<TestServer> server_;
 };
