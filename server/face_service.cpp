@@ -15,6 +15,7 @@
 #include "core/model_facts.h"
 #include "core/obj_writer.h"
 #include "server/sha256.h"
+#include "server/stopwatch.h"
 
 namespace pdeface::server {
 
@@ -238,9 +239,7 @@ Expected<std::shared_ptr<const FaceBasis>> FaceService::basis_for(const LoadedMo
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequest& p) {
-  using Clock = std::chrono::steady_clock;
-  const auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
-  const auto started = Clock::now();
+  const auto started = SteadyClock::now();
   const FaceModel& model = p.model->model;
   auto basis = basis_for(*p.model, p.resolution);
   if (!basis) return basis.status();
@@ -279,7 +278,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
     std::string bitstream;
     if (o.draco) {
       // Encoded here rather than inside write_gltf, to time the Draco encode on its own.
-      const auto encode_started = Clock::now();
+      const auto encode_started = SteadyClock::now();
       auto encoded = encode_draco(mesh, o.draco_options);
       if (!encoded) return Status(StatusCode::kInternal, "Draco encoding failed: " + encoded.status().message());
       reply->encode_ms = ms_since(encode_started);

@@ -213,7 +213,7 @@ int main(int argc, char** argv) {
     log->error("the listener failed");
     return shutdown(1);
   }
-  server.stop();
+  server.stop();  // before the log line, which tells that no connection is accepted now
   log->info("signal {}: stopped accepting; finishing in-flight requests", sig);
   return shutdown(0);
 }

@@ -5,6 +5,7 @@
 
 #include "server/face_service.h"
 #include "server/sha256.h"
+#include "server/stopwatch.h"
 
 namespace pdeface::server {
 
@@ -99,9 +100,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   const bool default_resolution =
       p.resolution.u_per_patch == Resolution{}.u_per_patch && p.resolution.v_samples == Resolution{}.v_samples;
   const FaceBasis* basis = default_resolution ? default_bases_.at(model.id).get() : nullptr;
-  using Clock = std::chrono::steady_clock;
-  const auto started = Clock::now();
-  const auto ms_since = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
+  const auto started = SteadyClock::now();
   auto rig = build_rig(model, p.resolution, p.plan, p.options.normals, basis);
   if (!rig) return rig.status();
   const double solve_ms = ms_since(started);
