@@ -1,6 +1,7 @@
-# Sourced by the bench scripts. ready_port LOG: waits up to 60 s until the pdeface-server
-# whose stderr goes to LOG answers /readyz, then prints its port; else prints the log to
-# stderr and fails.
+# Sourced by the bench scripts and scripts/replicas.sh.
+#
+# ready_port LOG: waits up to 60 s until the pdeface-server whose stderr goes to LOG answers
+# /readyz, then prints its port; else prints the log to stderr and fails.
 ready_port() {
   local log=$1 port=
   for _ in $(seq 600); do
@@ -12,5 +13,20 @@ ready_port() {
     sleep 0.1
   done
   cat "$log" >&2
+  return 1
+}
+
+# listen_port: prints a port for a program that cannot bind port 0 and report it (nginx):
+# one nothing listens on, below net.ipv4.ip_local_port_range, so that no connecting socket
+# is given it as its local port between this check and the program's bind(). A listener that
+# binds it in between remains possible: callers check that theirs started.
+listen_port() {
+  local low p
+  low=$(awk '{print $1}' /proc/sys/net/ipv4/ip_local_port_range 2> /dev/null || echo 32768)
+  for _ in $(seq 1 100); do
+    p=$((10000 + RANDOM % (low - 10000)))
+    (exec 3<> "/dev/tcp/127.0.0.1/$p") 2> /dev/null || { echo "$p"; return 0; }
+  done
+  echo "listen_port: no free port below $low" >&2
   return 1
 }

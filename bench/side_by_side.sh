@@ -18,7 +18,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # shellcheck source=bench/server_lib.sh
-source bench/server_lib.sh
+source bench/server_lib.sh  # ready_port, listen_port
 build=${1:-build}
 server_bin=$build/server/pdeface-server
 loadtest=$build/clients/loadtest/pdeface-loadtest
@@ -54,7 +54,6 @@ cleanup() {
 }
 trap cleanup EXIT
 
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 ratio() { python3 -c "import sys; a, b = float(sys.argv[1]), float(sys.argv[2]); print(f'{a / b:.3f}' if b else 'nan')" "$1" "$2"; }
 median() { python3 -c 'import sys, statistics; print(statistics.median(float(x) for x in sys.argv[1:]))' "$@"; }
 verdict() { python3 -c "import sys; v, op, t = float(sys.argv[1]), sys.argv[2], float(sys.argv[3]); print('met' if (v >= t if op == '>=' else v <= t) else 'MISSED')" "$1" "$2" "$3"; }
@@ -105,7 +104,7 @@ grep -qi '^x-cache: hit' "$work/face.headers" || echo "   (note: the second repl
 
 # --- (1) cached replies against nginx static -----------------------------------------------------
 if part 1; then
-nport=$(free_port)
+nport=$(listen_port)
 mkdir -p "$work/nginx/www/v1" "$work/nginx/tmp"
 cp "$work/face.glb" "$work/nginx/www/face.glb"
 cat > "$work/nginx/nginx.conf" << EOF

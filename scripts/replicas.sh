@@ -33,20 +33,9 @@ for tool in nginx wrk curl; do
   # 77: skipped (ctest's SKIP_RETURN_CODE), not failed, where the tools are not installed.
   command -v "$tool" > /dev/null || [ -x "/usr/sbin/$tool" ] || { echo "replicas: $tool is missing (scripts/setup.sh)" >&2; exit 77; }
 done
-port_free() { ! (exec 3<> "/dev/tcp/127.0.0.1/$1") 2> /dev/null; }
-# Ports below net.ipv4.ip_local_port_range are never handed out to connecting sockets.
-ephemeral_low=$(awk '{print $1}' /proc/sys/net/ipv4/ip_local_port_range 2> /dev/null || echo 32768)
-pick_port() {
-  local p
-  for _ in $(seq 1 100); do
-    p=$((10000 + RANDOM % (ephemeral_low - 10000)))
-    port_free "$p" && { echo "$p"; return 0; }
-  done
-  echo "replicas: no free port below $ephemeral_low" >&2
-  return 1
-}
+source bench/server_lib.sh  # ready_port, listen_port
 fixed_port=0
-if [ "$port" = auto ]; then port=$(pick_port); else fixed_port=1; fi
+if [ "$port" = auto ]; then port=$(listen_port); else fixed_port=1; fi
 nginx_bin=$(command -v nginx || echo /usr/sbin/nginx)
 [ -x "$server" ] || { echo "replicas: no server at $server (build first)" >&2; exit 1; }
 server=$(cd "$(dirname "$server")" && pwd)/$(basename "$server")
@@ -63,7 +52,6 @@ cleanup() {
 }
 trap cleanup EXIT
 
-source bench/server_lib.sh  # ready_port
 replica_ports=()
 for i in 1 2 3; do
   "$server" --bind 127.0.0.1 --port 0 > "$dir/replica$i.log" 2>&1 &
@@ -85,7 +73,7 @@ for attempt in 1 2 3 4 5; do
   "$nginx_bin" -t -q -p "$dir" -e "$dir/nginx-error.log" -c "$dir/nginx.conf"
   "$nginx_bin" -p "$dir" -e "$dir/nginx-error.log" -c "$dir/nginx.conf" -g 'daemon off;' 2> "$dir/nginx-start.log" &
   nginx_pid=$!
-  # Ready, or gone: it could not bind because something took the port after pick_port looked.
+  # Ready, or gone: it could not bind because something took the port after listen_port looked.
   for _ in $(seq 1 100); do
     curl -fsS -o /dev/null --max-time 1 "http://127.0.0.1:$port/healthz" 2> /dev/null && break 2
     kill -0 "$nginx_pid" 2> /dev/null || break
@@ -99,7 +87,7 @@ for attempt in 1 2 3 4 5; do
     echo "replicas: nginx did not start on 127.0.0.1:$port" >&2
     exit 1
   fi
-  port=$(pick_port)
+  port=$(listen_port)
   echo "replicas: retrying nginx on 127.0.0.1:$port" >&2
 done
 echo "replicas: 3 replicas on 127.0.0.1 ports ${replica_ports[*]} behind nginx on 127.0.0.1:$port"
