@@ -14,6 +14,7 @@
 
 #include "net_util.h"
 #include "server/connection_pool.h"
+#include "server/stopwatch.h"
 #include "server_test_support.h"
 
 namespace pdeface::server::testing {
@@ -24,10 +25,6 @@ using hardening::connect_loopback;
 using hardening::get_request;
 using hardening::read_reply;
 using hardening::send_all;
-
-double ms_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
 
 TEST(Connections, FiveHundredIdleKeepAliveClientsDoNotStarveANewClient) {
   constexpr int kIdle = 500;
