@@ -118,7 +118,9 @@ Expected<AnimationRequest> parse_animation_json(const json& body, const std::vec
       if (!v.is_number()) return invalid_argument("must be a number", "fps");
       out.fps = v.get<double>();
     } else if (std::find(allowed_extra.begin(), allowed_extra.end(), key) == allowed_extra.end()) {
-      return invalid_argument("unknown key", key.substr(0, 64));
+      std::string expected = "keyframes, preset, interpolation, fps";
+      for (const std::string& k : allowed_extra) expected += ", " + k;
+      return invalid_argument("unknown key '" + key.substr(0, 64) + "' (expected " + expected + ")", key.substr(0, 64));
     }
   }
   if (has_keys && has_preset) return invalid_argument("give keyframes or a preset, not both", "preset");

@@ -25,6 +25,15 @@ int FaceModel::descriptor_index(std::string_view descriptor_name) const {
   return -1;
 }
 
+std::string FaceModel::no_such_descriptor(std::string_view descriptor_name) const {
+  constexpr size_t kListed = 64;  // bounds the message for models with many descriptors
+  std::string have;
+  for (size_t i = 0; i < descriptors.size() && i < kListed; ++i) have += (i ? ", " : "") + descriptors[i].name;
+  if (descriptors.size() > kListed) have += " and " + std::to_string(descriptors.size() - kListed) + " more";
+  return "model '" + id + "' has no action unit " + std::string(descriptor_name.substr(0, 64)) +
+         (have.empty() ? " (it has none)" : " (it has " + have + ")");
+}
+
 namespace {
 
 bool valid_key(const std::string& s) {

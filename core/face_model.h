@@ -55,6 +55,8 @@ struct FaceModel {
   // nullptr when absent. Names compare exactly (use canonical_au_name first).
   const Descriptor* find_descriptor(std::string_view descriptor_name) const;
   int descriptor_index(std::string_view descriptor_name) const;  // -1 when absent
+  // "model 'id' has no action unit NAME (it has AU1, AU2, ...)": the error for an absent one.
+  std::string no_such_descriptor(std::string_view descriptor_name) const;
 };
 
 // Checks every invariant: sizes, caps, finite numbers, ascending rows, unique names,

@@ -40,12 +40,17 @@ Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequ
     if (!name) return name.status();
     PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
     const int index = model.descriptor_index(*name);
-    if (index < 0) return not_found("model '" + model.id + "' has no action unit " + *name, field);
+    if (index < 0) return not_found(model.no_such_descriptor(*name), field);
     by_index[index] += w;
   }
   if (!request.expression.empty() && request.expression != "neutral") {
     const Expression* e = find_expression(request.expression);
-    if (!e) return not_found("unknown expression '" + request.expression.substr(0, 64) + "'", "expression");
+    if (!e) {
+      std::string known = "neutral";
+      for (const Expression& x : expressions()) known += ", " + x.name;
+      return not_found("unknown expression '" + request.expression.substr(0, 64) + "' (expected " + known + ")",
+                       "expression");
+    }
     PDEFACE_RETURN_IF_ERROR(check_weight(request.expression_weight, "expression_weight"));
     for (const ExpressionAu& au : e->aus) {
       const int index = model.descriptor_index(au.au);

@@ -51,7 +51,7 @@ Expected<RigTargetPlan> plan_one(const FaceModel& model, const std::string& raw,
   auto canonical = canonical_au_name(raw, field);
   if (!canonical) return canonical.status();
   const int index = model.descriptor_index(*canonical);
-  if (index < 0) return not_found("model '" + model.id + "' has no action unit " + *canonical, field);
+  if (index < 0) return not_found(model.no_such_descriptor(*canonical), field);
   return RigTargetPlan{name_for_descriptor(*canonical, naming), {{index, 1.0}}};
 }
 

@@ -99,7 +99,10 @@ Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::strin
       (key == "u_per_patch" ? res.u_per_patch : res.v_samples) = *n;
       res_given = true;
     } else {
-      return invalid_argument("unknown query parameter '" + clip(key) + "'", clip(key));
+      return invalid_argument("unknown query parameter '" + clip(key) +
+                                  "' (expected model, aus, names, format, compression, normals, u_per_patch, "
+                                  "v_samples)",
+                              clip(key));
     }
   }
   if (res_given) r.resolution = res;

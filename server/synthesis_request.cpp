@@ -203,7 +203,10 @@ Expected<SynthesisRequest> parse_synthesis_json(std::string_view body) {
         *dst = *n;
       }
     } else {
-      return invalid_argument("unknown key '" + clip(key) + "'", clip(key));
+      return invalid_argument("unknown key '" + clip(key) +
+                                  "' (expected model, aus, expression, expression_weight, resolution, format, "
+                                  "compression, draco)",
+                              clip(key));
     }
   }
   PDEFACE_RETURN_IF_ERROR(finish(r, compression_given));
@@ -285,7 +288,11 @@ Expected<SynthesisRequest> parse_synthesis_query(const std::multimap<std::string
        : sub == "texcoord_bits" ? o.texcoord_bits
                                 : o.speed) = *n;
     } else {
-      return invalid_argument("unknown query parameter '" + clip(key) + "'", clip(key));
+      return invalid_argument("unknown query parameter '" + clip(key) +
+                                  "' (expected model, aus, expression, expression_weight, format, compression, "
+                                  "u_per_patch, v_samples, draco_position_bits, draco_normal_bits, "
+                                  "draco_texcoord_bits, draco_speed, draco_normal_prediction)",
+                              clip(key));
     }
   }
   if (res_given) r.resolution = res;

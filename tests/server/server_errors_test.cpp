@@ -1,6 +1,9 @@
 // Bad input never takes the service down and never yields a mesh: every case below gets a
 // 4xx in the one JSON error shape naming the field, and the server keeps serving.
+#include <algorithm>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -120,6 +123,68 @@ TEST(ServerErrors, BadQueries) {
       {"formt=obj", {400, "invalid_argument", "formt"}},
   };
   for (const auto& [query, e] : cases) expect_error(c.Get("/v1/face?" + query), e, query);
+}
+
+// The names listed after "(expected " or "(it has " in an error message.
+std::vector<std::string> listed(const httplib::Result& r, const std::string& intro) {
+  std::vector<std::string> out;
+  if (!r) return out;
+  const std::string message = json::parse(r->body)["error"]["message"];
+  const size_t start = message.find(intro);
+  if (start == std::string::npos) return out;
+  const size_t end = message.find(')', start);
+  std::string list = message.substr(start + intro.size(), end - start - intro.size());
+  for (size_t at = 0; at <= list.size();) {
+    const size_t comma = std::min(list.find(", ", at), list.size());
+    out.push_back(list.substr(at, comma - at));
+    at = comma + 2;
+  }
+  return out;
+}
+
+// A mistyped name gets an error listing the names that would be taken, and each one listed is
+// taken: the lists cannot drift from the parsers.
+TEST(ServerErrors, UnknownNamesListWhatIsExpected) {
+  TestServer s;
+  auto c = s.client();
+  const auto params = listed(c.Get("/v1/face?formt=obj"), "(expected ");
+  ASSERT_GE(params.size(), 13u);
+  for (const std::string& p : params) {
+    auto r = c.Get("/v1/face?" + p + "=%01");  // a bad value: the error names the value's field
+    ASSERT_TRUE(r) << p;
+    EXPECT_EQ(json::parse(r->body)["error"]["message"].get<std::string>().find("unknown query parameter"),
+              std::string::npos)
+        << p << ": " << r->body;
+  }
+  const auto keys = listed(c.Post("/v1/synthesize", R"({"colour": 1})", "application/json"), "(expected ");
+  ASSERT_GE(keys.size(), 8u);
+  for (const std::string& k : keys) {
+    auto r = c.Post("/v1/synthesize", json{{k, json::array({1})}}.dump(), "application/json");
+    ASSERT_TRUE(r) << k;
+    EXPECT_EQ(json::parse(r->body)["error"]["message"].get<std::string>().find("unknown key"), std::string::npos)
+        << k << ": " << r->body;
+  }
+  const auto rig_params = listed(c.Get("/v1/rig?colour=red"), "(expected ");
+  ASSERT_GE(rig_params.size(), 8u);
+  for (const std::string& p : rig_params) {
+    auto r = c.Get("/v1/rig?" + p + "=%01");
+    ASSERT_TRUE(r) << p;
+    EXPECT_EQ(r->body.find("unknown query parameter"), std::string::npos) << p << ": " << r->body;
+  }
+  const auto expressions = listed(c.Get("/v1/face?expression=ecstatic"), "(expected ");
+  ASSERT_GE(expressions.size(), 11u);
+  for (const std::string& e : expressions) {
+    auto r = c.Get("/v1/face?format=obj&u_per_patch=4&v_samples=8&expression=" + e);
+    ASSERT_TRUE(r) << e;
+    EXPECT_EQ(r->status, 200) << e << ": " << r->body;
+  }
+  // The AUs listed are the model's, in its order.
+  const auto aus = listed(c.Get("/v1/face?aus=AU99:1"), "(it has ");
+  json expected = json::array();
+  const json model = json::parse(c.Get("/v1/models/analytic-head")->body);
+  for (const auto& au : model["aus"]) expected.push_back(au["name"]);
+  EXPECT_EQ(json(aus), expected);
+  EXPECT_FALSE(aus.empty());
 }
 
 TEST(ServerErrors, BodyOverTheLimitAndUnknownRoutes) {
