@@ -3,10 +3,14 @@
 #   docker build -f docker/Dockerfile -t pdeface:latest .      # from the repository root
 #   docker run --rm -p 127.0.0.1:8080:8080 pdeface:latest
 #
-# The build stage installs exactly what scripts/setup.sh installs on a developer machine (it
-# runs setup.sh itself, so the package lists in setup.sh and scripts/packages.d/ are the one
-# source of truth) and builds and tests the release. The runtime stage holds the server, the
-# bundled models and the web front-end, plus only the shared libraries the binary links.
+# The build stage runs `scripts/setup.sh --image` (the package lists in setup.sh and
+# scripts/packages.d/server.txt are the one source of truth; no test, benchmark or fuzzing
+# tools), then builds and unit-tests the release. The runtime stage holds the server, the
+# bundled models and the web front-end with its one npm dependency (three.js: its build/ and
+# examples/, not its sources), plus only the shared libraries the two binaries link.
+#
+# Where no Docker engine runs (as on the CI machine), scripts/image_rehearsal.sh carries out
+# this file's instructions in debootstrap roots and checks the image it makes (docker/rehearse.py).
 
 FROM debian:bookworm AS build
 ENV DEBIAN_FRONTEND=noninteractive
@@ -16,20 +20,22 @@ RUN apt-get update -q \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
-RUN scripts/setup.sh \
+RUN scripts/setup.sh --image \
  && ctest --test-dir build --output-on-failure -j "$(nproc)" -R '^[A-Z][A-Za-z0-9_]*\.'
-# The Debian packages that own the server's shared libraries: the runtime stage installs these.
-# (ldd may print /lib paths that dpkg registered under /usr/lib, or a symlink: try each.)
-RUN for f in $(ldd build/server/pdeface-server | awk '/=> \//{print $3}'); do \
+# The Debian packages that own the shared libraries of the two binaries: the runtime stage
+# installs these. (ldd may print /lib paths that dpkg registered under /usr/lib, or a symlink:
+# try each.)
+RUN for f in $(ldd build/server/pdeface-server build/cli/pdeface | awk '/=> \//{print $3}'); do \
       dpkg -S "$f" 2>/dev/null || dpkg -S "/usr$f" 2>/dev/null || dpkg -S "$(readlink -f "$f")"; \
     done | cut -d: -f1 | sort -u > /runtime-packages.txt \
  && mkdir -p /out/bin /out/share/pdeface/proto /out/share/pdeface/clients \
  && cp build/server/pdeface-server build/cli/pdeface /out/bin/ \
+ && strip --strip-unneeded /out/bin/pdeface-server /out/bin/pdeface \
  && cp -r models /out/share/pdeface/models \
  && cp proto/openapi.yaml /out/share/pdeface/proto/ \
- && if [ -d clients/web/dist ]; then cp -r clients/web/dist /out/share/pdeface/clients/web; \
-    elif [ -d clients/web ]; then cp -r clients/web /out/share/pdeface/clients/web; \
-         rm -rf /out/share/pdeface/clients/web/node_modules; fi
+ && cp -r clients/web /out/share/pdeface/clients/web \
+ && rm -rf /out/share/pdeface/clients/web/package.json /out/share/pdeface/clients/web/package-lock.json \
+           /out/share/pdeface/clients/web/node_modules/three/src
 
 FROM debian:bookworm-slim AS runtime
 ENV DEBIAN_FRONTEND=noninteractive

@@ -1,9 +1,22 @@
 #!/usr/bin/env bash
 # Installs what pdeface needs on Debian 12 (only the packages that are missing), the npm
 # packages from package-lock.json, and builds everything into build/.
-# usage: scripts/setup.sh [--no-build]
+# usage: scripts/setup.sh [--no-build] [--image]
+#   --no-build  install only
+#   --image     only what the server image's build stage needs (docker/Dockerfile): the core
+#               and server packages and the web front-end's runtime npm packages (three.js);
+#               none of the test, benchmark or fuzzing tools of scripts/packages.d/
 set -euo pipefail
 cd "$(dirname "$0")/.."
+build=1
+image=0
+for arg in "$@"; do
+  case "$arg" in
+    --no-build) build=0 ;;
+    --image) image=1 ;;
+    *) echo "setup: unknown option $arg (expected --no-build, --image)" >&2; exit 2 ;;
+  esac
+done
 
 packages=(
   build-essential cmake pkg-config git ca-certificates
@@ -12,7 +25,9 @@ packages=(
   python3 curl
 )
 # Each part of the project lists the further Debian packages it needs in scripts/packages.d/.
-for list in scripts/packages.d/*.txt; do
+lists=(scripts/packages.d/*.txt)
+[ "$image" = 0 ] || lists=(scripts/packages.d/server.txt)
+for list in "${lists[@]}"; do
   [ -e "$list" ] || continue
   while read -r p; do packages+=("$p"); done < <(grep -v '^#' "$list" | tr ' ' '\n' | grep .)
 done
@@ -30,15 +45,19 @@ if [ "${#missing[@]}" -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive "${as_root[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-# npm packages, from each lock file (no CDN: everything served or run locally).
-for dir in . clients/web; do
+# npm packages, from each lock file (no CDN: everything served or run locally). The image
+# takes only the web front-end's runtime dependencies.
+npm_dirs=(. clients/web)
+npm_args=()
+[ "$image" = 0 ] || { npm_dirs=(clients/web); npm_args=(--omit=dev); }
+for dir in "${npm_dirs[@]}"; do
   [ -f "$dir/package-lock.json" ] || continue
   if [ ! -d "$dir/node_modules" ] || [ "$dir/package-lock.json" -nt "$dir/node_modules" ]; then
-    npm ci --prefix "$dir" --no-audit --no-fund
+    npm ci --prefix "$dir" --no-audit --no-fund "${npm_args[@]}"
   fi
 done
 
-if [ "${1:-}" != "--no-build" ]; then
+if [ "$build" = 1 ]; then
   cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
   cmake --build build -j "$(nproc)"
 fi
