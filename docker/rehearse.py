@@ -1,22 +1,26 @@
 #!/usr/bin/env python3
-"""Builds and runs docker/Dockerfile without a Docker engine, to test the image where none runs.
+"""Builds and runs docker/Dockerfile (and the proxy's docker/nginx.Dockerfile) without a Docker
+engine, to test the images where none runs.
 
 Each stage's instructions are carried out as an engine would: FROM debian:bookworm[-slim] is a
 Debian 12 minbase root made by debootstrap (cached), each stage an overlayfs over it; RUN is
 `/bin/sh -c` chrooted in it with the stage's ENV, WORKDIR and USER; COPY takes the build
-context filtered by the Dockerfile's .dockerignore, or another stage's files (--from). Then
-the final image is started as its ENTRYPOINT + CMD, as its USER, on a read-only root with a
-tmpfs /tmp (docker/compose.yaml's settings), in a network namespace of its own, and checked:
-its HEALTHCHECK passes; /readyz, the bundled models, a Draco glb byte-identical to the host
-build's reply, the web page and the three.js module it imports are served; the process runs as
-the image's non-root user; its STOPSIGNAL makes it exit 0.
+context filtered by the Dockerfile's .dockerignore, or another stage's files (--from). A
+stage's files are cached under a hash of its base, instructions and copied files, as an
+engine's layer cache is. Then the images are started as docker/compose.yaml starts them
+(ENTRYPOINT + CMD as the image's USER, read-only root, the service's tmpfs mounts), the server
+in a network namespace of its own and the proxy in the same one, and checked: the HEALTHCHECK
+passes; the process is not root; /readyz and the bundled models are served; a Draco glb is
+byte-identical to the host build's reply, directly and through the proxy; the page's whole
+JavaScript module graph (three.js through its import map, the Draco decoder) is served; the
+CLI runs; /admin/ is closed at the proxy; each STOPSIGNAL makes its process exit 0.
 
-What differs from an engine: no layer cache or image export (the root is a directory), the
-base is debootstrap's minbase rather than Docker Hub's image of the same release, and the
-container shares the host's kernel and user ids without a user namespace or seccomp profile.
+What differs from an engine: no image export, the base is debootstrap's minbase rather than
+Docker Hub's image of the same release, and the containers share the host's kernel and user
+ids without a user namespace or seccomp profile.
 
-usage: docker/rehearse.py [--dockerfile docker/Dockerfile] [--work build-image] [--keep]
-       [--host-server build/server/pdeface-server]
+usage: docker/rehearse.py [--dockerfile F] [--proxy-dockerfile F] [--compose F] [--work DIR]
+       [--host-server build/server/pdeface-server] [--keep]
 Needs root, debootstrap, util-linux (unshare, nsenter), iproute2 and curl; network access to
 the Debian archive (deb.debian.org) and the npm registry, as `docker build` would.
 """

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# Builds the server image from docker/Dockerfile without a Docker engine and checks it: every
-# instruction is carried out in Debian 12 roots made by debootstrap, then the image is run as
-# its user on a read-only root and probed (HEALTHCHECK, models, a glb byte-identical to the host
-# build's, the web page and its three.js, SIGTERM exits 0). See docker/rehearse.py.
+# Builds the server image (docker/Dockerfile) and the proxy image (docker/nginx.Dockerfile)
+# without a Docker engine and checks them: every instruction is carried out in Debian 12 roots
+# made by debootstrap, then the images run as docker/compose.yaml runs them (their users,
+# read-only roots, tmpfs) and are probed: HEALTHCHECK, models, a glb byte-identical to the host
+# build's directly and through nginx, the web page's modules, the CLI, exit 0 on their stop
+# signals. See docker/rehearse.py.
 # usage: scripts/image_rehearsal.sh [--keep]     (root; network to Debian's archive and npm)
-# Takes about 15 min on 2 cores: the build stage builds and unit-tests the release.
+# Takes about 8 min on 2 cores (458 s here), nearly all of it the build stage building and
+# unit-testing the release; a rerun with nothing changed reuses the cached stages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 exec python3 docker/rehearse.py --dockerfile docker/Dockerfile --context . --work build-image \
