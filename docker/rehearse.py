@@ -13,7 +13,10 @@ in a network namespace of its own and the proxy in the same one, and checked: th
 passes; the process is not root; /readyz and the bundled models are served; a Draco glb is
 byte-identical to the host build's reply, directly and through the proxy; the page's whole
 JavaScript module graph (three.js through its import map, the Draco decoder) is served; the
-CLI runs; /admin/ is closed at the proxy; each STOPSIGNAL makes its process exit 0.
+CLI runs; /admin/ is closed at the proxy; each STOPSIGNAL makes its process exit 0. Last, the
+k8s Deployment's container is run from the image as the kubelet would (runAsUser, args,
+read-only root, emptyDir mounts) and must pass its startup, readiness and liveness probes, run
+its preStop and end on SIGTERM within the grace period; the manifests are cross-checked.
 
 What differs from an engine: no image export, the base is debootstrap's minbase rather than
 Docker Hub's image of the same release, and the containers share the host's kernel and user
@@ -185,6 +188,23 @@ def mounts_under(path):
         if target == path or target.startswith(path + "/"):
             points.append(target)
     return points
+
+
+def overlay_works(directory):
+    """Whether an overlayfs can have its upper layer in directory (not on every file system:
+    not on another overlayfs, for one)."""
+    probe = tempfile.mkdtemp(prefix=".overlay-probe-", dir=directory)
+    try:
+        for d in ("lower", "upper", "work", "merged"):
+            os.makedirs(os.path.join(probe, d))
+        ok = subprocess.run(["mount", "-t", "overlay", "overlay", "-o",
+                             f"lowerdir={probe}/lower,upperdir={probe}/upper,workdir={probe}/work",
+                             f"{probe}/merged"], stderr=subprocess.DEVNULL).returncode == 0
+        if ok:
+            subprocess.run(["umount", f"{probe}/merged"])
+        return ok
+    finally:
+        shutil.rmtree(probe, ignore_errors=True)
 
 
 def remove_tree(path):
@@ -515,9 +535,11 @@ class Container:
     """An image's root as compose runs it (read-only, tmpfs mounts) in a network namespace of
     its own, or in another container's (as a compose network joins them, one address here)."""
 
-    def __init__(self, stage, work, mounts, name, service, network_of=None, hosts=None):
+    def __init__(self, stage, work, mounts, name, service, network_of=None, hosts=None, user=None, argv=None):
         self.stage = stage
         self.name = name
+        self.user = user or stage.user  # a pod's runAsUser overrides the image's USER
+        self.argv = argv  # a pod's command/args override ENTRYPOINT/CMD
         self.root = os.path.join(work, "containers", name)
         remove_tree(self.root)
         if service["read_only"]:
@@ -553,19 +575,19 @@ class Container:
 
     def start(self, log_path):
         c = self.stage.config
-        argv = c["Entrypoint"] + c["Cmd"]
-        log(f"{self.name}: docker run: {' '.join(argv)} (user {self.stage.user or 'root'})")
+        argv = self.argv or c["Entrypoint"] + c["Cmd"]
+        log(f"{self.name}: run: {' '.join(argv)} (user {self.user or 'root'})")
         self.log = open(log_path, "w")
-        self.process = subprocess.Popen(self.command(argv, self.stage.user), stdout=self.log, stderr=subprocess.STDOUT)
+        self.process = subprocess.Popen(self.command(argv, self.user), stdout=self.log, stderr=subprocess.STDOUT)
 
     def inside(self, argv, timeout):
-        return subprocess.run(self.command(argv, self.stage.user), capture_output=True, timeout=timeout).returncode
+        return subprocess.run(self.command(argv, self.user), capture_output=True, timeout=timeout).returncode
 
     def host(self, argv, **kw):
         return subprocess.run([*self.ns, *argv], capture_output=True, **kw)
 
-    def stop(self, timeout=15):
-        name = self.stage.config["StopSignal"]
+    def stop(self, timeout=15, signal_name=None):
+        name = signal_name or self.stage.config["StopSignal"]
         self.process.send_signal(getattr(signal, name if name.startswith("SIG") else "SIG" + name))
         try:
             return self.process.wait(timeout=timeout)
@@ -681,7 +703,7 @@ def check_pdeface(container, work, host_server, check):
     wait_healthy(container, check)
     status = open(f"/proc/{container.process.pid}/status").read() if container.process.poll() is None else ""
     uid_line = next((l for l in status.splitlines() if l.startswith("Uid:")), "Uid: ?")
-    uid = user_ids(container.root, stage.user)[0] if stage.user else 0
+    uid = user_ids(container.root, container.user)[0] if container.user else 0
     check(uid != 0 and uid_line.split()[1] == str(uid), f"runs as the image's user ({uid_line.split()[1]}, not root)")
     port = next((p.split("/")[0] for p in stage.config["Expose"]), "8080")
     base = f"http://127.0.0.1:{port}"
@@ -739,12 +761,143 @@ def check_proxy(proxy, image_glb, check):
     check(http_get(proxy, base + "/admin/reload") == "404", "nginx: /admin/ is not exposed (404)")
 
 
+def k8s_documents(directory):
+    import yaml  # python3-yaml (scripts/packages.d/docker.txt)
+    docs = []
+    for name in sorted(os.listdir(directory)):
+        if name.endswith(".yaml"):
+            docs += [(name, d) for d in yaml.safe_load_all(open(os.path.join(directory, name))) if d]
+    return docs
+
+
+def k8s_problems(directory):
+    """What would make `kubectl apply -k` of the directory fail or not serve: kustomization
+    resources, Service to Deployment selectors and ports, the HPA's target and CPU request."""
+    docs = k8s_documents(directory)
+    by_kind = {}
+    for name, d in docs:
+        by_kind.setdefault(d.get("kind"), []).append((name, d))
+    problems = []
+    kustomization = [d for _, d in by_kind.get("Kustomization", [])]
+    files = sorted(n for n in os.listdir(directory) if n.endswith(".yaml") and n != "kustomization.yaml")
+    if not kustomization or sorted(kustomization[0].get("resources", [])) != files:
+        problems.append(f"kustomization.yaml does not list exactly {', '.join(files)}")
+    deployments = {d["metadata"]["name"]: d for _, d in by_kind.get("Deployment", [])}
+    for _, svc in by_kind.get("Service", []):
+        selector = svc["spec"].get("selector", {})
+        targets = [d for d in deployments.values()
+                   if selector and all(d["spec"]["template"]["metadata"]["labels"].get(k) == v for k, v in selector.items())]
+        if not targets:
+            problems.append(f"Service {svc['metadata']['name']} selects no Deployment's pods")
+        for port in svc["spec"].get("ports", []):
+            named = {p.get("name") for d in targets for c in d["spec"]["template"]["spec"]["containers"]
+                     for p in c.get("ports", [])}
+            numbered = {p.get("containerPort") for d in targets for c in d["spec"]["template"]["spec"]["containers"]
+                        for p in c.get("ports", [])}
+            if port.get("targetPort") not in named | numbered:
+                problems.append(f"Service {svc['metadata']['name']} targets port {port.get('targetPort')}, "
+                                "which no selected container declares")
+    for _, hpa in by_kind.get("HorizontalPodAutoscaler", []):
+        ref = hpa["spec"]["scaleTargetRef"]
+        target = deployments.get(ref["name"]) if ref.get("kind") == "Deployment" else None
+        if not target:
+            problems.append(f"HorizontalPodAutoscaler {hpa['metadata']['name']} scales no Deployment here")
+            continue
+        uses_cpu = any(m.get("resource", {}).get("name") == "cpu" for m in hpa["spec"].get("metrics", []))
+        if uses_cpu and not all(c.get("resources", {}).get("requests", {}).get("cpu")
+                                for c in target["spec"]["template"]["spec"]["containers"]):
+            problems.append(f"HorizontalPodAutoscaler {hpa['metadata']['name']} scales on CPU, but a container "
+                            "requests no CPU")
+    return problems
+
+
+def pod_container(directory):
+    """The Deployment's pod as the kubelet would run its first container: user, argv,
+    read-only root, emptyDir mounts, probes, preStop, grace period."""
+    docs = k8s_documents(directory)
+    deployment = next(d for _, d in docs if d.get("kind") == "Deployment")
+    pod = deployment["spec"]["template"]["spec"]
+    c = pod["containers"][0]
+    security = {**pod.get("securityContext", {}), **c.get("securityContext", {})}
+    empty_dirs = {v["name"] for v in pod.get("volumes", []) if "emptyDir" in v}
+    ports = {p.get("name"): p["containerPort"] for p in c.get("ports", [])}
+    user = None
+    if "runAsUser" in security:
+        user = f"{security['runAsUser']}:{security.get('runAsGroup', security['runAsUser'])}"
+    return {"image": c["image"], "command": c.get("command"), "args": c.get("args"), "user": user,
+            "run_as_non_root": security.get("runAsNonRoot", False),
+            "service": {"read_only": security.get("readOnlyRootFilesystem", False),
+                        "tmpfs": [m["mountPath"] for m in c.get("volumeMounts", []) if m["name"] in empty_dirs]},
+            "probes": {k: c[k] for k in ("startupProbe", "readinessProbe", "livenessProbe") if k in c},
+            "ports": ports, "pre_stop": c.get("lifecycle", {}).get("preStop", {}).get("exec", {}).get("command"),
+            "grace": pod.get("terminationGracePeriodSeconds", 30)}
+
+
+def check_pod(image, work, mounts, k8s_dir, compose, check):
+    """The Deployment's container run from the image as the kubelet runs it, in a fresh network
+    namespace: its probes must pass in their thresholds, its preStop must run, and SIGTERM
+    must end it within the grace period."""
+    spec = pod_container(k8s_dir)
+    compose_image = re.search(r"^  pdeface:\n(?:.*\n)*?    image:\s*(\S+)", open(compose).read(), re.M)
+    check(compose_image and compose_image.group(1) == spec["image"],
+          f"k8s: the Deployment runs the image compose builds ({spec['image']})")
+    if spec["command"]:
+        argv = spec["command"] + (spec["args"] or [])
+    else:
+        argv = image.config["Entrypoint"] + (spec["args"] if spec["args"] is not None else image.config["Cmd"])
+    pod = Container(image, work, mounts, "pod", spec["service"], user=spec["user"], argv=argv)
+    try:
+        pod.start(os.path.join(work, "pod.log"))
+        uid = user_ids(pod.root, pod.user)[0] if pod.user else 0
+        check(not spec["run_as_non_root"] or uid != 0, f"k8s: runAsNonRoot holds (uid {uid})")
+
+        def probe(name, attempts):
+            """Passes within `attempts` tries, one every periodSeconds (initialDelaySeconds only
+            postpones the first; it is not waited out here)."""
+            p = spec["probes"][name]
+            get = p["httpGet"]
+            port = spec["ports"].get(get["port"], get["port"])
+            t0 = time.time()
+            for attempt in range(attempts):
+                if attempt:
+                    time.sleep(p.get("periodSeconds", 10))
+                code = pod.host(["curl", "-s", "-o", "/dev/null", "-w", "%{http_code}", "--max-time",
+                                 str(p.get("timeoutSeconds", 1)), f"http://127.0.0.1:{port}{get['path']}"],
+                                text=True).stdout.strip()
+                if 200 <= int(code or 0) < 400:
+                    return check(True, f"k8s: {name} GET {get['path']} on port {get['port']} passes "
+                                       f"(try {attempt + 1}, {time.time() - t0:.1f} s)")
+            return check(False, f"k8s: {name} GET {get['path']} passes within {attempts} tries (last: {code})")
+
+        # The kubelet runs the startup probe first, and the others once it has passed. Startup
+        # must pass within its failureThreshold; readiness is polled until it passes (bounded
+        # here at a minute); liveness must pass before failureThreshold failures restart it.
+        if "startupProbe" in spec["probes"]:
+            probe("startupProbe", spec["probes"]["startupProbe"].get("failureThreshold", 3))
+        if "readinessProbe" in spec["probes"]:
+            probe("readinessProbe", max(1, int(60 / spec["probes"]["readinessProbe"].get("periodSeconds", 10))))
+        if "livenessProbe" in spec["probes"]:
+            probe("livenessProbe", spec["probes"]["livenessProbe"].get("failureThreshold", 3))
+        if spec["pre_stop"]:
+            t0 = time.time()
+            rc = pod.inside(spec["pre_stop"], spec["grace"])
+            check(rc == 0, f"k8s: preStop {' '.join(spec['pre_stop'])} runs in the image (exit {rc}, "
+                           f"{time.time() - t0:.1f} s)")
+        left = spec["grace"] - (time.time() - t0 if spec["pre_stop"] else 0)
+        code = pod.stop(timeout=max(left, 1), signal_name="SIGTERM")
+        check(code == 0, f"k8s: SIGTERM ends it with exit code 0 within terminationGracePeriodSeconds "
+                         f"({spec['grace']} s; got {code})")
+    finally:
+        pod.close()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dockerfile", default="docker/Dockerfile")
     ap.add_argument("--proxy-dockerfile", default="docker/nginx.Dockerfile",
                     help="the proxy image, run in front of the server as compose.yaml does ('' to skip)")
     ap.add_argument("--compose", default="docker/compose.yaml")
+    ap.add_argument("--k8s", default="docker/k8s", help="the manifests whose Deployment's pod is run too ('' to skip)")
     ap.add_argument("--context", default=".")
     ap.add_argument("--work", default="build-image")
     ap.add_argument("--host-server", default="build/server/pdeface-server",
@@ -754,12 +907,25 @@ def main():
     if os.geteuid() != 0:
         print("rehearse: needs root (mount, chroot)", file=sys.stderr)
         sys.exit(77)
+    try:
+        import yaml  # noqa: F401
+    except ImportError:
+        print("rehearse: python3-yaml is missing (scripts/setup.sh installs it)", file=sys.stderr)
+        sys.exit(77)
     for tool in ("debootstrap", "unshare", "nsenter", "ip", "curl", "mount"):
         if not shutil.which(tool):
             print(f"rehearse: {tool} is missing (scripts/setup.sh installs it)", file=sys.stderr)
             sys.exit(77)
     work = os.path.abspath(a.work)
     os.makedirs(work, exist_ok=True)
+    if not overlay_works(work):
+        # The checkout's file system cannot hold overlay layers: use one that can.
+        fallback = next((d for d in ("/var/tmp", "/tmp") if overlay_works(d)), None)
+        if not fallback:
+            fail(f"overlayfs cannot be mounted with its layers in {work}, /var/tmp or /tmp")
+        log(f"overlayfs layers cannot live in {work}; using {fallback}/pdeface-image instead")
+        work = os.path.join(fallback, "pdeface-image")
+        os.makedirs(work, exist_ok=True)
     host_server = os.path.abspath(a.host_server) if a.host_server and os.path.exists(a.host_server) else ""
     mounts = Mounts()
     context_dir = os.path.join(work, "context")
@@ -796,6 +962,11 @@ def main():
             check(code == 0, f"nginx: {proxy_image.config['StopSignal']} stops it with exit code 0 (got {code})")
         code = server.stop()
         check(code == 0, f"{server_image.config['StopSignal']} stops the server with exit code 0 (got {code})")
+        if a.k8s:
+            problems = k8s_problems(a.k8s)
+            check(not problems, "k8s: the manifests agree (kustomization, Service selector and port, HPA target "
+                                "and CPU request)" + (": " + "; ".join(problems) if problems else ""))
+            check_pod(server_image, work, mounts, a.k8s, a.compose, check)
     finally:
         for c in reversed(containers):
             c.close()

@@ -1,6 +1,7 @@
 """The parts of docker/rehearse.py that decide what goes into an image: the Dockerfile reader,
 .dockerignore matching (Docker's rules, '!' re-inclusion and '**' included), the build context
-it sends, the stage cache key, and compose.yaml's settings. The whole rehearsal (build and run)
+it sends, the stage cache key, compose.yaml's settings, and the k8s manifests' cross-checks and
+pod spec. The whole rehearsal (build and run)
 is scripts/image_rehearsal.sh, run by scripts/test.sh."""
 import hashlib
 import os
@@ -96,6 +97,36 @@ class Compose(unittest.TestCase):
         self.assertEqual(rehearse.compose_service(compose, "pdeface"), {"read_only": True, "tmpfs": ["/tmp"]})
         self.assertEqual(rehearse.compose_service(compose, "nginx"),
                          {"read_only": True, "tmpfs": ["/tmp", "/run", "/var/log/nginx"]})
+
+
+class Kubernetes(unittest.TestCase):
+    K8S = os.path.join(ROOT, "docker/k8s")
+
+    def test_the_manifests_agree(self):
+        self.assertEqual(rehearse.k8s_problems(self.K8S), [])
+
+    def test_disagreements_are_found(self):
+        with tempfile.TemporaryDirectory() as d:
+            for name in os.listdir(self.K8S):
+                text = open(os.path.join(self.K8S, name)).read()
+                if name == "service.yaml":
+                    text = text.replace("targetPort: http", "targetPort: web")
+                if name == "hpa.yaml":
+                    text = text.replace("name: pdeface\n  minReplicas", "name: pdeface-old\n  minReplicas")
+                open(os.path.join(d, name), "w").write(text)
+            open(os.path.join(d, "extra.yaml"), "w").write("apiVersion: v1\nkind: ConfigMap\nmetadata: {name: x}\n")
+            problems = " | ".join(rehearse.k8s_problems(d))
+            self.assertIn("kustomization.yaml does not list", problems)
+            self.assertIn("targets port web", problems)
+            self.assertIn("scales no Deployment", problems)
+
+    def test_the_pod_as_the_kubelet_runs_it(self):
+        pod = rehearse.pod_container(self.K8S)
+        self.assertEqual(pod["user"], "10001:10001")
+        self.assertTrue(pod["run_as_non_root"])
+        self.assertEqual(pod["service"], {"read_only": True, "tmpfs": ["/tmp"]})
+        self.assertEqual(pod["probes"]["readinessProbe"]["httpGet"]["path"], "/readyz")
+        self.assertEqual(pod["ports"]["http"], 8080)
 
 
 if __name__ == "__main__":
