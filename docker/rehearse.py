@@ -631,6 +631,14 @@ def http_get(container, url, out=None):
     return r.stdout.strip()
 
 
+def process_uid(container):
+    """The real uid of the container's process, from /proc ('?' once it has exited)."""
+    if container.process.poll() is not None:
+        return "?"
+    status = open(f"/proc/{container.process.pid}/status").read()
+    return next((l.split()[1] for l in status.splitlines() if l.startswith("Uid:")), "?")
+
+
 def wait_healthy(container, check):
     hc = container.stage.config["Healthcheck"]
     if not check(hc, f"{container.name}: the image has a HEALTHCHECK"):
@@ -701,10 +709,9 @@ FACE = "/v1/face?aus=AU1:0.6,AU12:0.8&format=glb&compression=draco"
 def check_pdeface(container, work, host_server, check):
     stage = container.stage
     wait_healthy(container, check)
-    status = open(f"/proc/{container.process.pid}/status").read() if container.process.poll() is None else ""
-    uid_line = next((l for l in status.splitlines() if l.startswith("Uid:")), "Uid: ?")
     uid = user_ids(container.root, container.user)[0] if container.user else 0
-    check(uid != 0 and uid_line.split()[1] == str(uid), f"runs as the image's user ({uid_line.split()[1]}, not root)")
+    running = process_uid(container)
+    check(uid != 0 and running == str(uid), f"runs as the image's user ({running}, not root)")
     port = next((p.split("/")[0] for p in stage.config["Expose"]), "8080")
     base = f"http://127.0.0.1:{port}"
     check(http_get(container, base + "/readyz") == "200", "GET /readyz is 200")
@@ -849,7 +856,9 @@ def check_pod(image, work, mounts, k8s_dir, compose, check):
     try:
         pod.start(os.path.join(work, "pod.log"))
         uid = user_ids(pod.root, pod.user)[0] if pod.user else 0
-        check(not spec["run_as_non_root"] or uid != 0, f"k8s: runAsNonRoot holds (uid {uid})")
+        running = process_uid(pod)
+        check(running == str(uid) and (not spec["run_as_non_root"] or uid != 0),
+              f"k8s: runs as runAsUser {uid} (process uid {running}), and runAsNonRoot holds")
 
         def probe(name, attempts):
             """Passes within `attempts` tries, one every periodSeconds (initialDelaySeconds only

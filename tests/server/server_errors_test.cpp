@@ -171,6 +171,14 @@ TEST(ServerErrors, UnknownNamesListWhatIsExpected) {
     ASSERT_TRUE(r) << p;
     EXPECT_EQ(r->body.find("unknown query parameter"), std::string::npos) << p << ": " << r->body;
   }
+  const auto animate_keys =
+      listed(c.Post("/v1/animate", R"({"preset": "thesis", "loop": true})", "application/json"), "(expected ");
+  ASSERT_GE(animate_keys.size(), 4u);
+  for (const std::string& k : animate_keys) {
+    auto r = c.Post("/v1/animate", json{{k, json::array({1})}}.dump(), "application/json");
+    ASSERT_TRUE(r) << k;
+    EXPECT_EQ(r->body.find("unknown key"), std::string::npos) << k << ": " << r->body;
+  }
   const auto expressions = listed(c.Get("/v1/face?expression=ecstatic"), "(expected ");
   ASSERT_GE(expressions.size(), 11u);
   for (const std::string& e : expressions) {
