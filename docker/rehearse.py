@@ -855,10 +855,6 @@ def check_pod(image, work, mounts, k8s_dir, compose, check):
     pod = Container(image, work, mounts, "pod", spec["service"], user=spec["user"], argv=argv)
     try:
         pod.start(os.path.join(work, "pod.log"))
-        uid = user_ids(pod.root, pod.user)[0] if pod.user else 0
-        running = process_uid(pod)
-        check(running == str(uid) and (not spec["run_as_non_root"] or uid != 0),
-              f"k8s: runs as runAsUser {uid} (process uid {running}), and runAsNonRoot holds")
 
         def probe(name, attempts):
             """Passes within `attempts` tries, one every periodSeconds (initialDelaySeconds only
@@ -887,6 +883,11 @@ def check_pod(image, work, mounts, k8s_dir, compose, check):
             probe("readinessProbe", max(1, int(60 / spec["probes"]["readinessProbe"].get("periodSeconds", 10))))
         if "livenessProbe" in spec["probes"]:
             probe("livenessProbe", spec["probes"]["livenessProbe"].get("failureThreshold", 3))
+        # Once it serves (before then the process may still be chroot, not yet setuid).
+        uid = user_ids(pod.root, pod.user)[0] if pod.user else 0
+        running = process_uid(pod)
+        check(running == str(uid) and (not spec["run_as_non_root"] or uid != 0),
+              f"k8s: runs as runAsUser {uid} (process uid {running}), and runAsNonRoot holds")
         if spec["pre_stop"]:
             t0 = time.time()
             rc = pod.inside(spec["pre_stop"], spec["grace"])
