@@ -229,6 +229,11 @@ class Mounts:
         run(["mount", *args, target])
         self.points.append(target)
 
+    def overlay(self, lowers, target, upper=None, work=None):
+        """An overlayfs of the lower directories (first on top); read-only without an upper."""
+        options = "lowerdir=" + ":".join(lowers) + (f",upperdir={upper},workdir={work}" if upper else "")
+        self.mount(["-t", "overlay", "overlay", "-o", options], target)
+
     def unmount(self, target):
         run(["umount", target])
         self.points.remove(target)
@@ -316,8 +321,7 @@ class Stage:
         self.cached = os.path.exists(self.cache + ".done")
         self.upper = self.cache if self.cached else os.path.join(self.dir, "upper")
         self.root = os.path.join(self.dir, "root")
-        mounts.mount(["-t", "overlay", "overlay", "-o",
-                      f"lowerdir={self.lower},upperdir={self.upper},workdir={self.dir}/work"], self.root)
+        mounts.overlay([self.lower], self.root, self.upper, f"{self.dir}/work")
         if self.base.endswith("-slim"):
             with open(os.path.join(self.root, "etc/dpkg/dpkg.cfg.d/docker-slim"), "w") as f:
                 f.write(SLIM_DPKG_EXCLUDES)
@@ -501,8 +505,7 @@ def build(dockerfile, context_dir, work, mounts, image):
             os.rename(stage.upper, stage.cache)
             open(stage.cache + ".done", "w").close()
             stage.upper = stage.cache
-            mounts.mount(["-t", "overlay", "overlay", "-o",
-                          f"lowerdir={stage.lower},upperdir={stage.upper},workdir={stage.dir}/work"], stage.root)
+            mounts.overlay([stage.lower], stage.root, stage.upper, f"{stage.dir}/work")
         log(f"{image}: stage {stage.name} built in {time.time() - t0:.0f} s")
     final = stages[stages_spec[-1]["name"]]
     final.all_stages = list(stages.values())
@@ -543,14 +546,12 @@ class Container:
         self.root = os.path.join(work, "containers", name)
         remove_tree(self.root)
         if service["read_only"]:
-            # An overlay with both layers below and none above is read-only.
-            mounts.mount(["-t", "overlay", "overlay", "-o", f"lowerdir={stage.upper}:{stage.lower}"], self.root)
+            mounts.overlay([stage.upper, stage.lower], self.root)
         else:
-            os.makedirs(os.path.join(work, "containers", name + ".rw", "upper"))
-            os.makedirs(os.path.join(work, "containers", name + ".rw", "work"))
             rw = os.path.join(work, "containers", name + ".rw")
-            mounts.mount(["-t", "overlay", "overlay", "-o",
-                          f"lowerdir={stage.upper}:{stage.lower},upperdir={rw}/upper,workdir={rw}/work"], self.root)
+            os.makedirs(os.path.join(rw, "upper"))
+            os.makedirs(os.path.join(rw, "work"))
+            mounts.overlay([stage.upper, stage.lower], self.root, f"{rw}/upper", f"{rw}/work")
         mounts.mount(["-t", "proc", "proc"], os.path.join(self.root, "proc"))
         mounts.mount(["--rbind", "/dev"], os.path.join(self.root, "dev"))
         for t in service["tmpfs"]:
