@@ -1,6 +1,7 @@
 #include "core/face_model.h"
 
 #include <cmath>
+#include <numbers>
 #include <set>
 
 #include "core/pde_patch.h"
@@ -11,6 +12,15 @@ double FaceModel::metres_per_unit() const {
   if (units == "cm") return 0.01;
   if (units == "mm") return 0.001;
   return 1.0;
+}
+
+int FaceModel::patch_curve(int p, int j) const {
+  if (j == 0 && p > 0) {
+    for (size_t s = 0; s < splits.size(); ++s) {
+      if (splits[s].curve == 3 * p) return lower_row(s);
+    }
+  }
+  return 3 * p + j;
 }
 
 const Descriptor* FaceModel::find_descriptor(std::string_view descriptor_name) const {
@@ -66,9 +76,36 @@ Status validate_model(const FaceModel& m) {
     return out_of_range("smoothing must be in [0.05, 8]", "smoothing");
   }
   const int curves = m.curve_count();
-  if (curves < 4 || curves > kMaxCurves || (curves - 1) % 3 != 0) {
-    return invalid_argument("the number of curves must be 3P+1 (4.." + std::to_string(kMaxCurves) + ")",
+  if (m.splits.size() > size_t(kMaxSplits)) return out_of_range("at most 16 split curves", "splits");
+  const int patch_curves = curves - int(m.splits.size());
+  if (patch_curves < 4 || curves > kMaxCurves || (patch_curves - 1) % 3 != 0) {
+    return invalid_argument("the number of curves must be 3P+1 plus one per split (4.." + std::to_string(kMaxCurves) + ")",
                             "neutral");
+  }
+  const double v_max = m.closure == Closure::kReflect ? std::numbers::pi : 2 * std::numbers::pi;
+  for (size_t s = 0; s < m.splits.size(); ++s) {
+    const CurveSplit& sp = m.splits[s];
+    const std::string field = "splits[" + std::to_string(s) + "]";
+    if (sp.curve <= 0 || sp.curve >= patch_curves - 1 || sp.curve % 3 != 0) {
+      return invalid_argument("curve must be a shared curve 3p (0 < p < P)", field + ".curve");
+    }
+    if (s > 0 && sp.curve <= m.splits[s - 1].curve) return invalid_argument("splits must be ascending", field + ".curve");
+    if (sp.openings.empty() || sp.openings.size() > size_t(kMaxOpeningsPerSplit)) {
+      return invalid_argument("a split needs 1..8 openings", field + ".openings");
+    }
+    for (size_t o = 0; o < sp.openings.size(); ++o) {
+      const Opening& op = sp.openings[o];
+      const std::string of = field + ".openings[" + std::to_string(o) + "]";
+      if (!valid_key(op.name)) return invalid_argument("name must be 1..64 characters of [A-Za-z0-9._-]", of + ".name");
+      if (!std::isfinite(op.v_begin) || !std::isfinite(op.v_end) || !(op.v_begin > 0) || !(op.v_begin < op.v_end) ||
+          !(op.v_end < v_max)) {
+        return out_of_range("needs 0 < v_begin < v_end < " + std::string(m.closure == Closure::kReflect ? "pi" : "2pi"),
+                            of);
+      }
+      if (o > 0 && !(op.v_begin > sp.openings[o - 1].v_end)) {
+        return invalid_argument("openings must be ascending and disjoint", of);
+      }
+    }
   }
   const int k = m.coefficient_count();
   if (m.neutral.cols() != 3 * k) {

@@ -32,6 +32,25 @@ struct Descriptor {
   Eigen::MatrixXd delta;   // rows.size() x (3 K): the change of those curves' coefficients, model units
 };
 
+// An opening (format v2): an interval of v, strictly inside the closure's range, where the two
+// curves of a split part; elsewhere they are one row of vertices.
+struct Opening {
+  std::string name;  // "eyes", "mouth", "eye_left": [A-Za-z0-9._-], 1..64 bytes
+  double v_begin = 0, v_end = 0;  // radians, 0 < v_begin < v_end < pi (reflect) or 2pi (periodic)
+};
+
+// A split shared curve (format v2): the patch above shared curve `curve` (= 3p, 1 <= p < P)
+// ends on that curve (an upper margin: upper lids, upper lip), the patch below starts on a
+// second curve, the coefficient row `lower_row()` (the lower margin). Outside the openings
+// the two are welded into one row of vertices (at their mean), inside they part: the eye and
+// mouth openings are holes of the surface, and the lips or lids meet when the two coincide.
+struct CurveSplit {
+  int curve = 0;
+  std::vector<Opening> openings;  // ascending, disjoint
+};
+inline constexpr int kMaxSplits = 16;
+inline constexpr int kMaxOpeningsPerSplit = 8;
+
 struct FaceModel {
   std::string id;        // short key ("ict-hifi"); [A-Za-z0-9._-], 1..64 bytes
   std::string name;      // human-readable title
@@ -41,14 +60,21 @@ struct FaceModel {
   int modes = 5;         // N
   Closure closure = Closure::kReflect;
   double smoothing = 1.0;  // the PDE's a
-  // curve_count x (3 K): position coefficients, layout of fourier_curve.h. curve_count = 3P + 1.
+  // curve_count x (3 K): position coefficients, layout of fourier_curve.h. curve_count = 3P + 1
+  // + S: rows 0..3P are the patch curves (v1), then one lower margin per split, in order.
   Eigen::MatrixXd neutral;
   // Empty, or curve_count x (2 K): texture-coordinate curves (solved by the same PDE).
   Eigen::MatrixXd uv;
   std::vector<Descriptor> descriptors;
+  std::vector<CurveSplit> splits;  // ascending curve; empty in version 1 files
 
   int curve_count() const { return int(neutral.rows()); }
-  int patch_count() const { return (curve_count() - 1) / 3; }
+  int patch_count() const { return (curve_count() - int(splits.size()) - 1) / 3; }
+  // Coefficient row of the lower margin of split s.
+  int lower_row(size_t s) const { return 3 * patch_count() + 1 + int(s); }
+  // Coefficient row of curve j (0..3) of patch p: curve 3p + j, or the lower margin of a split
+  // where patch p starts on one.
+  int patch_curve(int p, int j) const;
   int coefficient_count() const { return pdeface::coefficient_count(closure, modes); }
   // Metres per model unit.
   double metres_per_unit() const;

@@ -170,6 +170,19 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
   p.str(model.units);
   p.str(model.source);
   p.str(model.licence);
+  const uint16_t version = model.splits.empty() ? kPdefVersion1 : kPdefVersion;
+  if (version >= 2) {
+    p.u16(uint16_t(model.splits.size()));
+    for (const CurveSplit& sp : model.splits) {
+      p.u16(uint16_t(sp.curve));
+      p.u8(uint8_t(sp.openings.size()));
+      for (const Opening& o : sp.openings) {
+        p.str(o.name);
+        p.f64(o.v_begin);
+        p.f64(o.v_end);
+      }
+    }
+  }
   put_matrix(p, model.neutral, options.encoding);
   if (model.uv.size() != 0) put_matrix(p, model.uv, options.encoding);
   for (const Descriptor& d : model.descriptors) {
@@ -193,7 +206,7 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
   if (raw.size() > kMaxModelFileBytes) return out_of_range("model is larger than the format's cap", "model");
   Writer out;
   out.bytes(std::string(kMagic, 4));
-  out.u16(kPdefVersion);
+  out.u16(version);
   out.u16(options.deflate ? kFlagDeflate : 0);
   out.u32(uint32_t(stored.size()));
   out.u32(uint32_t(raw.size()));
@@ -212,8 +225,8 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   const uint16_t flags = h.u16();
   const uint32_t stored_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
   const uint32_t raw_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
-  if (version != kPdefVersion) {
-    return data_loss("unsupported .pdef version " + std::to_string(version) + " (this build reads version 1)",
+  if (version != kPdefVersion1 && version != kPdefVersion) {
+    return data_loss("unsupported .pdef version " + std::to_string(version) + " (this build reads versions 1 and 2)",
                      "model");
   }
   if ((flags & ~kFlagDeflate) != 0) return corrupt("unknown flags");
@@ -255,7 +268,7 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   if (enc_byte > 1) return corrupt("unknown coefficient encoding");
   if (closure > 1) return corrupt("unknown closure");
   if (modes > kMaxModes) return corrupt("modes over the cap");
-  if (curves < 4 || curves > kMaxCurves || (curves - 1) % 3 != 0) return corrupt("bad curve count");
+  if (curves < 4 || curves > kMaxCurves) return corrupt("bad curve count");
   if (descriptor_count > kMaxDescriptors) return corrupt("descriptor count over the cap");
   if (has_uv > 1 || reserved != 0) return corrupt("bad header flags");
   const auto enc = CoefficientEncoding(enc_byte);
@@ -267,6 +280,26 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   m.source = rd.str(kMaxTextBytes);
   m.licence = rd.str(kMaxTextBytes);
   if (!rd.ok()) return corrupt("truncated or oversized text fields");
+  if (version >= 2) {
+    const uint16_t split_count = rd.u16();
+    if (!rd.ok() || split_count > kMaxSplits) return corrupt("bad split count");
+    m.splits.resize(split_count);
+    for (CurveSplit& sp : m.splits) {
+      sp.curve = rd.u16();
+      const uint8_t openings = rd.u8();
+      if (!rd.ok() || openings > kMaxOpeningsPerSplit) return corrupt("bad split header");
+      sp.openings.resize(openings);
+      for (Opening& o : sp.openings) {
+        o.name = rd.str(kMaxNameBytes);
+        o.v_begin = rd.f64();
+        o.v_end = rd.f64();
+      }
+      if (!rd.ok()) return corrupt("truncated split");
+    }
+  }
+  if ((curves - 1 - int(m.splits.size())) % 3 != 0 || curves - int(m.splits.size()) < 4) {
+    return corrupt("bad curve count");
+  }
   const int k = coefficient_count(m.closure, m.modes);
   if (!get_matrix(rd, curves, 3 * k, enc, &m.neutral)) return corrupt("truncated neutral coefficients");
   if (has_uv && !get_matrix(rd, curves, 2 * k, enc, &m.uv)) return corrupt("truncated uv coefficients");
@@ -324,7 +357,7 @@ Expected<std::string> save_model_json(const FaceModel& m) {
   PDEFACE_RETURN_IF_ERROR(validate_model(m));
   nlohmann::ordered_json j;
   j["format"] = "pdeface-model";
-  j["version"] = kPdefVersion;
+  j["version"] = m.splits.empty() ? kPdefVersion1 : kPdefVersion;
   j["id"] = m.id;
   j["name"] = m.name;
   j["units"] = m.units;
@@ -333,6 +366,14 @@ Expected<std::string> save_model_json(const FaceModel& m) {
   j["modes"] = m.modes;
   j["closure"] = closure_name(m.closure);
   j["smoothing"] = m.smoothing;
+  if (!m.splits.empty()) {
+    j["splits"] = nlohmann::ordered_json::array();
+    for (const CurveSplit& sp : m.splits) {
+      nlohmann::ordered_json openings = nlohmann::ordered_json::array();
+      for (const Opening& o : sp.openings) openings.push_back({{"name", o.name}, {"v_begin", o.v_begin}, {"v_end", o.v_end}});
+      j["splits"].push_back({{"curve", sp.curve}, {"openings", std::move(openings)}});
+    }
+  }
   j["neutral"] = matrix_json(m.neutral);
   if (m.uv.size() != 0) j["uv"] = matrix_json(m.uv);
   j["descriptors"] = nlohmann::ordered_json::array();
@@ -356,10 +397,43 @@ Expected<FaceModel> load_model_json(std::string_view text) {
   if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "pdeface-model") {
     return invalid_argument("must be \"pdeface-model\"", "format");
   }
-  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int64_t>() != kPdefVersion) {
-    return invalid_argument("unsupported version (this build reads version 1)", "version");
+  if (!j.contains("version") || !j["version"].is_number_integer() ||
+      (j["version"].get<int64_t>() != kPdefVersion1 && j["version"].get<int64_t>() != kPdefVersion)) {
+    return invalid_argument("unsupported version (this build reads versions 1 and 2)", "version");
   }
   FaceModel m;
+  if (j.contains("splits")) {
+    if (j["version"].get<int64_t>() < 2) return invalid_argument("splits need version 2", "splits");
+    const json& sj = j["splits"];
+    if (!sj.is_array() || sj.size() > size_t(kMaxSplits)) return invalid_argument("must be an array of at most 16 splits", "splits");
+    for (size_t i = 0; i < sj.size(); ++i) {
+      const std::string field = "splits[" + std::to_string(i) + "]";
+      const json& e = sj[i];
+      if (!e.is_object() || !e.contains("curve") || !e["curve"].is_number_integer() || !e.contains("openings") ||
+          !e["openings"].is_array() || e["openings"].size() > size_t(kMaxOpeningsPerSplit)) {
+        return invalid_argument("needs an integer curve and at most 8 openings", field);
+      }
+      CurveSplit sp;
+      const int64_t curve = e["curve"].get<int64_t>();
+      if (curve < 0 || curve > kMaxCurves) return out_of_range("curve out of range", field + ".curve");
+      sp.curve = int(curve);
+      for (size_t o = 0; o < e["openings"].size(); ++o) {
+        const json& oj = e["openings"][o];
+        const std::string of = field + ".openings[" + std::to_string(o) + "]";
+        if (!oj.is_object() || !oj.contains("name") || !oj["name"].is_string() || !oj.contains("v_begin") ||
+            !oj["v_begin"].is_number() || !oj.contains("v_end") || !oj["v_end"].is_number()) {
+          return invalid_argument("needs name, v_begin and v_end", of);
+        }
+        Opening op;
+        op.name = oj["name"].get<std::string>();
+        if (op.name.size() > kMaxNameBytes) return out_of_range("too long", of + ".name");
+        op.v_begin = oj["v_begin"].get<double>();
+        op.v_end = oj["v_end"].get<double>();
+        sp.openings.push_back(std::move(op));
+      }
+      m.splits.push_back(std::move(sp));
+    }
+  }
   PDEFACE_RETURN_IF_ERROR(str_field("id", &m.id, kMaxNameBytes));
   PDEFACE_RETURN_IF_ERROR(str_field("name", &m.name, kMaxTextBytes));
   PDEFACE_RETURN_IF_ERROR(str_field("units", &m.units, kMaxNameBytes));

@@ -12,7 +12,10 @@
 
 namespace pdeface {
 
-inline constexpr uint16_t kPdefVersion = 1;
+// Files with split curves (eye and mouth openings) are version 2; models without are still
+// written as version 1, byte for byte as before. Loaders read both.
+inline constexpr uint16_t kPdefVersion = 2;
+inline constexpr uint16_t kPdefVersion1 = 1;
 // Largest .pdef file accepted (and largest inflated payload): far above any real model.
 inline constexpr size_t kMaxModelFileBytes = 64u << 20;
 

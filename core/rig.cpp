@@ -108,7 +108,8 @@ void add_scaled(SurfaceSamples& a, double w, const SurfaceSamples& b) {
 }  // namespace
 
 Status check_rig_size(const FaceModel& model, const Resolution& resolution, size_t targets, bool normals) {
-  const size_t vertices = size_t(model.patch_count() * resolution.u_per_patch + 1) * size_t(resolution.v_samples);
+  const size_t vertices =
+      size_t(model.patch_count() * resolution.u_per_patch + 1 + int(model.splits.size())) * size_t(resolution.v_samples);
   const size_t per_target = vertices * 3 * sizeof(float) * (normals ? 2 : 1);
   if (targets > kMaxRigTargets) {
     return out_of_range("at most " + std::to_string(kMaxRigTargets) + " targets per rig", "aus");
@@ -130,7 +131,6 @@ Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, co
   }
   const int upp = resolution.u_per_patch;
   const double mpu = model.metres_per_unit();
-  const size_t vertices = size_t(model.patch_count() * upp + 1) * size_t(resolution.v_samples);
   PDEFACE_RETURN_IF_ERROR(check_rig_size(model, resolution, plan.targets.size(), normals));
   for (const RigTargetPlan& t : plan.targets) {
     for (const auto& [index, w] : t.recipe) {
@@ -154,13 +154,14 @@ Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, co
 
   Rig rig;
   rig.neutral = build_mesh(neutral, mpu, upp);
+  const size_t grid = size_t(neutral.rows) * size_t(neutral.cols), vertices = rig.neutral.vertex_count();
   for (const RigTargetPlan& t : plan.targets) {
     MorphTarget target;
     target.name = t.name;
     SurfaceSamples moved;
     Eigen::MatrixX3d delta;
     if (basis) {
-      delta = Eigen::MatrixX3d::Zero(Eigen::Index(vertices), 3);
+      delta = Eigen::MatrixX3d::Zero(Eigen::Index(grid), 3);
       for (const auto& [index, w] : t.recipe) delta += w * basis->position_delta(index);
       if (normals) moved = basis->evaluate(t.recipe);
     } else {
@@ -177,6 +178,8 @@ Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, co
         add_scaled(moved, 1.0, *field);
       }
     }
+    // Welded margins move by the mean of their two samples' motion, as build_mesh places them.
+    if (vertices != grid) delta = vertex_field(rig.neutral, delta);
     target.positions.resize(vertices * 3);
     for (size_t i = 0; i < vertices; ++i) {
       for (int d = 0; d < 3; ++d) target.positions[i * 3 + size_t(d)] = float(delta(Eigen::Index(i), d) * mpu);

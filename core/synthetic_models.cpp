@@ -156,4 +156,29 @@ FaceModel make_analytic_head_model(int modes, int samples_per_curve, double smoo
   return m;
 }
 
+FaceModel make_opening_model() {
+  FaceModel m = make_analytic_head_model();
+  m.id = "analytic-openings";
+  m.name = "Analytic head with a mouth opening (split curve 15)";
+  const int curve = 15;
+  const Eigen::Index lower = m.neutral.rows();
+  m.neutral.conservativeResize(lower + 1, Eigen::NoChange);
+  m.neutral.row(lower) = m.neutral.row(curve);
+  if (m.uv.size() != 0) {
+    m.uv.conservativeResize(lower + 1, Eigen::NoChange);
+    m.uv.row(lower) = m.uv.row(curve);
+  }
+  m.splits.push_back({curve, {{"mouth", 1.0, 2.1}}});
+  // -a sin^2 v = -a/2 + (a/2) cos 2v in y (coordinate 1): coefficients 0 and 2.
+  Descriptor open;
+  open.name = "open";
+  open.rows = {int(lower)};
+  open.delta = Eigen::MatrixXd::Zero(1, m.neutral.cols());
+  const double a = 0.003 / m.metres_per_unit();
+  open.delta(0, 0 * 3 + 1) = -a / 2;
+  if (m.modes >= 2) open.delta(0, 2 * 3 + 1) = a / 2;
+  m.descriptors.push_back(std::move(open));
+  return m;
+}
+
 }  // namespace pdeface

@@ -20,4 +20,10 @@ FaceModel make_six_patch_model(int modes = 4, double smoothing = 1.0);
 // shape's samples. For tests and for running the service without fitted models.
 FaceModel make_analytic_head_model(int modes = 5, int samples_per_curve = 37, double smoothing = 1.0);
 
+// The analytic head with a mouth opening (format v2): shared curve 15 split, its lower margin a
+// copy of it (closed at weight 0), one opening "mouth" for v in (1.0, 2.1), and a descriptor
+// "open" that lowers the lower margin by 3 mm * sin^2 v (welded outside the opening at the
+// mean), plus the head's own descriptors.
+FaceModel make_opening_model();
+
 }  // namespace pdeface

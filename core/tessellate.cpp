@@ -26,10 +26,31 @@ Status validate_resolution(const Resolution& r, int patch_count) {
   return Status::ok();
 }
 
-int Mesh::patch_of_triangle(size_t t) const {
-  const size_t quads_per_row = size_t(wraps ? cols : cols - 1);
-  const int band = int(t / (2 * quads_per_row));
-  return band / u_per_patch;
+GridRows grid_rows(const FaceModel& model, int u_per_patch) {
+  GridRows g;
+  const int patches = model.patch_count();
+  auto split_at = [&](int curve) {
+    for (size_t s = 0; s < model.splits.size(); ++s) {
+      if (model.splits[s].curve == curve) return int(s);
+    }
+    return -1;
+  };
+  g.split_upper_rows.assign(model.splits.size(), -1);
+  for (int p = 0; p < patches; ++p) {
+    for (int i = 0; i < u_per_patch; ++i) {
+      g.patch.push_back(p);
+      g.step.push_back(i);
+    }
+    // The patch's last curve: its own row when it is split (or the last curve of the face),
+    // otherwise the next patch's first row stands for it.
+    const int s = p + 1 < patches ? split_at(3 * (p + 1)) : -1;
+    if (p + 1 == patches || s >= 0) {
+      if (s >= 0) g.split_upper_rows[size_t(s)] = g.rows();
+      g.patch.push_back(p);
+      g.step.push_back(u_per_patch);
+    }
+  }
+  return g;
 }
 
 Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Resolution& resolution) {
@@ -38,6 +59,11 @@ Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Reso
   if (!patch) return patch.status();
   SurfaceSolver s;
   s.resolution_ = resolution;
+  s.grid_ = grid_rows(model, resolution.u_per_patch);
+  for (int p = 0; p < model.patch_count(); ++p) {
+    s.patch_rows_.push_back({model.patch_curve(p, 0), model.patch_curve(p, 1), model.patch_curve(p, 2),
+                             model.patch_curve(p, 3)});
+  }
   s.patches_ = model.patch_count();
   s.curves_ = model.curve_count();
   s.modes_ = model.modes;
@@ -68,6 +94,18 @@ Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Reso
     fourier_basis(model.closure, model.modes, v, 2, tmp);
     s.b2_.row(c) = tmp.transpose();
   }
+  for (size_t k = 0; k < model.splits.size(); ++k) {
+    SurfaceSamples::Split sp;
+    sp.upper_row = s.grid_.split_upper_rows[k];
+    sp.parted.assign(size_t(cols), 0);
+    for (int c = 0; c < cols; ++c) {
+      const double v = s.reflect_ ? std::numbers::pi * c / (cols - 1) : 2.0 * std::numbers::pi * c / cols;
+      for (const Opening& o : model.splits[k].openings) {
+        if (v > o.v_begin && v < o.v_end) sp.parted[size_t(c)] = 1;
+      }
+    }
+    s.splits_.push_back(std::move(sp));
+  }
   return s;
 }
 
@@ -90,13 +128,14 @@ void SurfaceSolver::row_coefficients(const Eigen::MatrixXd& m, int dims, int d, 
   const int upp = resolution_.u_per_patch;
   const int grid_rows = rows();
   out.resize(k_, grid_rows);
+  (void)upp;
   for (int r = 0; r < grid_rows; ++r) {
-    const int p = r == grid_rows - 1 ? patches_ - 1 : r / upp;
-    const int i = r - p * upp;
+    const int p = grid_.patch[size_t(r)], i = grid_.step[size_t(r)];
+    const std::array<int, 4>& q = patch_rows_[size_t(p)];
     for (int k = 0; k < k_; ++k) {
       const std::array<double, 4>& w = weight(order, i, mode_of_k_[size_t(k)]);
       const Eigen::Index c = Eigen::Index(k) * dims + d;
-      out(k, r) = w[0] * m(3 * p, c) + w[1] * m(3 * p + 1, c) + w[2] * m(3 * p + 2, c) + w[3] * m(3 * p + 3, c);
+      out(k, r) = w[0] * m(q[0], c) + w[1] * m(q[1], c) + w[2] * m(q[2], c) + w[3] * m(q[3], c);
     }
   }
 }
@@ -109,7 +148,8 @@ void SurfaceSolver::above_coefficients(const Eigen::MatrixXd& m, int d, Eigen::M
     for (int k = 0; k < k_; ++k) {
       const std::array<double, 4>& w = weight(1, upp, mode_of_k_[size_t(k)]);
       const Eigen::Index c = Eigen::Index(k) * 3 + d;
-      out(k, q) = w[0] * m(3 * q, c) + w[1] * m(3 * q + 1, c) + w[2] * m(3 * q + 2, c) + w[3] * m(3 * q + 3, c);
+      const std::array<int, 4>& t = patch_rows_[size_t(q)];
+      out(k, q) = w[0] * m(t[0], c) + w[1] * m(t[1], c) + w[2] * m(t[2], c) + w[3] * m(t[3], c);
     }
   }
 }
@@ -135,6 +175,16 @@ Expected<SurfaceSamples> SurfaceSolver::solve(const Eigen::MatrixXd& coefficient
   s.rows = int(grid_rows);
   s.cols = int(cols);
   s.wraps = !reflect_;
+  s.row_patch = grid_.patch;
+  s.row_step = grid_.step;
+  s.row_seam.assign(size_t(grid_rows), -1);
+  for (Eigen::Index r = 0; r < grid_rows; ++r) {
+    const int p = grid_.patch[size_t(r)];
+    if (p > 0 && grid_.step[size_t(r)] == 0 && (r == 0 || grid_.step[size_t(r - 1)] != resolution_.u_per_patch)) {
+      s.row_seam[size_t(r)] = p - 1;
+    }
+  }
+  s.splits = splits_;
   s.position.resize(grid_rows * cols, 3);
   s.tangent_u.resize(grid_rows * cols, 3);
   s.tangent_v.resize(grid_rows * cols, 3);
@@ -176,18 +226,51 @@ Expected<SurfaceSamples> solve_surface(const FaceModel& model, const Eigen::Matr
   return solver->solve(coefficients, &model.uv);
 }
 
+namespace {
+
+// Seam index (into tangent_u_above) of grid row r, or -1; samples made without row tables
+// (v1 layouts built by hand) follow the plain rule: every u_per_patch-th inner row.
+int seam_of_row(const SurfaceSamples& s, int r, int u_per_patch) {
+  if (!s.row_seam.empty()) return s.row_seam[size_t(r)];
+  return r > 0 && r < s.rows - 1 && r % u_per_patch == 0 ? r / u_per_patch - 1 : -1;
+}
+
+Eigen::Vector3d unit_normal(const SurfaceSamples& s, Eigen::Index i) {
+  const Eigen::Vector3d tu = s.tangent_u.row(i).transpose(), tv = s.tangent_v.row(i).transpose();
+  return tu.cross(tv).normalized();
+}
+
+}  // namespace
+
 std::vector<double> seam_crease_degrees(const SurfaceSamples& s, int u_per_patch, int edge_cols) {
   std::vector<double> out;
   const int first = s.wraps ? 0 : edge_cols, last = s.wraps ? s.cols : s.cols - edge_cols;
-  for (int r = u_per_patch; r < s.rows - 1; r += u_per_patch) {
-    const Eigen::Index seam = r / u_per_patch - 1;
+  auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180.0 / std::numbers::pi;
+  };
+  for (int r = 0; r < s.rows; ++r) {
+    const int seam = seam_of_row(s, r, u_per_patch);
+    if (seam < 0) continue;
     for (int c = first; c < last; ++c) {
       const Eigen::Index i = Eigen::Index(r) * s.cols + c;
       const Eigen::Vector3d tv = s.tangent_v.row(i).transpose();
-      const Eigen::Vector3d below = Eigen::Vector3d(s.tangent_u.row(i).transpose()).cross(tv).normalized();
       const Eigen::Vector3d above =
-          Eigen::Vector3d(s.tangent_u_above.row(seam * s.cols + c).transpose()).cross(tv).normalized();
-      out.push_back(std::acos(std::clamp(below.dot(above), -1.0, 1.0)) * 180.0 / std::numbers::pi);
+          Eigen::Vector3d(s.tangent_u_above.row(Eigen::Index(seam) * s.cols + c).transpose()).cross(tv).normalized();
+      out.push_back(angle(unit_normal(s, i), above));
+    }
+  }
+  return out;
+}
+
+std::vector<double> weld_crease_degrees(const SurfaceSamples& s, int edge_cols) {
+  std::vector<double> out;
+  const int first = s.wraps ? 0 : edge_cols, last = s.wraps ? s.cols : s.cols - edge_cols;
+  for (const SurfaceSamples::Split& sp : s.splits) {
+    for (int c = first; c < last; ++c) {
+      if (sp.parted[size_t(c)]) continue;
+      const Eigen::Index up = Eigen::Index(sp.upper_row) * s.cols + c, lo = up + s.cols;
+      out.push_back(std::acos(std::clamp(unit_normal(s, up).dot(unit_normal(s, lo)), -1.0, 1.0)) * 180.0 /
+                    std::numbers::pi);
     }
   }
   return out;
@@ -200,13 +283,33 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
   m.u_per_patch = u_per_patch;
   m.wraps = s.wraps;
   const size_t cols = size_t(s.cols), n = size_t(s.rows) * cols;
-  m.positions.resize(n * 3);
-  m.normals.resize(n * 3);
-  m.uvs.resize(n * 2);
 
-  // One pass over the grid with raw column pointers (the sample matrices are column-major,
-  // n x 3): the arithmetic is Eigen's cross / normalized / norm written out in the same
-  // order, so the floats are the ones a per-vertex Vector3d loop gives, without its cost.
+  // Vertices: every grid sample but the welded columns of upper margins, which take the lower
+  // margin's vertex (the next row). upper_of[r]: split index when row r is an upper margin.
+  std::vector<int> upper_of(size_t(s.rows), -1);
+  for (size_t k = 0; k < s.splits.size(); ++k) upper_of[size_t(s.splits[k].upper_row)] = int(k);
+  auto welded = [&](size_t g) {
+    const int k = upper_of[g / cols];
+    return k >= 0 && !s.splits[size_t(k)].parted[g % cols];
+  };
+  m.grid_vertex.assign(n, 0);
+  m.vertex_grid.clear();
+  m.vertex_grid.reserve(n);
+  for (size_t g = 0; g < n; ++g) {
+    if (welded(g)) continue;
+    m.grid_vertex[g] = uint32_t(m.vertex_grid.size());
+    m.vertex_grid.push_back(uint32_t(g));
+  }
+  for (size_t g = 0; g < n; ++g) {
+    if (welded(g)) m.grid_vertex[g] = m.grid_vertex[g + cols];
+  }
+  const size_t nv = m.vertex_grid.size();
+  m.positions.resize(nv * 3);
+  m.normals.resize(nv * 3);
+  m.uvs.resize(nv * 2);
+
+  // Per grid sample, in double precision: position and unit normal (averaged across seams).
+  // The sample matrices are column-major (n x 3), read through raw column pointers.
   const double* const px = s.position.col(0).data();
   const double* const py = s.position.col(1).data();
   const double* const pz = s.position.col(2).data();
@@ -223,54 +326,80 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
   const bool has_uv = s.uv.size() != 0;
   const double* const su = has_uv ? s.uv.col(0).data() : nullptr;
   const double* const sv = has_uv ? s.uv.col(1).data() : nullptr;
-  float* pos = m.positions.data();
-  float* nrm = m.normals.data();
-  float* tex = m.uvs.data();
+  auto sample_normal = [&](size_t i, int seam, double out[3]) {
+    const double tvx = vx[i], tvy = vy[i], tvz = vz[i];
+    double nx = uy[i] * tvz - uz[i] * tvy;
+    double ny = uz[i] * tvx - ux[i] * tvz;
+    double nz = ux[i] * tvy - uy[i] * tvx;
+    if (seam >= 0 && has_above) {
+      // Seam: average the unit normals of the two patches that share this curve.
+      const size_t j = size_t(seam) * cols + i % cols;
+      const double ox = ay[j] * tvz - az[j] * tvy;
+      const double oy = az[j] * tvx - ax[j] * tvz;
+      const double oz = ax[j] * tvy - ay[j] * tvx;
+      const double n2 = nx * nx + ny * ny + nz * nz;
+      const double o2 = ox * ox + oy * oy + oz * oz;
+      const double nl = n2 > 0 ? std::sqrt(n2) : 1.0, ol = o2 > 0 ? std::sqrt(o2) : 1.0;
+      nx = nx / nl + ox / ol;
+      ny = ny / nl + oy / ol;
+      nz = nz / nl + oz / ol;
+    }
+    const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+    if (len > 0 && std::isfinite(len)) {
+      out[0] = nx / len, out[1] = ny / len, out[2] = nz / len;
+    } else {
+      out[0] = 0, out[1] = 0, out[2] = 1;
+    }
+  };
 
   double z_sum = 0;
-  for (int r = 0; r < s.rows; ++r) {
-    const bool seam = r > 0 && r < s.rows - 1 && r % u_per_patch == 0;
-    const size_t row0 = size_t(r) * cols;
-    const size_t above0 = seam ? size_t(r / u_per_patch - 1) * cols : 0;
-    const float t = float(double(r) / (s.rows - 1));
-    for (size_t c = 0; c < cols; ++c) {
-      const size_t i = row0 + c;
-      const double tvx = vx[i], tvy = vy[i], tvz = vz[i];
-      double nx = uy[i] * tvz - uz[i] * tvy;
-      double ny = uz[i] * tvx - ux[i] * tvz;
-      double nz = ux[i] * tvy - uy[i] * tvx;
-      if (seam) {
-        // Seam: average the unit normals of the two patches that share this curve.
-        const size_t j = above0 + c;
-        const double ox = ay[j] * tvz - az[j] * tvy;
-        const double oy = az[j] * tvx - ax[j] * tvz;
-        const double oz = ax[j] * tvy - ay[j] * tvx;
-        const double n2 = nx * nx + ny * ny + nz * nz;
-        const double o2 = ox * ox + oy * oy + oz * oz;
-        const double nl = n2 > 0 ? std::sqrt(n2) : 1.0, ol = o2 > 0 ? std::sqrt(o2) : 1.0;
-        nx = nx / nl + ox / ol;
-        ny = ny / nl + oy / ol;
-        nz = nz / nl + oz / ol;
+  for (size_t v = 0; v < nv; ++v) {
+    const size_t g = m.vertex_grid[v];
+    const int r = int(g / cols);
+    const size_t c = g % cols;
+    double p[3] = {px[g], py[g], pz[g]}, nrm[3];
+    sample_normal(g, seam_of_row(s, r, u_per_patch), nrm);
+    double tu = has_uv ? su[g] : (s.wraps ? double(c) / s.cols : double(c) / (s.cols - 1));
+    double tt = has_uv ? sv[g] : double(r) / (s.rows - 1);
+    // A lower margin: welded to the upper margin above it (mean of the two), or parted and
+    // kept from passing through it.
+    const int k = r > 0 ? upper_of[size_t(r - 1)] : -1;
+    if (k >= 0) {
+      const size_t up = g - cols;
+      if (!s.splits[size_t(k)].parted[c]) {
+        double o[3];
+        sample_normal(up, -1, o);
+        p[0] = 0.5 * (p[0] + px[up]), p[1] = 0.5 * (p[1] + py[up]), p[2] = 0.5 * (p[2] + pz[up]);
+        const double sx = nrm[0] + o[0], sy = nrm[1] + o[1], sz = nrm[2] + o[2];
+        const double len = std::sqrt(sx * sx + sy * sy + sz * sz);
+        if (len > 0) nrm[0] = sx / len, nrm[1] = sy / len, nrm[2] = sz / len;
+        if (has_uv) tu = 0.5 * (tu + su[up]), tt = 0.5 * (tt + sv[up]);
       }
-      const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-      if (len > 0 && std::isfinite(len)) {
-        nx /= len, ny /= len, nz /= len;
-      } else {
-        nx = 0, ny = 0, nz = 1;
-      }
-      z_sum += nz;
-      pos[3 * i] = float(px[i] * metres_per_unit);
-      pos[3 * i + 1] = float(py[i] * metres_per_unit);
-      pos[3 * i + 2] = float(pz[i] * metres_per_unit);
-      nrm[3 * i] = float(nx);
-      nrm[3 * i + 1] = float(ny);
-      nrm[3 * i + 2] = float(nz);
-      if (has_uv) {
-        tex[2 * i] = float(su[i]);
-        tex[2 * i + 1] = float(sv[i]);
-      } else {
-        tex[2 * i] = float(s.wraps ? double(c) / s.cols : double(c) / (s.cols - 1));
-        tex[2 * i + 1] = t;
+    }
+    z_sum += nrm[2];
+    for (int d = 0; d < 3; ++d) {
+      m.positions[3 * v + size_t(d)] = float(p[d] * metres_per_unit);
+      m.normals[3 * v + size_t(d)] = float(nrm[d]);
+    }
+    m.uvs[2 * v] = float(tu);
+    m.uvs[2 * v + 1] = float(tt);
+  }
+  // Parted margins that cross: the upper below the lower, along the surface's "up" (the mean
+  // of -X_u over the grid: u runs down the face). Both go to their midpoint.
+  if (!s.splits.empty()) {
+    const Eigen::Vector3d up_dir = -s.tangent_u.colwise().sum().transpose().normalized();
+    for (const SurfaceSamples::Split& sp : s.splits) {
+      for (size_t c = 0; c < cols; ++c) {
+        if (!sp.parted[c]) continue;
+        const size_t up = size_t(sp.upper_row) * cols + c, lo = up + cols;
+        const double gap = (px[up] - px[lo]) * up_dir.x() + (py[up] - py[lo]) * up_dir.y() + (pz[up] - pz[lo]) * up_dir.z();
+        if (gap >= 0) continue;
+        const uint32_t a = m.grid_vertex[up], b = m.grid_vertex[lo];
+        for (int d = 0; d < 3; ++d) {
+          const float mid = 0.5f * (m.positions[3 * a + size_t(d)] + m.positions[3 * b + size_t(d)]);
+          m.positions[3 * a + size_t(d)] = mid;
+          m.positions[3 * b + size_t(d)] = mid;
+        }
       }
     }
   }
@@ -279,15 +408,20 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
     for (float& x : m.normals) x = -x;
   }
 
-  // The index buffer depends only on (rows, cols, wraps, flip): written in place, no growth.
+  // The index buffer depends only on (rows, cols, wraps, splits, flip): no band between the two
+  // margins of a split.
   const size_t quads = s.wraps ? cols : cols - 1;
-  m.indices.resize(size_t(s.rows - 1) * quads * 6);
+  size_t bands = 0;
+  for (int r = 0; r + 1 < s.rows; ++r) bands += upper_of[size_t(r)] < 0 ? 1 : 0;
+  m.indices.resize(bands * quads * 6);
   uint32_t* out = m.indices.data();
+  const uint32_t* gv = m.grid_vertex.data();
   for (int r = 0; r + 1 < s.rows; ++r) {
-    const uint32_t row = uint32_t(size_t(r) * cols), next = uint32_t(size_t(r + 1) * cols);
+    if (upper_of[size_t(r)] >= 0) continue;
+    const size_t row = size_t(r) * cols, next = size_t(r + 1) * cols;
     for (size_t c = 0; c < quads; ++c) {
-      const uint32_t c0 = uint32_t(c), c1 = c + 1 == cols ? 0u : uint32_t(c + 1);
-      const uint32_t a = row + c0, b = row + c1, d = next + c0, e = next + c1;
+      const size_t c1 = c + 1 == cols ? 0 : c + 1;
+      const uint32_t a = gv[row + c], b = gv[row + c1], d = gv[next + c], e = gv[next + c1];
       // X_u x X_v is the front: (r,c) -> (r+1,c) -> (r,c+1) is counter-clockwise seen from it.
       if (!flip) {
         out[0] = a, out[1] = d, out[2] = b, out[3] = b, out[4] = d, out[5] = e;
@@ -298,6 +432,40 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
     }
   }
   return m;
+}
+
+std::vector<MeshOpening> mesh_openings(const FaceModel& model, const SurfaceSamples& s) {
+  std::vector<MeshOpening> out;
+  for (size_t k = 0; k < model.splits.size() && k < s.splits.size(); ++k) {
+    for (const Opening& o : model.splits[k].openings) {
+      MeshOpening m;
+      m.name = o.name;
+      m.curve = model.splits[k].curve;
+      m.upper_row = s.splits[k].upper_row;
+      m.first_column = s.cols;
+      for (int c = 0; c < s.cols; ++c) {
+        const double v = s.wraps ? 2.0 * std::numbers::pi * c / s.cols : std::numbers::pi * c / (s.cols - 1);
+        if (!(v > o.v_begin && v < o.v_end)) continue;
+        m.first_column = std::min(m.first_column, c);
+        m.last_column = std::max(m.last_column, c);
+      }
+      out.push_back(std::move(m));
+    }
+  }
+  return out;
+}
+
+Eigen::MatrixX3d vertex_field(const Mesh& mesh, const Eigen::MatrixX3d& grid_field) {
+  const size_t nv = mesh.vertex_count(), cols = size_t(mesh.cols);
+  Eigen::MatrixX3d out(Eigen::Index(nv), 3);
+  for (size_t v = 0; v < nv; ++v) {
+    const size_t g = mesh.vertex_grid[v];
+    out.row(Eigen::Index(v)) = grid_field.row(Eigen::Index(g));
+    if (g >= cols && mesh.grid_vertex[g - cols] == v) {
+      out.row(Eigen::Index(v)) = 0.5 * (grid_field.row(Eigen::Index(g)) + grid_field.row(Eigen::Index(g - cols)));
+    }
+  }
+  return out;
 }
 
 Expected<FaceBasis> FaceBasis::create(const FaceModel& model, const Resolution& resolution) {

@@ -1,9 +1,13 @@
 // Tessellation of a PDE face into a welded triangle mesh, and the per-model solver that makes
 // it fast.
 //
-// Grid: rows = P * u_per_patch + 1 (P patches, u from forehead to chin), cols = v_samples
-// (kReflect: v_j = pi j / (cols-1), both ends included; kPeriodic: v_j = 2pi j / cols, wrapped).
-// Where two patches share a curve there is one row of vertices. Triangles wind
+// Grid: rows = P * u_per_patch + 1 + S (P patches, u from forehead to chin, S split curves),
+// cols = v_samples (kReflect: v_j = pi j / (cols-1), both ends included; kPeriodic:
+// v_j = 2pi j / cols, wrapped). Where two patches share a curve there is one row of vertices;
+// where they meet at a split curve (an eye or mouth opening, face_model.h) there are two grid
+// rows, the upper margin (the patch above at u = 1) then the lower margin (the patch below at
+// u = 0): the mesh welds them into one vertex per column outside the openings and leaves
+// no triangle between them, so inside the openings they are the two lips or lids of a hole. Triangles wind
 // counter-clockwise seen from the side the normals face, which is +z for a face fitted the
 // way fit/ fits it (u down the face, v from -x to +x); a surface whose normals come out
 // facing -z on average is flipped as a whole so the viewer (+z) always sees the front.
@@ -12,6 +16,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -46,7 +51,25 @@ struct SurfaceSamples {
   // the limit direction of X_v there, so the normal stays defined.
   Eigen::MatrixX3d tangent_v;
   Eigen::MatrixX2d uv;         // rows*cols x 2 when the model has uv curves, else empty
+  // Per grid row: its patch and local step i (u = i / u_per_patch), and the seam index p - 1
+  // into tangent_u_above when the row is the shared (welded) curve of patches p - 1 and p, else -1.
+  std::vector<int> row_patch, row_step, row_seam;
+  // Openings: the grid row of each split's upper margin (its lower margin is the next row)
+  // and, per column, 1 where the two part (inside an opening), 0 where they are welded.
+  struct Split {
+    int upper_row = 0;
+    std::vector<uint8_t> parted;
+  };
+  std::vector<Split> splits;
 };
+
+// The grid rows of a model at a resolution: patch and step of each row, in grid order.
+struct GridRows {
+  std::vector<int> patch, step;
+  std::vector<int> split_upper_rows;  // per split of the model, the row of its upper margin
+  int rows() const { return int(patch.size()); }
+};
+GridRows grid_rows(const FaceModel& model, int u_per_patch);
 
 // A triangle mesh ready for the writers.
 struct Mesh {
@@ -56,10 +79,11 @@ struct Mesh {
   std::vector<float> normals;    // 3 per vertex, unit length
   std::vector<float> uvs;        // 2 per vertex, in [0, 1] for parametric UVs
   std::vector<uint32_t> indices; // 3 per triangle
+  // rows*cols: the mesh vertex of each grid sample (welded margins share one); a vertex's first
+  // grid sample is vertex_grid[v]. Without splits both are the identity.
+  std::vector<uint32_t> grid_vertex, vertex_grid;
   size_t vertex_count() const { return positions.size() / 3; }
   size_t triangle_count() const { return indices.size() / 3; }
-  // Patch (0-based) of triangle t, for colouring patches.
-  int patch_of_triangle(size_t t) const;
 };
 
 // Solves whole grids of a model's patches at one resolution. What depends only on the model's
@@ -80,7 +104,7 @@ class SurfaceSolver {
   Expected<Eigen::MatrixX3d> positions(const Eigen::MatrixXd& coefficients) const;
 
   const Resolution& resolution() const { return resolution_; }
-  int rows() const { return patches_ * resolution_.u_per_patch + 1; }
+  int rows() const { return grid_.rows(); }
   size_t bytes() const;
 
  private:
@@ -95,6 +119,9 @@ class SurfaceSolver {
   }
 
   Resolution resolution_;
+  GridRows grid_;
+  std::vector<std::array<int, 4>> patch_rows_;  // coefficient rows of each patch's four curves
+  std::vector<SurfaceSamples::Split> splits_;   // parted columns per split
   int patches_ = 0, curves_ = 0, modes_ = 0, k_ = 0;
   bool reflect_ = false;
   std::vector<int> mode_of_k_;
@@ -111,10 +138,33 @@ Expected<SurfaceSamples> solve_surface(const FaceModel& model, const Eigen::Matr
 // of a kReflect grid), the angle in degrees between the normals of the two patches that meet
 // there. Patches are only position-continuous, so this is how visible their seams are.
 std::vector<double> seam_crease_degrees(const SurfaceSamples& samples, int u_per_patch, int edge_cols = 3);
+// The same across the welded columns of split curves (outside the openings): the patch above
+// the upper margin against the patch below the lower one. Near an opening's corners (the eye's
+// canthi, the mouth's corners) the two meet at the angle of the corner itself.
+std::vector<double> weld_crease_degrees(const SurfaceSamples& samples, int edge_cols = 3);
 
-// Turns samples into a mesh: metres, unit normals (averaged across seams), indices, UVs
-// (the model's uv curves when present, else parametric: s = v / range, t = row / (rows-1)).
+// Turns samples into a mesh: metres, unit normals (averaged across seams and welds), indices,
+// UVs (the model's uv curves when present, else parametric: s = v / range, t = row / (rows-1)).
+// Split margins are welded outside their openings (one vertex at the mean of the two samples);
+// inside, where the upper margin would pass below the lower one (lids or lips pressed beyond
+// closed), both take their midpoint, so a closing opening meets and never folds through.
 Mesh build_mesh(const SurfaceSamples& samples, double metres_per_unit, int u_per_patch);
+
+// The openings of a tessellated model, for clients that rebuild the grid from a mesh (the web
+// page's patch and curve views): per opening, its split curve, the grid row of its upper
+// margin, and the first and last grid columns where the margins part (first > last: no
+// column falls inside). A mesh's vertices are the grid samples in row-major order less the
+// welded samples of each split's upper row (those outside every opening of that row).
+struct MeshOpening {
+  std::string name;
+  int curve = 0, upper_row = 0, first_column = 0, last_column = -1;
+};
+std::vector<MeshOpening> mesh_openings(const FaceModel& model, const SurfaceSamples& samples);
+
+// A per-grid-sample field (rows*cols x 3, e.g. a descriptor's position delta) as a per-vertex
+// field of `mesh` (vertex_count x 3): welded samples take the mean of their two, as
+// build_mesh does for positions.
+Eigen::MatrixX3d vertex_field(const Mesh& mesh, const Eigen::MatrixX3d& grid_field);
 
 // A model ready to serve at one resolution: its SurfaceSolver, its coefficients and its
 // texture coordinates.

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
+#include <set>
+#include <string>
 
 namespace pdeface::fit {
 namespace {
@@ -128,21 +131,112 @@ Eigen::MatrixXd curve_texcoords(const CurveSet& curves, int curve, const Triangl
   return out;
 }
 
+double CurveSet::row_U(int r) const {
+  if (r < patch_curves) return r / 3.0;
+  return splits[size_t(r - patch_curves)].curve / 3.0;
+}
+
+double CurveSet::height_at(int r, double s) const {
+  const Eigen::VectorXd& xs = sample_s[size_t(r)];
+  const Eigen::VectorXd& ys = sample_y[size_t(r)];
+  const int m = int(xs.size());
+  if (m == 0) return heights[size_t(r)];
+  if (s <= xs[0]) return ys[0];
+  if (s >= xs[m - 1]) return ys[m - 1];
+  int j = int(std::upper_bound(xs.data(), xs.data() + m, s) - xs.data()) - 1;
+  j = std::clamp(j, 0, m - 2);
+  const double span = xs[j + 1] - xs[j];
+  const double t = span > 0 ? (s - xs[j]) / span : 0.0;
+  return ys[j] + t * (ys[j + 1] - ys[j]);
+}
+
 bool extent_at(const CurveSet& curves, double y, double& s_left, double& s_right) {
+  const int n = curves.patch_curves > 0 ? curves.patch_curves : curves.curve_count();
   const auto& h = curves.heights;
-  if (h.empty() || y > h.front() || y < h.back()) return false;
-  for (size_t i = 0; i + 1 < h.size(); ++i) {
-    if (y <= h[i] && y >= h[i + 1]) {
-      const double t = h[i] == h[i + 1] ? 0.0 : (h[i] - y) / (h[i] - h[i + 1]);
-      s_left = (1 - t) * curves.s_left[i] + t * curves.s_left[i + 1];
-      s_right = (1 - t) * curves.s_right[i] + t * curves.s_right[i + 1];
+  if (n == 0 || y > h.front() || y < h[size_t(n - 1)]) return false;
+  for (int i = 0; i + 1 < n; ++i) {
+    if (y <= h[size_t(i)] && y >= h[size_t(i + 1)]) {
+      const double t = h[size_t(i)] == h[size_t(i + 1)] ? 0.0 : (h[size_t(i)] - y) / (h[size_t(i)] - h[size_t(i + 1)]);
+      s_left = (1 - t) * curves.s_left[size_t(i)] + t * curves.s_left[size_t(i + 1)];
+      s_right = (1 - t) * curves.s_right[size_t(i)] + t * curves.s_right[size_t(i + 1)];
       return true;
     }
   }
-  s_left = curves.s_left.back();
-  s_right = curves.s_right.back();
+  s_left = curves.s_left[size_t(n - 1)];
+  s_right = curves.s_right[size_t(n - 1)];
   return true;
 }
+
+namespace {
+
+// A curve's height as a function of s: piecewise linear through knots, constant beyond them.
+struct HeightFn {
+  std::vector<double> s, y;
+  static HeightFn level(double y0) { return {{0.0}, {y0}}; }
+  double at(double x) const {
+    if (s.size() == 1 || x <= s.front()) return y.front();
+    if (x >= s.back()) return y.back();
+    const size_t j = size_t(std::upper_bound(s.begin(), s.end(), x) - s.begin()) - 1;
+    const double span = s[j + 1] - s[j];
+    return span > 0 ? y[j] + (x - s[j]) / span * (y[j + 1] - y[j]) : y[j];
+  }
+};
+
+// One margin of an opening: boundary vertices from corner to corner, ascending in s.
+struct Margin {
+  std::vector<int> vertices;
+  std::vector<double> s, y;
+};
+
+struct OpeningGeometry {
+  std::string name;
+  int curve = 0;
+  double s0 = 0, s1 = 0;  // corners
+  Margin upper, lower;
+};
+
+// Boundary loops of a triangle set (edges used by one triangle), as vertex cycles.
+std::vector<std::vector<int>> boundary_loops(const Eigen::MatrixX3i& tris) {
+  std::map<std::pair<int, int>, int> uses;
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    for (int c = 0; c < 3; ++c) {
+      const int a = tris(t, c), b = tris(t, (c + 1) % 3);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  std::map<int, std::vector<int>> adj;
+  for (const auto& [e, n] : uses) {
+    if (n != 1) continue;
+    adj[e.first].push_back(e.second);
+    adj[e.second].push_back(e.first);
+  }
+  std::set<int> seen;
+  std::vector<std::vector<int>> loops;
+  for (const auto& [start, next] : adj) {
+    if (seen.count(start)) continue;
+    std::vector<int> loop{start};
+    seen.insert(start);
+    int prev = -1, cur = start;
+    for (;;) {
+      int step = -1;
+      for (int v : adj[cur]) {
+        if (v != prev && !seen.count(v)) {
+          step = v;
+          break;
+        }
+      }
+      if (step < 0) break;
+      prev = cur;
+      cur = step;
+      seen.insert(cur);
+      loop.push_back(cur);
+    }
+    if (loop.size() >= 3) loops.push_back(std::move(loop));
+  }
+  return loops;
+}
+
+}  // namespace
 
 Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config) {
   if (ids.empty()) return invalid_argument("the face surface has no triangles in the vertex range", "surface_vertices");
@@ -152,24 +246,25 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
   const ProjectionMap& proj = cs.projection;
   const int n = config.curves;
   const int samples = config.samples;
+  const Eigen::MatrixX3d& V = bvh.vertices();
+  const Eigen::MatrixX3i& T = bvh.triangles();
 
   // Scan range of s: the surface's bounds.
   double s_min = 1e30, s_max = -1e30;
   for (int k = 0; k < int(ids.size()); ++k) {
     for (int c = 0; c < 3; ++c) {
-      const Eigen::Vector3d p = bvh.vertices().row(bvh.triangles()(k, c));
+      const Eigen::Vector3d p = V.row(T(k, c));
       const double s = proj.parameters(p).x();
       s_min = std::min(s_min, s);
       s_max = std::max(s_max, s);
     }
   }
 
-  // Heights.
-  cs.heights.resize(static_cast<size_t>(n));
+  // Levels of the patch curves without openings (uniform or by arc length on the centre line).
+  std::vector<double> levels(static_cast<size_t>(n));
   if (config.vertical_spacing == VerticalSpacing::kUniform) {
-    for (int i = 0; i < n; ++i) cs.heights[size_t(i)] = config.top - (config.top - config.bottom) * i / (n - 1);
+    for (int i = 0; i < n; ++i) levels[size_t(i)] = config.top - (config.top - config.bottom) * i / (n - 1);
   } else {
-    // Equal 3-D arc length along the centre profile (s = 0).
     const int dense = 2000;
     std::vector<double> ys, lengths;
     Eigen::Vector3d prev;
@@ -186,7 +281,6 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
       lengths.push_back(total);
     }
     if (ys.size() < 2) return invalid_argument("the centre line hits no surface between top and bottom", "curves");
-    // Lengths start at the first hit; pin the ends to top and bottom.
     ys.front() = config.top;
     ys.back() = config.bottom;
     size_t k = 0;
@@ -195,34 +289,217 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
       while (k + 2 < lengths.size() && lengths[k + 1] < target) ++k;
       const double span = lengths[k + 1] - lengths[k];
       const double t = span > 0 ? std::clamp((target - lengths[k]) / span, 0.0, 1.0) : 0.0;
-      cs.heights[size_t(i)] = ys[k] + t * (ys[k + 1] - ys[k]);
+      levels[size_t(i)] = ys[k] + t * (ys[k + 1] - ys[k]);
     }
-    cs.heights.front() = config.top;
-    cs.heights.back() = config.bottom;
+    levels.front() = config.top;
+    levels.back() = config.bottom;
   }
 
-  // Extents: outermost hits of a dense scan at each height, capped, smoothed, trimmed.
+  // Openings: each named boundary loop of the surface, cut at its extreme-s corners into an
+  // upper and a lower margin.
+  std::vector<OpeningGeometry> openings;
+  std::map<int, std::pair<int, Eigen::Vector3d>> corner_of_vertex;  // vertex -> (bvh triangle, barycentric)
+  if (!config.openings.empty()) {
+    const std::vector<std::vector<int>> loops = boundary_loops(T);
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      for (int c = 0; c < 3; ++c) {
+        Eigen::Vector3d b = Eigen::Vector3d::Zero();
+        b[c] = 1;
+        corner_of_vertex.emplace(T(t, c), std::make_pair(int(t), b));
+      }
+    }
+    for (size_t o = 0; o < config.openings.size(); ++o) {
+      const OpeningSpec& spec = config.openings[o];
+      const std::string field = "curves.openings[" + std::to_string(o) + "]";
+      if (spec.vertex >= V.rows()) return out_of_range("vertex is beyond the mesh", field + ".vertex");
+      const Eigen::Vector3d q = V.row(spec.vertex).transpose();
+      // The loop nearest to the vertex, leaving out the surface's outer boundary (the longest loop).
+      size_t outer = 0;
+      for (size_t l = 1; l < loops.size(); ++l) {
+        if (loops[l].size() > loops[outer].size()) outer = l;
+      }
+      int best = -1;
+      double best_d = 1e30;
+      for (size_t l = 0; l < loops.size(); ++l) {
+        if (l == outer && loops.size() > 1) continue;
+        for (int v : loops[l]) {
+          const double d = (V.row(v).transpose() - q).norm();
+          if (d < best_d) best_d = d, best = int(l);
+        }
+      }
+      if (best < 0 || best_d > 0.01) {
+        return invalid_argument("no hole of the surface within 10 mm of the vertex (is the opening open in the mesh?)",
+                                field + ".vertex");
+      }
+      const std::vector<int>& loop = loops[size_t(best)];
+      std::vector<Eigen::Vector2d> sy;
+      for (int v : loop) sy.push_back(proj.parameters(V.row(v).transpose()));
+      size_t lo = 0, hi = 0;
+      for (size_t i = 1; i < loop.size(); ++i) {
+        if (sy[i].x() < sy[lo].x()) lo = i;
+        if (sy[i].x() > sy[hi].x()) hi = i;
+      }
+      // The two chains from the lo corner to the hi corner.
+      auto chain = [&](int dir) {
+        Margin m;
+        const size_t count = loop.size();
+        for (size_t i = lo;; i = (i + count + size_t(dir)) % count) {
+          // Ascending in s: a vertex that steps back (a fold of the margin) is skipped.
+          if (m.s.empty() || sy[i].x() > m.s.back() || i == hi) {
+            if (i == hi && !m.s.empty() && sy[i].x() <= m.s.back()) m.vertices.pop_back(), m.s.pop_back(), m.y.pop_back();
+            m.vertices.push_back(loop[i]);
+            m.s.push_back(sy[i].x());
+            m.y.push_back(sy[i].y());
+          }
+          if (i == hi) break;
+        }
+        return m;
+      };
+      Margin a = chain(1), b = chain(-1);
+      auto mean_y = [](const Margin& m) {
+        double t = 0;
+        for (double y : m.y) t += y;
+        return t / double(m.y.size());
+      };
+      OpeningGeometry g;
+      g.name = spec.name;
+      g.curve = spec.curve;
+      g.s0 = sy[lo].x();
+      g.s1 = sy[hi].x();
+      const bool a_up = mean_y(a) >= mean_y(b);
+      g.upper = a_up ? a : b;
+      g.lower = a_up ? b : a;
+      openings.push_back(std::move(g));
+    }
+    std::sort(openings.begin(), openings.end(), [](const OpeningGeometry& x, const OpeningGeometry& y) {
+      return x.curve != y.curve ? x.curve < y.curve : x.s0 < y.s0;
+    });
+    for (size_t i = 1; i < openings.size(); ++i) {
+      if (openings[i].curve == openings[i - 1].curve && openings[i].s0 <= openings[i - 1].s1) {
+        return invalid_argument("openings " + openings[i - 1].name + " and " + openings[i].name + " overlap", "curves.openings");
+      }
+    }
+  }
+
+  // Height functions: per row, patch curves first, then one lower margin per split curve.
+  std::vector<int> split_curves;
+  for (const OpeningGeometry& g : openings) {
+    if (split_curves.empty() || split_curves.back() != g.curve) split_curves.push_back(g.curve);
+  }
+  auto margin_fn = [&](int curve, bool upper) {
+    HeightFn f;
+    for (const OpeningGeometry& g : openings) {
+      if (g.curve != curve) continue;
+      const Margin& m = upper ? g.upper : g.lower;
+      for (size_t i = 0; i < m.s.size(); ++i) {
+        f.s.push_back(m.s[i]);
+        f.y.push_back(m.y[i]);
+      }
+    }
+    return f;
+  };
+  std::map<int, std::pair<HeightFn, HeightFn>> anchors;  // curve -> (upper fn, lower fn)
+  anchors[0] = {HeightFn::level(levels.front()), HeightFn::level(levels.front())};
+  anchors[n - 1] = {HeightFn::level(levels.back()), HeightFn::level(levels.back())};
+  for (int c : split_curves) anchors[c] = {margin_fn(c, true), margin_fn(c, false)};
+  const int rows = n + int(split_curves.size());
+  std::vector<HeightFn> fn(static_cast<size_t>(rows));
+  for (int c = 0; c < n; ++c) {
+    auto below = anchors.lower_bound(c);
+    if (below->first == c) {
+      fn[size_t(c)] = below->second.first;
+      continue;
+    }
+    auto above = std::prev(below);
+    const double f = double(c - above->first) / double(below->first - above->first);
+    if (split_curves.empty()) {
+      fn[size_t(c)] = HeightFn::level(levels[size_t(c)]);
+      continue;
+    }
+    // Blend the lower fn of the anchor above with the upper fn of the anchor below, on the
+    // union of their knots.
+    const HeightFn& a = above->second.second;
+    const HeightFn& b = below->second.first;
+    HeightFn h;
+    std::vector<double> knots = a.s;
+    knots.insert(knots.end(), b.s.begin(), b.s.end());
+    std::sort(knots.begin(), knots.end());
+    knots.erase(std::unique(knots.begin(), knots.end()), knots.end());
+    for (double k : knots) {
+      h.s.push_back(k);
+      h.y.push_back((1 - f) * a.at(k) + f * b.at(k));
+    }
+    fn[size_t(c)] = h;
+  }
+  for (size_t k = 0; k < split_curves.size(); ++k) fn[size_t(n) + k] = anchors[split_curves[k]].second;
+  // Splits in the model's terms (openings as v-intervals, filled in once the samples exist).
+  cs.patch_curves = n;
+  for (int c : split_curves) {
+    CurveSplit sp;
+    sp.curve = c;
+    cs.splits.push_back(sp);
+  }
+  for (int c = 0; c < n; ++c) {
+    cs.order.push_back(c);
+    for (size_t k = 0; k < split_curves.size(); ++k) {
+      if (split_curves[k] == c) cs.order.push_back(n + int(k));
+    }
+  }
+  // Inside an opening, a split curve's point is on its margin: the margin's vertices blended
+  // linearly in s (exact on any mesh of the source topology).
+  auto margin_point = [&](int row, double s, SurfacePoint* out) {
+    const bool upper = row < n;
+    const int curve = upper ? row : split_curves[size_t(row - n)];
+    for (const OpeningGeometry& g : openings) {
+      if (g.curve != curve || !(s > g.s0 && s < g.s1)) continue;
+      const Margin& m = upper ? g.upper : g.lower;
+      size_t j = size_t(std::upper_bound(m.s.begin(), m.s.end(), s) - m.s.begin());
+      j = std::clamp<size_t>(j, 1, m.s.size() - 1) - 1;
+      const double span = m.s[j + 1] - m.s[j];
+      const double t = span > 0 ? std::clamp((s - m.s[j]) / span, 0.0, 1.0) : 0.0;
+      SurfacePoint p;
+      const auto& ca = corner_of_vertex.at(m.vertices[j]);
+      const auto& cb = corner_of_vertex.at(m.vertices[j + 1]);
+      p.terms.push_back({ids[size_t(ca.first)], ca.second, 1.0 - t});
+      p.terms.push_back({ids[size_t(cb.first)], cb.second, t});
+      *out = p;
+      return true;
+    }
+    return false;
+  };
+  auto point_position = [&](const SurfacePoint& p) {
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    for (const SurfacePoint::Term& t : p.terms) {
+      // Terms name mesh triangles; the bvh holds them in `ids` order.
+      const auto it = std::lower_bound(ids.begin(), ids.end(), t.triangle);
+      const int k = int(it - ids.begin());
+      for (int c = 0; c < 3; ++c) x += t.weight * t.barycentric[c] * V.row(T(k, c)).transpose();
+    }
+    return x;
+  };
+
+  // Extents: outermost hits of a dense scan along each patch curve, capped, smoothed, trimmed.
   const int scan = 1201;
   std::vector<double> raw_left(static_cast<size_t>(n)), raw_right(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     double lo = 1e30, hi = -1e30;
     for (int k = 0; k < scan; ++k) {
       const double s = s_min + (s_max - s_min) * k / (scan - 1);
-      if (cast(bvh, ids, proj, s, cs.heights[size_t(i)]).hit) {
+      if (cast(bvh, ids, proj, s, fn[size_t(i)].at(s)).hit) {
         lo = std::min(lo, s);
         hi = std::max(hi, s);
       }
     }
     if (!(lo < hi)) {
-      return invalid_argument("curve " + std::to_string(i + 1) + " at height " + std::to_string(cs.heights[size_t(i)]) +
+      return invalid_argument("curve " + std::to_string(i + 1) + " at height " + std::to_string(fn[size_t(i)].at(0)) +
                                   " m does not cross the face surface",
                               "curves");
     }
     raw_left[size_t(i)] = std::max(lo, -config.half_width_max);
     raw_right[size_t(i)] = std::min(hi, config.half_width_max);
   }
-  cs.s_left.resize(static_cast<size_t>(n));
-  cs.s_right.resize(static_cast<size_t>(n));
+  cs.s_left.resize(static_cast<size_t>(rows));
+  cs.s_right.resize(static_cast<size_t>(rows));
   const int w = config.width_smoothing;
   for (int i = 0; i < n; ++i) {
     double l = 0, r = 0;
@@ -234,7 +511,6 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
     }
     l /= count;
     r /= count;
-    // Never beyond this curve's own hits, then trimmed by the margin.
     cs.s_left[size_t(i)] = std::max(l, raw_left[size_t(i)]) + config.width_margin;
     cs.s_right[size_t(i)] = std::min(r, raw_right[size_t(i)]) - config.width_margin;
     if (!(cs.s_left[size_t(i)] < cs.s_right[size_t(i)])) {
@@ -242,74 +518,135 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
                               "curves.width_margin");
     }
   }
-
-  // Samples.
-  cs.sample_s.resize(static_cast<size_t>(n));
-  cs.points.resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    const double y = cs.heights[size_t(i)], l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
-    Eigen::VectorXd fraction(samples);
-    for (int j = 0; j < samples; ++j) {
-      const double v = kPi * j / (samples - 1);
-      const bool cheb = config.spacing == SampleSpacing::kChebyshev || config.spacing == SampleSpacing::kArclengthChebyshev;
-      fraction[j] = cheb ? 0.5 * (1.0 - std::cos(v)) : double(j) / (samples - 1);
+  for (size_t k = 0; k < split_curves.size(); ++k) {
+    cs.s_left[size_t(n) + k] = cs.s_left[size_t(split_curves[k])];
+    cs.s_right[size_t(n) + k] = cs.s_right[size_t(split_curves[k])];
+  }
+  for (const OpeningGeometry& g : openings) {
+    if (!(g.s0 > cs.s_left[size_t(g.curve)] && g.s1 < cs.s_right[size_t(g.curve)])) {
+      return invalid_argument("opening " + g.name + " reaches beyond its curve's extent", "curves.openings");
     }
+  }
+
+  // Samples: the patch curves' s by the configured spacing; a lower margin takes its split
+  // curve's s, so the two margins meet sample for sample outside the openings.
+  cs.heights.resize(static_cast<size_t>(rows));
+  cs.sample_s.resize(static_cast<size_t>(rows));
+  cs.sample_y.resize(static_cast<size_t>(rows));
+  cs.points.resize(static_cast<size_t>(rows));
+  for (int i = 0; i < rows; ++i) {
+    const HeightFn& f = fn[size_t(i)];
+    const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
+    cs.heights[size_t(i)] = f.at(0.0);
     Eigen::VectorXd s(samples);
-    if (config.spacing == SampleSpacing::kUniform || config.spacing == SampleSpacing::kChebyshev) {
-      for (int j = 0; j < samples; ++j) s[j] = l + (r - l) * fraction[j];
+    if (i >= n) {
+      s = cs.sample_s[size_t(split_curves[size_t(i - n)])];
     } else {
-      // Arc length of a dense trace (holes bridged by straight segments).
-      const int dense = std::max(8 * samples, 800);
-      std::vector<Cast> casts(static_cast<size_t>(dense));
-      Eigen::VectorXd ds(dense);
-      for (int k = 0; k < dense; ++k) {
-        ds[k] = l + (r - l) * k / (dense - 1);
-        casts[size_t(k)] = cast(bvh, ids, proj, ds[k], y);
+      Eigen::VectorXd fraction(samples);
+      for (int j = 0; j < samples; ++j) {
+        const double v = kPi * j / (samples - 1);
+        const bool cheb = config.spacing == SampleSpacing::kChebyshev || config.spacing == SampleSpacing::kArclengthChebyshev;
+        fraction[j] = cheb ? 0.5 * (1.0 - std::cos(v)) : double(j) / (samples - 1);
       }
-      if (std::none_of(casts.begin(), casts.end(), [](const Cast& c) { return c.hit; })) {
-        return invalid_argument("curve " + std::to_string(i + 1) + " does not cross the face surface", "curves");
-      }
-      std::vector<double> length(size_t(dense), 0.0);
-      std::vector<Eigen::Vector3d> p3(static_cast<size_t>(dense));
-      for (int k = 0; k < dense; ++k) {
-        Eigen::Vector3d q = Eigen::Vector3d::Zero();
-        if (casts[size_t(k)].hit) {
-          q = casts[size_t(k)].point;
-        } else {
-          int a = k - 1, b = k + 1;
-          while (a >= 0 && !casts[size_t(a)].hit) --a;
-          while (b < dense && !casts[size_t(b)].hit) ++b;
-          if (a < 0) q = casts[size_t(b)].point;
-          else if (b >= dense) q = casts[size_t(a)].point;
-          else {
-            const double t = (ds[k] - ds[a]) / (ds[b] - ds[a]);
-            q = (1 - t) * casts[size_t(a)].point + t * casts[size_t(b)].point;
+      if (config.spacing == SampleSpacing::kUniform || config.spacing == SampleSpacing::kChebyshev) {
+        for (int j = 0; j < samples; ++j) s[j] = l + (r - l) * fraction[j];
+      } else {
+        // Arc length of a dense trace (holes bridged by straight segments; a split curve's
+        // trace runs along its upper margins).
+        const int dense = std::max(8 * samples, 800);
+        std::vector<Cast> casts(static_cast<size_t>(dense));
+        std::vector<Eigen::Vector3d> margin(static_cast<size_t>(dense));
+        std::vector<char> on_margin(static_cast<size_t>(dense), 0);
+        Eigen::VectorXd ds(dense);
+        for (int k = 0; k < dense; ++k) {
+          ds[k] = l + (r - l) * k / (dense - 1);
+          SurfacePoint mp;
+          if (margin_point(i, ds[k], &mp)) {
+            on_margin[size_t(k)] = 1;
+            margin[size_t(k)] = point_position(mp);
+            casts[size_t(k)].hit = true;
+            casts[size_t(k)].point = margin[size_t(k)];
+          } else {
+            casts[size_t(k)] = cast(bvh, ids, proj, ds[k], f.at(ds[k]));
           }
         }
-        p3[size_t(k)] = q;
-        if (k > 0) length[size_t(k)] = length[size_t(k - 1)] + (q - p3[size_t(k - 1)]).norm();
+        if (std::none_of(casts.begin(), casts.end(), [](const Cast& c) { return c.hit; })) {
+          return invalid_argument("curve " + std::to_string(i + 1) + " does not cross the face surface", "curves");
+        }
+        std::vector<double> length(size_t(dense), 0.0);
+        std::vector<Eigen::Vector3d> p3(static_cast<size_t>(dense));
+        for (int k = 0; k < dense; ++k) {
+          Eigen::Vector3d q = Eigen::Vector3d::Zero();
+          if (casts[size_t(k)].hit) {
+            q = casts[size_t(k)].point;
+          } else {
+            int a = k - 1, b = k + 1;
+            while (a >= 0 && !casts[size_t(a)].hit) --a;
+            while (b < dense && !casts[size_t(b)].hit) ++b;
+            if (a < 0) q = casts[size_t(b)].point;
+            else if (b >= dense) q = casts[size_t(a)].point;
+            else {
+              const double t = (ds[k] - ds[a]) / (ds[b] - ds[a]);
+              q = (1 - t) * casts[size_t(a)].point + t * casts[size_t(b)].point;
+            }
+          }
+          p3[size_t(k)] = q;
+          if (k > 0) length[size_t(k)] = length[size_t(k - 1)] + (q - p3[size_t(k - 1)]).norm();
+        }
+        const double total = length.back();
+        size_t k = 0;
+        for (int j = 0; j < samples; ++j) {
+          const double target = total * fraction[j];
+          while (k + 2 < length.size() && length[k + 1] < target) ++k;
+          const double span = length[k + 1] - length[k];
+          const double t = span > 0 ? std::clamp((target - length[k]) / span, 0.0, 1.0) : 0.0;
+          s[j] = ds[Eigen::Index(k)] + t * (ds[Eigen::Index(k + 1)] - ds[Eigen::Index(k)]);
+        }
+        s[0] = l;
+        s[samples - 1] = r;
       }
-      const double total = length.back();
-      size_t k = 0;
-      for (int j = 0; j < samples; ++j) {
-        const double target = total * fraction[j];
-        while (k + 2 < length.size() && length[k + 1] < target) ++k;
-        const double span = length[k + 1] - length[k];
-        const double t = span > 0 ? std::clamp((target - length[k]) / span, 0.0, 1.0) : 0.0;
-        s[j] = ds[Eigen::Index(k)] + t * (ds[Eigen::Index(k + 1)] - ds[Eigen::Index(k)]);
-      }
-      s[0] = l;
-      s[samples - 1] = r;
     }
     std::vector<Cast> casts(static_cast<size_t>(samples));
+    std::vector<SurfacePoint> margin_points(static_cast<size_t>(samples));
+    std::vector<char> on_margin(static_cast<size_t>(samples), 0);
     bool any = false;
+    Eigen::VectorXd ys(samples);
     for (int j = 0; j < samples; ++j) {
-      casts[size_t(j)] = cast(bvh, ids, proj, s[j], y);
+      ys[j] = f.at(s[j]);
+      if (margin_point(i, s[j], &margin_points[size_t(j)])) {
+        on_margin[size_t(j)] = 1;
+        any = true;
+        continue;
+      }
+      casts[size_t(j)] = cast(bvh, ids, proj, s[j], ys[j]);
       any = any || casts[size_t(j)].hit;
     }
     if (!any) return invalid_argument("curve " + std::to_string(i + 1) + " does not cross the face surface", "curves");
+    // Margin samples count as hits for filling the row's misses.
+    for (int j = 0; j < samples; ++j) {
+      if (on_margin[size_t(j)]) casts[size_t(j)].hit = true;
+    }
+    std::vector<SurfacePoint> row = fill_row(casts, s);
+    for (int j = 0; j < samples; ++j) {
+      if (on_margin[size_t(j)]) row[size_t(j)] = margin_points[size_t(j)];
+    }
     cs.sample_s[size_t(i)] = s;
-    cs.points[size_t(i)] = fill_row(casts, s);
+    cs.sample_y[size_t(i)] = ys;
+    cs.points[size_t(i)] = std::move(row);
+  }
+  // The openings as v-intervals of their split curve's samples.
+  for (const OpeningGeometry& g : openings) {
+    const Eigen::VectorXd& s = cs.sample_s[size_t(g.curve)];
+    auto v_of = [&](double x) {
+      const int m = int(s.size());
+      int j = int(std::upper_bound(s.data(), s.data() + m, x) - s.data()) - 1;
+      j = std::clamp(j, 0, m - 2);
+      const double f = (x - s[j]) / std::max(1e-300, s[j + 1] - s[j]);
+      return kPi * (j + std::clamp(f, 0.0, 1.0)) / (m - 1);
+    };
+    for (CurveSplit& sp : cs.splits) {
+      if (sp.curve == g.curve) sp.openings.push_back({g.name, v_of(g.s0), v_of(g.s1)});
+    }
   }
   return cs;
 }

@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 
+#include "core/face_model.h"
 #include "core/status.h"
 #include "fit/fit_config.h"
 #include "fit/mesh_bvh.h"
@@ -42,14 +43,28 @@ struct ProjectionMap {
   double reach() const { return 10.0; }
 };
 
+// Curves, indexed as the model's coefficient rows: patch curves 0..n-1 (top to bottom), then
+// one lower margin per split. With openings, a curve is no longer a level line: curve i runs
+// through (sample_s[i][j], sample_y[i][j]) in the parameter plane. A split curve follows its
+// openings' upper margins (the boundary of the source's hole) and its lower row the lower
+// margins; the two coincide outside the openings. The curves between two such anchors (or the
+// top and bottom levels) blend their shapes linearly by index, so no two curves cross.
 struct CurveSet {
   ProjectionMap projection;
-  std::vector<double> heights;                    // y of each curve (m), top to bottom
+  std::vector<double> heights;                    // per curve: y at s = 0 (m), a representative level
   std::vector<double> s_left, s_right;            // extent of each curve
-  std::vector<Eigen::VectorXd> sample_s;          // per curve: s of each sample
+  std::vector<Eigen::VectorXd> sample_s;          // per curve: s of each sample (ascending)
+  std::vector<Eigen::VectorXd> sample_y;          // per curve: y of each sample (m)
   std::vector<std::vector<SurfacePoint>> points;  // per curve: samples, v_j = pi j / (S-1)
+  int patch_curves = 0;                           // n: rows 0..n-1; rows n.. are lower margins
+  std::vector<CurveSplit> splits;                 // the model's splits (openings in v)
+  std::vector<int> order;                         // rows top to bottom (a lower margin after its upper)
   int curve_count() const { return int(heights.size()); }
   int samples() const { return points.empty() ? 0 : int(points[0].size()); }
+  // U (patch + local u) of row r: curve index / 3, a lower margin's that of its split curve.
+  double row_U(int r) const;
+  // y of row r at parameter s (linear between samples, constant beyond the ends).
+  double height_at(int r, double s) const;
 };
 
 // The face surface: triangles of `mesh` whose three vertices lie in [first, last].
@@ -68,8 +83,8 @@ Eigen::MatrixXd curve_texcoords(const CurveSet& curves, int curve, const Triangl
 Eigen::Vector3d surface_point_position(const SurfacePoint& point, const Eigen::MatrixX3d& vertices,
                                        const Eigen::MatrixX3i& triangles);
 
-// The extent [s_left, s_right] of the curves at height y (linear between curves); false
-// outside [bottom, top].
+// The extent [s_left, s_right] of the curves at height y (linear between the patch curves'
+// representative levels); false outside [bottom, top].
 bool extent_at(const CurveSet& curves, double y, double& s_left, double& s_right);
 
 }  // namespace pdeface::fit

@@ -236,6 +236,24 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
                                       {"chebyshev", SampleSpacing::kChebyshev},
                                       {"arclength", SampleSpacing::kArclength},
                                       {"arclength-chebyshev", SampleSpacing::kArclengthChebyshev}}));
+    if (cv.contains("openings")) {
+      const json& oj = cv.at("openings");
+      if (!oj.is_array() || oj.size() > 32) return invalid_argument("must be an array of at most 32 openings", "curves.openings");
+      for (size_t i = 0; i < oj.size(); ++i) {
+        const std::string of = "curves.openings[" + std::to_string(i) + "].";
+        if (!oj[i].is_object()) return invalid_argument("must be an object", of.substr(0, of.size() - 1));
+        OpeningSpec o;
+        PDEFACE_RETURN_IF_ERROR(get_string(oj[i], "name", of, o.name, 64));
+        PDEFACE_RETURN_IF_ERROR(get_int(oj[i], "curve", of, o.curve, 3, 300));
+        PDEFACE_RETURN_IF_ERROR(get_int(oj[i], "vertex", of, o.vertex, 0, kMaxVertexIndex));
+        if (o.name.empty()) return invalid_argument("needs a name", of + "name");
+        if (o.curve % 3 != 0 || o.curve >= c.curves - 1) {
+          return invalid_argument("must be a shared curve: a multiple of 3 below the last curve", of + "curve");
+        }
+        if (o.vertex < 0) return invalid_argument("needs a vertex on or near the opening's boundary", of + "vertex");
+        c.openings.push_back(std::move(o));
+      }
+    }
   }
   PDEFACE_RETURN_IF_ERROR(get_int(j, "modes", "", c.modes, 0, kMaxModes));
   if (j.contains("closure")) {
@@ -274,6 +292,7 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
   PDEFACE_RETURN_IF_ERROR(get_int(j, "surface_au_iterations", "", c.surface_au_iterations, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_curve_weight", "", c.surface_curve_weight, 0, 1e6));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_seam_weight", "", c.surface_seam_weight, 0, 1e9));
+  PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_weld_weight", "", c.surface_weld_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "quantum_mm", "", c.quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_quantum_mm", "", c.descriptor_quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_int(j, "descriptor_modes", "", c.descriptor_modes, -1, kMaxModes));

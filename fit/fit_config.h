@@ -45,6 +45,16 @@ struct CutPlane {
   double x0, y0, x1, y1;  // end points of the cut line in the front view (m, model frame)
 };
 
+// An opening of the face (eye, mouth): a hole of the source surface whose boundary loop holds
+// `vertex` (the loop nearest to it). The loop's upper chain becomes the upper margin curve of
+// split curve `curve` (a shared curve, 3p), its lower chain the lower margin (method: split
+// curves, proto/model-format.md). Openings on one curve (two eyes) share the split.
+struct OpeningSpec {
+  std::string name;
+  int curve = 0;
+  int vertex = -1;
+};
+
 struct FitConfig {
   std::string config_path;  // file it was read from ("" for in-memory configs)
   std::string data_dir;     // resolved folder for mesh paths
@@ -75,6 +85,7 @@ struct FitConfig {
   int width_smoothing = 2;                    // half window (curves) of the extent smoothing
   int samples = 37;
   SampleSpacing spacing = SampleSpacing::kChebyshev;
+  std::vector<OpeningSpec> openings;          // "curves.openings": none = a closed sheet (v1 models)
 
   int modes = 5;
   Closure closure = Closure::kReflect;
@@ -91,6 +102,7 @@ struct FitConfig {
   double surface_regularization = 1e-6;       // kSurface: ridge pulling coefficients toward the curve fit
   double surface_curve_weight = 1;            // kSurface: weight of the curve samples against the vertices
   double surface_seam_weight = 0;             // kSurface: weight of slope continuity across patch seams
+  double surface_weld_weight = 1;             // kSurface: weight of the two margins' agreement outside openings
   int surface_iterations = 2;
   // kSurface: extra rounds per AU that re-parameterise the AU's vertices on its own PDE surface
   // (closer surface, less exact material motion).

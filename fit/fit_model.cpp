@@ -187,6 +187,7 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
   model.modes = config.modes;
   model.closure = config.closure;
   model.smoothing = config.smoothing.value_or(config.smoothing_candidates.front());
+  model.splits = src.curves.splits;
 
   const int n = src.curves.curve_count();
   std::vector<Eigen::MatrixXd> neutral_samples(static_cast<size_t>(n));
@@ -237,7 +238,7 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
     for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
       Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                              config.surface_regularization, config.surface_seam_weight,
-                                                             src.curves.heights);
+                                                             src.curves.heights, config.surface_weld_weight);
       if (!fitter) return fitter.status();
       m.neutral = fitter->solve(covered_points, neutral_samples, curve_fit);
       if (it + 1 < config.surface_iterations) {
@@ -264,7 +265,8 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
             Expected<SurfaceFitter> au_fitter = SurfaceFitter::create(m, au_params, src.curves.samples(),
                                                                       config.surface_curve_weight,
                                                                       config.surface_regularization,
-                                                                      config.surface_seam_weight, src.curves.heights);
+                                                                      config.surface_seam_weight, src.curves.heights,
+                                                                      config.surface_weld_weight);
             if (!au_fitter) return au_fitter.status();
             (*aus_out)[a] = au_fitter->solve(targets, au_samples[a], au_fits[a]);
           }

@@ -269,6 +269,14 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       j["creases"] = {{"unit", "degrees"}, {"count", deg.size()}, {"mean", round_to(mean, 2)},
                       {"median", round_to(pct(0.5), 2)}, {"p95", round_to(pct(0.95), 2)}, {"max", round_to(deg.back(), 2)}};
     }
+    // Across the welded columns of split curves (beside the eye and mouth openings).
+    std::vector<double> weld = weld_crease_degrees(*crease_samples);
+    std::sort(weld.begin(), weld.end());
+    if (!weld.empty()) {
+      auto pct = [&](double q) { return weld[std::min(weld.size() - 1, size_t(q * double(weld.size())))]; };
+      j["weld_creases"] = {{"unit", "degrees"}, {"count", weld.size()}, {"median", round_to(pct(0.5), 2)},
+                           {"p95", round_to(pct(0.95), 2)}, {"max", round_to(weld.back(), 2)}};
+    }
   }
 
   // Texture.
@@ -592,6 +600,13 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
           std::to_string(c["count"].get<int>()) + " points, 3 side columns left out), mean " +
           fixed(c["mean"].get<double>(), 2) + " deg, median " + fixed(c["median"].get<double>(), 2) + ", p95 " +
           fixed(c["p95"].get<double>(), 2) + ", max " + fixed(c["max"].get<double>(), 2) + " deg.\n\n";
+  }
+  if (j.contains("weld_creases")) {
+    const auto& c = j["weld_creases"];
+    md += "Weld creases: the same angle across the welded columns of the split curves beside the openings (" +
+          std::to_string(c["count"].get<int>()) + " points): median " + fixed(c["median"].get<double>(), 2) + ", p95 " +
+          fixed(c["p95"].get<double>(), 2) + ", max " + fixed(c["max"].get<double>(), 2) +
+          " deg; the largest sit at the openings' corners (canthi, mouth corners), where lids and lips meet at an angle.\n\n";
   }
   if (j.contains("texture")) {
     md += "Texture: UV error at the covered vertices, median " + fixed(j["texture"]["median_uv"].get<double>(), 5) +

@@ -8,11 +8,18 @@ namespace pdeface::fit {
 
 SurfaceParameter parameter_from_projection(const CurveSet& curves, const Eigen::Vector3d& p) {
   const Eigen::Vector2d sy = curves.projection.parameters(p);
-  const auto& h = curves.heights;
-  const int n = int(h.size());
+  // Rows from top to bottom (a split's lower margin right after its upper one).
+  std::vector<int> order = curves.order;
+  if (order.empty()) {
+    for (int r = 0; r < curves.curve_count(); ++r) order.push_back(r);
+  }
+  const int n = int(order.size());
+  auto y_of = [&](int slot) { return curves.height_at(order[size_t(slot)], sy.x()); };
   int i = 0;
-  while (i + 2 < n && sy.y() < h[size_t(i + 1)]) ++i;
-  const double t = std::clamp((h[size_t(i)] - sy.y()) / (h[size_t(i)] - h[size_t(i + 1)]), 0.0, 1.0);
+  while (i + 2 < n && sy.y() < y_of(i + 1)) ++i;
+  const double ya = y_of(i), yb = y_of(i + 1);
+  const double t = ya > yb ? std::clamp((ya - sy.y()) / (ya - yb), 0.0, 1.0) : 0.0;
+  const int ra = order[size_t(i)], rb = order[size_t(i + 1)];
   auto v_on = [&](int c) {
     const Eigen::VectorXd& s = curves.sample_s[size_t(c)];
     const int m = int(s.size());
@@ -24,8 +31,16 @@ SurfaceParameter parameter_from_projection(const CurveSet& curves, const Eigen::
     return std::numbers::pi * (j + f) / (m - 1);
   };
   SurfaceParameter out;
-  out.U = (i + t) / 3.0;
-  out.v = (1 - t) * v_on(i) + t * v_on(i + 1);
+  const double ua = curves.row_U(ra), ub = curves.row_U(rb);
+  out.v = (1 - t) * v_on(ra) + t * v_on(rb);
+  if (ub > ua) {
+    out.U = ua + t * (ub - ua);
+    out.patch = std::clamp(int(std::floor(ua + 1e-9)), 0, std::max(0, (curves.patch_curves > 0 ? curves.patch_curves : n) / 3 - 1));
+  } else {
+    // Between the two margins of a split (inside an opening): the nearer margin's patch.
+    out.U = ua;
+    out.patch = t < 0.5 ? int(std::lround(ua)) - 1 : int(std::lround(ua));
+  }
   return out;
 }
 
@@ -33,19 +48,34 @@ SurfaceParameter parameter_from_surface(const PdeSurface& surface, int u_per_pat
                                         const Eigen::Vector3d& p) {
   const SurfaceHit h = surface.bvh.closest_point(p);
   SurfaceParameter out;
-  const int cols = surface.mesh.cols;
+  const Mesh& mesh = surface.mesh;
+  const SurfaceSamples& s = surface.samples;
+  const int cols = mesh.cols;
+  // The triangle's band is the grid row of its topmost corner; every corner's u is taken in
+  // that band's patch (a welded margin vertex is u = 1 of the patch above, u = 0 below).
+  int grid[3], top_row = 1 << 30;
   for (int c = 0; c < 3; ++c) {
     const int vid = surface.triangles(h.triangle, c);
-    const int r = vid / cols, col = vid % cols;
-    out.U += h.barycentric[c] * double(r) / u_per_patch;
+    grid[c] = mesh.vertex_grid.empty() ? vid : int(mesh.vertex_grid[size_t(vid)]);
+    top_row = std::min(top_row, grid[c] / cols);
+  }
+  const bool tables = !s.row_patch.empty();
+  const int patch = tables ? s.row_patch[size_t(top_row)] : std::min(top_row / u_per_patch, (s.rows - 2) / u_per_patch);
+  for (int c = 0; c < 3; ++c) {
+    const int r = grid[c] / cols, col = grid[c] % cols;
+    double U = tables ? s.row_patch[size_t(r)] + double(s.row_step[size_t(r)]) / u_per_patch : double(r) / u_per_patch;
+    // A welded vertex stands for the patch above's last row too.
+    if (tables && s.row_patch[size_t(r)] == patch + 1 && s.row_step[size_t(r)] == 0) U = patch + 1.0;
+    out.U += h.barycentric[c] * U;
     out.v += h.barycentric[c] * v_max * col / (cols - 1);
   }
+  out.patch = patch;
   return out;
 }
 
-void SurfaceFitter::row(double U, double v, std::vector<int>& cols, std::vector<double>& vals) const {
-  int p = std::clamp(int(std::floor(U)), 0, patches_ - 1);
-  const double u = std::clamp(U - p, 0.0, 1.0);
+void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std::vector<double>& vals) const {
+  const int p = std::clamp(sp.patch >= 0 ? sp.patch : int(std::floor(sp.U)), 0, patches_ - 1);
+  const double u = std::clamp(sp.U - p, 0.0, 1.0), v = sp.v;
   Eigen::VectorXd phi(k_);
   fourier_basis(closure_, modes_, v, 0, phi);
   cols.clear();
@@ -55,7 +85,7 @@ void SurfaceFitter::row(double U, double v, std::vector<int>& cols, std::vector<
   for (int j = 0; j < 4; ++j) {
     for (int k = 0; k < k_; ++k) {
       const double x = w[size_t(mode_of_coefficient(closure_, k))][size_t(j)] * phi[k];
-      cols.push_back((3 * p + j) * k_ + k);
+      cols.push_back(patch_rows_[size_t(p)][size_t(j)] * k_ + k);
       vals.push_back(x);
     }
   }
@@ -63,7 +93,7 @@ void SurfaceFitter::row(double U, double v, std::vector<int>& cols, std::vector<
 
 Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                               int samples_per_curve, double mu, double ridge, double seam,
-                                              const std::vector<double>& heights) {
+                                              const std::vector<double>& heights, double weld) {
   Expected<PatchSolver> solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
   if (!solver) return solver.status();
   SurfaceFitter f;
@@ -76,6 +106,16 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
   f.mu_ = mu;
   f.ridge_ = ridge;
   f.solver_.push_back(*solver);
+  for (int p = 0; p < f.patches_; ++p) {
+    f.patch_rows_.push_back({model.patch_curve(p, 0), model.patch_curve(p, 1), model.patch_curve(p, 2),
+                             model.patch_curve(p, 3)});
+  }
+  auto is_split = [&](int curve) {
+    for (const CurveSplit& sp : model.splits) {
+      if (sp.curve == curve) return true;
+    }
+    return false;
+  };
   const int unknowns = f.curves_ * f.k_;
   Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(unknowns, unknowns);
   std::vector<int> cols;
@@ -86,7 +126,7 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
     }
   };
   for (const SurfaceParameter& sp : params) {
-    f.row(sp.U, sp.v, cols, vals);
+    f.row(sp, cols, vals);
     accumulate(1.0);
     f.cols_.push_back(cols);
     f.vals_.push_back(vals);
@@ -112,6 +152,7 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
   // orthogonal in v, so matching coefficients matches the slopes along the whole curve).
   if (seam > 0 && int(heights.size()) == f.curves_) {
     for (int p = 0; p + 1 < f.patches_; ++p) {
+      if (is_split(3 * p + 3)) continue;  // the margins of an opening need not meet smoothly
       const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
       const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
       for (int k = 0; k < f.k_; ++k) {
@@ -121,16 +162,40 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
         cols.clear();
         vals.clear();
         for (int j = 0; j < 4; ++j) {
-          cols.push_back((3 * p + j) * f.k_ + k);
+          cols.push_back(f.patch_rows_[size_t(p)][size_t(j)] * f.k_ + k);
           vals.push_back(above[size_t(j)] / h_above);
         }
         // Curve 3p + 3 is the last of the patch above and the first of the patch below.
         vals[3] -= below[0] / h_below;
         for (int j = 1; j < 4; ++j) {
-          cols.push_back((3 * p + 3 + j) * f.k_ + k);
+          cols.push_back(f.patch_rows_[size_t(p + 1)][size_t(j)] * f.k_ + k);
           vals.push_back(-below[size_t(j)] / h_below);
         }
         accumulate(seam);
+      }
+    }
+  }
+  // Welds: the two margins of each split agree at the samples outside its openings.
+  if (weld > 0) {
+    for (size_t k = 0; k < model.splits.size(); ++k) {
+      const CurveSplit& sp = model.splits[k];
+      const int up = sp.curve, lo = model.lower_row(k);
+      for (int s = 0; s < samples_per_curve; ++s) {
+        const double v = std::numbers::pi * s / (samples_per_curve - 1);
+        bool inside = false;
+        for (const Opening& o : sp.openings) inside = inside || (v > o.v_begin && v < o.v_end);
+        if (inside) continue;
+        Eigen::VectorXd phi(f.k_);
+        fourier_basis(f.closure_, f.modes_, v, 0, phi);
+        cols.clear();
+        vals.clear();
+        for (int k2 = 0; k2 < f.k_; ++k2) {
+          cols.push_back(up * f.k_ + k2);
+          vals.push_back(phi[k2]);
+          cols.push_back(lo * f.k_ + k2);
+          vals.push_back(-phi[k2]);
+        }
+        accumulate(weld);
       }
     }
   }

@@ -22,8 +22,11 @@
 namespace pdeface::fit {
 
 // Surface parameters of a point: U = patch + local u in [0, P], v in the closure's range.
+// `patch` names the patch when U sits on a split curve (U = p exactly belongs to the patch above
+// at u = 1 for an upper margin, to the patch below at u = 0 for a lower one); -1: floor(U).
 struct SurfaceParameter {
   double U = 0, v = 0;
+  int patch = -1;
 };
 
 // First guess from the projection: U from the height between curves, v by inverting each
@@ -41,9 +44,11 @@ class SurfaceFitter {
   // seam * |dX/dy above - dX/dy below|^2 per Fourier coefficient at every shared curve, the
   // u-slopes scaled by the patches' heights (`heights`: curve heights, m): patches meet with
   // position continuity only, and without this term the fit leaves creases at the seams.
+  // weld > 0 adds weld * |C_upper(v_s) - C_lower(v_s)|^2 at the curve samples outside the
+  // openings of every split (model.splits), so the two margins agree where they are welded.
   static Expected<SurfaceFitter> create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                         int samples_per_curve, double mu, double ridge, double seam = 0,
-                                        const std::vector<double>& heights = {});
+                                        const std::vector<double>& heights = {}, double weld = 0);
   // points: params.size() x 3 targets; curve_samples: per curve S x 3; initial: curves x 3K (for
   // the ridge). Returns curves x 3K.
   Eigen::MatrixXd solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
@@ -52,12 +57,13 @@ class SurfaceFitter {
  private:
   SurfaceFitter() = default;
   // Non-zero design entries of a point: column = curve * K + k.
-  void row(double U, double v, std::vector<int>& cols, std::vector<double>& vals) const;
+  void row(const SurfaceParameter& sp, std::vector<int>& cols, std::vector<double>& vals) const;
   int curves_ = 0, patches_ = 0, k_ = 0, samples_ = 0;
   double mu_ = 1, ridge_ = 0;
   Closure closure_ = Closure::kReflect;
   int modes_ = 0;
   std::vector<PatchSolver> solver_;  // one element
+  std::vector<std::array<int, 4>> patch_rows_;  // coefficient rows of each patch's curves
   std::vector<std::vector<int>> cols_;
   std::vector<std::vector<double>> vals_;
   std::vector<std::vector<int>> curve_cols_;

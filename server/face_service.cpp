@@ -63,12 +63,21 @@ bool is_default(const Resolution& r) {
 // Upper bound of FaceBasis::bytes(): the solver's tables, the model's coefficients and the
 // neutral's texture coordinates on the grid.
 size_t basis_bytes_bound(const FaceModel& m, const Resolution& r) {
-  const size_t rows = size_t(m.patch_count()) * size_t(r.u_per_patch) + 1;
+  const size_t rows = size_t(m.patch_count()) * size_t(r.u_per_patch) + 1 + m.splits.size();
   const size_t k = size_t(m.coefficient_count());
   const size_t tables = (2 * (size_t(r.u_per_patch) + 1) * (size_t(m.modes) + 1) * 4 + 3 * size_t(r.v_samples) * k) *
                         sizeof(double);
   const size_t uv = m.uv.size() ? rows * size_t(r.v_samples) * 2 * sizeof(double) : 0;
   return tables + in_memory_bytes(m) + uv;
+}
+
+ojson openings_json(const std::vector<MeshOpening>& openings) {
+  ojson out = ojson::array();
+  for (const MeshOpening& o : openings) {
+    out.push_back({{"name", o.name}, {"curve", o.curve}, {"upper_row", o.upper_row},
+                   {"columns", {o.first_column, o.last_column}}});
+  }
+  return out;
 }
 
 ojson resolution_json(const Resolution& r) { return {{"u_per_patch", r.u_per_patch}, {"v_samples", r.v_samples}}; }
@@ -275,6 +284,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
     // Only what the canonical request determines goes in the bytes (ETags name them).
     o.extras = {{"pdeface",
                  {{"model", model.id}, {"aus", named_json(p.resolved.named)}, {"resolution", resolution_json(p.resolution)}}}};
+    if (!model.splits.empty()) o.extras["pdeface"]["openings"] = openings_json(mesh_openings(model, samples));
     std::string bitstream;
     if (o.draco) {
       // Encoded here rather than inside write_gltf, to time the Draco encode on its own.

@@ -88,12 +88,59 @@ TEST(ModelIo, EveryFlippedByteFailsCleanly) {
   }
 }
 
+TEST(ModelIo, OpeningsRoundTripAsVersion2AndV1StaysV1) {
+  const FaceModel plain = make_analytic_head_model();
+  auto v1 = save_pdef(plain);
+  ASSERT_TRUE(v1.has_value());
+  EXPECT_EQ(uint8_t((*v1)[4]), 1) << "a model without openings is still written as version 1";
+  const FaceModel m = make_opening_model();
+  for (CoefficientEncoding enc : {CoefficientEncoding::kFloat64, CoefficientEncoding::kQ16}) {
+    PdefWriteOptions o;
+    o.encoding = enc;
+    auto bytes = save_pdef(m, o);
+    ASSERT_TRUE(bytes.has_value()) << bytes.status().to_string();
+    EXPECT_EQ(uint8_t((*bytes)[4]), 2);
+    auto back = load_pdef(*bytes);
+    ASSERT_TRUE(back.has_value()) << back.status().to_string();
+    ASSERT_EQ(back->splits.size(), 1u);
+    EXPECT_EQ(back->splits[0].curve, 15);
+    ASSERT_EQ(back->splits[0].openings.size(), 1u);
+    EXPECT_EQ(back->splits[0].openings[0].name, "mouth");
+    EXPECT_EQ(back->splits[0].openings[0].v_begin, 1.0);
+    EXPECT_EQ(back->splits[0].openings[0].v_end, 2.1);
+    EXPECT_EQ(back->curve_count(), m.curve_count());
+    EXPECT_EQ(back->patch_count(), m.patch_count());
+  }
+  auto json = save_model_json(m);
+  ASSERT_TRUE(json.has_value());
+  auto back = load_model_json(*json);
+  ASSERT_TRUE(back.has_value()) << back.status().to_string();
+  ASSERT_EQ(back->splits.size(), 1u);
+  EXPECT_EQ(back->splits[0].openings[0].v_end, 2.1);
+  // Every truncated prefix of a v2 file fails cleanly.
+  auto bytes = save_pdef(m);
+  ASSERT_TRUE(bytes.has_value());
+  for (size_t n = 0; n < bytes->size(); n += 7) EXPECT_FALSE(load_pdef(bytes->substr(0, n)).has_value()) << n;
+}
+
+TEST(ModelIo, BadSplitsAreRejectedNamingTheField) {
+  FaceModel m = make_opening_model();
+  m.splits[0].curve = 14;  // not a shared curve
+  EXPECT_EQ(validate_model(m).field(), "splits[0].curve");
+  m = make_opening_model();
+  m.splits[0].openings[0].v_end = 4.0;  // beyond pi
+  EXPECT_EQ(validate_model(m).field(), "splits[0].openings[0]");
+  m = make_opening_model();
+  m.splits.push_back(m.splits[0]);  // a second split without its lower row
+  EXPECT_FALSE(validate_model(m).is_ok());
+}
+
 TEST(ModelIo, NewerVersionIsAClearError) {
   std::string bytes = *save_pdef(make_analytic_head_model());
-  bytes[4] = 2;
+  bytes[4] = 3;
   auto r = load_pdef(bytes);
   ASSERT_FALSE(r.has_value());
-  EXPECT_NE(r.status().message().find("version 2"), std::string::npos);
+  EXPECT_NE(r.status().message().find("version 3"), std::string::npos);
 }
 
 TEST(ModelIo, JsonWithNonFiniteOrMisshapenNumbersIsRejected) {

@@ -192,6 +192,133 @@ TEST(Tessellate, ResolutionCapsAreEnforced) {
 namespace pdeface {
 namespace {
 
+// Openings (split curves, format v2): the two margins are one row of vertices outside the
+// opening and two inside; no triangle bridges the opening; the edges stay manifold and the
+// opening's rim is a border; at weight 0 the margins coincide, and "open" parts them.
+TEST(Openings, MarginsWeldOutsideAndPartInside) {
+  const FaceModel m = make_opening_model();
+  ASSERT_TRUE(validate_model(m).is_ok()) << validate_model(m).to_string();
+  const Resolution res{6, 41};
+  const int open = m.descriptor_index("open");
+  ASSERT_GE(open, 0);
+  for (double w : {0.0, 1.0}) {
+    auto s = solve_surface(m, compose(m, {{open, w}}), res);
+    ASSERT_TRUE(s.has_value()) << s.status().to_string();
+    ASSERT_EQ(s->rows, m.patch_count() * res.u_per_patch + 2);
+    ASSERT_EQ(s->splits.size(), 1u);
+    const auto& sp = s->splits[0];
+    int parted = 0;
+    for (int c = 0; c < s->cols; ++c) {
+      const double v = std::numbers::pi * c / (s->cols - 1);
+      EXPECT_EQ(sp.parted[size_t(c)] != 0, v > 1.0 && v < 2.1) << c;
+      parted += sp.parted[size_t(c)];
+    }
+    ASSERT_GT(parted, 3);
+    const Mesh mesh = build_mesh(*s, 1.0, res.u_per_patch);
+    EXPECT_EQ(mesh.vertex_count(), size_t(s->rows) * size_t(s->cols) - size_t(s->cols - parted));
+    // Inside the opening: upper and lower margin are distinct vertices, apart by the descriptor.
+    const int up = sp.upper_row;
+    double max_gap = 0;
+    for (int c = 0; c < s->cols; ++c) {
+      const uint32_t a = mesh.grid_vertex[size_t(up * s->cols + c)], b = mesh.grid_vertex[size_t((up + 1) * s->cols + c)];
+      if (!sp.parted[size_t(c)]) {
+        EXPECT_EQ(a, b);
+        continue;
+      }
+      EXPECT_NE(a, b);
+      double gap = 0;
+      for (int d = 0; d < 3; ++d) gap += std::pow(mesh.positions[3 * a + size_t(d)] - mesh.positions[3 * b + size_t(d)], 2);
+      max_gap = std::max(max_gap, std::sqrt(gap));
+    }
+    if (w == 0) EXPECT_LT(max_gap, 1e-9);
+    else EXPECT_GT(max_gap, 0.002);
+    // Manifold, consistently wound; the border is the grid's rim plus the opening's two margins.
+    std::map<std::pair<uint32_t, uint32_t>, int> directed;
+    for (size_t t = 0; t < mesh.triangle_count(); ++t) {
+      for (int e = 0; e < 3; ++e) {
+        const uint32_t a = mesh.indices[3 * t + size_t(e)], b = mesh.indices[3 * t + size_t((e + 1) % 3)];
+        ++directed[{a, b}];
+        // No triangle has an upper-margin vertex and a lower-margin vertex of the opening.
+      }
+      int upper = 0, lower = 0;
+      for (int e = 0; e < 3; ++e) {
+        const uint32_t g = mesh.vertex_grid[mesh.indices[3 * t + size_t(e)]];
+        const int r = int(g / uint32_t(s->cols)), c = int(g % uint32_t(s->cols));
+        if (!sp.parted[size_t(c)]) continue;
+        upper += r == up;
+        lower += r == up + 1;
+      }
+      EXPECT_FALSE(upper > 0 && lower > 0) << "triangle " << t << " bridges the opening";
+    }
+    size_t border = 0;
+    for (const auto& [edge, count] : directed) {
+      EXPECT_EQ(count, 1);
+      if (!directed.count({edge.second, edge.first})) ++border;
+    }
+    // Rows of the welded mesh: rows - 1 (the two margins are one row at the rim).
+    const size_t rim = size_t(2 * (s->rows - 2) + 2 * (s->cols - 1));
+    EXPECT_EQ(border, rim + 2 * size_t(parted + 1)) << "w = " << w;
+  }
+}
+
+TEST(Openings, MarginsThatCrossMeetAtTheirMidpoint) {
+  FaceModel m = make_opening_model();
+  const int open = m.descriptor_index("open");
+  const Resolution res{6, 41};
+  // Negative weight raises the lower margin through the upper one.
+  auto s = solve_surface(m, compose(m, {{open, -1.0}}), res);
+  ASSERT_TRUE(s.has_value());
+  const Mesh mesh = build_mesh(*s, 1.0, res.u_per_patch);
+  const auto& sp = s->splits[0];
+  for (int c = 0; c < s->cols; ++c) {
+    if (!sp.parted[size_t(c)]) continue;
+    const uint32_t a = mesh.grid_vertex[size_t(sp.upper_row * s->cols + c)];
+    const uint32_t b = mesh.grid_vertex[size_t((sp.upper_row + 1) * s->cols + c)];
+    for (int d = 0; d < 3; ++d) EXPECT_EQ(mesh.positions[3 * a + size_t(d)], mesh.positions[3 * b + size_t(d)]) << c;
+  }
+}
+
+TEST(Openings, FastPathRigAndCreasesHandleSplits) {
+  const FaceModel m = make_opening_model();
+  const Resolution res{5, 33};
+  auto basis = FaceBasis::create(m, res);
+  ASSERT_TRUE(basis.has_value()) << basis.status().to_string();
+  const DescriptorWeights weights = {{0, 0.5}, {m.descriptor_index("open"), 0.8}};
+  const SurfaceSamples fast = basis->evaluate(weights);
+  auto direct = solve_surface(m, compose(m, weights), res);
+  ASSERT_TRUE(direct.has_value());
+  EXPECT_LT(max_rel(fast.position, direct->position), 1e-9);
+  EXPECT_LT(max_rel(fast.tangent_u, direct->tangent_u), 1e-9);
+  // The surface passes through the lower margin curve at the lower row, the split curve at the
+  // upper row (u = 1 of the patch above).
+  const auto& sp = direct->splits[0];
+  const Eigen::MatrixXd coeffs = compose(m, weights);
+  Eigen::VectorXd basis_v(m.coefficient_count());
+  for (int c = 0; c < direct->cols; c += 4) {
+    const double v = std::numbers::pi * c / (direct->cols - 1);
+    fourier_basis(m.closure, m.modes, v, 0, basis_v);
+    for (int d = 0; d < 3; ++d) {
+      double up = 0, lo = 0;
+      for (int k = 0; k < m.coefficient_count(); ++k) {
+        up += basis_v[k] * coeffs(15, k * 3 + d);
+        lo += basis_v[k] * coeffs(m.lower_row(0), k * 3 + d);
+      }
+      EXPECT_NEAR(direct->position(sp.upper_row * direct->cols + c, d), up, 1e-9);
+      EXPECT_NEAR(direct->position((sp.upper_row + 1) * direct->cols + c, d), lo, 1e-9);
+    }
+  }
+  // Creases across shared curves and across the welded columns are finite; every welded
+  // column (all but the parted ones and the 3 side columns each side) is measured.
+  const std::vector<double> creases = seam_crease_degrees(*direct, res.u_per_patch);
+  const std::vector<double> welds = weld_crease_degrees(*direct);
+  EXPECT_EQ(creases.size(), size_t(m.patch_count() - 2) * size_t(direct->cols - 6));
+  int parted = 0;
+  for (uint8_t p : sp.parted) parted += p;
+  EXPECT_EQ(welds.size(), size_t(direct->cols - 6 - parted));
+  for (double a : creases) EXPECT_TRUE(std::isfinite(a));
+  for (double a : welds) EXPECT_TRUE(std::isfinite(a) && a >= 0 && a <= 180);
+}
+
 TEST(SyntheticHead, OneSidedSmilePullsTheSubjectsLeftCornerOutwards) {
   // FACS L12 is the subject's left, +x for a face looking down +z; "outwards" is away from
   // the midline. The vertex L12 moves most must lie at +x and move further to +x.

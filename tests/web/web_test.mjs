@@ -105,6 +105,66 @@ function pixelDiff(a, b) {
   return n;
 }
 
+// The face's openings as the page draws them: the mesh's boundary loops other than its outer
+// rim (the longest), each with its centroid projected to canvas pixels and the colour read
+// back there. An opening shows the dark background through it; skin is lit.
+async function openingPixels(page) {
+  return page.evaluate(() => {
+    const viewer = window.pdeface.viewer;
+    const mesh = viewer.mesh;
+    const index = mesh.geometry.index;
+    const pos = mesh.geometry.attributes.position;
+    const uses = new Map();
+    const key = (a, b) => (a < b ? a * 4194304 + b : b * 4194304 + a);
+    for (let t = 0; t < index.count; t += 3) {
+      for (let e = 0; e < 3; e++) {
+        const a = index.getX(t + e), b = index.getX(t + (e + 1) % 3);
+        uses.set(key(a, b), (uses.get(key(a, b)) || 0) + 1);
+      }
+    }
+    const adj = new Map();
+    for (const [k, n] of uses) {
+      if (n !== 1) continue;
+      const a = Math.floor(k / 4194304), b = k % 4194304;
+      if (!adj.has(a)) adj.set(a, []);
+      if (!adj.has(b)) adj.set(b, []);
+      adj.get(a).push(b);
+      adj.get(b).push(a);
+    }
+    const seen = new Set(), loops = [];
+    for (const start of adj.keys()) {
+      if (seen.has(start)) continue;
+      const loop = [];
+      const stack = [start];
+      while (stack.length) {
+        const v = stack.pop();
+        if (seen.has(v)) continue;
+        seen.add(v);
+        loop.push(v);
+        for (const w of adj.get(v)) if (!seen.has(w)) stack.push(w);
+      }
+      loops.push(loop);
+    }
+    loops.sort((a, b) => b.length - a.length);
+    const c = document.getElementById('view');
+    const t = document.createElement('canvas');
+    t.width = c.width;
+    t.height = c.height;
+    const g = t.getContext('2d');
+    g.drawImage(c, 0, 0);
+    mesh.updateMatrixWorld();
+    return loops.slice(1).map((loop) => {
+      const p = viewer.camera.position.clone().set(0, 0, 0);
+      for (const v of loop) p.x += pos.getX(v) / loop.length, p.y += pos.getY(v) / loop.length, p.z += pos.getZ(v) / loop.length;
+      const world = p.clone().applyMatrix4(mesh.matrixWorld);
+      const ndc = world.clone().project(viewer.camera);
+      const x = Math.round((ndc.x + 1) / 2 * t.width), y = Math.round((1 - ndc.y) / 2 * t.height);
+      const d = g.getImageData(Math.min(t.width - 1, Math.max(0, x)), Math.min(t.height - 1, Math.max(0, y)), 1, 1).data;
+      return { vertices: loop.length, x, y, centre: [p.x, p.y, p.z], rgb: [d[0], d[1], d[2]] };
+    });
+  });
+}
+
 // The canvas's pixels (the renderer keeps its drawing buffer, so this reads the last frame).
 async function capture(page) {
   const data = await page.evaluate(() => {
@@ -191,6 +251,15 @@ async function main() {
       return fp.filter((v) => v > 30).length;
     });
     check('the face is rendered (WebGL draws pixels)', nonBackground > 200, `${nonBackground}/4096 lit cells`);
+    // Openings: two eyes and the mouth are holes of the face; at neutral the eyes are open (the
+    // background shows at their centres) and the lips meet.
+    const openings = await openingPixels(page);
+    const dark = (o) => Math.max(...o.rgb) < 40;
+    const eyes = openings.filter((o) => o.centre[1] > 0.01 && dark(o));
+    check('the face has eye and mouth openings (holes in the mesh)', openings.length >= 3,
+      JSON.stringify(openings.map((o) => ({ n: o.vertices, at: o.centre.map((x) => +x.toFixed(3)), rgb: o.rgb }))));
+    check('both eyes are open: the background shows through them', eyes.length >= 2 &&
+      eyes.some((o) => o.centre[0] < 0) && eyes.some((o) => o.centre[0] > 0), JSON.stringify(eyes.map((o) => o.rgb)));
 
     // The storage panel: model bytes against mesh bytes, and the last reply's size and latency.
     await page.waitForSelector('#storage .bars li', { timeout: WAIT });
@@ -279,6 +348,13 @@ async function main() {
     const withPreset = synthRequests[synthRequests.length - 1];
     check('a preset sends its expression and weight', withPreset.expression === 'happy' && withPreset.expression_weight === 1);
     await shot(page, 'wide-preset-happy.png');
+    // Surprise opens the jaw (AU26 + AU27): the background shows through the mouth.
+    await page.selectOption('#preset', 'surprise');
+    seq = await waitMesh(page, seq);
+    const mouth = (await openingPixels(page)).filter((o) => o.centre[1] < -0.02);
+    check('surprise opens the mouth: the background shows through it', mouth.some((o) => Math.max(...o.rgb) < 40),
+      JSON.stringify(mouth.map((o) => ({ at: o.centre.map((x) => +x.toFixed(3)), rgb: o.rgb }))));
+    await shot(page, 'wide-preset-surprise.png');
 
     // Views of the method, chosen with the keyboard (arrow keys move within the radio group).
     await page.focus('input[name=view][value=shaded]');

@@ -209,7 +209,7 @@ export class Viewer {
   ensurePatchColours() {
     const mesh = this.mesh;
     if (mesh.userData.patchColoured) return;
-    const { cols, uPerPatch } = this.grid;
+    const { rowPatch, vertexRow } = this.grid;
     const indexed = mesh.geometry;
     const index = indexed.index;
     if (!index) return;
@@ -222,8 +222,8 @@ export class Viewer {
     const palette = PATCH_COLOURS.map((c) => new THREE.Color(c));
     for (let t = 0; t < index.count / 3; t++) {
       let minRow = Infinity;
-      for (let k = 0; k < 3; k++) minRow = Math.min(minRow, Math.floor(index.getX(3 * t + k) / cols));
-      const c = palette[Math.floor(minRow / uPerPatch) % palette.length];
+      for (let k = 0; k < 3; k++) minRow = Math.min(minRow, vertexRow[index.getX(3 * t + k)]);
+      const c = palette[rowPatch[minRow] % palette.length];
       for (let k = 0; k < 3; k++) colours.set([c.r, c.g, c.b], (3 * t + k) * 3);
     }
     flat.setAttribute('color', new THREE.BufferAttribute(colours, 3));
@@ -236,21 +236,32 @@ export class Viewer {
   // grid rows p*u + k*u/3. Shared curves (4, 7, ..., 28) are drawn in a second colour, and the
   // curves the focused action unit touches in a third.
   curveLines() {
-    const { rows, cols, uPerPatch } = this.grid;
+    const { rows, cols, uPerPatch, rowPatch, rowStep, gridVertex } = this.grid;
     const pos = this.gridPositions;
     const nrm = this.gridNormals;
-    const step = uPerPatch / 3;
     const vertices = [], colours = [];
     const touched = new Set(this.touchedCurves);
-    let curve = 0;
-    for (let k = 0; ; k++) {
-      const row = Math.round(k * step);
-      if (row > rows - 1) break;
+    // Curve rows: rows at u = 0, 1/3, 2/3 of each patch and the last curve; a split curve is
+    // two rows (upper and lower margin), both drawn.
+    const curveRows = [];
+    for (let r = 0; r < rows; r++) {
+      const i = rowStep[r];
+      if ([0, uPerPatch / 3, 2 * uPerPatch / 3].some((u) => Math.round(u) === i) || (i === uPerPatch)) curveRows.push(r);
+    }
+    const patches = this.grid.patches;
+    let curve = 0, splits = 0;
+    for (const row of curveRows) {
+      // The model's curve number (1-based coefficient row): a split's lower margin is row
+      // 3P + 1 + s of the model, after the patch curves.
+      const p = rowPatch[row], i = rowStep[row];
+      let k = 3 * p + Math.round((3 * i) / uPerPatch);
+      if (i === 0 && row > 0 && rowStep[row - 1] === uPerPatch) k = 3 * patches + 1 + splits++;
+      const number = k + 1;
       curve += 1;
-      const shared = k % 3 === 0 && row > 0 && row < rows - 1;
-      const colour = touched.has(curve) ? TOUCHED_CURVE_COLOUR : shared ? SHARED_CURVE_COLOUR : CURVE_COLOUR;
+      const shared = (k % 3 === 0 && k < 3 * patches && row > 0 && row < rows - 1) || k > 3 * patches;
+      const colour = touched.has(number) ? TOUCHED_CURVE_COLOUR : shared ? SHARED_CURVE_COLOUR : CURVE_COLOUR;
       for (let c = 0; c + 1 < cols; c++) {
-        for (const j of [row * cols + c, row * cols + c + 1]) {
+        for (const j of [gridVertex[row * cols + c], gridVertex[row * cols + c + 1]]) {
           // Lift the line a fraction of a millimetre off the surface so it is not hidden by it.
           vertices.push(pos[3 * j] + nrm[3 * j] * 4e-4, pos[3 * j + 1] + nrm[3 * j + 1] * 4e-4, pos[3 * j + 2] + nrm[3 * j + 2] * 4e-4);
           colours.push(colour.r, colour.g, colour.b);
@@ -384,17 +395,49 @@ function gridOf(mesh) {
   if (!res || !geometry.index || mesh.morphTargetInfluences) return null;
   const uPerPatch = res.u_per_patch, cols = res.v_samples;
   const count = geometry.attributes.position.count;
-  if (!(uPerPatch > 0 && cols > 0) || count % cols !== 0) return null;
-  const rows = count / cols;
-  if ((rows - 1) % uPerPatch !== 0) return null;
-  // Grid order check: every triangle of the grid joins a vertex to its neighbours in the same
-  // or the next row (index differences 1, cols - 1, cols, cols + 1). Draco-reordered meshes
-  // fail this at once.
+  if (!(uPerPatch > 0 && cols > 0)) return null;
+  // Openings (split curves): each split's upper margin is a grid row of its own, welded to the
+  // next row outside its openings; the mesh leaves out those welded samples.
+  const parted = new Map(); // upper row -> Set of parted columns
+  const splitCurves = new Set();
+  for (const o of (meta.openings || [])) {
+    if (!parted.has(o.upper_row)) parted.set(o.upper_row, new Set());
+    for (let c = o.columns[0]; c <= o.columns[1]; c++) parted.get(o.upper_row).add(c);
+    splitCurves.add(o.curve);
+  }
+  let welded = 0;
+  for (const set of parted.values()) welded += cols - set.size;
+  if ((count + welded) % cols !== 0) return null;
+  const rows = (count + welded) / cols;
+  if ((rows - 1 - parted.size) % uPerPatch !== 0) return null;
+  const patches = (rows - 1 - parted.size) / uPerPatch;
+  // Grid rows as core/tessellate.h lays them out: patch and step of each row.
+  const rowPatch = [], rowStep = [];
+  for (let p = 0; p < patches; p++) {
+    for (let i = 0; i < uPerPatch; i++) { rowPatch.push(p); rowStep.push(i); }
+    if (p + 1 === patches || splitCurves.has(3 * (p + 1))) { rowPatch.push(p); rowStep.push(uPerPatch); }
+  }
+  if (rowPatch.length !== rows) return null;
+  // Mesh vertex of each grid sample, and grid row of each mesh vertex.
+  const gridVertex = new Int32Array(rows * cols);
+  const vertexRow = new Int32Array(count);
+  let next = 0;
+  const isWelded = (g) => parted.has(Math.floor(g / cols)) && !parted.get(Math.floor(g / cols)).has(g % cols);
+  for (let g = 0; g < rows * cols; g++) {
+    if (isWelded(g)) continue;
+    gridVertex[g] = next;
+    vertexRow[next] = Math.floor(g / cols);
+    next++;
+  }
+  for (let g = rows * cols - 1; g >= 0; g--) if (isWelded(g)) gridVertex[g] = gridVertex[g + cols];
+  // Grid order check: every triangle joins samples of one row or two neighbouring rows, at
+  // neighbouring columns. Draco-reordered meshes fail this at once.
   const index = geometry.index;
   for (let t = 0; t < index.count; t += 3) {
     const a = index.getX(t), b = index.getX(t + 1), c = index.getX(t + 2);
-    const lo = Math.min(a, b, c), hi = Math.max(a, b, c);
-    if (hi - lo > cols + 1 || Math.floor(hi / cols) - Math.floor(lo / cols) > 1) return null;
+    if (a >= count || b >= count || c >= count) return null;
+    const lo = Math.min(vertexRow[a], vertexRow[b], vertexRow[c]), hi = Math.max(vertexRow[a], vertexRow[b], vertexRow[c]);
+    if (hi - lo > 2) return null;
   }
-  return { rows, cols, uPerPatch, patches: (rows - 1) / uPerPatch };
+  return { rows, cols, uPerPatch, patches, rowPatch, rowStep, gridVertex, vertexRow };
 }
