@@ -1,12 +1,15 @@
 # pdeface_fit: fitting PDE face models from scans and measuring them (issue 3). Reads files;
-# core stays free of file access beyond its model I/O.
+# core stays free of file access beyond its model I/O. libpng writes the report's renders.
+find_package(PNG REQUIRED)
 add_library(pdeface_fit STATIC
   curve_extraction.cpp
+  face_metrics.cpp
   fit_config.cpp
   fit_model.cpp
   mesh_bvh.cpp
   obj_reader.cpp
   preprocess.cpp
+  render.cpp
   report.cpp
   surface_distance.cpp
   surface_fit.cpp
@@ -14,4 +17,5 @@ add_library(pdeface_fit STATIC
 )
 target_include_directories(pdeface_fit PUBLIC ${PDEFACE_SOURCE_DIR})
 target_compile_options(pdeface_fit PRIVATE ${PDEFACE_WARNINGS})
-target_link_libraries(pdeface_fit PUBLIC pdeface_core Eigen3::Eigen nlohmann_json::nlohmann_json ZLIB::ZLIB)
+target_link_libraries(pdeface_fit PUBLIC pdeface_core Eigen3::Eigen nlohmann_json::nlohmann_json ZLIB::ZLIB
+                      PRIVATE PNG::PNG)

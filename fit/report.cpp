@@ -10,9 +10,12 @@
 #include <nlohmann/json.hpp>
 
 #include "core/action_units.h"
+#include "core/face_request.h"
 #include "core/model_io.h"
 #include "core/tessellate.h"
+#include "fit/face_metrics.h"
 #include "fit/obj_reader.h"
+#include "fit/render.h"
 #include "fit/surface_distance.h"
 #include "fit/svg_plot.h"
 
@@ -145,6 +148,58 @@ Eigen::MatrixX2d vertex_uvs(const TriangleMesh& m, std::vector<char>& has) {
   return uv;
 }
 
+// A scan pose for the pictures and the viewer-side measures: vertices (m, model frame) and
+// the face triangles over them.
+struct ScanPose {
+  Eigen::MatrixX3d vertices;
+  Eigen::MatrixX3i triangles;
+};
+
+Eigen::MatrixX3i rows_of(const Eigen::MatrixX3i& triangles, const std::vector<int>& ids) {
+  Eigen::MatrixX3i out(Eigen::Index(ids.size()), 3);
+  for (size_t k = 0; k < ids.size(); ++k) out.row(Eigen::Index(k)) = triangles.row(ids[k]);
+  return out;
+}
+
+ordered_json number_or_null(double x, int digits) { return std::isfinite(x) ? ordered_json(round_to(x, digits)) : ordered_json(); }
+
+// Renders the scan (left) and the PDE face (right) in each of `views` (one row per view, top
+// to bottom) with one light, and writes the PNG into out_dir.
+Status write_pair_png(const std::string& out_dir, const std::string& file, const ScanPose& scan, const Mesh& pde,
+                      const std::vector<View>& views) {
+  RenderMesh left;
+  left.positions = scan.vertices;
+  left.triangles = scan.triangles;
+  left.normals = area_weighted_normals(scan.vertices, scan.triangles);
+  const RenderMesh right = render_mesh(pde);
+  Image all;
+  for (size_t i = 0; i < views.size(); ++i) {
+    Expected<Image> a = render(left, views[i]);
+    if (!a) return a.status();
+    Expected<Image> b = render(right, views[i]);
+    if (!b) return b.status();
+    Expected<Image> row = side_by_side(*a, *b);
+    if (!row) return row.status();
+    if (i == 0) {
+      all = std::move(*row);
+    } else {
+      Expected<Image> joined = above_below(all, *row);
+      if (!joined) return joined.status();
+      all = std::move(*joined);
+    }
+  }
+  Expected<std::string> png = encode_png(all);
+  if (!png) return png.status();
+  return write_file_atomic((std::filesystem::path(out_dir) / file).string(), *png);
+}
+
+std::string file_safe(std::string name) {
+  for (char& c : name) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '-';
+  }
+  return name;
+}
+
 struct Subject {
   std::string name;
   Eigen::MatrixXd coefficients;   // PDE coefficients
@@ -152,6 +207,83 @@ struct Subject {
   const TriangleMesh* mesh = nullptr;  // for other-topology AUs
   bool same_topology = true;
 };
+
+// report.md's sections on the face as a viewer sees it, from report.json's fields.
+std::string viewer_markdown(const ordered_json& j, const Resolution& res) {
+  auto num = [](const ordered_json& v, int digits) { return v.is_null() ? std::string("-") : fixed(v.get<double>(), digits); };
+  std::string md = "## As a viewer sees it\n\n";
+  const auto& ne = j["normal_error"];
+  md += "Normal error: the angle between the scan's vertex normal (area-weighted) and the PDE surface normal "
+        "(vertex normals interpolated barycentrically) at the closest PDE point, over the " +
+        std::to_string(ne["count"].get<size_t>()) + " front-facing (normal z > 0) inner-face vertices: median " +
+        num(ne["median"], 2) + " deg, p95 " + num(ne["p95"], 2) + " deg, max " + num(ne["max"], 2) + " deg (over the " +
+        std::to_string(ne["visible_count"].get<size_t>()) + " visible ones only: median " + num(ne["visible_median"], 2) +
+        ", p95 " + num(ne["visible_p95"], 2) + ").\n\n";
+  md += "![normal error heat map, front and three-quarter: blue 0 deg to red 30 deg or more, grey not measured]"
+        "(normal-error.png)\n\n";
+  const auto& in = j["inner_face"];
+  md += "Distances over the whole inner face (" + std::to_string(in["vertices"].get<size_t>()) + " vertices: " +
+        std::to_string(in["visible"].get<size_t>()) + " visible from the front, " +
+        std::to_string(in["occluded"].get<size_t>()) +
+        " occluded, i.e. the front ray meets the scan first; none left out), mm:\n\n"
+        "| direction | vertices | count | RMS | p95 | p99 | max |\n|---|---|---|---|---|---|---|\n";
+  for (const auto& [key, label] : {std::pair{"source_to_pde_all", "all"}, std::pair{"source_to_pde_visible", "visible"},
+                                   std::pair{"source_to_pde_occluded", "occluded"}}) {
+    const auto& s = in[key];
+    md += std::string("| source -> PDE | ") + label + " | " + std::to_string(s["count"].get<int>()) + " | " +
+          fixed(s["rms_mm"].get<double>()) + " | " + fixed(s["p95_mm"].get<double>()) + " | - | " +
+          fixed(s["max_mm"].get<double>()) + " |\n";
+  }
+  const auto& back = in["pde_to_source_all"];
+  md += "| PDE -> source | every PDE vertex | " + std::to_string(back["count"].get<int>()) + " | " +
+        fixed(back["rms_mm"].get<double>()) + " | - | " + fixed(back["p99_mm"].get<double>()) + " | " +
+        fixed(back["max_mm"].get<double>()) + " |\n\n";
+  md += "PDE -> source keeps every PDE vertex (the earlier table leaves out those whose projection ray misses the "
+        "scan), so a sheet spanning an eye or the mouth shows here.\n\n";
+  const auto& f = j["folded_triangles"];
+  md += "### Folded triangles\n\nTriangles of a pose's PDE mesh whose normal points against the same triangle's "
+        "normal in the neutral mesh (dot < 0), of " + std::to_string(f["triangles"].get<size_t>()) + " at " +
+        std::to_string(res.u_per_patch) + " rows per patch x " + std::to_string(res.v_samples) +
+        " columns. Worst: " + std::to_string(f["worst"].get<int>()) + " (" + f["worst_subject"].get<std::string>() +
+        ").\n\n";
+  std::string nonzero, zero;
+  int zero_count = 0;
+  for (const auto& e : f["subjects"]) {
+    const bool weights = e.contains("w0.25");
+    const int worst = weights ? std::max({e["w0.25"].get<int>(), e["w0.5"].get<int>(), e["w1"].get<int>()})
+                              : e["w1"].get<int>();
+    if (worst == 0) {
+      zero += (zero.empty() ? "" : ", ") + e["name"].get<std::string>();
+      ++zero_count;
+      continue;
+    }
+    nonzero += "| " + e["name"].get<std::string>() + " | " +
+               (weights ? std::to_string(e["w0.25"].get<int>()) + " | " + std::to_string(e["w0.5"].get<int>())
+                        : std::string("- | -")) +
+               " | " + std::to_string(e["w1"].get<int>()) + " |\n";
+  }
+  if (!nonzero.empty()) md += "| pose | w 0.25 | w 0.5 | w 1 |\n|---|---|---|---|\n" + nonzero + "\n";
+  md += std::to_string(zero_count) + " poses fold none" + (zero.empty() ? std::string(".") : ": " + zero + ".") + "\n\n";
+  if (!j["presets"].empty()) {
+    md += "### Presets\n\nEach preset of the service (main AUs at 1, supplementary at 0.5) against the scan made of "
+          "the same AU shapes at the same weights (mm):\n\n"
+          "| preset | inner-face RMS | PDE -> source p99 | PDE -> source max |\n|---|---|---|---|\n";
+    for (const auto& p : j["presets"]) {
+      md += "| " + p["name"].get<std::string>() + " | " + fixed(p["source_to_pde_inner_face"]["rms_mm"].get<double>()) +
+            " | " + fixed(p["pde_to_source_all"]["p99_mm"].get<double>(), 2) + " | " +
+            fixed(p["pde_to_source_all"]["max_mm"].get<double>(), 2) + " |\n";
+    }
+    md += "\n";
+  }
+  md += "### Renders\n\nScan (left) and PDE face (right), one orthographic camera and one light for every "
+        "picture; front view above, three-quarter (32 deg yaw) below.\n\n";
+  for (const auto& r : j["renders"]) {
+    md += "- " + r["subject"].get<std::string>() + ": ![" + r["subject"].get<std::string>() + "](" +
+          r["png"].get<std::string>() + ")\n";
+  }
+  md += "\n";
+  return md;
+}
 
 }  // namespace
 
@@ -251,11 +383,83 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
                    {"share_all", round_to(coverage_all, 4)},
                    {"definition", "front-view convex hull of landmarks.inner_face (brows to chin, cheek to cheek)"}};
 
+  // As a viewer sees it (issue 12): normal error over the front-facing inner-face vertices,
+  // distances both ways over the whole inner face, pictures with one camera and light.
+  say("measuring normals and both-way distances over the whole inner face");
+  const Eigen::MatrixX3i face_tris = rows_of(src.neutral.triangles, src.surface_ids);
+  const Eigen::MatrixX3d scan_normals = area_weighted_normals(nv, face_tris);
+  const BothWays both = distances_both_ways(nv, inner, *src.surface_bvh, *neutral_pde);
+  const NormalError nerr = normal_error(nv, scan_normals, inner, neutral_pde->mesh, neutral_pde->bvh);
+  std::vector<double> nerr_visible;
+  {
+    std::vector<char> is_occluded(size_t(src.neutral.vertex_count()), 0);
+    for (int v : both.occluded) is_occluded[size_t(v)] = 1;
+    for (size_t i = 0; i < nerr.vertices.size(); ++i) {
+      if (!is_occluded[size_t(nerr.vertices[i])]) nerr_visible.push_back(nerr.degrees[i]);
+    }
+  }
+  j["normal_error"] = {{"unit", "degrees"}, {"count", nerr.vertices.size()},
+                       {"median", number_or_null(nerr.median_deg, 2)}, {"p95", number_or_null(nerr.p95_deg, 2)},
+                       {"max", number_or_null(nerr.max_deg, 2)}, {"visible_count", nerr_visible.size()},
+                       {"visible_median", number_or_null(percentile(nerr_visible, 0.5), 2)},
+                       {"visible_p95", number_or_null(percentile(nerr_visible, 0.95), 2)},
+                       {"definition", "angle between the scan's area-weighted vertex normal and the PDE normal "
+                                      "(barycentric interpolation of the PDE mesh's vertex normals) at the closest "
+                                      "PDE point, over the inner-face scan vertices whose normal has z > 0"}};
+  j["inner_face"] = {{"vertices", inner.size()}, {"visible", both.visible.size()}, {"occluded", both.occluded.size()},
+                     {"source_to_pde_all", stats_json(both.scan_to_pde_all)},
+                     {"source_to_pde_visible", stats_json(both.scan_to_pde_visible)},
+                     {"source_to_pde_occluded", stats_json(both.scan_to_pde_occluded)},
+                     {"pde_to_source_all", {{"count", both.pde_vertices}, {"rms_mm", round_to(both.pde_to_scan_rms_mm, 4)},
+                                            {"p99_mm", round_to(both.pde_to_scan_p99_mm, 4)},
+                                            {"max_mm", round_to(both.pde_to_scan_max_mm, 4)}}},
+                     {"occluded_vertices", both.occluded},
+                     {"definition", "every source face vertex inside the landmarks' front-view hull; occluded = the "
+                                    "front ray (-z) meets the scan more than 0.5 mm in front of it; PDE -> source "
+                                    "over every PDE vertex, none left out"}};
+
+  // One camera for every picture: the inner face's box, front and three-quarter (32 deg).
+  std::vector<View> views;
+  {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = Eigen::Vector3d::Constant(-1e30);
+    for (int v : inner) {
+      lo = lo.cwiseMin(nv.row(v).transpose());
+      hi = hi.cwiseMax(nv.row(v).transpose());
+    }
+    if (inner.empty()) lo = hi = Eigen::Vector3d::Zero();
+    views.push_back(framing_view(lo, hi, 0.0, 0.08, 512, 512));
+    View three_quarter = views[0];
+    three_quarter.yaw_deg = 32;
+    views.push_back(three_quarter);
+  }
+  ordered_json renders = ordered_json::array();
+  say("rendering the neutral face and the normal-error heat map");
+  PDEFACE_RETURN_IF_ERROR(write_pair_png(out_dir, "render-neutral.png", {nv, face_tris}, neutral_pde->mesh, views));
+  renders.push_back({{"subject", "neutral"}, {"png", "render-neutral.png"}});
+  {
+    RenderMesh heat;
+    heat.positions = nv;
+    heat.triangles = face_tris;
+    heat.normals = scan_normals;
+    heat.scalars.assign(size_t(nv.rows()), std::nan(""));
+    for (size_t i = 0; i < nerr.vertices.size(); ++i) heat.scalars[size_t(nerr.vertices[i])] = nerr.degrees[i];
+    Expected<Image> front = render(heat, views[0]);
+    if (!front) return front.status();
+    Expected<Image> side = render(heat, views[1]);
+    if (!side) return side.status();
+    Expected<Image> pair = side_by_side(*front, *side);
+    if (!pair) return pair.status();
+    Expected<std::string> png = encode_png(with_colour_bar(*pair));
+    if (!png) return png.status();
+    PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / "normal-error.png").string(), *png));
+  }
+
   // Parameters of covered vertices on the neutral PDE surface (for motion and texture).
   std::vector<SurfaceHit> neutral_hits(covered.size());
   for (size_t i = 0; i < covered.size(); ++i) neutral_hits[i] = neutral_pde->bvh.closest_point(nv.row(covered[i]).transpose());
 
   // Creases along the shared curves of the neutral face, at the report's tessellation.
+  double crease_p95 = std::nan(""), crease_max = std::nan("");
   {
     auto crease_samples = solve_surface(model, model.neutral, res);
     if (!crease_samples) return crease_samples.status();
@@ -266,6 +470,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       for (double d : deg) mean += d;
       mean /= double(deg.size());
       auto pct = [&](double q) { return deg[std::min(deg.size() - 1, size_t(q * double(deg.size())))]; };
+      crease_p95 = pct(0.95);
+      crease_max = deg.back();
       j["creases"] = {{"unit", "degrees"}, {"count", deg.size()}, {"mean", round_to(mean, 2)},
                       {"median", round_to(pct(0.5), 2)}, {"p95", round_to(pct(0.95), 2)}, {"max", round_to(deg.back(), 2)}};
     }
@@ -336,8 +542,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   const double neutral_rms = neutral_stats.rms_mm;
   ordered_json aus = ordered_json::array(), exprs = ordered_json::array();
   std::vector<double> all_motion, au_medians;
-  double worst_ratio = 0;
-  std::string worst_name;
+  double worst_ratio = 0, worst_back_max = 0;
+  std::string worst_name, worst_back_name;
   std::map<std::string, PdeSurface> kept_surfaces;
   std::set<std::string> plot_names(config.cut_plane_subjects.begin(), config.cut_plane_subjects.end());
   Expected<size_t> full_size = saved_size(model);
@@ -362,6 +568,30 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       st = distance_stats(distances_to(pde->bvh, s.mesh->vertices, own));
     }
     e["source_to_pde"] = stats_json(st);
+    {
+      // The whole inner face and PDE -> scan over every PDE vertex, against this pose's scan.
+      ScanPose pose;
+      if (s.same_topology) {
+        pose = {s.source, face_tris};
+        e["source_to_pde_inner_face"] = stats_json(distance_stats(distances_to(pde->bvh, s.source, inner)));
+      } else {
+        pose = {s.mesh->vertices, rows_of(s.mesh->triangles, surface_triangles(*s.mesh, 0, s.mesh->vertex_count() - 1))};
+      }
+      const MeshBvh pose_bvh(pose.vertices, pose.triangles);
+      const PdeToScan back = pde_to_scan(pde->vertices, pose_bvh);
+      e["pde_to_source_all"] = {{"count", back.count}, {"rms_mm", round_to(back.rms_mm, 4)},
+                                {"p99_mm", round_to(back.p99_mm, 4)}, {"max_mm", round_to(back.max_mm, 4)}};
+      if (si < descriptor_subjects && back.max_mm > worst_back_max) {
+        worst_back_max = back.max_mm;
+        worst_back_name = s.name;
+      }
+      if (si < descriptor_subjects && (s.name == "AU27" || s.name == "AU45")) {
+        const std::string file = "render-" + file_safe(s.name) + ".png";
+        say("rendering " + s.name);
+        PDEFACE_RETURN_IF_ERROR(write_pair_png(out_dir, file, pose, pde->mesh, views));
+        renders.push_back({{"subject", s.name}, {"png", file}});
+      }
+    }
     const double ratio = neutral_rms > 0 ? st.rms_mm / neutral_rms : 0;
     e["rms_ratio_to_neutral"] = round_to(ratio, 4);
     if (si < descriptor_subjects && ratio > worst_ratio) {
@@ -419,6 +649,95 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   }
   j["action_units"] = aus;
   j["expressions"] = exprs;
+
+  // Presets (core/action_units.h, what the service offers): pictures against the scan made of
+  // the same AU shapes at the same weights, and the same both-way figures.
+  ordered_json presets = ordered_json::array();
+  std::vector<std::pair<std::string, DescriptorWeights>> fold_subjects;
+  for (const Expression& ex : expressions()) {
+    FaceRequest request;
+    request.expression = ex.name;
+    Expected<ResolvedRequest> resolved = resolve_request(model, request);
+    if (!resolved || resolved->weights.empty()) continue;
+    fold_subjects.emplace_back("preset " + ex.name, resolved->weights);
+    say("preset " + ex.name);
+    Expected<PdeSurface> pde = make_pde_surface(model, compose(model, resolved->weights), res);
+    if (!pde) return pde.status();
+    ScanPose pose{nv, face_tris};
+    std::vector<std::string> left_out = resolved->skipped;
+    for (const auto& [idx, w] : resolved->weights) {
+      const std::string& dn = model.descriptors[size_t(idx)].name;
+      auto it = au_by_name.find(dn);
+      if (it == au_by_name.end() || !it->second->same_topology) {
+        left_out.push_back(dn);
+        continue;
+      }
+      pose.vertices += w * (it->second->mesh.vertices - nv);
+    }
+    const MeshBvh pose_bvh(pose.vertices, pose.triangles);
+    const PdeToScan back = pde_to_scan(pde->vertices, pose_bvh);
+    ordered_json wj = ordered_json::object();
+    for (const auto& [idx, w] : resolved->weights) wj[model.descriptors[size_t(idx)].name] = w;
+    const std::string file = "render-preset-" + file_safe(ex.name) + ".png";
+    PDEFACE_RETURN_IF_ERROR(write_pair_png(out_dir, file, pose, pde->mesh, views));
+    renders.push_back({{"subject", ex.name}, {"png", file}});
+    presets.push_back({{"name", ex.name}, {"weights", wj}, {"scan_left_out", left_out},
+                       {"source_to_pde_inner_face", stats_json(distance_stats(distances_to(pde->bvh, pose.vertices, inner)))},
+                       {"pde_to_source_all", {{"count", back.count}, {"rms_mm", round_to(back.rms_mm, 4)},
+                                              {"p99_mm", round_to(back.p99_mm, 4)}, {"max_mm", round_to(back.max_mm, 4)}}},
+                       {"png", file}});
+  }
+  j["presets"] = presets;
+  j["renders"] = renders;
+
+  // Folded triangles: against the neutral mesh (one index buffer), every descriptor at
+  // 0.25, 0.5 and 1, every report expression and every preset.
+  say("counting folded triangles");
+  ordered_json folds = ordered_json::array();
+  int folded_worst = 0;
+  std::string folded_worst_name = "-";
+  size_t folded_triangle_count = 0;
+  {
+    Expected<FaceBasis> basis = FaceBasis::create(model, res);
+    if (!basis) return basis.status();
+    const Mesh neutral_mesh = build_mesh(basis->neutral(), model.metres_per_unit(), res.u_per_patch);
+    folded_triangle_count = neutral_mesh.triangle_count();
+    auto count = [&](const DescriptorWeights& w) -> Expected<int> {
+      return folded_triangles(neutral_mesh, build_mesh(basis->evaluate(w), model.metres_per_unit(), res.u_per_patch));
+    };
+    auto note_worst = [&](int n, const std::string& name) {
+      if (n > folded_worst) folded_worst = n, folded_worst_name = name;
+    };
+    for (size_t i = 0; i < model.descriptors.size(); ++i) {
+      ordered_json e = {{"name", model.descriptors[i].name}};
+      for (double w : {0.25, 0.5, 1.0}) {
+        Expected<int> n = count({{int(i), w}});
+        if (!n) return n.status();
+        e[w == 0.25 ? "w0.25" : w == 0.5 ? "w0.5" : "w1"] = *n;
+        note_worst(*n, model.descriptors[i].name + " at " + fixed(w, 2));
+      }
+      folds.push_back(e);
+    }
+    for (const auto& [name, parts] : config.report_expressions) {
+      DescriptorWeights w;
+      for (const std::string& p : parts) {
+        const int idx = model.descriptor_index(p);
+        if (idx >= 0) w.emplace_back(idx, 1.0);
+      }
+      if (w.size() != parts.size()) continue;
+      fold_subjects.emplace_back("expression " + name, w);
+    }
+    for (const auto& [name, w] : fold_subjects) {
+      Expected<int> n = count(w);
+      if (!n) return n.status();
+      folds.push_back({{"name", name}, {"w1", *n}});
+      note_worst(*n, name);
+    }
+  }
+  j["folded_triangles"] = {{"triangles", folded_triangle_count}, {"worst", folded_worst}, {"worst_subject", folded_worst_name},
+                           {"definition", "triangles whose face normal points against the same triangle's normal in "
+                                          "the neutral mesh (dot < 0), at the report's tessellation"},
+                           {"subjects", folds}};
   const double motion_median = median(au_medians);
   j["motion_summary"] = {{"median_of_au_medians", au_medians.empty() ? ordered_json() : ordered_json(round_to(motion_median, 4))},
                          {"median_all_vertices", all_motion.empty() ? ordered_json() : ordered_json(round_to(median(all_motion), 4))},
@@ -530,11 +849,15 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
 
   // Goals.
   ordered_json goals = ordered_json::array();
-  auto goal = [&](const char* key, const std::string& what, double value, bool at_most) {
+  auto goal = [&](const char* key, const std::string& what, double value, bool at_most, const std::string& note = {}) {
     auto it = config.goals.find(key);
     if (it == config.goals.end()) return;
-    const bool met = at_most ? value <= it->second : value >= it->second;
-    goals.push_back({{"goal", what}, {"target", it->second}, {"value", round_to(value, 4)}, {"met", met}});
+    const bool met = std::isfinite(value) && (at_most ? value <= it->second : value >= it->second);
+    ordered_json g = {{"key", key}, {"goal", what}, {"target", it->second}, {"value", number_or_null(value, 4)}, {"met", met}};
+    // How far from the target a missed goal is, in the goal's unit.
+    if (!met && std::isfinite(value)) g["missed_by"] = round_to(at_most ? value - it->second : it->second - value, 4);
+    if (!note.empty()) g["note"] = note;
+    goals.push_back(g);
   };
   goal("neutral_rms_mm", "neutral RMS (mm) <=", neutral_stats.rms_mm, true);
   goal("neutral_p95_mm", "neutral 95th percentile (mm) <=", neutral_stats.p95_mm, true);
@@ -542,6 +865,16 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   goal("au_rms_ratio", "worst AU RMS / neutral RMS <=", worst_ratio, true);
   goal("motion_median", "median AU motion error (median of per-AU medians) <=", motion_median, true);
   goal("file_bytes", "model file bytes <=", double(model_bytes->size()), true);
+  // Issue 12: as a viewer sees it.
+  goal("normal_error_median_deg", "normal error median (deg) <=", nerr.median_deg, true);
+  goal("normal_error_p95_deg", "normal error p95 (deg) <=", nerr.p95_deg, true);
+  goal("pde_to_source_max_mm", "neutral PDE -> source max, every PDE vertex (mm) <=", both.pde_to_scan_max_mm, true);
+  goal("au_pde_to_source_max_mm", "worst AU at weight 1: PDE -> source max (mm) <=", worst_back_max, true, worst_back_name);
+  goal("inner_rms_mm", "neutral source -> PDE RMS, all inner-face vertices (mm) <=", both.scan_to_pde_all.rms_mm, true);
+  goal("crease_p95_deg", "crease p95 (deg) <=", crease_p95, true);
+  goal("crease_max_deg", "crease max (deg) <=", crease_max, true);
+  goal("folded_triangles", "folded triangles, worst AU weight / expression / preset <=", double(folded_worst), true,
+       folded_worst_name);
   j["goals"] = goals;
 
   PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / "report.json").string(), j.dump(2) + "\n"));
@@ -562,8 +895,12 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   if (!goals.empty()) {
     md += "## Goals\n\n| goal | target | reached | met |\n|---|---|---|---|\n";
     for (const auto& g : goals) {
-      md += "| " + g["goal"].get<std::string>() + " | " + fixed(g["target"].get<double>(), 3) + " | " +
-            fixed(g["value"].get<double>(), 3) + " | " + (g["met"].get<bool>() ? "yes" : "**no**") + " |\n";
+      std::string met = g["met"].get<bool>() ? "yes" : "**no**";
+      if (g.contains("missed_by")) met += ", by " + fixed(g["missed_by"].get<double>(), 3);
+      std::string value = g["value"].is_null() ? "-" : fixed(g["value"].get<double>(), 3);
+      if (g.contains("note")) value += " (" + g["note"].get<std::string>() + ")";
+      md += "| " + g["goal"].get<std::string>() + " | " + fixed(g["target"].get<double>(), 3) + " | " + value + " | " +
+            met + " |\n";
     }
     md += "\n";
   }
@@ -599,6 +936,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
           fixed(j["texture"]["p95_uv"].get<double>(), 5) + ", max " + fixed(j["texture"]["max_uv"].get<double>(), 5) +
           " (UV units).\n\n";
   }
+  md += viewer_markdown(j, res);
+  std::string au_rows_viewer;
   md += "## Action units at weight 1\n\n";
   md += "RMS / p95 / max against each AU's own source mesh; ratio = RMS / neutral RMS; motion = median relative error "
         "of the displacement over vertices moved more than " + fixed(config.motion_min_mm, 1) + " mm.\n\n";
@@ -615,6 +954,16 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
           fixed(e["rms_ratio_to_neutral"].get<double>(), 2) + " | " + moved + " | " + motion + " | " +
           e["curves"].get<std::string>() + " | " + e["thesis_table_5_5"].get<std::string>() + " | " +
           std::to_string(e["bytes"].get<size_t>()) + " |\n";
+    au_rows_viewer += "| " + e["name"].get<std::string>() + " | " +
+                      (e.contains("source_to_pde_inner_face") ? fixed(e["source_to_pde_inner_face"]["rms_mm"].get<double>())
+                                                              : std::string("-")) +
+                      " | " + fixed(e["pde_to_source_all"]["p99_mm"].get<double>(), 2) + " | " +
+                      fixed(e["pde_to_source_all"]["max_mm"].get<double>(), 2) + " |\n";
+  }
+  if (!au_rows_viewer.empty()) {
+    md += "\nThe same poses over the whole inner face (source -> PDE RMS, all " + std::to_string(inner.size()) +
+          " inner-face vertices of the AU's own mesh) and PDE -> source over every PDE vertex (mm):\n\n"
+          "| AU | inner-face RMS | PDE -> source p99 | PDE -> source max |\n|---|---|---|---|\n" + au_rows_viewer;
   }
   md += "\nMotion error summary: median of per-AU medians " +
         (au_medians.empty() ? std::string("-") : fixed(motion_median, 3)) + ", median over all moved vertices " +

@@ -3,8 +3,9 @@
 # packages from package-lock.json, and builds everything into build/.
 # usage: scripts/setup.sh [--no-build] [--image]
 #   --no-build  install only
-#   --image     only what the server image's build stage needs (docker/Dockerfile): the core
-#               and server packages and the web front-end's runtime npm packages (three.js);
+#   --image     only what the server image's build stage needs (docker/Dockerfile): the core,
+#               server and fit (the CLI's report) packages and the web front-end's runtime npm
+#               packages (three.js);
 #               none of the test, benchmark or fuzzing tools of scripts/packages.d/
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,7 +27,7 @@ packages=(
 )
 # Each part of the project lists the further Debian packages it needs in scripts/packages.d/.
 lists=(scripts/packages.d/*.txt)
-[ "$image" = 0 ] || lists=(scripts/packages.d/server.txt)
+[ "$image" = 0 ] || lists=(scripts/packages.d/server.txt scripts/packages.d/fit.txt)
 for list in "${lists[@]}"; do
   [ -e "$list" ] || continue
   while read -r p; do packages+=("$p"); done < <(grep -v '^#' "$list" | tr ' ' '\n' | grep .)

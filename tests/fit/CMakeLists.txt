@@ -3,6 +3,8 @@ add_executable(pdeface_fit_tests
   fit_curves_test.cpp
   fit_inputs_test.cpp
   fit_fixture_test.cpp
+  fit_face_metrics_test.cpp
+  fit_render_test.cpp
 )
 target_compile_options(pdeface_fit_tests PRIVATE ${PDEFACE_WARNINGS})
 target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data"

@@ -1,0 +1,143 @@
+#include "fit/face_metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Geometry>
+
+namespace pdeface::fit {
+namespace {
+
+Eigen::Vector3d mesh_position(const Mesh& m, uint32_t v) {
+  return {m.positions[size_t(3) * v], m.positions[size_t(3) * v + 1], m.positions[size_t(3) * v + 2]};
+}
+
+// Unnormalised face normal (twice the area) of triangle t of a Mesh.
+Eigen::Vector3d face_cross(const Mesh& m, size_t t) {
+  const Eigen::Vector3d a = mesh_position(m, m.indices[3 * t]), b = mesh_position(m, m.indices[3 * t + 1]),
+                        c = mesh_position(m, m.indices[3 * t + 2]);
+  return (b - a).cross(c - a);
+}
+
+}  // namespace
+
+Eigen::MatrixX3d area_weighted_normals(const Eigen::MatrixX3d& vertices, const Eigen::MatrixX3i& triangles) {
+  Eigen::MatrixX3d n = Eigen::MatrixX3d::Zero(vertices.rows(), 3);
+  for (Eigen::Index t = 0; t < triangles.rows(); ++t) {
+    const Eigen::Vector3d a = vertices.row(triangles(t, 0)).transpose(), b = vertices.row(triangles(t, 1)).transpose(),
+                          c = vertices.row(triangles(t, 2)).transpose();
+    // The cross product's length is twice the area: summing it weights by area.
+    const Eigen::RowVector3d w = (b - a).cross(c - a).transpose();
+    for (int k = 0; k < 3; ++k) n.row(triangles(t, k)) += w;
+  }
+  for (Eigen::Index v = 0; v < n.rows(); ++v) {
+    const double len = n.row(v).norm();
+    if (len > 0) n.row(v) /= len;
+  }
+  return n;
+}
+
+Eigen::Vector3d interpolated_normal(const Mesh& mesh, const SurfaceHit& hit) {
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) {
+    const size_t v = mesh.indices[size_t(3 * hit.triangle + k)];
+    n += hit.barycentric[k] * Eigen::Vector3d(mesh.normals[3 * v], mesh.normals[3 * v + 1], mesh.normals[3 * v + 2]);
+  }
+  const double len = n.norm();
+  if (len > 0) return n / len;
+  // Opposite vertex normals cancelled: fall back to the face normal.
+  const Eigen::Vector3d f = face_cross(mesh, size_t(hit.triangle));
+  return f.norm() > 0 ? Eigen::Vector3d(f.normalized()) : Eigen::Vector3d::UnitZ();
+}
+
+std::vector<char> occluded_from_front(const MeshBvh& scan_surface, const Eigen::MatrixX3d& points,
+                                      const std::vector<int>& vertices, double tolerance_m) {
+  std::vector<char> out(vertices.size(), 0);
+  for (size_t i = 0; i < vertices.size(); ++i) {
+    const Eigen::Vector3d p = points.row(vertices[i]).transpose();
+    const Eigen::Vector3d o(p.x(), p.y(), 1.0);
+    const SurfaceHit h = scan_surface.raycast(o, -Eigen::Vector3d::UnitZ(), 2.0);
+    out[i] = h.valid() && h.point.z() > p.z() + tolerance_m;
+  }
+  return out;
+}
+
+double percentile(std::vector<double> values, double q) {
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(values.begin(), values.end());
+  const size_t rank = size_t(std::ceil(std::clamp(q, 0.0, 1.0) * double(values.size())));
+  return values[std::min(values.size() - 1, rank == 0 ? 0 : rank - 1)];
+}
+
+NormalError normal_error(const Eigen::MatrixX3d& scan_points, const Eigen::MatrixX3d& scan_normals,
+                         const std::vector<int>& candidates, const Mesh& pde, const MeshBvh& pde_bvh) {
+  NormalError e;
+  for (int v : candidates) {
+    const Eigen::Vector3d n = scan_normals.row(v).transpose();
+    if (!(n.z() > 0)) continue;
+    const SurfaceHit h = pde_bvh.closest_point(scan_points.row(v).transpose());
+    if (!h.valid()) continue;
+    const Eigen::Vector3d m = interpolated_normal(pde, h);
+    // atan2 of |cross| and dot stays accurate near 0 and 180 degrees, unlike acos.
+    const double deg = std::atan2(n.cross(m).norm(), n.dot(m)) * 180.0 / M_PI;
+    e.vertices.push_back(v);
+    e.degrees.push_back(deg);
+  }
+  e.median_deg = percentile(e.degrees, 0.5);
+  e.p95_deg = percentile(e.degrees, 0.95);
+  e.max_deg = percentile(e.degrees, 1.0);
+  return e;
+}
+
+PdeToScan pde_to_scan(const Eigen::MatrixX3d& pde_vertices, const MeshBvh& scan_surface) {
+  std::vector<double> d;
+  d.reserve(size_t(pde_vertices.rows()));
+  double sum2 = 0;
+  for (Eigen::Index i = 0; i < pde_vertices.rows(); ++i) {
+    const SurfaceHit h = scan_surface.closest_point(pde_vertices.row(i).transpose());
+    if (!h.valid()) continue;
+    d.push_back(h.distance);
+    sum2 += h.distance * h.distance;
+  }
+  PdeToScan out;
+  out.count = int(d.size());
+  if (d.empty()) return out;
+  out.rms_mm = 1e3 * std::sqrt(sum2 / double(d.size()));
+  out.p99_mm = 1e3 * percentile(d, 0.99);
+  out.max_mm = 1e3 * *std::max_element(d.begin(), d.end());
+  return out;
+}
+
+BothWays distances_both_ways(const Eigen::MatrixX3d& scan_points, const std::vector<int>& inner_face,
+                             const MeshBvh& scan_surface, const PdeSurface& pde) {
+  BothWays b;
+  const std::vector<char> occluded = occluded_from_front(scan_surface, scan_points, inner_face);
+  for (size_t i = 0; i < inner_face.size(); ++i) (occluded[i] ? b.occluded : b.visible).push_back(inner_face[i]);
+  b.scan_to_pde_all = distance_stats(distances_to(pde.bvh, scan_points, inner_face));
+  b.scan_to_pde_visible = distance_stats(distances_to(pde.bvh, scan_points, b.visible));
+  b.scan_to_pde_occluded = distance_stats(distances_to(pde.bvh, scan_points, b.occluded));
+  const PdeToScan back = pde_to_scan(pde.vertices, scan_surface);
+  b.pde_vertices = back.count;
+  b.pde_to_scan_p99_mm = back.p99_mm;
+  b.pde_to_scan_max_mm = back.max_mm;
+  b.pde_to_scan_rms_mm = back.rms_mm;
+  return b;
+}
+
+Expected<int> folded_triangles(const Mesh& neutral, const Mesh& posed) {
+  if (neutral.indices != posed.indices || neutral.positions.size() != posed.positions.size()) {
+    return invalid_argument("the two meshes do not share one index buffer (" + std::to_string(neutral.triangle_count()) +
+                                " and " + std::to_string(posed.triangle_count()) + " triangles)",
+                            "posed");
+  }
+  int folded = 0;
+  for (size_t t = 0; t < neutral.triangle_count(); ++t) {
+    const Eigen::Vector3d a = face_cross(neutral, t), b = face_cross(posed, t);
+    if (a.norm() == 0 || b.norm() == 0) continue;
+    folded += a.dot(b) < 0;
+  }
+  return folded;
+}
+
+}  // namespace pdeface::fit

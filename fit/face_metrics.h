@@ -1,0 +1,84 @@
+// Measures of a PDE face as a viewer sees it (issue 12, point 4): how far its shading departs
+// from the scan's (normal error), how far apart the two surfaces are in both directions over
+// the whole inner face (a membrane over an eye or the mouth shows in PDE -> scan), and how
+// many triangles an expression turns inside out against the neutral.
+//
+// Frames and units: the scan (TriangleMesh vertices, model frame) and the PDE Mesh positions
+// are metres in the same frame, the face looking toward +z; distances come out in mm through
+// DistanceStats, angles in degrees.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/status.h"
+#include "core/tessellate.h"
+#include "fit/mesh_bvh.h"
+#include "fit/surface_distance.h"
+
+namespace pdeface::fit {
+
+// Vertex normals: for each of the V vertices, the area-weighted average of the normals of the
+// triangles (T x 3 indices, counter-clockwise from outside) that use it, unit length; a zero
+// row where no triangle (or only degenerate ones) uses the vertex. Returns V x 3.
+Eigen::MatrixX3d area_weighted_normals(const Eigen::MatrixX3d& vertices, const Eigen::MatrixX3i& triangles);
+
+// The PDE surface normal at a closest-point hit on `mesh` (hit.triangle indexes mesh's
+// triangles, as in a MeshBvh built from them): the barycentric interpolation of the three
+// vertex normals, renormalised (the shading normal a renderer uses, not the flat face normal).
+Eigen::Vector3d interpolated_normal(const Mesh& mesh, const SurfaceHit& hit);
+
+// Visibility from the front: a vertex is occluded when the ray from z = +1 m straight down -z
+// through it first meets the scan surface more than `tolerance_m` in front of it (a nostril,
+// the inside of a lip, a fold under the eye). `scan_surface` is the scan's face triangles.
+// Returns one flag per index in `vertices`, in order.
+std::vector<char> occluded_from_front(const MeshBvh& scan_surface, const Eigen::MatrixX3d& points,
+                                      const std::vector<int>& vertices, double tolerance_m = 5e-4);
+
+// Nearest-rank percentile (q in [0, 1]) of `values`; NaN when empty.
+double percentile(std::vector<double> values, double q);
+
+struct NormalError {
+  std::vector<int> vertices;    // scan vertices measured: front-facing (normal.z > 0) candidates
+  std::vector<double> degrees;  // angle per measured vertex, same order, in [0, 180]
+  double median_deg = 0, p95_deg = 0, max_deg = 0;  // NaN when no vertex qualifies
+};
+
+// Normal error: for every candidate scan vertex whose normal (scan_normals, V x 3 unit, e.g.
+// from area_weighted_normals) faces the viewer (z > 0), the angle between it and the PDE
+// normal (interpolated_normal) at the vertex's closest point on `pde` (`pde_bvh` built from
+// pde's positions and indices, e.g. PdeSurface::bvh). scan_points: V x 3 (m).
+NormalError normal_error(const Eigen::MatrixX3d& scan_points, const Eigen::MatrixX3d& scan_normals,
+                         const std::vector<int>& candidates, const Mesh& pde, const MeshBvh& pde_bvh);
+
+struct BothWays {
+  std::vector<int> visible, occluded;  // the inner-face vertices, split by occluded_from_front
+  DistanceStats scan_to_pde_all;       // every inner-face vertex to the PDE surface
+  DistanceStats scan_to_pde_visible;   // the visible ones
+  DistanceStats scan_to_pde_occluded;  // the occluded ones, listed apart
+  int pde_vertices = 0;                // PDE vertices measured (all of them)
+  double pde_to_scan_p99_mm = 0, pde_to_scan_max_mm = 0, pde_to_scan_rms_mm = 0;
+};
+
+// Distances both ways. scan -> PDE: each of `inner_face` (indices into scan_points, V x 3 m)
+// to the closest point of the PDE surface; visibility by occluded_from_front on
+// `scan_surface`. PDE -> scan: every vertex of the PDE surface to the closest point of
+// `scan_surface`, with no vertex left out, so a sheet spanning an opening counts.
+BothWays distances_both_ways(const Eigen::MatrixX3d& scan_points, const std::vector<int>& inner_face,
+                             const MeshBvh& scan_surface, const PdeSurface& pde);
+
+// PDE -> scan only (p99 and max in mm, and the count): every vertex of `pde` to `scan_surface`.
+struct PdeToScan {
+  int count = 0;
+  double p99_mm = 0, max_mm = 0, rms_mm = 0;
+};
+PdeToScan pde_to_scan(const Eigen::MatrixX3d& pde_vertices, const MeshBvh& scan_surface);
+
+// Folded triangles: how many triangles of `posed` (an expression's mesh) have a face normal
+// pointing against the same triangle's face normal in `neutral` (dot < 0). Both meshes must
+// share the index buffer (the same model, resolution and openings); degenerate triangles in
+// either are not counted. Invalid argument when the index buffers differ.
+Expected<int> folded_triangles(const Mesh& neutral, const Mesh& posed);
+
+}  // namespace pdeface::fit
