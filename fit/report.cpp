@@ -222,7 +222,8 @@ std::string viewer_markdown(const ordered_json& j, const Resolution& res) {
   md += "![normal error heat map, front and three-quarter: blue 0 deg to red 30 deg or more, grey not measured]"
         "(normal-error.png)\n\n";
   const auto& in = j["inner_face"];
-  md += "Distances over the whole inner face (" + std::to_string(in["vertices"].get<size_t>()) + " vertices: " +
+  md += "Distances over the whole inner face (" + in["from"].get<std::string>() + ": " +
+        std::to_string(in["vertices"].get<size_t>()) + " vertices, " +
         std::to_string(in["visible"].get<size_t>()) + " visible from the front, " +
         std::to_string(in["occluded"].get<size_t>()) +
         " occluded, i.e. the front ray meets the scan first; none left out), mm:\n\n"
@@ -388,8 +389,15 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   say("measuring normals and both-way distances over the whole inner face");
   const Eigen::MatrixX3i face_tris = rows_of(src.neutral.triangles, src.surface_ids);
   const Eigen::MatrixX3d scan_normals = area_weighted_normals(nv, face_tris);
-  const BothWays both = distances_both_ways(nv, inner, *src.surface_bvh, *neutral_pde);
-  const NormalError nerr = normal_error(nv, scan_normals, inner, neutral_pde->mesh, neutral_pde->bvh);
+  // Without landmarks.inner_face, the whole inner face is every vertex of the face triangles.
+  std::vector<int> measured = inner;
+  if (measured.empty()) {
+    for (int v = 0; v < src.neutral.vertex_count(); ++v) {
+      if (on_surface[size_t(v)]) measured.push_back(v);
+    }
+  }
+  const BothWays both = distances_both_ways(nv, measured, *src.surface_bvh, *neutral_pde);
+  const NormalError nerr = normal_error(nv, scan_normals, measured, neutral_pde->mesh, neutral_pde->bvh);
   std::vector<double> nerr_visible;
   {
     std::vector<char> is_occluded(size_t(src.neutral.vertex_count()), 0);
@@ -406,7 +414,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
                        {"definition", "angle between the scan's area-weighted vertex normal and the PDE normal "
                                       "(barycentric interpolation of the PDE mesh's vertex normals) at the closest "
                                       "PDE point, over the inner-face scan vertices whose normal has z > 0"}};
-  j["inner_face"] = {{"vertices", inner.size()}, {"visible", both.visible.size()}, {"occluded", both.occluded.size()},
+  j["inner_face"] = {{"vertices", measured.size()},
+                     {"from", inner.empty() ? "every face vertex (no landmarks.inner_face)" : "landmarks.inner_face hull"}, {"visible", both.visible.size()}, {"occluded", both.occluded.size()},
                      {"source_to_pde_all", stats_json(both.scan_to_pde_all)},
                      {"source_to_pde_visible", stats_json(both.scan_to_pde_visible)},
                      {"source_to_pde_occluded", stats_json(both.scan_to_pde_occluded)},
@@ -421,12 +430,14 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   // One camera for every picture: the inner face's box, front and three-quarter (32 deg).
   std::vector<View> views;
   {
+    // Without inner-face landmarks, the covered vertices frame the pictures.
+    const std::vector<int>& frame = measured;
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = Eigen::Vector3d::Constant(-1e30);
-    for (int v : inner) {
+    for (int v : frame) {
       lo = lo.cwiseMin(nv.row(v).transpose());
       hi = hi.cwiseMax(nv.row(v).transpose());
     }
-    if (inner.empty()) lo = hi = Eigen::Vector3d::Zero();
+    if (frame.empty()) lo = Eigen::Vector3d::Constant(-0.1), hi = Eigen::Vector3d::Constant(0.1);
     views.push_back(framing_view(lo, hi, 0.0, 0.08, 512, 512));
     View three_quarter = views[0];
     three_quarter.yaw_deg = 32;
@@ -573,7 +584,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       ScanPose pose;
       if (s.same_topology) {
         pose = {s.source, face_tris};
-        e["source_to_pde_inner_face"] = stats_json(distance_stats(distances_to(pde->bvh, s.source, inner)));
+        e["source_to_pde_inner_face"] = stats_json(distance_stats(distances_to(pde->bvh, s.source, measured)));
       } else {
         pose = {s.mesh->vertices, rows_of(s.mesh->triangles, surface_triangles(*s.mesh, 0, s.mesh->vertex_count() - 1))};
       }
@@ -682,7 +693,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     PDEFACE_RETURN_IF_ERROR(write_pair_png(out_dir, file, pose, pde->mesh, views));
     renders.push_back({{"subject", ex.name}, {"png", file}});
     presets.push_back({{"name", ex.name}, {"weights", wj}, {"scan_left_out", left_out},
-                       {"source_to_pde_inner_face", stats_json(distance_stats(distances_to(pde->bvh, pose.vertices, inner)))},
+                       {"source_to_pde_inner_face", stats_json(distance_stats(distances_to(pde->bvh, pose.vertices, measured)))},
                        {"pde_to_source_all", {{"count", back.count}, {"rms_mm", round_to(back.rms_mm, 4)},
                                               {"p99_mm", round_to(back.p99_mm, 4)}, {"max_mm", round_to(back.max_mm, 4)}}},
                        {"png", file}});
@@ -961,7 +972,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
                       fixed(e["pde_to_source_all"]["max_mm"].get<double>(), 2) + " |\n";
   }
   if (!au_rows_viewer.empty()) {
-    md += "\nThe same poses over the whole inner face (source -> PDE RMS, all " + std::to_string(inner.size()) +
+    md += "\nThe same poses over the whole inner face (source -> PDE RMS, all " + std::to_string(measured.size()) +
           " inner-face vertices of the AU's own mesh) and PDE -> source over every PDE vertex (mm):\n\n"
           "| AU | inner-face RMS | PDE -> source p99 | PDE -> source max |\n|---|---|---|---|\n" + au_rows_viewer;
   }
