@@ -230,9 +230,19 @@ Expected<std::string> encode_png(const Image& image) {
   // Everything with a destructor lives outside the setjmp scope: libpng reports errors by
   // longjmp, which must not skip destructors.
   std::string out, error;
+  // A picture with no colour (r = g = b everywhere) is written as 8-bit grey: a third of the
+  // pixel data, the same pixels.
+  bool grey = true;
+  for (size_t i = 0; grey && i < image.rgb.size(); i += 3) grey = image.rgb[i] == image.rgb[i + 1] && image.rgb[i] == image.rgb[i + 2];
+  std::vector<uint8_t> grey_pixels;
+  if (grey) {
+    grey_pixels.resize(image.rgb.size() / 3);
+    for (size_t i = 0; i < grey_pixels.size(); ++i) grey_pixels[i] = image.rgb[3 * i];
+  }
+  const size_t stride = size_t(image.width) * (grey ? 1 : 3);
   std::vector<png_bytep> rows(size_t(image.height));
   for (int y = 0; y < image.height; ++y) {
-    rows[size_t(y)] = const_cast<png_bytep>(&image.rgb[size_t(y) * size_t(image.width) * 3]);
+    rows[size_t(y)] = grey ? &grey_pixels[size_t(y) * stride] : const_cast<png_bytep>(&image.rgb[size_t(y) * stride]);
   }
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &error, png_error_jump, nullptr);
   if (!png) return internal_error("cannot create a libpng writer", "png");
@@ -246,7 +256,7 @@ Expected<std::string> encode_png(const Image& image) {
     return internal_error("libpng: " + error, "png");
   }
   png_set_write_fn(png, &out, png_append, nullptr);
-  png_set_IHDR(png, info, png_uint_32(image.width), png_uint_32(image.height), 8, PNG_COLOR_TYPE_RGB,
+  png_set_IHDR(png, info, png_uint_32(image.width), png_uint_32(image.height), 8, grey ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB,
                PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_set_compression_level(png, 9);
   png_write_info(png, info);

@@ -59,8 +59,10 @@ struct View {
 struct Light {
   Eigen::Vector3d direction = Eigen::Vector3d(-0.35, 0.45, 1.0);  // toward the light, camera frame (x right, y up, z to the viewer)
   double ambient = 0.22, diffuse = 0.78;
-  Eigen::Vector3d base = Eigen::Vector3d(0.86, 0.80, 0.76);        // surface colour, 0..1
-  Eigen::Vector3d background = Eigen::Vector3d(0.11, 0.12, 0.15);
+  // Surface and background colours, 0..1; neutral greys, so a picture without a heat map is
+  // grey and encode_png writes it at a third of the size.
+  Eigen::Vector3d base = Eigen::Vector3d::Constant(0.84);
+  Eigen::Vector3d background = Eigen::Vector3d::Constant(0.12);
 };
 
 // Heat-map colour of t in [0, 1] (clamped): blue (0) -> cyan -> green -> yellow -> red (1).
@@ -85,7 +87,8 @@ Expected<Image> above_below(const Image& top, const Image& bottom, int gap = 4,
 // `bar_height` pixels under the image, inset by a margin.
 Image with_colour_bar(const Image& image, int bar_height = 14);
 
-// PNG bytes (8-bit RGB, no interlace) of an image; errors from libpng come back as Status.
+// PNG bytes of an image: 8-bit RGB, or 8-bit grey when every pixel has r = g = b; no
+// interlace. Errors from libpng come back as Status.
 Expected<std::string> encode_png(const Image& image);
 
 // A view that frames the axis-aligned box [lo, hi] (m) with `margin` (fraction of the box's

@@ -13,6 +13,13 @@
 //   - curves each descriptor touches beside the thesis's Table 5-5 (method.md section 5);
 //   - bytes of the model, the neutral, the UV curves and each descriptor, and of the sources;
 //   - cut-plane comparisons (thesis figure 4-11): 20 points along a front-view line.
+//   - as a viewer sees it (fit/face_metrics.h), over every inner-face vertex: normal error
+//     (median, p95, heat map), source -> PDE with occluded vertices apart, PDE -> source over
+//     every PDE vertex (p99, max) for the neutral, each AU, expression and preset; folded
+//     triangles for every descriptor at 0.25, 0.5, 1 and each expression and preset;
+//   - PNG renders (fit/render.h): scan beside PDE face, one camera and light, front and
+//     three-quarter: neutral, every preset, AU27 and AU45 when the model has them.
+// report.goals (fit/README.md) are checked; a missed goal's row says by how much.
 #pragma once
 
 #include <string>

@@ -120,6 +120,15 @@ TEST(Render, PngBytesStartWithTheSignature) {
   // IHDR: width and height big-endian at bytes 16..23.
   EXPECT_EQ(uint8_t((*png)[19]), 40);
   EXPECT_EQ(uint8_t((*png)[23]), 30);
+  EXPECT_EQ(uint8_t((*png)[25]), 0);  // colour type grey: the default light has no colour
+  // A heat map is colour (type 2, RGB).
+  RenderMesh hot = sphere(8, 16);
+  hot.scalars.assign(size_t(hot.positions.rows()), 30.0);
+  Expected<Image> red = render(hot, view);
+  ASSERT_TRUE(red);
+  Expected<std::string> red_png = encode_png(*red);
+  ASSERT_TRUE(red_png);
+  EXPECT_EQ(uint8_t((*red_png)[25]), 2);
   EXPECT_FALSE(encode_png(Image{}));
 }
 
