@@ -209,7 +209,7 @@ struct Subject {
 };
 
 // report.md's sections on the face as a viewer sees it, from report.json's fields.
-std::string viewer_markdown(const ordered_json& j, const Resolution& res) {
+std::string viewer_markdown(const ordered_json& j) {
   auto num = [](const ordered_json& v, int digits) { return v.is_null() ? std::string("-") : fixed(v.get<double>(), digits); };
   std::string md = "## As a viewer sees it\n\n";
   const auto& ne = j["normal_error"];
@@ -242,29 +242,39 @@ std::string viewer_markdown(const ordered_json& j, const Resolution& res) {
   md += "PDE -> source keeps every PDE vertex (the earlier table leaves out those whose projection ray misses the "
         "scan), so a sheet spanning an eye or the mouth shows here.\n\n";
   const auto& f = j["folded_triangles"];
+  auto mesh_desc = [&](const char* key) {
+    const auto& m = f["meshes"][key];
+    return std::to_string(m["triangles"].get<size_t>()) + " triangles (" + std::to_string(m["u_per_patch"].get<int>()) +
+           " x " + std::to_string(m["v_samples"].get<int>()) + ")";
+  };
   md += "### Folded triangles\n\nTriangles of a pose's PDE mesh whose normal points against the same triangle's "
-        "normal in the neutral mesh (dot < 0), of " + std::to_string(f["triangles"].get<size_t>()) + " at " +
-        std::to_string(res.u_per_patch) + " rows per patch x " + std::to_string(res.v_samples) +
-        " columns. Worst: " + std::to_string(f["worst"].get<int>()) + " (" + f["worst_subject"].get<std::string>() +
-        ").\n\n";
+        "normal in the neutral mesh (dot < 0), on the report's mesh, " + mesh_desc("report") +
+        ", and on the service's default mesh, " + mesh_desc("served") + ". Worst: " +
+        std::to_string(f["worst"].get<int>()) + " (" + f["worst_subject"].get<std::string>() + ").\n\n";
   std::string nonzero, zero;
   int zero_count = 0;
+  auto cell = [](const ordered_json& row) {
+    if (!row.contains("w0.25")) return std::to_string(row["w1"].get<int>());
+    return std::to_string(row["w0.25"].get<int>()) + " / " + std::to_string(row["w0.5"].get<int>()) + " / " +
+           std::to_string(row["w1"].get<int>());
+  };
   for (const auto& e : f["subjects"]) {
-    const bool weights = e.contains("w0.25");
-    const int worst = weights ? std::max({e["w0.25"].get<int>(), e["w0.5"].get<int>(), e["w1"].get<int>()})
-                              : e["w1"].get<int>();
+    int worst = 0;
+    for (const char* m : {"report", "served"}) {
+      for (const auto& [k, v] : e[m].items()) worst = std::max(worst, v.get<int>());
+    }
     if (worst == 0) {
       zero += (zero.empty() ? "" : ", ") + e["name"].get<std::string>();
       ++zero_count;
       continue;
     }
-    nonzero += "| " + e["name"].get<std::string>() + " | " +
-               (weights ? std::to_string(e["w0.25"].get<int>()) + " | " + std::to_string(e["w0.5"].get<int>())
-                        : std::string("- | -")) +
-               " | " + std::to_string(e["w1"].get<int>()) + " |\n";
+    nonzero += "| " + e["name"].get<std::string>() + " | " + cell(e["report"]) + " | " + cell(e["served"]) + " |\n";
   }
-  if (!nonzero.empty()) md += "| pose | w 0.25 | w 0.5 | w 1 |\n|---|---|---|---|\n" + nonzero + "\n";
-  md += std::to_string(zero_count) + " poses fold none" + (zero.empty() ? std::string(".") : ": " + zero + ".") + "\n\n";
+  if (!nonzero.empty()) {
+    md += "| pose | report mesh, w 0.25 / 0.5 / 1 | served mesh, w 0.25 / 0.5 / 1 |\n|---|---|---|\n" + nonzero + "\n";
+  }
+  md += std::to_string(zero_count) + " poses fold none" + (zero.empty() ? std::string(".") : ": " + zero + ".") +
+        " Presets and expressions are at weight 1 (one figure).\n\n";
   if (!j["presets"].empty()) {
     md += "### Presets\n\nEach preset of the service (main AUs at 1, supplementary at 0.5) against the scan made of "
           "the same AU shapes at the same weights (mm):\n\n"
@@ -702,53 +712,58 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   j["renders"] = renders;
 
   // Folded triangles: against the neutral mesh (one index buffer), every descriptor at
-  // 0.25, 0.5 and 1, every report expression and every preset.
+  // 0.25, 0.5 and 1, every report expression and every preset; at the report's tessellation
+  // and at the service's default one (Resolution{}), the mesh a viewer of the page gets.
   say("counting folded triangles");
-  ordered_json folds = ordered_json::array();
+  for (const auto& [name, parts] : config.report_expressions) {
+    DescriptorWeights w;
+    for (const std::string& p : parts) {
+      const int idx = model.descriptor_index(p);
+      if (idx >= 0) w.emplace_back(idx, 1.0);
+    }
+    if (w.size() == parts.size()) fold_subjects.emplace_back("expression " + name, w);
+  }
+  const Resolution served{};
+  const std::vector<std::pair<std::string, Resolution>> fold_meshes = {{"report", res}, {"served", served}};
+  std::vector<ordered_json> fold_rows(model.descriptors.size() + fold_subjects.size());
+  for (size_t i = 0; i < model.descriptors.size(); ++i) fold_rows[i] = {{"name", model.descriptors[i].name}};
+  for (size_t k = 0; k < fold_subjects.size(); ++k) fold_rows[model.descriptors.size() + k] = {{"name", fold_subjects[k].first}};
   int folded_worst = 0;
   std::string folded_worst_name = "-";
-  size_t folded_triangle_count = 0;
-  {
-    Expected<FaceBasis> basis = FaceBasis::create(model, res);
+  ordered_json fold_tess = ordered_json::object();
+  for (const auto& [mesh_name, r] : fold_meshes) {
+    Expected<FaceBasis> basis = FaceBasis::create(model, r);
     if (!basis) return basis.status();
-    const Mesh neutral_mesh = build_mesh(basis->neutral(), model.metres_per_unit(), res.u_per_patch);
-    folded_triangle_count = neutral_mesh.triangle_count();
-    auto count = [&](const DescriptorWeights& w) -> Expected<int> {
-      return folded_triangles(neutral_mesh, build_mesh(basis->evaluate(w), model.metres_per_unit(), res.u_per_patch));
-    };
-    auto note_worst = [&](int n, const std::string& name) {
-      if (n > folded_worst) folded_worst = n, folded_worst_name = name;
+    const Mesh neutral_mesh = build_mesh(basis->neutral(), model.metres_per_unit(), r.u_per_patch);
+    fold_tess[mesh_name] = {{"u_per_patch", r.u_per_patch}, {"v_samples", r.v_samples},
+                            {"triangles", neutral_mesh.triangle_count()}};
+    auto count = [&](const DescriptorWeights& w, const std::string& what, ordered_json& row,
+                     const std::string& key) -> Status {
+      Expected<int> n =
+          folded_triangles(neutral_mesh, build_mesh(basis->evaluate(w), model.metres_per_unit(), r.u_per_patch));
+      if (!n) return n.status();
+      row[mesh_name][key] = *n;
+      if (*n > folded_worst) {
+        folded_worst = *n;
+        folded_worst_name = what + ", " + mesh_name + " mesh";
+      }
+      return {};
     };
     for (size_t i = 0; i < model.descriptors.size(); ++i) {
-      ordered_json e = {{"name", model.descriptors[i].name}};
       for (double w : {0.25, 0.5, 1.0}) {
-        Expected<int> n = count({{int(i), w}});
-        if (!n) return n.status();
-        e[w == 0.25 ? "w0.25" : w == 0.5 ? "w0.5" : "w1"] = *n;
-        note_worst(*n, model.descriptors[i].name + " at " + fixed(w, 2));
+        PDEFACE_RETURN_IF_ERROR(count({{int(i), w}}, model.descriptors[i].name + " at " + fixed(w, 2), fold_rows[i],
+                                      w == 0.25 ? "w0.25" : w == 0.5 ? "w0.5" : "w1"));
       }
-      folds.push_back(e);
     }
-    for (const auto& [name, parts] : config.report_expressions) {
-      DescriptorWeights w;
-      for (const std::string& p : parts) {
-        const int idx = model.descriptor_index(p);
-        if (idx >= 0) w.emplace_back(idx, 1.0);
-      }
-      if (w.size() != parts.size()) continue;
-      fold_subjects.emplace_back("expression " + name, w);
-    }
-    for (const auto& [name, w] : fold_subjects) {
-      Expected<int> n = count(w);
-      if (!n) return n.status();
-      folds.push_back({{"name", name}, {"w1", *n}});
-      note_worst(*n, name);
+    for (size_t k = 0; k < fold_subjects.size(); ++k) {
+      PDEFACE_RETURN_IF_ERROR(
+          count(fold_subjects[k].second, fold_subjects[k].first, fold_rows[model.descriptors.size() + k], "w1"));
     }
   }
-  j["folded_triangles"] = {{"triangles", folded_triangle_count}, {"worst", folded_worst}, {"worst_subject", folded_worst_name},
+  j["folded_triangles"] = {{"meshes", fold_tess}, {"worst", folded_worst}, {"worst_subject", folded_worst_name},
                            {"definition", "triangles whose face normal points against the same triangle's normal in "
-                                          "the neutral mesh (dot < 0), at the report's tessellation"},
-                           {"subjects", folds}};
+                                          "the neutral mesh (dot < 0)"},
+                           {"subjects", fold_rows}};
   const double motion_median = median(au_medians);
   j["motion_summary"] = {{"median_of_au_medians", au_medians.empty() ? ordered_json() : ordered_json(round_to(motion_median, 4))},
                          {"median_all_vertices", all_motion.empty() ? ordered_json() : ordered_json(round_to(median(all_motion), 4))},
@@ -884,7 +899,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   goal("inner_rms_mm", "neutral source -> PDE RMS, all inner-face vertices (mm) <=", both.scan_to_pde_all.rms_mm, true);
   goal("crease_p95_deg", "crease p95 (deg) <=", crease_p95, true);
   goal("crease_max_deg", "crease max (deg) <=", crease_max, true);
-  goal("folded_triangles", "folded triangles, worst AU weight / expression / preset <=", double(folded_worst), true,
+  goal("folded_triangles", "folded triangles, worst AU at 0.25 / 0.5 / 1, expression or preset <=", double(folded_worst), true,
        folded_worst_name);
   j["goals"] = goals;
 
@@ -947,7 +962,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
           fixed(j["texture"]["p95_uv"].get<double>(), 5) + ", max " + fixed(j["texture"]["max_uv"].get<double>(), 5) +
           " (UV units).\n\n";
   }
-  md += viewer_markdown(j, res);
+  md += viewer_markdown(j);
   std::string au_rows_viewer;
   md += "## Action units at weight 1\n\n";
   md += "RMS / p95 / max against each AU's own source mesh; ratio = RMS / neutral RMS; motion = median relative error "
