@@ -94,18 +94,21 @@ PdeToScan pde_to_scan(const Eigen::MatrixX3d& pde_vertices, const MeshBvh& scan_
   std::vector<double> d;
   d.reserve(size_t(pde_vertices.rows()));
   double sum2 = 0;
+  PdeToScan out;
   for (Eigen::Index i = 0; i < pde_vertices.rows(); ++i) {
     const SurfaceHit h = scan_surface.closest_point(pde_vertices.row(i).transpose());
     if (!h.valid()) continue;
+    if (d.empty() || h.distance > 1e-3 * out.max_mm) {
+      out.max_mm = 1e3 * h.distance;
+      out.max_at = pde_vertices.row(i).transpose();
+    }
     d.push_back(h.distance);
     sum2 += h.distance * h.distance;
   }
-  PdeToScan out;
   out.count = int(d.size());
   if (d.empty()) return out;
   out.rms_mm = 1e3 * std::sqrt(sum2 / double(d.size()));
   out.p99_mm = 1e3 * percentile(d, 0.99);
-  out.max_mm = 1e3 * *std::max_element(d.begin(), d.end());
   return out;
 }
 
@@ -122,6 +125,7 @@ BothWays distances_both_ways(const Eigen::MatrixX3d& scan_points, const std::vec
   b.pde_to_scan_p99_mm = back.p99_mm;
   b.pde_to_scan_max_mm = back.max_mm;
   b.pde_to_scan_rms_mm = back.rms_mm;
+  b.pde_to_scan_max_at = back.max_at;
   return b;
 }
 

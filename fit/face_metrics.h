@@ -59,6 +59,7 @@ struct BothWays {
   DistanceStats scan_to_pde_occluded;  // the occluded ones, listed apart
   int pde_vertices = 0;                // PDE vertices measured (all of them)
   double pde_to_scan_p99_mm = 0, pde_to_scan_max_mm = 0, pde_to_scan_rms_mm = 0;
+  Eigen::Vector3d pde_to_scan_max_at = Eigen::Vector3d::Zero();  // where the max is (m, a PDE vertex)
 };
 
 // Distances both ways. scan -> PDE: each of `inner_face` (indices into scan_points, V x 3 m)
@@ -72,6 +73,7 @@ BothWays distances_both_ways(const Eigen::MatrixX3d& scan_points, const std::vec
 struct PdeToScan {
   int count = 0;
   double p99_mm = 0, max_mm = 0, rms_mm = 0;
+  Eigen::Vector3d max_at = Eigen::Vector3d::Zero();  // the PDE vertex farthest from the scan (m)
 };
 PdeToScan pde_to_scan(const Eigen::MatrixX3d& pde_vertices, const MeshBvh& scan_surface);
 

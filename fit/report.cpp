@@ -1,6 +1,7 @@
 #include "fit/report.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -161,7 +162,15 @@ Eigen::MatrixX3i rows_of(const Eigen::MatrixX3i& triangles, const std::vector<in
   return out;
 }
 
-ordered_json number_or_null(double x, int digits) { return std::isfinite(x) ? ordered_json(round_to(x, digits)) : ordered_json(); }
+// A rounded number, or null for NaN (nothing measured).
+ordered_json number_or_null(double x, int digits) {
+  return std::isfinite(x) ? ordered_json(round_to(x, digits)) : ordered_json();
+}
+
+// A model-frame point (m) as [x, y, z] in mm, rounded to 0.1 mm.
+ordered_json point_mm(const Eigen::Vector3d& p) {
+  return {round_to(1e3 * p.x(), 1), round_to(1e3 * p.y(), 1), round_to(1e3 * p.z(), 1)};
+}
 
 // Renders the scan (left) and the PDE face (right) in each of `views` (one row per view, top
 // to bottom) with one light, and writes the PNG into out_dir.
@@ -239,6 +248,10 @@ std::string viewer_markdown(const ordered_json& j) {
   md += "| PDE -> source | every PDE vertex | " + std::to_string(back["count"].get<int>()) + " | " +
         fixed(back["rms_mm"].get<double>()) + " | - | " + fixed(back["p99_mm"].get<double>()) + " | " +
         fixed(back["max_mm"].get<double>()) + " |\n\n";
+  const auto& at = back["max_at_mm"];
+  md += "The PDE vertex farthest from the scan is at x " + fixed(at[0].get<double>(), 1) + ", y " +
+        fixed(at[1].get<double>(), 1) + ", z " + fixed(at[2].get<double>(), 1) +
+        " mm (model frame: nose tip at 0, +x the face's left, +y up). ";
   md += "PDE -> source keeps every PDE vertex (the earlier table leaves out those whose projection ray misses the "
         "scan), so a sheet spanning an eye or the mouth shows here.\n\n";
   const auto& f = j["folded_triangles"];
@@ -431,7 +444,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
                      {"source_to_pde_occluded", stats_json(both.scan_to_pde_occluded)},
                      {"pde_to_source_all", {{"count", both.pde_vertices}, {"rms_mm", round_to(both.pde_to_scan_rms_mm, 4)},
                                             {"p99_mm", round_to(both.pde_to_scan_p99_mm, 4)},
-                                            {"max_mm", round_to(both.pde_to_scan_max_mm, 4)}}},
+                                            {"max_mm", round_to(both.pde_to_scan_max_mm, 4)},
+                                            {"max_at_mm", point_mm(both.pde_to_scan_max_at)}}},
                      {"occluded_vertices", both.occluded},
                      {"definition", "every source face vertex inside the landmarks' front-view hull; occluded = the "
                                     "front ray (-z) meets the scan more than 0.5 mm in front of it; PDE -> source "
@@ -601,7 +615,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       const MeshBvh pose_bvh(pose.vertices, pose.triangles);
       const PdeToScan back = pde_to_scan(pde->vertices, pose_bvh);
       e["pde_to_source_all"] = {{"count", back.count}, {"rms_mm", round_to(back.rms_mm, 4)},
-                                {"p99_mm", round_to(back.p99_mm, 4)}, {"max_mm", round_to(back.max_mm, 4)}};
+                                {"p99_mm", round_to(back.p99_mm, 4)}, {"max_mm", round_to(back.max_mm, 4)},
+                                {"max_at_mm", point_mm(back.max_at)}};
       if (si < descriptor_subjects && back.max_mm > worst_back_max) {
         worst_back_max = back.max_mm;
         worst_back_name = s.name;
@@ -705,7 +720,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     presets.push_back({{"name", ex.name}, {"weights", wj}, {"scan_left_out", left_out},
                        {"source_to_pde_inner_face", stats_json(distance_stats(distances_to(pde->bvh, pose.vertices, measured)))},
                        {"pde_to_source_all", {{"count", back.count}, {"rms_mm", round_to(back.rms_mm, 4)},
-                                              {"p99_mm", round_to(back.p99_mm, 4)}, {"max_mm", round_to(back.max_mm, 4)}}},
+                                              {"p99_mm", round_to(back.p99_mm, 4)}, {"max_mm", round_to(back.max_mm, 4)},
+                                {"max_at_mm", point_mm(back.max_at)}}},
                        {"png", file}});
   }
   j["presets"] = presets;

@@ -117,6 +117,8 @@ TEST(FaceMetrics, ASheetOverAHoleShowsInPdeToScanOnly) {
   // The hole's centre vertex is 10 mm from its rim (the surface is nearly flat).
   EXPECT_GT(b.pde_to_scan_max_mm, 9.0);
   EXPECT_LT(b.pde_to_scan_max_mm, 11.0);
+  // ... at the hole's centre.
+  EXPECT_LT(b.pde_to_scan_max_at.head<2>().norm(), 2e-3);
 }
 
 TEST(FaceMetrics, AVertexBehindAnotherSheetIsOccluded) {
