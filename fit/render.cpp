@@ -13,7 +13,7 @@
 namespace pdeface::fit {
 namespace {
 
-uint8_t to_byte(double c) { return uint8_t(std::lround(std::clamp(c, 0.0, 1.0) * 255.0)); }
+uint8_t to_byte(double c) { return uint8_t(std::clamp(c, 0.0, 1.0) * 255.0 + 0.5); }
 
 void png_append(png_structp png, png_bytep data, png_size_t length) {
   auto* out = static_cast<std::string*>(png_get_io_ptr(png));
@@ -112,28 +112,31 @@ Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& li
     const int y0 = std::max(0, int(std::floor(std::min({a.y(), b.y(), c.y()}))));
     const int y1 = std::min(h - 1, int(std::ceil(std::max({a.y(), b.y(), c.y()}))));
     const bool scalar_ok = heat && std::isfinite(mesh.scalars[size_t(i0)]) && std::isfinite(mesh.scalars[size_t(i1)]) &&
-                     std::isfinite(mesh.scalars[size_t(i2)]);
+                           std::isfinite(mesh.scalars[size_t(i2)]);
+    const double s0 = scalar_ok ? mesh.scalars[size_t(i0)] : 0, s1 = scalar_ok ? mesh.scalars[size_t(i1)] : 0,
+                 s2 = scalar_ok ? mesh.scalars[size_t(i2)] : 0;
+    const Eigen::Vector3d n0 = normal.row(i0).transpose(), n1 = normal.row(i1).transpose(), n2 = normal.row(i2).transpose();
+    const double inv_area = 1.0 / area;
     for (int y = y0; y <= y1; ++y) {
       for (int x = x0; x <= x1; ++x) {
         const double px = x + 0.5, py = y + 0.5;
         // Barycentric weights from the edge functions; either winding is drawn (two-sided).
-        const double w0 = ((b.x() - px) * (c.y() - py) - (b.y() - py) * (c.x() - px)) / area;
-        const double w1 = ((c.x() - px) * (a.y() - py) - (c.y() - py) * (a.x() - px)) / area;
+        const double w0 = ((b.x() - px) * (c.y() - py) - (b.y() - py) * (c.x() - px)) * inv_area;
+        const double w1 = ((c.x() - px) * (a.y() - py) - (c.y() - py) * (a.x() - px)) * inv_area;
         const double w2 = 1.0 - w0 - w1;
         if (w0 < 0 || w1 < 0 || w2 < 0) continue;
         const double z = w0 * a.z() + w1 * b.z() + w2 * c.z();
         const size_t p = size_t(y) * size_t(w) + size_t(x);
         if (z <= depth[p]) continue;
         depth[p] = float(z);
-        Eigen::Vector3d n = w0 * normal.row(i0).transpose() + w1 * normal.row(i1).transpose() + w2 * normal.row(i2).transpose();
+        Eigen::Vector3d n = w0 * n0 + w1 * n1 + w2 * n2;
         const double len = n.norm();
         n = len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::UnitZ();
         if (n.z() < 0) n = -n;  // two-sided: a surface seen from behind is lit as its front
         const double shade = light.ambient + light.diffuse * std::max(0.0, n.dot(to_light));
         Eigen::Vector3d base = light.base;
         if (scalar_ok) {
-          const double v = w0 * mesh.scalars[size_t(i0)] + w1 * mesh.scalars[size_t(i1)] + w2 * mesh.scalars[size_t(i2)];
-          base = heat_colour(v / scalar_max);
+          base = heat_colour((w0 * s0 + w1 * s1 + w2 * s2) / scalar_max);
         }
         for (int k = 0; k < 3; ++k) colour[3 * p + k] = float(base[k] * shade);
       }
@@ -258,7 +261,7 @@ Expected<std::string> encode_png(const Image& image) {
   png_set_write_fn(png, &out, png_append, nullptr);
   png_set_IHDR(png, info, png_uint_32(image.width), png_uint_32(image.height), 8, grey ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB,
                PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_set_compression_level(png, 9);
+  png_set_compression_level(png, 6);
   png_write_info(png, info);
   png_write_image(png, rows.data());
   png_write_end(png, nullptr);
