@@ -937,12 +937,16 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   if (!goals.empty()) {
     md += "## Goals\n\n| goal | target | reached | met |\n|---|---|---|---|\n";
     for (const auto& g : goals) {
+      // Counts (bytes, triangles) print as integers.
+      const double target = g["target"].get<double>();
+      const bool whole = target == std::round(target) && (g["value"].is_null() ||
+                                                          g["value"].get<double>() == std::round(g["value"].get<double>()));
+      const int digits = whole ? 0 : 3;
       std::string met = g["met"].get<bool>() ? "yes" : "**no**";
-      if (g.contains("missed_by")) met += ", by " + fixed(g["missed_by"].get<double>(), 3);
-      std::string value = g["value"].is_null() ? "-" : fixed(g["value"].get<double>(), 3);
+      if (g.contains("missed_by")) met += ", by " + fixed(g["missed_by"].get<double>(), digits);
+      std::string value = g["value"].is_null() ? "-" : fixed(g["value"].get<double>(), digits);
       if (g.contains("note")) value += " (" + g["note"].get<std::string>() + ")";
-      md += "| " + g["goal"].get<std::string>() + " | " + fixed(g["target"].get<double>(), 3) + " | " + value + " | " +
-            met + " |\n";
+      md += "| " + g["goal"].get<std::string>() + " | " + fixed(target, digits) + " | " + value + " | " + met + " |\n";
     }
     md += "\n";
   }
