@@ -7,6 +7,7 @@ add_library(pdeface_server_lib STATIC
   connection_pool.cpp
   face_service.cpp
   http_errors.cpp
+  http_front.cpp
   http_server.cpp
   metrics.cpp
   model_registry.cpp

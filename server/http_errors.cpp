@@ -36,9 +36,14 @@ std::string default_error_code(int s) {
     case 403: return "forbidden";
     case 404: return "route_not_found";
     case 405: return "method_not_allowed";
+    case 408: return "request_timeout";
+    case 411: return "length_required";
+    case 412: return "precondition_failed";
     case 413: return "payload_too_large";
     case 414: return "uri_too_long";
+    case 415: return "unsupported_media_type";
     case 416: return "range_not_satisfiable";
+    case 431: return "header_fields_too_large";
     case 503: return "not_ready";
     default: return s >= 500 ? "internal" : "bad_request";
   }

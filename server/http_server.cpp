@@ -1,6 +1,7 @@
 #include "server/http_server.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <exception>
 #include <filesystem>
@@ -22,6 +23,28 @@ thread_local bool t_started = false;
 
 constexpr const char* kUnmatched = "unmatched";
 
+bool is_json_media_type(const std::string& content_type) {
+  std::string type = content_type.substr(0, content_type.find(';'));
+  while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.pop_back();
+  for (char& c : type) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return type == "application/json";
+}
+
+// The reply says Connection: close (httplib closes after it when the request says so): for
+// replies sent before or instead of reading the whole body.
+void close_after(const httplib::Request& req) {
+  auto& r = const_cast<httplib::Request&>(req);  // httplib's own Request, not a const object
+  r.headers.erase("Connection");
+  r.set_header("Connection", "close");
+}
+
+// "bytes 10-20/51234" -> "51234"; empty when not of that form.
+std::string range_total(const std::string& content_range) {
+  const size_t slash = content_range.rfind('/');
+  if (slash == std::string::npos) return "";
+  return content_range.substr(slash + 1);
+}
+
 }  // namespace
 
 HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log,
@@ -39,12 +62,40 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   http_.set_read_timeout(options_.read_timeout_s);
   http_.set_write_timeout(options_.write_timeout_s);
   http_.set_tcp_nodelay(options_.tcp_nodelay);
+  FrontLimits limits;
+  limits.max_request_line = options_.max_request_line;
+  limits.max_header_line = options_.max_header_line;
+  limits.max_header_count = options_.max_header_count;
+  limits.max_head_bytes = options_.max_head_bytes;
+  limits.max_body_bytes = options_.max_body_bytes;
+  limits.request_timeout = std::chrono::seconds(std::max<time_t>(1, options_.read_timeout_s));
+  limits.keep_alive_timeout = std::chrono::seconds(std::max<time_t>(1, options_.keep_alive_timeout_s));
+  limits.write_timeout = std::chrono::seconds(std::max<time_t>(1, options_.write_timeout_s));
+  limits.keep_alive_max_requests = std::max<size_t>(1, options_.keep_alive_max_requests);
+  http_.set_front_limits(limits);
+  // A request the front refused before httplib parsed it: counted and logged like the rest.
+  http_.set_refusal_hook([this](const std::string& request_line, const std::string& remote, int status, size_t bytes) {
+    metrics_.record("refused", status, 0, bytes);
+    httplib::Request req;
+    const size_t sp1 = request_line.find(' ');
+    const size_t sp2 = sp1 == std::string::npos ? sp1 : request_line.find(' ', sp1 + 1);
+    req.method = request_line.substr(0, std::min<size_t>(sp1, 16));
+    if (sp1 != std::string::npos) req.target = request_line.substr(sp1 + 1, sp2 == std::string::npos ? std::string::npos : sp2 - sp1 - 1);
+    req.path = req.target.substr(0, req.target.find('?'));
+    if (sp2 != std::string::npos) req.version = request_line.substr(sp2 + 1);
+    req.remote_addr = remote;
+    httplib::Response res;
+    res.status = status;
+    res.body.assign(bytes, ' ');  // only its size is logged
+    access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now()));
+  });
 
   if (!options_.web_root.empty()) {
     std::error_code ec;
     if (std::filesystem::is_directory(options_.web_root, ec)) {
       // httplib refuses paths with ".." components (is_valid_path) before touching the disk.
       http_.set_mount_point("/", options_.web_root);
+      web_root_canonical_ = std::filesystem::canonical(options_.web_root, ec).string();
     } else {
       log_->warn("web root {} is not a directory; not serving static files", options_.web_root);
     }
@@ -54,6 +105,45 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     t_route = kUnmatched;
     t_start = std::chrono::steady_clock::now();
     t_started = true;
+    if (req.path.find('\0') != std::string::npos) {
+      send_error(res, 400, "bad_request", "NUL in the path", "path");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    bool api_route = false;
+    for (const auto& [pattern, method] : route_methods_) {
+      if (std::regex_match(req.path, pattern)) {
+        api_route = true;
+        break;
+      }
+    }
+    if (req.method == "POST" && !is_json_media_type(req.get_header_value("Content-Type"))) {
+      for (const std::regex& pattern : json_posts_) {
+        if (!std::regex_match(req.path, pattern)) continue;
+        // Refused before the body is read (httplib would parse a form or multipart body
+        // first). Not a CORS "simple" type: a cross-site form cannot post here unpreflighted.
+        close_after(req);
+        send_error(res, 415, "unsupported_media_type", "the body must be sent as Content-Type: application/json",
+                   "Content-Type");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
+    // A Range of several ranges never reaches here (the front drops it: the whole reply is
+    // sent, never a multiplied one); a single range is answered with 206 (mesh routes) or 416.
+    if (!api_route && (req.method == "GET" || req.method == "HEAD") && !web_root_canonical_.empty()) {
+      // A static file: httplib refuses ".." but follows symlinks; one that leads outside the
+      // web root is not served.
+      std::error_code ec;
+      std::filesystem::path file = std::filesystem::path(web_root_canonical_) / std::filesystem::path(req.path).relative_path();
+      if (!req.path.empty() && req.path.back() == '/') file /= "index.html";
+      if (std::filesystem::exists(file, ec)) {
+        const std::string real = std::filesystem::canonical(file, ec).string();
+        if (ec || real.compare(0, web_root_canonical_.size(), web_root_canonical_) != 0 ||
+            (real.size() > web_root_canonical_.size() && real[web_root_canonical_.size()] != '/')) {
+          send_error(res, 404, "route_not_found", "no such route", "");
+          return httplib::Server::HandlerResponse::Handled;
+        }
+      }
+    }
     const std::string origin = req.get_header_value("Origin");
     if (!origin.empty()) {
       const auto& allowed = options_.cors_origins;
@@ -73,6 +163,13 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     auto handler = [this, route](const httplib::Request& req, httplib::Response& res) {
       t_route = route.name.c_str();
       const RouteContext ctx = context();
+      if (req.body.size() > options_.max_body_bytes) {
+        // A chunked body: the front capped its raw bytes, this its decoded size.
+        close_after(req);
+        return send_error(res, 413, "payload_too_large",
+                          "the request body is over the limit of " + std::to_string(options_.max_body_bytes) + " bytes",
+                          "body");
+      }
       if (route.needs_service && !ctx.service) {
         return send_error(res, 503, "not_ready", "models are still loading", "");
       }
@@ -88,6 +185,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       route.handler(ctx, req, res);
     };
     route_methods_.emplace_back(std::regex(route.pattern), route.method);
+    if (route.method == "POST" && route.compute) json_posts_.emplace_back(route.pattern);
     if (route.method == "GET") {
       http_.Get(route.pattern, handler);
     } else if (route.method == "POST") {
@@ -119,6 +217,22 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   // Every 4xx/5xx that no handler gave a body (unknown route, body over the limit, a request
   // httplib could not parse) gets the same JSON shape.
   http_.set_error_handler(httplib::Server::HandlerWithResponse([this](const httplib::Request& req, httplib::Response& res) {
+    if (FrontServer::body_over_limit() || FrontServer::request_timed_out()) {
+      // The front cut the body (over the cap, or past the request's deadline): httplib saw a
+      // failed read (400). The rest of the body is unread: the connection closes.
+      close_after(req);
+      if (FrontServer::body_over_limit()) {
+        res.status = 413;
+        res.set_content(error_body("payload_too_large",
+                                   "the request body is over the limit of " + std::to_string(options_.max_body_bytes) + " bytes",
+                                   "body"),
+                        "application/json");
+      } else {
+        res.status = 408;
+        res.set_content(error_body("request_timeout", "the request did not arrive in time", "body"), "application/json");
+      }
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     if (res.status == 404) {
       // A path the API knows, asked with a method it does not take: 405 with an Allow header.
@@ -145,6 +259,25 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
                     "application/json");
     return httplib::Server::HandlerResponse::Handled;
   }));
+
+  // After httplib applied ranges and its defaults, before the head is written.
+  http_.set_post_routing_handler([](const httplib::Request&, httplib::Response& res) {
+    if (res.status == 304) {
+      // A 304 has no body, and no Content-Length (httplib adds "0", which a cache could take
+      // for the representation's length).
+      res.headers.erase("Content-Length");
+    } else if (res.status == 416 && res.body.empty()) {
+      // httplib's 416 for a static file's range past its end: no body, a bogus Content-Range.
+      const std::string total = range_total(res.get_header_value("Content-Range"));
+      res.headers.erase("Content-Range");
+      res.headers.erase("Content-Length");
+      res.headers.erase("Content-Type");
+      if (!total.empty()) res.set_header("Content-Range", "bytes */" + total);
+      res.body = error_body("range_not_satisfiable", "the range is past the end of the file", "Range");
+      res.set_header("Content-Type", "application/json");
+      res.set_header("Content-Length", std::to_string(res.body.size()));
+    }
+  });
 
   http_.set_exception_handler([this](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
     std::string what = "unknown exception";
@@ -210,8 +343,18 @@ Expected<int> HttpServer::bind() {
   return port;
 }
 
-bool HttpServer::listen() { return http_.listen_after_bind(); }
+bool HttpServer::listen() {
+  const bool ok = http_.listen_after_bind();
+  // After drain() httplib's accept loop ends on an accept() error: that is the normal end.
+  return ok || http_.draining();
+}
 
-void HttpServer::stop() { http_.stop(); }
+void HttpServer::stop() {
+  if (http_.is_running()) {
+    http_.drain();
+  } else {
+    http_.stop();
+  }
+}
 
 }  // namespace pdeface::server

@@ -19,6 +19,7 @@
 #include "core/status.h"
 #include "server/connection_pool.h"
 #include "server/face_service.h"
+#include "server/http_front.h"
 #include "server/metrics.h"
 #include "server/routes.h"
 
@@ -39,7 +40,7 @@ struct ServerOptions {
   std::string openapi_text;               // served at /openapi.yaml
   time_t keep_alive_timeout_s = 5;        // idle keep-alive connections close after this
   size_t keep_alive_max_requests = 1000;  // requests per keep-alive connection (nginx's default)
-  time_t read_timeout_s = 10;             // a client that stalls mid-request is dropped
+  time_t read_timeout_s = 10;             // a request's head and body must arrive within this, or it is dropped
   time_t write_timeout_s = 10;
   // TCP_NODELAY on accepted sockets. httplib writes a reply's headers and body in separate
   // send() calls; with Nagle on, the body's last segment waits for the client's delayed ACK
@@ -48,17 +49,13 @@ struct ServerOptions {
   bool tcp_nodelay = true;
   // Budget of GET /v1/face's prepared requests by target (RouteContext::prepared); 0: none.
   size_t prepared_cache_bytes = 1u << 20;
+  // The request head's limits (server/http_front.h): request line, each header line, the
+  // number of headers, the whole head.
+  size_t max_request_line = 8192;
+  size_t max_header_line = 8192;
+  size_t max_header_count = 100;
+  size_t max_head_bytes = 32u << 10;
 };
-
-namespace detail {
-// httplib::Server with its listening socket exposed, to widen the listen backlog: httplib
-// 0.11 listens with a backlog of 5, so a burst of connections beyond that waits for SYN
-// retransmits (1 s, then 3 s) however many threads are free.
-class ListeningServer : public httplib::Server {
- public:
-  socket_t listening_socket() const { return svr_sock_; }
-};
-}  // namespace detail
 
 class HttpServer {
  public:
@@ -77,7 +74,9 @@ class HttpServer {
   Expected<int> bind();
   // Accepts connections until stop(); in-flight requests finish before it returns.
   bool listen();
-  // Stops accepting; safe from any thread (not from a signal handler).
+  // Stops accepting and drains: every request in progress gets its whole reply, idle
+  // keep-alive connections close, then listen() returns true. Safe from any thread (not
+  // from a signal handler).
   void stop();
   bool is_running() const { return http_.is_running(); }
 
@@ -88,11 +87,17 @@ class HttpServer {
 
   ServerOptions options_;
   std::shared_ptr<spdlog::logger> access_log_, log_;
-  detail::ListeningServer http_;
+  // httplib::Server with its own connection loop (server/http_front.h) and its listening
+  // socket exposed, to widen the listen backlog: httplib 0.11 listens with a backlog of 5, so
+  // a burst of connections beyond that waits for SYN retransmits (1 s, then 3 s).
+  FrontServer http_;
+  std::string web_root_canonical_;  // for the symlink check of static files
   ComputeGate compute_;
   Metrics metrics_;
   // Every route's pattern and method, for the 405 of a known path asked with another method.
   std::vector<std::pair<std::regex, std::string>> route_methods_;
+  // The POST routes that take a JSON body (415 for any other Content-Type).
+  std::vector<std::regex> json_posts_;
   mutable std::mutex service_mutex_;
   std::shared_ptr<FaceService> service_;
   std::shared_ptr<LruCache<PreparedRequest>> prepared_;  // for service_ only

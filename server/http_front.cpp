@@ -1,0 +1,507 @@
+#include "server/http_front.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/types.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "server/http_errors.h"
+
+namespace pdeface::server {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool iequals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(a[i])) != std::tolower(static_cast<unsigned char>(b[i]))) return false;
+  }
+  return true;
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+HeadVerdict refuse(int status, std::string code, std::string message, std::string field) {
+  HeadVerdict v;
+  v.status = status;
+  v.code = std::move(code);
+  v.message = std::move(message);
+  v.field = std::move(field);
+  return v;
+}
+
+const char* reason(int status) {
+  switch (status) {
+    case 400: return "Bad Request";
+    case 408: return "Request Timeout";
+    case 411: return "Length Required";
+    case 413: return "Payload Too Large";
+    case 414: return "URI Too Long";
+    case 415: return "Unsupported Media Type";
+    case 431: return "Request Header Fields Too Large";
+    case 501: return "Not Implemented";
+    case 503: return "Service Unavailable";
+    default: return status >= 500 ? "Internal Server Error" : "Bad Request";
+  }
+}
+
+int remaining_ms(Clock::time_point deadline) {
+  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+  return left <= 0 ? 0 : int(std::min<long long>(left, 1 << 30));
+}
+
+// Per-thread view of the connection being served, for the error handler (httplib calls it on
+// this thread, inside process_request).
+thread_local bool t_body_over = false;
+thread_local bool t_timed_out = false;
+
+// The connection's Stream: one read buffer for the connection's life (pipelined requests
+// survive), poll() instead of select() (no FD_SETSIZE limit), reads bounded by the request's
+// deadline and by its body cap.
+class FrontStream final : public httplib::Stream {
+ public:
+  FrontStream(int sock, const FrontLimits& limits) : sock_(sock), limits_(limits) {}
+
+  enum class Head { kOk, kClosed, kTimeout, kLineTooLong, kTooLarge, kError };
+
+  // Waits up to `wait` for the next request's first byte (or until `wake` is readable).
+  bool wait_for_request(std::chrono::milliseconds wait, int wake) {
+    if (pos_ < buf_.size()) return true;
+    pollfd fds[2] = {{sock_, POLLIN, 0}, {wake, POLLIN, 0}};
+    const int n = ::poll(fds, wake >= 0 ? 2 : 1, int(wait.count()));
+    if (n <= 0) return false;
+    if (wake >= 0 && (fds[1].revents & POLLIN)) return false;
+    return (fds[0].revents & (POLLIN | POLLHUP | POLLERR)) != 0;
+  }
+
+  // Reads the next request head into `head` (the buffer keeps it, and what follows) before
+  // the deadline.
+  Head read_head(std::string& head) {
+    deadline_ = Clock::now() + limits_.request_timeout;
+    buf_.erase(0, pos_);
+    pos_ = 0;
+    size_t scanned = 0;
+    for (;;) {
+      // Empty lines before a request line are ignored (RFC 9112 2.2).
+      size_t start = 0;
+      while (start < buf_.size() && (buf_[start] == '\r' || buf_[start] == '\n')) ++start;
+      if (start > 0) {
+        buf_.erase(0, start);
+        scanned = 0;
+      }
+      size_t end = std::string::npos;
+      for (size_t i = scanned > 3 ? scanned - 3 : 0; i < buf_.size(); ++i) {
+        if (buf_[i] != '\n') continue;
+        if (i >= 1 && buf_[i - 1] == '\n') {
+          end = i + 1;
+          break;
+        }
+        if (i >= 2 && buf_[i - 1] == '\r' && buf_[i - 2] == '\n') {
+          end = i + 1;
+          break;
+        }
+      }
+      scanned = buf_.size();
+      if (end != std::string::npos) {
+        head.assign(buf_, 0, end);
+        return Head::kOk;
+      }
+      const size_t first_line = buf_.find('\n');
+      if (first_line == std::string::npos && buf_.size() > limits_.max_request_line) return Head::kLineTooLong;
+      if (buf_.size() > limits_.max_head_bytes) return Head::kTooLarge;
+      const int got = fill(std::min<size_t>(16384, limits_.max_head_bytes + 4 - buf_.size()));
+      if (got == 0) return buf_.empty() ? Head::kClosed : Head::kError;
+      if (got < 0) return t_timed_out ? Head::kTimeout : Head::kError;
+    }
+  }
+
+  // Replaces the head just read (maybe rewritten) and starts the request: httplib reads the
+  // head again from the buffer, then at most `body_cap` bytes of body.
+  void begin_request(const std::string& original, const std::string& head, size_t body_cap) {
+    buf_.replace(0, original.size(), head);
+    pos_ = 0;
+    head_len_ = head.size();
+    body_cap_ = body_cap;
+  }
+  size_t consumed() const { return pos_; }
+  size_t head_len() const { return head_len_; }
+
+  bool is_readable() const override { return pos_ < buf_.size() || poll_one(POLLIN, remaining_ms(deadline_)); }
+  bool is_writable() const override { return poll_one(POLLOUT, int(limits_.write_timeout.count())); }
+
+  ssize_t read(char* ptr, size_t size) override {
+    const size_t limit = head_len_ + body_cap_;
+    if (pos_ >= limit) {
+      if (pos_ >= head_len_) t_body_over = true;
+      return -1;
+    }
+    size = std::min(size, limit - pos_);
+    if (pos_ >= buf_.size()) {
+      // Drop what httplib has read (the head and body consumed so far stay counted).
+      const int got = fill(std::max<size_t>(4096, std::min<size_t>(size, 65536)));
+      if (got <= 0) return got;
+    }
+    const size_t n = std::min(size, buf_.size() - pos_);
+    std::memcpy(ptr, buf_.data() + pos_, n);
+    pos_ += n;
+    return ssize_t(n);
+  }
+
+  ssize_t write(const char* ptr, size_t size) override {
+    if (!poll_one(POLLOUT, int(limits_.write_timeout.count()))) return -1;
+    for (;;) {
+      const ssize_t n = ::send(sock_, ptr, size, MSG_NOSIGNAL);
+      if (n < 0 && errno == EINTR) continue;
+      return n;
+    }
+  }
+
+  void get_remote_ip_and_port(std::string& ip, int& port) const override { address(true, ip, port); }
+  void get_local_ip_and_port(std::string& ip, int& port) const override { address(false, ip, port); }
+  // httplib's process_request answers 500 for a socket >= FD_SETSIZE, because its own
+  // SocketStream uses select(); this Stream uses poll() only, and httplib uses socket() for
+  // nothing else on the server side, so it gets a number below FD_SETSIZE.
+  socket_t socket() const override { return sock_ < FD_SETSIZE ? sock_ : 0; }
+
+  // Appends up to `want` bytes from the socket, waiting until the deadline.
+  int fill(size_t want) {
+    if (!poll_one(POLLIN, remaining_ms(deadline_))) {
+      t_timed_out = true;
+      return -1;
+    }
+    const size_t old = buf_.size();
+    buf_.resize(old + want);
+    ssize_t n;
+    do {
+      n = ::recv(sock_, buf_.data() + old, want, 0);
+    } while (n < 0 && errno == EINTR);
+    buf_.resize(old + size_t(std::max<ssize_t>(n, 0)));
+    return int(n);
+  }
+
+ private:
+  bool poll_one(short events, int timeout_ms) const {
+    pollfd p{sock_, events, 0};
+    for (;;) {
+      const int n = ::poll(&p, 1, timeout_ms);
+      if (n < 0 && errno == EINTR) continue;
+      return n > 0 && (p.revents & (events | POLLHUP | POLLERR)) != 0;
+    }
+  }
+
+  void address(bool peer, std::string& ip, int& port) const {
+    sockaddr_storage addr{};
+    socklen_t len = sizeof addr;
+    const int rc = peer ? ::getpeername(sock_, reinterpret_cast<sockaddr*>(&addr), &len)
+                        : ::getsockname(sock_, reinterpret_cast<sockaddr*>(&addr), &len);
+    ip.clear();
+    port = 0;
+    if (rc != 0) return;
+    char text[INET6_ADDRSTRLEN] = {};
+    if (addr.ss_family == AF_INET) {
+      const auto* a = reinterpret_cast<const sockaddr_in*>(&addr);
+      ::inet_ntop(AF_INET, &a->sin_addr, text, sizeof text);
+      port = ntohs(a->sin_port);
+    } else if (addr.ss_family == AF_INET6) {
+      const auto* a = reinterpret_cast<const sockaddr_in6*>(&addr);
+      ::inet_ntop(AF_INET6, &a->sin6_addr, text, sizeof text);
+      port = ntohs(a->sin6_port);
+    }
+    ip = text;
+  }
+
+  const int sock_;
+  const FrontLimits& limits_;
+  std::string buf_;
+  size_t pos_ = 0;       // next byte httplib reads
+  size_t head_len_ = 0;  // the current request's head, at the buffer's start
+  size_t body_cap_ = 0;
+  Clock::time_point deadline_ = Clock::now();
+};
+
+// Reads and drops what the client still sends (up to a bound) before closing, so the kernel
+// does not answer unread bytes with a reset that can destroy the reply in flight.
+void linger_close(int sock) {
+  ::shutdown(sock, SHUT_WR);
+  const auto until = Clock::now() + std::chrono::seconds(2);
+  char sink[16384];
+  size_t dropped = 0;
+  while (dropped < (8u << 20)) {
+    pollfd p{sock, POLLIN, 0};
+    const int left = remaining_ms(until);
+    if (left == 0 || ::poll(&p, 1, std::min(left, 500)) <= 0) break;
+    const ssize_t n = ::recv(sock, sink, sizeof sink, 0);
+    if (n <= 0) break;
+    dropped += size_t(n);
+  }
+}
+
+}  // namespace
+
+HeadVerdict check_request_head(std::string& head, const FrontLimits& limits) {
+  // Split into lines (CRLF or LF).
+  std::vector<std::string_view> lines;
+  {
+    std::string_view rest(head);
+    while (!rest.empty()) {
+      const size_t nl = rest.find('\n');
+      std::string_view line = rest.substr(0, nl);
+      rest = nl == std::string_view::npos ? std::string_view() : rest.substr(nl + 1);
+      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+      if (line.empty()) break;  // the empty line ending the head
+      lines.push_back(line);
+    }
+  }
+  if (lines.empty()) return refuse(400, "bad_request", "empty request", "");
+  const std::string_view request_line = lines[0];
+  if (request_line.size() > limits.max_request_line) {
+    return refuse(414, "uri_too_long", "the request line is over " + std::to_string(limits.max_request_line) + " bytes", "path");
+  }
+  if (head.size() > limits.max_head_bytes) {
+    return refuse(431, "header_fields_too_large", "the request head is over " + std::to_string(limits.max_head_bytes) + " bytes", "headers");
+  }
+  if (lines.size() - 1 > limits.max_header_count) {
+    return refuse(431, "header_fields_too_large", "more than " + std::to_string(limits.max_header_count) + " header fields", "headers");
+  }
+  // METHOD SP target SP HTTP/x.y
+  const size_t sp1 = request_line.find(' ');
+  const size_t sp2 = sp1 == std::string_view::npos ? sp1 : request_line.find(' ', sp1 + 1);
+  if (sp1 == std::string_view::npos || sp2 == std::string_view::npos || request_line.find(' ', sp2 + 1) != std::string_view::npos) {
+    return refuse(400, "bad_request", "malformed request line", "");
+  }
+  const std::string_view method = request_line.substr(0, sp1);
+  const std::string_view target = request_line.substr(sp1 + 1, sp2 - sp1 - 1);
+  const std::string_view version = request_line.substr(sp2 + 1);
+  if (version != "HTTP/1.1" && version != "HTTP/1.0") {
+    return refuse(400, "bad_request", "unsupported HTTP version (HTTP/1.0 and HTTP/1.1 are served)", "");
+  }
+  for (const char c : target) {
+    if (static_cast<unsigned char>(c) <= 0x20 || c == 0x7f) return refuse(400, "bad_request", "control character in the target", "path");
+  }
+  for (size_t i = 0; i + 2 < target.size(); ++i) {
+    // A percent-encoded NUL would cut the path short where it meets the file system.
+    if (target[i] == '%' && target[i + 1] == '0' && target[i + 2] == '0') {
+      return refuse(400, "bad_request", "NUL (%00) in the target", "path");
+    }
+  }
+
+  size_t host_count = 0, length_count = 0, te_count = 0;
+  std::string_view content_length, transfer_encoding, content_encoding;
+  size_t range_line = 0, range_count = 0;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::string_view line = lines[i];
+    if (line.size() > limits.max_header_line) {
+      return refuse(431, "header_fields_too_large", "a header field is over " + std::to_string(limits.max_header_line) + " bytes", "headers");
+    }
+    if (line.front() == ' ' || line.front() == '\t') return refuse(400, "bad_request", "obsolete line folding in the headers", "headers");
+    const size_t colon = line.find(':');
+    if (colon == std::string_view::npos || colon == 0) return refuse(400, "bad_request", "malformed header field", "headers");
+    const std::string_view name = line.substr(0, colon);
+    for (const char c : name) {
+      if (c == ' ' || c == '\t' || static_cast<unsigned char>(c) < 0x21 || c == 0x7f) {
+        return refuse(400, "bad_request", "malformed header field name", "headers");
+      }
+    }
+    const std::string_view value = trim(line.substr(colon + 1));
+    for (const char c : value) {
+      if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f) {
+        return refuse(400, "bad_request", "control character in a header value", std::string(name));
+      }
+    }
+    if (iequals(name, "Host")) {
+      ++host_count;
+    } else if (iequals(name, "Content-Length")) {
+      ++length_count;
+      content_length = value;
+    } else if (iequals(name, "Transfer-Encoding")) {
+      ++te_count;
+      transfer_encoding = value;
+    } else if (iequals(name, "Content-Encoding")) {
+      content_encoding = value;
+    } else if (iequals(name, "Range")) {
+      range_line = i;
+      ++range_count;
+    }
+  }
+  if (version == "HTTP/1.1" && host_count == 0) return refuse(400, "bad_request", "HTTP/1.1 request without Host", "Host");
+  if (host_count > 1) return refuse(400, "bad_request", "more than one Host", "Host");
+  if (length_count > 1) return refuse(400, "bad_request", "more than one Content-Length", "Content-Length");
+  if (te_count > 1) return refuse(400, "bad_request", "more than one Transfer-Encoding", "Transfer-Encoding");
+  if (te_count && length_count) {
+    return refuse(400, "bad_request", "both Content-Length and Transfer-Encoding", "Transfer-Encoding");
+  }
+  HeadVerdict ok;
+  if (te_count) {
+    if (!iequals(transfer_encoding, "chunked")) {
+      return refuse(501, "not_implemented", "only Transfer-Encoding: chunked is understood", "Transfer-Encoding");
+    }
+    if (version == "HTTP/1.0") return refuse(400, "bad_request", "Transfer-Encoding in an HTTP/1.0 request", "Transfer-Encoding");
+    ok.chunked = true;
+  }
+  if (length_count) {
+    if (content_length.empty() || content_length.size() > 19 ||
+        content_length.find_first_not_of("0123456789") != std::string_view::npos) {
+      return refuse(400, "bad_request", "Content-Length is not a decimal number", "Content-Length");
+    }
+    ok.content_length = std::stoull(std::string(content_length));
+    if (ok.content_length > limits.max_body_bytes) {
+      return refuse(413, "payload_too_large",
+                    "the request body is over the limit of " + std::to_string(limits.max_body_bytes) + " bytes", "body");
+    }
+  }
+  const bool has_body = ok.chunked || ok.content_length > 0;
+  const bool body_method = method == "POST" || method == "PUT" || method == "PATCH";
+  if (has_body && !body_method) {
+    // httplib would read no body for these and parse it as the next request.
+    return refuse(400, "bad_request", std::string(method.substr(0, 16)) + " requests carry no body here", "body");
+  }
+  if (!content_encoding.empty() && !iequals(content_encoding, "identity")) {
+    // httplib would inflate gzip/deflate/br bodies without a bound.
+    return refuse(415, "unsupported_media_type", "compressed request bodies (Content-Encoding) are not accepted",
+                  "Content-Encoding");
+  }
+  if (range_count > 1) {
+    range_line = 0;  // several Range fields: none is honoured
+  }
+  // Rewrite the head: drop a Range of several ranges (or several Range fields), and give a
+  // body method without framing an explicit empty body.
+  const bool drop_range =
+      range_count > 1 || (range_count == 1 && lines[range_line].find(',') != std::string_view::npos);
+  const bool add_length = body_method && !length_count && !te_count;
+  // httplib ends a head only at CRLF CRLF (a bare LF line is skipped, and it would read on into
+  // the body): bare LF line ends are rewritten as CRLF.
+  bool bare_lf = false;
+  for (size_t i = 0; i < head.size(); ++i) {
+    if (head[i] == '\n' && (i == 0 || head[i - 1] != '\r')) bare_lf = true;
+  }
+  if (drop_range || add_length || bare_lf) {
+    std::string out;
+    out.reserve(head.size() + 24);
+    for (size_t i = 0; i < lines.size(); ++i) {
+      if (drop_range && i > 0) {
+        const std::string_view line = lines[i];
+        const size_t colon = line.find(':');
+        if (iequals(line.substr(0, colon), "Range")) continue;
+      }
+      out.append(lines[i]);
+      out.append("\r\n");
+    }
+    if (add_length) out.append("Content-Length: 0\r\n");
+    out.append("\r\n");
+    head.swap(out);
+  }
+  return ok;
+}
+
+FrontServer::FrontServer() {
+  if (::pipe(wake_) != 0) wake_[0] = wake_[1] = -1;
+}
+
+FrontServer::~FrontServer() {
+  for (int fd : wake_) {
+    if (fd >= 0) ::close(fd);
+  }
+}
+
+bool FrontServer::body_over_limit() { return t_body_over; }
+bool FrontServer::request_timed_out() { return t_timed_out; }
+
+void FrontServer::drain() {
+  if (draining_.exchange(true)) return;
+  if (wake_[1] >= 0) {
+    const char c = 1;
+    [[maybe_unused]] ssize_t n = ::write(wake_[1], &c, 1);
+  }
+  // shutdown() wakes the accept() of httplib's loop with an error, which ends it; unlike
+  // Server::stop() it leaves svr_sock_ set, which httplib's content providers check: a reply
+  // in flight is written whole instead of cut after its headers.
+  if (is_running()) ::shutdown(svr_sock_, SHUT_RDWR);
+}
+
+bool FrontServer::process_and_close_socket(socket_t sock) {
+  FrontStream strm(int(sock), limits_);
+  bool ret = true;
+  bool linger = false;
+  for (size_t count = 0; count < limits_.keep_alive_max_requests; ++count) {
+    t_body_over = false;
+    t_timed_out = false;
+    // The first request of a connection is awaited as a request (the client just connected),
+    // later ones as keep-alive idling, which drain() cuts short.
+    if (count == 0 ? !strm.wait_for_request(limits_.request_timeout, -1)
+                   : (draining_ || !strm.wait_for_request(limits_.keep_alive_timeout, wake_[0]))) {
+      break;
+    }
+    std::string head;
+    const FrontStream::Head got = strm.read_head(head);
+    if (got == FrontStream::Head::kClosed || got == FrontStream::Head::kError) break;
+    const std::string original = head;
+    HeadVerdict v;
+    if (got == FrontStream::Head::kTimeout) {
+      v = refuse(408, "request_timeout", "the request head did not arrive in time", "");
+    } else if (got == FrontStream::Head::kLineTooLong) {
+      v = refuse(414, "uri_too_long", "the request line is over " + std::to_string(limits_.max_request_line) + " bytes", "path");
+    } else if (got == FrontStream::Head::kTooLarge) {
+      v = refuse(431, "header_fields_too_large", "the request head is over " + std::to_string(limits_.max_head_bytes) + " bytes", "headers");
+    } else {
+      v = check_request_head(head, limits_);
+    }
+    if (v.status != 0) {
+      const std::string body = error_body(v.code, v.message, v.field);
+      std::string reply = "HTTP/1.1 " + std::to_string(v.status) + " " + reason(v.status) +
+                          "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
+                          "\r\nConnection: close\r\n\r\n" + body;
+      size_t off = 0;
+      while (off < reply.size()) {
+        const ssize_t n = strm.write(reply.data() + off, reply.size() - off);
+        if (n <= 0) break;
+        off += size_t(n);
+      }
+      if (refused_) {
+        std::string ip;
+        int port = 0;
+        strm.get_remote_ip_and_port(ip, port);
+        const size_t eol = original.find_first_of("\r\n");
+        refused_(original.substr(0, std::min<size_t>(eol, 256)), ip, v.status, body.size());
+      }
+      linger = true;
+      break;
+    }
+    // A chunked body's framing adds bytes: httplib gets that much raw input; the handler
+    // checks the decoded size (HttpServer) against max_body_bytes exactly.
+    const size_t body_cap = v.chunked ? limits_.max_body_bytes + limits_.max_body_bytes / 2 + 4096 : v.content_length;
+    strm.begin_request(original, head, body_cap);
+    // After a chunked body the connection closes: whether httplib read all of it is not known.
+    const bool close_connection = count + 1 == limits_.keep_alive_max_requests || draining_ || v.chunked;
+    bool connection_closed = false;
+    ret = process_request(strm, close_connection, connection_closed, nullptr);
+    if (!ret || connection_closed || close_connection) {
+      linger = t_body_over;
+      break;
+    }
+    if (t_body_over || t_timed_out || strm.consumed() < strm.head_len() + v.content_length) {
+      linger = true;  // a body left unread: what follows cannot be framed
+      break;
+    }
+  }
+  if (linger) linger_close(int(sock));
+  ::shutdown(int(sock), SHUT_RDWR);
+  ::close(int(sock));
+  return ret;
+}
+
+}  // namespace pdeface::server

@@ -1,0 +1,89 @@
+// The connection loop in front of httplib's request parser (issue 13). Debian's cpp-httplib
+// 0.11.4 is a compiled library: its limits (8 KiB request line, no limit on the number or
+// total size of headers, chunked bodies buffered whole, gzip bodies inflated whole, a new
+// read buffer per request so pipelined bytes are lost, a 10 ms polling loop per idle
+// keep-alive connection, select() on every socket) are fixed in the .so. But its per-
+// connection loop, Server::process_and_close_socket, is virtual and Server::process_request
+// is protected, so this server runs its own loop and its own Stream:
+//   - the whole request head is read first, under one deadline (read_timeout for head and
+//     body together, so a trickled request is dropped, not served after 25 s) and within
+//     limits on the request line, each header line, the header count and the head's size;
+//   - the head is checked (framing, Host, Content-Length vs Transfer-Encoding, body on
+//     GET, Content-Encoding, NUL in the path, a Content-Length over the body cap) and a
+//     refusal is answered at once in the JSON error shape with Connection: close;
+//   - a request body is capped at max_body_bytes however it is framed (chunked included);
+//   - one read buffer per connection, so pipelined requests are all answered in order;
+//   - idle keep-alive connections sleep in poll() (no CPU) and wake on stop();
+//   - stop() drains: no new connection or request, every reply in flight is written whole.
+#pragma once
+
+#include <sys/types.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include "server/http.h"
+
+namespace pdeface::server {
+
+struct FrontLimits {
+  size_t max_request_line = 8192;      // longer: 414
+  size_t max_header_line = 8192;       // one header field line; longer: 431
+  size_t max_header_count = 100;       // more: 431
+  size_t max_head_bytes = 32u << 10;   // request line + headers; more: 431
+  size_t max_body_bytes = 64u << 10;   // Content-Length over it: 413 at once; chunked: 413 when passed
+  std::chrono::milliseconds request_timeout{10000};  // whole head + body
+  std::chrono::milliseconds keep_alive_timeout{5000};
+  std::chrono::milliseconds write_timeout{10000};
+  size_t keep_alive_max_requests = 1000;
+};
+
+// What the head check decided. status 0: accepted (possibly with `head` rewritten).
+struct HeadVerdict {
+  int status = 0;
+  std::string code, message, field;
+  bool chunked = false;         // body framed by Transfer-Encoding: chunked
+  size_t content_length = 0;    // body bytes (when not chunked)
+};
+
+// Checks a complete request head (request line + headers + the empty line, CRLF or LF line
+// ends) against `limits`. May rewrite `head`: a POST/PUT/PATCH with neither Content-Length
+// nor Transfer-Encoding gets "Content-Length: 0" (RFC 9112 6.3: its body is empty; httplib
+// would read until the client closes); a Range of more than one range is dropped (the whole
+// representation is sent: one reply, never a multiplied one). Pure: tested and fuzzed alone.
+HeadVerdict check_request_head(std::string& head, const FrontLimits& limits);
+
+// A refusal the front answered itself (no httplib Request exists): for the access log and metrics.
+using RefusalHook = std::function<void(const std::string& request_line, const std::string& remote_addr, int status,
+                                       size_t body_bytes)>;
+
+class FrontServer : public httplib::Server {
+ public:
+  FrontServer();
+  ~FrontServer() override;
+  void set_front_limits(const FrontLimits& limits) { limits_ = limits; }
+  void set_refusal_hook(RefusalHook hook) { refused_ = std::move(hook); }
+  socket_t listening_socket() const { return svr_sock_; }
+  // Stops accepting and lets every connection finish the request it is in (its reply
+  // written whole); idle keep-alive connections close at once. listen_after_bind() returns
+  // once all have. Safe from any thread, idempotent.
+  void drain();
+  bool draining() const { return draining_; }
+  // The current connection's body reads hit the cap / the request deadline (this thread).
+  static bool body_over_limit();
+  static bool request_timed_out();
+
+ private:
+  bool process_and_close_socket(socket_t sock) override;
+
+  FrontLimits limits_;
+  RefusalHook refused_;
+  std::atomic<bool> draining_{false};
+  int wake_[2] = {-1, -1};  // a pipe: readable once drain() ran, wakes idle connections
+};
+
+}  // namespace pdeface::server
