@@ -115,6 +115,23 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   const FaceModel& model = p.model->model;
   auto resolved = resolve_request(model, req.face);
   if (!resolved) return resolved.status();
+  if (req.face.aus.size() > 1) {
+    // Explicit AUs naming one descriptor more than once ("AU12:1,AU12:1", "AU12,12", "AU12,L12")
+    // add up: each weight is in [0, 1], so must their sum be (a sum of 128 made a face 1.9 m
+    // wide). An expression's AUs may still add to them, as documented.
+    FaceRequest explicit_only;
+    explicit_only.aus = req.face.aus;
+    auto sums = resolve_request(model, explicit_only);
+    if (!sums) return sums.status();
+    for (const auto& [name, w] : sums->named) {
+      if (w > kMaxWeight + 1e-9 || w < kMinWeight - 1e-9) {
+        char total[32];
+        std::snprintf(total, sizeof total, "%g", w);
+        return out_of_range("the AUs given for " + name + " add up to " + total + "; the sum must be in [0, 1]",
+                            "aus." + name);
+      }
+    }
+  }
   p.resolved = std::move(resolved).value();
   p.resolution = req.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, model.patch_count()));

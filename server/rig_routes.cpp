@@ -15,6 +15,13 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
   res.set_header("ETag", prepared->etag);
   res.set_header("Cache-Control", kRigCacheControl);
   if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
+    // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
+    if (req.method != "GET" && req.method != "HEAD") {
+      res.headers.erase("ETag");
+      res.headers.erase("Cache-Control");
+      return send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation",
+                        "If-None-Match");
+    }
     res.status = 304;
     return;
   }

@@ -100,6 +100,13 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
   res.set_header("Cache-Control", kMeshCacheControl);
   res.set_header("Vary", "Accept-Encoding");
   if (etag_matches(req.get_header_value("If-None-Match"), prepared.etag)) {
+    // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
+    if (req.method != "GET" && req.method != "HEAD") {
+      res.headers.erase("ETag");
+      res.headers.erase("Cache-Control");
+      return send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation",
+                        "If-None-Match");
+    }
     res.status = 304;
     return;
   }
@@ -115,7 +122,8 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
 void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const std::shared_ptr<const MeshReply>& reply,
                      bool cache_hit, bool compressible, const std::vector<std::pair<std::string, std::string>>& extra) {
   const MeshReply& r = *reply;
-  res.status = 200;
+  // One range (the front drops several): 206 with its slice, which httplib cuts (or 416).
+  res.status = req.ranges.empty() ? 200 : 206;
   res.set_header("X-Vertex-Count", std::to_string(r.vertex_count));
   res.set_header("X-Triangle-Count", std::to_string(r.triangle_count));
   for (const auto& [name, value] : extra) res.set_header(name, value);
