@@ -33,6 +33,7 @@ if(TARGET pdeface_server_lib)
     server_connections_test.cpp
     server_faults_test.cpp
     server_security_test.cpp
+    hostile_clients_test.cpp
     ${PDEFACE_SOURCE_DIR}/tests/server/server_test_support.cpp
   )
   target_include_directories(pdeface_hardening_server_tests PRIVATE ${PDEFACE_SOURCE_DIR}/tests/server)
@@ -40,6 +41,7 @@ if(TARGET pdeface_server_lib)
   target_link_libraries(pdeface_hardening_server_tests PRIVATE pdeface_server_lib GTest::gtest_main)
   target_compile_definitions(pdeface_hardening_server_tests PRIVATE
     PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml"
+    PDEFACE_NGINX_CONF="${PDEFACE_SOURCE_DIR}/docker/nginx.conf"
     PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>"
     PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   add_dependencies(pdeface_hardening_server_tests pdeface-server)

@@ -14,7 +14,11 @@
 #include <cctype>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <regex>
+#include <sstream>
+#include <thread>
 
 namespace pdeface::hardening {
 
@@ -82,6 +86,125 @@ long raise_fd_limit() {
   ::setrlimit(RLIMIT_NOFILE, &r);
   ::getrlimit(RLIMIT_NOFILE, &r);
   return long(r.rlim_cur);
+}
+
+std::string nginx_binary() {
+  for (const char* p : {"/usr/sbin/nginx", "/usr/bin/nginx", "/usr/local/sbin/nginx"}) {
+    if (::access(p, X_OK) == 0) return p;
+  }
+  return "";
+}
+
+namespace {
+
+// A port that was free a moment ago (bound, then released).
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  socklen_t len = sizeof a;
+  int port = 0;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0) {
+    port = ntohs(a.sin_port);
+  }
+  ::close(fd);
+  return port;
+}
+
+}  // namespace
+
+EdgeProxy::EdgeProxy(int upstream_port, const std::string& scratch_dir) {
+  const std::string nginx = nginx_binary();
+  if (nginx.empty()) {
+    error_ = "nginx is not installed";
+    return;
+  }
+  namespace fs = std::filesystem;
+  fs::remove_all(scratch_dir);
+  fs::create_directories(fs::path(scratch_dir) / "tmp");
+  std::ifstream in(PDEFACE_NGINX_CONF);
+  if (!in) {
+    error_ = std::string("cannot read ") + PDEFACE_NGINX_CONF;
+    return;
+  }
+  for (int attempt = 0; attempt < 5 && port_ == 0; ++attempt) {
+    const int port = free_port();
+    std::ostringstream conf;
+    in.clear();
+    in.seekg(0);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.find("@replicas-sh pid") != std::string::npos) {
+        conf << "pid " << scratch_dir << "/nginx.pid;\n";
+      } else if (line.find("@replicas-sh error_log") != std::string::npos) {
+        conf << "error_log " << scratch_dir << "/nginx-error.log warn;\n";
+      } else if (line.find("@replicas-sh access_log") != std::string::npos) {
+        conf << "  access_log " << scratch_dir << "/nginx-access.log combined;\n";
+      } else if (line.find("@replicas-sh temp") != std::string::npos) {
+        line = std::regex_replace(line, std::regex("/tmp/"), scratch_dir + "/tmp/");
+        conf << line.substr(0, line.find('#')) << "\n";
+      } else if (line.find("@replicas-sh upstream") != std::string::npos) {
+        conf << "    server 127.0.0.1:" << upstream_port << " max_fails=1 fail_timeout=5s;\n";
+      } else if (line.find("@replicas-sh listen") != std::string::npos) {
+        conf << "    listen 127.0.0.1:" << port << ";\n";
+      } else {
+        conf << line << "\n";
+      }
+    }
+    const std::string conf_path = scratch_dir + "/nginx.conf";
+    std::ofstream(conf_path) << conf.str();
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      const int null = ::open("/dev/null", O_RDWR);
+      ::dup2(null, 0);
+      ::dup2(null, 1);
+      const int err = ::open((scratch_dir + "/nginx-start.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(err, 2);
+      ::execl(nginx.c_str(), nginx.c_str(), "-p", scratch_dir.c_str(), "-e", (scratch_dir + "/nginx-error.log").c_str(), "-c",
+              conf_path.c_str(), "-g", "daemon off;", static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    pid_ = pid;
+    for (int i = 0; i < 100; ++i) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        break;
+      }
+      const RawReply r = raw_request(port, get_request("/healthz"), std::chrono::seconds(1));
+      if (r.status == 200) {
+        port_ = port;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (port_ == 0 && pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+      pid_ = -1;
+    }
+  }
+  if (port_ == 0) {
+    std::ifstream log(scratch_dir + "/nginx-start.log");
+    std::stringstream ss;
+    ss << log.rdbuf();
+    error_ = "nginx did not start: " + ss.str();
+  }
+}
+
+EdgeProxy::~EdgeProxy() {
+  if (pid_ > 0) {
+    ::kill(pid_, SIGQUIT);  // graceful: finish what is in flight
+    for (int i = 0; i < 100; ++i) {
+      if (::waitpid(pid_, nullptr, WNOHANG) == pid_) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+  }
 }
 
 }  // namespace pdeface::hardening

@@ -34,4 +34,26 @@ long raise_fd_limit();
 // pdeface-server as a child process (tests/server/server_process.h).
 using server::testing::ServerProcess;
 
+// Debian's nginx on loopback with docker/nginx.conf (the production edge), its marked
+// @replicas-sh lines rewritten as scripts/replicas.sh does, proxying to `upstream_port`.
+// available() is false where nginx is not installed or would not start (the caller skips).
+class EdgeProxy {
+ public:
+  EdgeProxy(int upstream_port, const std::string& scratch_dir);
+  ~EdgeProxy();
+  EdgeProxy(const EdgeProxy&) = delete;
+  EdgeProxy& operator=(const EdgeProxy&) = delete;
+  bool available() const { return port_ > 0; }
+  int port() const { return port_; }
+  pid_t pid() const { return pid_; }
+  const std::string& error() const { return error_; }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = 0;
+  std::string error_;
+};
+// The nginx binary, or empty.
+std::string nginx_binary();
+
 }  // namespace pdeface::hardening

@@ -213,9 +213,10 @@ TEST(ServerMesh, EtagsAndConditionalRequests) {
   ASSERT_TRUE(stale);
   EXPECT_EQ(stale->status, 200);
   EXPECT_TRUE(stale->body == first->body);
+  // A POST with a matching If-None-Match fails its precondition (RFC 9110 13.1.2): 412.
   auto post = c.Post("/v1/synthesize", {{"If-None-Match", etag}}, R"({"aus": {"AU12": 0.8}})", "application/json");
   ASSERT_TRUE(post);
-  EXPECT_EQ(post->status, 304);
+  EXPECT_EQ(post->status, 412);
 }
 
 // HEAD and Range on mesh replies, fresh and cached, glb and glTF: a HEAD names the length
@@ -250,6 +251,7 @@ TEST(ServerMesh, HeadAndRangeMatchTheFullReply) {
 
       auto part = c.Get(path, {{"Range", "bytes=10-109"}});
       ASSERT_TRUE(part);
+      EXPECT_EQ(part->status, 206) << path;
       EXPECT_TRUE(part->body == bytes.substr(10, 100)) << path;
       EXPECT_EQ(part->get_header_value("Content-Range"), "bytes 10-109/" + std::to_string(bytes.size())) << path;
       EXPECT_EQ(part->get_header_value("Content-Length"), "100");

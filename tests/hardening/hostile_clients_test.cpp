@@ -1,0 +1,573 @@
+// Issue 13: hostile clients against the bare server (the real HttpServer in-process on a
+// loopback port). Each case asserts the status, the JSON error shape, that the server still
+// answers /healthz afterwards, and is bounded in time: where "answered at once" matters the
+// server's read timeout is set far longer (60 s) than the wait the test allows (20 s), so a
+// reply that only came after the timeout fails the test without a wall-clock assertion.
+#include <poll.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "net_util.h"
+#include "server/http_front.h"
+#include "server_test_support.h"
+
+namespace pdeface::server::testing {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using hardening::connect_loopback;
+using hardening::get_request;
+using hardening::raw_request;
+using hardening::RawReply;
+using hardening::read_reply;
+using hardening::send_all;
+
+// The project's one error shape: {"error": {"code", "message", "field"}}.
+void expect_error(const RawReply& r, int status, const std::string& code, const std::string& what) {
+  EXPECT_EQ(r.status, status) << what;
+  EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "", "application/json") << what;
+  auto j = nlohmann::json::parse(r.body, nullptr, false);
+  ASSERT_TRUE(j.is_object() && j.contains("error")) << what << ": " << r.body;
+  EXPECT_EQ(j["error"].value("code", ""), code) << what << ": " << r.body;
+  EXPECT_TRUE(j["error"]["message"].is_string()) << what;
+  EXPECT_TRUE(j["error"].contains("field")) << what;
+}
+
+void expect_healthy(int port) {
+  const RawReply r = raw_request(port, get_request("/healthz"), 10s);
+  EXPECT_EQ(r.status, 200) << "server unhealthy afterwards";
+}
+
+TestServer::Config slow_timeout_config() {
+  TestServer::Config config;
+  config.http.read_timeout_s = 60;  // replies must come long before this (tests wait 20 s)
+  return config;
+}
+
+// True when the peer closed the connection within `wait` (reads and drops what comes first).
+bool closed_within(int fd, std::chrono::milliseconds wait) {
+  const auto until = std::chrono::steady_clock::now() + wait;
+  char buf[4096];
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return false;
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, int(left.count())) <= 0) return false;
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) return true;
+  }
+}
+
+// `n` replies read from one stream (pipelined replies may arrive in one segment; read_reply
+// reads one and drops what follows it).
+std::vector<RawReply> read_replies(int fd, size_t n, std::chrono::milliseconds timeout) {
+  std::vector<RawReply> out;
+  std::string got;
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  char buf[65536];
+  while (out.size() < n) {
+    const size_t end = got.find("\r\n\r\n");
+    if (end != std::string::npos) {
+      RawReply r;
+      std::sscanf(got.c_str(), "HTTP/1.%*d %d", &r.status);
+      size_t want = 0;
+      std::string head = got.substr(0, end);
+      for (char& c : head) c = char(std::tolower(static_cast<unsigned char>(c)));
+      const size_t cl = head.find("\r\ncontent-length:");
+      if (cl != std::string::npos) want = std::strtoull(head.c_str() + cl + 17, nullptr, 10);
+      const size_t ct = head.find("\r\ncontent-type:");
+      if (ct != std::string::npos) {
+        size_t v = ct + 15;
+        while (v < head.size() && head[v] == ' ') ++v;
+        r.headers["content-type"] = got.substr(v, head.find("\r\n", v) - v);
+      }
+      if (got.size() >= end + 4 + want) {
+        r.body = got.substr(end + 4, want);
+        got.erase(0, end + 4 + want);
+        out.push_back(r);
+        continue;
+      }
+    }
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+    pollfd p{fd, POLLIN, 0};
+    if (left.count() <= 0 || ::poll(&p, 1, int(left.count())) <= 0) break;
+    const ssize_t k = ::recv(fd, buf, sizeof buf, 0);
+    if (k <= 0) break;
+    got.append(buf, size_t(k));
+  }
+  out.resize(n);
+  return out;
+}
+
+std::string post_request(const std::string& target, const std::string& body, const std::string& headers = "") {
+  return "POST " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: " +
+         std::to_string(body.size()) + "\r\n" + headers + "\r\n" + body;
+}
+
+// A topology: the bare server, or the server behind docker/nginx.conf's nginx (the edge).
+class Topology {
+ public:
+  Topology(bool edge, const TestServer::Config& config, const std::string& name)
+      : server_(std::make_unique<TestServer>(config)) {
+    if (edge) edge_ = std::make_unique<hardening::EdgeProxy>(server_->port(), std::string(PDEFACE_TEST_TMP) + "/edge-" + name);
+  }
+  bool ok() const { return !edge_ || edge_->available(); }
+  std::string error() const { return edge_ ? edge_->error() : ""; }
+  int port() const { return edge_ ? edge_->port() : server_->port(); }
+  TestServer& server() { return *server_; }
+
+ private:
+  std::unique_ptr<TestServer> server_;
+  std::unique_ptr<hardening::EdgeProxy> edge_;
+};
+
+std::string test_name() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "-" + info->name();
+  for (char& c : name) {
+    if (c == '/') c = '-';
+  }
+  return name;
+}
+
+class Hostile : public ::testing::TestWithParam<std::string> {
+ protected:
+  bool edge() const { return GetParam() == "edge"; }
+  std::unique_ptr<Topology> start(const TestServer::Config& config = {}) {
+    auto t = std::make_unique<Topology>(edge(), config, test_name());
+    if (!t->ok()) {
+      skip_ = t->error();
+      return nullptr;
+    }
+    return t;
+  }
+  std::string skip_;
+};
+#define START(config)                        \
+  auto t = start(config);                    \
+  if (!t) GTEST_SKIP() << skip_;             \
+  const int port = t->port()
+
+// ---- 1. Range ---------------------------------------------------------------------------
+
+TEST_P(Hostile, RangeNeverMultipliesOrCutsAMeshReply) {
+  START(TestServer::Config{});
+  const std::string target = "/v1/face?aus=AU12:0.5&compression=none";
+  const RawReply whole = raw_request(port, get_request(target));
+  ASSERT_EQ(whole.status, 200);
+  std::string ranges = "bytes=0-";
+  for (int i = 0; i < 2700; ++i) ranges += ",0-";
+  // 2,700 ranges would not fit the 8 KiB header line: as many as do.
+  ranges.resize(8000);
+  ranges = ranges.substr(0, ranges.rfind(','));
+  for (const std::string& range : {ranges, std::string("bytes=10-20,30-40")}) {
+    const RawReply r = raw_request(port, get_request(target, "Range: " + range + "\r\n"));
+    EXPECT_EQ(r.status, 200) << range.substr(0, 40);
+    EXPECT_EQ(r.headers.count("content-range"), 0u) << range.substr(0, 40);
+    EXPECT_EQ(r.body.size(), whole.body.size()) << range.substr(0, 40);
+  }
+  // One range: 206 and exactly its bytes (it was a 200 with a partial body).
+  const RawReply part = raw_request(port, get_request(target, "Range: bytes=0-99\r\n"));
+  EXPECT_EQ(part.status, 206);
+  EXPECT_EQ(part.body, whole.body.substr(0, 100));
+  EXPECT_EQ(part.headers.count("content-range") ? part.headers.at("content-range") : "",
+            "bytes 0-99/" + std::to_string(whole.body.size()));
+  const RawReply past = raw_request(port, get_request(target, "Range: bytes=900000000-\r\n"));
+  expect_error(past, 416, "range_not_satisfiable", "range past the end of a mesh");
+  std::string rig_ranges = "bytes=0-";
+  for (int i = 0; i < 20; ++i) rig_ranges += ",0-";
+  const RawReply rig = raw_request(port, get_request("/v1/rig?aus=AU12,AU4", "Range: " + rig_ranges + "\r\n"));
+  EXPECT_EQ(rig.status, 200);
+  EXPECT_EQ(rig.headers.count("content-range"), 0u);
+  EXPECT_GT(rig.body.size(), 0u);
+  expect_healthy(port);
+}
+
+class WebRoot : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    scratch_ = fs::path(PDEFACE_TEST_TMP) / ("hostile-" + test_name());
+    fs::remove_all(scratch_);
+    fs::create_directories(scratch_ / "web");
+    std::ofstream(scratch_ / "web" / "index.html") << "<h1>pdeface</h1>";
+    std::ofstream(scratch_ / "web" / "file.txt") << std::string(1000, 'x');
+    std::ofstream(scratch_ / "outside.txt") << "TOP-SECRET";
+    fs::create_symlink(scratch_ / "outside.txt", scratch_ / "web" / "link.txt");
+    fs::create_symlink(scratch_ / "web" / "file.txt", scratch_ / "web" / "inside.txt");
+    TestServer::Config config;
+    config.http.web_root = (scratch_ / "web").string();
+    server_ = std::make_unique<Topology>(GetParam() == "edge", config, test_name());
+    if (!server_->ok()) GTEST_SKIP() << server_->error();
+  }
+  fs::path scratch_;
+  std::unique_ptr<Topology> server_;
+};
+
+TEST_P(WebRoot, SingleRangeIsServedSeveralAreServedWholeOnePastTheEndIs416InTheErrorShape) {
+  const RawReply one = raw_request(server_->port(), get_request("/file.txt", "Range: bytes=0-9\r\n"));
+  EXPECT_EQ(one.status, 206);
+  EXPECT_EQ(one.body, std::string(10, 'x'));
+  const RawReply many = raw_request(server_->port(), get_request("/file.txt", "Range: bytes=0-,0-,0-,0-\r\n"));
+  EXPECT_EQ(many.status, 200);
+  EXPECT_EQ(many.body.size(), 1000u);
+  const RawReply past = raw_request(server_->port(), get_request("/file.txt", "Range: bytes=5000-6000\r\n"));
+  expect_error(past, 416, "range_not_satisfiable", "range past the end");
+  EXPECT_EQ(past.headers.count("content-range") ? past.headers.at("content-range") : "", "bytes */1000");
+  expect_healthy(server_->port());
+}
+
+// ---- 11. Static files: symlinks out of the root, %00 --------------------------------------
+
+TEST_P(WebRoot, SymlinkLeadingOutsideTheRootIsNotServed) {
+  const RawReply out = raw_request(server_->port(), get_request("/link.txt"));
+  expect_error(out, 404, "route_not_found", "symlink outside the root");
+  EXPECT_EQ(out.body.find("TOP-SECRET"), std::string::npos);
+  EXPECT_EQ(raw_request(server_->port(), get_request("/inside.txt")).status, 200);
+  expect_healthy(server_->port());
+}
+
+TEST_P(WebRoot, PathsWithNulAreRefused) {
+  expect_error(raw_request(server_->port(), get_request("/index.html%00.png")), 400, "bad_request", "%00");
+  expect_error(raw_request(server_->port(), get_request("/v1/face%00")), 400, "bad_request", "%00 on a route");
+  expect_healthy(server_->port());
+}
+
+// ---- 2. Bodies: chunked, no Content-Length, Content-Encoding, 413 at once -----------------
+
+TEST_P(Hostile, ChunkedBodiesAreCappedLikeOthers) {
+  START(slow_timeout_config());
+  for (const std::string target : {"/nowhere", "/v1/synthesize"}) {
+    const int fd = connect_loopback(port);
+    ASSERT_GE(fd, 0);
+    std::string head = "POST " + target +
+                       " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n";
+    ASSERT_TRUE(send_all(fd, head));
+    // 1 MiB in 64 KiB chunks; the server stops reading after its cap (64 KiB).
+    const std::string chunk = "10000\r\n" + std::string(65536, ' ') + "\r\n";
+    for (int i = 0; i < 16; ++i) {
+      if (!send_all(fd, chunk)) break;  // the server closed: fine
+    }
+    const RawReply r = read_reply(fd, 20s);
+    expect_error(r, 413, "payload_too_large", "chunked POST " + target);
+    ::close(fd);
+  }
+  // Under the cap, chunked is still served.
+  const std::string body = R"({"aus": {"AU12": 0.5}})";
+  char size[16];
+  std::snprintf(size, sizeof size, "%zx", body.size());
+  const RawReply ok = raw_request(port,
+                                  "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                                  "Transfer-Encoding: chunked\r\n\r\n" +
+                                      std::string(size) + "\r\n" + body + "\r\n0\r\n\r\n",
+                                  20s);
+  EXPECT_EQ(ok.status, 200);
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, ContentLengthOverTheCapIs413AtOnce) {
+  START(slow_timeout_config());
+  const int fd = connect_loopback(port);
+  ASSERT_GE(fd, 0);
+  ASSERT_TRUE(send_all(fd, "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                           "Content-Length: 300000000\r\n\r\n{"));
+  expect_error(read_reply(fd, 20s), 413, "payload_too_large", "Content-Length 300 MB");
+  EXPECT_TRUE(closed_within(fd, 20s));
+  ::close(fd);
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, PostWithoutContentLengthIsAnEmptyBodyAnsweredAtOnce) {
+  START(slow_timeout_config());
+  const int fd = connect_loopback(port);
+  ASSERT_GE(fd, 0);
+  ASSERT_TRUE(send_all(fd, "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\r\n"));
+  const RawReply r = read_reply(fd, 20s);
+  expect_error(r, 400, "invalid_argument", "POST without Content-Length");
+  ::close(fd);
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, AClientThatHalfClosesAfterItsRequestGetsItsReply) {
+  START(slow_timeout_config());
+  const int fd = connect_loopback(port);
+  ASSERT_GE(fd, 0);
+  ASSERT_TRUE(send_all(fd, post_request("/v1/synthesize", R"({"aus": {"AU12": 0.5}})")));
+  ::shutdown(fd, SHUT_WR);
+  EXPECT_EQ(read_reply(fd, 20s).status, 200);
+  ::close(fd);
+  const int fd2 = connect_loopback(port);
+  ASSERT_TRUE(send_all(fd2, "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\r\n"));
+  ::shutdown(fd2, SHUT_WR);
+  EXPECT_EQ(read_reply(fd2, 20s).status, 400);
+  ::close(fd2);
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, CompressedRequestBodiesAre415) {
+  START(slow_timeout_config());
+  for (const char* encoding : {"gzip", "deflate", "br", "x-custom"}) {
+    const RawReply r = raw_request(port,
+                                   post_request("/v1/synthesize", std::string(64, 'x'),
+                                                std::string("Content-Encoding: ") + encoding + "\r\n"),
+                                   20s);
+    expect_error(r, 415, "unsupported_media_type", encoding);
+  }
+  expect_healthy(port);
+}
+
+// ---- 3. Header count and size, request line ---------------------------------------------
+
+TEST_P(Hostile, HeadOverItsLimitsIsRefusedWithoutBeingHeld) {
+  START(slow_timeout_config());
+  std::string many;
+  for (int i = 0; i < 200; ++i) many += "X-H" + std::to_string(i) + ": v\r\n";
+  expect_error(raw_request(port, get_request("/healthz", many), 20s), 431, "header_fields_too_large",
+               "200 headers");
+  // nginx answers a header over its 8 KiB buffers with its 400 (in the JSON shape).
+  const int too_large = edge() ? 400 : 431;
+  const char* too_large_code = edge() ? "bad_request" : "header_fields_too_large";
+  expect_error(raw_request(port, get_request("/healthz", "X-Big: " + std::string(9000, 'a') + "\r\n"), 20s),
+               too_large, too_large_code, "9 KB header");
+  std::string big;
+  for (int i = 0; i < 8; ++i) big += "X-B" + std::to_string(i) + ": " + std::string(6000, 'a') + "\r\n";
+  expect_error(raw_request(port, get_request("/healthz", big), 20s), too_large, too_large_code, "48 KB of headers");
+  {
+    // A request line that never ends: refused once it passes 8 KiB, without reading the rest.
+    const int fd = connect_loopback(port);
+    ASSERT_TRUE(send_all(fd, "GET /" + std::string(20000, 'a')));
+    expect_error(read_reply(fd, 20s), 414, "uri_too_long", "20 KB request line");
+    ::close(fd);
+  }
+  {
+    // 25,000 headers of 8 KB: refused after the first 32 KiB; the client may see a reset
+    // while it is still sending, but the server holds no more than that.
+    const int fd = connect_loopback(port);
+    ASSERT_TRUE(send_all(fd, "GET /healthz HTTP/1.1\r\nHost: x\r\n"));
+    const std::string header = "X-Pad: " + std::string(8000, 'p') + "\r\n";
+    for (int i = 0; i < 25000; ++i) {
+      if (!send_all(fd, header)) break;
+    }
+    EXPECT_TRUE(closed_within(fd, 20s));
+    ::close(fd);
+  }
+  expect_healthy(port);
+}
+
+// ---- 4. Slowloris ---------------------------------------------------------------------------
+
+TEST_P(Hostile, ARequestTrickledInIsDroppedAtTheReadTimeout) {
+  TestServer::Config config;
+  config.http.read_timeout_s = 2;
+  START(config);
+  const int fd = connect_loopback(port);
+  ASSERT_GE(fd, 0);
+  const std::string request = get_request("/healthz", "X-Slow: " + std::string(400, 's') + "\r\n");
+  // One byte every 50 ms would take over 20 s; the head's deadline (the server's 2 s, nginx's
+  // client_header_timeout 10 s) cuts it: 408 or a close.
+  bool closed = false;
+  RawReply r;
+  for (size_t i = 0; i < request.size() && !closed; ++i) {
+    if (!send_all(fd, request.substr(i, 1))) {
+      closed = true;
+      break;
+    }
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 50) > 0) {
+      r = read_reply(fd, 5s);
+      closed = true;
+    }
+  }
+  ASSERT_TRUE(closed) << "the whole trickled request was accepted";
+  if (r.status != 0) expect_error(r, 408, "request_timeout", "trickled head");
+  ::close(fd);
+  expect_healthy(port);
+}
+
+// ---- 6. Idle keep-alive connections cost no CPU ---------------------------------------------
+
+TEST(Hostile, IdleKeepAliveConnectionsCostNoCpu) {
+  constexpr int kIdle = 300;
+  ASSERT_GE(hardening::raise_fd_limit(), 2 * kIdle + 64);
+  TestServer::Config config;
+  config.http.keep_alive_timeout_s = 60;
+  TestServer server(config);
+  const int port = server.port();
+  std::vector<int> idle;
+  for (int i = 0; i < kIdle; ++i) {
+    const int fd = connect_loopback(port);
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(send_all(fd, get_request("/healthz")));
+    ASSERT_EQ(read_reply(fd, 20s).status, 200);
+    idle.push_back(fd);
+  }
+  // The server runs in this process: its CPU time is ours. httplib's own loop polled every
+  // idle connection each 10 ms (1,000 idle took 1.5 cores); poll() with the keep-alive
+  // timeout takes none. 2 s idle may cost well under 0.3 s of CPU.
+  rusage before{}, after{};
+  ::getrusage(RUSAGE_SELF, &before);
+  std::this_thread::sleep_for(2s);
+  ::getrusage(RUSAGE_SELF, &after);
+  auto cpu = [](const rusage& u) {
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+  };
+  EXPECT_LT(cpu(after) - cpu(before), 0.3) << "CPU seconds spent by " << kIdle << " idle connections in 2 s";
+  for (int fd : idle) ::close(fd);
+  expect_healthy(port);
+}
+
+// ---- 8. Framing: smuggling, pipelining, conflicting lengths, Host ---------------------------
+
+TEST_P(Hostile, AGetWithABodyIsRefusedNotRunAsASecondRequest) {
+  START(TestServer::Config{});
+  const std::string smuggled = get_request("/v1/face?aus=AU12:0.33");
+  const int fd = connect_loopback(port);
+  ASSERT_TRUE(send_all(fd, "GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: " + std::to_string(smuggled.size()) +
+                               "\r\n\r\n"));
+  std::this_thread::sleep_for(100ms);  // the body in a later packet
+  send_all(fd, smuggled);
+  const RawReply r = read_reply(fd, 20s);
+  expect_error(r, 400, "bad_request", "GET with a body");
+  EXPECT_EQ(read_reply(fd, 2s).status, 0) << "a second reply came: the body ran as a request";
+  ::close(fd);
+  for (const auto& line : t->server().access_lines()) EXPECT_EQ(line.find("AU12:0.33"), std::string::npos) << line;
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, PipelinedRequestsAreAllAnsweredInOrder) {
+  START(TestServer::Config{});
+  const int fd = connect_loopback(port);
+  ASSERT_TRUE(send_all(fd, get_request("/healthz") + get_request("/readyz") + get_request("/nowhere") +
+                               post_request("/v1/synthesize", R"({"aus": {"AU12": 0.5}})")));
+  const std::vector<RawReply> r = read_replies(fd, 4, 20s);
+  EXPECT_EQ(r[0].status, 200);
+  EXPECT_EQ(r[1].status, 200);
+  expect_error(r[2], 404, "route_not_found", "third pipelined");
+  EXPECT_EQ(r[3].status, 200);
+  ::close(fd);
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, AmbiguousFramingAndMissingHostAre400) {
+  START(slow_timeout_config());
+  const std::string body = R"({"aus": {"AU12": 0.5}})";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 5\r\n"
+       "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body, "Content-Length"},
+      {"POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: " +
+           std::to_string(body.size()) + "\r\nTransfer-Encoding: chunked\r\n\r\n" + body, "Transfer-Encoding"},
+      {"GET /healthz HTTP/1.1\r\n\r\n", "Host"},
+      {"GET /healthz HTTP/1.1\r\nHost: a\r\nHost: b\r\n\r\n", "Host"},
+      {"GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: abc\r\n\r\n", "Content-Length"},
+  };
+  for (const auto& [request, field] : cases) {
+    const RawReply r = raw_request(port, request, 20s);
+    expect_error(r, 400, "bad_request", request.substr(0, 60));
+    auto j = nlohmann::json::parse(r.body, nullptr, false);
+    if (j.is_object() && !edge()) {
+      EXPECT_EQ(j["error"]["field"], field) << request.substr(0, 60);
+    }
+  }
+  expect_error(raw_request(port, "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: gzip\r\n\r\n", 20s),
+               501, "not_implemented", "Transfer-Encoding: gzip");
+  EXPECT_EQ(raw_request(port, "GET /healthz HTTP/1.0\r\n\r\n", 20s).status, 200) << "HTTP/1.0 needs no Host";
+  expect_healthy(port);
+}
+
+// ---- 9. Weights ---------------------------------------------------------------------------
+
+TEST_P(Hostile, RepeatedAusCannotAddUpPastTheWeightRange) {
+  START(TestServer::Config{});
+  std::string aus = "AU12:1";
+  for (int i = 0; i < 127; ++i) aus += ",AU12:1";
+  for (const std::string& target : {"/v1/face?aus=" + aus, std::string("/v1/face?aus=AU12:0.8,12:0.8")}) {
+    const RawReply r = raw_request(port, get_request(target));
+    expect_error(r, 400, "out_of_range", target.substr(0, 40));
+    auto j = nlohmann::json::parse(r.body, nullptr, false);
+    if (j.is_object()) {
+      EXPECT_EQ(j["error"]["field"].get<std::string>().rfind("aus.", 0), 0u) << r.body;
+    }
+  }
+  EXPECT_EQ(raw_request(port, get_request("/v1/face?aus=AU12:0.5,12:0.5")).status, 200) << "a sum of 1 is fine";
+  expect_healthy(port);
+}
+
+// ---- 11. Smaller: 304, 412, content types ---------------------------------------------------
+
+TEST_P(Hostile, NotModifiedHasNoContentLengthAndAPostWithAMatchingEtagIs412) {
+  START(TestServer::Config{});
+  const RawReply first = raw_request(port, get_request("/v1/face?aus=AU12:0.4"));
+  ASSERT_EQ(first.status, 200);
+  const std::string etag = first.headers.at("etag");
+  const RawReply again = raw_request(port, get_request("/v1/face?aus=AU12:0.4", "If-None-Match: " + etag + "\r\n"));
+  EXPECT_EQ(again.status, 304);
+  EXPECT_EQ(again.headers.count("content-length"), 0u);
+  const RawReply synth = raw_request(port, post_request("/v1/synthesize", R"({"aus": {"AU12": 0.4}})"));
+  ASSERT_EQ(synth.status, 200);
+  const RawReply post = raw_request(port, post_request("/v1/synthesize", R"({"aus": {"AU12": 0.4}})",
+                                                                "If-None-Match: " + synth.headers.at("etag") + "\r\n"));
+  expect_error(post, 412, "precondition_failed", "POST with a matching If-None-Match");
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, JsonRoutesRefuseOtherContentTypes) {
+  START(TestServer::Config{});
+  const std::string body = R"({"aus": {"AU12": 0.5}})";
+  for (const char* type : {"text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x", ""}) {
+    std::string request = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\n";
+    if (*type) request += std::string("Content-Type: ") + type + "\r\n";
+    request += "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
+    expect_error(raw_request(port, request), 415, "unsupported_media_type", type);
+  }
+  const std::string animate = R"({"preset": "thesis"})";
+  expect_error(raw_request(port, "POST /v1/animate HTTP/1.1\r\nHost: x\r\nContent-Type: text/plain\r\n"
+                                          "Content-Length: " + std::to_string(animate.size()) + "\r\n\r\n" + animate),
+               415, "unsupported_media_type", "animate text/plain");
+  EXPECT_EQ(raw_request(port, post_request("/v1/synthesize", body, "")).status, 200);
+  std::string charset = post_request("/v1/synthesize", body);
+  charset.replace(charset.find("application/json"), 16, "Application/JSON; charset=utf-8");
+  EXPECT_EQ(raw_request(port, charset).status, 200);
+  expect_healthy(port);
+}
+
+INSTANTIATE_TEST_SUITE_P(Topologies, Hostile, ::testing::Values("bare", "edge"),
+                         [](const ::testing::TestParamInfo<std::string>& p) { return p.param; });
+INSTANTIATE_TEST_SUITE_P(Topologies, WebRoot, ::testing::Values("bare", "edge"),
+                         [](const ::testing::TestParamInfo<std::string>& p) { return p.param; });
+
+// ---- the head check alone ---------------------------------------------------------------------
+
+TEST(HeadCheck, RewritesOnlyWhatItMust) {
+  FrontLimits limits;
+  std::string plain = "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
+  const std::string before = plain;
+  EXPECT_EQ(check_request_head(plain, limits).status, 0);
+  EXPECT_EQ(plain, before);
+  std::string post = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\n\r\n";
+  EXPECT_EQ(check_request_head(post, limits).status, 0);
+  EXPECT_NE(post.find("Content-Length: 0\r\n\r\n"), std::string::npos);
+  std::string ranges = "GET /f HTTP/1.1\r\nHost: x\r\nRange: bytes=0-1,2-3\r\n\r\n";
+  EXPECT_EQ(check_request_head(ranges, limits).status, 0);
+  EXPECT_EQ(ranges.find("Range"), std::string::npos);
+  std::string one = "GET /f HTTP/1.1\r\nHost: x\r\nRange: bytes=0-1\r\n\r\n";
+  EXPECT_EQ(check_request_head(one, limits).status, 0);
+  EXPECT_NE(one.find("Range: bytes=0-1"), std::string::npos);
+  std::string lf = "GET /healthz HTTP/1.1\nHost: x\n\n";
+  EXPECT_EQ(check_request_head(lf, limits).status, 0);
+  EXPECT_EQ(lf, "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+}
+
+}  // namespace
+}  // namespace pdeface::server::testing
