@@ -5,7 +5,7 @@ openapi: 3.1.0
 info:
   title: pdeface expression synthesis
   version: 1.0.0
-  description: "Facial expressions from PDE boundary curves (Bloor-Wilson surfaces) with FACS action units, returned as glTF 2.0 (optionally Draco-compressed) or OBJ. Every error has one shape: Error. Limits: request bodies at most 65536 bytes (413 over it), at most 128 AUs per request, each weight finite and in [0, 1] (an expression and explicit AUs on the same descriptor add up), resolution u_per_patch 1..64, v_samples 3..512 and at most 328192 grid vertices."
+  description: "Facial expressions from PDE boundary curves (Bloor-Wilson surfaces) with FACS action units, returned as glTF 2.0 (optionally Draco-compressed) or OBJ. Every error has one shape: Error, the refusals of the request head included. Limits: request bodies at most 65536 bytes however framed (413 over it; compressed bodies 415), a request line at most 8192 bytes (414), each header at most 8192 bytes, at most 100 headers and 32768 bytes of head (431), the whole request within the read timeout (408), HTTP/1.1 requests need one Host (400), Content-Length and Transfer-Encoding together or twice are refused (400), only Transfer-Encoding chunked is understood (501), a body on GET/HEAD/OPTIONS/DELETE is refused (400), a %00 in the target is refused (400), at most 128 AUs per request, each weight finite and in [0, 1] (an expression and explicit AUs on the same descriptor add up), resolution u_per_patch 1..64, v_samples 3..512 and at most 328192 grid vertices."
 servers:
   - url: http://127.0.0.1:8080
 paths:
@@ -130,8 +130,20 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+        '412':
+          description: "If-None-Match named the reply's ETag: a POST's precondition fails (code precondition_failed, field If-None-Match)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
         '413':
-          description: "body over 65536 bytes (code payload_too_large, field body)"
+          description: "body over 65536 bytes, however framed (Content-Length over it: answered at once; chunked: once the cap is passed) (code payload_too_large, field body)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '415':
+          description: "a Content-Type other than application/json (code unsupported_media_type, field Content-Type), or a compressed body (Content-Encoding; field Content-Encoding)"
           content:
             application/json:
               schema:
@@ -224,10 +236,18 @@ paths:
               schema:
                 type: string
                 format: binary
+        '206':
+          description: "a Range of one range: that slice, with Content-Range (a Range of several ranges is ignored: the whole 200)"
         '304':
-          description: "If-None-Match named the reply's ETag"
+          description: "If-None-Match named the reply's ETag (no body, no Content-Length)"
         '400':
-          description: bad input
+          description: "bad input, including explicit AUs on one descriptor whose weights add up past 1 (code out_of_range, field aus.<name>)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '416':
+          description: "a single range past the end of the reply (code range_not_satisfiable, field Range; Content-Range bytes */LENGTH)"
           content:
             application/json:
               schema:
@@ -314,6 +334,8 @@ paths:
             model/gltf+json:
               schema:
                 type: string
+        '206':
+          description: "a Range of one range: that slice, with Content-Range (several ranges: the whole 200); one past the end: 416 in the Error shape"
         '304':
           description: "If-None-Match named the reply's ETag; no body"
         '400':
@@ -355,7 +377,7 @@ paths:
               schema:
                 type: string
         '304':
-          description: "If-None-Match named the reply's ETag; no body"
+          description: "If-None-Match named the reply's ETag; no body (GET only: a POST with a matching If-None-Match gets 412, code precondition_failed)"
         '400':
           description: "malformed JSON, an unknown key, keyframes out of order or over the caps, all keyframes neutral, bad fps or interpolation (field names the input, e.g. keyframes[2].t)"
           content:
@@ -368,8 +390,20 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+        '412':
+          description: "If-None-Match named the reply's ETag: a POST's precondition fails (code precondition_failed, field If-None-Match)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
         '413':
-          description: "body over 65536 bytes (code payload_too_large, field body)"
+          description: "body over 65536 bytes, however framed (Content-Length over it: answered at once; chunked: once the cap is passed) (code payload_too_large, field body)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '415':
+          description: "a Content-Type other than application/json (code unsupported_media_type, field Content-Type), or a compressed body (Content-Encoding; field Content-Encoding)"
           content:
             application/json:
               schema:

@@ -4,6 +4,7 @@
 // server's read timeout is set far longer (60 s) than the wait the test allows (20 s), so a
 // reply that only came after the timeout fails the test without a wall-clock assertion.
 #include <poll.h>
+#include <signal.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -394,6 +395,36 @@ TEST_P(Hostile, ARequestTrickledInIsDroppedAtTheReadTimeout) {
   if (r.status != 0) expect_error(r, 408, "request_timeout", "trickled head");
   ::close(fd);
   expect_healthy(port);
+}
+
+// ---- 5. SIGTERM under load: every reply in flight arrives whole -------------------------------
+
+TEST(HostileDrain, SigtermUnderLoadWritesEveryReplyInFlightWhole) {
+  fs::create_directories(PDEFACE_TEST_TMP);
+  hardening::ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--web-root", "", "--threads", "2"});
+  const int port = server.port();
+  ASSERT_GT(port, 0) << server.log();
+  ASSERT_TRUE(server.wait_for_log("ready:")) << server.log();
+  // 12 distinct uncached glb faces (sent from the cached bytes by a content provider, the
+  // replies httplib's stop() cut to 0 body bytes), then SIGTERM while they are computed.
+  std::vector<int> fds;
+  for (int i = 0; i < 12; ++i) {
+    const int fd = connect_loopback(port);
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(send_all(fd, get_request("/v1/face?aus=AU12:0." + std::to_string(10 + i) + ",AU6:0.5")));
+    fds.push_back(fd);
+  }
+  std::this_thread::sleep_for(200ms);
+  ASSERT_EQ(server.signal(SIGTERM), 0);
+  for (size_t i = 0; i < fds.size(); ++i) {
+    const RawReply r = read_reply(fds[i], 60s);
+    EXPECT_EQ(r.status, 200) << "reply " << i;
+    ASSERT_TRUE(r.headers.count("content-length")) << "reply " << i;
+    EXPECT_EQ(std::to_string(r.body.size()), r.headers.at("content-length")) << "reply " << i;
+    EXPECT_EQ(r.body.substr(0, 4), "glTF") << "reply " << i;
+    ::close(fds[i]);
+  }
+  EXPECT_EQ(server.wait_exit(), 0) << server.log();
 }
 
 // ---- 6. Idle keep-alive connections cost no CPU ---------------------------------------------
