@@ -202,6 +202,32 @@ FaceService::~FaceService() {
   if (trim_thread_.joinable()) trim_thread_.join();
 }
 
+std::unique_ptr<FaceService::BuildReservation> FaceService::reserve_build(size_t bytes) {
+  const size_t budget = std::max<size_t>(1, options_.build_budget_bytes);
+  bytes = std::min(std::max<size_t>(bytes, 1), budget);
+  std::unique_lock<std::mutex> lock(budget_mutex_);
+  budget_freed_.wait(lock, [&] { return budget_in_use_ + bytes <= budget; });
+  budget_in_use_ += bytes;
+  return std::make_unique<BuildReservation>(this, bytes);
+}
+
+FaceService::BuildReservation::~BuildReservation() {
+  {
+    std::lock_guard<std::mutex> lock(service->budget_mutex_);
+    service->budget_in_use_ -= bytes;
+  }
+  service->budget_freed_.notify_all();
+}
+
+namespace {
+// A build's working memory, estimated from its grid (measured: about 60 MB at the largest
+// grid of 328,192 vertices, 1.8 MB at the default).
+size_t build_bytes_estimate(int patch_count, const Resolution& r, size_t morph_targets = 0) {
+  const size_t vertices = size_t(std::max(1, patch_count * r.u_per_patch + 1)) * size_t(std::max(1, r.v_samples));
+  return (1u << 20) + vertices * (200 + 48 * morph_targets);
+}
+}  // namespace
+
 Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedRequest& p, bool* cache_hit) {
   if (auto hit = replies_.get(p.canonical)) {
     ++hits_;
@@ -214,7 +240,11 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedReq
   }
   ++misses_;
   if (cache_hit) *cache_hit = false;
-  auto reply = build(p);
+  Expected<std::shared_ptr<const MeshReply>> reply = std::shared_ptr<const MeshReply>();
+  {
+    auto reservation = reserve_build(build_bytes_estimate(p.model->model.patch_count(), p.resolution));
+    reply = build(p);
+  }
   after_build();
   if (!reply) return reply.status();
   replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());

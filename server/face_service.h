@@ -36,6 +36,11 @@ struct ServiceOptions {
   // the default resolution, 5 MB at the largest). A resolution whose basis would need more
   // than half of it is solved directly instead (same bytes: the choice only saves time).
   size_t basis_cache_bytes = 16u << 20;
+  // Working memory of the builds running at once (samples, mesh, encoder buffers; estimated
+  // from the grid, about 200 B per vertex: 1.8 MB at the default resolution, 65 MB at the
+  // largest grid). A build waits until its estimate fits; one larger than the budget runs
+  // alone. Bounds the peak however many compute slots (--threads) there are.
+  size_t build_budget_bytes = 32u << 20;
 };
 
 // A finished reply: the encoded mesh and what the HTTP headers need.
@@ -144,6 +149,20 @@ class FaceService {
   // After each build the trimmer thread looks at the resident set and hands the allocator's
   // free pages back once it has grown past a slack (see trimmer()); no request waits for it.
   void after_build();
+  // The build budget (ServiceOptions::build_budget_bytes): reserve() waits until `bytes`
+  // (clamped to the budget) fit, the returned holder gives them back.
+  struct BuildReservation {
+    FaceService* service = nullptr;
+    size_t bytes = 0;
+    BuildReservation(FaceService* s, size_t b) : service(s), bytes(b) {}
+    BuildReservation(const BuildReservation&) = delete;
+    BuildReservation& operator=(const BuildReservation&) = delete;
+    ~BuildReservation();
+  };
+  std::unique_ptr<BuildReservation> reserve_build(size_t bytes);
+  std::mutex budget_mutex_;
+  std::condition_variable budget_freed_;
+  size_t budget_in_use_ = 0;
   std::atomic<uint64_t> trims_{0};
   void trimmer();
   std::mutex trim_mutex_;

@@ -1,5 +1,6 @@
 // FaceService's rigs and animations (declared in face_service.h): the same resolve, canonical
 // key, ETag and reply cache as meshes, around core/rig.h and core/animation.h.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -141,7 +142,14 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const Prepare
   }
   ++misses_;
   if (cache_hit) *cache_hit = false;
-  auto reply = build_rig_reply(p);
+  Expected<std::shared_ptr<const MeshReply>> reply = std::shared_ptr<const MeshReply>();
+  {
+    // The mesh and every target's deltas (positions and normals, doubles while built).
+    const size_t vertices = size_t(std::max(1, p.model->model.patch_count() * p.resolution.u_per_patch + 1)) *
+                            size_t(std::max(1, p.resolution.v_samples));
+    auto reservation = reserve_build((1u << 20) + vertices * (200 + 48 * p.plan.targets.size()));
+    reply = build_rig_reply(p);
+  }
   after_build();
   if (!reply) return reply.status();
   replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());
