@@ -79,4 +79,46 @@ size_t ConnectionPool::busy() const {
   return threads_.size() - idle_;
 }
 
+bool ByteBudget::acquire(size_t bytes, std::chrono::milliseconds timeout) {
+  bytes = std::min(std::max<size_t>(bytes, 1), budget_);
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!freed_.wait_for(lock, timeout, [&] { return in_use_ + bytes <= budget_; })) return false;
+  in_use_ += bytes;
+  return true;
+}
+
+void ByteBudget::release(size_t bytes) {
+  bytes = std::min(std::max<size_t>(bytes, 1), budget_);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    in_use_ -= std::min(bytes, in_use_);
+  }
+  freed_.notify_all();
+}
+
+size_t ByteBudget::in_use() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return in_use_;
+}
+
+namespace {
+thread_local ByteBudget* t_reply_budget = nullptr;
+thread_local size_t t_reply_bytes = 0;
+}  // namespace
+
+bool hold_reply_bytes(ByteBudget* budget, size_t bytes, std::chrono::milliseconds timeout) {
+  release_reply_bytes();
+  if (!budget) return true;
+  if (!budget->acquire(bytes, timeout)) return false;
+  t_reply_budget = budget;
+  t_reply_bytes = bytes;
+  return true;
+}
+
+void release_reply_bytes() {
+  if (t_reply_budget) t_reply_budget->release(t_reply_bytes);
+  t_reply_budget = nullptr;
+  t_reply_bytes = 0;
+}
+
 }  // namespace pdeface::server

@@ -67,4 +67,28 @@ class ComputeGate {
   std::counting_semaphore<4096> slots_;
 };
 
+// Bytes of mesh replies being sent at once (ServerOptions::reply_budget_bytes): a reply
+// waits until its size fits (one larger than the budget is sent alone), and holds it until
+// httplib has written it (the logger runs after the write, on the same thread). Bounds the
+// replies' part of the peak memory however many clients fetch large meshes at once.
+class ByteBudget {
+ public:
+  explicit ByteBudget(size_t bytes) : budget_(bytes < 1 ? 1 : bytes) {}
+  // Waits up to `timeout`; false when the bytes did not fit by then (the caller answers 503).
+  bool acquire(size_t bytes, std::chrono::milliseconds timeout);
+  void release(size_t bytes);
+  size_t in_use() const;
+
+ private:
+  const size_t budget_;
+  mutable std::mutex mutex_;
+  std::condition_variable freed_;
+  size_t in_use_ = 0;
+};
+
+// This thread's reply reservation: hold_reply_bytes() takes it (one per request), and
+// release_reply_bytes() (the logger, after the write) gives it back.
+bool hold_reply_bytes(ByteBudget* budget, size_t bytes, std::chrono::milliseconds timeout);
+void release_reply_bytes();
+
 }  // namespace pdeface::server

@@ -50,7 +50,7 @@ std::string range_total(const std::string& content_range) {
 HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log,
                        std::shared_ptr<spdlog::logger> log, std::vector<Route> extra_routes)
     : options_(std::move(options)), access_log_(std::move(access_log)), log_(std::move(log)),
-      compute_(std::max(1, options_.threads)) {
+      compute_(std::max(1, options_.threads)), replies_(options_.reply_budget_bytes) {
   // A thread per connection (idle keep-alive ones must not starve new clients), a few kept
   // warm; the CPU-heavy routes are bounded by compute_ instead.
   const size_t max_connections = size_t(std::max(1, options_.max_connections));
@@ -300,6 +300,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     metrics_.record(route, res.status, seconds, reply_body_bytes(res));
     t_route = nullptr;
     t_started = false;
+    release_reply_bytes();  // the reply has been written
     access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now()));
   });
 }
@@ -321,6 +322,7 @@ RouteContext HttpServer::context() const {
     std::lock_guard<std::mutex> lock(service_mutex_);
     ctx.service = service_;
     ctx.prepared = prepared_;
+    ctx.replies = const_cast<ByteBudget*>(&replies_);
   }
   ctx.metrics = const_cast<Metrics*>(&metrics_);
   ctx.log = log_.get();

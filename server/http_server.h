@@ -49,6 +49,8 @@ struct ServerOptions {
   bool tcp_nodelay = true;
   // Budget of GET /v1/face's prepared requests by target (RouteContext::prepared); 0: none.
   size_t prepared_cache_bytes = 1u << 20;
+  // Bytes of mesh replies being sent at once (server/connection_pool.h ByteBudget).
+  size_t reply_budget_bytes = 24u << 20;
   // The request head's limits (server/http_front.h): request line, each header line, the
   // number of headers, the whole head.
   size_t max_request_line = 8192;
@@ -93,6 +95,7 @@ class HttpServer {
   FrontServer http_;
   std::string web_root_canonical_;  // for the symlink check of static files
   ComputeGate compute_;
+  ByteBudget replies_;
   Metrics metrics_;
   // Every route's pattern and method, for the 405 of a known path asked with another method.
   std::vector<std::pair<std::regex, std::string>> route_methods_;

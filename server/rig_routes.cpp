@@ -33,6 +33,10 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     }
     return send_error(res, reply.status());
   }
+  if (!hold_reply_bytes(ctx.replies, (*reply)->body.size(), std::chrono::milliseconds(30000))) {
+    res.set_header("Retry-After", "1");
+    return send_error(res, 503, "busy", "too many large replies are being sent; retry", "");
+  }
   send_mesh_reply(req, res, *reply, hit, false,
                   {{"X-Morph-Targets", std::to_string(prepared->plan.targets.size())}});
 }

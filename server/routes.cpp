@@ -116,7 +116,13 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
     if (http_status((reply.status().code())) >= 500) ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
     return send_error(res, reply.status());
   }
-  send_mesh_reply(req, res, *reply, hit, is_obj);
+  // An OBJ reply is copied into res.body only when httplib may compress it.
+  if (!hold_reply_bytes(ctx.replies, (*reply)->body.size() * (may_compress ? 2 : 1),
+                        std::chrono::milliseconds(30000))) {
+    res.set_header("Retry-After", "1");
+    return send_error(res, 503, "busy", "too many large replies are being sent; retry", "");
+  }
+  send_mesh_reply(req, res, *reply, hit, may_compress);
 }
 
 void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const std::shared_ptr<const MeshReply>& reply,

@@ -14,6 +14,7 @@
 #include <spdlog/logger.h>
 
 #include "core/status.h"
+#include "server/connection_pool.h"
 #include "server/face_service.h"
 #include "server/lru_cache.h"
 #include "server/metrics.h"
@@ -30,6 +31,7 @@ struct RouteContext {
   // GET /v1/face's prepared requests by request target, valid for `service` only (HttpServer
   // makes a new one with each service). Null: prepare every request.
   std::shared_ptr<LruCache<PreparedRequest>> prepared;
+  ByteBudget* replies = nullptr;  // mesh reply bytes being sent at once; null: unbounded
 };
 
 using RouteHandler = std::function<void(const RouteContext&, const httplib::Request&, httplib::Response&)>;
