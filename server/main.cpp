@@ -3,12 +3,14 @@
 // SIGHUP reloads the models (all or nothing: on any error the old ones stay). A model that
 // cannot be loaded at start-up is fatal (exit 2, naming the file and the fault).
 // Everything else lives in pdeface_server_lib.
+#include <malloc.h>
 #include <pthread.h>
 #include <sys/resource.h>
 #include <signal.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -57,7 +59,24 @@ std::string first_existing(const std::vector<std::string>& paths) {
 
 }  // namespace
 
+namespace {
+
+// glibc malloc for a server whose builds allocate and free tens of MB on many threads
+// (docs/BENCHMARKS.md section (5)): at most 2 arenas (the default, 8 per core, keeps each
+// thread's freed build buffers in its own arena), and a fixed mmap threshold of 256 KiB
+// (the default one rises after each large free up to 32 MiB, after which a build's large
+// buffers come from the heap and stay resident). An environment setting (MALLOC_ARENA_MAX,
+// MALLOC_MMAP_THRESHOLD_, MALLOC_TRIM_THRESHOLD_) wins, for measurements.
+void tune_malloc() {
+  if (!std::getenv("MALLOC_ARENA_MAX")) mallopt(M_ARENA_MAX, 2);
+  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 256 * 1024);
+  if (!std::getenv("MALLOC_TRIM_THRESHOLD_")) mallopt(M_TRIM_THRESHOLD, 1024 * 1024);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  if (!std::getenv("PDEFACE_MALLOC_DEFAULTS")) tune_malloc();
   ServerOptions options;
   std::vector<std::string> model_files;
   int cache_mb = int(ServiceOptions{}.reply_cache_bytes >> 20);
