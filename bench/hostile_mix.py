@@ -1,0 +1,210 @@
+#!/usr/bin/env python3
+"""Peak resident memory of pdeface-server under a random request mix (issue 13).
+
+Starts the server (or takes --port of a running one with --pid), sends N random requests
+from C client threads -- ordinary ones (faces with random AUs, weights, resolutions and
+formats; POST /v1/synthesize; rigs; the JSON routes) mixed with the red-team cases of
+issue 13 (multi-range headers, bodies over the cap chunked and not, gzip bodies, header
+floods, long request lines, trickled heads, pipelined and smuggled requests, repeated AUs)
+-- then prints VmRSS / VmHWM of the server from /proc and the status counts.
+
+  bench/hostile_mix.py [--requests N] [--clients C] [--server PATH] [--seed S] [-- server args]
+"""
+import argparse
+import collections
+import os
+import random
+import re
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+AUS = ["AU1", "AU2", "AU4", "AU5", "AU6", "AU7", "AU9", "AU10", "AU12", "AU15", "AU17", "AU20", "AU23", "AU25", "AU26",
+       "L12", "R12", "L6", "R6"]
+
+
+def face_target(rng):
+    n = rng.randint(0, 5)
+    aus = ",".join("%s:%.2f" % (a, rng.random()) for a in rng.sample(AUS, n))
+    q = ["aus=" + aus] if aus else []
+    if rng.random() < 0.3:
+        q.append("u_per_patch=%d" % rng.choice([2, 4, 8, 16, 32, 64]))
+        q.append("v_samples=%d" % rng.choice([8, 16, 32, 64, 128, 256, 512]))
+    q.append("format=" + rng.choice(["glb", "glb", "gltf", "obj"]))
+    if rng.random() < 0.5:
+        q.append("compression=none")
+    return "/v1/face?" + "&".join(q)
+
+
+def get(target, extra=""):
+    return ("GET %s HTTP/1.1\r\nHost: x\r\n%s\r\n" % (target, extra)).encode()
+
+
+def post(target, body, extra="", ctype="application/json"):
+    return ("POST %s HTTP/1.1\r\nHost: x\r\nContent-Type: %s\r\nContent-Length: %d\r\n%s\r\n" %
+            (target, ctype, len(body), extra)).encode() + body
+
+
+def hostile(rng):
+    """One red-team request (bytes to send, and how: 'plain', 'trickle')."""
+    kind = rng.randrange(12)
+    if kind == 0:
+        return get(face_target(rng), "Range: bytes=0-" + ",0-" * 2700 + "\r\n"), "plain"
+    if kind == 1:
+        return get("/v1/rig?aus=AU12,AU4,AU1", "Range: bytes=0-" + ",0-" * 20 + "\r\n"), "plain"
+    if kind == 2:
+        head = b"POST /nowhere HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n"
+        chunk = b"10000\r\n" + b" " * 65536 + b"\r\n"
+        return head + chunk * 48, "plain"
+    if kind == 3:
+        return (b"POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                b"Content-Length: 300000000\r\n\r\n" + b"{" * 200000), "plain"
+    if kind == 4:
+        return post("/v1/synthesize", b"\x1f\x8b" + os.urandom(60000), "Content-Encoding: gzip\r\n"), "plain"
+    if kind == 5:
+        return b"GET /healthz HTTP/1.1\r\nHost: x\r\n" + (b"X-Pad: " + b"p" * 8000 + b"\r\n") * 300, "plain"
+    if kind == 6:
+        return b"GET /" + b"a" * 1000000, "plain"
+    if kind == 7:
+        return get("/healthz", "X-Slow: " + "s" * 40 + "\r\n"), "trickle"
+    if kind == 8:
+        return get("/healthz") + get("/readyz") + get(face_target(rng)), "plain"
+    if kind == 9:
+        smuggled = get("/v1/face?aus=AU12:0.31")
+        return ("GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: %d\r\n\r\n" % len(smuggled)).encode() + smuggled, "plain"
+    if kind == 10:
+        return get("/v1/face?aus=" + ",".join(["AU12:1"] * 128)), "plain"
+    return post("/v1/synthesize", b'{"aus": {"AU12": 0.5}}', ctype="text/plain"), "plain"
+
+
+def ordinary(rng):
+    kind = rng.randrange(10)
+    if kind < 5:
+        return get(face_target(rng)), "plain"
+    if kind == 5:
+        aus = {a: round(rng.random(), 2) for a in rng.sample(AUS, rng.randint(0, 4))}
+        import json
+        return post("/v1/synthesize", json.dumps({"aus": aus, "format": rng.choice(["glb", "obj"])}).encode()), "plain"
+    if kind == 6:
+        return get("/v1/rig?aus=" + ",".join(rng.sample(["AU1", "AU2", "AU4", "AU6", "AU12", "AU25"], rng.randint(1, 4)))), "plain"
+    return get(rng.choice(["/healthz", "/readyz", "/v1/models", "/v1/aus", "/v1/expressions", "/metrics", "/v1/storage"])), "plain"
+
+
+def exchange(port, data, how, counts, lock):
+    try:
+        s = socket.create_connection(("127.0.0.1", port), timeout=15)
+        s.settimeout(15)
+        if how == "trickle":
+            for i in range(len(data)):
+                s.sendall(data[i:i + 1])
+                time.sleep(0.02)
+        else:
+            try:
+                s.sendall(data)
+            except OSError:
+                pass
+            s.shutdown(socket.SHUT_WR)
+        got = b""
+        while len(got) < 64 << 20:
+            d = s.recv(1 << 16)
+            if not d:
+                break
+            got += d
+        s.close()
+        statuses = re.findall(rb"HTTP/1\.1 (\d{3}) ", got[:200]) or [b"none"]
+        key = statuses[0].decode()
+    except OSError as e:
+        key = "socket:" + type(e).__name__
+    with lock:
+        counts[key] += 1
+
+
+def mem(pid):
+    out = {}
+    with open("/proc/%d/status" % pid) as f:
+        for line in f:
+            if line.startswith(("VmRSS", "VmHWM")):
+                k, v = line.split(":")
+                out[k] = int(v.split()[0]) / 1024.0
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--requests", type=int, default=20000)
+    ap.add_argument("--clients", type=int, default=16)
+    ap.add_argument("--hostile-fraction", type=float, default=0.3)
+    ap.add_argument("--server", default="build/server/pdeface-server")
+    ap.add_argument("--seed", type=int, default=13)
+    ap.add_argument("server_args", nargs="*")
+    a = ap.parse_args()
+    proc = subprocess.Popen([a.server, "--port", "0", "--web-root", ""] + a.server_args,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    port = None
+    for line in proc.stderr:
+        m = re.search(r"listening on http://127\.0\.0\.1:(\d+)", line)
+        if m:
+            port = int(m.group(1))
+        if "ready:" in line:
+            break
+    threading.Thread(target=lambda: [None for _ in proc.stderr], daemon=True).start()
+    print("ready: VmRSS %.1f MiB" % mem(proc.pid)["VmRSS"])
+    counts = collections.Counter()
+    lock = threading.Lock()
+    left = [a.requests]
+    peak = [0.0]
+
+    def client(i):
+        rng = random.Random(a.seed * 1000 + i)
+        while True:
+            with lock:
+                if left[0] <= 0:
+                    return
+                left[0] -= 1
+            data, how = hostile(rng) if rng.random() < a.hostile_fraction else ordinary(rng)
+            exchange(port, data, how, counts, lock)
+
+    def sampler():
+        while proc.poll() is None and left[0] > 0:
+            peak[0] = max(peak[0], mem(proc.pid)["VmRSS"])
+            time.sleep(0.2)
+
+    t0 = time.time()
+    threads = [threading.Thread(target=client, args=(i,)) for i in range(a.clients)]
+    threading.Thread(target=sampler, daemon=True).start()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    took = time.time() - t0
+    time.sleep(2)
+    m = mem(proc.pid)
+    print("after %d requests from %d clients in %.0f s: VmRSS %.1f MiB at idle, VmHWM (peak) %.1f MiB" %
+          (a.requests, a.clients, took, m["VmRSS"], m["VmHWM"]))
+    print("statuses:", dict(sorted(counts.items())))
+    try:
+        s = socket.create_connection(("127.0.0.1", port), timeout=10)
+        s.sendall(get("/metrics"))
+        s.shutdown(socket.SHUT_WR)
+        body = b""
+        while True:
+            d = s.recv(65536)
+            if not d:
+                break
+            body += d
+        for line in body.decode(errors="replace").splitlines():
+            if re.match(r"pdeface_(cache_bytes|cache_entries|basis_bytes|allocator_trims_total) ", line):
+                print(line)
+        health = b"200 OK" in body[:40]
+    except OSError:
+        health = False
+    proc.terminate()
+    rc = proc.wait(timeout=60)
+    print("healthy afterwards: %s; exit %d on SIGTERM" % (health, rc))
+    return 0 if health and rc == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
