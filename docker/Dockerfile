@@ -5,7 +5,9 @@
 #
 # The build stage runs `scripts/setup.sh --image` (the package lists in setup.sh and
 # scripts/packages.d/server.txt are the one source of truth; no test, benchmark or fuzzing
-# tools), then builds and unit-tests the release. The runtime stage holds the server, the
+# tools), which builds the release's two binaries only (pdeface-server, pdeface; no tests:
+# the unit tests run on the host, scripts/test.sh, and the image rehearsal checks that the
+# image's server replies byte for byte as the host build does). The runtime stage holds the server, the
 # bundled models and the web front-end with its one npm dependency (three.js: its build/ and
 # examples/, not its sources), plus only the shared libraries the two binaries link.
 #
@@ -20,8 +22,7 @@ RUN apt-get update -q \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
-RUN scripts/setup.sh --image \
- && ctest --test-dir build --output-on-failure -j "$(nproc)" -R '^[A-Z][A-Za-z0-9_]*\.'
+RUN scripts/setup.sh --image
 # The Debian packages that own the shared libraries of the two binaries: the runtime stage
 # installs these. (ldd may print /lib paths that dpkg registered under /usr/lib, or a symlink:
 # try each.)

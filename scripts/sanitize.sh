@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Builds the project with AddressSanitizer + UndefinedBehaviorSanitizer (PDEFACE_SANITIZE=ON)
-# in build-asan/ and runs the GoogleTest suites (core, fit, server, hardening) under them.
+# in build-asan/ (clang-14; the same build holds the libFuzzer targets of scripts/fuzz.sh, see
+# scripts/cmake_configure.sh) and runs the GoogleTest suites (core, fit, server, hardening)
+# under them.
 # Any sanitizer report fails the run: UBSan is built with -fno-sanitize-recover, and ASan and
 # LeakSanitizer abort the test that trips them.
 # usage: scripts/sanitize.sh [extra ctest args...]   (CI: called from scripts/test.sh)
@@ -8,9 +10,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="${PDEFACE_JOBS:-$(nproc)}"
 
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPDEFACE_SANITIZE=ON > /dev/null
+scripts/cmake_configure.sh asan -DPDEFACE_BUILD_TESTS=ON
 # Only the test executables and what they run: benchmarks add nothing under a sanitizer.
-targets=$(cmake --build build-asan --target help | sed -n 's/^\.\.\. \([a-z_]*_tests\|pdeface\|pdeface-server\|pdeface_make_test_model\)$/\1/p' | sort -u)
+targets=$(ninja -C build-asan -t targets all | sed -n 's/^\([a-z_]*_tests\|pdeface\|pdeface-server\|pdeface_make_test_model\): phony$/\1/p' | grep -v '^cmake_' | sort -u)
 # shellcheck disable=SC2086
 cmake --build build-asan -j "$jobs" --target $targets
 

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Installs what pdeface needs on Debian 12 (only the packages that are missing), the npm
-# packages from package-lock.json, and builds everything into build/.
+# packages from package-lock.json, and builds everything into build/ (Ninja; through ccache
+# when it is installed, as scripts/packages.d/build.txt has it).
 # usage: scripts/setup.sh [--no-build] [--image]
 #   --no-build  install only
 #   --image     only what the server image's build stage needs (docker/Dockerfile): the core
 #               and server packages and the web front-end's runtime npm packages (three.js);
-#               none of the test, benchmark or fuzzing tools of scripts/packages.d/
+#               none of the test, benchmark or fuzzing tools of scripts/packages.d/; and it
+#               builds only the two binaries of the image (pdeface-server, pdeface), no tests
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=1
@@ -19,7 +21,7 @@ for arg in "$@"; do
 done
 
 packages=(
-  build-essential cmake pkg-config git ca-certificates
+  build-essential cmake ninja-build pkg-config git ca-certificates
   libeigen3-dev nlohmann-json3-dev libdraco-dev libtinygltf-dev libspdlog-dev libgtest-dev
   libcli11-dev libcpp-httplib-dev libmeshoptimizer-dev zlib1g-dev libbenchmark-dev
   python3 curl
@@ -58,6 +60,11 @@ for dir in "${npm_dirs[@]}"; do
 done
 
 if [ "$build" = 1 ]; then
-  cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
-  cmake --build build -j "$(nproc)"
+  if [ "$image" = 0 ]; then
+    scripts/cmake_configure.sh release -DPDEFACE_BUILD_TESTS=ON
+    cmake --build build -j "$(nproc)"
+  else
+    scripts/cmake_configure.sh release -DPDEFACE_BUILD_TESTS=OFF
+    cmake --build build -j "$(nproc)" --target pdeface-server pdeface
+  fi
 fi

@@ -1,13 +1,23 @@
 #!/usr/bin/env bash
-# Sets up (packages, npm, build) and runs every test suite. CI runs exactly this.
+# Sets up (packages, npm, build) and runs every test suite. CI runs exactly this. Each stage
+# prints its elapsed time ("test.sh: stage NAME N s"), and the whole run its total.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/setup.sh
-ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
-# The unit suites again under ASan + UBSan (build-asan/), then every libFuzzer target for 60 s
-# on its committed corpus and regressions (build-fuzz/): any report fails the run.
-scripts/sanitize.sh
-scripts/fuzz.sh --seconds 60
+start=$SECONDS
+stage() {
+  local name="$1" t0=$SECONDS
+  shift
+  "$@"
+  echo "test.sh: stage $name $((SECONDS - t0)) s"
+}
+stage setup scripts/setup.sh
+stage ctest ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
+# The unit suites again under ASan + UBSan, then every libFuzzer target for 60 s on its
+# committed corpus and regressions: one clang-14 build (build-asan/) serves both, and any
+# report fails the run.
+stage sanitize scripts/sanitize.sh
+stage fuzz scripts/fuzz.sh --seconds 60
 # The server image built from docker/Dockerfile without a Docker engine (none runs here), then
 # run and probed, with the proxy image in front as docker/compose.yaml has it (docker/rehearse.py).
-scripts/image_rehearsal.sh
+stage image_rehearsal scripts/image_rehearsal.sh
+echo "test.sh: all stages passed in $((SECONDS - start)) s"

@@ -51,7 +51,8 @@ class DockerfileReader(unittest.TestCase):
             self.assertIn(op, ops)
         # Continued lines are one instruction; comments inside them are dropped.
         runs = [args for op, args, _ in stages[0]["instructions"] if op == "RUN"]
-        self.assertTrue(any("setup.sh --image" in r and "ctest" in r for r in runs), runs)
+        self.assertTrue(any("setup.sh --image" in r for r in runs), runs)
+        self.assertTrue(any("ldd build/server/pdeface-server" in r and "strip" in r for r in runs), runs)
         self.assertFalse(any("#" in r.split("'")[0] for r in runs))
 
     def test_continuations_and_comments(self):

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Configures one of the project's build directories the way every script here builds: the
+# Ninja generator, and ccache as the compiler launcher when it is installed (CCACHE_DISABLE=1
+# turns it off for one run).
+# usage: scripts/cmake_configure.sh release [cmake args...]   build/: the release (RelWithDebInfo)
+#        scripts/cmake_configure.sh asan [cmake args...]      build-asan/: clang-14 with ASan +
+#            UBSan (PDEFACE_SANITIZE) and the libFuzzer targets (PDEFACE_FUZZ); one build serves
+#            both scripts/sanitize.sh (the GoogleTest suites) and scripts/fuzz.sh (the fuzzers)
+# A directory configured earlier with another generator or compiler is configured afresh.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+kind="${1:-}"
+[ $# -gt 0 ] && shift
+args=(-G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo)
+case "$kind" in
+  release) dir=build; cxx="${CXX:-}" ;;
+  asan)
+    dir=build-asan
+    cxx="${PDEFACE_FUZZ_CXX:-$(command -v clang++-14 || command -v clang++ || true)}"
+    [ -x "$cxx" ] || { echo "cmake_configure: clang++-14 not found (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 1; }
+    args+=(-DPDEFACE_SANITIZE=ON -DPDEFACE_FUZZ=ON) ;;
+  *) echo "usage: scripts/cmake_configure.sh release|asan [cmake args...]" >&2; exit 2 ;;
+esac
+[ -z "$cxx" ] || args+=(-DCMAKE_CXX_COMPILER="$cxx")
+command -v ccache > /dev/null && args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+
+cache="$dir/CMakeCache.txt"
+if [ -f "$cache" ]; then
+  fresh=0
+  grep -qx 'CMAKE_GENERATOR:INTERNAL=Ninja' "$cache" || fresh=1
+  if [ -n "$cxx" ] && ! grep -q "^CMAKE_CXX_COMPILER:[A-Z]*=$(command -v "$cxx")\$" "$cache"; then fresh=1; fi
+  [ "$fresh" = 0 ] || rm -rf "$cache" "$dir/CMakeFiles"
+fi
+cmake -S . -B "$dir" "${args[@]}" "$@" > /dev/null
