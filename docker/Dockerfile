@@ -5,11 +5,11 @@
 #
 # The build stage runs `scripts/setup.sh --image` (the package lists in setup.sh and
 # scripts/packages.d/server.txt are the one source of truth; no test, benchmark or fuzzing
-# tools), which builds the release's two binaries only (pdeface-server, pdeface; no tests:
-# the unit tests run on the host, scripts/test.sh, and the image rehearsal checks that the
-# image's server replies byte for byte as the host build does). The runtime stage holds the server, the
-# bundled models and the web front-end with its one npm dependency (three.js: its build/ and
-# examples/, not its sources), plus only the shared libraries the two binaries link.
+# tools), which builds only the release's two binaries (pdeface-server, pdeface), no tests:
+# the unit tests run on the host (scripts/test.sh), and the image rehearsal checks that the
+# image's server replies byte for byte as the host build does. The runtime stage holds the
+# server, the bundled models and the web front-end with its one npm dependency (three.js: its
+# build/ and examples/, not its sources), plus only the shared libraries the two binaries link.
 #
 # Where no Docker engine runs (as on the CI machine), scripts/image_rehearsal.sh carries out
 # this file's instructions in debootstrap roots and checks the image it makes (docker/rehearse.py).
