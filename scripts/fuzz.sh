@@ -89,7 +89,7 @@ for t in "${targets[@]}"; do
     running=$((running - 1))
   fi
 done
-wait
+wait || true  # each target's status is in its .status file
 for t in "${ran[@]}"; do
   cat "build-asan/run/$t.out"
   [ "$(cat "build-asan/run/$t.status" 2> /dev/null)" = ok ] || failed+=("$t")
