@@ -6,8 +6,9 @@
 # build's directly and through nginx, the web page's modules, the CLI, exit 0 on their stop
 # signals. See docker/rehearse.py.
 # usage: scripts/image_rehearsal.sh [--keep]     (root; network to Debian's archive and npm)
-# Takes about 8 min on 2 cores (458 s here), nearly all of it the build stage building and
-# unit-testing the release; a rerun with nothing changed reuses the cached stages.
+# Most of its time is the build stage (Debian packages, npm, and building the two binaries; the
+# unit tests run on the host, not in the image); a rerun with nothing changed reuses the
+# cached stages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 exec python3 docker/rehearse.py --dockerfile docker/Dockerfile --context . --work build-image \
