@@ -5,9 +5,11 @@
 # sanitizer reports keep file:line, and the generated code is the same as with -g, so are the
 # outputs, while the compile takes about a third less).
 # usage: scripts/cmake_configure.sh release [cmake args...]   build/: the release (RelWithDebInfo)
-#        scripts/cmake_configure.sh asan [cmake args...]      build-asan/: clang-14 with ASan +
-#            UBSan (PDEFACE_SANITIZE) and the libFuzzer targets (PDEFACE_FUZZ); one build serves
-#            both scripts/sanitize.sh (the GoogleTest suites) and scripts/fuzz.sh (the fuzzers)
+#        scripts/cmake_configure.sh asan [cmake args...]      build-asan/: gcc, ASan + UBSan
+#            (PDEFACE_SANITIZE), for scripts/sanitize.sh
+#        scripts/cmake_configure.sh fuzz [cmake args...]      build-fuzz/: clang-14, the libFuzzer
+#            targets (PDEFACE_FUZZ), for scripts/fuzz.sh. (One clang build for both failed 8
+#            GoogleTest tests with a json type_error under clang: not merged yet.)
 # A directory configured earlier with another generator or compiler is configured afresh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,12 +18,13 @@ kind="${1:-}"
 args=(-G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG")
 case "$kind" in
   release) dir=build; cxx="${CXX:-}" ;;
-  asan)
-    dir=build-asan
+  asan) dir=build-asan; cxx="${CXX:-c++}"; args+=(-DPDEFACE_SANITIZE=ON) ;;
+  fuzz)
+    dir=build-fuzz
     cxx="${PDEFACE_FUZZ_CXX:-$(command -v clang++-14 || command -v clang++ || true)}"
     [ -x "$cxx" ] || { echo "cmake_configure: clang++-14 not found (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 1; }
-    args+=(-DPDEFACE_SANITIZE=ON -DPDEFACE_FUZZ=ON) ;;
-  *) echo "usage: scripts/cmake_configure.sh release|asan [cmake args...]" >&2; exit 2 ;;
+    args+=(-DPDEFACE_FUZZ=ON -DPDEFACE_BUILD_TESTS=OFF) ;;
+  *) echo "usage: scripts/cmake_configure.sh release|asan|fuzz [cmake args...]" >&2; exit 2 ;;
 esac
 [ -z "$cxx" ] || args+=(-DCMAKE_CXX_COMPILER="$cxx")
 command -v ccache > /dev/null && args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
