@@ -1,9 +1,7 @@
 # libFuzzer targets (PDEFACE_FUZZ=ON, clang only): one executable per parser of untrusted
-# bytes, with AddressSanitizer and UndefinedBehaviorSanitizer. scripts/cmake_configure.sh asan
-# configures build-asan/ with both PDEFACE_SANITIZE and PDEFACE_FUZZ: the same libraries serve
-# the sanitizer test suites (scripts/sanitize.sh) and these executables (scripts/fuzz.sh), and
-# only the fuzz executables link libFuzzer (-fsanitize=fuzzer). tests/hardening/ replays the
-# corpora and every saved crash in the ordinary test build.
+# bytes, with AddressSanitizer and UndefinedBehaviorSanitizer. scripts/fuzz.sh configures a
+# separate build-fuzz/ and runs them; tests/hardening/ replays the corpora and every saved
+# crash in the ordinary test build.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "PDEFACE_FUZZ needs clang: cmake -DCMAKE_CXX_COMPILER=clang++-14 -DPDEFACE_FUZZ=ON")
 endif()
