@@ -12,9 +12,8 @@ stage() {
 }
 stage setup scripts/setup.sh
 stage ctest ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
-# The unit suites again under ASan + UBSan, then every libFuzzer target for 60 s on its
-# committed corpus and regressions: one clang-14 build (build-asan/) serves both, and any
-# report fails the run.
+# The unit suites again under ASan + UBSan (build-asan/), then every libFuzzer target for 60 s
+# on its committed corpus and regressions (build-fuzz/): any report fails the run.
 stage sanitize scripts/sanitize.sh
 stage fuzz scripts/fuzz.sh --seconds 60
 # The server image built from docker/Dockerfile without a Docker engine (none runs here), then
