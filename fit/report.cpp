@@ -755,7 +755,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   int folded_worst = 0;
   std::string folded_worst_name = "-";
   ordered_json fold_tess = ordered_json::object();
-  for (const auto& [mesh_name, r] : fold_meshes) {
+  for (const auto& fold_mesh : fold_meshes) {
+    // Named copies, not structured bindings: clang 14 (the fuzz build) cannot capture those.
+    const std::string mesh_name = fold_mesh.first;
+    const Resolution r = fold_mesh.second;
     Expected<FaceBasis> basis = FaceBasis::create(model, r);
     if (!basis) return basis.status();
     const Mesh neutral_mesh = build_mesh(basis->neutral(), model.metres_per_unit(), r.u_per_patch);
