@@ -125,10 +125,8 @@ void SurfaceSolver::row_coefficients(const Eigen::MatrixXd& m, int dims, int d, 
                                      Eigen::MatrixXd& out) const {
   // Row r lies in patch p at u = i / upp; its coefficient k of component d is
   // sum_j w_j(n_k, u) * (curve 3p + j's coefficient k of component d).
-  const int upp = resolution_.u_per_patch;
   const int grid_rows = rows();
   out.resize(k_, grid_rows);
-  (void)upp;
   for (int r = 0; r < grid_rows; ++r) {
     const int p = grid_.patch[size_t(r)], i = grid_.step[size_t(r)];
     const std::array<int, 4>& q = patch_rows_[size_t(p)];

@@ -555,17 +555,13 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
         // trace runs along its upper margins).
         const int dense = std::max(8 * samples, 800);
         std::vector<Cast> casts(static_cast<size_t>(dense));
-        std::vector<Eigen::Vector3d> margin(static_cast<size_t>(dense));
-        std::vector<char> on_margin(static_cast<size_t>(dense), 0);
         Eigen::VectorXd ds(dense);
         for (int k = 0; k < dense; ++k) {
           ds[k] = l + (r - l) * k / (dense - 1);
           SurfacePoint mp;
           if (margin_point(i, ds[k], &mp)) {
-            on_margin[size_t(k)] = 1;
-            margin[size_t(k)] = point_position(mp);
             casts[size_t(k)].hit = true;
-            casts[size_t(k)].point = margin[size_t(k)];
+            casts[size_t(k)].point = point_position(mp);
           } else {
             casts[size_t(k)] = cast(bvh, ids, proj, ds[k], f.at(ds[k]));
           }

@@ -131,18 +131,22 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
     f.cols_.push_back(cols);
     f.vals_.push_back(vals);
   }
+  // Design entries of sign * C_c(v): curve c's Fourier basis at v.
+  Eigen::VectorXd phi(f.k_);
+  auto add_curve = [&](int c, double v, double sign) {
+    fourier_basis(f.closure_, f.modes_, v, 0, phi);
+    for (int k = 0; k < f.k_; ++k) {
+      cols.push_back(c * f.k_ + k);
+      vals.push_back(sign * phi[k]);
+    }
+  };
   // Curve samples: a point on curve c is X at U = c / 3 (the last curve closes the last patch).
   for (int c = 0; c < f.curves_; ++c) {
     for (int s = 0; s < samples_per_curve; ++s) {
       const double v = std::numbers::pi * s / (samples_per_curve - 1);
-      Eigen::VectorXd phi(f.k_);
-      fourier_basis(f.closure_, f.modes_, v, 0, phi);
       cols.clear();
       vals.clear();
-      for (int k = 0; k < f.k_; ++k) {
-        cols.push_back(c * f.k_ + k);
-        vals.push_back(phi[k]);
-      }
+      add_curve(c, v, 1.0);
       accumulate(mu);
       f.curve_cols_.push_back(cols);
       f.curve_vals_.push_back(vals);
@@ -185,16 +189,10 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
         bool inside = false;
         for (const Opening& o : sp.openings) inside = inside || (v > o.v_begin && v < o.v_end);
         if (inside) continue;
-        Eigen::VectorXd phi(f.k_);
-        fourier_basis(f.closure_, f.modes_, v, 0, phi);
         cols.clear();
         vals.clear();
-        for (int k2 = 0; k2 < f.k_; ++k2) {
-          cols.push_back(up * f.k_ + k2);
-          vals.push_back(phi[k2]);
-          cols.push_back(lo * f.k_ + k2);
-          vals.push_back(-phi[k2]);
-        }
+        add_curve(up, v, 1.0);
+        add_curve(lo, v, -1.0);
         accumulate(weld);
       }
     }
