@@ -534,14 +534,11 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
   cs.sample_s.resize(static_cast<size_t>(rows));
   cs.sample_y.resize(static_cast<size_t>(rows));
   cs.points.resize(static_cast<size_t>(rows));
-  for (int i = 0; i < rows; ++i) {
+  for (int i = 0; i < n; ++i) {
     const HeightFn& f = fn[size_t(i)];
     const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
-    cs.heights[size_t(i)] = f.at(0.0);
     Eigen::VectorXd s(samples);
-    if (i >= n) {
-      s = cs.sample_s[size_t(split_curves[size_t(i - n)])];
-    } else {
+    {
       Eigen::VectorXd fraction(samples);
       for (int j = 0; j < samples; ++j) {
         const double v = kPi * j / (samples - 1);
@@ -602,6 +599,39 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
         s[samples - 1] = r;
       }
     }
+    cs.sample_s[size_t(i)] = s;
+  }
+  // Neighbouring curves share their v-parameterisation: each curve's sample fractions
+  // (s - left) / (right - left) become a Gaussian-weighted mean over the curves within
+  // spacing_smoothing of it, so a feature that only some curves cross (the nose) does not
+  // shift the samples of the next curve sideways (which shears the sheet between them).
+  if (config.spacing_smoothing > 0 && n > 1) {
+    std::vector<Eigen::VectorXd> fractions(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
+      fractions[size_t(i)] = (cs.sample_s[size_t(i)].array() - l) / std::max(1e-300, r - l);
+    }
+    const double width = config.spacing_smoothing;
+    for (int i = 0; i < n; ++i) {
+      Eigen::VectorXd mean = Eigen::VectorXd::Zero(samples);
+      double total = 0;
+      for (int j = 0; j < n; ++j) {
+        const double d = (i - j) / width, g = std::exp(-0.5 * d * d);
+        if (g < 1e-6) continue;
+        mean += g * fractions[size_t(j)];
+        total += g;
+      }
+      mean /= total;
+      const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
+      cs.sample_s[size_t(i)] = (l + (r - l) * mean.array()).matrix();
+      cs.sample_s[size_t(i)][0] = l;
+      cs.sample_s[size_t(i)][samples - 1] = r;
+    }
+  }
+  for (int i = 0; i < rows; ++i) {
+    const HeightFn& f = fn[size_t(i)];
+    cs.heights[size_t(i)] = f.at(0.0);
+    const Eigen::VectorXd s = i >= n ? cs.sample_s[size_t(split_curves[size_t(i - n)])] : cs.sample_s[size_t(i)];
     std::vector<Cast> casts(static_cast<size_t>(samples));
     std::vector<SurfacePoint> margin_points(static_cast<size_t>(samples));
     std::vector<char> on_margin(static_cast<size_t>(samples), 0);

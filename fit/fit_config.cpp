@@ -236,6 +236,7 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
                                       {"chebyshev", SampleSpacing::kChebyshev},
                                       {"arclength", SampleSpacing::kArclength},
                                       {"arclength-chebyshev", SampleSpacing::kArclengthChebyshev}}));
+    PDEFACE_RETURN_IF_ERROR(get_number(cv, "spacing_smoothing", f, c.spacing_smoothing, 0, 1000));
     if (cv.contains("openings")) {
       const json& oj = cv.at("openings");
       if (!oj.is_array() || oj.size() > 32) return invalid_argument("must be an array of at most 32 openings", "curves.openings");
@@ -344,6 +345,17 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
       for (auto it = g.begin(); it != g.end(); ++it) {
         if (!it.value().is_number()) return invalid_argument("must be a number", "report.goals." + it.key());
         c.goals[it.key()] = it.value().get<double>();
+      }
+    }
+    if (r.contains("miss_notes")) {
+      const json& m = r.at("miss_notes");
+      if (!m.is_object()) return invalid_argument("must be an object goal -> text", "report.miss_notes");
+      for (auto it = m.begin(); it != m.end(); ++it) {
+        if (!it.value().is_string() || it.value().get<std::string>().size() > 2000) {
+          return invalid_argument("must be a text of at most 2000 characters", "report.miss_notes." + it.key());
+        }
+        if (!c.goals.count(it.key())) return invalid_argument("names no goal in report.goals", "report.miss_notes." + it.key());
+        c.miss_notes[it.key()] = it.value().get<std::string>();
       }
     }
     if (r.contains("expressions")) {

@@ -85,6 +85,7 @@ struct FitConfig {
   int width_smoothing = 2;                    // half window (curves) of the extent smoothing
   int samples = 37;
   SampleSpacing spacing = SampleSpacing::kChebyshev;
+  double spacing_smoothing = 0;               // Gaussian width (curves) sharing sample spacing; 0 = per curve
   std::vector<OpeningSpec> openings;          // "curves.openings": none = a closed sheet (v1 models)
 
   int modes = 5;
@@ -119,6 +120,9 @@ struct FitConfig {
   // Goals the report checks: neutral_rms_mm, neutral_p95_mm, coverage, au_rms_ratio,
   // motion_median, file_bytes (absent keys are not checked).
   std::map<std::string, double> goals;
+  // Why a goal is missed, by goal key (report.miss_notes): printed beside the miss, and only
+  // when the goal is missed; every key must name a goal.
+  std::map<std::string, std::string> miss_notes;
 };
 
 // Parses JSON text. `config_path` locates relative paths; data_dir_override (if not empty)

@@ -227,7 +227,15 @@ std::string viewer_markdown(const ordered_json& j) {
         std::to_string(ne["count"].get<size_t>()) + " front-facing (normal z > 0) inner-face vertices: median " +
         num(ne["median"], 2) + " deg, p95 " + num(ne["p95"], 2) + " deg, max " + num(ne["max"], 2) + " deg (over the " +
         std::to_string(ne["visible_count"].get<size_t>()) + " visible ones only: median " + num(ne["visible_median"], 2) +
-        ", p95 " + num(ne["visible_p95"], 2) + ").\n\n";
+        ", p95 " + num(ne["visible_p95"], 2) + ").";
+  if (ne.contains("away_from_rims")) {
+    const auto& a = ne["away_from_rims"];
+    md += " Visible and farther than " + fixed(a["rim_mm"].get<double>(), 0) +
+          " mm from the scan's open boundaries (here the lid margins and the lips' contact line, where the scan's normals "
+          "turn into the openings), " + std::to_string(a["count"].get<size_t>()) + " vertices: median " +
+          num(a["median"], 2) + ", p95 " + num(a["p95"], 2) + " deg.";
+  }
+  md += "\n\n";
   md += "![normal error heat map, front and three-quarter: blue 0 deg to red 30 deg or more, grey not measured]"
         "(normal-error.png)\n\n";
   const auto& in = j["inner_face"];
@@ -429,11 +437,48 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       if (!is_occluded[size_t(nerr.vertices[i])]) nerr_visible.push_back(nerr.degrees[i]);
     }
   }
+  // Where the error sits: the rims of the scan's open boundaries (lid margins, lip contact line),
+  // where its normals turn into the openings, apart from the rest of the visible face.
+  constexpr double kRimMm = 3.0;
+  std::vector<double> nerr_away;
+  {
+    std::map<std::pair<int, int>, int> edge_uses;
+    for (Eigen::Index t = 0; t < face_tris.rows(); ++t) {
+      for (int e = 0; e < 3; ++e) {
+        const int a = face_tris(t, e), b = face_tris(t, (e + 1) % 3);
+        ++edge_uses[{std::min(a, b), std::max(a, b)}];
+      }
+    }
+    std::vector<int> rim;
+    for (const auto& [edge, uses] : edge_uses) {
+      if (uses == 1) rim.push_back(edge.first), rim.push_back(edge.second);
+    }
+    std::sort(rim.begin(), rim.end());
+    rim.erase(std::unique(rim.begin(), rim.end()), rim.end());
+    std::vector<char> is_occluded(size_t(src.neutral.vertex_count()), 0);
+    for (int v : both.occluded) is_occluded[size_t(v)] = 1;
+    const double rim_m = kRimMm * 1e-3;
+    for (size_t i = 0; i < nerr.vertices.size(); ++i) {
+      const int v = nerr.vertices[i];
+      if (is_occluded[size_t(v)]) continue;
+      bool near = false;
+      for (int r : rim) {
+        if ((nv.row(v) - nv.row(r)).squaredNorm() < rim_m * rim_m) {
+          near = true;
+          break;
+        }
+      }
+      if (!near) nerr_away.push_back(nerr.degrees[i]);
+    }
+  }
   j["normal_error"] = {{"unit", "degrees"}, {"count", nerr.vertices.size()},
                        {"median", number_or_null(nerr.median_deg, 2)}, {"p95", number_or_null(nerr.p95_deg, 2)},
                        {"max", number_or_null(nerr.max_deg, 2)}, {"visible_count", nerr_visible.size()},
                        {"visible_median", number_or_null(percentile(nerr_visible, 0.5), 2)},
                        {"visible_p95", number_or_null(percentile(nerr_visible, 0.95), 2)},
+                       {"away_from_rims", {{"rim_mm", kRimMm}, {"count", nerr_away.size()},
+                                           {"median", number_or_null(percentile(nerr_away, 0.5), 2)},
+                                           {"p95", number_or_null(percentile(nerr_away, 0.95), 2)}}},
                        {"definition", "angle between the scan's area-weighted vertex normal and the PDE normal "
                                       "(barycentric interpolation of the PDE mesh's vertex normals) at the closest "
                                       "PDE point, over the inner-face scan vertices whose normal has z > 0"}};
@@ -910,6 +955,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     // How far from the target a missed goal is, in the goal's unit.
     if (!met && std::isfinite(value)) g["missed_by"] = round_to(at_most ? value - it->second : it->second - value, 4);
     if (!note.empty()) g["note"] = note;
+    if (!met) {
+      auto why = config.miss_notes.find(key);
+      if (why != config.miss_notes.end()) g["why"] = why->second;
+    }
     goals.push_back(g);
   };
   goal("neutral_rms_mm", "neutral RMS (mm) <=", neutral_stats.rms_mm, true);
@@ -960,6 +1009,11 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       md += "| " + g["goal"].get<std::string>() + " | " + fixed(target, digits) + " | " + value + " | " + met + " |\n";
     }
     md += "\n";
+    std::string whys;
+    for (const auto& g : goals) {
+      if (g.contains("why")) whys += "- **" + g["goal"].get<std::string>() + "** " + g["why"].get<std::string>() + "\n";
+    }
+    if (!whys.empty()) md += "Why the misses (the config's `report.miss_notes`, printed only for a goal missed):\n\n" + whys + "\n";
   }
   md += "## Smoothing parameter\n\n| a | neutral RMS source -> PDE | PDE -> source | score |\n|---|---|---|---|\n";
   for (const auto& t : diag.smoothing_trials) {

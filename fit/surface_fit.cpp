@@ -197,6 +197,40 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
       }
     }
   }
+  // Welded margins also meet smoothly: X_u of the patch above (its last curve the upper margin)
+  // equals X_u of the patch below (its first curve the lower margin) at each welded sample.
+  // Unlike a plain seam this holds pointwise in v, not mode by mode, since only part of the
+  // curve is welded.
+  if (seam > 0 && int(heights.size()) == f.curves_) {
+    Eigen::VectorXd basis(f.k_);
+    for (const CurveSplit& sp : model.splits) {
+      const int p = sp.curve / 3 - 1;
+      if (p < 0 || p + 1 >= f.patches_) continue;
+      const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
+      const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
+      for (int s = 0; s < samples_per_curve; ++s) {
+        const double v = std::numbers::pi * s / (samples_per_curve - 1);
+        bool inside = false;
+        for (const Opening& o : sp.openings) inside = inside || (v > o.v_begin && v < o.v_end);
+        if (inside) continue;
+        fourier_basis(f.closure_, f.modes_, v, 0, basis);
+        cols.clear();
+        vals.clear();
+        for (int k = 0; k < f.k_; ++k) {
+          const int n = mode_of_coefficient(f.closure_, k);
+          const std::array<double, 4> above = f.solver_[0].weights(n, 1.0, 1);
+          const std::array<double, 4> below = f.solver_[0].weights(n, 0.0, 1);
+          for (int j = 0; j < 4; ++j) {
+            cols.push_back(f.patch_rows_[size_t(p)][size_t(j)] * f.k_ + k);
+            vals.push_back(basis[k] * above[size_t(j)] / h_above);
+            cols.push_back(f.patch_rows_[size_t(p + 1)][size_t(j)] * f.k_ + k);
+            vals.push_back(-basis[k] * below[size_t(j)] / h_below);
+          }
+        }
+        accumulate(seam * 2.0 / double(samples_per_curve));  // as heavy as a seam's per-mode rows
+      }
+    }
+  }
   ata.diagonal().array() += ridge;
   f.factor_.compute(ata);
   if (f.factor_.info() != Eigen::Success) return internal_error("surface least-squares system is singular", "fit");

@@ -196,6 +196,44 @@ TEST(FitCurves, SeamWeightSmoothsPatchJoins) {
   EXPECT_LT(seam_slope_jump(*smooth), 0.5 * seam_slope_jump(*plain));
 }
 
+// Sample fractions (s - left) / (right - left) of curve i.
+Eigen::VectorXd sample_fractions(const CurveSet& cs, int i) {
+  return (cs.sample_s[size_t(i)].array() - cs.s_left[size_t(i)]) / (cs.s_right[size_t(i)] - cs.s_left[size_t(i)]);
+}
+
+TEST(FitCurves, SpacingSmoothingSharesTheSamplesOfNeighbouringCurves) {
+  // A ridge on the middle curve's row only (a "nose" the others do not cross): spaced by arc
+  // length, its samples crowd onto the ridge and leave the neighbours' apart, which shears
+  // the sheet between them; with spacing_smoothing the curves share one spacing.
+  FitConfig c = synthetic_config();
+  c.spacing = SampleSpacing::kArclength;
+  TriangleMesh mesh = synthetic_mesh(c, 0.0);
+  const int middle_row = 1 + kCurves / 2, nx = kSamples + 2;
+  for (int col = 3; col < nx - 3; ++col) mesh.vertices(middle_row * nx + col, 2) += 0.03;
+  const SourceData per_curve = source_for(c, mesh);
+  const Eigen::VectorXd f_mid = sample_fractions(per_curve.curves, kCurves / 2);
+  const Eigen::VectorXd f_top = sample_fractions(per_curve.curves, 0);
+  EXPECT_GT((f_mid - f_top).cwiseAbs().maxCoeff(), 0.02) << "the ridge should move the middle curve's samples";
+
+  c.spacing_smoothing = 1e3;  // wide: one spacing for every curve
+  const SourceData shared = source_for(c, mesh);
+  for (int i = 1; i < kCurves; ++i) {
+    EXPECT_LT((sample_fractions(shared.curves, i) - sample_fractions(shared.curves, 0)).cwiseAbs().maxCoeff(), 1e-6)
+        << "curve " << i;
+  }
+  const Eigen::VectorXd f = sample_fractions(shared.curves, 0);
+  for (int j = 1; j < f.size(); ++j) EXPECT_GT(f[j], f[j - 1]) << "samples stay in order";
+  EXPECT_EQ(f[0], 0.0);
+  EXPECT_EQ(f[f.size() - 1], 1.0);
+
+  c.spacing_smoothing = 1.0;  // narrow: the middle curve is still the most crowded, but less so
+  const SourceData local = source_for(c, mesh);
+  const double jump_local = (sample_fractions(local.curves, kCurves / 2) - sample_fractions(local.curves, kCurves / 2 - 1))
+                                .cwiseAbs().maxCoeff();
+  const double jump_per_curve = (f_mid - sample_fractions(per_curve.curves, kCurves / 2 - 1)).cwiseAbs().maxCoeff();
+  EXPECT_LT(jump_local, 0.7 * jump_per_curve);
+}
+
 TEST(FitCurves, ClosestPointFindsNearestSurfacePoint) {
   Eigen::MatrixX3d v(3, 3);
   v << 0, 0, 0, 1, 0, 0, 0, 1, 0;

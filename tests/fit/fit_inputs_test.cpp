@@ -95,8 +95,24 @@ TEST(FitInputs, BadConfigFieldIsNamed) {
   c = parse_fit_config(R"({"neutral": "n.obj", "landmarks": {"nose_tip": 0}, "curves": {"count": 30}})", "");
   ASSERT_FALSE(c);
   EXPECT_EQ(c.status().field(), "curves.count");
+  c = parse_fit_config(R"({"neutral": "n.obj", "landmarks": {"nose_tip": 0}, "curves": {"spacing_smoothing": -1}})", "");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.status().field(), "curves.spacing_smoothing");
   c = parse_fit_config("{not json", "x.json");
   ASSERT_FALSE(c);
+}
+
+TEST(FitInputs, MissNotesNameGoals) {
+  const std::string head = R"({"neutral": "n.obj", "landmarks": {"nose_tip": 0}, "report": {"goals": {"neutral_rms_mm": 0.5}, )";
+  Expected<FitConfig> c = parse_fit_config(head + R"("miss_notes": {"neutral_rms_mm": "too few curves"}}})", "");
+  ASSERT_TRUE(c) << c.status().to_string();
+  EXPECT_EQ(c->miss_notes.at("neutral_rms_mm"), "too few curves");
+  c = parse_fit_config(head + R"("miss_notes": {"inner_rms_mm": "no such goal here"}}})", "");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.status().field(), "report.miss_notes.inner_rms_mm");
+  c = parse_fit_config(head + R"("miss_notes": {"neutral_rms_mm": 3}}})", "");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.status().field(), "report.miss_notes.neutral_rms_mm");
 }
 
 }  // namespace
