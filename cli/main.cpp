@@ -62,7 +62,7 @@ int run_synth(const SynthArgs& a) {
   auto resolved = resolve_request(*model, req);
   if (!resolved) return fail(resolved.status());
   for (const std::string& s : resolved->skipped) {
-    std::fprintf(stderr, "pdeface: note: model has no %s; the expression is made without it\n", s.c_str());
+    std::fprintf(stderr, "pdeface: note: the model has no %s; skipped\n", s.c_str());
   }
   if (a.format != "glb" && a.format != "gltf" && a.format != "obj") {
     return fail(invalid_argument("format must be glb, gltf or obj", "--format"));

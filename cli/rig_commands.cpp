@@ -68,6 +68,13 @@ int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, con
   return 0;
 }
 
+// Names the model lacks are skipped (as the server does, listed in X-Skipped-Aus): one note each.
+void note_skipped(const std::vector<std::string>& skipped) {
+  for (const std::string& s : skipped) {
+    std::fprintf(stderr, "pdeface: note: the model has no %s; skipped\n", s.c_str());
+  }
+}
+
 nlohmann::ordered_json resolution_json(const Resolution& r) {
   return {{"u_per_patch", r.u_per_patch}, {"v_samples", r.v_samples}};
 }
@@ -80,11 +87,14 @@ int run_rig(const RigArgs& a) {
   PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
   auto plan = plan_rig(*model, a.aus, naming);
   if (!plan) return fail(plan.status());
+  note_skipped(plan->skipped);
+  // The same extras, in the same order, as GET /v1/rig's.
   nlohmann::ordered_json extras = {{"pdeface",
                                     {{"model", model->id},
                                      {"names", a.names},
+                                     {"resolution", resolution_json(a.resolution)},
                                      {"unavailable", plan->unavailable},
-                                     {"resolution", resolution_json(a.resolution)}}}};
+                                     {"skipped", plan->skipped}}}};
   return write_rig(a, *model, *plan, nullptr, std::move(extras));
 }
 
@@ -108,19 +118,18 @@ int run_animate(const RigArgs& a) {
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
   PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
-  auto resolved = resolve_animation(*model, *request);
+  auto resolved = resolve_animation(*model, *request, naming);
   if (!resolved) return fail(resolved.status());
-  for (const std::string& s : resolved->skipped) {
-    std::fprintf(stderr, "pdeface: note: model has no %s; the keyframes are made without it\n", s.c_str());
-  }
+  note_skipped(resolved->skipped);
   const WeightsAnimation anim = weights_animation(*resolved, request->interpolation, request->fps);
+  // The same extras, in the same order, as POST /v1/animate's.
   nlohmann::ordered_json extras = {{"pdeface",
                                     {{"model", model->id},
                                      {"names", a.names},
+                                     {"resolution", resolution_json(a.resolution)},
                                      {"interpolation", anim.cubic_spline ? "CUBICSPLINE" : "LINEAR"},
-                                     {"skipped", resolved->skipped},
-                                     {"resolution", resolution_json(a.resolution)}}}};
-  return write_rig(a, *model, animation_rig_plan(*model, *resolved, naming), &anim, std::move(extras));
+                                     {"skipped", resolved->skipped}}}};
+  return write_rig(a, *model, animation_rig_plan(*resolved), &anim, std::move(extras));
 }
 
 }  // namespace

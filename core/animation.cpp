@@ -154,48 +154,60 @@ Expected<std::vector<Keyframe>> animation_preset(std::string_view name) {
                    "preset");
 }
 
-Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const AnimationRequest& request) {
+Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const AnimationRequest& request,
+                                              TargetNaming naming) {
   PDEFACE_RETURN_IF_ERROR(validate_animation(request));
-  std::vector<DescriptorWeights> per_key;
-  std::set<int> used;
   ResolvedAnimation out;
+  std::map<std::string, size_t> column;               // target name -> index in out.targets
+  std::vector<std::map<size_t, double>> per_key;      // keyframe -> target -> weight
   std::set<std::string> skipped;
+  auto add = [&](std::map<size_t, double>& key, const RigTargetPlan& t, double w) {
+    auto [it, fresh] = column.emplace(t.name, out.targets.size());
+    if (fresh) out.targets.push_back(t);
+    key[it->second] += w;
+  };
   for (size_t i = 0; i < request.keyframes.size(); ++i) {
-    auto r = resolve_request(model, request.keyframes[i].face);
-    if (!r) {
-      // Name the keyframe: "keyframes[2].aus.AU99".
-      const Status& s = r.status();
-      return Status(s.code(), s.message(), "keyframes[" + std::to_string(i) + "]." + s.field());
-    }
-    for (const auto& [index, w] : r->weights) used.insert(index);
+    const FaceRequest& face = request.keyframes[i].face;
+    const std::string at = "keyframes[" + std::to_string(i) + "].";
+    // Checks names and weights, and lists what the model lacks.
+    auto r = resolve_request(model, face);
+    if (!r) return Status(r.status().code(), r.status().message(), at + r.status().field());
     for (const std::string& s : r->skipped) {
       if (skipped.insert(s).second) out.skipped.push_back(s);
     }
-    per_key.push_back(r->weights);
+    std::map<size_t, double> key;
+    for (const auto& [raw, w] : face.aus) {
+      auto plan = plan_name(model, raw, naming);
+      if (!plan) return Status(plan.status().code(), plan.status().message(), at + plan.status().field());
+      for (const RigTargetPlan& t : plan->targets) add(key, t, w);
+    }
+    if (!face.expression.empty() && face.expression != "neutral") {
+      const Expression* e = find_expression(face.expression);  // known: resolve_request checked it
+      for (const ExpressionAu& au : e->aus) {
+        const int index = model.descriptor_index(au.au);
+        if (index < 0) continue;
+        for (const RigTargetPlan& t : descriptor_targets(model, index, naming)) {
+          add(key, t, au.weight * face.expression_weight);
+        }
+      }
+    }
+    per_key.push_back(std::move(key));
     out.times.push_back(request.keyframes[i].t);
   }
-  if (used.empty()) return invalid_argument("every keyframe is neutral: there is nothing to animate", "keyframes");
-  out.descriptors.assign(used.begin(), used.end());
-  std::map<int, Eigen::Index> column;
-  for (size_t c = 0; c < out.descriptors.size(); ++c) column[out.descriptors[c]] = Eigen::Index(c);
-  out.weights = Eigen::MatrixXd::Zero(Eigen::Index(per_key.size()), Eigen::Index(out.descriptors.size()));
+  if (out.targets.empty()) {
+    return invalid_argument("every keyframe is neutral: there is nothing to animate", "keyframes");
+  }
+  out.weights = Eigen::MatrixXd::Zero(Eigen::Index(per_key.size()), Eigen::Index(out.targets.size()));
   for (size_t k = 0; k < per_key.size(); ++k) {
-    for (const auto& [index, w] : per_key[k]) out.weights(Eigen::Index(k), column[index]) = w;
+    for (const auto& [c, w] : per_key[k]) out.weights(Eigen::Index(k), Eigen::Index(c)) = w;
   }
   return out;
 }
 
-RigPlan animation_rig_plan(const FaceModel& model, const ResolvedAnimation& a, TargetNaming naming) {
+RigPlan animation_rig_plan(const ResolvedAnimation& a) {
   RigPlan plan;
-  for (int index : a.descriptors) {
-    const std::string& name = model.descriptors[size_t(index)].name;
-    std::string target = name;
-    if (naming == TargetNaming::kArkit) {
-      const std::string arkit = arkit_name_for_au(name);
-      if (!arkit.empty()) target = arkit;
-    }
-    plan.targets.push_back({target, {{index, 1.0}}});
-  }
+  plan.targets = a.targets;
+  plan.skipped = a.skipped;
   return plan;
 }
 
@@ -234,7 +246,7 @@ Eigen::VectorXd sample_weights(const ResolvedAnimation& a, Interpolation interpo
 
 WeightsAnimation weights_animation(const ResolvedAnimation& a, Interpolation interpolation, double fps) {
   WeightsAnimation out;
-  const Eigen::Index targets = Eigen::Index(a.descriptors.size());
+  const Eigen::Index targets = Eigen::Index(a.targets.size());
   if (fps > 0 && a.times.size() > 1) {
     // Sampled: every 1/fps from the first key, and the last key exactly (dropping a sample
     // that would fall within half a frame of it).

@@ -67,19 +67,25 @@ Expected<AnimationRequest> parse_animation_json(const nlohmann::json& body,
 const std::vector<std::string>& animation_preset_names();
 Expected<std::vector<Keyframe>> animation_preset(std::string_view name);
 
-// Keyframes resolved against one model.
+// Keyframes resolved against one model into the weights of rig targets.
 struct ResolvedAnimation {
-  std::vector<int> descriptors;  // the rig's targets: every descriptor any key uses, ascending
+  // The rig's targets: one per name the keyframes give (plan_name under the naming asked
+  // for: mouthRollLower and mouthRollUpper stay two) and per target of their expressions'
+  // AUs (descriptor_targets), in order of first use; names giving the same target share it.
+  std::vector<RigTargetPlan> targets;
   std::vector<double> times;     // seconds, one per keyframe
-  Eigen::MatrixXd weights;       // keyframes x descriptors
-  std::vector<std::string> skipped;  // expression AUs / ARKit shapes the model lacks (deduplicated)
+  Eigen::MatrixXd weights;       // keyframes x targets
+  std::vector<std::string> skipped;  // names the model lacks (resolve_request's list, deduplicated)
 };
-// Errors name the keyframe ("keyframes[2].aus.AU99"); an animation whose every keyframe is
-// neutral is an invalid_argument (field "keyframes"): it has no target to drive.
-Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const AnimationRequest& request);
+// Errors name the keyframe ("keyframes[2].aus.AU99"); an animation with no target (every
+// keyframe neutral, or every name skipped) is an invalid_argument (field "keyframes").
+// Played at its weights, the rig is the face resolve_request gives for each keyframe, except
+// that under kArkit a bilateral AU is played by its two one-sided descriptors.
+Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const AnimationRequest& request,
+                                              TargetNaming naming = TargetNaming::kFacs);
 
-// The rig an animation drives: one target per entry of `animation.descriptors`, in order.
-RigPlan animation_rig_plan(const FaceModel& model, const ResolvedAnimation& animation, TargetNaming naming);
+// The rig an animation drives: its targets, in order, and its skipped names.
+RigPlan animation_rig_plan(const ResolvedAnimation& animation);
 
 // Per-key tangents (weight/second, same shape as `weights`) of the kCubic curve.
 Eigen::MatrixXd monotone_tangents(const std::vector<double>& times, const Eigen::MatrixXd& weights);
@@ -88,7 +94,7 @@ Eigen::MatrixXd monotone_tangents(const std::vector<double>& times, const Eigen:
 // that weights_animation writes for `interpolation` (fps = 0).
 Eigen::VectorXd sample_weights(const ResolvedAnimation& animation, Interpolation interpolation, double t);
 
-// The glTF animation for the rig whose targets are `animation.descriptors` in that order.
+// The glTF animation for the rig whose targets are `animation.targets` in that order.
 WeightsAnimation weights_animation(const ResolvedAnimation& animation, Interpolation interpolation, double fps);
 
 }  // namespace pdeface

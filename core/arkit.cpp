@@ -95,9 +95,30 @@ const std::vector<ArkitShape>& ict_extra_shapes() {
   return kExtra;
 }
 
+const std::vector<ArkitShape>& tracker_channels() {
+  // Live Link Face's CSV and OSC channels after the 52 shapes.
+  static const std::vector<ArkitShape> kChannels = {
+      {"HeadYaw", {}},     {"HeadPitch", {}},     {"HeadRoll", {}},
+      {"LeftEyeYaw", {}},  {"LeftEyePitch", {}},  {"LeftEyeRoll", {}},
+      {"RightEyeYaw", {}}, {"RightEyePitch", {}}, {"RightEyeRoll", {}},
+  };
+  return kChannels;
+}
+
+bool is_tracker_channel(std::string_view name) {
+  const std::string key = lower(name);
+  for (const ArkitShape& s : tracker_channels()) {
+    if (equals_lower(s.name, key)) return true;
+  }
+  return false;
+}
+
 const ArkitShape* find_arkit_shape(std::string_view name) {
   if (name.empty() || name.size() > 64) return nullptr;
   const std::string key = lower(name);
+  for (const ArkitShape& s : tracker_channels()) {
+    if (equals_lower(s.name, key)) return &s;
+  }
   for (const ArkitShape& s : ict_extra_shapes()) {
     if (equals_lower(s.name, key)) return &s;
   }

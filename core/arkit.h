@@ -40,14 +40,22 @@ const std::vector<ArkitShape>& arkit_shapes();
 // table gives AU6 to cheekSquint).
 const std::vector<ArkitShape>& ict_extra_shapes();
 
-// The shape named `name` in ARKit spelling ("mouthSmileLeft") or ICT spelling
-// ("mouthSmile_L", "browInnerUp_L"), compared without regard to case; nullptr when it is
-// neither. The pointer is into one of the static tables above.
+// The channels face trackers send beside the 52 shapes that are no blendshape at all: Live
+// Link Face's head and eye rotations (HeadYaw, HeadPitch, HeadRoll, LeftEyeYaw, ...,
+// RightEyeRoll), in radians. Each maps to nothing (terms empty), so it is skipped and
+// reported like eyeLookUpLeft; its value is not a weight and is not range-checked.
+const std::vector<ArkitShape>& tracker_channels();
+
+// The shape named `name` in ARKit spelling ("mouthSmileLeft"), ICT spelling
+// ("mouthSmile_L", "browInnerUp_L") or a tracker channel ("HeadYaw"), compared without regard
+// to case; nullptr when it is none of them. The pointer is into one of the static tables above.
 const ArkitShape* find_arkit_shape(std::string_view name);
 
 // True when `name` is an ARKit or ICT shape name (then it is never an error to send it, even
 // when it maps to nothing: ARKit trackers send all 52 every frame).
 bool is_arkit_name(std::string_view name);
+// True when `name` is one of tracker_channels().
+bool is_tracker_channel(std::string_view name);
 
 // The ARKit name of a canonical AU when exactly one ARKit shape is that AU at weight 1
 // ("L12" -> "mouthSmileLeft", "AU1" -> "browInnerUp", "AU27" -> "jawOpen"); empty otherwise

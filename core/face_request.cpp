@@ -1,5 +1,6 @@
 #include "core/face_request.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/action_units.h"
@@ -20,27 +21,47 @@ Status check_weight(double w, const std::string& field) {
 Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequest& request) {
   ResolvedRequest out;
   std::map<int, double> by_index;
+  auto skip = [&out](const std::string& name) {
+    if (std::find(out.skipped.begin(), out.skipped.end(), name) == out.skipped.end()) out.skipped.push_back(name);
+  };
   for (const auto& [raw, w] : request.aus) {
     const std::string field = "aus." + raw.substr(0, 64);
     if (const ArkitShape* shape = find_arkit_shape(raw)) {
-      // ARKit trackers send all 52 coefficients every frame, so a shape this model cannot
-      // make is skipped (and listed), never an error.
-      PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
-      if (w == 0.0) continue;
+      // ARKit trackers send all 52 coefficients every frame (and Live Link Face its head and
+      // eye rotations, in radians, beside them), so a name this model cannot make is skipped
+      // and listed, never an error, whatever its weight.
+      if (shape->terms.empty() && is_tracker_channel(shape->name)) {
+        if (!std::isfinite(w)) return invalid_argument("must be a finite number", field);
+      } else {
+        PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
+      }
       bool made = !shape->terms.empty();
       for (const AuTerm& term : shape->terms) made = made && model.descriptor_index(term.au) >= 0;
       if (!made) {
-        out.skipped.push_back(shape->name);
+        skip(shape->name);
         continue;
       }
+      if (w == 0.0) continue;
       for (const AuTerm& term : shape->terms) by_index[model.descriptor_index(term.au)] += term.weight * w;
       continue;
     }
-    auto name = canonical_au_name(raw, field);
-    if (!name) return name.status();
+    // A descriptor named exactly so (fitted models may use keys of their own), then FACS.
+    int index = model.descriptor_index(raw);
+    std::string name = raw;
+    if (index < 0) {
+      auto canonical = canonical_au_name(raw, field);
+      if (!canonical) return canonical.status();
+      name = *canonical;
+      index = model.descriptor_index(name);
+    }
     PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
-    const int index = model.descriptor_index(*name);
-    if (index < 0) return not_found(model.no_such_descriptor(*name), field);
+    if (index < 0) {
+      // An action unit of the FACS catalogue the model has no descriptor for is skipped and
+      // listed, as ARKit shapes are; a number FACS does not have (AU99) is no name at all.
+      if (!find_facs(au_number(name))) return not_found(model.no_such_descriptor(name), field);
+      skip(name);
+      continue;
+    }
     by_index[index] += w;
   }
   if (!request.expression.empty() && request.expression != "neutral") {
@@ -55,7 +76,7 @@ Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequ
     for (const ExpressionAu& au : e->aus) {
       const int index = model.descriptor_index(au.au);
       if (index < 0) {
-        out.skipped.push_back(au.au);
+        skip(au.au);
         continue;
       }
       by_index[index] += au.weight * request.expression_weight;

@@ -24,15 +24,19 @@ struct FaceRequest {
 struct ResolvedRequest {
   DescriptorWeights weights;                 // ascending descriptor index, no zero weights
   std::map<std::string, double> named;       // canonical descriptor name -> total weight
-  // Expression AUs this model has no descriptor for, and ARKit shapes (ARKit spelling) it
-  // cannot make, in request order.
+  // Names this model lacks, in request order, once each: expression AUs and FACS AUs it has
+  // no descriptor for, ARKit shapes (ARKit spelling) it cannot make or that have no AU,
+  // tracker channels (HeadYaw). Listed whatever their weight.
   std::vector<std::string> skipped;
 };
 
-// Canonicalises the names, checks the weights, expands the expression (its AUs the model
-// lacks are skipped and listed; explicit AUs the model lacks are a not_found error naming
-// "aus.<name>"), maps ARKit names through ICT's table (a shape the model cannot make, or
-// one with no AU, is skipped and listed), and sums weights per descriptor.
+// Canonicalises the names, checks the weights, expands the expression, maps ARKit names
+// through ICT's table and sums weights per descriptor. One policy for names the model lacks:
+// an expression's AU, a FACS AU (AU23), an ARKit shape it cannot make or one with no AU
+// (eyeLookUpLeft), a tracker channel (HeadYaw) is skipped and listed in `skipped`. Errors
+// name "aus.<name>": a name that is none of these (invalid_argument), an AU number FACS does
+// not have (AU99, not_found), a weight that is not finite or not in [0, 1] (tracker channels
+// need only be finite).
 Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequest& request);
 
 }  // namespace pdeface

@@ -376,9 +376,12 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
     m["extras"] = options.extras;
   }
   gltf["meshes"] = {m};
+  // Double-sided: the face is an open surface (its rim, and the eye and mouth openings, show
+  // its inside), and viewers cull back faces of single-sided materials.
   gltf["materials"] = {{{"name", "skin"},
                         {"pbrMetallicRoughness",
-                         {{"baseColorFactor", {0.8, 0.62, 0.52, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.6}}}}};
+                         {{"baseColorFactor", {0.8, 0.62, 0.52, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.6}}},
+                        {"doubleSided", true}}};
   if (!animations.is_null()) gltf["animations"] = animations;
   gltf["accessors"] = accessors;
   gltf["bufferViews"] = vb.views();

@@ -1,5 +1,6 @@
 #include "core/rig.h"
 
+#include <algorithm>
 #include <set>
 
 #include "core/action_units.h"
@@ -8,13 +9,6 @@
 namespace pdeface {
 
 namespace {
-
-// The target's name under `naming` for a recipe of one descriptor at weight 1.
-std::string name_for_descriptor(const std::string& descriptor, TargetNaming naming) {
-  if (naming == TargetNaming::kFacs) return descriptor;
-  const std::string arkit = arkit_name_for_au(descriptor);
-  return arkit.empty() ? descriptor : arkit;
-}
 
 // The recipe of an ARKit shape in this model, or empty when the model cannot make it.
 DescriptorWeights arkit_recipe(const FaceModel& model, const ArkitShape& shape) {
@@ -27,35 +21,66 @@ DescriptorWeights arkit_recipe(const FaceModel& model, const ArkitShape& shape) 
   return recipe;
 }
 
-Expected<RigTargetPlan> plan_one(const FaceModel& model, const std::string& raw, TargetNaming naming) {
+}  // namespace
+
+std::vector<RigTargetPlan> descriptor_targets(const FaceModel& model, int index, TargetNaming naming) {
+  const std::string& name = model.descriptors[size_t(index)].name;
+  if (naming == TargetNaming::kFacs) return {{name, {{index, 1.0}}}};
+  if (std::string arkit = arkit_name_for_au(name); !arkit.empty()) return {{arkit, {{index, 1.0}}}};
+  if (name.size() > 2 && name.compare(0, 2, "AU") == 0) {
+    // A bilateral AU that ARKit has as two one-sided shapes (AU12: mouthSmileLeft and
+    // mouthSmileRight): those two, made of the model's L and R descriptors.
+    const std::string number = name.substr(2);
+    const std::string left = arkit_name_for_au("L" + number), right = arkit_name_for_au("R" + number);
+    const int li = model.descriptor_index("L" + number), ri = model.descriptor_index("R" + number);
+    if (!left.empty() && !right.empty() && li >= 0 && ri >= 0) return {{left, {{li, 1.0}}}, {right, {{ri, 1.0}}}};
+    // An AU that ARKit splits into parts of itself (AU28: mouthRollLower and mouthRollUpper,
+    // half of it each): those parts, which add up to the AU.
+    std::vector<RigTargetPlan> parts;
+    double total = 0;
+    for (const ArkitShape& shape : arkit_shapes()) {
+      if (shape.terms.size() != 1 || shape.terms[0].au != name) continue;
+      parts.push_back({shape.name, {{index, shape.terms[0].weight}}});
+      total += shape.terms[0].weight;
+    }
+    if (parts.size() > 1 && total == 1.0) return parts;
+  }
+  return {{name, {{index, 1.0}}}};
+}
+
+Expected<NamePlan> plan_name(const FaceModel& model, const std::string& raw, TargetNaming naming) {
   const std::string field = "aus." + raw.substr(0, 64);
+  NamePlan out;
   // A descriptor named exactly so (fitted models may use keys of their own).
   if (const int index = model.descriptor_index(raw); index >= 0) {
-    return RigTargetPlan{name_for_descriptor(raw, naming), {{index, 1.0}}};
+    out.targets = descriptor_targets(model, index, naming);
+    return out;
   }
   if (const ArkitShape* shape = find_arkit_shape(raw)) {
-    if (shape->terms.empty()) {
-      return not_found(std::string(shape->name) + " has no action unit in ICT's table", field);
-    }
     DescriptorWeights recipe = arkit_recipe(model, *shape);
-    if (recipe.empty()) {
-      return not_found("model '" + model.id + "' cannot make " + shape->name + " (needs " + shape->terms[0].au + ")",
-                       field);
+    if (recipe.empty()) {  // no AU in ICT's table (eyeLookUpLeft, HeadYaw), or one the model lacks
+      out.skipped = shape->name;
+      return out;
     }
     std::string name = shape->name;
     if (naming == TargetNaming::kFacs && shape->terms.size() == 1 && shape->terms[0].weight == 1.0) {
       name = shape->terms[0].au;
     }
-    return RigTargetPlan{name, recipe};
+    out.targets.push_back({name, recipe});
+    return out;
   }
   auto canonical = canonical_au_name(raw, field);
   if (!canonical) return canonical.status();
   const int index = model.descriptor_index(*canonical);
-  if (index < 0) return not_found(model.no_such_descriptor(*canonical), field);
-  return RigTargetPlan{name_for_descriptor(*canonical, naming), {{index, 1.0}}};
+  if (index < 0) {
+    // As resolve_request: an AU of the FACS catalogue the model lacks is skipped, AU99 is no name.
+    if (!find_facs(au_number(*canonical))) return not_found(model.no_such_descriptor(*canonical), field);
+    out.skipped = *canonical;
+    return out;
+  }
+  out.targets = descriptor_targets(model, index, naming);
+  return out;
 }
-
-}  // namespace
 
 Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string>& requested, TargetNaming naming) {
   RigPlan plan;
@@ -72,6 +97,7 @@ Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string
         DescriptorWeights recipe = arkit_recipe(model, shape);
         if (recipe.empty()) {
           plan.unavailable.push_back(shape.name);
+          plan.skipped.push_back(shape.name);
         } else {
           plan.targets.push_back({shape.name, recipe});
         }
@@ -85,12 +111,23 @@ Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string
   }
   std::set<std::string> seen;
   for (const std::string& raw : requested) {
-    auto one = plan_one(model, raw, naming);
+    auto one = plan_name(model, raw, naming);
     if (!one) return one.status();
-    if (!seen.insert(one->name).second) {
-      return invalid_argument("target " + one->name + " is listed twice", "aus." + raw.substr(0, 64));
+    if (!one->skipped.empty()) {
+      if (std::find(plan.skipped.begin(), plan.skipped.end(), one->skipped) == plan.skipped.end()) {
+        plan.skipped.push_back(one->skipped);
+      }
+      continue;
     }
-    plan.targets.push_back(std::move(one).value());
+    for (RigTargetPlan& t : one->targets) {
+      if (!seen.insert(t.name).second) {
+        return invalid_argument("target " + t.name + " is listed twice", "aus." + raw.substr(0, 64));
+      }
+      if (plan.targets.size() >= kMaxRigTargets) {
+        return out_of_range("at most " + std::to_string(kMaxRigTargets) + " targets per rig", "aus");
+      }
+      plan.targets.push_back(std::move(t));
+    }
   }
   return plan;
 }

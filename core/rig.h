@@ -14,12 +14,17 @@
 
 namespace pdeface {
 
-// How targets are named in mesh.extras.targetNames.
+// How targets are named in mesh.extras.targetNames: a name going in is the name coming out
+// in the set asked for.
 //   kFacs:  the canonical AU ("AU12", "L12", "R12"); a target asked for by an ARKit name that is
 //           exactly one AU takes that AU's name (mouthSmileLeft -> "L12"), others keep the
-//           ARKit name (mouthRollLower is half of AU28).
-//   kArkit: the ARKit-52 name (core/arkit.h); a target that is no single ARKit shape keeps its
-//           FACS name ("AU12" = mouthSmileLeft + mouthSmileRight, "AU9" likewise).
+//           ARKit name (mouthRollLower, half of AU28, stays mouthRollLower).
+//   kArkit: the ARKit-52 name (core/arkit.h): an AU that is one ARKit shape takes its name
+//           (L12 -> mouthSmileLeft, AU1 -> browInnerUp); a bilateral AU that ARKit has as two
+//           one-sided shapes becomes those two, made of the model's L and R descriptors
+//           (AU12 -> mouthSmileLeft + mouthSmileRight); AU28 becomes mouthRollLower +
+//           mouthRollUpper (half of it each); an AU with no ARKit shape keeps its FACS name
+//           (AU26, or AU12 in a model without L12 and R12).
 enum class TargetNaming { kFacs, kArkit };
 
 // Caps of one rig (documented in proto/openapi.yaml): targets, and bytes of all morph-target
@@ -36,14 +41,32 @@ struct RigPlan {
   std::vector<RigTargetPlan> targets;
   // With the default ARKit list: the ARKit shapes this model cannot make, in Apple's order.
   std::vector<std::string> unavailable;
+  // Names asked for (or, with the default ARKit list, shapes) that the model lacks, once each,
+  // as resolve_request lists them: X-Skipped-Aus and extras.pdeface.skipped.
+  std::vector<std::string> skipped;
 };
 
+// The targets descriptor `index` of `model` is played by under `naming` (see TargetNaming):
+// one, or two for a bilateral AU under kArkit; each at the descriptor's weight.
+std::vector<RigTargetPlan> descriptor_targets(const FaceModel& model, int index, TargetNaming naming);
+
+// One name as users write it, as rig targets: `targets` (each driven at the name's weight), or
+// `skipped` (the name as reported: "AU23", "eyeLookUpLeft", "HeadYaw") when it names something
+// the model lacks, by resolve_request's policy (core/face_request.h).
+struct NamePlan {
+  std::vector<RigTargetPlan> targets;
+  std::string skipped;
+};
+// Errors name the field "aus.<name>": not a name (invalid_argument), an AU number FACS does not
+// have (not_found).
+Expected<NamePlan> plan_name(const FaceModel& model, const std::string& raw, TargetNaming naming);
+
 // Resolves target names as users write them (FACS: "AU12", "12", "L12"; ARKit / ICT:
-// "mouthSmileLeft", "mouthSmile_L") against `model`. Empty `requested`: every descriptor of the
-// model in its order (kFacs), or every ARKit shape the model can make, in Apple's order
-// (kArkit). Errors name the field "aus.<name>": a name that is neither (invalid_argument), an
-// AU the model lacks or an ARKit shape it cannot make (not_found), a duplicate target name
-// (invalid_argument), more than kMaxRigTargets (out_of_range, field "aus").
+// "mouthSmileLeft", "mouthSmile_L") against `model` with plan_name. Empty `requested`: every
+// descriptor of the model in its order (kFacs), or every ARKit shape the model can make, in
+// Apple's order (kArkit; the rest are `unavailable` and `skipped`). Names the model lacks are
+// skipped and listed, not errors. Errors name the field "aus.<name>": plan_name's, a duplicate
+// target name (invalid_argument), more than kMaxRigTargets (out_of_range, field "aus").
 Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string>& requested, TargetNaming naming);
 
 struct Rig {

@@ -5,6 +5,7 @@ find_package(OpenSSL REQUIRED)  # SHA-256 for model checksums and ETags (httplib
 add_library(pdeface_server_lib STATIC
   access_log.cpp
   connection_pool.cpp
+  content_coding.cpp
   face_service.cpp
   http_errors.cpp
   http_front.cpp
@@ -23,7 +24,7 @@ target_include_directories(pdeface_server_lib PUBLIC ${PDEFACE_SOURCE_DIR})
 target_compile_options(pdeface_server_lib PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface_server_lib
   PUBLIC pdeface_core PkgConfig::HTTPLIB spdlog::spdlog nlohmann_json::nlohmann_json
-  PRIVATE OpenSSL::Crypto)
+  PRIVATE OpenSSL::Crypto ZLIB::ZLIB)
 # Where the bundled models and the web client live in the source tree (main also looks
 # beside the executable, so an installed or moved build still finds them).
 target_compile_definitions(pdeface_server_lib PUBLIC

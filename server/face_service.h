@@ -55,6 +55,7 @@ struct MeshReply {
   // How long building it took, milliseconds (sent as Server-Timing on the miss): the surface
   // (basis, solve, normals), the Draco encode alone (0 without Draco), the whole build.
   double solve_ms = 0, encode_ms = 0, build_ms = 0;
+  const char* encode_name = "draco";  // Server-Timing's name of encode_ms ("gzip" for a gzipped rig)
   // What the reply holds in memory (allocated capacities, not sizes): the cache counts this.
   size_t held_bytes() const {
     size_t n = sizeof(MeshReply) + body.capacity() + content_type.capacity() + etag.capacity() + model_id.capacity();
@@ -116,6 +117,9 @@ class FaceService {
   Expected<PreparedRig> prepare_rig(const RigRequest& request) const;
   Expected<PreparedRig> prepare_animation(const AnimateRequest& request) const;
   Expected<std::shared_ptr<const MeshReply>> render_rig(const PreparedRig& request, bool* cache_hit = nullptr);
+  // The same reply gzip-compressed (body and nothing else changed), kept in the reply cache
+  // beside the plain one: rigs are float arrays that gzip about halves (README).
+  Expected<std::shared_ptr<const MeshReply>> render_rig_gzip(const PreparedRig& request, bool* cache_hit = nullptr);
 
   const ModelRegistry& registry() const { return registry_; }
 

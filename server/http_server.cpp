@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include <sys/socket.h>
+#include <sys/stat.h>
 
 #include "server/access_log.h"
 #include "server/http_errors.h"
@@ -45,7 +46,76 @@ std::string range_total(const std::string& content_range) {
   return content_range.substr(slash + 1);
 }
 
+// The headers the web page (clients/web/js) and other cross-origin clients read.
+constexpr const char* kExposedHeaders =
+    "ETag, Content-Disposition, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache, X-Skipped-Aus, X-Morph-Targets, "
+    "Server-Timing, Retry-After";
+
+// httplib 0.11's detail::can_compress_content_type: what it gzips or brotli-compresses in res.body.
+bool compressible_by_httplib(const std::string& content_type) {
+  return (content_type.rfind("text/", 0) == 0 && content_type != "text/event-stream") || content_type == "image/svg+xml" ||
+         content_type == "application/javascript" || content_type == "application/json" ||
+         content_type == "application/xml" || content_type == "application/xhtml+xml";
+}
+
+// RFC 9110 5.6.7 IMF-fixdate: "Sun, 06 Nov 1994 08:49:37 GMT".
+std::string http_date(std::time_t t) {
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%a, %d %b %Y %H:%M:%S GMT", &tm);
+  return buf;
+}
+
 }  // namespace
+
+bool HttpServer::is_api_path(const std::string& path) const {
+  for (const auto& [pattern, method] : route_methods_) {
+    if (std::regex_match(path, pattern)) return true;
+  }
+  return false;
+}
+
+std::string HttpServer::allowed_methods(const std::string& path) const {
+  std::vector<std::string> allowed;
+  for (const auto& [pattern, method] : route_methods_) {
+    if (!std::regex_match(path, pattern)) continue;
+    if (std::find(allowed.begin(), allowed.end(), method) == allowed.end()) allowed.push_back(method);
+    if (method == "GET" && std::find(allowed.begin(), allowed.end(), "HEAD") == allowed.end()) allowed.push_back("HEAD");
+  }
+  if (allowed.empty()) allowed = {"GET", "HEAD"};  // the web root's files (a 404 when there is none)
+  allowed.push_back("OPTIONS");
+  std::string list;
+  for (const std::string& m : allowed) list += (list.empty() ? "" : ", ") + m;
+  return list;
+}
+
+bool HttpServer::static_validators(const httplib::Request& req, httplib::Response& res, const std::string& file) const {
+  struct stat st{};
+  if (::stat(file.c_str(), &st) != 0) return false;
+  // Weak: httplib may send the file gzip- or brotli-compressed, another representation.
+  char etag[64];
+  std::snprintf(etag, sizeof etag, "W/\"%llx-%llx\"", static_cast<unsigned long long>(st.st_size),
+                static_cast<unsigned long long>(st.st_mtim.tv_sec) * 1000000000ull + static_cast<unsigned long long>(st.st_mtim.tv_nsec));
+  res.set_header("ETag", etag);
+  res.set_header("Last-Modified", http_date(st.st_mtim.tv_sec));
+  // The page's modules change with each deployment: caches keep them and revalidate.
+  res.set_header("Cache-Control", "public, no-cache");
+  bool not_modified = false;
+  if (req.has_header("If-None-Match")) {
+    not_modified = etag_matches(req.get_header_value("If-None-Match"), etag + 2);
+  } else if (req.has_header("If-Modified-Since")) {
+    // RFC 9110 13.1.3: not modified when the file is no newer than the date given (an
+    // IMF-fixdate; a date that is not one is ignored).
+    std::tm tm{};
+    const std::string since = req.get_header_value("If-Modified-Since");
+    const char* end = strptime(since.c_str(), "%a, %d %b %Y %H:%M:%S GMT", &tm);
+    not_modified = end && *end == '\0' && st.st_mtim.tv_sec <= timegm(&tm);
+  }
+  if (!not_modified) return false;
+  res.status = 304;
+  return true;
+}
 
 HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log,
                        std::shared_ptr<spdlog::logger> log, std::vector<Route> extra_routes)
@@ -142,6 +212,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
           send_error(res, 404, "route_not_found", "no such route", "");
           return httplib::Server::HandlerResponse::Handled;
         }
+        if (std::filesystem::is_regular_file(real, ec) && static_validators(req, res, real)) {
+          return httplib::Server::HandlerResponse::Handled;  // 304
+        }
       }
     }
     const std::string origin = req.get_header_value("Origin");
@@ -150,9 +223,11 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       if (std::find(allowed.begin(), allowed.end(), origin) != allowed.end() ||
           std::find(allowed.begin(), allowed.end(), "*") != allowed.end()) {
         res.set_header("Access-Control-Allow-Origin", origin);
-        res.set_header("Access-Control-Expose-Headers", "ETag, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache, X-Skipped-Aus, Server-Timing");
+        res.set_header("Access-Control-Expose-Headers", kExposedHeaders);
+        // Server-Timing and the resource timing of replies, readable by the page's origin.
+        res.set_header("Timing-Allow-Origin", origin);
       }
-      res.set_header("Vary", "Origin");
+      add_vary(res, "Origin");
     }
     return httplib::Server::HandlerResponse::Unhandled;
   });
@@ -196,12 +271,14 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       http_.Delete(route.pattern, handler);
     }
   }
-  // CORS preflight for every path.
-  http_.Options(".*", [](const httplib::Request& req, httplib::Response& res) {
+  // CORS preflight for every path; Allow (and Access-Control-Allow-Methods) list what the
+  // path answers, as a 405 there does.
+  http_.Options(".*", [this](const httplib::Request& req, httplib::Response& res) {
     t_route = "OPTIONS";
+    const std::string allowed = allowed_methods(req.path);
+    res.set_header("Allow", allowed);
     if (!req.has_header("Origin")) {
       res.status = 204;
-      res.set_header("Allow", "GET, HEAD, POST, OPTIONS");
       return;
     }
     if (!res.has_header("Access-Control-Allow-Origin")) {
@@ -209,7 +286,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
                         "Origin");
     }
     res.status = 204;
-    res.set_header("Access-Control-Allow-Methods", "GET, HEAD, POST, OPTIONS");
+    res.set_header("Access-Control-Allow-Methods", allowed);
     res.set_header("Access-Control-Allow-Headers", "Content-Type, If-None-Match");
     res.set_header("Access-Control-Max-Age", "600");
   });
@@ -236,16 +313,8 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     if (res.status == 404) {
       // A path the API knows, asked with a method it does not take: 405 with an Allow header.
-      std::vector<std::string> allowed;
-      for (const auto& [pattern, method] : route_methods_) {
-        if (!std::regex_match(req.path, pattern)) continue;
-        if (std::find(allowed.begin(), allowed.end(), method) == allowed.end()) allowed.push_back(method);
-        if (method == "GET" && std::find(allowed.begin(), allowed.end(), "HEAD") == allowed.end()) allowed.push_back("HEAD");
-      }
-      if (!allowed.empty()) {
-        allowed.push_back("OPTIONS");
-        std::string list;
-        for (const std::string& m : allowed) list += (list.empty() ? "" : ", ") + m;
+      if (is_api_path(req.path)) {
+        const std::string list = allowed_methods(req.path);
         res.status = 405;
         res.set_header("Allow", list);
         res.set_content(error_body("method_not_allowed", req.method.substr(0, 16) + " is not allowed here; use " + list, "method"),
@@ -262,6 +331,11 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
 
   // After httplib applied ranges and its defaults, before the head is written.
   http_.set_post_routing_handler([](const httplib::Request&, httplib::Response& res) {
+    // httplib compresses these types for clients that accept it (its can_compress_content_type):
+    // whether this client did or not, caches must key on Accept-Encoding.
+    if (compressible_by_httplib(res.get_header_value("Content-Type")) || res.has_header("Content-Encoding")) {
+      add_vary(res, "Accept-Encoding");
+    }
     if (res.status == 304) {
       // A 304 has no body, and no Content-Length (httplib adds "0", which a cache could take
       // for the representation's length).

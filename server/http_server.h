@@ -86,6 +86,13 @@ class HttpServer {
 
  private:
   RouteContext context() const;
+  // True when `path` is one of the routes' (any method).
+  bool is_api_path(const std::string& path) const;
+  // "GET, HEAD, OPTIONS": the methods `path` answers (a route's, or the web root's).
+  std::string allowed_methods(const std::string& path) const;
+  // A static file's ETag, Last-Modified and Cache-Control; true (and a 304) when the request's
+  // If-None-Match or If-Modified-Since says the client has it.
+  bool static_validators(const httplib::Request& req, httplib::Response& res, const std::string& file) const;
 
   ServerOptions options_;
   std::shared_ptr<spdlog::logger> access_log_, log_;

@@ -2,6 +2,8 @@
 // reply with the mesh headers plus X-Morph-Targets.
 #include "server/routes.h"
 
+#include "server/content_coding.h"
+
 namespace pdeface::server {
 
 namespace {
@@ -10,10 +12,15 @@ namespace {
 constexpr const char* kRigCacheControl = "public, no-cache";
 
 void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
-              const Expected<PreparedRig>& prepared) {
+              const Expected<PreparedRig>& prepared, const char* kind) {
   if (!prepared) return send_error(res, prepared.status());
-  res.set_header("ETag", prepared->etag);
+  // Rigs are float arrays that gzip about halves; httplib compresses only text, so the
+  // service does (whole replies only: a Range is served from the identity bytes). As for
+  // OBJ, the gzipped form has a weak validator and caches vary on Accept-Encoding.
+  const bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip");
+  res.set_header("ETag", gzip ? "W/" + prepared->etag : prepared->etag);
   res.set_header("Cache-Control", kRigCacheControl);
+  add_vary(res, "Accept-Encoding");
   if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
     // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
     if (req.method != "GET" && req.method != "HEAD") {
@@ -26,7 +33,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     return;
   }
   bool hit = false;
-  auto reply = ctx.service->render_rig(*prepared, &hit);
+  auto reply = gzip ? ctx.service->render_rig_gzip(*prepared, &hit) : ctx.service->render_rig(*prepared, &hit);
   if (!reply) {
     if (reply.status().code() == StatusCode::kInternal) {
       ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
@@ -37,8 +44,11 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     res.set_header("Retry-After", "1");
     return send_error(res, 503, "busy", "too many large replies are being sent; retry", "");
   }
-  send_mesh_reply(req, res, *reply, hit, false,
-                  {{"X-Morph-Targets", std::to_string(prepared->plan.targets.size())}});
+  std::vector<std::pair<std::string, std::string>> extra = {
+      {"X-Morph-Targets", std::to_string(prepared->plan.targets.size())},
+      {"Content-Disposition", mesh_disposition(prepared->model->model.id, kind, prepared->options.binary ? "glb" : "gltf")}};
+  if (gzip) extra.emplace_back("Content-Encoding", "gzip");
+  send_mesh_reply(req, res, *reply, hit, false, extra);
 }
 
 }  // namespace
@@ -46,13 +56,13 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
 void get_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   auto request = parse_rig_query(req.params);
   if (!request) return send_error(res, request.status());
-  send_rig(ctx, req, res, ctx.service->prepare_rig(*request));
+  send_rig(ctx, req, res, ctx.service->prepare_rig(*request), "rig");
 }
 
 void post_animate(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   auto request = parse_animate_json(req.body);
   if (!request) return send_error(res, request.status());
-  send_rig(ctx, req, res, ctx.service->prepare_animation(*request));
+  send_rig(ctx, req, res, ctx.service->prepare_animation(*request), "animation");
 }
 
 }  // namespace pdeface::server

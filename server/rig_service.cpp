@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "server/content_coding.h"
 #include "server/face_service.h"
 #include "server/sha256.h"
 #include "server/stopwatch.h"
@@ -36,7 +37,9 @@ std::string rig_canonical(const PreparedRig& p) {
     for (const auto& [i, w] : t.recipe) c += m.descriptors[size_t(i)].name + "*" + g17(w) + "+";
     c += ";";
   }
-  c += " unavailable=" + std::to_string(p.plan.unavailable.size());
+  // Skipped names reach the bytes (extras.pdeface.skipped).
+  c += " unavailable=" + std::to_string(p.plan.unavailable.size()) + " skipped=";
+  for (const std::string& s : p.plan.skipped) c += s + ",";
   return c;
 }
 
@@ -61,6 +64,7 @@ Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
   auto plan = plan_rig(p.model->model, req.aus, req.naming);
   if (!plan) return plan.status();
   p.plan = std::move(plan).value();
+  p.skipped = p.plan.skipped;
   PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.normals));
   p.canonical = "pdeface/v1 rig " + rig_canonical(p);
   p.etag = "\"" + sha256_hex(p.canonical).substr(0, 32) + "\"";
@@ -75,10 +79,10 @@ Expected<PreparedRig> FaceService::prepare_animation(const AnimateRequest& req) 
   p.options = req.rig;
   p.resolution = req.rig.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
-  auto resolved = resolve_animation(p.model->model, req.animation);
+  auto resolved = resolve_animation(p.model->model, req.animation, req.rig.naming);
   if (!resolved) return resolved.status();
   p.skipped = resolved->skipped;
-  p.plan = animation_rig_plan(p.model->model, *resolved, req.rig.naming);
+  p.plan = animation_rig_plan(*resolved);
   if (p.plan.targets.size() > kMaxRigTargets) {
     return out_of_range("the keyframes use more than " + std::to_string(kMaxRigTargets) + " action units", "keyframes");
   }
@@ -113,10 +117,10 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
                 {"resolution", {{"u_per_patch", p.resolution.u_per_patch}, {"v_samples", p.resolution.v_samples}}}};
   if (p.animation) {
     info["interpolation"] = p.animation->cubic_spline ? "CUBICSPLINE" : "LINEAR";
-    info["skipped"] = p.skipped;
   } else {
     info["unavailable"] = p.plan.unavailable;
   }
+  info["skipped"] = p.skipped;
   o.extras = {{"pdeface", std::move(info)}};
   auto bytes = write_rig_gltf(*rig, o, p.animation ? &*p.animation : nullptr);
   if (!bytes) return Status(StatusCode::kInternal, "glTF encoding failed: " + bytes.status().message());
@@ -154,6 +158,40 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const Prepare
   if (!reply) return reply.status();
   replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());
   return reply;
+}
+
+Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig_gzip(const PreparedRig& p, bool* cache_hit) {
+  const std::string key = p.canonical + " content-encoding=gzip";
+  if (auto hit = replies_.get(key)) {
+    ++hits_;
+    if (cache_hit) *cache_hit = true;
+    return hit;
+  }
+  auto plain = render_rig(p, cache_hit);
+  if (!plain) return plain.status();
+  const MeshReply& r = **plain;
+  auto reply = std::make_shared<MeshReply>();
+  {
+    auto reservation = reserve_build((1u << 20) + r.body.size() / 2);  // zlib's state and the output
+    const auto started = SteadyClock::now();
+    auto z = gzip_bytes(r.body, 6);
+    if (!z) return z.status();
+    reply->body = std::move(z).value();
+    reply->encode_ms = ms_since(started);
+    reply->encode_name = "gzip";
+  }
+  after_build();
+  reply->content_type = r.content_type;
+  reply->etag = r.etag;
+  reply->vertex_count = r.vertex_count;
+  reply->triangle_count = r.triangle_count;
+  reply->model_id = r.model_id;
+  reply->skipped = r.skipped;
+  reply->solve_ms = r.solve_ms;
+  reply->build_ms = r.build_ms + reply->encode_ms;
+  std::shared_ptr<const MeshReply> held = std::move(reply);
+  replies_.put(key, held, held->held_bytes() + key.capacity());
+  return held;
 }
 
 }  // namespace pdeface::server

@@ -17,6 +17,22 @@ constexpr const char* kMeshCacheControl = "public, no-cache";
 
 }  // namespace
 
+void add_vary(httplib::Response& res, const std::string& token) {
+  std::string vary = res.get_header_value("Vary");
+  if (vary.find(token) != std::string::npos) return;
+  res.headers.erase("Vary");
+  res.set_header("Vary", vary.empty() ? token : vary + ", " + token);
+}
+
+std::string mesh_disposition(const std::string& model_id, const std::string& kind, const std::string& extension) {
+  std::string name;
+  for (char c : model_id.substr(0, 64)) {
+    const bool safe = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' || c == '_' || c == '.';
+    name += safe ? c : '_';
+  }
+  return "inline; filename=\"" + (name.empty() ? std::string("pdeface") : name) + "-" + kind + "." + extension + "\"";
+}
+
 size_t prepared_request_bytes(const PreparedRequest& p) {
   size_t bytes = sizeof(PreparedRequest) + p.canonical.size() + p.etag.size() +
                  p.resolved.weights.size() * sizeof(p.resolved.weights[0]);
@@ -98,7 +114,7 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
                                        accept.find("deflate") != std::string::npos);
   res.set_header("ETag", may_compress ? "W/" + prepared.etag : prepared.etag);
   res.set_header("Cache-Control", kMeshCacheControl);
-  res.set_header("Vary", "Accept-Encoding");
+  add_vary(res, "Accept-Encoding");
   if (etag_matches(req.get_header_value("If-None-Match"), prepared.etag)) {
     // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
     if (req.method != "GET" && req.method != "HEAD") {
@@ -122,7 +138,8 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
     res.set_header("Retry-After", "1");
     return send_error(res, 503, "busy", "too many large replies are being sent; retry", "");
   }
-  send_mesh_reply(req, res, *reply, hit, may_compress);
+  send_mesh_reply(req, res, *reply, hit, may_compress,
+                  {{"Content-Disposition", mesh_disposition(prepared.model->model.id, "face", mesh_format_name(prepared.format))}});
 }
 
 void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const std::shared_ptr<const MeshReply>& reply,
@@ -142,8 +159,8 @@ void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const 
   } else if (r.build_ms > 0) {
     char timing[160];
     if (r.encode_ms > 0) {
-      std::snprintf(timing, sizeof timing, "solve;dur=%.3f, draco;dur=%.3f, build;dur=%.3f", r.solve_ms, r.encode_ms,
-                    r.build_ms);
+      std::snprintf(timing, sizeof timing, "solve;dur=%.3f, %s;dur=%.3f, build;dur=%.3f", r.solve_ms, r.encode_name,
+                    r.encode_ms, r.build_ms);
     } else {
       std::snprintf(timing, sizeof timing, "solve;dur=%.3f, build;dur=%.3f", r.solve_ms, r.build_ms);
     }

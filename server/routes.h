@@ -63,6 +63,11 @@ void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const 
                      const std::vector<std::pair<std::string, std::string>>& extra = {});
 void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
                    const PreparedRequest& prepared);
+// Adds `token` ("Accept-Encoding", "Origin") to the reply's one Vary header.
+void add_vary(httplib::Response& res, const std::string& token);
+// Content-Disposition of a mesh download: inline (browsers still show or hand it to the
+// loader), with a file name from the model id and the kind: "ict-hifi-face.glb".
+std::string mesh_disposition(const std::string& model_id, const std::string& kind, const std::string& extension);
 // What a PreparedRequest costs in memory, roughly (its LruCache charge).
 size_t prepared_request_bytes(const PreparedRequest& p);
 // True when an If-None-Match header value names `etag` (a list, W/ prefixes, or *).
