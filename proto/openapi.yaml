@@ -5,26 +5,47 @@ openapi: 3.1.0
 info:
   title: pdeface expression synthesis
   version: 1.0.0
-  description: "Facial expressions from PDE boundary curves (Bloor-Wilson surfaces) with FACS action units, returned as glTF 2.0 (optionally Draco-compressed) or OBJ. Every error has one shape: Error, the refusals of the request head included. Limits: request bodies at most 65536 bytes however framed (413 over it; compressed bodies 415), a request line at most 8192 bytes (414), each header at most 8192 bytes, at most 100 headers and 32768 bytes of head (431), the whole request within the read timeout (408), HTTP/1.1 requests need one Host (400), Content-Length and Transfer-Encoding together or twice are refused (400), only Transfer-Encoding chunked is understood (501), a body on GET/HEAD/OPTIONS/DELETE is refused (400), a %00 in the target is refused (400), at most 128 AUs per request, each weight finite and in [0, 1] (an expression and explicit AUs on the same descriptor add up), resolution u_per_patch 1..64, v_samples 3..512 and at most 328192 grid vertices."
+  description: "Facial expressions from PDE boundary curves (Bloor-Wilson surfaces) with FACS action units, returned as glTF 2.0 (optionally Draco-compressed) or OBJ. Every error has one shape: Error, the refusals of the request head included. Limits: request bodies at most 65536 bytes however framed (413 over it; compressed bodies 415), a request line at most 8192 bytes (414), each header at most 8192 bytes, at most 100 headers and 32768 bytes of head (431), the whole request within the read timeout (408), HTTP/1.1 requests need one Host (400), Content-Length and Transfer-Encoding together or twice are refused (400), only Transfer-Encoding chunked is understood (501), a body on GET/HEAD/OPTIONS/DELETE is refused (400), a %00 in the target is refused (400), at most 128 AUs per request, each weight finite and in [0, 1] (an expression and explicit AUs on the same descriptor add up), resolution u_per_patch 1..64, v_samples 3..512 and at most 328192 grid vertices. Names a model lacks: one policy on every route (/v1/face, /v1/synthesize, /v1/rig, /v1/animate, and the CLI): an action unit of the FACS catalogue the model has no descriptor for (AU23), an ARKit-52 or ICT shape it cannot make or that has no AU (eyeLookUpLeft, tongueOut), a tracker channel (Live Link Face's HeadYaw ... RightEyeRoll) and an expression's AUs it lacks are skipped and named in the X-Skipped-Aus header (and, in rigs, in mesh.extras.pdeface.skipped), never an error; a name that is none of these (smile, AU99) is an error naming the field. Methods: a path asked with a method it does not take answers 405 with an Allow header listing the methods it takes; OPTIONS on any path answers 204 with the same Allow (and, for a --cors-origin, the CORS preflight headers). Replies that can be compressed (JSON, text, static files, rigs) carry Vary: Accept-Encoding."
+  # The repository states no licence for its code; the bundled models are MIT (ICT-FaceKit).
+  license:
+    name: "no licence stated for the service; the bundled models: MIT (models/LICENSE.ict-facekit)"
+    identifier: LicenseRef-pdeface-unlicensed
+# No authentication: the API is public and read-only. The admin routes (POST /admin/reload,
+# present only with --admin-token) are not part of this document.
+security: []
 servers:
   - url: http://127.0.0.1:8080
 paths:
   /healthz:
     get:
+      operationId: getHealthz
       summary: "200 while the process serves HTTP (before models are loaded too)."
       responses:
         '200':
           description: serving
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Health'
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /readyz:
     get:
+      operationId: getReadyz
       summary: "200 once the models are loaded and the fast path is built; 503 before."
       responses:
         '200':
           description: ready
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             application/json:
               schema:
@@ -35,28 +56,49 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/models:
     get:
+      operationId: listModels
       summary: "Every served model's facts; the default model is the one requests without a model get."
       responses:
         '200':
           description: the models
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ModelList'
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/models/{id}:
     get:
+      operationId: getModel
       summary: "One model's facts: curves, patches, modes, closure, smoothing, units, AUs with FACS names and the curves each moves (1-based), bytes."
       parameters:
         - name: id
           in: path
           required: true
+          example: ict-hifi
           schema:
             type: string
       responses:
         '200':
           description: the model
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             application/json:
               schema:
@@ -69,26 +111,47 @@ paths:
                 $ref: '#/components/schemas/Error'
   /v1/aus:
     get:
+      operationId: listActionUnits
       summary: "The FACS action-unit catalogue, which models have each AU (and which sides), and the intensity letters."
       responses:
         '200':
           description: the catalogue
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/AuCatalogue'
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/expressions:
     get:
+      operationId: listExpressions
       summary: "Named expressions: the thesis's four recipes (section 5.5) and Table 5-3's six, with their AUs and which each model has."
       responses:
         '200':
           description: the expressions
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ExpressionList'
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/synthesize:
     post:
+      operationId: synthesize
       summary: "A face with action units and/or an expression, as glb (default, Draco-compressed by default), gltf or OBJ."
       requestBody:
         required: true
@@ -96,6 +159,15 @@ paths:
           application/json:
             schema:
               $ref: '#/components/schemas/SynthesizeRequest'
+            example:
+              aus:
+                AU12: 0.8
+                AU4: C
+              expression: happy
+              expression_weight: 0.6
+              resolution:
+                u_per_patch: 6
+                v_samples: 37
       parameters:
         - name: If-None-Match
           in: header
@@ -104,7 +176,30 @@ paths:
             type: string
       responses:
         '200':
-          description: "the mesh; headers ETag (from the canonical request; weak, W/, on an OBJ reply to a client that accepts gzip, br or deflate, which the server may compress), Vary (Accept-Encoding), Cache-Control (public, no-cache), Content-Length, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache (hit or miss), X-Skipped-Aus (expression AUs the model lacks, when any), Server-Timing (on a miss `solve;dur=MS, draco;dur=MS, build;dur=MS`: the surface, the Draco encode alone, the whole build, in milliseconds; on a hit `cache;desc=\"hit\"`)"
+          description: "the mesh: glb (model/gltf-binary), gltf (model/gltf+json) or OBJ (text/plain; charset=utf-8, gzip or brotli-compressed for clients that accept it)"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
+            Cache-Control:
+              $ref: '#/components/headers/MeshCacheControl'
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
+            Content-Length:
+              $ref: '#/components/headers/ContentLength'
+            Content-Disposition:
+              $ref: '#/components/headers/MeshContentDisposition'
+            X-Vertex-Count:
+              $ref: '#/components/headers/Count'
+            X-Triangle-Count:
+              $ref: '#/components/headers/Count'
+            X-Model:
+              $ref: '#/components/headers/XModel'
+            X-Cache:
+              $ref: '#/components/headers/XCache'
+            X-Skipped-Aus:
+              $ref: '#/components/headers/XSkippedAus'
+            Server-Timing:
+              $ref: '#/components/headers/ServerTiming'
           content:
             model/gltf-binary:
               schema:
@@ -118,6 +213,9 @@ paths:
                 type: string
         '304':
           description: "If-None-Match named the reply's ETag; no body"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
         '400':
           description: "malformed JSON, an unknown key, a wrong type, a weight that is not a finite number in [0, 1], a resolution over the cap, an unknown format or compression, bad Draco options (code invalid_argument or out_of_range; field names the input, e.g. aus.AU12)"
           content:
@@ -125,7 +223,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Error'
         '404':
-          description: "unknown model, AU or expression (code not_found; field model, aus.<name> or expression)"
+          description: "unknown model or expression, or an AU number FACS does not have (AU99) (code not_found; field model, aus.<name> or expression); AUs the model lacks are skipped (X-Skipped-Aus)"
           content:
             application/json:
               schema:
@@ -156,18 +254,21 @@ paths:
                 $ref: '#/components/schemas/Error'
   /v1/face:
     get:
+      operationId: getFace
       summary: "The same as POST /v1/synthesize, from query parameters (for curl and HTTP caches). Each parameter at most once; unknown parameters are an error."
       parameters:
         - name: aus
           in: query
           required: false
           description: "comma-separated NAME[:WEIGHT], e.g. AU12:0.8,L6:0.4,AU4:C (weight 1 when omitted)"
+          example: 'AU12:0.8,AU4:C'
           schema:
             type: string
         - name: expression
           in: query
           required: false
           description: "NAME[:WEIGHT], e.g. happy:0.6"
+          example: 'happy:0.6'
           schema:
             type: string
         - name: expression_weight
@@ -195,11 +296,13 @@ paths:
         - name: u_per_patch
           in: query
           required: false
+          example: 6
           schema:
             type: integer
         - name: v_samples
           in: query
           required: false
+          example: 37
           schema:
             type: integer
         - name: draco_position_bits
@@ -230,16 +333,48 @@ paths:
             enum: [geometric, difference]
       responses:
         '200':
-          description: "the mesh, with the headers of POST /v1/synthesize"
+          description: "the mesh, as POST /v1/synthesize's: glb (model/gltf-binary, the default), gltf (model/gltf+json) or OBJ (text/plain)"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
+            Cache-Control:
+              $ref: '#/components/headers/MeshCacheControl'
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
+            Content-Length:
+              $ref: '#/components/headers/ContentLength'
+            Content-Disposition:
+              $ref: '#/components/headers/MeshContentDisposition'
+            X-Vertex-Count:
+              $ref: '#/components/headers/Count'
+            X-Triangle-Count:
+              $ref: '#/components/headers/Count'
+            X-Model:
+              $ref: '#/components/headers/XModel'
+            X-Cache:
+              $ref: '#/components/headers/XCache'
+            X-Skipped-Aus:
+              $ref: '#/components/headers/XSkippedAus'
+            Server-Timing:
+              $ref: '#/components/headers/ServerTiming'
           content:
             model/gltf-binary:
               schema:
                 type: string
                 format: binary
+            model/gltf+json:
+              schema:
+                type: string
+            text/plain:
+              schema:
+                type: string
         '206':
           description: "a Range of one range: that slice, with Content-Range (a Range of several ranges is ignored: the whole 200)"
         '304':
           description: "If-None-Match named the reply's ETag (no body, no Content-Length)"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
         '400':
           description: "bad input, including explicit AUs on one descriptor whose weights add up past 1 (code out_of_range, field aus.<name>)"
           content:
@@ -253,35 +388,47 @@ paths:
               schema:
                 $ref: '#/components/schemas/Error'
         '404':
-          description: "unknown model, AU or expression"
+          description: "unknown model or expression, or an AU number FACS does not have (AU99); AUs the model lacks are skipped (X-Skipped-Aus)"
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
   /v1/storage:
     get:
+      operationId: getStorage
       summary: "Storage figures: each model's bytes in memory (neutral, each descriptor, total) and on disk (.pdef), the same face (happy, default resolution) as OBJ, plain glb and Draco glb, the ratios, and the thesis's figures beside them."
       responses:
         '200':
           description: the figures
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Storage'
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/rig:
     get:
-      summary: "A blendshape rig: the neutral PDE face with one morph target per action unit (the exact PDE displacement, POSITION and optionally NORMAL deltas), target names in mesh.extras.targetNames, mesh.weights all 0. Uncompressed by default (every viewer reads it); compression=meshopt gives EXT_meshopt_compression (lossless, required, no fallback). Draco cannot carry morph targets. Caps: at most 64 targets and 64 MiB of morph data."
+      operationId: getRig
+      summary: "A blendshape rig: the neutral PDE face with one morph target per action unit (the exact PDE displacement, POSITION and optionally NORMAL deltas), target names in mesh.extras.targetNames, mesh.weights all 0. Uncompressed by default: the one form every viewer and DCC tool reads (Blender 3.4's importer reads neither Draco nor meshopt); gzip-compressed on the wire (Content-Encoding gzip, about half the bytes) for clients that send Accept-Encoding gzip. compression=meshopt gives EXT_meshopt_compression (lossless; a required extension whose fallback buffer is a placeholder without data, so the loader needs a meshopt decoder). Draco cannot carry morph targets. Names the model lacks are skipped (X-Skipped-Aus, mesh.extras.pdeface.skipped). Caps: at most 64 targets and 64 MiB of morph data."
       parameters:
         - name: aus
           in: query
           required: false
           description: "comma-separated targets, FACS (AU12, 12, L12) or ARKit / ICT names (mouthSmileLeft, mouthSmile_L); default: every descriptor of the model (names=facs) or every ARKit-52 shape the model can make (names=arkit)"
+          example: 'AU1,L12,mouthSmileRight,mouthRollLower,mouthRollUpper,eyeLookUpLeft'
           schema:
             type: string
         - name: names
           in: query
           required: false
-          description: "facs (AU12, L12; default) or arkit (mouthSmileLeft; a target that is no single ARKit shape, e.g. AU12, keeps its FACS name)"
+          description: "facs (AU12, L12; default) or arkit: ARKit-52 names (an AU that is one shape takes its name, L12 -> mouthSmileLeft; a bilateral AU with two one-sided shapes becomes both, AU12 -> mouthSmileLeft + mouthSmileRight; AU28 -> mouthRollLower + mouthRollUpper; an AU with no ARKit shape, e.g. AU26, keeps its FACS name). A name going in is the name coming out in the set asked for."
           schema:
             type: string
             enum: [facs, arkit]
@@ -311,11 +458,13 @@ paths:
         - name: u_per_patch
           in: query
           required: false
+          example: 6
           schema:
             type: integer
         - name: v_samples
           in: query
           required: false
+          example: 37
           schema:
             type: integer
         - name: If-None-Match
@@ -325,7 +474,34 @@ paths:
             type: string
       responses:
         '200':
-          description: "the rig; headers as for meshes (ETag, Cache-Control, X-Vertex-Count, X-Triangle-Count, X-Model, X-Cache) plus X-Morph-Targets"
+          description: "the rig; headers as for meshes plus X-Morph-Targets, and Content-Encoding gzip when the client accepts it (then a weak ETag)"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
+            Cache-Control:
+              $ref: '#/components/headers/MeshCacheControl'
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
+            Content-Length:
+              $ref: '#/components/headers/ContentLength'
+            Content-Disposition:
+              $ref: '#/components/headers/MeshContentDisposition'
+            X-Vertex-Count:
+              $ref: '#/components/headers/Count'
+            X-Triangle-Count:
+              $ref: '#/components/headers/Count'
+            X-Model:
+              $ref: '#/components/headers/XModel'
+            X-Cache:
+              $ref: '#/components/headers/XCache'
+            X-Skipped-Aus:
+              $ref: '#/components/headers/XSkippedAus'
+            Server-Timing:
+              $ref: '#/components/headers/ServerTiming'
+            X-Morph-Targets:
+              $ref: '#/components/headers/Count'
+            Content-Encoding:
+              $ref: '#/components/headers/RigContentEncoding'
           content:
             model/gltf-binary:
               schema:
@@ -338,6 +514,9 @@ paths:
           description: "a Range of one range: that slice, with Content-Range (several ranges: the whole 200); one past the end: 416 in the Error shape"
         '304':
           description: "If-None-Match named the reply's ETag; no body"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
         '400':
           description: "an unknown parameter or value (names, format, compression draco, normals), a weight in aus, a resolution or target count over the cap (field names the input)"
           content:
@@ -345,13 +524,14 @@ paths:
               schema:
                 $ref: '#/components/schemas/Error'
         '404':
-          description: "unknown model, an AU the model lacks or an ARKit shape it cannot make (field aus.<name>)"
+          description: "unknown model, or an AU number FACS does not have (AU99; field aus.<name>). AUs and ARKit shapes the model lacks are skipped, not errors"
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
   /v1/animate:
     post:
+      operationId: animate
       summary: "The rig of the AUs the keyframes use plus one glTF animation (channel path weights) of their morph-target weights. Keyframes are interpolated in AU space, so one expression blends into the next without passing through neutral. interpolation linear: LINEAR keys; cubic: CUBICSPLINE with monotone (PCHIP) tangents, zero at the ends, no overshoot; with fps the curve is sampled and written as LINEAR keys. Caps: 256 keyframes, 60 s, keys at least 0.001 s apart, fps 1..120."
       requestBody:
         required: true
@@ -359,6 +539,20 @@ paths:
           application/json:
             schema:
               $ref: '#/components/schemas/AnimateRequest'
+            example:
+              keyframes:
+              - t: 0
+                expression: neutral
+              - t: 0.8
+                expression: happy
+              - t: 1.6
+                aus:
+                  AU9: 1
+                  mouthRollLower: 0.7
+                  mouthRollUpper: 0.3
+              resolution:
+                u_per_patch: 6
+                v_samples: 37
       parameters:
         - name: If-None-Match
           in: header
@@ -367,7 +561,34 @@ paths:
             type: string
       responses:
         '200':
-          description: "the animated rig (glb or gltf); headers as GET /v1/rig, X-Skipped-Aus when keyframes name AUs or ARKit shapes the model lacks"
+          description: "the animated rig (glb or gltf); headers as GET /v1/rig, X-Skipped-Aus when keyframes name what the model lacks. Targets: one per name the keyframes give (mouthRollLower and mouthRollUpper stay two) and per AU of their expressions, named by names= as in GET /v1/rig"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
+            Cache-Control:
+              $ref: '#/components/headers/MeshCacheControl'
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
+            Content-Length:
+              $ref: '#/components/headers/ContentLength'
+            Content-Disposition:
+              $ref: '#/components/headers/MeshContentDisposition'
+            X-Vertex-Count:
+              $ref: '#/components/headers/Count'
+            X-Triangle-Count:
+              $ref: '#/components/headers/Count'
+            X-Model:
+              $ref: '#/components/headers/XModel'
+            X-Cache:
+              $ref: '#/components/headers/XCache'
+            X-Skipped-Aus:
+              $ref: '#/components/headers/XSkippedAus'
+            Server-Timing:
+              $ref: '#/components/headers/ServerTiming'
+            X-Morph-Targets:
+              $ref: '#/components/headers/Count'
+            Content-Encoding:
+              $ref: '#/components/headers/RigContentEncoding'
           content:
             model/gltf-binary:
               schema:
@@ -378,6 +599,9 @@ paths:
                 type: string
         '304':
           description: "If-None-Match named the reply's ETag; no body (GET only: a POST with a matching If-None-Match gets 412, code precondition_failed)"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
         '400':
           description: "malformed JSON, an unknown key, keyframes out of order or over the caps, all keyframes neutral, bad fps or interpolation (field names the input, e.g. keyframes[2].t)"
           content:
@@ -385,7 +609,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Error'
         '404':
-          description: "unknown model, preset, expression or AU (field e.g. keyframes[1].aus.AU99)"
+          description: "unknown model, preset or expression, or an AU number FACS does not have (field e.g. keyframes[1].aus.AU99)"
           content:
             application/json:
               schema:
@@ -410,16 +634,27 @@ paths:
                 $ref: '#/components/schemas/Error'
   /metrics:
     get:
+      operationId: getMetrics
       summary: "Prometheus text format: pdeface_http_requests_total{route,status}, pdeface_http_request_duration_seconds (histogram by route), pdeface_http_response_body_bytes_total{route}, pdeface_cache_hits_total, pdeface_cache_misses_total, cache and basis gauges."
       responses:
         '200':
           description: metrics
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
           content:
             text/plain:
               schema:
                 type: string
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /openapi.yaml:
     get:
+      operationId: getOpenApi
       summary: This document.
       responses:
         '200':
@@ -428,17 +663,123 @@ paths:
             application/yaml:
               schema:
                 type: string
-  /:
-    get:
-      summary: "The web client (index.html of --web-root) when there is one, else a JSON index of the routes."
-      responses:
-        '200':
-          description: the page or the index
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
           content:
             application/json:
               schema:
+                $ref: '#/components/schemas/Error'
+  /:
+    get:
+      operationId: getIndex
+      summary: "The web client (index.html of --web-root) when there is one, else a JSON index of the routes."
+      responses:
+        '200':
+          description: "the page (text/html, with the static files' ETag, Last-Modified and Cache-Control; If-None-Match or If-Modified-Since give 304), or without a web root the index"
+          headers:
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
+            ETag:
+              $ref: '#/components/headers/StaticETag'
+            Last-Modified:
+              $ref: '#/components/headers/LastModified'
+            Cache-Control:
+              $ref: '#/components/headers/StaticCacheControl'
+          content:
+            text/html:
+              schema:
+                type: string
+            application/json:
+              schema:
                 $ref: '#/components/schemas/Index'
+        '4XX':
+          description: "a refused request head (400, 408, 414, 431, 501) or a method the path does not take (405, with Allow)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
 components:
+  headers:
+    ETag:
+      description: "names the canonical request (quoted, 32 hex digits); weak (W/) on a reply the server may compress for this client (OBJ text, gzipped rigs)"
+      required: true
+      schema:
+        type: string
+        pattern: '^(W/)?"[0-9a-f]{32}"$'
+    MeshCacheControl:
+      description: "caches keep the bytes and revalidate: a restarted server may serve another model under the same id"
+      required: true
+      schema:
+        type: string
+        enum: ['public, no-cache']
+    VaryAcceptEncoding:
+      description: "the reply may be compressed for clients that accept it (Origin too when the request had one)"
+      required: true
+      schema:
+        type: string
+        pattern: 'Accept-Encoding'
+    ContentLength:
+      required: true
+      schema:
+        type: string
+        pattern: '^[0-9]+$'
+    MeshContentDisposition:
+      description: "inline, with a file name from the model id and the kind: ict-hifi-face.glb, ict-hifi-rig.glb, ict-hifi-animation.gltf"
+      required: true
+      schema:
+        type: string
+        pattern: '^inline; filename="[A-Za-z0-9._-]+-(face|rig|animation)\.(glb|gltf|obj)"$'
+    Count:
+      required: true
+      schema:
+        type: string
+        pattern: '^[0-9]+$'
+    XModel:
+      description: "the model id the reply was made with"
+      required: true
+      schema:
+        type: string
+    XCache:
+      required: true
+      schema:
+        type: string
+        enum: [hit, miss]
+    XSkippedAus:
+      description: "the names the model lacks, comma-separated, when any (see the policy in info)"
+      required: false
+      schema:
+        type: string
+        pattern: '^[A-Za-z0-9_]+(,[A-Za-z0-9_]+)*$'
+    ServerTiming:
+      description: "on a miss solve;dur=MS, draco;dur=MS (or gzip;dur=MS), build;dur=MS: the surface, the encode alone, the whole build, in milliseconds; on a hit cache;desc=\"hit\""
+      required: true
+      schema:
+        type: string
+        pattern: '^(cache;desc="hit"|solve;dur=[0-9.]+(, (draco|gzip);dur=[0-9.]+)?, build;dur=[0-9.]+)$'
+    RigContentEncoding:
+      description: "gzip when the request's Accept-Encoding accepts it (the whole reply; a Range is served uncompressed)"
+      required: false
+      schema:
+        type: string
+        enum: [gzip]
+    StaticETag:
+      description: "a static file's: weak, from its size and modification time"
+      required: false
+      schema:
+        type: string
+        pattern: '^W/"[0-9a-f]+-[0-9a-f]+"$'
+    LastModified:
+      description: "a static file's modification time (IMF-fixdate)"
+      required: false
+      schema:
+        type: string
+        pattern: '^[A-Z][a-z]{2}, [0-9]{2} [A-Z][a-z]{2} [0-9]{4} [0-9]{2}:[0-9]{2}:[0-9]{2} GMT$'
+    StaticCacheControl:
+      description: "caches keep static files and revalidate (ETag, Last-Modified)"
+      required: false
+      schema:
+        type: string
+        enum: ['public, no-cache']
   schemas:
     Error:
       type: object
