@@ -179,13 +179,6 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       send_error(res, 400, "bad_request", "NUL in the path", "path");
       return httplib::Server::HandlerResponse::Handled;
     }
-    bool api_route = false;
-    for (const auto& [pattern, method] : route_methods_) {
-      if (std::regex_match(req.path, pattern)) {
-        api_route = true;
-        break;
-      }
-    }
     if (req.method == "POST" && !is_json_media_type(req.get_header_value("Content-Type"))) {
       for (const std::regex& pattern : json_posts_) {
         if (!std::regex_match(req.path, pattern)) continue;
@@ -199,9 +192,10 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     }
     // A Range of several ranges never reaches here (the front drops it: the whole reply is
     // sent, never a multiplied one); a single range is answered with 206 (mesh routes) or 416.
-    if (!api_route && (req.method == "GET" || req.method == "HEAD") && !web_root_canonical_.empty()) {
-      // A static file: httplib refuses ".." but follows symlinks; one that leads outside the
-      // web root is not served.
+    if ((req.method == "GET" || req.method == "HEAD") && !web_root_canonical_.empty()) {
+      // A static file (httplib serves the web root's files before the routes: "/" is the
+      // page's index.html when there is one): httplib refuses ".." but follows symlinks; one
+      // that leads outside the web root is not served.
       std::error_code ec;
       std::filesystem::path file = std::filesystem::path(web_root_canonical_) / std::filesystem::path(req.path).relative_path();
       if (!req.path.empty() && req.path.back() == '/') file /= "index.html";
