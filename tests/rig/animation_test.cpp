@@ -64,15 +64,21 @@ std::vector<double> play(const WeightsAnimation& a, size_t targets, double t) {
 
 TEST(AnimationParse, TheIssuesExampleResolves) {
   const ResolvedAnimation a = resolved(kExample);
+  // Targets in order of first use: happy's AUs, then the third key's (a JSON object's names
+  // come in name order).
   std::vector<std::string> names;
-  for (int i : a.descriptors) names.push_back(head().descriptors[size_t(i)].name);
-  EXPECT_EQ(names, (std::vector<std::string>{"AU6", "AU9", "AU12", "AU17"}));
+  for (const RigTargetPlan& t : a.targets) names.push_back(t.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"AU6", "AU12", "AU17", "AU9"}));
+  for (const RigTargetPlan& t : a.targets) {
+    ASSERT_EQ(t.recipe.size(), 1u);
+    EXPECT_EQ(head().descriptors[size_t(t.recipe[0].first)].name, t.name);
+  }
   EXPECT_EQ(a.times, (std::vector<double>{0, 0.8, 1.6}));
   EXPECT_EQ(a.weights.row(0).sum(), 0.0);
   EXPECT_EQ(a.weights(1, 0), 1.0);  // happy: AU6
-  EXPECT_EQ(a.weights(1, 2), 1.0);  // happy: AU12
-  EXPECT_EQ(a.weights(2, 1), 1.0);  // AU9
-  EXPECT_EQ(a.weights(2, 3), 0.7);  // AU17
+  EXPECT_EQ(a.weights(1, 1), 1.0);  // happy: AU12
+  EXPECT_EQ(a.weights(2, 3), 1.0);  // AU9
+  EXPECT_EQ(a.weights(2, 2), 0.7);  // AU17
 }
 
 TEST(AnimationParse, ErrorsNameTheField) {
@@ -182,7 +188,7 @@ TEST(Animation, CubicIsMonotoneBetweenKeysAndSmooth) {
 
 TEST(Animation, WrittenTracksPlayBackTheCurve) {
   const ResolvedAnimation a = resolved(kExample);
-  const size_t targets = a.descriptors.size();
+  const size_t targets = a.targets.size();
   for (Interpolation in : {Interpolation::kLinear, Interpolation::kCubic}) {
     for (double fps : {0.0, 30.0}) {
       const WeightsAnimation w = weights_animation(a, in, fps);
@@ -214,24 +220,37 @@ TEST(Animation, ThesisPresetIsTheFourExpressionsInSequence) {
   for (const Keyframe& k : *keys) seq.push_back(k.face.expression);
   EXPECT_EQ(seq, (std::vector<std::string>{"neutral", "happy", "sad", "fear", "disgust", "neutral"}));
   const ResolvedAnimation a = resolved(R"({"preset": "thesis"})");
-  EXPECT_EQ(a.descriptors.size(), 8u);  // AU1, AU2, AU4, AU6, AU9, AU12, AU15, AU17
+  EXPECT_EQ(a.targets.size(), 8u);  // AU1, AU2, AU4, AU6, AU9, AU12, AU15, AU17
   EXPECT_TRUE(a.skipped.empty());
   // Between two expressions (happy at 1 s, sad at 2 s) some AU is always at least half on.
   for (int i = 0; i <= 100; ++i) EXPECT_GE(sample_weights(a, Interpolation::kLinear, 1 + i / 100.0).maxCoeff(), 0.5);
   for (const std::string& name : animation_preset_names()) EXPECT_TRUE(animation_preset(name).has_value());
 }
 
-TEST(Animation, RigPlanFollowsTheDescriptorsAndNaming) {
-  const ResolvedAnimation a = resolved(R"({"keyframes": [{"t": 0, "aus": {"mouthSmileLeft": 1}},
-                                                         {"t": 1, "aus": {"browInnerUp": 1, "AU12": 0.5}}]})");
+TEST(Animation, TargetsAreTheNamesGivenUnderEachNaming) {
+  auto request = parse_animation_json(nlohmann::json::parse(R"({"keyframes": [{"t": 0, "aus": {"mouthSmileLeft": 1}},
+      {"t": 1, "aus": {"browInnerUp": 1, "AU12": 0.5, "mouthRollLower": 0.4, "mouthRollUpper": 0.2}}]})"));
+  ASSERT_TRUE(request.has_value());
   auto names = [](const RigPlan& p) {
     std::vector<std::string> out;
     for (const auto& t : p.targets) out.push_back(t.name);
     return out;
   };
-  EXPECT_EQ(names(animation_rig_plan(head(), a, TargetNaming::kFacs)), (std::vector<std::string>{"AU1", "AU12", "L12"}));
-  EXPECT_EQ(names(animation_rig_plan(head(), a, TargetNaming::kArkit)),
-            (std::vector<std::string>{"browInnerUp", "AU12", "mouthSmileLeft"}));
+  auto facs = resolve_animation(head(), *request, TargetNaming::kFacs);
+  ASSERT_TRUE(facs.has_value()) << facs.status().to_string();
+  // The head has no AU28: the rolls are skipped.
+  EXPECT_EQ(names(animation_rig_plan(*facs)), (std::vector<std::string>{"L12", "AU12", "AU1"}));
+  EXPECT_EQ(facs->skipped, (std::vector<std::string>{"mouthRollLower", "mouthRollUpper"}));
+  auto arkit = resolve_animation(head(), *request, TargetNaming::kArkit);
+  ASSERT_TRUE(arkit.has_value()) << arkit.status().to_string();
+  // AU12 is played by its two ARKit halves (the head has L12 and R12). (The rolls staying two
+  // targets on a model with AU28: tests/contract/names_test.py, on ict-hifi.)
+  EXPECT_EQ(names(animation_rig_plan(*arkit)), (std::vector<std::string>{"mouthSmileLeft", "mouthSmileRight", "browInnerUp"}));
+  // mouthSmileLeft at 0.5 from AU12 in the second key; AU12's right half likewise.
+  EXPECT_EQ(arkit->weights(0, 0), 1.0);
+  EXPECT_EQ(arkit->weights(1, 0), 0.5);
+  EXPECT_EQ(arkit->weights(1, 1), 0.5);
+  EXPECT_EQ(arkit->weights(1, 2), 1.0);
 }
 
 }  // namespace

@@ -77,14 +77,23 @@ TEST(Arkit, RequestsAcceptArkitNamesAndSkipWhatTheModelLacks) {
   EXPECT_DOUBLE_EQ(r->named.at("AU1"), 0.8);
   EXPECT_DOUBLE_EQ(r->named.at("AU17"), 0.4);
   EXPECT_EQ(r->named.size(), 3u);
-  // jawOpen (AU27, not in this model) and eyeLookUpLeft (no AU) are skipped; a zero weight is silent.
-  EXPECT_EQ(r->skipped, (std::vector<std::string>{"jawOpen", "eyeLookUpLeft"}));
+  // jawOpen (AU27, not in this model), eyeLookUpLeft and tongueOut (no AU) are skipped and
+  // listed, whatever their weight.
+  EXPECT_EQ(r->skipped, (std::vector<std::string>{"jawOpen", "eyeLookUpLeft", "tongueOut"}));
   // The weights are checked like any AU's.
   req.aus = {{"mouthSmileLeft", 1.5}};
   EXPECT_EQ(resolve_request(m, req).status().field(), "aus.mouthSmileLeft");
-  // FACS names stay strict: an AU the model lacks is an error.
-  req.aus = {{"AU27", 0.5}};
+  // One policy: a FACS AU the model lacks is skipped too, and so is a tracker channel (in
+  // radians: any finite value); an AU number FACS does not have is no name.
+  req.aus = {{"AU27", 0.5}, {"27", 0.2}, {"HeadYaw", -0.4}};
+  auto lacking = resolve_request(m, req);
+  ASSERT_TRUE(lacking.has_value()) << lacking.status().to_string();
+  EXPECT_EQ(lacking->skipped, (std::vector<std::string>{"AU27", "HeadYaw"}));
+  EXPECT_TRUE(lacking->weights.empty());
+  req.aus = {{"AU99", 0.5}};
   EXPECT_EQ(resolve_request(m, req).status().code(), StatusCode::kNotFound);
+  req.aus = {{"AU27", 1.5}};
+  EXPECT_EQ(resolve_request(m, req).status().field(), "aus.AU27");
 }
 
 }  // namespace

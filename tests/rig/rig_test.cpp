@@ -59,13 +59,19 @@ TEST(RigPlan, DefaultArkitIsEveryShapeTheModelCanMake) {
 
 TEST(RigPlan, NamesFollowTheChosenVocabulary) {
   auto facs = plan_rig(head(), {"12", "mouthSmile_L", "R12", "browInnerUp"}, TargetNaming::kFacs);
-  ASSERT_TRUE(facs.has_value());
+  ASSERT_TRUE(facs.has_value()) << facs.status().to_string();
   EXPECT_EQ(names_of(*facs), (std::vector<std::string>{"AU12", "L12", "R12", "AU1"}));
-  auto arkit = plan_rig(head(), {"AU12", "L12", "mouthSmileRight", "AU1"}, TargetNaming::kArkit);
+  auto arkit = plan_rig(head(), {"L12", "mouthSmileRight", "AU1"}, TargetNaming::kArkit);
+  ASSERT_TRUE(arkit.has_value()) << arkit.status().to_string();
+  EXPECT_EQ(names_of(*arkit), (std::vector<std::string>{"mouthSmileLeft", "mouthSmileRight", "browInnerUp"}));
+  // AU12 is two ARKit shapes: it becomes both, made of L12 and R12, so L12 after it is a duplicate.
+  EXPECT_EQ(plan_rig(head(), {"AU12", "L12"}, TargetNaming::kArkit).status().field(), "aus.L12");
+  arkit = plan_rig(head(), {"AU12", "AU1", "AU2"}, TargetNaming::kArkit);
   ASSERT_TRUE(arkit.has_value());
-  // AU12 is two ARKit shapes, so it keeps its FACS name.
-  EXPECT_EQ(names_of(*arkit), (std::vector<std::string>{"AU12", "mouthSmileLeft", "mouthSmileRight", "browInnerUp"}));
-  EXPECT_EQ(arkit->targets[1].recipe, (DescriptorWeights{{head().descriptor_index("L12"), 1.0}}));
+  EXPECT_EQ(names_of(*arkit), (std::vector<std::string>{"mouthSmileLeft", "mouthSmileRight", "browInnerUp", "AU2"}));
+  EXPECT_EQ(arkit->targets[0].recipe, (DescriptorWeights{{head().descriptor_index("L12"), 1.0}}));
+  EXPECT_EQ(arkit->targets[1].recipe, (DescriptorWeights{{head().descriptor_index("R12"), 1.0}}));
+  // AU2 has no one-sided descriptors in the head: it keeps its FACS name.
 }
 
 TEST(RigPlan, ErrorsNameTheTarget) {
@@ -74,9 +80,7 @@ TEST(RigPlan, ErrorsNameTheTarget) {
     StatusCode code;
     std::string field;
   } cases[] = {
-      {{"AU12", "AU99"}, StatusCode::kNotFound, "aus.AU99"},
-      {{"jawOpen"}, StatusCode::kNotFound, "aus.jawOpen"},      // model has no AU27
-      {{"tongueOut"}, StatusCode::kNotFound, "aus.tongueOut"},  // no AU at all
+      {{"AU12", "AU99"}, StatusCode::kNotFound, "aus.AU99"},  // FACS has no AU99
       {{"smile"}, StatusCode::kInvalidArgument, "aus.smile"},
       {{"L12", "mouthSmileLeft"}, StatusCode::kInvalidArgument, "aus.mouthSmileLeft"},
   };
@@ -86,6 +90,12 @@ TEST(RigPlan, ErrorsNameTheTarget) {
     EXPECT_EQ(p.status().code(), c.code) << c.field;
     EXPECT_EQ(p.status().field(), c.field);
   }
+  // What the model lacks is skipped, not an error: jawOpen (no AU27 here), tongueOut (no AU at
+  // all), AU23, HeadYaw.
+  auto skipped = plan_rig(head(), {"AU12", "jawOpen", "tongueOut", "AU23", "HeadYaw"}, TargetNaming::kFacs);
+  ASSERT_TRUE(skipped.has_value()) << skipped.status().to_string();
+  EXPECT_EQ(names_of(*skipped), (std::vector<std::string>{"AU12"}));
+  EXPECT_EQ(skipped->skipped, (std::vector<std::string>{"jawOpen", "tongueOut", "AU23", "HeadYaw"}));
   std::vector<std::string> many(kMaxRigTargets + 1, "AU12");
   EXPECT_EQ(plan_rig(head(), many, TargetNaming::kFacs).status().code(), StatusCode::kOutOfRange);
 }
