@@ -296,7 +296,7 @@ TEST(ServerMesh, RepeatedTargetsAnswerFromTheCurrentService) {
     ASSERT_TRUE(not_modified);
     EXPECT_EQ(not_modified->status, 304);
   }
-  // The six-patch vase alone: it has no AU12, so the same target is now a 404.
+  // The six-patch vase alone: it has no AU12, so the same target now skips it (and says so).
   ModelRegistry vase_only;
   ASSERT_TRUE(vase_only.add_model(make_six_patch_model()).is_ok());
   auto vase = FaceService::create(std::move(vase_only));
@@ -304,8 +304,9 @@ TEST(ServerMesh, RepeatedTargetsAnswerFromTheCurrentService) {
   s.http().set_service(std::shared_ptr<FaceService>(std::move(vase).value()));
   auto after = c.Get(target);
   ASSERT_TRUE(after);
-  EXPECT_EQ(after->status, 404);
-  EXPECT_EQ(json::parse(after->body)["error"]["field"], "aus.AU12");
+  EXPECT_EQ(after->status, 200);
+  EXPECT_EQ(after->get_header_value("X-Skipped-Aus"), "AU12,AU6");
+  EXPECT_EQ(after->get_header_value("X-Model"), "six-patch");
 }
 
 TEST(ServerMesh, CompressedObjRepliesHaveAWeakEtag) {

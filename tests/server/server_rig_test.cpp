@@ -117,7 +117,12 @@ TEST(ServerRig, RigErrorsNameTheField) {
   TestServer s;
   auto c = s.client();
   expect_error(c.Get("/v1/rig?aus=AU99"), 404, "aus.AU99", "unknown AU");
-  expect_error(c.Get("/v1/rig?aus=jawOpen"), 404, "aus.jawOpen", "ARKit shape the model cannot make");
+  // What the model lacks is skipped and listed, as on every route: jawOpen (no AU27 here).
+  auto lacking = c.Get("/v1/rig?aus=AU12,jawOpen,AU23&u_per_patch=3&v_samples=13");
+  ASSERT_TRUE(lacking);
+  EXPECT_EQ(lacking->status, 200) << lacking->body;
+  EXPECT_EQ(lacking->get_header_value("X-Skipped-Aus"), "jawOpen,AU23");
+  EXPECT_EQ(lacking->get_header_value("X-Morph-Targets"), "1");
   expect_error(c.Get("/v1/rig?aus=AU12:0.5"), 400, "aus.AU12:0.5", "weights in a rig");
   expect_error(c.Get("/v1/rig?aus=AU12,AU12"), 400, "aus.AU12", "duplicate");
   expect_error(c.Get("/v1/rig?names=maya"), 400, "names", "names");
@@ -139,7 +144,8 @@ TEST(ServerAnimate, HappyToDisgustDrivesTheWeights) {
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 200) << r->body;
   const test::GltfFile f = file_of(r);
-  EXPECT_EQ(f.json["meshes"][0]["extras"]["targetNames"], json::array({"AU6", "AU9", "AU12", "AU17"}));
+  // In order of first use (happy's AUs, then the last key's, a JSON object's in name order).
+  EXPECT_EQ(f.json["meshes"][0]["extras"]["targetNames"], json::array({"AU6", "AU12", "AU17", "AU9"}));
   const json& anim = f.json["animations"][0];
   EXPECT_EQ(anim["channels"][0]["target"]["path"], "weights");
   EXPECT_EQ(anim["channels"][0]["target"]["node"], 0);
@@ -148,8 +154,8 @@ TEST(ServerAnimate, HappyToDisgustDrivesTheWeights) {
   const std::vector<float> times = floats(f, sampler["input"].get<int>());
   const std::vector<float> values = floats(f, sampler["output"].get<int>());
   EXPECT_EQ(times, (std::vector<float>{0.0f, 0.8f, 1.6f}));
-  // Key-major weights for AU6, AU9, AU12, AU17: neutral, happy, disgust; never all zero after 0.
-  EXPECT_EQ(values, (std::vector<float>{0, 0, 0, 0, 1, 0, 1, 0, 0, 1, 0, 0.7f}));
+  // Key-major weights for AU6, AU12, AU17, AU9: neutral, happy, disgust; never all zero after 0.
+  EXPECT_EQ(values, (std::vector<float>{0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 0.7f, 1}));
 
   json cubic = json::parse(body);
   cubic["interpolation"] = "cubic";
@@ -159,8 +165,11 @@ TEST(ServerAnimate, HappyToDisgustDrivesTheWeights) {
   ASSERT_EQ(rc->status, 200) << rc->body;
   const test::GltfFile fc = file_of(rc);
   EXPECT_EQ(fc.json["animations"][0]["samplers"][0]["interpolation"], "CUBICSPLINE");
-  EXPECT_EQ(floats(fc, fc.json["animations"][0]["samplers"][0]["output"].get<int>()).size(), 3u * 3u * 4u);
-  EXPECT_EQ(fc.json["meshes"][0]["extras"]["targetNames"], json::array({"AU6", "AU9", "AU12", "mouthShrugLower"}));
+  EXPECT_EQ(floats(fc, fc.json["animations"][0]["samplers"][0]["output"].get<int>()).size(), 3u * 3u * 5u);
+  // Under arkit AU12 is played by its two halves (the head has L12 and R12); AU6 and AU9,
+  // bilateral only in the head, keep their FACS names.
+  EXPECT_EQ(fc.json["meshes"][0]["extras"]["targetNames"],
+            json::array({"AU6", "mouthSmileLeft", "mouthSmileRight", "mouthShrugLower", "AU9"}));
 
   auto preset = c.Post("/v1/animate", R"({"preset": "thesis", "fps": 24, "format": "gltf"})", "application/json");
   ASSERT_EQ(preset->status, 200) << preset->body;

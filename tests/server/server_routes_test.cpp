@@ -284,7 +284,8 @@ TEST(ServerRoutes, CorsByAllowList) {
   ASSERT_TRUE(ok);
   EXPECT_EQ(ok->get_header_value("Access-Control-Allow-Origin"), "http://allowed.example");
   EXPECT_NE(ok->get_header_value("Access-Control-Expose-Headers").find("ETag"), std::string::npos);
-  EXPECT_EQ(ok->get_header_value("Vary"), "Origin");
+  EXPECT_EQ(ok->get_header_value("Vary"), "Origin, Accept-Encoding");
+  EXPECT_EQ(ok->get_header_value("Timing-Allow-Origin"), "http://allowed.example");
   auto other = c.Get("/v1/models", {{"Origin", "http://evil.example"}});
   ASSERT_TRUE(other);
   EXPECT_EQ(other->status, 200);
