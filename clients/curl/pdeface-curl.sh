@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Exercises every route of a running pdeface-server with curl and checks each status code.
+# Exercises every route of a running pdeface-server with curl (each of proto/openapi.yaml's
+# paths, rigs and animations included) and checks each status code.
 # usage: clients/curl/pdeface-curl.sh [BASE_URL] [OUT_DIR]
 #   BASE_URL defaults to http://127.0.0.1:8080, OUT_DIR (where meshes are saved) to ./pdeface-out.
 # Exits 1 on the first reply that is not what the API promises; prints one line per call.
@@ -48,6 +49,16 @@ check GET "/v1/face?aus=AU99:0.5" 404 "$out/error-unknown-au.json"
 check GET "/v1/face?aus=AU12:1.5" 400 "$out/error-range.json"
 check POST /v1/synthesize 400 "$out/error-json.json" -H 'Content-Type: application/json' -d '{"aus": '
 check GET /v1/nothing-here 404 "$out/error-route.json"
+
+# Blendshape rigs and animations: a small FACS rig, an ARKit rig (what the model lacks is
+# skipped: X-Skipped-Aus), the same rig gzipped on the wire (--compressed decodes it), and an
+# animation; the Content-Disposition names each file.
+check GET "/v1/rig?aus=AU12,L12,AU4&u_per_patch=6&v_samples=37" 200 "$out/rig.glb"
+check GET "/v1/rig?names=arkit&aus=mouthSmileLeft,jawOpen,eyeLookUpLeft&u_per_patch=6&v_samples=37" 200 "$out/rig-arkit.glb"
+check GET "/v1/rig?aus=AU12&u_per_patch=6&v_samples=37" 200 "$out/rig-gzip.glb" --compressed
+check POST /v1/animate 200 "$out/animation.glb" -H 'Content-Type: application/json' \
+  -d '{"preset": "happy-disgust", "interpolation": "cubic", "resolution": {"u_per_patch": 6, "v_samples": 37}}'
+check OPTIONS /v1/face 204 "$out/options.txt"
 
 check GET /v1/storage 200 "$out/storage.json"
 check GET /metrics 200 "$out/metrics.txt"

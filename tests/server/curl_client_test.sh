@@ -18,7 +18,8 @@ done
 port=$(sed -n 's/.*listening on http:\/\/127\.0\.0\.1:\([0-9]*\).*/\1/p' "$out/server.log" | head -1)
 [ -n "$port" ] || { echo "no port in the server log"; cat "$out/server.log"; exit 1; }
 bash "$root/clients/curl/pdeface-curl.sh" "http://127.0.0.1:$port" "$out/replies"
-node "$root/tests/js/validate_gltf.mjs" "$out/replies/face.glb" "$out/replies/face.gltf" "$out/replies/face-plain.glb"
+node "$root/tests/js/validate_gltf.mjs" "$out/replies/face.glb" "$out/replies/face.gltf" "$out/replies/face-plain.glb" \
+  "$out/replies/rig.glb" "$out/replies/rig-arkit.glb" "$out/replies/rig-gzip.glb" "$out/replies/animation.glb"
 kill -TERM $pid
 trap - EXIT
 wait $pid
