@@ -1,5 +1,5 @@
 # pdeface HTTP API v1. Served by pdeface-server (server/) at /openapi.yaml.
-# Tests (tests/server/) read this file and check real replies against its schemas, so it
+# Tests (tests/server/ with a YAML-subset reader, tests/contract/ with PyYAML) read this file and check real replies against it, so it
 # keeps to plain YAML: block mappings and sequences, flow lists, one-line scalars.
 openapi: 3.1.0
 info:

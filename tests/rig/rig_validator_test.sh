@@ -37,7 +37,7 @@ s = j['animations'][0]['samplers'][0]
 assert s['interpolation'] == 'CUBICSPLINE', s
 assert j['animations'][0]['channels'][0]['target']['path'] == 'weights'
 assert j['extensionsRequired'] == ['EXT_meshopt_compression']
-assert j['meshes'][0]['extras']['targetNames'] == ['AU6', 'AU9', 'AU12', 'AU17'], j['meshes'][0]['extras']
+assert j['meshes'][0]['extras']['targetNames'] == ['AU6', 'AU12', 'AU17', 'AU9'], j['meshes'][0]['extras']  # order of first use
 PY
 
 status=0
