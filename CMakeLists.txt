@@ -13,6 +13,15 @@ option(PDEFACE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(PDEFACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PDEFACE_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 
+# The WebAssembly build (scripts/cmake_configure.sh wasm: this tree with emscripten's
+# toolchain file) compiles only what the page needs of core/, and nothing else.
+if(EMSCRIPTEN)
+  set(PDEFACE_WARNINGS -Wall -Wextra -Wshadow)
+  set(PDEFACE_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+  add_subdirectory(core/wasm)
+  return()
+endif()
+
 # Every dependency is a Debian package found on the system; nothing is downloaded.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)

@@ -67,6 +67,38 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+  /v1/models/{id}/file:
+    get:
+      summary: "The model as a .pdef file (proto/model-format.md), for clients that solve faces themselves (the web page's local mode, core/ compiled to WebAssembly): the file's own bytes when the model was loaded from a .pdef, else a lossless .pdef (float64 coefficients) of the numbers served. ETag is the bytes' SHA-256; Cache-Control public, no-cache (revalidate: a restarted server may serve other numbers under the same id); If-None-Match gives 304."
+      parameters:
+        - name: id
+          in: path
+          required: true
+          schema:
+            type: string
+      responses:
+        '200':
+          description: the .pdef bytes (about 15-21 KB for the bundled models)
+          headers:
+            ETag:
+              schema:
+                type: string
+            Cache-Control:
+              schema:
+                type: string
+          content:
+            application/octet-stream:
+              schema:
+                type: string
+                format: binary
+        '304':
+          description: If-None-Match names the current ETag
+        '404':
+          description: "no such model (code not_found, field id)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/aus:
     get:
       summary: "The FACS action-unit catalogue, which models have each AU (and which sides), and the intensity letters."

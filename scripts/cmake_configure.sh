@@ -10,6 +10,11 @@
 #        scripts/cmake_configure.sh fuzz [cmake args...]      build-fuzz/: clang-14, the libFuzzer
 #            targets (PDEFACE_FUZZ), for scripts/fuzz.sh. (One clang build for both failed 8
 #            GoogleTest tests with a json type_error under clang: not merged yet.)
+#        scripts/cmake_configure.sh wasm [cmake args...]      build-wasm/: Debian's emscripten,
+#            core's solver as WebAssembly for the web page (core/wasm/), written to
+#            clients/web/wasm/. Emscripten's own libraries (libc, libc++) are built once into
+#            PDEFACE_EM_CACHE (default ~/.cache/pdeface-emscripten-VERSION: Debian's cache
+#            under /usr/share is frozen and empty); scripts/wasm_env.sh sets that up.
 # A directory configured earlier with another generator or compiler is configured afresh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,10 +29,19 @@ case "$kind" in
     cxx="${PDEFACE_FUZZ_CXX:-$(command -v clang++-14 || command -v clang++ || true)}"
     [ -x "$cxx" ] || { echo "cmake_configure: clang++-14 not found (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 1; }
     args+=(-DPDEFACE_FUZZ=ON -DPDEFACE_BUILD_TESTS=OFF) ;;
-  *) echo "usage: scripts/cmake_configure.sh release|asan|fuzz [cmake args...]" >&2; exit 2 ;;
+  wasm)
+    dir=build-wasm; cxx=""
+    # shellcheck source=scripts/wasm_env.sh
+    . scripts/wasm_env.sh
+    # -O2 for the module whatever the build type; no tests are compiled to wasm (the browser
+    # check, tests/web/wasm_test.mjs, runs from the native build's ctest).
+    args=(-G Ninja -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG"
+          -DCMAKE_TOOLCHAIN_FILE=/usr/share/emscripten/cmake/Modules/Platform/Emscripten.cmake
+          "-DCMAKE_CXX_COMPILER_LAUNCHER=${PDEFACE_EM_LAUNCHER}" "-DCMAKE_CXX_LINKER_LAUNCHER=${PDEFACE_EM_LAUNCHER}") ;;
+  *) echo "usage: scripts/cmake_configure.sh release|asan|fuzz|wasm [cmake args...]" >&2; exit 2 ;;
 esac
 [ -z "$cxx" ] || args+=(-DCMAKE_CXX_COMPILER="$cxx")
-command -v ccache > /dev/null && args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+[ "$kind" = wasm ] || ! command -v ccache > /dev/null || args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 
 cache="$dir/CMakeCache.txt"
 if [ -f "$cache" ]; then

@@ -7,6 +7,20 @@
 
 namespace pdeface::server {
 
+namespace {
+
+// A .pdef that loads to exactly the model's numbers (float64, deflated).
+Status set_lossless_pdef(LoadedModel& m) {
+  PdefWriteOptions exact;
+  exact.encoding = CoefficientEncoding::kFloat64;
+  auto bytes = save_pdef(m.model, exact);
+  if (!bytes) return bytes.status();
+  m.pdef = std::move(bytes).value();
+  return Status::ok();
+}
+
+}  // namespace
+
 std::vector<std::string> find_bundled_models(const std::vector<std::string>& dirs) {
   namespace fs = std::filesystem;
   for (const std::string& dir : dirs) {
@@ -32,6 +46,12 @@ Status ModelRegistry::add_file(const std::string& path) {
   m.origin = path;
   m.file_bytes = bytes->size();
   m.checksum = sha256_hex(*bytes);
+  if (bytes->compare(0, 4, "PDEF") == 0) {
+    m.pdef = std::move(bytes).value();
+  } else {
+    PDEFACE_RETURN_IF_ERROR(set_lossless_pdef(m));
+  }
+  m.pdef_etag = "\"" + sha256_hex(m.pdef) + "\"";
   return add(std::move(m));
 }
 
@@ -52,6 +72,8 @@ Status ModelRegistry::add_model(FaceModel model, const std::string& origin) {
   m.synthetic = true;
   m.file_bytes = bytes->size();
   m.checksum = sha256_hex(*exact_bytes);
+  PDEFACE_RETURN_IF_ERROR(set_lossless_pdef(m));
+  m.pdef_etag = "\"" + sha256_hex(m.pdef) + "\"";
   return add(std::move(m));
 }
 

@@ -20,6 +20,12 @@ struct LoadedModel {
   // (save_pdef defaults: Q16, deflated), so storage figures stay comparable.
   size_t file_bytes = 0;
   std::string checksum;    // SHA-256 hex of those bytes: part of every ETag
+  // The model as a .pdef file, served by GET /v1/models/{id}/file for the page's local solve:
+  // the file's own bytes when it is a .pdef, else (a JSON file, a synthetic model) a lossless
+  // one (float64 coefficients, deflated) that loads to the very numbers served. Its ETag is
+  // the quoted SHA-256 of these bytes.
+  std::string pdef;
+  std::string pdef_etag;
 };
 
 // The bundled models, in serving order (the first is the default).

@@ -37,6 +37,7 @@ std::vector<Route> default_routes() {
       {"GET", "/readyz", "/readyz", false, get_readyz},
       {"GET", "/v1/models", "/v1/models", true, get_models},
       {"GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", true, get_model},
+      {"GET", R"(/v1/models/([^/]+)/file)", "/v1/models/{id}/file", true, get_model_file},
       {"GET", "/v1/aus", "/v1/aus", true, get_aus},
       {"GET", "/v1/expressions", "/v1/expressions", true, get_expressions},
       {"GET", "/v1/storage", "/v1/storage", true, get_storage, true},
@@ -172,7 +173,7 @@ void get_index(const RouteContext&, const httplib::Request&, httplib::Response& 
                   {"api", "v1"},
                   {"openapi", "/openapi.yaml"},
                   {"routes",
-                   {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/aus", "/v1/expressions",
+                   {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/models/{id}/file", "/v1/aus", "/v1/expressions",
                     "/v1/synthesize", "/v1/face", "/v1/storage", "/v1/rig", "/v1/animate", "/metrics"}}});
 }
 
@@ -202,6 +203,24 @@ void get_model(const RouteContext& ctx, const httplib::Request& req, httplib::Re
   auto facts = ctx.service->model_json(req.matches[1]);
   if (!facts) return send_error(res, facts.status());
   send_json(res, *facts);
+}
+
+void get_model_file(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  const LoadedModel* m = ctx.service->registry().find(req.matches[1]);
+  if (!m) {
+    return send_error(res, 404, "not_found", "unknown model '" + std::string(req.matches[1]).substr(0, 64) + "' (see /v1/models)",
+                      "id");
+  }
+  // The same revalidation as mesh replies: a restarted server may serve other numbers under
+  // the same id, and the ETag (the bytes' SHA-256) says whether they changed.
+  res.set_header("ETag", m->pdef_etag);
+  res.set_header("Cache-Control", kMeshCacheControl);
+  if (etag_matches(req.get_header_value("If-None-Match"), m->pdef_etag)) {
+    res.status = 304;
+    return;
+  }
+  res.set_header("X-Model", m->model.id);
+  res.set_content(m->pdef, "application/octet-stream");
 }
 
 void get_aus(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {

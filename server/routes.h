@@ -75,6 +75,8 @@ void get_healthz(const RouteContext&, const httplib::Request&, httplib::Response
 void get_readyz(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_models(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_model(const RouteContext&, const httplib::Request&, httplib::Response&);
+// The model as a .pdef (LoadedModel::pdef), with ETag and Cache-Control: the page's local solve.
+void get_model_file(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_aus(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_expressions(const RouteContext&, const httplib::Request&, httplib::Response&);
 void post_synthesize(const RouteContext&, const httplib::Request&, httplib::Response&);

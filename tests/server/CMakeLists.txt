@@ -16,7 +16,8 @@ target_link_libraries(pdeface_server_tests PRIVATE pdeface_server_lib GTest::gte
 target_compile_definitions(pdeface_server_tests PRIVATE
   PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml"
   PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>"
-  PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  PDEFACE_TEST_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 add_dependencies(pdeface_server_tests pdeface-server)
 gtest_discover_tests(pdeface_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 

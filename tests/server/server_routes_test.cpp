@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/model_io.h"
+#include "server/sha256.h"
 #include "server_test_support.h"
 
 namespace pdeface::server::testing {
@@ -85,6 +87,53 @@ TEST(ServerRoutes, ModelsAndOneModel) {
   json missing = check_json_route(c, "/v1/models/nope", "/v1/models/{id}", 404);
   EXPECT_EQ(missing["error"]["code"], "not_found");
   EXPECT_EQ(missing["error"]["field"], "id");
+}
+
+TEST(ServerRoutes, ModelFileLoadsToTheNumbersServed) {
+  TestServer s;
+  auto c = s.client();
+  for (const std::string id : {"analytic-head", "six-patch"}) {
+    const std::string target = "/v1/models/" + id + "/file";
+    auto r = c.Get(target);
+    ASSERT_TRUE(r) << target;
+    ASSERT_EQ(r->status, 200) << r->body;
+    EXPECT_EQ(r->get_header_value("Content-Type"), "application/octet-stream");
+    EXPECT_EQ(r->get_header_value("Cache-Control"), "public, no-cache");
+    const std::string etag = r->get_header_value("ETag");
+    EXPECT_EQ(etag, "\"" + sha256_hex(r->body) + "\"");
+    // A synthetic model is served losslessly: the file loads to the very coefficients solved.
+    auto loaded = load_pdef(r->body);
+    ASSERT_TRUE(loaded) << loaded.status().to_string();
+    const LoadedModel* served = s.service().registry().find(id);
+    ASSERT_NE(served, nullptr);
+    EXPECT_EQ(loaded->neutral, served->model.neutral) << id;
+    ASSERT_EQ(loaded->descriptors.size(), served->model.descriptors.size());
+    for (size_t i = 0; i < loaded->descriptors.size(); ++i) {
+      EXPECT_EQ(loaded->descriptors[i].name, served->model.descriptors[i].name);
+      EXPECT_EQ(loaded->descriptors[i].delta, served->model.descriptors[i].delta);
+    }
+    auto again = c.Get(target, {{"If-None-Match", etag}});
+    ASSERT_TRUE(again);
+    EXPECT_EQ(again->status, 304);
+    EXPECT_TRUE(again->body.empty());
+    EXPECT_EQ(again->get_header_value("ETag"), etag);
+  }
+  auto missing = c.Get("/v1/models/nope/file");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  json body = json::parse(missing->body);
+  EXPECT_EQ(body["error"]["code"], "not_found");
+  EXPECT_EQ(body["error"]["field"], "id");
+}
+
+TEST(ServerRoutes, ModelFileOfAPdefIsTheFileItself) {
+  const std::string path = std::string(PDEFACE_TEST_MODELS_DIR) + "/ict-thesis.pdef";
+  auto bytes = read_file(path);
+  ASSERT_TRUE(bytes) << path;
+  ModelRegistry registry;
+  ASSERT_TRUE(registry.add_file(path).is_ok());
+  EXPECT_EQ(registry.default_model().pdef, *bytes);
+  EXPECT_EQ(registry.default_model().pdef_etag, "\"" + sha256_hex(*bytes) + "\"");
 }
 
 TEST(ServerRoutes, ActionUnitsAndExpressions) {
