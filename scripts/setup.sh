@@ -8,7 +8,8 @@
 #               server and fit (the CLI's report) packages and the web front-end's runtime npm
 #               packages (three.js); none of the test, benchmark or fuzzing tools of
 #               scripts/packages.d/; and it builds only the two binaries of the image
-#               (pdeface-server, pdeface), no tests
+#               (pdeface-server, pdeface), no tests, and not the WebAssembly engine (no
+#               emscripten in the image: its page solves on the server)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=1
@@ -64,6 +65,11 @@ if [ "$build" = 1 ]; then
   if [ "$image" = 0 ]; then
     scripts/cmake_configure.sh release -DPDEFACE_BUILD_TESTS=ON
     cmake --build build -j "$(nproc)"
+    # The engine for the web page (core/wasm/ -> clients/web/wasm/): about 100 s of compiling
+    # on 2 cores, plus emscripten's own libc and libc++ once per machine (built into its cache,
+    # scripts/wasm_env.sh; about 19 min on a loaded 2-core machine the first time).
+    scripts/cmake_configure.sh wasm
+    cmake --build build-wasm -j "$(nproc)"
   else
     scripts/cmake_configure.sh release -DPDEFACE_BUILD_TESTS=OFF
     cmake --build build -j "$(nproc)" --target pdeface-server pdeface

@@ -104,7 +104,7 @@ TEST(ServerRoutes, ModelFileLoadsToTheNumbersServed) {
     // A synthetic model is served losslessly: the file loads to the very coefficients solved.
     auto loaded = load_pdef(r->body);
     ASSERT_TRUE(loaded) << loaded.status().to_string();
-    const LoadedModel* served = s.service().registry().find(id);
+    const LoadedModel* served = s.service()->registry().find(id);
     ASSERT_NE(served, nullptr);
     EXPECT_EQ(loaded->neutral, served->model.neutral) << id;
     ASSERT_EQ(loaded->descriptors.size(), served->model.descriptors.size());

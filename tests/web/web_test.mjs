@@ -237,7 +237,7 @@ async function main() {
     });
     // The page asks HEAD /v1/rig to learn whether animation exists; a 404 there is expected.
     expectedFailures.push(/\/v1\/rig\?/);
-    await page.goto(base + '/');
+    await page.goto(base + '/?engine=server');
     check('index.html served by pdeface-server', (await page.title()).includes('pdeface'));
     const first = await waitMesh(page, 0);
     check('first face shown after a mesh request', first >= 1 && synthRequests.length >= 1, `${synthRequests.length} request(s)`);

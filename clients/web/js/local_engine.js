@@ -60,7 +60,11 @@ export class Engine {
     const handle = m._pdeface_open(ptr, data.length);
     m._free(ptr);
     const face = new LocalFace(m, handle);
-    face.check(1);
+    if (m.UTF8ToString(m._pdeface_error_code(handle)) !== 'ok') {
+      const error = face.error();
+      face.close();
+      throw error;
+    }
     face.info = JSON.parse(m.UTF8ToString(m._pdeface_model_info(handle)));
     return face;
   }
@@ -78,11 +82,15 @@ export class LocalFace {
     this.indexVersion = 0;  // counts the solves whose triangles differ from the one before
   }
 
-  check(rc) {
-    if (rc === 0) return;
+  // The handle's last error as an EngineError.
+  error() {
     const m = this.m;
-    throw new EngineError(m.UTF8ToString(m._pdeface_error_code(this.h)), m.UTF8ToString(m._pdeface_error_message(this.h)),
+    return new EngineError(m.UTF8ToString(m._pdeface_error_code(this.h)), m.UTF8ToString(m._pdeface_error_message(this.h)),
       m.UTF8ToString(m._pdeface_error_field(this.h)));
+  }
+
+  check(rc) {
+    if (rc !== 0) throw this.error();
   }
 
   // {u_per_patch, v_samples}, the service's ranges. Builds the solver tables (a few ms).

@@ -1,13 +1,18 @@
 // Wires the page: loads the catalogue (models, AUs, expressions, storage), builds the
-// controls, and asks POST /v1/synthesize for a new face whenever they change (debounced; the
-// latest request wins, older ones are aborted). Errors from the service are shown as they
-// come: code, message and the field they name.
+// controls, and makes a new face whenever they change, in one of two ways:
+//   - local (the default when the server has the WebAssembly build): core/ compiled to wasm
+//     (js/local_engine.js) solves the face from the model file (GET /v1/models/{id}/file,
+//     fetched once), at most once per animation frame, with no request per change;
+//   - server: POST /v1/synthesize (debounced; the latest request wins, older ones are aborted).
+// ?engine=server or ?engine=local in the page's URL picks one. Errors are shown as they come:
+// code, message and the field they name.
 
-import { ApiError, getJson, listOf, synthesize, LatestOnly } from './api.js';
+import { ApiError, fetchBinary, getJson, listOf, synthesize, LatestOnly } from './api.js';
 import { Viewer, patchColour } from './viewer.js';
 import { groupAus, renderAuControls, recipeOf, describeRecipe } from './controls.js';
 import { renderStorage, renderLastReply } from './storage.js';
 import { AnimationPanel } from './animation.js';
+import { engineAvailable, loadEngine, EngineError } from './local_engine.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -21,6 +26,9 @@ const state = {
   meshSeq: 0,         // faces shown so far (tests wait on it)
   requestSeq: 0,
   mode: 'live',       // 'live' | 'animation' | 'rig' (what the viewer shows)
+  engine: 'server',   // 'server' | 'local': who solves the live face
+  local: null,        // {engine, faces: Map model id -> LocalFace, fileBytes: Map id -> bytes} once loaded
+  localSolveMs: [],   // the last local solves' times (ms), newest last
 };
 
 // Without WebGL there is nothing to draw on: say so rather than leave "Loading…" up.
@@ -45,15 +53,16 @@ export function showError(e) {
   }
   box.replaceChildren();
   const strong = document.createElement('strong');
+  const coded = e instanceof ApiError || e instanceof EngineError;
   strong.textContent = e instanceof ApiError ? (e.status ? `Error ${e.status}` : 'Network error') : 'Error';
   box.append(strong, ' ');
-  if (e instanceof ApiError && e.code) {
+  if (coded && e.code) {
     const code = document.createElement('code');
     code.textContent = e.code;
     box.append(code, ': ');
   }
   box.append(e.message || String(e));
-  if (e instanceof ApiError && e.field) {
+  if (coded && e.field) {
     box.append(' (field ');
     const f = document.createElement('code');
     f.textContent = e.field;
@@ -90,6 +99,80 @@ export function meshRequest() {
   return request;
 }
 
+// The local engine and the model's file, fetched once per model (the browser revalidates the
+// file by its ETag on later visits).
+async function localFace(id) {
+  if (!state.local) state.local = { engine: await loadEngine(), faces: new Map(), fileBytes: new Map() };
+  if (!state.local.faces.has(id)) {
+    const file = await fetchBinary(`/v1/models/${encodeURIComponent(id)}/file`);
+    state.local.faces.set(id, state.local.engine.open(file.body));
+    state.local.fileBytes.set(id, file.bytes);
+  }
+  return state.local.faces.get(id);
+}
+
+let localFrame = 0;
+
+// Local mode: one solve per animation frame however many inputs arrived in it.
+function scheduleLocalSolve() {
+  if (localFrame) return;
+  localFrame = requestAnimationFrame(() => {
+    localFrame = 0;
+    solveLocally();
+  });
+}
+
+function solveLocally() {
+  const face = state.local && state.local.faces.get(state.model.id);
+  if (!face) return;
+  const request = meshRequest();
+  try {
+    const res = request.resolution;
+    if (!face.resolution || face.resolution.u_per_patch !== res.u_per_patch || face.resolution.v_samples !== res.v_samples) {
+      face.setResolution(res);
+    }
+    const t0 = performance.now();
+    face.solve(request);
+    const solveMs = performance.now() - t0;
+    viewer.showSolved(face);
+    state.localSolveMs.push(solveMs);
+    if (state.localSolveMs.length > 600) state.localSolveMs.shift();
+    updateViewNote();
+    state.meshSeq += 1;
+    document.body.dataset.meshSeq = String(state.meshSeq);
+    renderLocalSolve(face, solveMs);
+    const skipped = face.skipped.length ? ` The model lacks ${face.skipped.join(', ')}; made without them.` : '';
+    const n = Object.keys(request.aus).length;
+    setStatus(`Face ${state.meshSeq}: ${n} action unit${n === 1 ? '' : 's'}` +
+      `${request.expression ? ` + ${request.expression} × ${request.expression_weight}` : ''}, solved in the page.${skipped}`);
+    showError(null);
+  } catch (e) {
+    if (!(e instanceof EngineError)) throw e;
+    setStatus('The last change could not be solved; the face shown is the one before it.');
+    showError(e);
+  }
+}
+
+function renderLocalSolve(face, solveMs) {
+  const rows = [
+    ['solved', 'in this page (WebAssembly)'],
+    ['model file', `${state.local.fileBytes.get(state.model.id).toLocaleString('en')} bytes, fetched once`],
+    ['solve', `${solveMs.toFixed(1)} ms`, 'core\'s fast path and build_mesh, as on the server'],
+    ['vertices', String(face.vertexCount)],
+    ['triangles', String(face.indices.length / 3)],
+  ];
+  const list = $('last-reply-list');
+  list.replaceChildren();
+  for (const [term, value, title] of rows) {
+    const dt = document.createElement('dt');
+    dt.textContent = term;
+    const dd = document.createElement('dd');
+    dd.textContent = value;
+    if (title) dd.title = title;
+    list.append(dt, dd);
+  }
+}
+
 function requestMesh(delayMs) {
   if (!state.model) return;
   if (state.mode === 'rig') {
@@ -97,6 +180,11 @@ function requestMesh(delayMs) {
     return;
   }
   if (state.mode === 'animation') animation.leave();
+  if (state.engine === 'local') {
+    latest.cancel();
+    scheduleLocalSolve();
+    return;
+  }
   latest.schedule(async (signal) => {
     const request = meshRequest();
     const seq = ++state.requestSeq;
@@ -156,7 +244,9 @@ function onViewChange() {
   const needsGrid = view === 'patches' || view === 'curves';
   // Leaving or entering a grid view changes the compression asked for: fetch again if the
   // mesh shown cannot be drawn that way.
-  if (state.mode === 'live' && ((needsGrid && !viewer.grid) || (!needsGrid && viewer.grid && $('compression').value === 'draco'))) {
+  if (state.mode === 'live' && state.engine === 'local') {
+    requestMesh(0);
+  } else if (state.mode === 'live' && ((needsGrid && !viewer.grid) || (!needsGrid && viewer.grid && $('compression').value === 'draco'))) {
     requestMesh(0);
   }
   updateViewNote();
@@ -164,6 +254,7 @@ function onViewChange() {
 
 async function loadModel(id) {
   const model = await getJson(`/v1/models/${encodeURIComponent(id)}`);
+  if (state.engine === 'local') await localFace(id);
   state.model = model;
   state.groups = groupAus(model.aus || [], state.catalogue);
   state.aus = renderAuControls(state.groups, $('aus-upper'), $('aus-lower'), {
@@ -231,11 +322,49 @@ function wire() {
       showError(e);
     }
   });
+  for (const input of document.querySelectorAll('input[name=engine]')) {
+    input.addEventListener('change', () => setEngine(input.value).catch(showError));
+  }
   $('orbit-left').addEventListener('click', () => viewer.orbit(-Math.PI / 12));
   $('orbit-right').addEventListener('click', () => viewer.orbit(Math.PI / 12));
   $('zoom-in').addEventListener('click', () => viewer.zoom(0.85));
   $('zoom-out').addEventListener('click', () => viewer.zoom(1 / 0.85));
   $('reset-view').addEventListener('click', () => viewer.frame());
+}
+
+// Switches who solves the live face. Local needs the wasm build and the model file; when
+// either fails the page stays on (or goes back to) the server.
+async function setEngine(engine) {
+  if (engine === 'local') {
+    try {
+      if (state.model) await localFace(state.model.id);
+    } catch (e) {
+      $('engine-server').checked = true;
+      state.engine = 'server';
+      $('engine-note').textContent = `Solving in the page failed (${e.message}); the server solves.`;
+      if (state.model) requestMesh(0);
+      throw e;
+    }
+  }
+  state.engine = engine;
+  $(`engine-${engine}`).checked = true;
+  $('engine-note').textContent = engine === 'local'
+    ? 'Every change is solved here by the same C++ as the server\'s, compiled to WebAssembly.'
+    : 'Every change is a request; the server sends the mesh.';
+  if (state.model) requestMesh(0);
+}
+
+// Local by default where the server has the wasm build (docs/BENCHMARKS.md section (6): a
+// local solve per slider frame is faster than a request per change), unless ?engine= says.
+async function chooseEngine() {
+  const asked = new URLSearchParams(location.search).get('engine');
+  const available = await engineAvailable();
+  if (!available) {
+    $('engine-local').disabled = true;
+    $('engine-note').textContent = 'This server has no WebAssembly build of the engine (scripts/setup.sh builds it): the server solves.';
+    return 'server';
+  }
+  return asked === 'server' ? 'server' : 'local';
 }
 
 async function start() {
@@ -258,8 +387,9 @@ async function start() {
     if (!preferred) throw new Error('the service lists no models');
     select.value = preferred;
     fillPresets();
+    const engine = await chooseEngine();
     await loadModel(preferred);
-    requestMesh(0);
+    await setEngine(engine).catch((e) => showError(e));
   } catch (e) {
     setStatus('The page could not load the service’s catalogue.');
     showError(e);
@@ -276,5 +406,5 @@ async function start() {
 }
 
 // For tests and for curious developers in the console.
-window.pdeface = { state, viewer, meshRequest, idle: () => latest.idle() };
+window.pdeface = { state, viewer, meshRequest, idle: () => latest.idle() && !localFrame };
 start();

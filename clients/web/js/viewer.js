@@ -108,6 +108,28 @@ export class Viewer {
     return mesh;
   }
 
+  // Shows the face the page solved itself (local_engine.js's LocalFace, after solve()). The
+  // shaded and wireframe views update the geometry in place (two attribute uploads per frame);
+  // the patch and curve views, which de-index the geometry or draw lines from it, rebuild.
+  showSolved(face) {
+    const mesh = this.mesh;
+    const inPlace = mesh && mesh.userData.localFace && !mesh.userData.patchColoured && this.view !== 'curves' &&
+      mesh.geometry.userData.pdefaceIndexVersion === face.indexVersion;
+    if (inPlace) {
+      face.writeGeometry(mesh.geometry, THREE);
+      mesh.userData.pdeface = face.meta;
+      this.render();
+      return mesh;
+    }
+    const geometry = face.writeGeometry(new THREE.BufferGeometry(), THREE);
+    const solved = new THREE.Mesh(geometry);
+    solved.userData.pdeface = face.meta;
+    solved.userData.localFace = true;
+    const scene = new THREE.Group();
+    scene.add(solved);
+    return this.show({ scene });
+  }
+
   clear() {
     for (const child of [...this.root.children]) {
       this.root.remove(child);
