@@ -111,11 +111,13 @@ paths:
                 $ref: '#/components/schemas/Error'
   /v1/models/{id}/file:
     get:
+      operationId: getModelFile
       summary: "The model as a .pdef file (proto/model-format.md), for clients that solve faces themselves (the web page's local mode, core/ compiled to WebAssembly): the file's own bytes when the model was loaded from a .pdef, else a lossless .pdef (float64 coefficients) of the numbers served. ETag is the bytes' SHA-256; Cache-Control public, no-cache (revalidate: a restarted server may serve other numbers under the same id); If-None-Match gives 304."
       parameters:
         - name: id
           in: path
           required: true
+          example: ict-hifi
           schema:
             type: string
       responses:
