@@ -188,6 +188,7 @@ class ViewBuilder {
   }
   ojson& views() { return views_; }
   std::string& bin() { return bin_; }
+  void reserve(size_t bytes) { bin_.reserve(bytes); }
   size_t fallback_bytes() const { return fallback_bytes_; }
 
  private:
@@ -245,13 +246,32 @@ Status validate_extras(const GltfOptions& o, size_t vertices) {
 
 }  // namespace
 
-Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
+namespace {
+
+size_t padded(size_t bytes) { return (bytes + 3) / 4 * 4; }
+
+// `consumed`: the same targets as options.targets, whose arrays are freed once copied into
+// the buffer (the rig's morph data then exists once, not twice, while it is written).
+Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& options, std::vector<MorphTarget>* consumed) {
   const size_t n = mesh.vertex_count();
   if (n == 0 || mesh.triangle_count() == 0) return invalid_argument("the mesh is empty", "mesh");
   PDEFACE_RETURN_IF_ERROR(validate_extras(options, n));
   const bool small_indices = n <= 65535;
 
   ViewBuilder vb(options.meshopt);
+  if (!options.meshopt) {
+    // The plain buffer's size is known: one allocation, no doubling while it grows, and room
+    // in front for the .glb header and JSON chunk, which are put there in place at the end.
+    size_t bytes = 0;
+    if (!options.draco) {
+      bytes = 2 * padded(n * 12) + padded(n * 8) + padded(mesh.indices.size() * (small_indices ? 2 : 4));
+    } else if (options.draco_bitstream) {
+      bytes = padded(options.draco_bitstream->size());
+    }
+    for (const MorphTarget& t : options.targets) bytes += padded(t.positions.size() * 4) + padded(t.normals.size() * 4);
+    if (options.animation) bytes += padded(options.animation->times.size() * 4) + padded(options.animation->values.size() * 4);
+    vb.reserve(bytes + 65536 + 256 * options.targets.size());
+  }
   ojson accessors = ojson::array();
   ojson prim{{"attributes", ojson::object()}, {"material", 0}, {"mode", 4}};
 
@@ -306,7 +326,8 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
   // Morph targets: POSITION (with min/max, as glTF requires) and optionally NORMAL deltas.
   if (!options.targets.empty()) {
     ojson targets = ojson::array();
-    for (const MorphTarget& t : options.targets) {
+    for (size_t ti = 0; ti < options.targets.size(); ++ti) {
+      const MorphTarget& t = options.targets[ti];
       ojson tp = accessor(kFloat, n, "VEC3");
       tp["min"] = min_max(t.positions, 3, false);
       tp["max"] = min_max(t.positions, 3, true);
@@ -322,6 +343,10 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
         accessors.push_back(tn);
       }
       targets.push_back(entry);
+      if (consumed) {
+        std::vector<float>().swap((*consumed)[ti].positions);
+        std::vector<float>().swap((*consumed)[ti].normals);
+      }
     }
     prim["targets"] = targets;
   }
@@ -383,7 +408,7 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
   gltf["accessors"] = accessors;
   gltf["bufferViews"] = vb.views();
 
-  const std::string& bin = vb.bin();
+  std::string& bin = vb.bin();
   ojson buffers = ojson::array();
   if (!options.binary) {
     buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
@@ -397,18 +422,29 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
   if (!options.binary) return gltf.dump();
   std::string json = gltf.dump();
   pad_to_4(json, ' ');
-  std::string out;
-  out.reserve(28 + json.size() + bin.size());
-  out.append("glTF", 4);
-  put_u32(out, 2);
-  put_u32(out, uint32_t(12 + 8 + json.size() + 8 + bin.size()));
-  put_u32(out, uint32_t(json.size()));
-  out.append("JSON", 4);
-  out += json;
-  put_u32(out, uint32_t(bin.size()));
-  out.append("BIN\0", 4);
-  out += bin;
-  return out;
+  std::string head;
+  head.reserve(28 + json.size());
+  head.append("glTF", 4);
+  put_u32(head, 2);
+  put_u32(head, uint32_t(12 + 8 + json.size() + 8 + bin.size()));
+  put_u32(head, uint32_t(json.size()));
+  head.append("JSON", 4);
+  head += json;
+  put_u32(head, uint32_t(bin.size()));
+  head.append("BIN\0", 4);
+  // In place when the buffer has the room (plain buffers reserved it): no second copy.
+  bin.insert(0, head);
+  return std::move(bin);
+}
+
+}  // namespace
+
+Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options) {
+  return write_gltf_impl(mesh, options, nullptr);
+}
+
+Expected<std::string> write_gltf(const Mesh& mesh, GltfOptions&& options) {
+  return write_gltf_impl(mesh, options, &options.targets);
 }
 
 std::string base64_encode(std::string_view in) {

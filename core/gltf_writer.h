@@ -87,6 +87,9 @@ struct GltfOptions {
 };
 
 Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options);
+// The same bytes; frees each morph target's arrays once they are in the buffer (a rig's
+// morph data is then held once while it is written, not twice).
+Expected<std::string> write_gltf(const Mesh& mesh, GltfOptions&& options);
 
 // Draco bitstream of the mesh alone (POSITION, NORMAL, TEX_COORD_0 and the triangles), for
 // the writer above and for measuring encode cost in benchmarks.

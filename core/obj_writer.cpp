@@ -23,7 +23,12 @@ void append_uint(std::string& out, size_t x) {
 
 std::string write_obj(const Mesh& mesh, const std::string& header) {
   std::string out;
-  out.reserve(mesh.vertex_count() * 96 + mesh.triangle_count() * 40);
+  // Typical sizes (floats in their shortest form take about 11 characters; indices are counted
+  // exactly): one allocation for most meshes instead of a doubling string, which at the
+  // largest grids held twice the reply.
+  size_t digits = 1;
+  for (size_t v = mesh.vertex_count(); v >= 10; v /= 10) ++digits;
+  out.reserve(header.size() + 64 + mesh.vertex_count() * 104 + mesh.triangle_count() * (2 + 3 * (3 + 3 * digits)));
   if (!header.empty()) {
     std::istringstream lines(header);
     std::string line;

@@ -196,17 +196,30 @@ Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, co
   return rig;
 }
 
-Expected<std::string> write_rig_gltf(const Rig& rig, const RigWriteOptions& options,
-                                     const WeightsAnimation* animation) {
+namespace {
+GltfOptions rig_gltf_options(const RigWriteOptions& options, const WeightsAnimation* animation) {
   GltfOptions o;
   o.binary = options.binary;
   o.draco = false;
   o.meshopt = options.meshopt;
   o.mesh_name = options.mesh_name;
   o.extras = options.extras;
-  o.targets = rig.targets;
   if (animation) o.animation = *animation;
-  return write_gltf(rig.neutral, o);
+  return o;
+}
+}  // namespace
+
+Expected<std::string> write_rig_gltf(const Rig& rig, const RigWriteOptions& options,
+                                     const WeightsAnimation* animation) {
+  GltfOptions o = rig_gltf_options(options, animation);
+  o.targets = rig.targets;
+  return write_gltf(rig.neutral, std::move(o));
+}
+
+Expected<std::string> write_rig_gltf(Rig&& rig, const RigWriteOptions& options, const WeightsAnimation* animation) {
+  GltfOptions o = rig_gltf_options(options, animation);
+  o.targets = std::move(rig.targets);
+  return write_gltf(rig.neutral, std::move(o));
 }
 
 std::vector<double> evaluate_rig_positions(const Mesh& neutral, const std::vector<MorphTarget>& targets,

@@ -78,6 +78,10 @@ struct RigWriteOptions {
 // glTF bytes of the rig, with `animation` (targets in the rig's order) when non-null.
 Expected<std::string> write_rig_gltf(const Rig& rig, const RigWriteOptions& options,
                                      const WeightsAnimation* animation = nullptr);
+// The same bytes, taking the rig's targets (each freed once written: the server's path,
+// where the morph data would otherwise be held twice, then three times).
+Expected<std::string> write_rig_gltf(Rig&& rig, const RigWriteOptions& options,
+                                     const WeightsAnimation* animation = nullptr);
 
 // The rig evaluated at per-target weights (one per target) as a viewer does it: base +
 // sum w_i delta_i per vertex, summed in double from the float32 data (metres, 3 per vertex).

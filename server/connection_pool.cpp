@@ -1,6 +1,11 @@
 #include "server/connection_pool.h"
 
+#include <pthread.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdint>
 
 namespace pdeface::server {
 
@@ -15,6 +20,7 @@ ConnectionPool::ConnectionPool(size_t min_threads, size_t max_threads, std::chro
 ConnectionPool::~ConnectionPool() { shutdown(); }
 
 void ConnectionPool::spawn_locked() {
+  ++starting_;
   threads_.emplace_front();
   auto self = threads_.begin();
   *self = std::thread([this, self] { worker(self); });
@@ -28,16 +34,32 @@ void ConnectionPool::reap_locked() {
 }
 
 void ConnectionPool::enqueue(std::function<void()> fn) {
+  size_t missing = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    reap_locked();
+    jobs_.push_back(std::move(fn));
+    // Every queued connection needs a thread of its own now: idle ones first, then new ones.
+    if (jobs_.size() > idle_ + starting_ && threads_.size() < max_threads_) spawn_locked();
+    wake_.notify_one();
+    missing = backlog_locked();
+  }
+  if (missing && overload_) overload_(missing);
+}
+
+size_t ConnectionPool::backlog_locked() const {
+  const size_t free = idle_ + starting_ + (max_threads_ - std::min(max_threads_, threads_.size()));
+  return jobs_.size() > free ? jobs_.size() - free : 0;
+}
+
+size_t ConnectionPool::backlog() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  reap_locked();
-  jobs_.push_back(std::move(fn));
-  // Every queued connection needs a thread of its own now: idle ones first, then new ones.
-  if (jobs_.size() > idle_ && threads_.size() < max_threads_) spawn_locked();
-  wake_.notify_one();
+  return backlog_locked();
 }
 
 void ConnectionPool::worker(std::list<std::thread>::iterator self) {
   std::unique_lock<std::mutex> lock(mutex_);
+  --starting_;
   for (;;) {
     ++idle_;
     const bool woke = wake_.wait_for(lock, idle_exit_, [&] { return shutdown_ || !jobs_.empty(); });
@@ -52,6 +74,7 @@ void ConnectionPool::worker(std::list<std::thread>::iterator self) {
     lock.unlock();
     job();
     job = nullptr;  // release what the connection held before going idle
+    release_unused_stack();
     lock.lock();
   }
   // Hand our own handle to whoever reaps next (a thread cannot join itself).
@@ -101,6 +124,27 @@ size_t ByteBudget::in_use() const {
   return in_use_;
 }
 
+void release_unused_stack() {
+  thread_local uintptr_t low = 0;  // the stack's lowest address (it grows down)
+  thread_local bool known = false;
+  if (!known) {
+    known = true;
+    pthread_attr_t attr;
+    if (pthread_getattr_np(pthread_self(), &attr) == 0) {
+      void* addr = nullptr;
+      size_t size = 0;
+      if (pthread_attr_getstack(&attr, &addr, &size) == 0) low = reinterpret_cast<uintptr_t>(addr);
+      pthread_attr_destroy(&attr);
+    }
+    if (::getpid() == ::gettid()) low = 0;  // the main thread's stack is not ours to trim
+  }
+  if (!low) return;
+  static const uintptr_t page = uintptr_t(::sysconf(_SC_PAGESIZE));
+  char here = 0;
+  const uintptr_t end = (reinterpret_cast<uintptr_t>(&here) - 256) & ~(page - 1);  // below the red zone
+  if (end > low + page) ::madvise(reinterpret_cast<void*>(low), end - low, MADV_DONTNEED);
+}
+
 namespace {
 thread_local ByteBudget* t_reply_budget = nullptr;
 thread_local size_t t_reply_bytes = 0;
@@ -114,6 +158,22 @@ bool hold_reply_bytes(ByteBudget* budget, size_t bytes, std::chrono::millisecond
   t_reply_bytes = bytes;
   return true;
 }
+
+bool resize_reply_bytes(size_t bytes, std::chrono::milliseconds timeout) {
+  ByteBudget* budget = t_reply_budget;
+  if (!budget) return true;
+  const size_t held = std::min(std::max<size_t>(t_reply_bytes, 1), budget->capacity());
+  const size_t want = std::min(std::max<size_t>(bytes, 1), budget->capacity());
+  if (want < held) {
+    budget->release(held - want);
+  } else if (want > held && !budget->acquire(want - held, timeout)) {
+    return false;
+  }
+  t_reply_bytes = want;
+  return true;
+}
+
+size_t held_reply_bytes() { return t_reply_budget ? t_reply_bytes : 0; }
 
 void release_reply_bytes() {
   if (t_reply_budget) t_reply_budget->release(t_reply_bytes);

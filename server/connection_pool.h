@@ -3,7 +3,9 @@
 // N idle keep-alive clients (new clients then wait out the keep-alive timeout). This pool
 // gives every connection a thread of its own, made on demand up to `max_threads` and reused
 // afterwards; threads idle longer than `idle_exit` above `min_threads` exit. Beyond
-// `max_threads` connections wait in arrival order. CPU-heavy work is bounded separately
+// `max_threads` connections wait in arrival order, and the overload handler is told how many
+// threads are missing (the server then closes connections that are only waiting on their
+// clients: server/http_front.h shed_waiting). CPU-heavy work is bounded separately
 // (ComputeGate), so thousands of connections never mean thousands of concurrent solves.
 #pragma once
 
@@ -36,11 +38,17 @@ class ConnectionPool : public httplib::TaskQueue {
 
   size_t threads() const;  // live threads
   size_t busy() const;     // threads serving a connection now
+  // Connections queued that no thread, idle, starting or still to be made, will take now.
+  size_t backlog() const;
+  // Called (outside the pool's lock, on the accepting thread) with backlog() when a new
+  // connection finds every thread taken. Set before the pool runs.
+  void set_overload_handler(std::function<void(size_t)> handler) { overload_ = std::move(handler); }
 
  private:
   void spawn_locked();
   void worker(std::list<std::thread>::iterator self);
   void reap_locked();
+  size_t backlog_locked() const;
 
   const size_t min_threads_, max_threads_;
   const std::chrono::milliseconds idle_exit_;
@@ -51,7 +59,9 @@ class ConnectionPool : public httplib::TaskQueue {
   std::list<std::thread> threads_;
   std::vector<std::thread> finished_;  // exited workers, joined on the next enqueue / shutdown
   size_t idle_ = 0;
+  size_t starting_ = 0;  // made, not yet looking for a job
   bool shutdown_ = false;
+  std::function<void(size_t)> overload_;
 };
 
 // At most `slots` holders at once (the solve + encode of a mesh reply holds one): bounds CPU
@@ -75,7 +85,9 @@ class ByteBudget {
  public:
   explicit ByteBudget(size_t bytes) : budget_(bytes < 1 ? 1 : bytes) {}
   // Waits up to `timeout`; false when the bytes did not fit by then (the caller answers 503).
+  // More than the whole budget is clamped to it (callers refuse such requests beforehand).
   bool acquire(size_t bytes, std::chrono::milliseconds timeout);
+  size_t capacity() const { return budget_; }
   void release(size_t bytes);
   size_t in_use() const;
 
@@ -88,7 +100,17 @@ class ByteBudget {
 
 // This thread's reply reservation: hold_reply_bytes() takes it (one per request), and
 // release_reply_bytes() (the logger, after the write) gives it back.
+// Hands back to the system the pages of this thread's stack below the caller's frame (less
+// a margin): a connection thread's deepest request (regex matching of a long path, httplib's
+// buffers) would otherwise keep its pages resident for the thread's whole life, about
+// 30 KiB a thread, which --max-connections threads multiply. A no-op on the main thread.
+void release_unused_stack();
+
 bool hold_reply_bytes(ByteBudget* budget, size_t bytes, std::chrono::milliseconds timeout);
+// Changes this thread's reservation to `bytes` (less: at once; more: waits up to `timeout`,
+// false when they did not fit, the reservation then unchanged).
+bool resize_reply_bytes(size_t bytes, std::chrono::milliseconds timeout);
+size_t held_reply_bytes();  // this thread's reservation, 0 without one
 void release_reply_bytes();
 
 }  // namespace pdeface::server

@@ -211,31 +211,28 @@ FaceService::~FaceService() {
   if (trim_thread_.joinable()) trim_thread_.join();
 }
 
-std::unique_ptr<FaceService::BuildReservation> FaceService::reserve_build(size_t bytes) {
-  const size_t budget = std::max<size_t>(1, options_.build_budget_bytes);
-  bytes = std::min(std::max<size_t>(bytes, 1), budget);
-  std::unique_lock<std::mutex> lock(budget_mutex_);
-  budget_freed_.wait(lock, [&] { return budget_in_use_ + bytes <= budget; });
-  budget_in_use_ += bytes;
-  return std::make_unique<BuildReservation>(this, bytes);
+size_t grid_vertex_count(const FaceModel& model, const Resolution& r) {
+  return size_t(std::max(1, model.patch_count() * r.u_per_patch + 1 + int(model.splits.size()))) *
+         size_t(std::max(1, r.v_samples));
 }
 
-FaceService::BuildReservation::~BuildReservation() {
-  {
-    std::lock_guard<std::mutex> lock(service->budget_mutex_);
-    service->budget_in_use_ -= bytes;
-  }
-  service->budget_freed_.notify_all();
+// Measured on the bundled ict-hifi (13,213 vertices at the default grid, 52,706 at 24 x 146):
+// Draco glb 5.7 / 19.9 MiB, plain glb 3.1 / 11.8, OBJ 4.4 / 19.2 (bench/request_peaks.py).
+size_t mesh_build_bound(const PreparedRequest& p) {
+  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  size_t per_vertex = 400;                                       // Draco: the encoder's buffers
+  if (p.format == MeshFormat::kObj) per_vertex = 380;           // text, reserved once
+  else if (p.format == MeshFormat::kGltf) per_vertex = p.draco ? 420 : 320;  // base64 as well
+  else if (!p.draco) per_vertex = 230;
+  return (size_t(2) << 20) + v * per_vertex;
 }
 
-namespace {
-// A build's working memory, estimated from its grid (measured: about 60 MB at the largest
-// grid of 328,192 vertices, 1.8 MB at the default).
-size_t build_bytes_estimate(int patch_count, const Resolution& r, size_t morph_targets = 0) {
-  const size_t vertices = size_t(std::max(1, patch_count * r.u_per_patch + 1)) * size_t(std::max(1, r.v_samples));
-  return (1u << 20) + vertices * (200 + 48 * morph_targets);
+size_t mesh_reply_bound(const PreparedRequest& p) {
+  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  if (p.format == MeshFormat::kObj) return 4096 + v * 230;
+  if (p.draco) return 65536 + v * 16;
+  return 65536 + v * (p.format == MeshFormat::kGltf ? 66 : 48);
 }
-}  // namespace
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedRequest& p, bool* cache_hit) {
   if (auto hit = replies_.get(p.canonical)) {
@@ -249,11 +246,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedReq
   }
   ++misses_;
   if (cache_hit) *cache_hit = false;
-  Expected<std::shared_ptr<const MeshReply>> reply = std::shared_ptr<const MeshReply>();
-  {
-    auto reservation = reserve_build(build_bytes_estimate(p.model->model.patch_count(), p.resolution));
-    reply = build(p);
-  }
+  Expected<std::shared_ptr<const MeshReply>> reply = build(p);
   after_build();
   if (!reply) return reply.status();
   replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());
@@ -347,7 +340,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
     reply->body = std::move(bytes).value();
     reply->content_type = o.binary ? "model/gltf-binary" : "model/gltf+json";
   }
-  reply->body.shrink_to_fit();  // encoders grow their output: keep no slack in the cache
+  trim_slack(reply->body);  // encoders grow their output: keep little slack in the cache
   reply->build_ms = ms_since(started);
   return std::shared_ptr<const MeshReply>(std::move(reply));
 }
@@ -491,6 +484,17 @@ ojson FaceService::storage_json() {
                   {"note", "the thesis stores a neutral PDE face in about 93 KB against 3-5 MB per scanned mesh"}}}};
   });
   return storage_;
+}
+
+std::shared_ptr<const std::string> FaceService::document(const std::string& key,
+                                                        const std::function<ojson()>& make) {
+  {
+    std::lock_guard<std::mutex> lock(documents_mutex_);
+    if (auto it = documents_.find(key); it != documents_.end()) return it->second;
+  }
+  auto text = std::make_shared<const std::string>(make().dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+  std::lock_guard<std::mutex> lock(documents_mutex_);
+  return documents_.emplace(key, std::move(text)).first->second;
 }
 
 CacheStats FaceService::cache_stats() const {

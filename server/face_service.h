@@ -6,6 +6,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <condition_variable>
 #include <cstddef>
 #include <map>
@@ -28,20 +29,22 @@
 namespace pdeface::server {
 
 struct ServiceOptions {
-  // --cache-mb (default 24 MiB: about 400 Draco faces; with the ~14 MB of code and models and
-  // the compute slots' working memory it keeps the server within 64 MB); 0 disables
-  size_t reply_cache_bytes = 24u << 20;
+  // --cache-mb (default 16 MiB: about 270 Draco faces at the default resolution; part of the
+  // server's memory bound, main.cpp memory_bound_bytes); 0 disables
+  size_t reply_cache_bytes = 16u << 20;
   // Budget of the on-demand bases (other resolutions than the default; each is the solver's
   // tables, the model's coefficients and the grid's texture coordinates: well under 1 MB at
-  // the default resolution, 5 MB at the largest). A resolution whose basis would need more
-  // than half of it is solved directly instead (same bytes: the choice only saves time).
-  size_t basis_cache_bytes = 16u << 20;
-  // Working memory of the builds running at once (samples, mesh, encoder buffers; estimated
-  // from the grid, about 200 B per vertex: 1.8 MB at the default resolution, 65 MB at the
-  // largest grid). A build waits until its estimate fits; one larger than the budget runs
-  // alone. Bounds the peak however many compute slots (--threads) there are.
-  size_t build_budget_bytes = 32u << 20;
+  // the default resolution). A resolution whose basis would need more than half of it is
+  // solved directly instead (same bytes: the choice only saves time).
+  size_t basis_cache_bytes = 4u << 20;
 };
+
+
+// Gives back a string's spare capacity when it is more than an eighth of its size (a copy:
+// not for the writers' small reserve, which would double the peak of a large reply).
+inline void trim_slack(std::string& s) {
+  if (s.capacity() - s.size() > s.size() / 8) s.shrink_to_fit();
+}
 
 // A finished reply: the encoded mesh and what the HTTP headers need.
 struct MeshReply {
@@ -89,6 +92,17 @@ struct PreparedRig {
   std::string etag;
 };
 
+// Upper bounds, in bytes, of the memory a request needs while it is built (samples, mesh,
+// encoder buffers and the reply itself, with the basis of a new resolution) and of its reply,
+// from its grid, format and targets. Calibrated against the resident-set growth of one
+// request on a fresh server (bench/request_peaks.py, docs/BENCHMARKS.md (5)). The HTTP layer
+// holds the larger of the two in its work budget before building and refuses a request
+// whose bound exceeds the whole budget.
+size_t mesh_build_bound(const PreparedRequest& p);
+size_t mesh_reply_bound(const PreparedRequest& p);
+size_t rig_build_bound(const PreparedRig& p);
+size_t grid_vertex_count(const FaceModel& model, const Resolution& r);
+
 struct CacheStats {
   uint64_t hits = 0, misses = 0;
   size_t bytes = 0, capacity_bytes = 0, entries = 0, evictions = 0;
@@ -129,6 +143,13 @@ class FaceService {
 
   CacheStats cache_stats() const;
 
+  // The text of a read-only JSON document of this service ("models", "aus", ...), made by
+  // `make` on first use and kept: a service's documents never change, and replies share the
+  // one copy instead of building a parse tree and a body per request. Keys must be few.
+  std::shared_ptr<const std::string> document(const std::string& key, const std::function<nlohmann::ordered_json()>& make);
+  // Wakes the allocator trimmer (after a large reply was written, not only after builds).
+  void note_released() { after_build(); }
+
  private:
   FaceService(ModelRegistry registry, ServiceOptions options);
   // nullptr: solve this resolution directly (its basis would be over budget).
@@ -149,26 +170,14 @@ class FaceService {
   // After each build the trimmer thread looks at the resident set and hands the allocator's
   // free pages back once it has grown past a slack (see trimmer()); no request waits for it.
   void after_build();
-  // The build budget (ServiceOptions::build_budget_bytes): reserve() waits until `bytes`
-  // (clamped to the budget) fit, the returned holder gives them back.
-  struct BuildReservation {
-    FaceService* service = nullptr;
-    size_t bytes = 0;
-    BuildReservation(FaceService* s, size_t b) : service(s), bytes(b) {}
-    BuildReservation(const BuildReservation&) = delete;
-    BuildReservation& operator=(const BuildReservation&) = delete;
-    ~BuildReservation();
-  };
-  std::unique_ptr<BuildReservation> reserve_build(size_t bytes);
-  std::mutex budget_mutex_;
-  std::condition_variable budget_freed_;
-  size_t budget_in_use_ = 0;
   std::atomic<uint64_t> trims_{0};
   void trimmer();
   std::mutex trim_mutex_;
   std::condition_variable trim_wake_;
   bool trim_due_ = false, trim_stop_ = false;
   std::thread trim_thread_;
+  std::mutex documents_mutex_;
+  std::map<std::string, std::shared_ptr<const std::string>> documents_;
   std::once_flag storage_once_;
   nlohmann::ordered_json storage_;
 };

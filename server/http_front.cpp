@@ -10,10 +10,12 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include "server/connection_pool.h"
 #include "server/http_errors.h"
 
 namespace pdeface::server {
@@ -69,22 +71,64 @@ int remaining_ms(Clock::time_point deadline) {
 // this thread, inside process_request).
 thread_local bool t_body_over = false;
 thread_local bool t_timed_out = false;
+thread_local bool t_buffers_full = false;
+
+// Connections above which an idle keep-alive connection's thread hands its unused stack
+// pages back (a few microseconds a request; below it they cost little in all).
+constexpr size_t kTrimStacksAbove = 16;
+
+int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+// What shed_waiting() needs of a connection. `state` is the handshake between the owner
+// thread and a shedding one: only a connection the owner marked waiting (1) can be taken (2).
+struct FrontServer::Connection {
+  int sock = -1;
+  std::atomic<int> state{0};        // 0: busy, 1: waiting on the client, 2: shed
+  std::atomic<bool> idle{false};    // waiting between requests (keep-alive)
+  std::atomic<int64_t> since{0};    // when the idle wait, or the request's head, began
+};
+
+namespace {
 
 // The connection's Stream: one read buffer for the connection's life (pipelined requests
 // survive), poll() instead of select() (no FD_SETSIZE limit), reads bounded by the request's
 // deadline and by its body cap.
 class FrontStream final : public httplib::Stream {
  public:
-  FrontStream(int sock, const FrontLimits& limits) : sock_(sock), limits_(limits) {}
+  FrontStream(int sock, const FrontLimits& limits, FrontServer& server, FrontServer::Connection& conn)
+      : sock_(sock), limits_(limits), server_(server), conn_(conn) {}
+  ~FrontStream() override {
+    end_request();
+    if (reserved_) server_.give_buffer(reserved_);
+  }
 
-  enum class Head { kOk, kClosed, kTimeout, kLineTooLong, kTooLarge, kError };
+  enum class Head { kOk, kClosed, kTimeout, kLineTooLong, kTooLarge, kBusy, kError };
 
   // Waits up to `wait` for the next request's first byte (or until `wake` is readable).
-  bool wait_for_request(std::chrono::milliseconds wait, int wake) {
+  // `idle`: between requests (shed first). False also when the connection was shed.
+  bool wait_for_request(std::chrono::milliseconds wait, int wake, bool idle) {
     if (pos_ < buf_.size()) return true;
+    // Nothing pending: the buffer goes back while the connection waits, and with many
+    // connections so do the stack pages the last request touched.
+    std::string().swap(buf_);
+    pos_ = base_ = 0;
+    settle();
+    if (idle && server_.connection_count() > kTrimStacksAbove) release_unused_stack();
+    conn_.idle = idle;
+    conn_.since = now_ns();
+    if (!begin_wait()) return false;
     pollfd fds[2] = {{sock_, POLLIN, 0}, {wake, POLLIN, 0}};
-    const int n = ::poll(fds, wake >= 0 ? 2 : 1, int(wait.count()));
-    if (n <= 0) return false;
+    int n;
+    do {
+      n = ::poll(fds, wake >= 0 ? 2 : 1, int(wait.count()));
+    } while (n < 0 && errno == EINTR);
+    const bool kept = end_wait();
+    conn_.idle = false;
+    if (!kept || n <= 0) return false;
     if (wake >= 0 && (fds[1].revents & POLLIN)) return false;
     return (fds[0].revents & (POLLIN | POLLHUP | POLLERR)) != 0;
   }
@@ -93,8 +137,10 @@ class FrontStream final : public httplib::Stream {
   // the deadline.
   Head read_head(std::string& head) {
     deadline_ = Clock::now() + limits_.request_timeout;
+    conn_.since = now_ns();
     buf_.erase(0, pos_);
-    pos_ = 0;
+    pos_ = base_ = 0;
+    settle();
     size_t scanned = 0;
     for (;;) {
       // Empty lines before a request line are ignored (RFC 9112 2.2).
@@ -124,21 +170,39 @@ class FrontStream final : public httplib::Stream {
       const size_t first_line = buf_.find('\n');
       if (first_line == std::string::npos && buf_.size() > limits_.max_request_line) return Head::kLineTooLong;
       if (buf_.size() > limits_.max_head_bytes) return Head::kTooLarge;
-      const int got = fill(std::min<size_t>(16384, limits_.max_head_bytes + 4 - buf_.size()));
+      // Within the allowance first (a trickled head takes nothing from the budget), then in
+      // steps of 16 KiB up to the head's cap.
+      const size_t allowance = limits_.connection_allowance;
+      const size_t step = buf_.size() + 512 < allowance ? allowance - buf_.size() : 16384;
+      const int got = fill(std::min<size_t>(step, limits_.max_head_bytes + 4 - buf_.size()));
       if (got == 0) return buf_.empty() ? Head::kClosed : Head::kError;
-      if (got < 0) return t_timed_out ? Head::kTimeout : Head::kError;
+      if (got < 0) return t_buffers_full ? Head::kBusy : t_timed_out ? Head::kTimeout : Head::kError;
     }
   }
 
   // Replaces the head just read (maybe rewritten) and starts the request: httplib reads the
-  // head again from the buffer, then at most `body_cap` bytes of body.
-  void begin_request(const std::string& original, const std::string& head, size_t body_cap) {
+  // head again from the buffer, then at most `body_cap` bytes of body. False (nothing
+  // changed) when the buffer budget cannot take httplib's copy of the head and body.
+  bool begin_request(const std::string& original, const std::string& head, size_t body_cap) {
+    const size_t copy = 2 * head.size() + 2 * body_cap;
+    const size_t need = copy > limits_.connection_allowance ? copy - limits_.connection_allowance : 0;
+    if (need && !server_.take_buffer(need)) {
+      t_buffers_full = true;
+      return false;
+    }
+    request_reserved_ = need;
     buf_.replace(0, original.size(), head);
-    pos_ = 0;
+    pos_ = base_ = 0;
     head_len_ = head.size();
     body_cap_ = body_cap;
+    return true;
   }
-  size_t consumed() const { return pos_; }
+  // After process_request: httplib's copies are gone.
+  void end_request() {
+    if (request_reserved_) server_.give_buffer(request_reserved_);
+    request_reserved_ = 0;
+  }
+  size_t consumed() const { return base_ + pos_; }
   size_t head_len() const { return head_len_; }
 
   bool is_readable() const override { return pos_ < buf_.size() || poll_one(POLLIN, remaining_ms(deadline_)); }
@@ -146,14 +210,18 @@ class FrontStream final : public httplib::Stream {
 
   ssize_t read(char* ptr, size_t size) override {
     const size_t limit = head_len_ + body_cap_;
-    if (pos_ >= limit) {
-      if (pos_ >= head_len_) t_body_over = true;
+    const size_t at = base_ + pos_;
+    if (at >= limit) {
+      if (at >= head_len_) t_body_over = true;
       return -1;
     }
-    size = std::min(size, limit - pos_);
+    size = std::min(size, limit - at);
     if (pos_ >= buf_.size()) {
-      // Drop what httplib has read (the head and body consumed so far stay counted).
-      const int got = fill(std::max<size_t>(4096, std::min<size_t>(size, 65536)));
+      // Drop what httplib has read (the head and body consumed so far stay counted in base_).
+      base_ += buf_.size();
+      buf_.clear();
+      pos_ = 0;
+      const int got = fill(std::max<size_t>(4096, std::min<size_t>(size, 16384)));
       if (got <= 0) return got;
     }
     const size_t n = std::min(size, buf_.size() - pos_);
@@ -178,9 +246,17 @@ class FrontStream final : public httplib::Stream {
   // nothing else on the server side, so it gets a number below FD_SETSIZE.
   socket_t socket() const override { return sock_ < FD_SETSIZE ? sock_ : 0; }
 
-  // Appends up to `want` bytes from the socket, waiting until the deadline.
+  // Appends up to `want` bytes from the socket, waiting until the deadline. 0: closed (or
+  // shed); -1: the deadline passed, or the buffer budget is spent (t_buffers_full).
   int fill(size_t want) {
-    if (!poll_one(POLLIN, remaining_ms(deadline_))) {
+    if (!grow_for(buf_.size() + want)) {
+      t_buffers_full = true;
+      return -1;
+    }
+    if (!begin_wait()) return 0;
+    const bool ready = poll_one(POLLIN, remaining_ms(deadline_));
+    if (!end_wait()) return 0;
+    if (!ready) {
       t_timed_out = true;
       return -1;
     }
@@ -195,6 +271,44 @@ class FrontStream final : public httplib::Stream {
   }
 
  private:
+  // The owner marks the connection waiting on its client around each poll for input; a
+  // shedding thread can take it only then. False: it was shed.
+  bool begin_wait() {
+    int busy = 0;
+    return conn_.state.compare_exchange_strong(busy, 1);
+  }
+  bool end_wait() {
+    int waiting = 1;
+    return conn_.state.compare_exchange_strong(waiting, 0);
+  }
+
+  // Makes the reservation cover a buffer of `size` bytes (libstdc++ at least doubles a
+  // string's capacity when it grows it). False when the budget cannot.
+  bool grow_for(size_t size) {
+    if (size <= buf_.capacity()) return true;
+    if (!cover(std::max(size, 2 * buf_.capacity()))) return false;
+    buf_.reserve(size);
+    settle();
+    return true;
+  }
+  bool cover(size_t capacity) {
+    const size_t need = capacity > limits_.connection_allowance ? capacity - limits_.connection_allowance : 0;
+    if (need <= reserved_) return true;
+    if (!server_.take_buffer(need - reserved_)) return false;
+    reserved_ = need;
+    return true;
+  }
+  // Gives back what the buffer no longer needs (a large capacity left over is shrunk first).
+  void settle() {
+    if (buf_.capacity() > limits_.connection_allowance && buf_.capacity() > 2 * buf_.size()) buf_.shrink_to_fit();
+    const size_t cap = buf_.capacity();
+    const size_t need = cap > limits_.connection_allowance ? cap - limits_.connection_allowance : 0;
+    if (need < reserved_) {
+      server_.give_buffer(reserved_ - need);
+      reserved_ = need;
+    }
+  }
+
   bool poll_one(short events, int timeout_ms) const {
     pollfd p{sock_, events, 0};
     for (;;) {
@@ -227,7 +341,12 @@ class FrontStream final : public httplib::Stream {
 
   const int sock_;
   const FrontLimits& limits_;
+  FrontServer& server_;
+  FrontServer::Connection& conn_;
   std::string buf_;
+  size_t reserved_ = 0;          // of the buffer budget, for buf_ beyond the allowance
+  size_t request_reserved_ = 0;  // of the buffer budget, for httplib's copy of this request
+  size_t base_ = 0;      // bytes of this request dropped from the buffer's front (body reads)
   size_t pos_ = 0;       // next byte httplib reads
   size_t head_len_ = 0;  // the current request's head, at the buffer's start
   size_t body_cap_ = 0;
@@ -420,6 +539,46 @@ FrontServer::~FrontServer() {
 
 bool FrontServer::body_over_limit() { return t_body_over; }
 bool FrontServer::request_timed_out() { return t_timed_out; }
+bool FrontServer::buffers_full() { return t_buffers_full; }
+
+bool FrontServer::take_buffer(size_t bytes) {
+  size_t used = buffered_.load();
+  do {
+    if (used + bytes > limits_.buffer_budget_bytes) return false;
+  } while (!buffered_.compare_exchange_weak(used, used + bytes));
+  return true;
+}
+
+void FrontServer::give_buffer(size_t bytes) { buffered_.fetch_sub(bytes); }
+
+size_t FrontServer::shed_waiting(size_t n) {
+  std::lock_guard<std::mutex> lock(connections_mutex_);
+  if (n <= shedding_) return 0;
+  const size_t want = n - shedding_;
+  std::vector<Connection*> waiting;
+  for (Connection* c : connections_) {
+    if (c->state.load() == 1) waiting.push_back(c);
+  }
+  // Idle keep-alive connections first (closing them is always allowed), then the requests
+  // that have been arriving longest (a trickled head or body).
+  std::sort(waiting.begin(), waiting.end(), [](const Connection* a, const Connection* b) {
+    if (a->idle.load() != b->idle.load()) return a->idle.load();
+    return a->since.load() < b->since.load();
+  });
+  size_t closed = 0;
+  for (Connection* c : waiting) {
+    if (closed == want) break;
+    int expected = 1;
+    if (!c->state.compare_exchange_strong(expected, 2)) continue;
+    // Wakes the owner's poll(); it closes the socket after deregistering (under this mutex),
+    // so the descriptor is still this connection's here.
+    ::shutdown(c->sock, SHUT_RDWR);
+    ++closed;
+  }
+  shedding_ += closed;
+  shed_total_ += closed;
+  return closed;
+}
 
 void FrontServer::drain() {
   if (draining_.exchange(true)) return;
@@ -434,16 +593,41 @@ void FrontServer::drain() {
 }
 
 bool FrontServer::process_and_close_socket(socket_t sock) {
-  FrontStream strm(int(sock), limits_);
+  Connection conn;
+  conn.sock = int(sock);
+  conn.since = now_ns();
+  std::list<Connection*>::iterator registered;
+  {
+    std::lock_guard<std::mutex> lock(connections_mutex_);
+    registered = connections_.insert(connections_.end(), &conn);
+    connection_count_ = connections_.size();
+  }
+  const bool ret = serve_connection(int(sock), conn);
+  {
+    std::lock_guard<std::mutex> lock(connections_mutex_);
+    connections_.erase(registered);
+    connection_count_ = connections_.size();
+    if (conn.state.load() == 2) --shedding_;
+  }
+  ::shutdown(int(sock), SHUT_RDWR);
+  ::close(int(sock));
+  return ret;
+}
+
+bool FrontServer::serve_connection(int sock, Connection& conn) {
   bool ret = true;
   bool linger = false;
+  FrontStream strm(sock, limits_, *this, conn);
   for (size_t count = 0; count < limits_.keep_alive_max_requests; ++count) {
     t_body_over = false;
     t_timed_out = false;
+    t_buffers_full = false;
     // The first request of a connection is awaited as a request (the client just connected),
-    // later ones as keep-alive idling, which drain() cuts short.
-    if (count == 0 ? !strm.wait_for_request(limits_.request_timeout, -1)
-                   : (draining_ || !strm.wait_for_request(limits_.keep_alive_timeout, wake_[0]))) {
+    // later ones as keep-alive idling, which drain() cuts short, and which gives way to
+    // connections waiting for a thread.
+    if (count == 0 ? !strm.wait_for_request(limits_.request_timeout, -1, false)
+                   : (draining_ || (backlog_ && backlog_() > 0) ||
+                      !strm.wait_for_request(limits_.keep_alive_timeout, wake_[0], true))) {
       break;
     }
     std::string head;
@@ -455,16 +639,24 @@ bool FrontServer::process_and_close_socket(socket_t sock) {
       v = refuse(408, "request_timeout", "the request head did not arrive in time", "");
     } else if (got == FrontStream::Head::kLineTooLong) {
       v = refuse(414, "uri_too_long", "the request line is over " + std::to_string(limits_.max_request_line) + " bytes", "path");
+    } else if (got == FrontStream::Head::kBusy) {
+      v = refuse(503, "busy", "the server's request buffers are full; retry", "");
     } else if (got == FrontStream::Head::kTooLarge) {
       v = refuse(431, "header_fields_too_large", "the request head is over " + std::to_string(limits_.max_head_bytes) + " bytes", "headers");
     } else {
       v = check_request_head(head, limits_);
     }
+    // A chunked body's framing adds bytes: httplib gets that much raw input; the handler
+    // checks the decoded size (HttpServer) against max_body_bytes exactly.
+    const size_t body_cap = v.chunked ? limits_.max_body_bytes + limits_.max_body_bytes / 2 + 4096 : v.content_length;
+    if (v.status == 0 && !strm.begin_request(original, head, body_cap)) {
+      v = refuse(503, "busy", "the server's request buffers are full; retry", "");
+    }
     if (v.status != 0) {
       const std::string body = error_body(v.code, v.message, v.field);
       std::string reply = "HTTP/1.1 " + std::to_string(v.status) + " " + reason(v.status) +
                           "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
-                          "\r\nConnection: close\r\n\r\n" + body;
+                          (v.status == 503 ? "\r\nRetry-After: 1" : "") + "\r\nConnection: close\r\n\r\n" + body;
       size_t off = 0;
       while (off < reply.size()) {
         const ssize_t n = strm.write(reply.data() + off, reply.size() - off);
@@ -481,14 +673,11 @@ bool FrontServer::process_and_close_socket(socket_t sock) {
       linger = true;
       break;
     }
-    // A chunked body's framing adds bytes: httplib gets that much raw input; the handler
-    // checks the decoded size (HttpServer) against max_body_bytes exactly.
-    const size_t body_cap = v.chunked ? limits_.max_body_bytes + limits_.max_body_bytes / 2 + 4096 : v.content_length;
-    strm.begin_request(original, head, body_cap);
     // After a chunked body the connection closes: whether httplib read all of it is not known.
     const bool close_connection = count + 1 == limits_.keep_alive_max_requests || draining_ || v.chunked;
     bool connection_closed = false;
     ret = process_request(strm, close_connection, connection_closed, nullptr);
+    strm.end_request();
     if (!ret || connection_closed || close_connection) {
       linger = t_body_over;
       break;
@@ -498,9 +687,7 @@ bool FrontServer::process_and_close_socket(socket_t sock) {
       break;
     }
   }
-  if (linger) linger_close(int(sock));
-  ::shutdown(int(sock), SHUT_RDWR);
-  ::close(int(sock));
+  if (linger) linger_close(sock);
   return ret;
 }
 

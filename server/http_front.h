@@ -14,7 +14,13 @@
 //   - a request body is capped at max_body_bytes however it is framed (chunked included);
 //   - one read buffer per connection, so pipelined requests are all answered in order;
 //   - idle keep-alive connections sleep in poll() (no CPU) and wake on stop();
-//   - stop() drains: no new connection or request, every reply in flight is written whole.
+//   - stop() drains: no new connection or request, every reply in flight is written whole;
+//   - the bytes all connections buffer (heads, bodies, httplib's copy of them) beyond a small
+//     allowance each come from one budget (buffer_budget_bytes): when it is spent a request
+//     gets 503 at once, so the connection cap cannot multiply the head and body caps;
+//   - when every connection thread is taken (--max-connections), shed_waiting() closes the
+//     connections that are waiting on their client (idle keep-alive first, then the slowest
+//     heads and bodies), so a new client is served however many slow ones there are.
 #pragma once
 
 #include <sys/types.h>
@@ -23,6 +29,8 @@
 #include <chrono>
 #include <cstddef>
 #include <functional>
+#include <list>
+#include <mutex>
 #include <string>
 #include <string_view>
 
@@ -40,6 +48,11 @@ struct FrontLimits {
   std::chrono::milliseconds keep_alive_timeout{5000};
   std::chrono::milliseconds write_timeout{10000};
   size_t keep_alive_max_requests = 1000;
+  // Bytes every connection may buffer without asking the budget (a request of a few KiB).
+  size_t connection_allowance = 2u << 10;
+  // Bytes beyond the allowances, all connections together: heads, bodies and httplib's copy
+  // of them (reserved as twice the head and twice the body: its strings grow by doubling).
+  size_t buffer_budget_bytes = 2u << 20;
 };
 
 // What the head check decided. status 0: accepted (possibly with `head` rewritten).
@@ -76,14 +89,40 @@ class FrontServer : public httplib::Server {
   // The current connection's body reads hit the cap / the request deadline (this thread).
   static bool body_over_limit();
   static bool request_timed_out();
+  static bool buffers_full();  // a body read stopped: the buffer budget was spent
+
+  // Closes up to `n` connections waiting on their client (idle keep-alive ones first, then
+  // those whose head or body has been arriving longest), less those closed already and not
+  // yet gone. The connection pool calls it when a new connection finds no free thread.
+  // Returns how many it closed now.
+  size_t shed_waiting(size_t n);
+  // Connections waiting for a thread (the pool's queue): an idle keep-alive connection
+  // closes instead of idling while there are any.
+  void set_backlog_probe(std::function<size_t()> probe) { backlog_ = std::move(probe); }
+  size_t buffered_bytes() const { return buffered_.load(); }
+  size_t connection_count() const { return connection_count_.load(std::memory_order_relaxed); }
+  size_t shed_total() const { return shed_total_.load(); }
+
+  // One connection as shed_waiting() sees it (http_front.cpp).
+  struct Connection;
+  bool take_buffer(size_t bytes);
+  void give_buffer(size_t bytes);
 
  private:
   bool process_and_close_socket(socket_t sock) override;
+  bool serve_connection(int sock, Connection& conn);
 
   FrontLimits limits_;
   RefusalHook refused_;
   std::atomic<bool> draining_{false};
   int wake_[2] = {-1, -1};  // a pipe: readable once drain() ran, wakes idle connections
+  std::function<size_t()> backlog_;
+  std::atomic<size_t> buffered_{0};  // of limits_.buffer_budget_bytes
+  std::mutex connections_mutex_;
+  std::list<Connection*> connections_;
+  size_t shedding_ = 0;  // closed by shed_waiting(), their threads not yet done (under the mutex)
+  std::atomic<size_t> shed_total_{0};
+  std::atomic<size_t> connection_count_{0};
 };
 
 }  // namespace pdeface::server

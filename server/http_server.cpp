@@ -50,12 +50,18 @@ std::string range_total(const std::string& content_range) {
 HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log,
                        std::shared_ptr<spdlog::logger> log, std::vector<Route> extra_routes)
     : options_(std::move(options)), access_log_(std::move(access_log)), log_(std::move(log)),
-      compute_(std::max(1, options_.threads)), replies_(options_.reply_budget_bytes) {
+      compute_(std::max(1, options_.threads)), replies_(options_.work_budget_bytes) {
   // A thread per connection (idle keep-alive ones must not starve new clients), a few kept
   // warm; the CPU-heavy routes are bounded by compute_ instead.
   const size_t max_connections = size_t(std::max(1, options_.max_connections));
   const size_t warm = std::min(max_connections, size_t(std::max(1, options_.threads)));
-  http_.new_task_queue = [warm, max_connections] { return new ConnectionPool(warm, max_connections); };
+  http_.new_task_queue = [this, warm, max_connections] {
+    auto* pool = new ConnectionPool(warm, max_connections);
+    // Every thread taken: connections that are only waiting on their clients make room.
+    pool->set_overload_handler([this](size_t missing) { http_.shed_waiting(missing); });
+    http_.set_backlog_probe([pool] { return pool->backlog(); });
+    return pool;
+  };
   http_.set_payload_max_length(options_.max_body_bytes);
   http_.set_keep_alive_timeout(options_.keep_alive_timeout_s);
   http_.set_keep_alive_max_count(options_.keep_alive_max_requests);
@@ -72,6 +78,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   limits.keep_alive_timeout = std::chrono::seconds(std::max<time_t>(1, options_.keep_alive_timeout_s));
   limits.write_timeout = std::chrono::seconds(std::max<time_t>(1, options_.write_timeout_s));
   limits.keep_alive_max_requests = std::max<size_t>(1, options_.keep_alive_max_requests);
+  limits.buffer_budget_bytes = options_.request_buffer_bytes;
   http_.set_front_limits(limits);
   // A request the front refused before httplib parsed it: counted and logged like the rest.
   http_.set_refusal_hook([this](const std::string& request_line, const std::string& remote, int status, size_t bytes) {
@@ -105,6 +112,14 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     t_route = kUnmatched;
     t_start = std::chrono::steady_clock::now();
     t_started = true;
+    // No route has a long path, and httplib matches each route's std::regex against it
+    // recursively (libstdc++: about 0.6 KB of stack a character, 4.5 MiB for an 8 KB path
+    // under /v1/models/): long paths are answered before any regex runs.
+    const bool regex_tail = req.method == "OPTIONS" || req.path.rfind("/v1/models/", 0) == 0;
+    if (req.path.size() > (regex_tail ? 128u : 1024u)) {
+      send_error(res, 404, "route_not_found", "no route has a path this long", "path");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (req.path.find('\0') != std::string::npos) {
       send_error(res, 400, "bad_request", "NUL in the path", "path");
       return httplib::Server::HandlerResponse::Handled;
@@ -140,6 +155,15 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
         if (ec || real.compare(0, web_root_canonical_.size(), web_root_canonical_) != 0 ||
             (real.size() > web_root_canonical_.size() && real[web_root_canonical_.size()] != '/')) {
           send_error(res, 404, "route_not_found", "no such route", "");
+          return httplib::Server::HandlerResponse::Handled;
+        }
+        // httplib reads the whole file into the reply: its bytes come from the reply budget
+        // before it is read.
+        const auto size = std::filesystem::file_size(real, ec);
+        if (!ec && size > options_.reply_allowance_bytes &&
+            !hold_reply_bytes(&replies_, size_t(size), std::chrono::milliseconds(options_.compute_wait_ms))) {
+          res.set_header("Retry-After", "1");
+          send_error(res, 503, "busy", "too many large replies are being sent; retry", "");
           return httplib::Server::HandlerResponse::Handled;
         }
       }
@@ -183,6 +207,14 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
         ~Release() { gate.release(); }
       } release{compute_};
       route.handler(ctx, req, res);
+      // A reply built in the slot is held in the work budget before the slot goes (mesh
+      // replies hold theirs already): bodies waiting to be written stay within the budget.
+      if (res.body.size() > options_.reply_allowance_bytes && held_reply_bytes() == 0 &&
+          !hold_reply_bytes(&replies_, res.body.size(), std::chrono::milliseconds(options_.compute_wait_ms))) {
+        res.headers.clear();
+        res.set_header("Retry-After", "1");
+        send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+      }
     };
     route_methods_.emplace_back(std::regex(route.pattern), route.method);
     if (route.method == "POST" && route.compute) json_posts_.emplace_back(route.pattern);
@@ -217,6 +249,13 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   // Every 4xx/5xx that no handler gave a body (unknown route, body over the limit, a request
   // httplib could not parse) gets the same JSON shape.
   http_.set_error_handler(httplib::Server::HandlerWithResponse([this](const httplib::Request& req, httplib::Response& res) {
+    if (FrontServer::buffers_full()) {
+      close_after(req);
+      res.status = 503;
+      res.set_header("Retry-After", "1");
+      res.set_content(error_body("busy", "the server's request buffers are full; retry", ""), "application/json");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (FrontServer::body_over_limit() || FrontServer::request_timed_out()) {
       // The front cut the body (over the cap, or past the request's deadline): httplib saw a
       // failed read (400). The rest of the body is unread: the connection closes.
@@ -261,7 +300,20 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   }));
 
   // After httplib applied ranges and its defaults, before the head is written.
-  http_.set_post_routing_handler([](const httplib::Request&, httplib::Response& res) {
+  http_.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    // Every reply body over the allowance is held in the reply budget until written (mesh
+    // replies and static files took theirs before they were built or read).
+    const size_t bytes = res.body.size();
+    if (bytes > options_.reply_allowance_bytes && held_reply_bytes() == 0 && req.method != "HEAD" &&
+        !hold_reply_bytes(&replies_, bytes, std::chrono::milliseconds(options_.compute_wait_ms))) {
+      res.status = 503;
+      res.headers.clear();
+      res.set_header("Retry-After", "1");
+      res.body = error_body("busy", "too many large replies are being sent; retry", "");
+      res.set_header("Content-Type", "application/json");
+      res.set_header("Content-Length", std::to_string(res.body.size()));
+      return;
+    }
     if (res.status == 304) {
       // A 304 has no body, and no Content-Length (httplib adds "0", which a cache could take
       // for the representation's length).
@@ -300,7 +352,10 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     metrics_.record(route, res.status, seconds, reply_body_bytes(res));
     t_route = nullptr;
     t_started = false;
-    release_reply_bytes();  // the reply has been written
+    if (held_reply_bytes() > 0) {
+      release_reply_bytes();  // the reply has been written
+      if (auto service = context().service) service->note_released();
+    }
     access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now()));
   });
 }

@@ -49,8 +49,15 @@ struct ServerOptions {
   bool tcp_nodelay = true;
   // Budget of GET /v1/face's prepared requests by target (RouteContext::prepared); 0: none.
   size_t prepared_cache_bytes = 1u << 20;
-  // Bytes of mesh replies being sent at once (server/connection_pool.h ByteBudget).
-  size_t reply_budget_bytes = 24u << 20;
+  // The work budget (--work-mb): bytes of builds (face_service.h's bounds) and of replies
+  // being sent at once (server/connection_pool.h ByteBudget): mesh replies, rigs, JSON
+  // bodies' parse trees, static files and every other reply over reply_allowance_bytes. A
+  // request whose bound exceeds the whole budget is refused before it is built (400).
+  size_t work_budget_bytes = 24u << 20;
+  size_t reply_allowance_bytes = 1u << 10;  // smaller replies take no budget
+  // Bytes beyond a small allowance per connection that all connections may buffer for
+  // request heads and bodies (server/http_front.h FrontLimits::buffer_budget_bytes): --buffer-mb.
+  size_t request_buffer_bytes = 2u << 20;
   // The request head's limits (server/http_front.h): request line, each header line, the
   // number of headers, the whole head.
   size_t max_request_line = 8192;

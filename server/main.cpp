@@ -63,14 +63,28 @@ namespace {
 
 // glibc malloc for a server whose builds allocate and free tens of MB on many threads
 // (docs/BENCHMARKS.md section (5)): at most 2 arenas (the default, 8 per core, keeps each
-// thread's freed build buffers in its own arena), and a fixed mmap threshold of 256 KiB
+// thread's freed build buffers in its own arena), and a fixed mmap threshold of 64 KiB
 // (the default one rises after each large free up to 32 MiB, after which a build's large
-// buffers come from the heap and stay resident). An environment setting (MALLOC_ARENA_MAX,
-// MALLOC_MMAP_THRESHOLD_, MALLOC_TRIM_THRESHOLD_) wins, for measurements.
+// buffers come from the heap and stay resident; at 64 KiB a rig's per-target arrays, about
+// 150 KB each, go back to the system as soon as they are written out). An environment
+// setting (MALLOC_ARENA_MAX, MALLOC_MMAP_THRESHOLD_, MALLOC_TRIM_THRESHOLD_) wins, for
+// measurements.
 void tune_malloc() {
   if (!std::getenv("MALLOC_ARENA_MAX")) mallopt(M_ARENA_MAX, 2);
-  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 256 * 1024);
+  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 64 * 1024);
   if (!std::getenv("MALLOC_TRIM_THRESHOLD_")) mallopt(M_TRIM_THRESHOLD, 1024 * 1024);
+}
+
+// The resident-memory bound the budgets give (docs/BENCHMARKS.md (5), tested by
+// tests/hardening/memory_bound_test.cpp): the code, both bundled models and their default
+// bases (14 MiB measured at start-up), the prepared-request cache (1 MiB), the reply cache,
+// the basis cache, the work budget, the request-buffer budget, 24 KiB per connection (its
+// thread's resident stack, TLS and malloc cache, 20 KiB measured with 1,024 idle keep-alive
+// connections, and the unbudgeted allowances of its head, body and reply)
+// and the 4 MiB of free heap the trimmer lets grow before handing it back.
+size_t memory_bound_bytes(size_t cache, size_t bases, size_t work, size_t buffers, size_t connections) {
+  return (size_t(14) << 20) + (size_t(1) << 20) + cache + bases + work + buffers + connections * (24u << 10) +
+         (size_t(4) << 20);
 }
 
 }  // namespace
@@ -105,6 +119,15 @@ int main(int argc, char** argv) {
   app.add_option("--cache-mb", cache_mb, "Reply cache budget in MiB (0 disables)")
       ->capture_default_str()
       ->check(CLI::Range(0, 65536));
+  int work_mb = int(options.work_budget_bytes >> 20);
+  app.add_option("--work-mb", work_mb,
+                 "Work budget in MiB: builds and replies in flight (a request needing more is refused, 400)")
+      ->capture_default_str()
+      ->check(CLI::Range(4, 65536));
+  int buffer_mb = int(options.request_buffer_bytes >> 20);
+  app.add_option("--buffer-mb", buffer_mb, "Request heads and bodies buffered by all connections, MiB (more: 503)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 65536));
   app.add_option("--cors-origin", options.cors_origins, "Origin allowed to call the API from a browser, repeatable ('*': any)");
   app.add_option("--web-root", web_root, "Directory served at / (default: clients/web of the source tree, if it exists; '' for none)");
   try {
@@ -149,6 +172,8 @@ int main(int argc, char** argv) {
     }
   }
 
+  options.work_budget_bytes = size_t(work_mb) << 20;
+  options.request_buffer_bytes = size_t(buffer_mb) << 20;
   if (web_root == "(default)") web_root = first_existing(candidate_paths("clients/web", PDEFACE_SOURCE_WEB_ROOT));
   options.web_root = web_root;
   const std::string openapi_path = first_existing(candidate_paths("proto/openapi.yaml", PDEFACE_SOURCE_OPENAPI));
@@ -212,6 +237,13 @@ int main(int argc, char** argv) {
               m.get() == &(*service)->registry().default_model() ? " [default]" : "", m->origin);
   }
   server.set_service(std::move(service).value());
+  const size_t bound = memory_bound_bytes(service_options.reply_cache_bytes, service_options.basis_cache_bytes,
+                                          options.work_budget_bytes, options.request_buffer_bytes,
+                                          size_t(options.max_connections));
+  log->info("memory bound {:.1f} MiB ({:.1f} MB): 15 + cache {} + bases {} + work {} + buffers {} MiB + {} connections "
+            "x 24 KiB + 4",
+            double(bound) / double(1 << 20), double(bound) / 1e6, cache_mb, service_options.basis_cache_bytes >> 20,
+            work_mb, buffer_mb, options.max_connections);
   log->info("ready: {} threads, reply cache {} MiB, body limit {} bytes", options.threads, cache_mb,
             options.max_body_bytes);
 

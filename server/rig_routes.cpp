@@ -1,5 +1,7 @@
 // GET /v1/rig and POST /v1/animate (declared in routes.h): parse, prepare, ETag / 304, render,
 // reply with the mesh headers plus X-Morph-Targets.
+#include <cstdio>
+
 #include "server/routes.h"
 
 namespace pdeface::server {
@@ -12,6 +14,16 @@ constexpr const char* kRigCacheControl = "public, no-cache";
 void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
               const Expected<PreparedRig>& prepared) {
   if (!prepared) return send_error(res, prepared.status());
+  const size_t work = rig_build_bound(*prepared);
+  if (ctx.replies && work > ctx.replies->capacity()) {
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "a rig of %zu targets at %zu vertices needs about %.1f MiB to build and send, over the server's work "
+                  "budget of %.1f MiB (--work-mb); ask for fewer targets, format=glb or a coarser grid",
+                  prepared->plan.targets.size(), grid_vertex_count(prepared->model->model, prepared->resolution),
+                  double(work) / double(1 << 20), double(ctx.replies->capacity()) / double(1 << 20));
+    return send_error(res, 400, "out_of_range", text, "aus");
+  }
   res.set_header("ETag", prepared->etag);
   res.set_header("Cache-Control", kRigCacheControl);
   if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
@@ -25,18 +37,20 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     res.status = 304;
     return;
   }
+  if (!hold_reply_bytes(ctx.replies, work, std::chrono::milliseconds(30000))) {
+    res.set_header("Retry-After", "1");
+    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+  }
   bool hit = false;
   auto reply = ctx.service->render_rig(*prepared, &hit);
   if (!reply) {
+    release_reply_bytes();
     if (reply.status().code() == StatusCode::kInternal) {
       ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
     }
     return send_error(res, reply.status());
   }
-  if (!hold_reply_bytes(ctx.replies, (*reply)->body.size(), std::chrono::milliseconds(30000))) {
-    res.set_header("Retry-After", "1");
-    return send_error(res, 503, "busy", "too many large replies are being sent; retry", "");
-  }
+  resize_reply_bytes((*reply)->body.size(), std::chrono::milliseconds(30000));
   send_mesh_reply(req, res, *reply, hit, false,
                   {{"X-Morph-Targets", std::to_string(prepared->plan.targets.size())}});
 }
@@ -50,7 +64,13 @@ void get_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Resp
 }
 
 void post_animate(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  // The body's parse tree (as for /v1/synthesize), held in the work budget while it lives.
+  if (!hold_reply_bytes(ctx.replies, 65536 + 48 * req.body.size(), std::chrono::milliseconds(30000))) {
+    res.set_header("Retry-After", "1");
+    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+  }
   auto request = parse_animate_json(req.body);
+  release_reply_bytes();
   if (!request) return send_error(res, request.status());
   send_rig(ctx, req, res, ctx.service->prepare_animation(*request));
 }

@@ -118,7 +118,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
     info["unavailable"] = p.plan.unavailable;
   }
   o.extras = {{"pdeface", std::move(info)}};
-  auto bytes = write_rig_gltf(*rig, o, p.animation ? &*p.animation : nullptr);
+  auto bytes = write_rig_gltf(std::move(rig).value(), o, p.animation ? &*p.animation : nullptr);
   if (!bytes) return Status(StatusCode::kInternal, "glTF encoding failed: " + bytes.status().message());
   auto reply = std::make_shared<MeshReply>();
   reply->body = std::move(bytes).value();
@@ -128,10 +128,20 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   reply->triangle_count = rig->neutral.triangle_count();
   reply->model_id = model.id;
   reply->skipped = p.skipped;
-  reply->body.shrink_to_fit();  // encoders grow their output: keep no slack in the cache
+  trim_slack(reply->body);  // encoders grow their output: keep little slack in the cache
   reply->solve_ms = solve_ms;
   reply->build_ms = ms_since(started);
   return std::shared_ptr<const MeshReply>(std::move(reply));
+}
+
+// Every target's morph data exists whole once (the writer frees each as it copies it into
+// the buffer): measured 22.3 MiB for ict-hifi's 58 targets with normals at the default grid
+// (a 19.1 MB glb), plain or meshopt. glTF JSON adds the base64 text and its dump.
+size_t rig_build_bound(const PreparedRig& p) {
+  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  const size_t per_target = p.options.normals ? 26 : 13;
+  const size_t bytes = v * (150 + p.plan.targets.size() * per_target);
+  return (size_t(2) << 20) + (p.options.binary ? bytes : bytes * 3);
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const PreparedRig& p, bool* cache_hit) {
@@ -142,14 +152,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const Prepare
   }
   ++misses_;
   if (cache_hit) *cache_hit = false;
-  Expected<std::shared_ptr<const MeshReply>> reply = std::shared_ptr<const MeshReply>();
-  {
-    // The mesh and every target's deltas (positions and normals, doubles while built).
-    const size_t vertices = size_t(std::max(1, p.model->model.patch_count() * p.resolution.u_per_patch + 1)) *
-                            size_t(std::max(1, p.resolution.v_samples));
-    auto reservation = reserve_build((1u << 20) + vertices * (200 + 48 * p.plan.targets.size()));
-    reply = build_rig_reply(p);
-  }
+  Expected<std::shared_ptr<const MeshReply>> reply = build_rig_reply(p);
   after_build();
   if (!reply) return reply.status();
   replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());

@@ -15,6 +15,22 @@ using ojson = nlohmann::ordered_json;
 // revalidate each time, which costs the server a name resolution and a 304.
 constexpr const char* kMeshCacheControl = "public, no-cache";
 
+constexpr auto kWorkWait = std::chrono::milliseconds(30000);
+
+// The request that would need `bytes` of working memory does not fit the work budget at all.
+Status over_work_budget(const RouteContext& ctx, size_t bytes, const std::string& what, const std::string& field,
+                        const std::string& advice) {
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "%s needs about %.1f MiB to build and send, over the server's work budget of %.1f MiB (--work-mb); %s",
+                what.c_str(), double(bytes) / double(1 << 20), double(ctx.replies->capacity()) / double(1 << 20),
+                advice.c_str());
+  return out_of_range(text, field);
+}
+
+// A JSON body's parse tree, at most (nlohmann::json: 16 bytes a value, map nodes for objects).
+size_t json_parse_bound(size_t body_bytes) { return 65536 + 48 * body_bytes; }
+
 }  // namespace
 
 size_t prepared_request_bytes(const PreparedRequest& p) {
@@ -31,6 +47,8 @@ std::vector<Route> default_routes() {
   return {
       {"GET", "/v1/face", "/v1/face", true, get_face, true},
       {"POST", "/v1/synthesize", "/v1/synthesize", true, post_synthesize, true},
+      // The documents are kept as text (FaceService::document) and sent from it; /metrics is
+      // built per request, under the compute slots so that connections cannot multiply it.
       {"GET", "/", "/", false, get_index},
       {"GET", "/openapi.yaml", "/openapi.yaml", false, get_openapi},
       {"GET", "/healthz", "/healthz", false, get_healthz},
@@ -42,7 +60,7 @@ std::vector<Route> default_routes() {
       {"GET", "/v1/storage", "/v1/storage", true, get_storage, true},
       {"GET", "/v1/rig", "/v1/rig", true, get_rig, true},
       {"POST", "/v1/animate", "/v1/animate", true, post_animate, true},
-      {"GET", "/metrics", "/metrics", false, get_metrics},
+      {"GET", "/metrics", "/metrics", false, get_metrics, true},
   };
 }
 
@@ -96,6 +114,17 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
   const bool may_compress = is_obj && (accept.find("gzip") != std::string::npos ||
                                        accept.find("br") != std::string::npos ||
                                        accept.find("deflate") != std::string::npos);
+  // The build and the reply (a compressible OBJ is copied, then compressed: three times its
+  // size) must fit the work budget; a request that never could is refused before anything.
+  const size_t reply_factor = may_compress ? 3 : 1;
+  const size_t work = std::max(mesh_build_bound(prepared), mesh_reply_bound(prepared) * reply_factor);
+  if (ctx.replies && work > ctx.replies->capacity()) {
+    const size_t v = grid_vertex_count(prepared.model->model, prepared.resolution);
+    return send_error(res, over_work_budget(ctx, work,
+                                            "a " + std::string(mesh_format_name(prepared.format)) + " mesh of " +
+                                                std::to_string(v) + " vertices",
+                                            "resolution", "ask for a coarser grid or another format"));
+  }
   res.set_header("ETag", may_compress ? "W/" + prepared.etag : prepared.etag);
   res.set_header("Cache-Control", kMeshCacheControl);
   res.set_header("Vary", "Accept-Encoding");
@@ -110,18 +139,20 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
     res.status = 304;
     return;
   }
+  if (!hold_reply_bytes(ctx.replies, work, kWorkWait)) {
+    res.set_header("Retry-After", "1");
+    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+  }
   bool hit = false;
   auto reply = ctx.service->render(prepared, &hit);
   if (!reply) {
+    release_reply_bytes();
     if (http_status((reply.status().code())) >= 500) ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
     return send_error(res, reply.status());
   }
-  // An OBJ reply is copied into res.body only when httplib may compress it.
-  if (!hold_reply_bytes(ctx.replies, (*reply)->body.size() * (may_compress ? 2 : 1),
-                        std::chrono::milliseconds(30000))) {
-    res.set_header("Retry-After", "1");
-    return send_error(res, 503, "busy", "too many large replies are being sent; retry", "");
-  }
+  // The build's memory is gone; the reply (and, for OBJ that httplib may compress, its copy
+  // and the compressed text) stays held until written.
+  resize_reply_bytes((*reply)->body.size() * reply_factor, kWorkWait);
   send_mesh_reply(req, res, *reply, hit, may_compress);
 }
 
@@ -176,11 +207,15 @@ void get_index(const RouteContext&, const httplib::Request&, httplib::Response& 
                     "/v1/synthesize", "/v1/face", "/v1/storage", "/v1/rig", "/v1/animate", "/metrics"}}});
 }
 
-void get_openapi(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
+void get_openapi(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   if (!ctx.openapi_text || ctx.openapi_text->empty()) {
     return send_error(res, 404, "not_found", "the OpenAPI document was not found at start-up", "");
   }
-  res.set_content(*ctx.openapi_text, "application/yaml");
+  if (!req.ranges.empty()) return res.set_content(*ctx.openapi_text, "application/yaml");
+  const std::string* text = ctx.openapi_text;  // HttpServer's, alive while it serves
+  res.set_content_provider(text->size(), "application/yaml", [text](size_t offset, size_t length, httplib::DataSink& sink) {
+    return sink.write(text->data() + offset, length);
+  });
 }
 
 void get_healthz(const RouteContext&, const httplib::Request&, httplib::Response& res) {
@@ -194,26 +229,49 @@ void get_readyz(const RouteContext& ctx, const httplib::Request&, httplib::Respo
   send_json(res, {{"status", "ready"}, {"models", std::move(models)}});
 }
 
-void get_models(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
-  send_json(res, ctx.service->models_json());
+namespace {
+// A kept document, sent from the shared text (no copy per request; a Range gets the copy
+// httplib cuts).
+void send_document(const httplib::Request& req, httplib::Response& res, std::shared_ptr<const std::string> text) {
+  res.status = 200;
+  if (!req.ranges.empty()) return res.set_content(*text, "application/json");
+  const size_t size = text->size();
+  res.set_content_provider(size, "application/json", [held = std::move(text)](size_t offset, size_t length, httplib::DataSink& sink) {
+    return sink.write(held->data() + offset, length);
+  });
+}
+}  // namespace
+
+void get_models(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  FaceService* service = ctx.service.get();
+  send_document(req, res, service->document("models", [service] { return service->models_json(); }));
 }
 
 void get_model(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
-  auto facts = ctx.service->model_json(req.matches[1]);
-  if (!facts) return send_error(res, facts.status());
-  send_json(res, *facts);
+  const std::string id = req.matches[1];
+  if (!ctx.service->registry().find(id)) return send_error(res, ctx.service->model_json(id).status());
+  FaceService* service = ctx.service.get();
+  send_document(req, res, service->document("model:" + id, [service, &id] { return *service->model_json(id); }));
 }
 
-void get_aus(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
-  send_json(res, ctx.service->aus_json());
+void get_aus(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  FaceService* service = ctx.service.get();
+  send_document(req, res, service->document("aus", [service] { return service->aus_json(); }));
 }
 
-void get_expressions(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
-  send_json(res, ctx.service->expressions_json());
+void get_expressions(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  FaceService* service = ctx.service.get();
+  send_document(req, res, service->document("expressions", [service] { return service->expressions_json(); }));
 }
 
 void post_synthesize(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
-  send_mesh(ctx, req, res, parse_synthesis_json(req.body));
+  if (!hold_reply_bytes(ctx.replies, json_parse_bound(req.body.size()), kWorkWait)) {
+    res.set_header("Retry-After", "1");
+    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+  }
+  auto request = parse_synthesis_json(req.body);
+  release_reply_bytes();
+  send_mesh(ctx, req, res, request);
 }
 
 void get_face(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
@@ -231,8 +289,16 @@ void get_face(const RouteContext& ctx, const httplib::Request& req, httplib::Res
   send_prepared(ctx, req, res, *held);
 }
 
-void get_storage(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {
-  send_json(res, ctx.service->storage_json());
+void get_storage(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  // Built once, one default-resolution face at a time (an OBJ of the largest model: 4.4 MiB).
+  if (!hold_reply_bytes(ctx.replies, size_t(8) << 20, kWorkWait)) {
+    res.set_header("Retry-After", "1");
+    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+  }
+  FaceService* service = ctx.service.get();
+  auto text = service->document("storage", [service] { return service->storage_json(); });
+  release_reply_bytes();
+  send_document(req, res, std::move(text));
 }
 
 void get_metrics(const RouteContext& ctx, const httplib::Request&, httplib::Response& res) {

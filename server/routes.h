@@ -31,7 +31,8 @@ struct RouteContext {
   // GET /v1/face's prepared requests by request target, valid for `service` only (HttpServer
   // makes a new one with each service). Null: prepare every request.
   std::shared_ptr<LruCache<PreparedRequest>> prepared;
-  ByteBudget* replies = nullptr;  // mesh reply bytes being sent at once; null: unbounded
+  // The work budget (--work-mb): bytes of builds and of replies in flight; null: unbounded.
+  ByteBudget* replies = nullptr;
 };
 
 using RouteHandler = std::function<void(const RouteContext&, const httplib::Request&, httplib::Response&)>;
@@ -42,7 +43,7 @@ struct Route {
   std::string name;      // metrics label, e.g. "/v1/models/{id}"
   bool needs_service;    // answer 503 until the models are loaded
   RouteHandler handler;
-  bool compute = false;  // builds meshes: runs under HttpServer's bounded compute slots
+  bool compute = false;  // builds meshes or documents: runs under HttpServer's bounded compute slots
 };
 
 std::vector<Route> default_routes();

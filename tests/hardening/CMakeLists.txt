@@ -34,6 +34,7 @@ if(TARGET pdeface_server_lib)
     server_faults_test.cpp
     server_security_test.cpp
     hostile_clients_test.cpp
+    memory_bound_test.cpp
     ${PDEFACE_SOURCE_DIR}/tests/server/server_test_support.cpp
   )
   target_include_directories(pdeface_hardening_server_tests PRIVATE ${PDEFACE_SOURCE_DIR}/tests/server)

@@ -397,6 +397,76 @@ TEST_P(Hostile, ARequestTrickledInIsDroppedAtTheReadTimeout) {
   expect_healthy(port);
 }
 
+// 1,030 connections, more than the server's 1,024 connection threads, every one of them
+// holding a thread: trickling a head a byte a second (slowloris), or idle after a request.
+// A new client must still get its /healthz while they are open. The bare server's request
+// and keep-alive timeouts are set to 60 s, so without shedding the probe would wait that
+// long: it must be answered within the test's own 20 s. nginx (the edge) reads heads itself.
+constexpr int kCrowd = 1030;
+
+std::vector<int> open_crowd(int port, const std::string& first_bytes, bool read_reply_first) {
+  std::vector<int> fds;
+  for (int i = 0; i < kCrowd; ++i) {
+    const int fd = connect_loopback(port);
+    if (fd < 0) break;
+    fds.push_back(fd);
+    if (!send_all(fd, first_bytes)) break;
+  }
+  if (read_reply_first) {
+    for (int fd : fds) read_reply(fd, 20s);
+  }
+  return fds;
+}
+
+size_t still_open(const std::vector<int>& fds) {
+  size_t open = 0;
+  for (int fd : fds) {
+    pollfd p{fd, POLLIN, 0};
+    char c;
+    if (::poll(&p, 1, 0) == 0 || ::recv(fd, &c, 1, MSG_PEEK | MSG_DONTWAIT) > 0) ++open;
+  }
+  return open;
+}
+
+TestServer::Config crowd_config() {
+  TestServer::Config config;
+  config.http.read_timeout_s = 60;
+  config.http.keep_alive_timeout_s = 60;
+  return config;
+}
+
+TEST_P(Hostile, SlowlorisCrowdDoesNotBlockANewClient) {
+  ASSERT_GE(hardening::raise_fd_limit(), 3 * kCrowd + 64);
+  START(crowd_config());
+  std::vector<int> slow = open_crowd(port, "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: ", false);
+  ASSERT_EQ(slow.size(), size_t(kCrowd));
+  // Two rounds of one more header byte on every connection, a second apart, then the probe
+  // while they keep trickling.
+  for (int round = 0; round < 2; ++round) {
+    for (int fd : slow) send_all(fd, "s");
+    std::this_thread::sleep_for(1s);
+  }
+  const RawReply probe = raw_request(port, get_request("/healthz"), 20s);
+  EXPECT_EQ(probe.status, 200) << "a new client was not served while " << kCrowd << " heads trickled in";
+  for (int fd : slow) send_all(fd, "s");
+  // The crowd is still there (the server closes only as many as it needs threads for).
+  EXPECT_GT(still_open(slow), size_t(kCrowd / 2));
+  for (int fd : slow) ::close(fd);
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, MoreIdleConnectionsThanThreadsDoNotBlockANewClient) {
+  ASSERT_GE(hardening::raise_fd_limit(), 3 * kCrowd + 64);
+  START(crowd_config());
+  std::vector<int> idle = open_crowd(port, get_request("/healthz"), true);
+  ASSERT_EQ(idle.size(), size_t(kCrowd));
+  const RawReply probe = raw_request(port, get_request("/v1/face?aus=AU12:0.5"), 20s);
+  EXPECT_EQ(probe.status, 200) << "a new client was not served beside " << kCrowd << " idle keep-alive connections";
+  EXPECT_GT(still_open(idle), size_t(kCrowd / 2));
+  for (int fd : idle) ::close(fd);
+  expect_healthy(port);
+}
+
 // ---- 5. SIGTERM under load: every reply in flight arrives whole -------------------------------
 
 TEST(HostileDrain, SigtermUnderLoadWritesEveryReplyInFlightWhole) {

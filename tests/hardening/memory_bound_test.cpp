@@ -1,0 +1,130 @@
+// Issue 13: the server's resident memory stays within the bound it states at start-up
+// (server/main.cpp memory_bound_bytes; README, docs/BENCHMARKS.md (5)), for the defaults
+// under 96 MB. The real binary with its defaults (both bundled models, --cache-mb 16,
+// --work-mb 24, --buffer-mb 2, --max-connections 1024) takes a small hostile mix: a crowd of
+// 1,000 idle keep-alive connections, the largest requests the budgets admit in each format
+// (meshes at 24 x 146 per patch, the default rig of every target, glTF JSON, OBJ the client
+// may have compressed), uncached faces, JSON documents, 64 KiB bodies, bodies over the cap,
+// header floods, long paths and multi-range requests, from 12 clients at once. Then VmHWM
+// (the peak resident set, from /proc) must be within the stated bound, and the server healthy.
+#include <signal.h>
+#include <sys/types.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "net_util.h"
+
+namespace pdeface::hardening {
+namespace {
+
+using namespace std::chrono_literals;
+
+// VmHWM or VmRSS of `pid` in bytes (0 when unreadable).
+size_t proc_status_bytes(pid_t pid, const std::string& key) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(key + ":", 0) == 0) return size_t(std::strtoull(line.c_str() + key.size() + 1, nullptr, 10)) * 1024;
+  }
+  return 0;
+}
+
+std::string post(const std::string& target, const std::string& body, const std::string& extra = "") {
+  return "POST " + target + " HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: " +
+         std::to_string(body.size()) + "\r\n" + extra + "\r\n" + body;
+}
+
+// The mix: request i of client c (deterministic; weights vary so that faces are built).
+std::string mix_request(int c, int i) {
+  const std::string w = "0." + std::to_string(10 + (c * 37 + i * 11) % 89);
+  switch ((c + i) % 16) {
+    case 0: return get_request("/v1/face?aus=AU12:" + w + "&u_per_patch=24&v_samples=146");
+    case 1: return get_request("/v1/face?aus=AU4:" + w + "&u_per_patch=24&v_samples=146&format=obj");
+    case 2: return get_request("/v1/rig");
+    case 3: return get_request("/v1/rig?model=ict-thesis&compression=meshopt");
+    case 4: return get_request("/v1/face?aus=AU1:" + w + "&format=gltf&compression=none");
+    case 5: return get_request("/v1/face?aus=AU6:" + w + "&format=obj", "Accept-Encoding: gzip\r\n");
+    case 6: return post("/v1/synthesize", "{\"aus\": {\"AU12\": " + w + ", \"AU25\": 0.5}}");
+    case 7: return get_request(i % 2 ? "/v1/models" : "/v1/storage");
+    case 8: return post("/nowhere", std::string(65536, ' '));
+    case 9: return post("/v1/synthesize", "[" + std::string(65000, '[') );
+    case 10: {
+      std::string flood = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
+      for (int k = 0; k < 60; ++k) flood += "X-Pad-" + std::to_string(k) + ": " + std::string(500, 'p') + "\r\n";
+      return flood + "\r\n";
+    }
+    case 11: return get_request("/v1/models/" + std::string(8000, 'a'));
+    case 12: {
+      std::string ranges = "bytes=0-";
+      for (int k = 0; k < 800; ++k) ranges += ",0-";
+      return get_request("/v1/face?aus=AU9:" + w, "Range: " + ranges + "\r\n");
+    }
+    case 13: return get_request("/v1/face?aus=AU15:" + w + "&expression=happy:0.5");
+    case 14: return post("/v1/animate", "{\"preset\": \"thesis\"}");
+    default: return get_request("/v1/aus");
+  }
+}
+
+TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
+  ASSERT_GE(raise_fd_limit(), 2200);
+  std::filesystem::create_directories(PDEFACE_TEST_TMP);
+  ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--web-root", ""});
+  const int port = server.port();
+  ASSERT_GT(port, 0) << server.log();
+  ASSERT_TRUE(server.wait_for_log("ready:")) << server.log();
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(server.log(), m, std::regex(R"(memory bound ([0-9.]+) MiB \(([0-9.]+) MB\))")))
+      << server.log();
+  const double bound_mib = std::stod(m[1]);
+  EXPECT_LE(std::stod(m[2]), 96.0) << "the defaults' bound is over the 96 MB of issue 13";
+  const size_t bound = size_t(bound_mib * double(1 << 20));
+
+  // 1,000 connections that asked once and stay open (each holds a connection thread).
+  std::vector<int> crowd;
+  for (int i = 0; i < 1000; ++i) {
+    const int fd = connect_loopback(port);
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(send_all(fd, get_request("/healthz")));
+    crowd.push_back(fd);
+  }
+  for (int fd : crowd) EXPECT_EQ(read_reply(fd, 20s).status, 200);
+
+  constexpr int kClients = 12, kEach = 16;
+  std::atomic<int> answered{0}, ok{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < kClients; ++c) {
+    clients.emplace_back([&, c] {
+      for (int i = 0; i < kEach; ++i) {
+        const RawReply r = raw_request(port, mix_request(c, i), 60s);
+        if (r.status != 0) ++answered;
+        if (r.status == 200) ++ok;
+      }
+    });
+  }
+  for (std::thread& t : clients) t.join();
+  const size_t peak = proc_status_bytes(server.pid(), "VmHWM");
+  const size_t now = proc_status_bytes(server.pid(), "VmRSS");
+  std::printf("memory bound %.1f MiB; VmHWM %.1f MiB, VmRSS %.1f MiB after %d requests (%d answered, %d with 200)\n",
+              bound_mib, double(peak) / double(1 << 20), double(now) / double(1 << 20), kClients * kEach,
+              answered.load(), ok.load());
+  EXPECT_GT(peak, 0u);
+  EXPECT_LE(peak, bound) << "peak resident memory over the stated bound";
+  EXPECT_GE(ok.load(), kClients * kEach / 3) << "the mix's ordinary requests were not served";
+  EXPECT_EQ(raw_request(port, get_request("/healthz"), 20s).status, 200);
+  for (int fd : crowd) ::close(fd);
+  ASSERT_EQ(server.signal(SIGTERM), 0);
+  EXPECT_EQ(server.wait_exit(), 0) << server.log();
+}
+
+}  // namespace
+}  // namespace pdeface::hardening
