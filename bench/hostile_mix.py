@@ -8,7 +8,8 @@ issue 13 (multi-range headers, bodies over the cap chunked and not, gzip bodies,
 floods, long request lines, trickled heads, pipelined and smuggled requests, repeated AUs)
 -- then prints VmRSS / VmHWM of the server from /proc and the status counts.
 
-  bench/hostile_mix.py [--requests N] [--clients C] [--server PATH] [--seed S] [-- server args]
+  bench/hostile_mix.py [--requests N] [--clients C] [--large-fraction F] [--server PATH] [--seed S]
+                       [-- server args]
 """
 import argparse
 import collections
@@ -25,13 +26,15 @@ AUS = ["AU1", "AU2", "AU4", "AU5", "AU6", "AU7", "AU9", "AU10", "AU12", "AU15", 
        "L12", "R12", "L6", "R6"]
 
 
-def face_target(rng):
+def face_target(rng, large):
     n = rng.randint(0, 5)
     aus = ",".join("%s:%.2f" % (a, rng.random()) for a in rng.sample(AUS, n))
     q = ["aus=" + aus] if aus else []
-    if rng.random() < 0.3:
-        q.append("u_per_patch=%d" % rng.choice([2, 4, 8, 16, 32, 64]))
-        q.append("v_samples=%d" % rng.choice([8, 16, 32, 64, 128, 256, 512]))
+    if rng.random() < large:
+        # Up to the largest grid the default work budget admits (24 x 146), and beyond it
+        # (refused with 400 before anything is built).
+        q.append("u_per_patch=%d" % rng.choice([2, 4, 8, 16, 24, 32, 64]))
+        q.append("v_samples=%d" % rng.choice([8, 16, 32, 64, 128, 146, 256, 512]))
     q.append("format=" + rng.choice(["glb", "glb", "gltf", "obj"]))
     if rng.random() < 0.5:
         q.append("compression=none")
@@ -47,11 +50,11 @@ def post(target, body, extra="", ctype="application/json"):
             (target, ctype, len(body), extra)).encode() + body
 
 
-def hostile(rng):
+def hostile(rng, large):
     """One red-team request (bytes to send, and how: 'plain', 'trickle')."""
-    kind = rng.randrange(12)
+    kind = rng.randrange(13)
     if kind == 0:
-        return get(face_target(rng), "Range: bytes=0-" + ",0-" * 2700 + "\r\n"), "plain"
+        return get(face_target(rng, large), "Range: bytes=0-" + ",0-" * 2700 + "\r\n"), "plain"
     if kind == 1:
         return get("/v1/rig?aus=AU12,AU4,AU1", "Range: bytes=0-" + ",0-" * 20 + "\r\n"), "plain"
     if kind == 2:
@@ -70,24 +73,28 @@ def hostile(rng):
     if kind == 7:
         return get("/healthz", "X-Slow: " + "s" * 40 + "\r\n"), "trickle"
     if kind == 8:
-        return get("/healthz") + get("/readyz") + get(face_target(rng)), "plain"
+        return get("/healthz") + get("/readyz") + get(face_target(rng, large)), "plain"
     if kind == 9:
         smuggled = get("/v1/face?aus=AU12:0.31")
         return ("GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: %d\r\n\r\n" % len(smuggled)).encode() + smuggled, "plain"
     if kind == 10:
         return get("/v1/face?aus=" + ",".join(["AU12:1"] * 128)), "plain"
+    if kind == 11:
+        return get("/v1/models/" + "a" * 8000), "plain"
     return post("/v1/synthesize", b'{"aus": {"AU12": 0.5}}', ctype="text/plain"), "plain"
 
 
-def ordinary(rng):
+def ordinary(rng, large):
     kind = rng.randrange(10)
     if kind < 5:
-        return get(face_target(rng)), "plain"
+        return get(face_target(rng, large)), "plain"
     if kind == 5:
         aus = {a: round(rng.random(), 2) for a in rng.sample(AUS, rng.randint(0, 4))}
         import json
         return post("/v1/synthesize", json.dumps({"aus": aus, "format": rng.choice(["glb", "obj"])}).encode()), "plain"
     if kind == 6:
+        if rng.random() < large:
+            return get(rng.choice(["/v1/rig", "/v1/rig?compression=meshopt", "/v1/rig?format=gltf&aus=AU12,AU4"])), "plain"
         return get("/v1/rig?aus=" + ",".join(rng.sample(["AU1", "AU2", "AU4", "AU6", "AU12", "AU25"], rng.randint(1, 4)))), "plain"
     return get(rng.choice(["/healthz", "/readyz", "/v1/models", "/v1/aus", "/v1/expressions", "/metrics", "/v1/storage"])), "plain"
 
@@ -136,6 +143,8 @@ def main():
     ap.add_argument("--requests", type=int, default=20000)
     ap.add_argument("--clients", type=int, default=16)
     ap.add_argument("--hostile-fraction", type=float, default=0.3)
+    ap.add_argument("--large-fraction", type=float, default=0.3,
+                    help="share of faces at a random grid and of rigs of every target (the rest: default grid, few targets)")
     ap.add_argument("--server", default="build/server/pdeface-server")
     ap.add_argument("--seed", type=int, default=13)
     ap.add_argument("server_args", nargs="*")
@@ -147,10 +156,12 @@ def main():
         m = re.search(r"listening on http://127\.0\.0\.1:(\d+)", line)
         if m:
             port = int(m.group(1))
+        if "memory bound" in line:
+            print(line.strip().split("] ", 2)[-1], flush=True)
         if "ready:" in line:
             break
     threading.Thread(target=lambda: [None for _ in proc.stderr], daemon=True).start()
-    print("ready: VmRSS %.1f MiB" % mem(proc.pid)["VmRSS"])
+    print("ready: VmRSS %.1f MiB" % mem(proc.pid)["VmRSS"], flush=True)
     counts = collections.Counter()
     lock = threading.Lock()
     left = [a.requests]
@@ -163,12 +174,17 @@ def main():
                 if left[0] <= 0:
                     return
                 left[0] -= 1
-            data, how = hostile(rng) if rng.random() < a.hostile_fraction else ordinary(rng)
+            data, how = hostile(rng, a.large_fraction) if rng.random() < a.hostile_fraction else ordinary(rng, a.large_fraction)
             exchange(port, data, how, counts, lock)
 
     def sampler():
+        last = time.time()
         while proc.poll() is None and left[0] > 0:
             peak[0] = max(peak[0], mem(proc.pid)["VmRSS"])
+            if time.time() - last > 60:
+                last = time.time()
+                m = mem(proc.pid)
+                print("  %d requests left: VmRSS %.1f MiB, VmHWM %.1f MiB" % (left[0], m["VmRSS"], m["VmHWM"]), flush=True)
             time.sleep(0.2)
 
     t0 = time.time()

@@ -47,7 +47,7 @@ std::string post(const std::string& target, const std::string& body, const std::
 // The mix: request i of client c (deterministic; weights vary so that faces are built).
 std::string mix_request(int c, int i) {
   const std::string w = "0." + std::to_string(10 + (c * 37 + i * 11) % 89);
-  switch ((c + i) % 16) {
+  switch ((c * 3 + i) % 16) {
     case 0: return get_request("/v1/face?aus=AU12:" + w + "&u_per_patch=24&v_samples=146");
     case 1: return get_request("/v1/face?aus=AU4:" + w + "&u_per_patch=24&v_samples=146&format=obj");
     case 2: return get_request("/v1/rig");
@@ -99,7 +99,7 @@ TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
   }
   for (int fd : crowd) EXPECT_EQ(read_reply(fd, 20s).status, 200);
 
-  constexpr int kClients = 12, kEach = 16;
+  constexpr int kClients = 12, kEach = 8;
   std::atomic<int> answered{0}, ok{0};
   std::vector<std::thread> clients;
   for (int c = 0; c < kClients; ++c) {

@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Resident-memory cost of single requests (issue 13): for each request, starts a fresh
+pdeface-server with its defaults, sends /healthz, reads VmRSS, sends the request, reads VmHWM,
+and prints the growth (MiB) beside the reply's status and size. The work-budget bounds in
+server/face_service.cpp and server/rig_service.cpp are calibrated against these figures.
+
+  bench/request_peaks.py [--server PATH] TARGET...      (TARGET: /v1/face?..., or
+                                                        "POST /v1/animate {json}")
+"""
+import argparse
+import re
+import socket
+import subprocess
+import time
+
+
+def mem(pid):
+    out = {}
+    with open("/proc/%d/status" % pid) as f:
+        for line in f:
+            if line.startswith(("VmRSS", "VmHWM")):
+                k, v = line.split(":")
+                out[k] = int(v.split()[0]) / 1024.0
+    return out
+
+
+def exchange(port, data):
+    s = socket.create_connection(("127.0.0.1", port), timeout=120)
+    s.sendall(data)
+    s.shutdown(socket.SHUT_WR)
+    got = b""
+    while True:
+        d = s.recv(1 << 20)
+        if not d:
+            break
+        got += d
+    return got
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--server", default="build/server/pdeface-server")
+    ap.add_argument("targets", nargs="+")
+    a = ap.parse_args()
+    for t in a.targets:
+        p = subprocess.Popen([a.server, "--port", "0", "--web-root", ""], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True)
+        port = None
+        for line in p.stderr:
+            m = re.search(r"listening on http://127\.0\.0\.1:(\d+)", line)
+            if m:
+                port = int(m.group(1))
+            if "ready:" in line:
+                break
+        exchange(port, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        time.sleep(0.3)
+        before = mem(p.pid)
+        if t.startswith("POST "):
+            path, body = t[5:].split(" ", 1)
+            data = ("POST %s HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: %d\r\n\r\n" %
+                    (path, len(body))).encode() + body.encode()
+        else:
+            data = ("GET %s HTTP/1.1\r\nHost: x\r\n\r\n" % t).encode()
+        got = exchange(port, data)
+        after = mem(p.pid)
+        head = got.find(b"\r\n\r\n")
+        print("%-64s %s %10d B  VmRSS before %5.1f  VmHWM %5.1f  growth %5.1f MiB" %
+              (t[:64], got[9:12].decode(), len(got) - head - 4, before["VmRSS"], after["VmHWM"],
+               after["VmHWM"] - before["VmRSS"]), flush=True)
+        p.terminate()
+        p.wait()
+
+
+if __name__ == "__main__":
+    main()
