@@ -378,6 +378,7 @@ RouteContext HttpServer::context() const {
     ctx.service = service_;
     ctx.prepared = prepared_;
     ctx.replies = const_cast<ByteBudget*>(&replies_);
+    ctx.work_wait = std::chrono::milliseconds(options_.compute_wait_ms);
   }
   ctx.metrics = const_cast<Metrics*>(&metrics_);
   ctx.log = log_.get();

@@ -37,7 +37,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     res.status = 304;
     return;
   }
-  if (!hold_reply_bytes(ctx.replies, work, std::chrono::milliseconds(30000))) {
+  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
     res.set_header("Retry-After", "1");
     return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
   }
@@ -50,7 +50,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     }
     return send_error(res, reply.status());
   }
-  resize_reply_bytes((*reply)->body.size(), std::chrono::milliseconds(30000));
+  resize_reply_bytes((*reply)->body.size(), ctx.work_wait);
   send_mesh_reply(req, res, *reply, hit, false,
                   {{"X-Morph-Targets", std::to_string(prepared->plan.targets.size())}});
 }
@@ -65,7 +65,7 @@ void get_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Resp
 
 void post_animate(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   // The body's parse tree (as for /v1/synthesize), held in the work budget while it lives.
-  if (!hold_reply_bytes(ctx.replies, 65536 + 48 * req.body.size(), std::chrono::milliseconds(30000))) {
+  if (!hold_reply_bytes(ctx.replies, 65536 + 48 * req.body.size(), ctx.work_wait)) {
     res.set_header("Retry-After", "1");
     return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
   }

@@ -15,8 +15,6 @@ using ojson = nlohmann::ordered_json;
 // revalidate each time, which costs the server a name resolution and a 304.
 constexpr const char* kMeshCacheControl = "public, no-cache";
 
-constexpr auto kWorkWait = std::chrono::milliseconds(30000);
-
 // The request that would need `bytes` of working memory does not fit the work budget at all.
 Status over_work_budget(const RouteContext& ctx, size_t bytes, const std::string& what, const std::string& field,
                         const std::string& advice) {
@@ -139,7 +137,7 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
     res.status = 304;
     return;
   }
-  if (!hold_reply_bytes(ctx.replies, work, kWorkWait)) {
+  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
     res.set_header("Retry-After", "1");
     return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
   }
@@ -152,7 +150,7 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
   }
   // The build's memory is gone; the reply (and, for OBJ that httplib may compress, its copy
   // and the compressed text) stays held until written.
-  resize_reply_bytes((*reply)->body.size() * reply_factor, kWorkWait);
+  resize_reply_bytes((*reply)->body.size() * reply_factor, ctx.work_wait);
   send_mesh_reply(req, res, *reply, hit, may_compress);
 }
 
@@ -265,7 +263,7 @@ void get_expressions(const RouteContext& ctx, const httplib::Request& req, httpl
 }
 
 void post_synthesize(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
-  if (!hold_reply_bytes(ctx.replies, json_parse_bound(req.body.size()), kWorkWait)) {
+  if (!hold_reply_bytes(ctx.replies, json_parse_bound(req.body.size()), ctx.work_wait)) {
     res.set_header("Retry-After", "1");
     return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
   }
@@ -291,7 +289,7 @@ void get_face(const RouteContext& ctx, const httplib::Request& req, httplib::Res
 
 void get_storage(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   // Built once, one default-resolution face at a time (an OBJ of the largest model: 4.4 MiB).
-  if (!hold_reply_bytes(ctx.replies, size_t(8) << 20, kWorkWait)) {
+  if (!hold_reply_bytes(ctx.replies, size_t(8) << 20, ctx.work_wait)) {
     res.set_header("Retry-After", "1");
     return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
   }

@@ -4,6 +4,7 @@
 // default_routes() (or pass extra routes to HttpServer).
 #pragma once
 
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -33,6 +34,7 @@ struct RouteContext {
   std::shared_ptr<LruCache<PreparedRequest>> prepared;
   // The work budget (--work-mb): bytes of builds and of replies in flight; null: unbounded.
   ByteBudget* replies = nullptr;
+  std::chrono::milliseconds work_wait{30000};  // longest wait for it (then 503)
 };
 
 using RouteHandler = std::function<void(const RouteContext&, const httplib::Request&, httplib::Response&)>;

@@ -3,6 +3,8 @@
 // answers /healthz afterwards, and is bounded in time: where "answered at once" matters the
 // server's read timeout is set far longer (60 s) than the wait the test allows (20 s), so a
 // reply that only came after the timeout fails the test without a wall-clock assertion.
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -464,6 +466,121 @@ TEST_P(Hostile, MoreIdleConnectionsThanThreadsDoNotBlockANewClient) {
   EXPECT_EQ(probe.status, 200) << "a new client was not served beside " << kCrowd << " idle keep-alive connections";
   EXPECT_GT(still_open(idle), size_t(kCrowd / 2));
   for (int fd : idle) ::close(fd);
+  expect_healthy(port);
+}
+
+// ---- Budgets and timeouts of the bare server (README "Limits", docs/BENCHMARKS.md (5)) --------
+
+// A connected socket with a tiny receive buffer, so that a large reply cannot all be sent.
+int connect_slow_reader(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  const int small = 4096;
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(uint16_t(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+TEST(Budgets, ARequestOverTheWholeWorkBudgetIs400NamingTheResolution) {
+  TestServer::Config config;
+  config.http.work_budget_bytes = size_t(8) << 20;
+  TestServer server(config);
+  // The analytic head at 32 x 146 per patch: 46,866 vertices, about 20 MiB to build as Draco.
+  const RawReply big = raw_request(server.port(), get_request("/v1/face?u_per_patch=32&v_samples=146"), 20s);
+  expect_error(big, 400, "out_of_range", "over the work budget");
+  auto j = nlohmann::json::parse(big.body, nullptr, false);
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["error"]["field"], "resolution");
+  EXPECT_NE(j["error"]["message"].get<std::string>().find("--work-mb"), std::string::npos);
+  const RawReply rig = raw_request(server.port(), get_request("/v1/rig?u_per_patch=32&v_samples=146"), 20s);
+  expect_error(rig, 400, "out_of_range", "rig over the work budget");
+  EXPECT_EQ(raw_request(server.port(), get_request("/v1/face"), 20s).status, 200) << "the default face fits";
+  expect_healthy(server.port());
+}
+
+// A reply its client has not read yet holds its bytes of the work budget; a request that
+// cannot fit meanwhile gets 503 with Retry-After after compute_wait_ms, and once the reader
+// has its reply the bytes are back and the same request is served.
+TEST(Budgets, AReplyHoldsItsBytesUntilWrittenAndTheRestWaitsThen503) {
+  TestServer::Config config;
+  config.http.compute_wait_ms = 500;
+  TestServer server(config);
+  const int port = server.port();
+  // About 7 MB of OBJ (35,186 vertices) to a client that reads nothing for now.
+  const int reader = connect_slow_reader(port);
+  ASSERT_GE(reader, 0);
+  ASSERT_TRUE(send_all(reader, get_request("/v1/face?u_per_patch=24&v_samples=146&format=obj")));
+  // Its head comes once it is built (the bytes are held from before the build on).
+  pollfd p{reader, POLLIN, 0};
+  ASSERT_GT(::poll(&p, 1, 20000), 0);
+  // 46,866 vertices as OBJ: about 19.8 MiB to build, with the held 6.7 MiB over 24 MiB.
+  const std::string second = get_request("/v1/face?u_per_patch=32&v_samples=146&format=obj");
+  const RawReply busy = raw_request(port, second, 20s);
+  expect_error(busy, 503, "busy", "work budget taken");
+  EXPECT_EQ(busy.headers.count("retry-after") ? busy.headers.at("retry-after") : "", "1");
+  EXPECT_EQ(read_reply(reader, 20s).status, 200);
+  ::close(reader);
+  EXPECT_EQ(raw_request(port, second, 30s).status, 200) << "the budget came back";
+  expect_healthy(port);
+}
+
+TEST(Budgets, RequestBuffersOverTheirBudgetAre503NotMultipliedByConnections) {
+  TestServer::Config config;
+  config.http.request_buffer_bytes = size_t(1) << 20;
+  config.http.read_timeout_s = 30;
+  TestServer server(config);
+  const int port = server.port();
+  // 40 bodies of 64 KiB on their way at once (each but its last byte): httplib's copy of each
+  // is reserved, 128 KiB; a 1 MiB budget takes 8 of them.
+  const std::string head = "POST /nowhere HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 65536\r\n\r\n";
+  std::vector<int> fds;
+  for (int i = 0; i < 40; ++i) {
+    const int fd = connect_loopback(port);
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(send_all(fd, head + std::string(65535, ' ')));
+    fds.push_back(fd);
+  }
+  int refused = 0;
+  for (int fd : fds) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 300) <= 0) continue;  // still reading: within the budget
+    const RawReply r = read_reply(fd, 5s);
+    if (r.status == 503) {
+      expect_error(r, 503, "busy", "request buffers full");
+      ++refused;
+    }
+  }
+  EXPECT_GE(refused, 40 - 8 - 2) << "bodies beyond the buffer budget were taken";
+  EXPECT_LT(refused, 40) << "none was taken";
+  for (int fd : fds) ::close(fd);
+  expect_healthy(port);
+}
+
+TEST(Budgets, IdleKeepAliveConnectionsCloseAtTheirTimeoutAndAfterTheirLastRequest) {
+  TestServer::Config config;
+  config.http.keep_alive_timeout_s = 1;
+  config.http.keep_alive_max_requests = 3;
+  TestServer server(config);
+  const int port = server.port();
+  const int idle = connect_loopback(port);
+  ASSERT_TRUE(send_all(idle, get_request("/healthz")));
+  EXPECT_EQ(read_reply(idle, 20s).status, 200);
+  EXPECT_TRUE(closed_within(idle, 20s)) << "an idle keep-alive connection stayed open";
+  ::close(idle);
+  const int fd = connect_loopback(port);
+  ASSERT_TRUE(send_all(fd, get_request("/healthz") + get_request("/healthz") + get_request("/healthz") +
+                               get_request("/healthz")));
+  const std::vector<RawReply> r = read_replies(fd, 4, 20s);
+  EXPECT_EQ(r[0].status, 200);
+  EXPECT_EQ(r[2].status, 200);
+  EXPECT_EQ(r[3].status, 0) << "a fourth request was served on a connection of at most 3";
+  ::close(fd);
   expect_healthy(port);
 }
 
