@@ -358,7 +358,7 @@ class FrontStream final : public httplib::Stream {
 void linger_close(int sock) {
   ::shutdown(sock, SHUT_WR);
   const auto until = Clock::now() + std::chrono::seconds(2);
-  char sink[16384];
+  char sink[2048];  // small: a thousand refused connections linger at once, each on its own stack
   size_t dropped = 0;
   while (dropped < (8u << 20)) {
     pollfd p{sock, POLLIN, 0};

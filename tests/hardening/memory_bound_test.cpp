@@ -76,6 +76,9 @@ std::string mix_request(int c, int i) {
 }
 
 TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "resident memory under ASan (shadow memory, quarantine) says nothing of the release build's";
+#endif
   ASSERT_GE(raise_fd_limit(), 2200);
   std::filesystem::create_directories(PDEFACE_TEST_TMP);
   ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--web-root", ""});
