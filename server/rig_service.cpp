@@ -175,7 +175,8 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig_gzip(const Pr
   const MeshReply& r = **plain;
   auto reply = std::make_shared<MeshReply>();
   {
-    auto reservation = reserve_build((1u << 20) + r.body.size() / 2);  // zlib's state and the output
+    // zlib's state and the output (about 0.39 x the body) come on top of the plain body, inside
+    // the route's work reservation (rig_build_bound), which by now holds only that body.
     const auto started = SteadyClock::now();
     auto z = gzip_bytes(r.body, 6);
     if (!z) return z.status();

@@ -1,5 +1,7 @@
 #include "server/routes.h"
 
+#include "server/content_coding.h"
+
 #include <cstdio>
 
 #include "server/http_errors.h"
@@ -246,11 +248,14 @@ void get_readyz(const RouteContext& ctx, const httplib::Request&, httplib::Respo
 }
 
 namespace {
-// A kept document, sent from the shared text (no copy per request; a Range gets the copy
-// httplib cuts).
+// A kept document, sent from the shared text (no copy per request for identity replies).
 void send_document(const httplib::Request& req, httplib::Response& res, std::shared_ptr<const std::string> text) {
   res.status = 200;
-  if (!req.ranges.empty()) return res.set_content(*text, "application/json");
+  // A Range gets the copy httplib cuts; a client that takes gzip gets the copy httplib
+  // compresses (documents are a few KB, and compressed JSON is what clients expect).
+  if (!req.ranges.empty() || accepts_coding(req.get_header_value("Accept-Encoding"), "gzip")) {
+    return res.set_content(*text, "application/json");
+  }
   const size_t size = text->size();
   res.set_content_provider(size, "application/json", [held = std::move(text)](size_t offset, size_t length, httplib::DataSink& sink) {
     return sink.write(held->data() + offset, length);
