@@ -125,7 +125,7 @@ size_t ByteBudget::in_use() const {
 }
 
 void release_unused_stack() {
-  thread_local uintptr_t low = 0;  // the stack's lowest address (it grows down)
+  thread_local uintptr_t low = 0, high = 0;  // the stack's extent (it grows down from high)
   thread_local bool known = false;
   if (!known) {
     known = true;
@@ -133,15 +133,21 @@ void release_unused_stack() {
     if (pthread_getattr_np(pthread_self(), &attr) == 0) {
       void* addr = nullptr;
       size_t size = 0;
-      if (pthread_attr_getstack(&attr, &addr, &size) == 0) low = reinterpret_cast<uintptr_t>(addr);
+      if (pthread_attr_getstack(&attr, &addr, &size) == 0) {
+        low = reinterpret_cast<uintptr_t>(addr);
+        high = low + size;
+      }
       pthread_attr_destroy(&attr);
     }
     if (::getpid() == ::gettid()) low = 0;  // the main thread's stack is not ours to trim
   }
   if (!low) return;
   static const uintptr_t page = uintptr_t(::sysconf(_SC_PAGESIZE));
-  char here = 0;
-  const uintptr_t end = (reinterpret_cast<uintptr_t>(&here) - 256) & ~(page - 1);  // below the red zone
+  // The real frame, not a local's address: under ASan's detect_stack_use_after_return locals
+  // live on a heap "fake stack", and trimming below one of those would free live frames.
+  const uintptr_t frame = reinterpret_cast<uintptr_t>(__builtin_frame_address(0));
+  if (frame <= low || frame > high) return;  // not on this thread's stack: leave it alone
+  const uintptr_t end = (frame - 4096) & ~(page - 1);  // well below this frame and the red zone
   if (end > low + page) ::madvise(reinterpret_cast<void*>(low), end - low, MADV_DONTNEED);
 }
 
