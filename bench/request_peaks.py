@@ -4,8 +4,9 @@ pdeface-server with its defaults, sends /healthz, reads VmRSS, sends the request
 and prints the growth (MiB) beside the reply's status and size. The work-budget bounds in
 server/face_service.cpp and server/rig_service.cpp are calibrated against these figures.
 
-  bench/request_peaks.py [--server PATH] TARGET...      (TARGET: /v1/face?..., or
-                                                        "POST /v1/animate {json}")
+  bench/request_peaks.py [--server PATH] [--gzip] TARGET...   (TARGET: /v1/face?..., or
+                                                        "POST /v1/animate {json}"; --gzip sends
+                                                        Accept-Encoding: gzip)
 """
 import argparse
 import re
@@ -40,8 +41,10 @@ def exchange(port, data):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--server", default="build/server/pdeface-server")
+    ap.add_argument("--gzip", action="store_true", help="send Accept-Encoding: gzip")
     ap.add_argument("targets", nargs="+")
     a = ap.parse_args()
+    coding = "Accept-Encoding: gzip\r\n" if a.gzip else ""
     for t in a.targets:
         p = subprocess.Popen([a.server, "--port", "0", "--web-root", ""], stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, text=True)
@@ -57,10 +60,10 @@ def main():
         before = mem(p.pid)
         if t.startswith("POST "):
             path, body = t[5:].split(" ", 1)
-            data = ("POST %s HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: %d\r\n\r\n" %
-                    (path, len(body))).encode() + body.encode()
+            data = ("POST %s HTTP/1.1\r\nHost: x\r\n%sContent-Type: application/json\r\nContent-Length: %d\r\n\r\n" %
+                    (path, coding, len(body))).encode() + body.encode()
         else:
-            data = ("GET %s HTTP/1.1\r\nHost: x\r\n\r\n" % t).encode()
+            data = ("GET %s HTTP/1.1\r\nHost: x\r\n%s\r\n" % (t, coding)).encode()
         got = exchange(port, data)
         after = mem(p.pid)
         head = got.find(b"\r\n\r\n")

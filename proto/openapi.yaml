@@ -508,7 +508,7 @@ paths:
             type: string
       responses:
         '200':
-          description: "the rig; headers as for meshes plus X-Morph-Targets, and Content-Encoding gzip when the client accepts it (then a weak ETag)"
+          description: "the rig; headers as for meshes plus X-Morph-Targets, and Content-Encoding gzip when the client accepts it (then a weak ETag; a rig too large for its compressed copy to fit the work budget is compressed as it is sent, with chunked transfer coding and no Content-Length)"
           headers:
             ETag:
               $ref: '#/components/headers/ETag'
@@ -517,7 +517,7 @@ paths:
             Vary:
               $ref: '#/components/headers/VaryAcceptEncoding'
             Content-Length:
-              $ref: '#/components/headers/ContentLength'
+              $ref: '#/components/headers/RigContentLength'
             Content-Disposition:
               $ref: '#/components/headers/MeshContentDisposition'
             X-Vertex-Count:
@@ -604,7 +604,7 @@ paths:
             Vary:
               $ref: '#/components/headers/VaryAcceptEncoding'
             Content-Length:
-              $ref: '#/components/headers/ContentLength'
+              $ref: '#/components/headers/RigContentLength'
             Content-Disposition:
               $ref: '#/components/headers/MeshContentDisposition'
             X-Vertex-Count:
@@ -754,6 +754,12 @@ components:
         pattern: 'Accept-Encoding'
     ContentLength:
       required: true
+      schema:
+        type: string
+        pattern: '^[0-9]+$'
+    RigContentLength:
+      description: "the body's length in bytes; absent, with Transfer-Encoding chunked, when a rig whose gzip-compressed copy would not fit the work budget beside it (the default 58-target rig at the default --work-mb) is compressed as it is sent"
+      required: false
       schema:
         type: string
         pattern: '^[0-9]+$'

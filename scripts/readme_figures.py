@@ -1,15 +1,21 @@
 #!/usr/bin/env python3
-"""The README's rig sizes, measured: every figure between the README's
-`<!-- figures:rig-sizes -->` and `<!-- /figures -->` markers is written by this script from
-what the repo's commands produce (`pdeface rig` for each bundled model and the analytic head,
-plain and meshopt, with and without normals; gzip -6 of the plain ict-hifi rig, which is what
-GET /v1/rig sends to a client that accepts gzip; counts from the CLI's own report).
-  scripts/readme_figures.py --write   measure and rewrite the block in README.md
+"""The README's sizes, measured. Two kinds of place in README.md are written by this script
+from what the repo's commands produce:
+- the rig-size table between `<!-- figures:rig-sizes -->` and `<!-- /figures -->`
+  (`pdeface rig` for each bundled model and the analytic head, plain and meshopt, with and
+  without normals; gzip -6 of the plain ict-hifi rig; counts from the CLI's own report);
+- every figure followed by a marker `<!--fig:NAME-->`: the figure just before the marker is the
+  measure NAME (see FIGURES below: a model file's bytes, the server's logged memory bound, a
+  rig build's resident growth from bench/request_peaks.py, the fuzz corpora, node_modules).
+  scripts/readme_figures.py --write   measure and rewrite both in README.md
   scripts/readme_figures.py --check   measure and fail (exit 1) when a quoted size is more
                                       than 5 % from the measure or a count differs (ctest docs.figures)
-Environment: PDEFACE (the CLI), PDEFACE_MAKE_MODEL (writes the analytic head). Sizes are in
-MB (10^6 bytes). Times are not measured here: the README quotes those from benchmark runs
-(docs/BENCHMARKS.md, scripts/test.sh's stage report) and says which."""
+  scripts/readme_figures.py --list    print the markers and what each measures
+Environment: PDEFACE (the CLI), PDEFACE_MAKE_MODEL (writes the analytic head), PDEFACE_SERVER
+(the server binary). Sizes are in MB (10^6 bytes), kB, KB (10^3 bytes) or MiB as the README
+quotes them. Times are not measured here: this machine is shared and noisy, so the README
+quotes those from benchmark runs (docs/BENCHMARKS.md, scripts/test.sh's stage report) and
+says which command and when."""
 import gzip
 import os
 import re
@@ -18,6 +24,7 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BUILD = os.path.join(ROOT, "build")
 README = os.path.join(ROOT, "README.md")
 BEGIN, END = "<!-- figures:rig-sizes -->", "<!-- /figures -->"
 TOLERANCE = 0.05
@@ -75,13 +82,134 @@ def quoted(text):
             re.findall(r"([0-9][0-9,]*\.?[0-9]*) ?(MB|x\b|(?=[,)]))", text)]
 
 
+# ---- Single figures, each marked <!--fig:NAME--> right after it in the README ----------------
+
+def server_binary():
+    return os.environ.get("PDEFACE_SERVER", os.path.join(BUILD, "server", "pdeface-server"))
+
+
+def memory_bound():
+    """The bound the server logs at start-up with its defaults: (MiB, MB)."""
+    p = subprocess.Popen([server_binary(), "--port", "0", "--web-root", ""], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        for line in p.stderr:
+            m = re.search(r"memory bound ([0-9.]+) MiB \(([0-9.]+) MB\)", line)
+            if m:
+                return float(m.group(1)), float(m.group(2))
+            if "ready:" in line:
+                break
+    finally:
+        p.terminate()
+        p.wait()
+    raise RuntimeError("the server logged no memory bound")
+
+
+def rig_build_mib():
+    """Resident growth of one default /v1/rig on a fresh server (bench/request_peaks.py)."""
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "request_peaks.py"), "--server", server_binary(),
+                          "/v1/rig"], check=True, capture_output=True, text=True).stdout
+    return float(re.search(r"growth +([0-9.]+) MiB", out).group(1))
+
+
+def corpus(target):
+    """(files, kB) of fuzz/corpus/TARGET."""
+    d = os.path.join(ROOT, "fuzz", "corpus", target)
+    sizes = [os.path.getsize(os.path.join(d, f)) for f in os.listdir(d) if os.path.isfile(os.path.join(d, f))]
+    return len(sizes), sum(sizes) / 1e3
+
+
+def tree_bytes(path):
+    total = 0
+    for dirpath, _, files in os.walk(path):
+        for f in files:
+            fp = os.path.join(dirpath, f)
+            if not os.path.islink(fp):
+                total += os.path.getsize(fp)
+    return total
+
+
+def pdef(name):
+    return os.path.getsize(os.path.join(ROOT, "models", name + ".pdef"))
+
+
+# NAME -> (what it measures, the regex of its quoted form, measure -> [(value, kind)], format).
+# kind "size" is checked within TOLERANCE, "count" exactly.
+FIGURES = {
+    "pdef-bytes:ict-hifi": ("models/ict-hifi.pdef's size", r"[0-9][0-9,]* B",
+                            lambda: [(pdef("ict-hifi"), "count")], lambda v: "{:,} B".format(v[0])),
+    "pdef-kb:ict-hifi": ("models/ict-hifi.pdef's size in KB", r"[0-9]+ KB",
+                         lambda: [(pdef("ict-hifi") / 1e3, "size")], lambda v: "%d KB" % round(v[0])),
+    "memory-bound": ("the server's logged memory bound for its defaults", r"[0-9.]+ MiB \([0-9.]+ MB\)",
+                     lambda: [(x, "size") for x in memory_bound()], lambda v: "%.1f MiB (%.1f MB)" % (v[0], v[1])),
+    "rig-build-mib": ("a default /v1/rig's resident growth (bench/request_peaks.py)", r"[0-9.]+ MiB",
+                      lambda: [(rig_build_mib(), "size")], lambda v: "%.1f MiB" % v[0]),
+    "node-modules-mb": ("the root node_modules after npm ci", r"[0-9]+ MB",
+                        lambda: [(tree_bytes(os.path.join(ROOT, "node_modules")) / 1e6, "size")],
+                        lambda v: "%d MB" % round(v[0])),
+}
+for _t in ("model_pdef", "model_json", "obj", "request"):
+    FIGURES["corpus:" + _t] = ("fuzz/corpus/%s: files and kB" % _t, r"[0-9][0-9,]* files, [0-9]+ kB",
+                               (lambda t: lambda: [(corpus(t)[0], "count"), (corpus(t)[1], "size")])(_t),
+                               lambda v: "{:,} files, {:d} kB".format(v[0], round(v[1])))
+MARKER = re.compile(r"<!--fig:([a-z0-9_:.-]+)-->")
+
+
+def numbers(text):
+    return [float(x.replace(",", "")) for x in re.findall(r"[0-9][0-9,]*\.?[0-9]*", text)]
+
+
+def single_figures(readme, write):
+    """Checks (or rewrites) every marked figure; returns (readme, problems, count)."""
+    out, bad, at, count = [], [], 0, 0
+    for m in MARKER.finditer(readme):
+        name = m.group(1)
+        if name not in FIGURES:
+            bad.append("unknown figure marker %s" % name)
+            continue
+        what, pattern, measure_fn, fmt = FIGURES[name]
+        # The quoted figure: the last match of its form within 80 characters before the marker.
+        window_start = max(at, m.start() - 80)
+        found = list(re.finditer(pattern, readme[window_start:m.start()]))
+        if not found:
+            bad.append("%s: no figure of the form %r before its marker" % (name, pattern))
+            continue
+        q = found[-1]
+        qs, qe = window_start + q.start(), window_start + q.end()
+        values = measure_fn()
+        fresh = fmt([v for v, _ in values])
+        count += 1
+        if write:
+            out.append(readme[at:qs] + fresh)
+            at = qe
+            continue
+        have = numbers(q.group(0))
+        if len(have) != len(values):
+            bad.append("%s: %r quoted, %r measured" % (name, q.group(0), fresh))
+            continue
+        for h, (w, kind) in zip(have, values):
+            if (kind == "count" and h != w) or (kind == "size" and abs(h - w) > TOLERANCE * w):
+                bad.append("%s (%s): %r quoted, %r measured" % (name, what, q.group(0), fresh))
+                break
+        print("%-22s %-24s measured %s" % (name, q.group(0), fresh))
+    if write:
+        out.append(readme[at:])
+        readme = "".join(out)
+    return readme, bad, count
+
+
 def main():
     mode = sys.argv[1] if len(sys.argv) > 1 else "--check"
+    if mode == "--list":
+        for name, (what, *_rest) in FIGURES.items():
+            print("<!--fig:%s-->  %s" % (name, what))
+        return 0
     with open(README, encoding="utf-8") as f:
         readme = f.read()
     if BEGIN not in readme or END not in readme:
         print("readme_figures: the README has no %s ... %s block" % (BEGIN, END))
         return 1
+    readme, single_bad, singles = single_figures(readme, mode == "--write")
     head, rest = readme.split(BEGIN, 1)
     current, tail = rest.split(END, 1)
     with tempfile.TemporaryDirectory() as tmp:
@@ -90,9 +218,10 @@ def main():
         with open(README, "w", encoding="utf-8") as f:
             f.write(head + BEGIN + "\n" + fresh + "\n  " + END + tail)
         print(fresh)
-        return 0
+        print("readme_figures: wrote the rig table and %d marked figures" % singles)
+        return 1 if single_bad else 0
     have, want = quoted(current), quoted(fresh)
-    bad = []
+    bad = list(single_bad)
     if len(have) != len(want):
         bad.append("the README quotes %d figures, the measure has %d" % (len(have), len(want)))
     for (h, kind), (w, _) in zip(have, want):
@@ -103,8 +232,8 @@ def main():
     print("measured:\n" + fresh)
     for b in bad:
         print("DRIFT " + b)
-    print("readme_figures: %d figures, %d drifted (sizes within %d %%, counts exact; ratios follow the sizes)" %
-          (len(want), len(bad), int(TOLERANCE * 100)))
+    print("readme_figures: %d figures in the rig table and %d marked ones, %d drifted (sizes within %d %%, counts "
+          "exact; ratios follow the sizes)" % (len(want), singles, len(bad), int(TOLERANCE * 100)))
     return 1 if bad else 0
 
 

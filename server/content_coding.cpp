@@ -1,5 +1,6 @@
 #include "server/content_coding.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cstdlib>
 
@@ -52,24 +53,72 @@ bool accepts_coding(std::string_view header, std::string_view coding) {
   return named ? named_ok : star;
 }
 
-Expected<std::string> gzip_bytes(std::string_view data, int level) {
+Expected<std::string> gzip_bytes(std::string_view data, int level, size_t max_out) {
   z_stream z{};
   // windowBits 15 + 16: a gzip header and trailer instead of zlib's.
   if (deflateInit2(&z, level, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
     return Status(StatusCode::kInternal, "zlib: deflateInit2 failed");
   }
-  std::string out(deflateBound(&z, uLong(data.size())), '\0');
+  const size_t cap = std::min<size_t>(deflateBound(&z, uLong(data.size())), max_out);
+  std::string out;
+  out.reserve(cap);  // one allocation: the output is appended below it, never moved
   z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
   z.avail_in = uInt(data.size());
-  z.next_out = reinterpret_cast<Bytef*>(out.data());
-  z.avail_out = uInt(out.size());
-  const int rc = deflate(&z, Z_FINISH);
-  const size_t written = z.total_out;
+  constexpr size_t kStep = size_t(64) << 10;
+  char step[kStep];
+  int rc = Z_OK;
+  while (rc == Z_OK) {
+    z.next_out = reinterpret_cast<Bytef*>(step);
+    z.avail_out = uInt(kStep);
+    rc = deflate(&z, Z_FINISH);
+    const size_t produced = kStep - z.avail_out;
+    if (out.size() + produced > cap) {
+      deflateEnd(&z);
+      return Status(StatusCode::kOutOfRange, "gzip output over " + std::to_string(cap) + " bytes");
+    }
+    out.append(step, produced);
+  }
   deflateEnd(&z);
   if (rc != Z_STREAM_END) return Status(StatusCode::kInternal, "zlib: deflate did not finish");
-  out.resize(written);
-  out.shrink_to_fit();
+  // Small outputs are copied to their size (cheap); large ones keep their reservation, whose
+  // pages past the end were never written.
+  if (out.size() < (size_t(1) << 20)) out.shrink_to_fit();
   return out;
+}
+
+struct GzipWriter::State {
+  z_stream z{};
+  bool ok = false;
+};
+
+GzipWriter::GzipWriter(int level) : state_(std::make_unique<State>()) {
+  state_->ok = deflateInit2(&state_->z, level, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) == Z_OK;
+}
+
+GzipWriter::~GzipWriter() {
+  if (state_->ok) deflateEnd(&state_->z);
+}
+
+Status GzipWriter::write(std::string_view in, bool last, std::string* out) {
+  out->clear();
+  if (!state_->ok) return Status(StatusCode::kInternal, "zlib: deflateInit2 failed");
+  z_stream& z = state_->z;
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
+  z.avail_in = uInt(in.size());
+  constexpr size_t kStep = size_t(64) << 10;
+  char step[kStep];
+  for (;;) {
+    z.next_out = reinterpret_cast<Bytef*>(step);
+    z.avail_out = uInt(kStep);
+    const int rc = deflate(&z, last ? Z_FINISH : Z_NO_FLUSH);
+    if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
+      state_->ok = false;
+      return Status(StatusCode::kInternal, "zlib: deflate failed");
+    }
+    out->append(step, kStep - z.avail_out);
+    if (last ? rc == Z_STREAM_END : (z.avail_in == 0 && z.avail_out != 0)) break;
+  }
+  return Status();
 }
 
 }  // namespace pdeface::server

@@ -1,6 +1,9 @@
 // GET /v1/rig and POST /v1/animate (declared in routes.h): parse, prepare, ETag / 304, render,
 // reply with the mesh headers plus X-Morph-Targets.
+#include <algorithm>
 #include <cstdio>
+#include <memory>
+#include <string_view>
 
 #include "server/routes.h"
 
@@ -13,10 +16,46 @@ namespace {
 // As for meshes (routes.cpp): replies are a function of the ETag; caches revalidate.
 constexpr const char* kRigCacheControl = "public, no-cache";
 
+// Replaces the reply's content with the gzip of `reply`'s body, compressed 256 KiB at a time as
+// httplib asks for it (chunked transfer coding).
+void send_gzip_streamed(httplib::Response& res, const std::shared_ptr<const MeshReply>& reply) {
+  struct Stream {
+    std::shared_ptr<const MeshReply> reply;
+    GzipWriter gzip;
+    size_t at = 0;
+    std::string out;
+  };
+  auto stream = std::make_shared<Stream>();
+  stream->reply = reply;
+  const std::string content_type = reply->content_type;
+  res.headers.erase("Content-Type");
+  res.set_chunked_content_provider(content_type, [stream](size_t, httplib::DataSink& sink) {
+    constexpr size_t kPiece = size_t(256) << 10;
+    const std::string& body = stream->reply->body;
+    const size_t n = std::min(kPiece, body.size() - stream->at);
+    const std::string_view piece(body.data() + stream->at, n);
+    stream->at += n;
+    const bool last = stream->at == body.size();
+    if (!stream->gzip.write(piece, last, &stream->out).is_ok()) return false;
+    if (!stream->out.empty() && !sink.write(stream->out.data(), stream->out.size())) return false;
+    if (last) sink.done();
+    return true;
+  });
+}
+
 void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
               const Expected<PreparedRig>& prepared, const char* kind) {
   if (!prepared) return send_error(res, prepared.status());
-  const size_t work = rig_build_bound(*prepared);
+  // Rigs are float arrays that gzip to about 0.39; httplib compresses only text, so the
+  // service does (whole replies only: a Range is served from the identity bytes). When the
+  // plain body and its compressed copy fit the work budget together, the copy is made once and
+  // kept in the reply cache beside the plain one; otherwise (the default 58-target rig at the
+  // default --work-mb) the plain body is compressed as it is sent, a piece at a time, with
+  // chunked transfer coding and no Content-Length, in zlib's 320 KiB beside the body. As for
+  // OBJ, the gzipped form has a weak validator and caches vary on Accept-Encoding.
+  bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip");
+  const bool gzip_kept = gzip && (!ctx.replies || rig_gzip_bound(*prepared) <= ctx.replies->capacity());
+  const size_t work = gzip_kept ? rig_gzip_bound(*prepared) : rig_build_bound(*prepared) + (gzip ? kGzipStateBytes : 0);
   if (ctx.replies && work > ctx.replies->capacity()) {
     char text[320];
     std::snprintf(text, sizeof text,
@@ -26,10 +65,6 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
                   double(work) / double(1 << 20), double(ctx.replies->capacity()) / double(1 << 20));
     return send_error(res, 400, "out_of_range", text, "aus");
   }
-  // Rigs are float arrays that gzip about halves; httplib compresses only text, so the
-  // service does (whole replies only: a Range is served from the identity bytes). As for
-  // OBJ, the gzipped form has a weak validator and caches vary on Accept-Encoding.
-  const bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip");
   res.set_header("ETag", gzip ? "W/" + prepared->etag : prepared->etag);
   res.set_header("Cache-Control", kRigCacheControl);
   add_vary(res, "Accept-Encoding");
@@ -49,7 +84,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
   }
   bool hit = false;
-  auto reply = gzip ? ctx.service->render_rig_gzip(*prepared, &hit) : ctx.service->render_rig(*prepared, &hit);
+  auto reply = gzip_kept ? ctx.service->render_rig_gzip(*prepared, &hit) : ctx.service->render_rig(*prepared, &hit);
   if (!reply) {
     release_reply_bytes();
     if (reply.status().code() == StatusCode::kInternal) {
@@ -57,12 +92,20 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     }
     return send_error(res, reply.status());
   }
-  resize_reply_bytes((*reply)->body.size(), ctx.work_wait);
+  if (gzip_kept && std::string_view((*reply)->encode_name) != "gzip") {
+    // It did not compress within kRigGzipRatio: the identity bytes, with their strong ETag.
+    gzip = false;
+    res.headers.erase("ETag");
+    res.set_header("ETag", prepared->etag);
+  }
+  const bool gzip_streamed = gzip && !gzip_kept;
+  resize_reply_bytes((*reply)->body.size() + (gzip_streamed ? kGzipStateBytes : 0), ctx.work_wait);
   std::vector<std::pair<std::string, std::string>> extra = {
       {"X-Morph-Targets", std::to_string(prepared->plan.targets.size())},
       {"Content-Disposition", mesh_disposition(prepared->model->model.id, kind, prepared->options.binary ? "glb" : "gltf")}};
   if (gzip) extra.emplace_back("Content-Encoding", "gzip");
   send_mesh_reply(req, res, *reply, hit, false, extra);
+  if (gzip_streamed) send_gzip_streamed(res, *reply);
 }
 
 }  // namespace

@@ -148,6 +148,20 @@ size_t rig_build_bound(const PreparedRig& p) {
   return (size_t(2) << 20) + (p.options.binary ? bytes : bytes * 3);
 }
 
+// 19.1 MB measured for the default rig (ict-hifi, 58 targets with normals, 13,252 vertices):
+// 1,441 B a vertex, against 64 + 58 x 24 = 1,456 here, plus 1 MiB for the JSON and animations.
+size_t rig_body_bound(const PreparedRig& p) {
+  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  const size_t per_target = p.options.normals ? 24 : 12;
+  const size_t glb = v * (64 + p.plan.targets.size() * per_target) + (size_t(1) << 20);
+  return p.options.binary ? glb : glb / 3 * 4 + 4;
+}
+
+size_t rig_gzip_bound(const PreparedRig& p) {
+  const size_t body = rig_body_bound(p);
+  return std::max(rig_build_bound(p), body + size_t(double(body) * kRigGzipRatio) + kGzipStateBytes);
+}
+
 Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const PreparedRig& p, bool* cache_hit) {
   if (auto hit = replies_.get(p.canonical)) {
     ++hits_;
@@ -175,10 +189,12 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig_gzip(const Pr
   const MeshReply& r = **plain;
   auto reply = std::make_shared<MeshReply>();
   {
-    // zlib's state and the output (about 0.39 x the body) come on top of the plain body, inside
-    // the route's work reservation (rig_build_bound), which by now holds only that body.
+    // zlib's state and the output (at most kRigGzipRatio x the body) come on top of the plain
+    // body, inside the route's work reservation (rig_gzip_bound). A body that would not
+    // compress that far is sent as it is (the caller sees no encode_name).
     const auto started = SteadyClock::now();
-    auto z = gzip_bytes(r.body, 6);
+    auto z = gzip_bytes(r.body, 6, size_t(double(r.body.size()) * kRigGzipRatio));
+    if (!z && z.status().code() == StatusCode::kOutOfRange) return plain;
     if (!z) return z.status();
     reply->body = std::move(z).value();
     reply->encode_ms = ms_since(started);

@@ -22,9 +22,11 @@ add_test(NAME contract.redocly_lint
           ${PDEFACE_SOURCE_DIR}/proto/openapi.yaml)
 set_tests_properties(contract.redocly_lint PROPERTIES FAIL_REGULAR_EXPRESSION "[Ww]arning|[Ee]rror")
 set_tests_properties(contract.openapi contract.conventions contract.names PROPERTIES TIMEOUT 300)
-# The README's rig sizes against what scripts/readme_figures.py measures (12 CLI rigs, about
-# 20 s): more than 5 % off, or a count that differs, fails.
+# The README's sizes against what scripts/readme_figures.py measures (12 CLI rigs, the
+# server's logged bound, a default rig's resident growth, model files, fuzz corpora,
+# node_modules; about 25 s): more than 5 % off, or a count that differs, fails.
 add_test(NAME docs.figures
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
+          PDEFACE_SERVER=$<TARGET_FILE:pdeface-server>
           ${PDEFACE_TEST_PYTHON} ${PDEFACE_SOURCE_DIR}/scripts/readme_figures.py --check)
 set_tests_properties(docs.figures PROPERTIES TIMEOUT 300)

@@ -469,6 +469,102 @@ TEST_P(Hostile, MoreIdleConnectionsThanThreadsDoNotBlockANewClient) {
   expect_healthy(port);
 }
 
+// A client that asks for a large reply and then reads nothing: the bare server gives up after
+// its write timeout without progress (set to 2 s here; 10 s by default), nginx after its
+// send_timeout (10 s). Either way the connection is closed with the reply cut short, so
+// reading whatever is left afterwards must end before the whole body: a server that kept
+// waiting would now send it all. The same request read normally is then served whole.
+int connect_slow_reader(int port);
+
+TEST_P(Hostile, AClientThatStopsReadingIsDroppedAtTheWriteTimeout) {
+  TestServer::Config config;
+  config.http.read_timeout_s = 60;
+  config.http.write_timeout_s = 2;
+  START(config);
+  const std::string request = get_request("/v1/face?u_per_patch=24&v_samples=146&format=obj");  // about 7 MB
+  const int fd = connect_slow_reader(port);
+  ASSERT_GE(fd, 0);
+  ASSERT_TRUE(send_all(fd, request));
+  pollfd p{fd, POLLIN, 0};
+  ASSERT_GT(::poll(&p, 1, 20000), 0) << "no reply head";
+  // Wait past the timeout of the side that writes to the client (+3 s), reading nothing.
+  std::this_thread::sleep_for(edge() ? 13s : 5s);
+  std::string got;
+  char buf[65536];
+  bool closed = false;
+  for (;;) {
+    pollfd q{fd, POLLIN, 0};
+    if (::poll(&q, 1, 5000) <= 0) break;
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) {
+      closed = true;
+      break;
+    }
+    got.append(buf, size_t(n));
+  }
+  ::close(fd);
+  EXPECT_TRUE(closed) << "the connection was still open after the write timeout";
+  const size_t head_end = got.find("\r\n\r\n");
+  ASSERT_NE(head_end, std::string::npos);
+  std::string head = got.substr(0, head_end);
+  for (char& c : head) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const size_t cl = head.find("\r\ncontent-length:");
+  ASSERT_NE(cl, std::string::npos) << head;
+  const size_t want = std::strtoull(head.c_str() + cl + 17, nullptr, 10);
+  EXPECT_GT(want, size_t(4) << 20);
+  EXPECT_LT(got.size() - head_end - 4, want) << "the whole reply was written to a client that stopped reading";
+  const RawReply whole = raw_request(port, request, 30s);
+  EXPECT_EQ(whole.status, 200);
+  EXPECT_EQ(whole.body.size(), want) << "the same request read normally";
+  expect_healthy(port);
+}
+
+// nginx's limit_conn: at most 256 connections of one client address being served at once; the
+// next is 429 in the error shape, and the 256 are dropped at client_body_timeout. The 256 are POSTs whose bodies have not come (nginx counts a
+// connection once its head is read, and reads bodies itself: none reaches the server). The
+// bare server has no per-address limit: it sheds (SlowlorisCrowdDoesNotBlockANewClient).
+TEST(Edge, MoreThan256ConnectionsFromOneAddressAre429) {
+  ASSERT_GE(hardening::raise_fd_limit(), 600);
+  Topology t(true, TestServer::Config{}, "Edge-limit-conn");
+  if (!t.ok()) GTEST_SKIP() << t.error();
+  const int port = t.port();
+  const std::string waiting = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                              "Content-Length: 100\r\n\r\n";
+  std::vector<int> fds;
+  for (int i = 0; i < 256; ++i) {
+    const int fd = connect_loopback(port);
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(send_all(fd, waiting));
+    fds.push_back(fd);
+  }
+  // nginx reads each head as it comes; give the last ones a moment, then the 257th.
+  const RawReply first = raw_request(port, get_request("/healthz"), 10s);
+  bool refused = first.status == 429;
+  for (int i = 0; i < 20 && !refused; ++i) {
+    std::this_thread::sleep_for(100ms);
+    refused = raw_request(port, get_request("/healthz"), 10s).status == 429;
+  }
+  ASSERT_TRUE(refused) << "a 257th connection was served (first status " << first.status << ")";
+  const RawReply r = raw_request(port, get_request("/healthz"), 10s);
+  expect_error(r, 429, "too_many_connections", "limit_conn refusal");
+  EXPECT_EQ(still_open(fds), size_t(256)) << "the 256 were closed instead";
+  // Their bodies never come: nginx's client_body_timeout (10 s) closes each (nginx ends a timed
+  // out request without a reply; reset_timedout_connection).
+  int timed_out = 0;
+  for (int fd : fds) {
+    if (closed_within(fd, 20s)) ++timed_out;
+    ::close(fd);
+  }
+  EXPECT_EQ(timed_out, 256) << "bodies that never came were not timed out";
+  // Once they are gone the address is served again.
+  RawReply after;
+  for (int i = 0; i < 50 && after.status != 200; ++i) {
+    after = raw_request(port, get_request("/healthz"), 10s);
+    if (after.status != 200) std::this_thread::sleep_for(100ms);
+  }
+  EXPECT_EQ(after.status, 200) << "the address was not served again after its connections closed";
+}
+
 // ---- Budgets and timeouts of the bare server (README "Limits", docs/BENCHMARKS.md (5)) --------
 
 // A connected socket with a tiny receive buffer, so that a large reply cannot all be sent.

@@ -44,13 +44,50 @@ std::string post(const std::string& target, const std::string& body, const std::
          std::to_string(body.size()) + "\r\n" + extra + "\r\n" + body;
 }
 
+// The growth of the resident set (VmHWM after less VmRSS before) of a fresh server for one
+// request.
+size_t growth_of(const std::string& request, RawReply* reply) {
+  ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--web-root", ""});
+  if (server.port() <= 0 || !server.wait_for_log("ready:")) return 0;
+  raw_request(server.port(), get_request("/healthz"), 20s);
+  std::this_thread::sleep_for(300ms);
+  const size_t before = proc_status_bytes(server.pid(), "VmRSS");
+  *reply = raw_request(server.port(), request, 120s);
+  const size_t peak = proc_status_bytes(server.pid(), "VmHWM");
+  server.signal(SIGTERM);
+  server.wait_exit();
+  return peak > before ? peak - before : 0;
+}
+
+// The default rig (58 targets, 19.1 MB) to a client that takes gzip: too large for its
+// compressed copy to fit the work budget beside it, so it is compressed as it is sent, and
+// costs what the plain rig costs plus zlib's state, never a second copy (which was 7 MB, and
+// 19 MB more while deflateBound's buffer was filled with zeros).
+TEST(MemoryBound, GzipOfTheDefaultRigCostsNoSecondCopy) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "resident memory under ASan says nothing of the release build's";
+#endif
+  RawReply plain, zipped;
+  const size_t plain_growth = growth_of(get_request("/v1/rig"), &plain);
+  const size_t gzip_growth = growth_of(get_request("/v1/rig", "Accept-Encoding: gzip\r\n"), &zipped);
+  ASSERT_EQ(plain.status, 200);
+  ASSERT_EQ(zipped.status, 200);
+  EXPECT_EQ(zipped.headers["content-encoding"], "gzip");
+  EXPECT_GT(plain.body.size(), size_t(10) << 20);
+  EXPECT_LT(zipped.body.size(), plain.body.size() / 2);
+  std::printf("default rig: %zu B plain, %zu B gzip; growth %.1f MiB plain, %.1f MiB gzip\n", plain.body.size(),
+              zipped.body.size(), double(plain_growth) / double(1 << 20), double(gzip_growth) / double(1 << 20));
+  EXPECT_GT(plain_growth, plain.body.size());
+  EXPECT_LE(gzip_growth, plain_growth + (size_t(1) << 20)) << "gzip took more than zlib's state beside the plain rig";
+}
+
 // The mix: request i of client c (deterministic; weights vary so that faces are built).
 std::string mix_request(int c, int i) {
   const std::string w = "0." + std::to_string(10 + (c * 37 + i * 11) % 89);
   switch ((c * 3 + i) % 16) {
     case 0: return get_request("/v1/face?aus=AU12:" + w + "&u_per_patch=24&v_samples=146");
     case 1: return get_request("/v1/face?aus=AU4:" + w + "&u_per_patch=24&v_samples=146&format=obj");
-    case 2: return get_request("/v1/rig");
+    case 2: return get_request("/v1/rig", i % 2 ? "Accept-Encoding: gzip\r\n" : "");
     case 3: return get_request("/v1/rig?model=ict-thesis&compression=meshopt");
     case 4: return get_request("/v1/face?aus=AU1:" + w + "&format=gltf&compression=none");
     case 5: return get_request("/v1/face?aus=AU6:" + w + "&format=obj", "Accept-Encoding: gzip\r\n");

@@ -52,7 +52,29 @@ RawReply read_reply(int fd, std::chrono::milliseconds timeout) {
         want = r.headers.count("content-length") ? std::strtoull(r.headers["content-length"].c_str(), nullptr, 10) : 0;
       }
     }
-    if (header_end != std::string::npos && got.size() >= header_end + 4 + want) {
+    if (header_end != std::string::npos && r.headers.count("transfer-encoding") &&
+        r.headers["transfer-encoding"] == "chunked") {
+      // Chunked: sizes in hex, each chunk followed by CRLF, a zero-size chunk and CRLF last.
+      std::string body;
+      size_t at = header_end + 4;
+      bool complete = false;
+      for (;;) {
+        const size_t eol = got.find("\r\n", at);
+        if (eol == std::string::npos) break;
+        const size_t size = std::strtoull(got.c_str() + at, nullptr, 16);
+        if (size == 0) {
+          complete = got.find("\r\n\r\n", eol) != std::string::npos;  // after trailers, if any
+          break;
+        }
+        if (got.size() < eol + 2 + size + 2) break;
+        body.append(got, eol + 2, size);
+        at = eol + 2 + size + 2;
+      }
+      if (complete) {
+        r.body = std::move(body);
+        return r;
+      }
+    } else if (header_end != std::string::npos && got.size() >= header_end + 4 + want) {
       r.body = got.substr(header_end + 4, want);
       return r;
     }
