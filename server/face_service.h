@@ -105,11 +105,11 @@ size_t rig_build_bound(const PreparedRig& p);
 // A rig's glb or glTF bytes at most (the base's positions, normals, UVs and indices, a
 // position and a normal delta per target, the JSON; base64 for glTF).
 size_t rig_body_bound(const PreparedRig& p);
-// A gzip-compressed rig holds its plain body beside the compressed copy (at most
-// kRigGzipRatio of it: rigs compress to about 0.39 at level 6, and a rig that would not is
-// sent as identity) and zlib's state: the larger of this and rig_build_bound is reserved,
-// and the HTTP layer sends the identity bytes when it would not fit the whole budget.
-inline constexpr double kRigGzipRatio = 0.45;
+// A gzip-compressed rig kept in the reply cache holds its plain body beside the compressed
+// copy (at most kRigGzipRatio of it: rigs compress to 0.39-0.51 at level 6; one that would
+// not is streamed instead) and zlib's state: the larger of this and rig_build_bound. The
+// HTTP layer streams the gzip (no copy) when this would not fit the whole budget.
+inline constexpr double kRigGzipRatio = 0.7;
 size_t rig_gzip_bound(const PreparedRig& p);
 size_t grid_vertex_count(const FaceModel& model, const Resolution& r);
 

@@ -92,13 +92,8 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     }
     return send_error(res, reply.status());
   }
-  if (gzip_kept && std::string_view((*reply)->encode_name) != "gzip") {
-    // It did not compress within kRigGzipRatio: the identity bytes, with their strong ETag.
-    gzip = false;
-    res.headers.erase("ETag");
-    res.set_header("ETag", prepared->etag);
-  }
-  const bool gzip_streamed = gzip && !gzip_kept;
+  // A rig that did not compress within kRigGzipRatio comes back plain: it is streamed too.
+  const bool gzip_streamed = gzip && std::string_view((*reply)->encode_name) != "gzip";
   resize_reply_bytes((*reply)->body.size() + (gzip_streamed ? kGzipStateBytes : 0), ctx.work_wait);
   std::vector<std::pair<std::string, std::string>> extra = {
       {"X-Morph-Targets", std::to_string(prepared->plan.targets.size())},

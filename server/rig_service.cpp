@@ -191,7 +191,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig_gzip(const Pr
   {
     // zlib's state and the output (at most kRigGzipRatio x the body) come on top of the plain
     // body, inside the route's work reservation (rig_gzip_bound). A body that would not
-    // compress that far is sent as it is (the caller sees no encode_name).
+    // compress that far comes back plain (no encode_name "gzip"): the route streams its gzip.
     const auto started = SteadyClock::now();
     auto z = gzip_bytes(r.body, 6, size_t(double(r.body.size()) * kRigGzipRatio));
     if (!z && z.status().code() == StatusCode::kOutOfRange) return plain;

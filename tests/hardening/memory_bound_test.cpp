@@ -78,7 +78,8 @@ TEST(MemoryBound, GzipOfTheDefaultRigCostsNoSecondCopy) {
   std::printf("default rig: %zu B plain, %zu B gzip; growth %.1f MiB plain, %.1f MiB gzip\n", plain.body.size(),
               zipped.body.size(), double(plain_growth) / double(1 << 20), double(gzip_growth) / double(1 << 20));
   EXPECT_GT(plain_growth, plain.body.size());
-  EXPECT_LE(gzip_growth, plain_growth + (size_t(1) << 20)) << "gzip took more than zlib's state beside the plain rig";
+  // zlib's state, and the 4 MiB of free heap the trimmer lets grow (the bound's own allowance).
+  EXPECT_LE(gzip_growth, plain_growth + (size_t(4) << 20)) << "gzip took more than zlib's state beside the plain rig";
 }
 
 // The mix: request i of client c (deterministic; weights vary so that faces are built).
