@@ -96,6 +96,176 @@ std::vector<int> surface_triangles(const TriangleMesh& mesh, int first, int last
   return ids;
 }
 
+Expected<std::vector<int>> select_surface(const TriangleMesh& mesh, const SurfaceSelection& sel) {
+  const int n = mesh.vertex_count();
+  for (const auto& r : sel.ranges) {
+    if (r[1] >= n) {
+      return out_of_range("range [" + std::to_string(r[0]) + ", " + std::to_string(r[1]) + "] is beyond the neutral mesh (" +
+                              std::to_string(n) + " vertices)",
+                          "surface_vertices");
+    }
+  }
+  std::vector<char> in_range(size_t(n), sel.ranges.empty() ? 1 : 0), excluded(size_t(n), 0);
+  for (const auto& r : sel.ranges) std::fill(in_range.begin() + r[0], in_range.begin() + r[1] + 1, 1);
+  for (const auto& r : sel.exclude) {
+    if (r[0] >= n) continue;
+    std::fill(excluded.begin() + r[0], excluded.begin() + std::min(r[1], n - 1) + 1, 1);
+  }
+  std::vector<char> group_ok;
+  if (!sel.groups.empty()) {
+    group_ok.assign(mesh.group_names.size(), 0);
+    for (const std::string& g : sel.groups) {
+      auto it = std::find(mesh.group_names.begin(), mesh.group_names.end(), g);
+      if (it == mesh.group_names.end()) {
+        return invalid_argument("the neutral mesh has no OBJ group '" + g.substr(0, 64) + "' (" +
+                                    std::to_string(mesh.group_names.size()) + " groups)",
+                                "surface_groups");
+      }
+      group_ok[size_t(it - mesh.group_names.begin())] = 1;
+    }
+  }
+  std::vector<int> ids;
+  for (int t = 0; t < mesh.triangle_count(); ++t) {
+    if (!group_ok.empty()) {
+      const int g = size_t(t) < mesh.triangle_group.size() ? mesh.triangle_group[size_t(t)] : -1;
+      if (g < 0 || !group_ok[size_t(g)]) continue;
+    }
+    bool inside = true;
+    for (int c = 0; c < 3 && inside; ++c) {
+      const int v = mesh.triangles(t, c);
+      inside = in_range[size_t(v)] && !excluded[size_t(v)];
+      if (inside && sel.has_box) {
+        for (int k = 0; k < 3; ++k) {
+          const double x = mesh.vertices(v, k);
+          inside = inside && x >= sel.box_min[size_t(k)] && x <= sel.box_max[size_t(k)];
+        }
+      }
+    }
+    if (inside) ids.push_back(t);
+  }
+  if (ids.empty()) return invalid_argument("the selection holds no triangle of the neutral mesh", "surface_vertices");
+  return ids;
+}
+
+Expected<std::vector<int>> cut_openings(const TriangleMesh& mesh, const std::vector<int>& triangle_ids,
+                                        const std::vector<OpeningSpec>& openings, std::vector<std::vector<int>>* loops) {
+  std::vector<int> ids = triangle_ids;
+  for (size_t o = 0; o < openings.size(); ++o) {
+    const OpeningSpec& spec = openings[o];
+    if (spec.rim.empty()) continue;
+    const std::string field = "curves.openings[" + std::to_string(o) + "].rim";
+    // Edge graph of the current surface.
+    std::map<int, std::vector<std::pair<int, double>>> adj;
+    std::map<std::pair<int, int>, std::vector<int>> edge_tris;  // edge -> positions in ids
+    for (size_t k = 0; k < ids.size(); ++k) {
+      for (int c = 0; c < 3; ++c) {
+        const int a = mesh.triangles(ids[k], c), b = mesh.triangles(ids[k], (c + 1) % 3);
+        const std::pair<int, int> e{std::min(a, b), std::max(a, b)};
+        std::vector<int>& list = edge_tris[e];
+        if (list.empty()) {
+          const double len = (mesh.vertices.row(a) - mesh.vertices.row(b)).norm();
+          adj[a].push_back({b, len});
+          adj[b].push_back({a, len});
+        }
+        list.push_back(int(k));
+      }
+    }
+    for (int v : spec.rim) {
+      if (!adj.count(v)) {
+        return invalid_argument("rim vertex " + std::to_string(v) + " is not on the face surface", field);
+      }
+    }
+    // Shortest edge paths between consecutive rim vertices (Dijkstra), closed into a loop.
+    std::vector<int> loop;
+    for (size_t r = 0; r < spec.rim.size(); ++r) {
+      const int from = spec.rim[r], to = spec.rim[(r + 1) % spec.rim.size()];
+      std::map<int, double> dist;
+      std::map<int, int> prev;
+      std::set<std::pair<double, int>> queue;
+      dist[from] = 0;
+      queue.insert({0.0, from});
+      while (!queue.empty()) {
+        const auto [d, v] = *queue.begin();
+        queue.erase(queue.begin());
+        if (v == to) break;
+        for (const auto& [w, len] : adj[v]) {
+          auto it = dist.find(w);
+          if (it == dist.end() || d + len < it->second) {
+            if (it != dist.end()) queue.erase({it->second, w});
+            dist[w] = d + len;
+            prev[w] = v;
+            queue.insert({d + len, w});
+          }
+        }
+      }
+      if (!dist.count(to)) {
+        return invalid_argument("no path along the surface from rim vertex " + std::to_string(from) + " to " +
+                                    std::to_string(to),
+                                field);
+      }
+      std::vector<int> path;
+      for (int v = to; v != from; v = prev.at(v)) path.push_back(v);
+      std::reverse(path.begin(), path.end());  // from's successor .. to
+      loop.push_back(from);
+      loop.insert(loop.end(), path.begin(), path.end() - 1);
+    }
+    std::set<std::pair<int, int>> cut;
+    for (size_t i = 0; i < loop.size(); ++i) {
+      const int a = loop[i], b = loop[(i + 1) % loop.size()];
+      cut.insert({std::min(a, b), std::max(a, b)});
+    }
+    // Components of the triangles across uncut edges.
+    std::vector<int> comp(ids.size(), -1);
+    std::vector<int> sizes;
+    std::vector<char> touches;
+    for (size_t seed = 0; seed < ids.size(); ++seed) {
+      if (comp[seed] >= 0) continue;
+      const int id = int(sizes.size());
+      sizes.push_back(0);
+      touches.push_back(0);
+      std::vector<int> stack{int(seed)};
+      comp[seed] = id;
+      while (!stack.empty()) {
+        const int k = stack.back();
+        stack.pop_back();
+        ++sizes.back();
+        for (int c = 0; c < 3; ++c) {
+          const int a = mesh.triangles(ids[size_t(k)], c), b = mesh.triangles(ids[size_t(k)], (c + 1) % 3);
+          const std::pair<int, int> e{std::min(a, b), std::max(a, b)};
+          if (cut.count(e)) {
+            touches.back() = 1;
+            continue;
+          }
+          for (int nb : edge_tris[e]) {
+            if (comp[size_t(nb)] < 0) {
+              comp[size_t(nb)] = id;
+              stack.push_back(nb);
+            }
+          }
+        }
+      }
+    }
+    const int largest = int(std::max_element(sizes.begin(), sizes.end()) - sizes.begin());
+    bool encloses = false;
+    for (size_t k = 0; k < sizes.size(); ++k) encloses = encloses || (int(k) != largest && touches[k]);
+    // Only the largest part stays: what the loop encloses, and any interior piece the surface
+    // selection left apart from the face (the back of a mouth cavity cut off by surface_box),
+    // which a ray through the opening would otherwise meet.
+    std::vector<int> kept;
+    for (size_t k = 0; k < ids.size(); ++k) {
+      if (comp[k] == largest) kept.push_back(ids[k]);
+    }
+    if (!encloses) {
+      return invalid_argument("the rim's loop encloses nothing: it does not separate any part of the face surface "
+                              "(list the vertices in order around the opening)",
+                              field);
+    }
+    ids = std::move(kept);
+    if (loops) loops->push_back(loop);
+  }
+  return ids;
+}
+
 Eigen::Vector3d surface_point_position(const SurfacePoint& point, const Eigen::MatrixX3d& vertices,
                                        const Eigen::MatrixX3i& triangles) {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();

@@ -70,6 +70,19 @@ struct CurveSet {
 // The face surface: triangles of `mesh` whose three vertices lie in [first, last].
 std::vector<int> surface_triangles(const TriangleMesh& mesh, int first, int last);
 
+// The face surface by a selection (ascending triangle indices); `mesh` in the model frame for the
+// box. Errors name the field: a range beyond the mesh, a group the file does not have, an empty
+// selection.
+Expected<std::vector<int>> select_surface(const TriangleMesh& mesh, const SurfaceSelection& selection);
+
+// Openings by landmarks (OpeningSpec::rim) on a surface without holes there: each rim's loop
+// (shortest edge paths between consecutive rim vertices) cuts the surface, and only the largest
+// part stays (what the loop encloses and any interior piece apart from the face are removed). Returns the remaining triangle ids
+// (ascending); `loops` (if given) receives each rim's vertex loop.
+Expected<std::vector<int>> cut_openings(const TriangleMesh& mesh, const std::vector<int>& triangle_ids,
+                                        const std::vector<OpeningSpec>& openings,
+                                        std::vector<std::vector<int>>* loops = nullptr);
+
 // Extracts the curves on `mesh` (model frame). `bvh` holds the surface triangles listed in
 // `triangle_ids` (bvh triangle k is mesh triangle triangle_ids[k]).
 Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& triangle_ids, const FitConfig& config);

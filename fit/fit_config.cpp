@@ -96,7 +96,13 @@ std::string shape_path(const FitConfig& config, const std::string& shape) {
   std::string file = config.shape_file;
   const size_t at = file.find("{name}");
   if (at != std::string::npos) file.replace(at, 6, shape);
-  return (std::filesystem::path(config.data_dir) / file).string();
+  const std::filesystem::path base(config.data_dir);
+  for (const std::string& dir : config.shape_dirs) {
+    const std::filesystem::path p = base / dir / file;
+    std::error_code ec;
+    if (std::filesystem::exists(p, ec)) return p.string();
+  }
+  return (config.shape_dirs.empty() ? base / file : base / config.shape_dirs.front() / file).string();
 }
 
 Expected<FitConfig> parse_fit_config(const std::string& text, const std::string& config_path,
@@ -167,14 +173,66 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
     }
   }
   if (c.nose_tip < 0) return invalid_argument("the nose tip vertex is required", "landmarks.nose_tip");
-  if (j.contains("surface_vertices")) {
-    std::vector<int> range;
-    PDEFACE_RETURN_IF_ERROR(get_index_list(j, "surface_vertices", "", range));
-    if (range.size() != 2 || range[0] > range[1]) {
-      return invalid_argument("must be [first, last] (inclusive)", "surface_vertices");
+  // The face surface: vertex ranges ([first, last] or a list of them), groups, exclusions, box.
+  auto ranges = [&](const char* key, std::vector<std::array<int, 2>>& out) -> Status {
+    if (!j.contains(key)) return Status::ok();
+    const json& v = j.at(key);
+    auto one = [&](const json& r) -> Status {
+      if (!r.is_array() || r.size() != 2 || !r[0].is_number_integer() || !r[1].is_number_integer() ||
+          r[0].get<long long>() < 0 || r[1].get<long long>() > kMaxVertexIndex || r[0].get<long long>() > r[1].get<long long>()) {
+        return invalid_argument("must be [first, last] (inclusive, non-negative) or a list of such ranges", key);
+      }
+      out.push_back({r[0].get<int>(), r[1].get<int>()});
+      return Status::ok();
+    };
+    if (v.is_array() && !v.empty() && v[0].is_array()) {
+      if (v.size() > 4096) return invalid_argument("at most 4096 ranges", key);
+      for (const json& r : v) PDEFACE_RETURN_IF_ERROR(one(r));
+      return Status::ok();
     }
-    c.surface_first = range[0];
-    c.surface_last = range[1];
+    return one(v);
+  };
+  PDEFACE_RETURN_IF_ERROR(ranges("surface_vertices", c.surface.ranges));
+  PDEFACE_RETURN_IF_ERROR(ranges("surface_exclude", c.surface.exclude));
+  if (j.contains("surface_groups")) {
+    const json& g = j.at("surface_groups");
+    if (!g.is_array() || g.empty() || g.size() > 4096) return invalid_argument("must be a list of OBJ group names", "surface_groups");
+    for (const json& e : g) {
+      if (!e.is_string() || e.get<std::string>().empty() || e.get<std::string>().size() > 256) {
+        return invalid_argument("must hold group names (1..256 bytes)", "surface_groups");
+      }
+      c.surface.groups.push_back(e.get<std::string>());
+    }
+  }
+  if (j.contains("surface_box")) {
+    const json& b = j.at("surface_box");
+    if (!b.is_object() || !b.contains("min") || !b.contains("max")) {
+      return invalid_argument("must be {\"min\": [x, y, z], \"max\": [x, y, z]} in metres (model frame)", "surface_box");
+    }
+    for (const char* key : {"min", "max"}) {
+      const json& p = b.at(key);
+      if (!p.is_array() || p.size() != 3) return invalid_argument("must be [x, y, z]", std::string("surface_box.") + key);
+      for (int k = 0; k < 3; ++k) {
+        if (!p[size_t(k)].is_number() || !std::isfinite(p[size_t(k)].get<double>())) {
+          return invalid_argument("must hold finite numbers", std::string("surface_box.") + key);
+        }
+        (key[1] == 'i' ? c.surface.box_min : c.surface.box_max)[size_t(k)] = p[size_t(k)].get<double>();
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      if (!(c.surface.box_min[size_t(k)] < c.surface.box_max[size_t(k)])) {
+        return invalid_argument("min must be below max on every axis", "surface_box");
+      }
+    }
+    c.surface.has_box = true;
+  }
+  if (j.contains("shape_dirs")) {
+    const json& d = j.at("shape_dirs");
+    if (!d.is_array() || d.size() > 64) return invalid_argument("must be a list of at most 64 folders", "shape_dirs");
+    for (const json& e : d) {
+      if (!e.is_string() || e.get<std::string>().size() > 1024) return invalid_argument("must hold folder names", "shape_dirs");
+      c.shape_dirs.push_back(e.get<std::string>());
+    }
   }
   PDEFACE_RETURN_IF_ERROR(get_enum(j, "correspondence", "", c.correspondence,
                                    {{"barycentric", Correspondence::kBarycentric},
@@ -237,6 +295,7 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
                                       {"arclength", SampleSpacing::kArclength},
                                       {"arclength-chebyshev", SampleSpacing::kArclengthChebyshev}}));
     PDEFACE_RETURN_IF_ERROR(get_number(cv, "spacing_smoothing", f, c.spacing_smoothing, 0, 1000));
+    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "ray_faces", f, c.ray_faces, {{"both", RayFaces::kBoth}, {"front", RayFaces::kFront}}));
     if (cv.contains("openings")) {
       const json& oj = cv.at("openings");
       if (!oj.is_array() || oj.size() > 32) return invalid_argument("must be an array of at most 32 openings", "curves.openings");
@@ -251,7 +310,10 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
         if (o.curve % 3 != 0 || o.curve >= c.curves - 1) {
           return invalid_argument("must be a shared curve: a multiple of 3 below the last curve", of + "curve");
         }
-        if (o.vertex < 0) return invalid_argument("needs a vertex on or near the opening's boundary", of + "vertex");
+        PDEFACE_RETURN_IF_ERROR(get_index_list(oj[i], "rim", of, o.rim));
+        if (!o.rim.empty() && o.rim.size() < 3) return invalid_argument("needs at least 3 vertices around the opening", of + "rim");
+        if (o.vertex < 0 && !o.rim.empty()) o.vertex = o.rim.front();
+        if (o.vertex < 0) return invalid_argument("needs a vertex on or near the opening's boundary (or a rim)", of + "vertex");
         c.openings.push_back(std::move(o));
       }
     }
@@ -363,12 +425,35 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
       if (!ex.is_object()) return invalid_argument("must be an object name -> descriptors", "report.expressions");
       for (auto it = ex.begin(); it != ex.end(); ++it) {
         if (!it.value().is_array()) return invalid_argument("must be a list", "report.expressions." + it.key());
-        std::vector<std::string> names;
+        std::vector<ShapeTerm> names;
+        const std::string ef = "report.expressions." + it.key();
         for (const json& e : it.value()) {
-          if (!e.is_string()) return invalid_argument("must list descriptor names", "report.expressions." + it.key());
-          names.push_back(e.get<std::string>());
+          ShapeTerm term;
+          if (e.is_string()) {
+            term.shape = e.get<std::string>();
+          } else if (e.is_object()) {
+            PDEFACE_RETURN_IF_ERROR(get_string(e, "shape", ef + ".", term.shape, 64));
+            PDEFACE_RETURN_IF_ERROR(get_number(e, "weight", ef + ".", term.weight, -10, 10));
+            if (term.shape.empty()) return invalid_argument("needs a descriptor name", ef + ".shape");
+          } else {
+            return invalid_argument("must list descriptor names or {shape, weight}", ef);
+          }
+          names.push_back(term);
         }
         c.report_expressions[it.key()] = names;
+      }
+    }
+    if (r.contains("expression_truth")) {
+      const json& et = r.at("expression_truth");
+      if (!et.is_object() || et.size() > 64) return invalid_argument("must be an object expression -> shape", "report.expression_truth");
+      for (auto it = et.begin(); it != et.end(); ++it) {
+        const std::string ef = "report.expression_truth." + it.key();
+        if (!c.report_expressions.count(it.key())) return invalid_argument("names no report expression", ef);
+        if (!it.value().is_string() || it.value().get<std::string>().empty() ||
+            it.value().get<std::string>().size() > 256 || it.value().get<std::string>().find('/') != std::string::npos) {
+          return invalid_argument("must be a shape name", ef);
+        }
+        c.expression_truth[it.key()] = it.value().get<std::string>();
       }
     }
   }

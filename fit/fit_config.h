@@ -49,11 +49,35 @@ struct CutPlane {
 // `vertex` (the loop nearest to it). The loop's upper chain becomes the upper margin curve of
 // split curve `curve` (a shared curve, 3p), its lower chain the lower margin (method: split
 // curves, proto/model-format.md). Openings on one curve (two eyes) share the split.
+//
+// On a closed mesh (no hole where the eye or the mouth is, as MakeHuman's), `rim` names the
+// opening by landmarks: vertices on its margin (the lid margin, the lips' contact line) in order
+// around it. The tool joins consecutive ones (and the last to the first) by the shortest path
+// along mesh edges, and cuts away the surface that loop encloses (only the largest part of the
+// face surface stays: the eye-socket pit and the mouth cavity go), so the
+// opening becomes a hole like an open mesh's. `vertex` defaults to the first rim vertex.
 struct OpeningSpec {
   std::string name;
   int curve = 0;
   int vertex = -1;
+  std::vector<int> rim;
 };
+
+// Which triangles of the neutral form the face surface (all of the rules given must hold):
+// every corner in one of `ranges` (none = any vertex), the triangle in one of `groups` (OBJ `g`
+// names; none = any), no corner in `exclude`, every corner inside the box (model frame, m).
+struct SurfaceSelection {
+  std::vector<std::array<int, 2>> ranges;   // inclusive [first, last] vertex ranges
+  std::vector<std::string> groups;
+  std::vector<std::array<int, 2>> exclude;  // inclusive vertex ranges left out
+  bool has_box = false;
+  std::array<double, 3> box_min = {0, 0, 0}, box_max = {0, 0, 0};
+};
+
+// Which faces a curve's ray may stop on: kBoth = the first hit either way (open scans);
+// kFront = the first triangle facing the ray (closed meshes: the ray that passes an opening
+// goes on through the back faces inside the head and misses, so the hole is bridged).
+enum class RayFaces { kBoth, kFront };
 
 struct FitConfig {
   std::string config_path;  // file it was read from ("" for in-memory configs)
@@ -62,6 +86,7 @@ struct FitConfig {
   std::string id = "face", name, source, licence;
   std::string neutral;                    // path of the neutral mesh
   std::string shape_file = "{name}.obj";  // pattern: {name} is replaced by the shape name
+  std::vector<std::string> shape_dirs;    // folders of data_dir searched in order for shapes (none: data_dir)
   std::vector<AuSpec> aus;
 
   // Pre-processing (thesis 4.3.1).
@@ -70,7 +95,7 @@ struct FitConfig {
   std::array<double, 3> axis_sign = {1, 1, 1};
   int nose_tip = -1;                          // vertex index moved to the origin
   std::vector<int> level_vertices;            // optional [right, left, bottom, top]: removes roll/yaw/pitch
-  int surface_first = 0, surface_last = -1;   // inclusive vertex range whose triangles form the face
+  SurfaceSelection surface;                   // "surface_vertices", "surface_groups", "surface_exclude", "surface_box"
   std::vector<int> inner_face;                // vertices whose front-view hull is the "inner face"
   Correspondence correspondence = Correspondence::kBarycentric;
 
@@ -87,6 +112,7 @@ struct FitConfig {
   SampleSpacing spacing = SampleSpacing::kChebyshev;
   double spacing_smoothing = 0;               // Gaussian width (curves) sharing sample spacing; 0 = per curve
   std::vector<OpeningSpec> openings;          // "curves.openings": none = a closed sheet (v1 models)
+  RayFaces ray_faces = RayFaces::kBoth;       // "curves.ray_faces": "both" or "front"
 
   int modes = 5;
   Closure closure = Closure::kReflect;
@@ -115,7 +141,11 @@ struct FitConfig {
   double coverage_mm = 4;
   double motion_min_mm = 1;
   std::vector<CutPlane> cut_planes;
-  std::map<std::string, std::vector<std::string>> report_expressions;  // name -> descriptors summed
+  // name -> descriptors summed, each at its weight (a name alone is weight 1; {"shape": AU, "weight": w})
+  std::map<std::string, std::vector<ShapeTerm>> report_expressions;
+  // name (of a report expression) -> a shape of the data set that is that whole expression
+  // (FACSHuman's "00 Emotions"): the ground truth the AU sum is measured against.
+  std::map<std::string, std::string> expression_truth;
   std::vector<std::string> cut_plane_subjects = {"neutral"};           // "neutral", descriptors, expressions
   // Goals the report checks: neutral_rms_mm, neutral_p95_mm, coverage, au_rms_ratio,
   // motion_median, file_bytes (absent keys are not checked).

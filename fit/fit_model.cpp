@@ -84,16 +84,15 @@ Expected<SourceData> load_source(const FitConfig& config, const ProgressFn& prog
   src.neutral = std::move(*neutral);
   src.neutral.vertices = frame->apply(neutral_source);
 
-  const int last = config.surface_last < 0 ? src.neutral.vertex_count() - 1 : config.surface_last;
-  if (last >= src.neutral.vertex_count()) {
-    return out_of_range("last vertex " + std::to_string(last) + " is beyond the neutral mesh (" +
-                            std::to_string(src.neutral.vertex_count()) + " vertices)",
-                        "surface_vertices");
-  }
-  src.surface_ids = surface_triangles(src.neutral, config.surface_first, last);
+  Expected<std::vector<int>> selected = select_surface(src.neutral, config.surface);
+  if (!selected) return selected.status();
+  Expected<std::vector<int>> cut = cut_openings(src.neutral, *selected, config.openings);
+  if (!cut) return cut.status();
+  src.surface_ids = std::move(*cut);
   Eigen::MatrixX3i tris(Eigen::Index(src.surface_ids.size()), 3);
   for (size_t k = 0; k < src.surface_ids.size(); ++k) tris.row(Eigen::Index(k)) = src.neutral.triangles.row(src.surface_ids[k]);
   src.surface_bvh = std::make_unique<MeshBvh>(src.neutral.vertices, tris);
+  src.surface_bvh->set_front_faces_only(config.ray_faces == RayFaces::kFront);
   say(progress, "extracting " + std::to_string(config.curves) + " curves x " + std::to_string(config.samples) + " samples");
   Expected<CurveSet> curves = extract_curves(*src.surface_bvh, src.surface_ids, config);
   if (!curves) return curves.status();
@@ -112,7 +111,11 @@ Expected<SourceData> load_source(const FitConfig& config, const ProgressFn& prog
       if (shapes.count(term.shape)) continue;
       const std::string path = shape_path(config, term.shape);
       say(progress, "[" + std::to_string(index) + "/" + std::to_string(aus.size()) + "] reading " + path);
-      Expected<TriangleMesh> m = read_obj_file(path);
+      // A `.target` is sparse deltas of the neutral in its source units and axes.
+      const bool target = path.size() > 7 && path.compare(path.size() - 7, 7, ".target") == 0;
+      TriangleMesh base = src.neutral;
+      if (target) base.vertices = neutral_source;
+      Expected<TriangleMesh> m = target ? read_target_file(path, base) : read_obj_file(path);
       if (!m) return Status(m.status().code(), m.status().message(), m.status().field().empty() ? "aus." + spec.name : m.status().field());
       PDEFACE_RETURN_IF_ERROR(validate_mesh(*m));
       shapes.emplace(term.shape, std::move(*m));
@@ -150,6 +153,21 @@ Expected<SourceData> load_source(const FitConfig& config, const ProgressFn& prog
       au.same_topology = false;
     }
     src.aus.push_back(std::move(au));
+  }
+  for (const auto& [name, shape] : config.expression_truth) {
+    const std::string path = shape_path(config, shape);
+    say(progress, "reading " + path + " (ground truth of " + name + ")");
+    const bool target = path.size() > 7 && path.compare(path.size() - 7, 7, ".target") == 0;
+    TriangleMesh base = src.neutral;
+    if (target) base.vertices = neutral_source;
+    Expected<TriangleMesh> m = target ? read_target_file(path, base) : read_obj_file(path);
+    if (!m) {
+      return Status(m.status().code(), m.status().message(), "report.expression_truth." + name);
+    }
+    if (m->vertex_count() != src.neutral.vertex_count()) {
+      return invalid_argument("shape " + shape + " does not share the neutral's topology", "report.expression_truth." + name);
+    }
+    src.truth[name] = frame->apply(m->vertices);
   }
   return src;
 }

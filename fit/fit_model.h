@@ -42,6 +42,9 @@ struct SourceData {
     bool same_topology = true;
   };
   std::vector<Au> aus;                   // in descriptor order
+  // report.expression_truth: expression name -> the whole-expression shape's vertices (model
+  // frame, the neutral's topology); read by load_source when the config names them.
+  std::map<std::string, Eigen::MatrixX3d> truth;
 };
 
 // Reads the meshes named by the config and extracts the curves. Shapes are read once each.

@@ -171,11 +171,11 @@ SurfaceHit MeshBvh::raycast(const Eigen::Vector3d& origin, const Eigen::Vector3d
         const int t = order_[size_t(i)];
         const Eigen::Vector3d a = vertices_.row(triangles_(t, 0)), b = vertices_.row(triangles_(t, 1)),
                               c = vertices_.row(triangles_(t, 2));
-        // Moller-Trumbore, both faces.
+        // Moller-Trumbore, both faces (det = -direction . (e1 x e2): > 0 for a front face).
         const Eigen::Vector3d e1 = b - a, e2 = c - a;
         const Eigen::Vector3d pv = direction.cross(e2);
         const double det = e1.dot(pv);
-        if (std::abs(det) < 1e-300) continue;
+        if (std::abs(det) < 1e-300 || (front_only_ && det <= 0)) continue;
         const double inv_det = 1.0 / det;
         const Eigen::Vector3d tv = origin - a;
         const double u = tv.dot(pv) * inv_det;

@@ -24,8 +24,14 @@ class MeshBvh {
 
   // Closest surface point to p (invalid hit for an empty triangle set).
   SurfaceHit closest_point(const Eigen::Vector3d& p) const;
-  // First intersection of origin + t * direction, t in (0, t_max]; invalid when none.
+  // First intersection of origin + t * direction, t in (0, t_max]; invalid when none. Both faces
+  // count unless set_front_faces_only(true): then only triangles facing the ray (counter-clockwise
+  // seen from the origin, dot(normal, direction) < 0), so a ray that passes an opening of a closed
+  // mesh does not stop on the inside of the head behind it.
   SurfaceHit raycast(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_max = 1e30) const;
+
+  void set_front_faces_only(bool on) { front_only_ = on; }
+  bool front_faces_only() const { return front_only_; }
 
   const Eigen::MatrixX3d& vertices() const { return vertices_; }
   const Eigen::MatrixX3i& triangles() const { return triangles_; }
@@ -41,6 +47,7 @@ class MeshBvh {
   Eigen::MatrixX3i triangles_;
   std::vector<int> order_;
   std::vector<Node> nodes_;
+  bool front_only_ = false;
 };
 
 // Closest point on triangle (a, b, c) to p; returns the barycentric weights of the point.

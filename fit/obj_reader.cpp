@@ -1,5 +1,6 @@
 #include "fit/obj_reader.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -65,6 +66,9 @@ Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name,
   std::vector<std::string_view> tokens;
   std::vector<int> corner_v, corner_t;
   bool any_texcoord_missing = false;
+  std::vector<int> tri_group;
+  std::vector<std::string> group_names;
+  int group = -1;
   size_t line_number = 0;
   size_t pos = 0;
   while (pos < text.size()) {
@@ -123,6 +127,22 @@ Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name,
         }
         texcoords.push_back(x);
       }
+    } else if (kind == "g") {
+      // The first name is the group ("g" alone returns to no group).
+      if (tokens.size() < 2) {
+        group = -1;
+      } else {
+        const std::string gname(tokens[1].substr(0, 256));
+        auto it = std::find(group_names.begin(), group_names.end(), gname);
+        if (it == group_names.end()) {
+          if (group_names.size() >= 100000) {
+            return out_of_range(at_line(name, line_number) + ": more than 100000 groups", name);
+          }
+          group_names.push_back(gname);
+          it = group_names.end() - 1;
+        }
+        group = int(it - group_names.begin());
+      }
     } else if (kind == "f") {
       if (tokens.size() < 4) {
         return invalid_argument(at_line(name, line_number) + ": face needs at least 3 corners", name);
@@ -175,6 +195,7 @@ Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name,
         }
         tris.insert(tris.end(), {corner_v[0], corner_v[c - 1], corner_v[c]});
         tex_tris.insert(tex_tris.end(), {corner_t[0], corner_t[c - 1], corner_t[c]});
+        tri_group.push_back(group);
       }
     }
   }
@@ -186,6 +207,10 @@ Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name,
   const Eigen::Index vn = Eigen::Index(positions.size() / 3), tn = Eigen::Index(tris.size() / 3);
   mesh.vertices = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(positions.data(), vn, 3);
   mesh.triangles = Eigen::Map<const Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>(tris.data(), tn, 3);
+  if (!group_names.empty()) {
+    mesh.triangle_group = std::move(tri_group);
+    mesh.group_names = std::move(group_names);
+  }
   if (!texcoords.empty() && !any_texcoord_missing) {
     mesh.texcoords = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(
         texcoords.data(), Eigen::Index(texcoords.size() / 2), 2);
@@ -244,6 +269,50 @@ Expected<std::string> read_maybe_gzip(const std::string& path, size_t max_bytes)
   if (rc != Z_STREAM_END) return data_loss("gzip stream is truncated or corrupt", path);
   out.resize(produced);
   return out;
+}
+
+Expected<TriangleMesh> parse_target(std::string_view text, const std::string& name, const TriangleMesh& base) {
+  TriangleMesh mesh = base;
+  mesh.name = name;
+  std::vector<std::string_view> tokens;
+  size_t line_number = 0, pos = 0;
+  while (pos < text.size()) {
+    size_t eol = text.find('\n', pos);
+    if (eol == std::string_view::npos) eol = text.size();
+    std::string_view line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_number;
+    if (line.size() > 4096) return invalid_argument(at_line(name, line_number) + ": line longer than 4096 bytes", name);
+    const size_t hash = line.find('#');
+    if (hash != std::string_view::npos) line = line.substr(0, hash);
+    if (!tokenize(line, tokens, 8)) return invalid_argument(at_line(name, line_number) + ": too many values", name);
+    if (tokens.empty()) continue;
+    if (tokens.size() != 4) {
+      return invalid_argument(at_line(name, line_number) + ": expected 'vertex_index dx dy dz'", name);
+    }
+    long long index = 0;
+    if (!parse_int(tokens[0], index) || index < 0 || index >= base.vertex_count()) {
+      return invalid_argument(at_line(name, line_number) + ": vertex index '" + std::string(tokens[0].substr(0, 32)) +
+                                  "' out of range 0.." + std::to_string(base.vertex_count() - 1),
+                              name);
+    }
+    for (int d = 0; d < 3; ++d) {
+      double x = 0;
+      if (!parse_double(tokens[size_t(d) + 1], x)) {
+        return invalid_argument(at_line(name, line_number) + ": delta '" +
+                                    std::string(tokens[size_t(d) + 1].substr(0, 32)) + "' is not a finite number",
+                                name);
+      }
+      mesh.vertices(Eigen::Index(index), d) += x;
+    }
+  }
+  return mesh;
+}
+
+Expected<TriangleMesh> read_target_file(const std::string& path, const TriangleMesh& base, const ObjLimits& limits) {
+  Expected<std::string> text = read_maybe_gzip(path, limits.max_bytes);
+  if (!text) return text.status();
+  return parse_target(*text, path, base);
 }
 
 Expected<TriangleMesh> read_obj_file(const std::string& path, const ObjLimits& limits) {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <numbers>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -612,15 +613,15 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     DescriptorWeights w;
     s.source = nv;
     bool ok = true;
-    for (const std::string& p : parts) {
-      const int idx = model.descriptor_index(p);
-      auto it = au_by_name.find(p);
+    for (const ShapeTerm& p : parts) {
+      const int idx = model.descriptor_index(p.shape);
+      auto it = au_by_name.find(p.shape);
       if (idx < 0 || it == au_by_name.end() || !it->second->same_topology) {
         ok = false;
         break;
       }
-      w.emplace_back(idx, 1.0);
-      s.source += it->second->mesh.vertices - nv;
+      w.emplace_back(idx, p.weight);
+      s.source += p.weight * (it->second->mesh.vertices - nv);
     }
     if (!ok) continue;
     s.coefficients = compose(model, w);
@@ -721,8 +722,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       if (canon) {
         const int number = au_number(*canon);
         const std::vector<int> t = mapped_thesis_curves(number, model.curve_count());
-        e["thesis_table_5_5"] = thesis_curves(number).empty() ? std::string("not listed") : ranges(t);
-      } else {
+        if (model.curve_count() == 31 && model.splits.empty()) {
+          e["thesis_table_5_5"] = thesis_curves(number).empty() ? std::string("not listed") : ranges(t);
+        }
+      } else if (model.curve_count() == 31 && model.splits.empty()) {
         e["thesis_table_5_5"] = "not listed";
       }
       FaceModel without = model;
@@ -738,6 +741,71 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   }
   j["action_units"] = aus;
   j["expressions"] = exprs;
+
+  // Expressions against whole-expression targets of the data set (report.expression_truth):
+  // how far the AU recipe (the sum of the AU shapes at the recipe's weights) is from the data
+  // set's own expression, and how far the PDE face of the recipe is from it: distances in mm
+  // and normal error in degrees over the inner face.
+  ordered_json truths = ordered_json::array();
+  for (const auto& [name, truth] : src.truth) {
+    auto parts = config.report_expressions.find(name);
+    if (parts == config.report_expressions.end()) continue;
+    DescriptorWeights w;
+    Eigen::MatrixX3d recipe = nv;
+    std::vector<std::string> missing;
+    for (const ShapeTerm& p : parts->second) {
+      const int idx = model.descriptor_index(p.shape);
+      auto it = au_by_name.find(p.shape);
+      if (idx < 0 || it == au_by_name.end() || !it->second->same_topology) {
+        missing.push_back(p.shape);
+        continue;
+      }
+      w.emplace_back(idx, p.weight);
+      recipe += p.weight * (it->second->mesh.vertices - nv);
+    }
+    say("expression " + name + " against its ground truth " + config.expression_truth.at(name));
+    ordered_json e;
+    e["name"] = name;
+    e["truth_shape"] = config.expression_truth.at(name);
+    ordered_json recipe_json = ordered_json::array();
+    for (const ShapeTerm& p : parts->second) recipe_json.push_back({{"au", p.shape}, {"weight", p.weight}});
+    e["recipe"] = recipe_json;
+    e["missing_aus"] = missing;
+    // The recipe's scan against the truth, vertex by vertex (same topology).
+    std::vector<double> d;
+    for (int v : measured) d.push_back(1e3 * (recipe.row(v) - truth.row(v)).norm());
+    double sq = 0;
+    for (double x : d) sq += x * x;
+    const Eigen::MatrixX3d truth_normals = area_weighted_normals(truth, face_tris);
+    const Eigen::MatrixX3d recipe_normals = area_weighted_normals(recipe, face_tris);
+    std::vector<double> angles;
+    for (int v : measured) {
+      const Eigen::Vector3d a = truth_normals.row(v).transpose(), b = recipe_normals.row(v).transpose();
+      if (a.z() <= 0 || a.norm() == 0 || b.norm() == 0) continue;
+      angles.push_back(std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180.0 / std::numbers::pi);
+    }
+    std::vector<double> truth_moves;
+    for (int v : measured) truth_moves.push_back(1e3 * (truth.row(v) - nv.row(v)).norm());
+    e["truth_motion_mm"] = {{"max", round_to(*std::max_element(truth_moves.begin(), truth_moves.end()), 3)},
+                            {"p95", round_to(percentile(truth_moves, 0.95), 3)}};
+    e["recipe_scan_vs_truth"] = {{"vertices", d.size()},
+                                 {"rms_mm", round_to(d.empty() ? 0.0 : std::sqrt(sq / double(d.size())), 4)},
+                                 {"p95_mm", round_to(percentile(d, 0.95), 4)},
+                                 {"max_mm", round_to(d.empty() ? 0.0 : *std::max_element(d.begin(), d.end()), 4)},
+                                 {"normal_error_median_deg", number_or_null(percentile(angles, 0.5), 2)},
+                                 {"normal_error_p95_deg", number_or_null(percentile(angles, 0.95), 2)}};
+    if (!w.empty()) {
+      Expected<PdeSurface> pde = make_pde_surface(model, compose(model, w), res);
+      if (!pde) return pde.status();
+      const DistanceStats st = distance_stats(distances_to(pde->bvh, truth, measured));
+      const NormalError ne = normal_error(truth, truth_normals, measured, pde->mesh, pde->bvh);
+      e["pde_vs_truth"] = {{"source_to_pde", stats_json(st)},
+                           {"normal_error_median_deg", number_or_null(ne.median_deg, 2)},
+                           {"normal_error_p95_deg", number_or_null(ne.p95_deg, 2)}};
+    }
+    truths.push_back(e);
+  }
+  if (!truths.empty()) j["expression_truth"] = truths;
 
   // Presets (core/action_units.h, what the service offers): pictures against the scan made of
   // the same AU shapes at the same weights, and the same both-way figures.
@@ -786,9 +854,9 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   say("counting folded triangles");
   for (const auto& [name, parts] : config.report_expressions) {
     DescriptorWeights w;
-    for (const std::string& p : parts) {
-      const int idx = model.descriptor_index(p);
-      if (idx >= 0) w.emplace_back(idx, 1.0);
+    for (const ShapeTerm& p : parts) {
+      const int idx = model.descriptor_index(p.shape);
+      if (idx >= 0) w.emplace_back(idx, p.weight);
     }
     if (w.size() == parts.size()) fold_subjects.emplace_back("expression " + name, w);
   }
@@ -1059,7 +1127,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   md += "## Action units at weight 1\n\n";
   md += "RMS / p95 / max against each AU's own source mesh; ratio = RMS / neutral RMS; motion = median relative error "
         "of the displacement over vertices moved more than " + fixed(config.motion_min_mm, 1) + " mm.\n\n";
-  md += "| AU | RMS | p95 | max | ratio | moved | motion err | curves (fit) | Table 5-5 | bytes |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  // Table 5-5 lists the thesis's 31 curves: the column is printed for that layout only.
+  const bool thesis_layout = model.curve_count() == 31 && model.splits.empty();
+  md += thesis_layout ? "| AU | RMS | p95 | max | ratio | moved | motion err | curves (fit) | Table 5-5 | bytes |\n|---|---|---|---|---|---|---|---|---|---|\n"
+                      : "| AU | RMS | p95 | max | ratio | moved | motion err | curves (fit) | bytes |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& e : aus) {
     const auto& s = e["source_to_pde"];
     std::string motion = "-", moved = "-";
@@ -1070,7 +1141,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     md += "| " + e["name"].get<std::string>() + " | " + fixed(s["rms_mm"].get<double>()) + " | " +
           fixed(s["p95_mm"].get<double>()) + " | " + fixed(s["max_mm"].get<double>()) + " | " +
           fixed(e["rms_ratio_to_neutral"].get<double>(), 2) + " | " + moved + " | " + motion + " | " +
-          e["curves"].get<std::string>() + " | " + e["thesis_table_5_5"].get<std::string>() + " | " +
+          e["curves"].get<std::string>() + " | " +
+          (thesis_layout ? e["thesis_table_5_5"].get<std::string>() + " | " : std::string()) +
           std::to_string(e["bytes"].get<size_t>()) + " |\n";
     au_rows_viewer += "| " + e["name"].get<std::string>() + " | " +
                       (e.contains("source_to_pde_inner_face") ? fixed(e["source_to_pde_inner_face"]["rms_mm"].get<double>())
@@ -1098,6 +1170,35 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       md += "| " + e["name"].get<std::string>() + " | " + fixed(s["rms_mm"].get<double>()) + " | " +
             fixed(s["p95_mm"].get<double>()) + " | " + fixed(s["max_mm"].get<double>()) + " | " +
             fixed(e["rms_ratio_to_neutral"].get<double>(), 2) + " | " + motion + " |\n";
+    }
+    md += "\n";
+  }
+  if (j.contains("expression_truth")) {
+    md += "## Expressions against the data set's own expression targets
+
+"
+          "The recipe (Table 5-3: main AUs at 1, supplementary at 0.5, or as listed) summed from the AU shapes, "
+          "against the data set's whole-expression shape over the inner face: the recipe scan vs the truth "
+          "vertex by vertex, and the PDE face of the recipe vs the truth (source -> PDE). mm and degrees.\n\n"
+          "| expression | truth shape | truth moves p95 | recipe scan RMS | p95 | max | normal err median | p95 | "
+          "PDE RMS | PDE p95 | PDE normal err median | p95 | AUs missing |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    auto num = [](const ordered_json& x, int digits) { return x.is_null() ? std::string("-") : fixed(x.get<double>(), digits); };
+    for (const auto& e : j["expression_truth"]) {
+      const auto& r = e["recipe_scan_vs_truth"];
+      std::string pde_cells = "- | - | - | -";
+      if (e.contains("pde_vs_truth")) {
+        const auto& p = e["pde_vs_truth"];
+        pde_cells = fixed(p["source_to_pde"]["rms_mm"].get<double>()) + " | " + fixed(p["source_to_pde"]["p95_mm"].get<double>()) +
+                    " | " + num(p["normal_error_median_deg"], 1) + " | " + num(p["normal_error_p95_deg"], 1);
+      }
+      std::string missing;
+      for (const auto& m : e["missing_aus"]) missing += (missing.empty() ? "" : ", ") + m.get<std::string>();
+      md += "| " + e["name"].get<std::string>() + " | " + e["truth_shape"].get<std::string>() + " | " +
+            fixed(e["truth_motion_mm"]["p95"].get<double>(), 2) + " | " + fixed(r["rms_mm"].get<double>()) + " | " +
+            fixed(r["p95_mm"].get<double>()) + " | " + fixed(r["max_mm"].get<double>()) + " | " +
+            num(r["normal_error_median_deg"], 1) + " | " + num(r["normal_error_p95_deg"], 1) + " | " + pde_cells + " | " +
+            (missing.empty() ? std::string("-") : missing) + " |\n";
     }
     md += "\n";
   }
