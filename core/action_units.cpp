@@ -54,8 +54,6 @@ int au_number(std::string_view c) {
   return std::stoi(std::string(c.substr(skip)));
 }
 
-char au_side(std::string_view c) { return c.empty() || c[0] == 'A' ? 0 : c[0]; }
-
 bool intensity_letter_weight(std::string_view letter, double* weight) {
   if (letter.size() != 1) return false;
   const char c = char(std::toupper(static_cast<unsigned char>(letter[0])));

@@ -16,8 +16,6 @@ Expected<std::string> canonical_au_name(std::string_view name, const std::string
 
 // The AU number of a canonical name ("L12" -> 12).
 int au_number(std::string_view canonical);
-// 'L', 'R' or 0 (both sides) for a canonical name.
-char au_side(std::string_view canonical);
 
 // FACS intensity letters map onto weights A = 0.2 (trace), B = 0.4 (slight), C = 0.6 (marked),
 // D = 0.8 (severe), E = 1.0 (maximum). Returns false for anything else.

@@ -132,8 +132,6 @@ const ArkitShape* find_arkit_shape(std::string_view name) {
   return nullptr;
 }
 
-bool is_arkit_name(std::string_view name) { return find_arkit_shape(name) != nullptr; }
-
 std::string arkit_name_for_au(std::string_view canonical_au) {
   std::string found;
   for (const ArkitShape& s : arkit_shapes()) {

@@ -51,9 +51,6 @@ const std::vector<ArkitShape>& tracker_channels();
 // to case; nullptr when it is none of them. The pointer is into one of the static tables above.
 const ArkitShape* find_arkit_shape(std::string_view name);
 
-// True when `name` is an ARKit or ICT shape name (then it is never an error to send it, even
-// when it maps to nothing: ARKit trackers send all 52 every frame).
-bool is_arkit_name(std::string_view name);
 // True when `name` is one of tracker_channels().
 bool is_tracker_channel(std::string_view name);
 

@@ -722,10 +722,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
       if (canon) {
         const int number = au_number(*canon);
         const std::vector<int> t = mapped_thesis_curves(number, model.curve_count());
-        if (model.curve_count() == 31 && model.splits.empty()) {
+        if (model.curve_count() - int(model.splits.size()) == 31) {
           e["thesis_table_5_5"] = thesis_curves(number).empty() ? std::string("not listed") : ranges(t);
         }
-      } else if (model.curve_count() == 31 && model.splits.empty()) {
+      } else if (model.curve_count() - int(model.splits.size()) == 31) {
         e["thesis_table_5_5"] = "not listed";
       }
       FaceModel without = model;
@@ -1127,8 +1127,9 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   md += "## Action units at weight 1\n\n";
   md += "RMS / p95 / max against each AU's own source mesh; ratio = RMS / neutral RMS; motion = median relative error "
         "of the displacement over vertices moved more than " + fixed(config.motion_min_mm, 1) + " mm.\n\n";
-  // Table 5-5 lists the thesis's 31 curves: the column is printed for that layout only.
-  const bool thesis_layout = model.curve_count() == 31 && model.splits.empty();
+  // Table 5-5 lists the thesis's 31 curves: the column is printed for that layout only (31
+  // patch curves, with or without the openings' margin rows).
+  const bool thesis_layout = model.curve_count() - int(model.splits.size()) == 31;
   md += thesis_layout ? "| AU | RMS | p95 | max | ratio | moved | motion err | curves (fit) | Table 5-5 | bytes |\n|---|---|---|---|---|---|---|---|---|---|\n"
                       : "| AU | RMS | p95 | max | ratio | moved | motion err | curves (fit) | bytes |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& e : aus) {
@@ -1174,9 +1175,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     md += "\n";
   }
   if (j.contains("expression_truth")) {
-    md += "## Expressions against the data set's own expression targets
-
-"
+    md += "## Expressions against the data set's own expression targets\n\n"
           "The recipe (Table 5-3: main AUs at 1, supplementary at 0.5, or as listed) summed from the AU shapes, "
           "against the data set's whole-expression shape over the inner face: the recipe scan vs the truth "
           "vertex by vertex, and the PDE face of the recipe vs the truth (source -> PDE). mm and degrees.\n\n"

@@ -1,21 +1,34 @@
 #!/usr/bin/env bash
-# Rebuilds the bundled models and their reports from ICT-FaceKit, byte for byte:
-#   models/ict-thesis.pdef, models/ict-hifi.pdef, models/<id>.report/{report.json,report.md,*.svg}
-# usage: scripts/build-models.sh [DATA_DIR]   (default ../shared/data/ict-facekit beside the repo)
+# Rebuilds the bundled models and their reports, byte for byte:
+#   models/ict-thesis.pdef, models/ict-hifi.pdef (ICT-FaceKit), models/makehuman-facs.pdef
+#   (MakeHuman hm08 + FACSHuman), models/<id>.report/{report.json,report.md,*.svg,*.png}
+# usage: scripts/build-models.sh [ICT_DATA_DIR [MAKEHUMAN_DATA_DIR]]
+#   defaults: ../shared/data/ict-facekit and ../shared/data/makehuman-facshuman beside the repo.
+# FACSHuman's targets come as one archive: it is unpacked (with a link to the base mesh) into
+# build/data/makehuman-facshuman, the data_dir models/makehuman-facs.config.json names.
 # Builds the pdeface binary in build/ first (cmake, -j2) unless PDEFACE points at one.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 data=${1:-$root/../shared/data/ict-facekit}
 data=$(cd "$data" && pwd)
+mh=${2:-$root/../shared/data/makehuman-facshuman}
+mh=$(cd "$mh" && pwd)
 if [[ -z "${PDEFACE:-}" ]]; then
   cmake -S "$root" -B "$root/build" -DCMAKE_BUILD_TYPE=Release > /dev/null
   cmake --build "$root/build" -j2 --target pdeface > /dev/null
   PDEFACE=$root/build/cli/pdeface
 fi
-for id in ict-thesis ict-hifi; do
-  config=$root/models/$id.config.json
-  "$PDEFACE" fit --config "$config" --data-dir "$data" --out "$root/models/$id.pdef"
-  rm -rf "$root/models/$id.report"
-  "$PDEFACE" report --config "$config" --data-dir "$data" --model "$root/models/$id.pdef" --out "$root/models/$id.report"
-done
+build_one() {  # id data_dir
+  local config=$root/models/$1.config.json
+  "$PDEFACE" fit --config "$config" --data-dir "$2" --out "$root/models/$1.pdef"
+  rm -rf "$root/models/$1.report"
+  "$PDEFACE" report --config "$config" --data-dir "$2" --model "$root/models/$1.pdef" --out "$root/models/$1.report"
+}
+for id in ict-thesis ict-hifi; do build_one "$id" "$data"; done
+unpacked=$root/build/data/makehuman-facshuman
+rm -rf "$unpacked"
+mkdir -p "$unpacked"
+ln -s "$mh/base.obj.gz" "$unpacked/base.obj.gz"
+tar -xzf "$mh/facshuman-targets.tar.gz" -C "$unpacked"
+build_one makehuman-facs "$unpacked"
 ls -l "$root"/models/*.pdef

@@ -25,3 +25,11 @@ if(PDEFACE_FUZZ)
   target_link_options(pdeface_fit_obj_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(pdeface_fit_obj_fuzz PRIVATE pdeface_fit)
 endif()
+
+# A fit of the MakeHuman + FACSHuman data beside the repo (../shared/data), small resolution:
+# skipped (77) where the data is absent.
+add_test(NAME fit.makehuman
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/makehuman_fit_test.sh ${PDEFACE_SOURCE_DIR}
+          ${PDEFACE_SOURCE_DIR}/../shared/data/makehuman-facshuman ${CMAKE_CURRENT_BINARY_DIR}/makehuman)
+set_tests_properties(fit.makehuman PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# A fit of the MakeHuman + FACSHuman data (issue 14, point 6): a closed body mesh with helper
+# geometry and no open holes, its face cut out by OBJ group and box, eyes and mouth opened by
+# rim landmarks, shapes read from FACSHuman .target files. Small resolution (37 samples a curve,
+# four AUs, report mesh 8 x 65) so it runs in well under a minute; the bounds it checks:
+#   neutral source -> PDE RMS <= 0.6 mm, coverage >= 0.95, two split curves (eyes, mouth),
+#   every AU's median motion error <= 0.35, the report refits the model byte for byte.
+# usage: makehuman_fit_test.sh SOURCE_DIR DATA_DIR WORK_DIR (PDEFACE = the binary). Exits 77
+# (skipped) when DATA_DIR is absent.
+set -euo pipefail
+src=$1
+data=$2
+work=$3
+[ -f "$data/base.obj.gz" ] && [ -f "$data/facshuman-targets.tar.gz" ] || { echo "no MakeHuman data at $data: skipped"; exit 77; }
+rm -rf "$work" && mkdir -p "$work/data"
+ln -s "$(cd "$data" && pwd)/base.obj.gz" "$work/data/base.obj.gz"
+tar -xzf "$data/facshuman-targets.tar.gz" -C "$work/data"
+python3 - "$src/models/makehuman-facs.config.json" "$work/ci.config.json" <<'PY'
+import json, sys
+c = json.load(open(sys.argv[1]))
+c["id"] = "makehuman-ci"
+c["aus"] = {k: c["aus"][k] for k in ["AU12", "L12", "AU26", "AU45"]}
+c["curves"]["samples"] = 37
+c["smoothing"] = 0.1
+r = c["report"]
+r["u_per_patch"], r["v_samples"] = 8, 65
+r["expressions"] = {"happy": ["AU12"]}
+r["expression_truth"] = {"happy": "06_Happy"}
+r["cut_plane_subjects"] = ["neutral"]
+r.pop("goals", None)
+r.pop("miss_notes", None)
+json.dump(c, open(sys.argv[2], "w"), indent=1)
+PY
+"$PDEFACE" fit --quiet --config "$work/ci.config.json" --data-dir "$work/data" --out "$work/ci.pdef"
+"$PDEFACE" report --quiet --config "$work/ci.config.json" --data-dir "$work/data" --model "$work/ci.pdef" --out "$work/report"
+"$PDEFACE" inspect "$work/ci.pdef" > "$work/inspect.txt"
+python3 - "$work/report/report.json" "$work/inspect.txt" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+fails = []
+rms = j["neutral"]["source_to_pde"]["rms_mm"]
+cov = j["coverage"]["share_visible"]
+print("neutral RMS %.3f mm (bound 0.6), coverage %.4f (bound 0.95)" % (rms, cov))
+if not rms <= 0.6: fails.append("neutral RMS %.3f mm > 0.6" % rms)
+if not cov >= 0.95: fails.append("coverage %.4f < 0.95" % cov)
+if j["model"].get("refit_reproduces_model_bytes") is not True: fails.append("refit does not reproduce the model")
+for e in j["action_units"]:
+    m = e["motion"]["median_relative_error"]
+    print("%s motion error %.3f (bound 0.35)" % (e["name"], m))
+    if not m <= 0.35: fails.append("%s motion error %.3f > 0.35" % (e["name"], m))
+t = j["expression_truth"][0]
+print("happy (AU12) vs 06_Happy: recipe scan RMS %.3f mm, PDE RMS %.3f mm" %
+      (t["recipe_scan_vs_truth"]["rms_mm"], t["pde_vs_truth"]["source_to_pde"]["rms_mm"]))
+# Two split curves (eyes, mouth): 46 patch curves and two lower-margin rows.
+rows = json.load(open(sys.argv[2]))["curves"]
+print("coefficient rows %d (46 curves + 2 margins)" % rows)
+if rows != 48: fails.append("the model has %d curve rows, not 46 + 2 margins: an opening is missing" % rows)
+if fails:
+    print("FAIL: " + "; ".join(fails)); sys.exit(1)
+print("ok")
+PY
