@@ -1178,7 +1178,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
     md += "## Expressions against the data set's own expression targets\n\n"
           "The recipe (Table 5-3: main AUs at 1, supplementary at 0.5, or as listed) summed from the AU shapes, "
           "against the data set's whole-expression shape over the inner face: the recipe scan vs the truth "
-          "vertex by vertex, and the PDE face of the recipe vs the truth (source -> PDE). mm and degrees.\n\n"
+          "vertex by vertex (sliding counts), and the PDE face of the recipe vs the truth (source -> PDE, point to "
+          "surface). mm and degrees.\n\n"
           "| expression | truth shape | truth moves p95 | recipe scan RMS | p95 | max | normal err median | p95 | "
           "PDE RMS | PDE p95 | PDE normal err median | p95 | AUs missing |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
