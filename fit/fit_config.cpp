@@ -311,7 +311,9 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
           return invalid_argument("must be a shared curve: a multiple of 3 below the last curve", of + "curve");
         }
         PDEFACE_RETURN_IF_ERROR(get_index_list(oj[i], "rim", of, o.rim));
-        if (!o.rim.empty() && o.rim.size() < 3) return invalid_argument("needs at least 3 vertices around the opening", of + "rim");
+        if (!o.rim.empty() && (o.rim.size() < 3 || o.rim.size() > 256)) {
+          return invalid_argument("needs 3..256 vertices in order around the opening", of + "rim");
+        }
         if (o.vertex < 0 && !o.rim.empty()) o.vertex = o.rim.front();
         if (o.vertex < 0) return invalid_argument("needs a vertex on or near the opening's boundary (or a rim)", of + "vertex");
         c.openings.push_back(std::move(o));

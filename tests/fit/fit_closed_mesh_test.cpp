@@ -243,6 +243,11 @@ TEST(FitClosedMesh, RimErrorsNameTheField) {
   Expected<SourceData> s2 = load(dir, h, head_config(h, "", off.substr(0, off.size() - 1)));
   ASSERT_FALSE(s2.has_value());
   EXPECT_EQ(s2.status().field(), "curves.openings[0].rim");
+  // Two vertices are no loop.
+  const std::string two = R"(, "openings": [{"name": "mouth", "curve": 3, "rim": [1, 2]}])";
+  Expected<SourceData> s3 = load(dir, h, head_config(h, "", two));
+  ASSERT_FALSE(s3.has_value());
+  EXPECT_EQ(s3.status().field(), "curves.openings[0].rim");
 }
 
 TEST(FitClosedMesh, TargetFilesAreSparseDeltas) {
