@@ -3,6 +3,7 @@ add_library(pdeface_core STATIC
   action_units.cpp
   animation.cpp
   arkit.cpp
+  face_mesh.cpp
   face_model.cpp
   face_request.cpp
   fourier_curve.cpp
@@ -15,6 +16,7 @@ add_library(pdeface_core STATIC
   status.cpp
   synthetic_models.cpp
   tessellate.cpp
+  wire_values.cpp
 )
 target_include_directories(pdeface_core PUBLIC ${PDEFACE_SOURCE_DIR})
 target_compile_options(pdeface_core PRIVATE ${PDEFACE_WARNINGS})

@@ -7,6 +7,7 @@
 
 #include "core/action_units.h"
 #include "core/arkit.h"
+#include "core/wire_values.h"
 
 namespace pdeface {
 
@@ -37,17 +38,6 @@ Status validate_animation(const AnimationRequest& r) {
 
 namespace {
 
-Expected<double> json_weight(const json& v, const std::string& field) {
-  if (v.is_number()) {
-    const double w = v.get<double>();
-    if (!std::isfinite(w)) return invalid_argument("must be a finite number", field);
-    return w;
-  }
-  double w = 0;
-  if (v.is_string() && intensity_letter_weight(v.get<std::string>(), &w)) return w;
-  return invalid_argument("must be a number or an intensity letter A..E", field);
-}
-
 Expected<Keyframe> parse_keyframe(const json& k, const std::string& at) {
   if (!k.is_object()) return invalid_argument("must be an object", at);
   Keyframe out;
@@ -62,16 +52,13 @@ Expected<Keyframe> parse_keyframe(const json& k, const std::string& at) {
       if (!v.is_string()) return invalid_argument("must be a string", field);
       out.face.expression = v.get<std::string>().substr(0, 64);
     } else if (key == "expression_weight") {
-      auto w = json_weight(v, field);
-      if (!w) return w.status();
-      out.face.expression_weight = *w;
+      PDEFACE_ASSIGN_OR_RETURN(out.face.expression_weight, json_weight(v, field));
     } else if (key == "aus") {
       if (!v.is_object()) return invalid_argument("must be an object of name: weight", field);
       if (v.size() > 128) return out_of_range("at most 128 entries", field);
       for (const auto& [name, wv] : v.items()) {
-        auto w = json_weight(wv, field + "." + name.substr(0, 64));
-        if (!w) return w.status();
-        out.face.aus.emplace_back(name, *w);
+        PDEFACE_ASSIGN_OR_RETURN(const double w, json_weight(wv, field + "." + name.substr(0, 64)));
+        out.face.aus.emplace_back(name, w);
       }
     } else {
       return invalid_argument("unknown key (expected t, expression, expression_weight, aus)", field);
@@ -94,16 +81,13 @@ Expected<AnimationRequest> parse_animation_json(const json& body, const std::vec
         return out_of_range("at most " + std::to_string(kMaxKeyframes) + " keyframes", "keyframes");
       }
       for (size_t i = 0; i < v.size(); ++i) {
-        auto k = parse_keyframe(v[i], "keyframes[" + std::to_string(i) + "]");
-        if (!k) return k.status();
-        out.keyframes.push_back(std::move(k).value());
+        PDEFACE_ASSIGN_OR_RETURN(Keyframe k, parse_keyframe(v[i], "keyframes[" + std::to_string(i) + "]"));
+        out.keyframes.push_back(std::move(k));
       }
       has_keys = true;
     } else if (key == "preset") {
       if (!v.is_string()) return invalid_argument("must be a string", "preset");
-      auto keys = animation_preset(v.get<std::string>());
-      if (!keys) return keys.status();
-      out.keyframes = std::move(keys).value();
+      PDEFACE_ASSIGN_OR_RETURN(out.keyframes, animation_preset(v.get<std::string>()));
       has_preset = true;
     } else if (key == "interpolation") {
       const std::string s = v.is_string() ? v.get<std::string>() : "";

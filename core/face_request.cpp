@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "core/action_units.h"
 #include "core/arkit.h"
@@ -49,9 +50,7 @@ Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequ
     int index = model.descriptor_index(raw);
     std::string name = raw;
     if (index < 0) {
-      auto canonical = canonical_au_name(raw, field);
-      if (!canonical) return canonical.status();
-      name = *canonical;
+      PDEFACE_ASSIGN_OR_RETURN(name, canonical_au_name(raw, field));
       index = model.descriptor_index(name);
     }
     PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
@@ -88,6 +87,25 @@ Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequ
     out.named[model.descriptors[size_t(index)].name] = w;
   }
   return out;
+}
+
+Expected<ResolvedRequest> resolve_face(const FaceModel& model, const FaceRequest& request) {
+  PDEFACE_ASSIGN_OR_RETURN(ResolvedRequest resolved, resolve_request(model, request));
+  if (request.aus.size() > 1) {
+    // Each weight is in [0, 1], so must their sum be (a sum of 128 made a face 1.9 m wide).
+    FaceRequest explicit_only;
+    explicit_only.aus = request.aus;
+    PDEFACE_ASSIGN_OR_RETURN(const ResolvedRequest sums, resolve_request(model, explicit_only));
+    for (const auto& [name, w] : sums.named) {
+      if (w > kMaxWeight + 1e-9 || w < kMinWeight - 1e-9) {
+        char total[32];
+        std::snprintf(total, sizeof total, "%g", w);
+        return out_of_range("the AUs given for " + name + " add up to " + total + "; the sum must be in [0, 1]",
+                            "aus." + name);
+      }
+    }
+  }
+  return resolved;
 }
 
 }  // namespace pdeface

@@ -39,4 +39,10 @@ struct ResolvedRequest {
 // need only be finite).
 Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequest& request);
 
+// resolve_request with the rule of every face path (the service, the CLI's synth, the page's
+// wasm engine): explicit AUs naming one descriptor more than once ("AU12:1,AU12:1",
+// "AU12,L12") add up, and that sum must be in [0, 1] too (out_of_range naming
+// "aus.<descriptor>"); an expression's AUs may still add to them.
+Expected<ResolvedRequest> resolve_face(const FaceModel& model, const FaceRequest& request);
+
 }  // namespace pdeface

@@ -445,9 +445,7 @@ Expected<FaceModel> load_model_json(std::string_view text) {
   m.modes = int(modes);
   std::string closure;
   PDEFACE_RETURN_IF_ERROR(str_field("closure", &closure, kMaxNameBytes));
-  auto c = parse_closure(closure);
-  if (!c) return c.status();
-  m.closure = *c;
+  PDEFACE_ASSIGN_OR_RETURN(m.closure, parse_closure(closure));
   if (!j.contains("smoothing") || !j["smoothing"].is_number()) return invalid_argument("must be a number", "smoothing");
   m.smoothing = j["smoothing"].get<double>();
   const Eigen::Index k = coefficient_count(m.closure, m.modes);
@@ -539,10 +537,9 @@ Status write_file_atomic(const std::string& path, std::string_view bytes) {
 }
 
 Expected<FaceModel> load_model_file(const std::string& path) {
-  auto bytes = read_file(path);
-  if (!bytes) return bytes.status();
-  Expected<FaceModel> m = bytes->size() >= 4 && bytes->compare(0, 4, "PDEF") == 0 ? load_pdef(*bytes)
-                                                                                  : load_model_json(*bytes);
+  PDEFACE_ASSIGN_OR_RETURN(const std::string bytes, read_file(path));
+  Expected<FaceModel> m = bytes.size() >= 4 && bytes.compare(0, 4, "PDEF") == 0 ? load_pdef(bytes)
+                                                                                : load_model_json(bytes);
   if (!m) return Status(m.status().code(), path + ": " + m.status().message(), m.status().field());
   return m;
 }

@@ -93,3 +93,15 @@ class Expected {
     ::pdeface::Status pdeface_status_ = (expr); \
     if (!pdeface_status_.is_ok()) return pdeface_status_; \
   } while (0)
+
+// PDEFACE_ASSIGN_OR_RETURN(auto x, f()): evaluates f() (an Expected<T>) once; on an error
+// returns its Status from the enclosing function (which returns Status or any Expected<U>),
+// else declares x (or assigns an existing lvalue) from the moved value.
+#define PDEFACE_ASSIGN_OR_RETURN(lhs, expr) \
+  PDEFACE_ASSIGN_OR_RETURN_IMPL_(PDEFACE_STATUS_CONCAT_(pdeface_expected_, __LINE__), lhs, expr)
+#define PDEFACE_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr) \
+  auto tmp = (expr);                                   \
+  if (!tmp) return tmp.status();                       \
+  lhs = std::move(tmp).value()
+#define PDEFACE_STATUS_CONCAT_(a, b) PDEFACE_STATUS_CONCAT_INNER_(a, b)
+#define PDEFACE_STATUS_CONCAT_INNER_(a, b) a##b

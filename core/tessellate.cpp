@@ -55,8 +55,7 @@ GridRows grid_rows(const FaceModel& model, int u_per_patch) {
 
 Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Resolution& resolution) {
   PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
-  auto patch = PatchSolver::create(model.smoothing, model.modes, model.closure);
-  if (!patch) return patch.status();
+  PDEFACE_ASSIGN_OR_RETURN(const PatchSolver patch, PatchSolver::create(model.smoothing, model.modes, model.closure));
   SurfaceSolver s;
   s.resolution_ = resolution;
   s.grid_ = grid_rows(model, resolution.u_per_patch);
@@ -76,7 +75,7 @@ Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Reso
     for (int i = 0; i <= upp; ++i) {
       for (int n = 0; n <= s.modes_; ++n) {
         s.weights_[(size_t(order) * size_t(upp + 1) + size_t(i)) * size_t(s.modes_ + 1) + size_t(n)] =
-            patch->weights(n, double(i) / upp, order);
+            patch.weights(n, double(i) / upp, order);
       }
     }
   }
@@ -219,9 +218,8 @@ Expected<SurfaceSamples> SurfaceSolver::solve(const Eigen::MatrixXd& coefficient
 
 Expected<SurfaceSamples> solve_surface(const FaceModel& model, const Eigen::MatrixXd& coefficients,
                                        const Resolution& resolution) {
-  auto solver = SurfaceSolver::create(model, resolution);
-  if (!solver) return solver.status();
-  return solver->solve(coefficients, &model.uv);
+  PDEFACE_ASSIGN_OR_RETURN(const SurfaceSolver solver, SurfaceSolver::create(model, resolution));
+  return solver.solve(coefficients, &model.uv);
 }
 
 namespace {
@@ -467,17 +465,14 @@ Eigen::MatrixX3d vertex_field(const Mesh& mesh, const Eigen::MatrixX3d& grid_fie
 }
 
 Expected<FaceBasis> FaceBasis::create(const FaceModel& model, const Resolution& resolution) {
-  auto solver = SurfaceSolver::create(model, resolution);
-  if (!solver) return solver.status();
   FaceBasis fb;
-  fb.solver_ = std::move(solver).value();
+  PDEFACE_ASSIGN_OR_RETURN(fb.solver_, SurfaceSolver::create(model, resolution));
   fb.neutral_ = model.neutral;
   fb.descriptors_ = model.descriptors;
   // One solve checks the shapes before anything is served; texture coordinates do not move
   // with expressions, so the neutral's are kept and shared by every evaluation.
-  auto neutral = fb.solver_.solve(model.neutral, &model.uv);
-  if (!neutral) return neutral.status();
-  fb.uv_ = std::move(neutral->uv);
+  PDEFACE_ASSIGN_OR_RETURN(SurfaceSamples neutral, fb.solver_.solve(model.neutral, &model.uv));
+  fb.uv_ = std::move(neutral.uv);
   return fb;
 }
 

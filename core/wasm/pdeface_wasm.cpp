@@ -153,23 +153,9 @@ EMSCRIPTEN_KEEPALIVE int pdeface_solve(Handle* h, const char* names, const doubl
   }
   request.expression = expression ? expression : "";
   request.expression_weight = expression_weight;
-  auto resolved = resolve_request(h->model, request);
+  // The service's rule, in the one place it is written (explicit AUs on one descriptor add up).
+  auto resolved = resolve_face(h->model, request);
   if (!resolved) return fail(h, resolved.status());
-  if (request.aus.size() > 1) {
-    // As the service does: explicit AUs naming one descriptor twice may not add up past 1.
-    FaceRequest explicit_only;
-    explicit_only.aus = request.aus;
-    auto sums = resolve_request(h->model, explicit_only);
-    if (!sums) return fail(h, sums.status());
-    for (const auto& [name, w] : sums->named) {
-      if (w > kMaxWeight + 1e-9 || w < kMinWeight - 1e-9) {
-        char total[32];
-        std::snprintf(total, sizeof total, "%g", w);
-        return fail(h, out_of_range("the AUs given for " + name + " add up to " + total + "; the sum must be in [0, 1]",
-                                    "aus." + name));
-      }
-    }
-  }
   const SurfaceSamples samples = h->basis->evaluate(resolved->weights);
   Mesh mesh = build_mesh(samples, h->model.metres_per_unit(), h->basis->resolution().u_per_patch);
   h->indices_changed = mesh.indices != h->mesh.indices;

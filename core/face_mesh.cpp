@@ -1,0 +1,83 @@
+#include "core/face_mesh.h"
+
+#include "core/obj_writer.h"
+#include "core/wire_values.h"
+
+namespace pdeface {
+
+namespace {
+
+using ojson = nlohmann::ordered_json;
+
+ojson openings_json(const std::vector<MeshOpening>& openings) {
+  ojson out = ojson::array();
+  for (const MeshOpening& o : openings) {
+    out.push_back({{"name", o.name}, {"curve", o.curve}, {"upper_row", o.upper_row},
+                   {"columns", {o.first_column, o.last_column}}});
+  }
+  return out;
+}
+
+ojson named_json(const std::map<std::string, double>& named) {
+  ojson o = ojson::object();
+  for (const auto& [k, v] : named) o[k] = v;
+  return o;
+}
+
+}  // namespace
+
+const char* mesh_format_name(MeshFormat f) {
+  switch (f) {
+    case MeshFormat::kGlb: return "glb";
+    case MeshFormat::kGltf: return "gltf";
+    case MeshFormat::kObj: return "obj";
+  }
+  return "glb";
+}
+
+Expected<MeshFormat> parse_mesh_format(std::string_view s, const std::string& field) {
+  if (s == "glb") return MeshFormat::kGlb;
+  if (s == "gltf") return MeshFormat::kGltf;
+  if (s == "obj") return MeshFormat::kObj;
+  return invalid_argument("unknown format '" + clip_name(s) + "' (expected glb, gltf or obj)", field);
+}
+
+const char* mesh_content_type(MeshFormat f) {
+  switch (f) {
+    case MeshFormat::kGlb: return "model/gltf-binary";
+    case MeshFormat::kGltf: return "model/gltf+json";
+    case MeshFormat::kObj: return "text/plain; charset=utf-8";
+  }
+  return "application/octet-stream";
+}
+
+Expected<SurfaceSamples> solve_face(const FaceModel& model, const DescriptorWeights& weights,
+                                    const Resolution& resolution, const FaceBasis* basis) {
+  if (basis) return basis->evaluate(weights);
+  return solve_surface(model, compose(model, weights), resolution);
+}
+
+Expected<std::string> encode_face(const FaceModel& model, const SurfaceSamples& samples, const Mesh& mesh,
+                                  const std::map<std::string, double>& named, const Resolution& resolution,
+                                  const FaceEncoding& encoding) {
+  if (encoding.format == MeshFormat::kObj) {
+    std::string header = "pdeface: model " + model.id + ", resolution " + std::to_string(resolution.u_per_patch) +
+                         "x" + std::to_string(resolution.v_samples) + ", weights";
+    for (const auto& [name, w] : named) header += " " + name + "=" + format_weight(w);
+    if (named.empty()) header += " none (neutral)";
+    return write_obj(mesh, header);
+  }
+  GltfOptions o;
+  o.binary = encoding.format == MeshFormat::kGlb;
+  o.draco = encoding.draco;
+  o.draco_options = encoding.draco_options;
+  o.draco_bitstream = encoding.draco ? encoding.draco_bitstream : nullptr;
+  o.extras = {{"pdeface",
+               {{"model", model.id},
+                {"aus", named_json(named)},
+                {"resolution", {{"u_per_patch", resolution.u_per_patch}, {"v_samples", resolution.v_samples}}}}}};
+  if (!model.splits.empty()) o.extras["pdeface"]["openings"] = openings_json(mesh_openings(model, samples));
+  return write_gltf(mesh, o);
+}
+
+}  // namespace pdeface
