@@ -1,10 +1,8 @@
-// Shared helpers of the pdeface subcommands: one-line errors with exit status 2, strict
-// number parsing.
+// Shared helpers of the pdeface subcommands: one-line errors with exit status 2 (values are
+// parsed by core/wire_values.h, as the server parses them).
 #pragma once
 
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <string>
 
 #include "core/status.h"
@@ -14,16 +12,6 @@ namespace pdeface::cli {
 inline int fail(const Status& s) {
   std::fprintf(stderr, "pdeface: error: %s\n", s.to_string().c_str());
   return 2;
-}
-
-// The whole string must be a finite decimal number.
-inline bool parse_double(const std::string& s, double* out) {
-  if (s.empty() || s.size() > 64) return false;
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() + s.size() || !std::isfinite(v)) return false;
-  *out = v;
-  return true;
 }
 
 }  // namespace pdeface::cli

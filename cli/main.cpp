@@ -1,6 +1,6 @@
-// pdeface: the offline command-line tool. Subcommands synth and inspect (here), fit and
-// report (fit_commands.cpp, when the fit library is built). Every bad argument prints one
-// line naming the problem and exits with status 2.
+// pdeface: the offline command-line tool. Subcommands synth and inspect (here), rig and
+// animate (rig_commands.cpp), fit and report (fit_commands.cpp). Every bad argument prints
+// one line naming the problem and exits with status 2.
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -11,17 +11,17 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/cli_util.h"
+#include "cli/fit_commands.h"
 #include "cli/rig_commands.h"
 #include "core/action_units.h"
 #include "core/face_request.h"
+#include "core/face_mesh.h"
 #include "core/gltf_writer.h"
 #include "core/model_facts.h"
 #include "core/model_io.h"
 #include "core/obj_writer.h"
 #include "core/tessellate.h"
-#ifdef PDEFACE_HAVE_FIT
-#include "cli/fit_commands.h"
-#endif
+#include "core/wire_values.h"
 
 namespace pdeface::cli {
 
@@ -39,57 +39,41 @@ int run_synth(const SynthArgs& a) {
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
   FaceRequest req;
+  // The weights' grammar is the server's (core/wire_values.h): NAME=W here, NAME:W in a query.
   for (const std::string& spec : a.aus) {
-    const size_t eq = spec.find('=');
-    const std::string name = spec.substr(0, eq);
-    double w = 1.0;
-    if (eq != std::string::npos) {
-      const std::string value = spec.substr(eq + 1);
-      if (!intensity_letter_weight(value, &w) && !parse_double(value, &w)) {
-        return fail(invalid_argument("weight '" + value + "' is not a number or an intensity letter A..E",
-                                     "--au " + name));
-      }
-    }
-    req.aus.emplace_back(name, w);
+    auto entry = parse_weighted_name(spec, '=', "--au ");
+    if (!entry) return fail(entry.status());
+    req.aus.push_back(std::move(entry).value());
   }
   if (!a.expression.empty()) {
     const size_t eq = a.expression.find('=');
     req.expression = a.expression.substr(0, eq);
-    if (eq != std::string::npos && !parse_double(a.expression.substr(eq + 1), &req.expression_weight)) {
-      return fail(invalid_argument("weight is not a number", "--expression"));
+    if (eq != std::string::npos) {
+      auto w = parse_weight(std::string_view(a.expression).substr(eq + 1), "--expression");
+      if (!w) return fail(w.status());
+      req.expression_weight = *w;
     }
   }
-  auto resolved = resolve_request(*model, req);
+  // The server's steps (core/face_mesh.h): resolve, solve, mesh, encode; the same bytes.
+  auto resolved = resolve_face(*model, req);
   if (!resolved) return fail(resolved.status());
   for (const std::string& s : resolved->skipped) {
     std::fprintf(stderr, "pdeface: note: the model has no %s; skipped\n", s.c_str());
   }
-  if (a.format != "glb" && a.format != "gltf" && a.format != "obj") {
-    return fail(invalid_argument("format must be glb, gltf or obj", "--format"));
-  }
+  auto format = parse_mesh_format(a.format, "--format");
+  if (!format) return fail(format.status());
   PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
-  PDEFACE_CLI_TRY(validate_draco_options(a.draco));
-  auto samples = solve_surface(*model, compose(*model, resolved->weights), a.resolution);
+  FaceEncoding encoding;
+  encoding.format = *format;
+  encoding.draco = !a.no_draco && *format != MeshFormat::kObj;
+  encoding.draco_options = a.draco;
+  if (encoding.draco) PDEFACE_CLI_TRY(validate_draco_options(a.draco));
+  auto samples = solve_face(*model, resolved->weights, a.resolution);
   if (!samples) return fail(samples.status());
   const Mesh mesh = build_mesh(*samples, model->metres_per_unit(), a.resolution.u_per_patch);
-
-  std::string bytes;
-  if (a.format == "obj") {
-    bytes = write_obj(mesh, "pdeface synth: model " + model->id);
-  } else {
-    GltfOptions o;
-    o.binary = a.format == "glb";
-    o.draco = !a.no_draco;
-    o.draco_options = a.draco;
-    o.extras = {{"pdeface",
-                 {{"model", model->id},
-                  {"aus", resolved->named},
-                  {"skipped", resolved->skipped},
-                  {"resolution", {{"u_per_patch", a.resolution.u_per_patch}, {"v_samples", a.resolution.v_samples}}}}}};
-    auto g = write_gltf(mesh, o);
-    if (!g) return fail(g.status());
-    bytes = std::move(g).value();
-  }
+  auto encoded = encode_face(*model, *samples, mesh, resolved->named, a.resolution, encoding);
+  if (!encoded) return fail(encoded.status());
+  const std::string& bytes = *encoded;
   PDEFACE_CLI_TRY(write_file_atomic(a.out, bytes));
   std::fprintf(stderr, "pdeface: wrote %s (%zu bytes, %zu vertices, %zu triangles)\n", a.out.c_str(), bytes.size(),
                mesh.vertex_count(), mesh.triangle_count());
@@ -136,9 +120,7 @@ int main(int argc, char** argv) {
   in->add_option("model", inspect_path, "Model file")->required();
 
   add_rig_commands(app);
-#ifdef PDEFACE_HAVE_FIT
   add_fit_commands(app);
-#endif
 
   try {
     app.parse(argc, argv);
@@ -153,9 +135,7 @@ int main(int argc, char** argv) {
   if (s->parsed()) return run_synth(synth);
   if (in->parsed()) return run_inspect(inspect_path);
   if (const int status = run_rig_commands(app); status >= 0) return status;
-#ifdef PDEFACE_HAVE_FIT
   if (const int status = run_fit_commands(app); status >= 0) return status;
-#endif
   return 2;
 }
 

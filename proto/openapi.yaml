@@ -294,7 +294,7 @@ paths:
         - name: aus
           in: query
           required: false
-          description: "comma-separated NAME[:WEIGHT], e.g. AU12:0.8,L6:0.4,AU4:C (weight 1 when omitted)"
+          description: "comma-separated NAME[:WEIGHT], e.g. AU12:0.8,L6:0.4,AU4:C (weight 1 when omitted). A WEIGHT in a query (here, in expression and expression_weight) is what the CLI takes after NAME=: a decimal number (optional sign, digits with an optional point, optional exponent: 0.8, .5, 5e-1) or a FACS intensity letter A..E (either case), at most 64 bytes and finite; no hexadecimal (0x1p-1), inf, nan or spaces (tests/weight_cases.txt)"
           example: 'AU12:0.8,AU4:C'
           schema:
             type: string

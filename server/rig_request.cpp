@@ -1,9 +1,8 @@
 #include "server/rig_request.h"
 
-#include <charconv>
-
 #include <nlohmann/json.hpp>
 
+#include "core/wire_values.h"
 #include "server/synthesis_request.h"
 
 namespace pdeface::server {
@@ -12,22 +11,20 @@ namespace {
 
 using json = nlohmann::json;
 
-std::string clip(std::string_view s) { return std::string(s.substr(0, 64)); }
-
 Status set_names(RigRequest& r, std::string_view s) {
   if (s == "facs") {
     r.naming = TargetNaming::kFacs;
   } else if (s == "arkit") {
     r.naming = TargetNaming::kArkit;
   } else {
-    return invalid_argument("unknown names '" + clip(s) + "' (expected facs or arkit)", "names");
+    return invalid_argument("unknown names '" + clip_name(s) + "' (expected facs or arkit)", "names");
   }
   return Status::ok();
 }
 
 Status set_format(RigRequest& r, std::string_view s) {
   if (s != "glb" && s != "gltf") {
-    return invalid_argument("unknown format '" + clip(s) + "' (rigs are glb or gltf)", "format");
+    return invalid_argument("unknown format '" + clip_name(s) + "' (rigs are glb or gltf)", "format");
   }
   r.binary = s == "glb";
   return Status::ok();
@@ -39,7 +36,7 @@ Status set_compression(RigRequest& r, std::string_view s) {
                             "compression");
   }
   if (s != "none" && s != "meshopt") {
-    return invalid_argument("unknown compression '" + clip(s) + "' (expected none or meshopt)", "compression");
+    return invalid_argument("unknown compression '" + clip_name(s) + "' (expected none or meshopt)", "compression");
   }
   r.meshopt = s == "meshopt";
   return Status::ok();
@@ -51,14 +48,6 @@ Status set_normals(RigRequest& r, std::string_view s) {
   return Status::ok();
 }
 
-Expected<int> parse_int(std::string_view s, const std::string& field) {
-  int v = 0;
-  const char* end = s.data() + s.size();
-  auto [p, ec] = std::from_chars(s.data(), end, v);
-  if (s.empty() || ec != std::errc() || p != end) return invalid_argument("must be an integer", field);
-  return v;
-}
-
 }  // namespace
 
 Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::string>& params) {
@@ -66,19 +55,16 @@ Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::strin
   Resolution res;
   bool res_given = false;
   for (const auto& [key, v] : params) {
-    if (params.count(key) > 1) return invalid_argument("given more than once", clip(key));
+    if (params.count(key) > 1) return invalid_argument("given more than once", clip_name(key));
     if (key == "model") {
       if (v.size() > kMaxModelIdBytes) return invalid_argument("model id longer than 64 bytes", "model");
       r.model = v;
     } else if (key == "aus") {
-      size_t start = 0;
-      while (!v.empty() && start <= v.size()) {
-        const size_t comma = v.find(',', start);
-        const std::string item = v.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-        start = comma == std::string::npos ? v.size() + 1 : comma + 1;
-        if (item.empty()) return invalid_argument("empty entry (expected AU1,L12,mouthSmileLeft)", "aus");
+      PDEFACE_ASSIGN_OR_RETURN(const std::vector<std::string> items,
+                               split_entries(v, "AU1,L12,mouthSmileLeft", "aus"));
+      for (const std::string& item : items) {
         if (item.find(':') != std::string::npos) {
-          return invalid_argument("a rig lists targets, not weights ('" + clip(item) + "')", "aus." + clip(item));
+          return invalid_argument("a rig lists targets, not weights ('" + clip_name(item) + "')", "aus." + clip_name(item));
         }
         if (r.aus.size() >= kMaxRigTargets) {
           return out_of_range("at most " + std::to_string(kMaxRigTargets) + " targets per rig", "aus");
@@ -94,15 +80,14 @@ Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::strin
     } else if (key == "normals") {
       PDEFACE_RETURN_IF_ERROR(set_normals(r, v));
     } else if (key == "u_per_patch" || key == "v_samples") {
-      auto n = parse_int(v, "resolution." + key);
-      if (!n) return n.status();
-      (key == "u_per_patch" ? res.u_per_patch : res.v_samples) = *n;
+      PDEFACE_ASSIGN_OR_RETURN((key == "u_per_patch" ? res.u_per_patch : res.v_samples),
+                               parse_int(v, "resolution." + key));
       res_given = true;
     } else {
-      return invalid_argument("unknown query parameter '" + clip(key) +
+      return invalid_argument("unknown query parameter '" + clip_name(key) +
                                   "' (expected model, aus, names, format, compression, normals, u_per_patch, "
                                   "v_samples)",
-                              clip(key));
+                              clip_name(key));
     }
   }
   if (res_given) r.resolution = res;
@@ -120,20 +105,19 @@ Expected<AnimateRequest> parse_animate_json(std::string_view body) {
     const json& v = item.value();
     auto text = [&]() -> Expected<std::string> {
       if (!v.is_string()) return invalid_argument("must be a string", key);
-      return clip(v.get<std::string>());
+      return clip_name(v.get<std::string>());
     };
     if (key == "model" || key == "names" || key == "format" || key == "compression") {
-      auto s = text();
-      if (!s) return s.status();
+      PDEFACE_ASSIGN_OR_RETURN(const std::string s, text());
       if (key == "model") {
         if (v.get<std::string>().size() > kMaxModelIdBytes) {
           return invalid_argument("model id longer than 64 bytes", "model");
         }
-        r.rig.model = *s;
+        r.rig.model = s;
       }
-      if (key == "names") PDEFACE_RETURN_IF_ERROR(set_names(r.rig, *s));
-      if (key == "format") PDEFACE_RETURN_IF_ERROR(set_format(r.rig, *s));
-      if (key == "compression") PDEFACE_RETURN_IF_ERROR(set_compression(r.rig, *s));
+      if (key == "names") PDEFACE_RETURN_IF_ERROR(set_names(r.rig, s));
+      if (key == "format") PDEFACE_RETURN_IF_ERROR(set_format(r.rig, s));
+      if (key == "compression") PDEFACE_RETURN_IF_ERROR(set_compression(r.rig, s));
     } else if (key == "normals") {
       if (!v.is_boolean()) return invalid_argument("must be true or false", "normals");
       r.rig.normals = v.get<bool>();
@@ -141,7 +125,7 @@ Expected<AnimateRequest> parse_animate_json(std::string_view body) {
       if (!v.is_object()) return invalid_argument("must be an object {u_per_patch, v_samples}", "resolution");
       Resolution res;
       for (const auto& [k, n] : v.items()) {
-        const std::string field = "resolution." + clip(k);
+        const std::string field = "resolution." + clip_name(k);
         int* dst = k == "u_per_patch" ? &res.u_per_patch : k == "v_samples" ? &res.v_samples : nullptr;
         if (!dst) return invalid_argument("unknown key (expected u_per_patch, v_samples)", field);
         if (!n.is_number_integer() || n.get<int64_t>() < -(1 << 30) || n.get<int64_t>() > (1 << 30)) {
@@ -152,10 +136,8 @@ Expected<AnimateRequest> parse_animate_json(std::string_view body) {
       r.rig.resolution = res;
     }
   }
-  auto animation =
-      parse_animation_json(j, {"model", "names", "format", "compression", "normals", "resolution"});
-  if (!animation) return animation.status();
-  r.animation = std::move(animation).value();
+  PDEFACE_ASSIGN_OR_RETURN(
+      r.animation, parse_animation_json(j, {"model", "names", "format", "compression", "normals", "resolution"}));
   return r;
 }
 

@@ -1,7 +1,8 @@
 // A mesh request in service terms (no HTTP), and its parsing from the two wire forms: the
 // POST /v1/synthesize JSON body and the GET /v1/face query string. Parsing is strict: an
 // unknown key, a wrong type, a non-finite number or an unknown format is an error naming
-// the field; names and ranges of AUs, expressions and resolutions are checked by core.
+// the field; weights and numbers follow core/wire_values.h (one grammar with the CLI);
+// names and ranges of AUs, expressions and resolutions are checked by core.
 #pragma once
 
 #include <map>
@@ -9,6 +10,7 @@
 #include <string>
 #include <string_view>
 
+#include "core/face_mesh.h"
 #include "core/face_request.h"
 #include "core/gltf_writer.h"
 #include "core/status.h"
@@ -16,8 +18,7 @@
 
 namespace pdeface::server {
 
-enum class MeshFormat { kGlb, kGltf, kObj };
-const char* mesh_format_name(MeshFormat f);  // "glb", "gltf", "obj"
+// MeshFormat, mesh_format_name: core/face_mesh.h (the CLI's formats too).
 
 // Limits of the wire forms (documented in proto/openapi.yaml).
 inline constexpr size_t kMaxRequestAus = 128;       // entries in "aus"
@@ -41,8 +42,5 @@ Expected<SynthesisRequest> parse_synthesis_json(std::string_view body);
 // draco_normal_prediction=geometric|difference
 // Each parameter at most once.
 Expected<SynthesisRequest> parse_synthesis_query(const std::multimap<std::string, std::string>& params);
-
-// A weight as users write it: a finite decimal number or a FACS intensity letter A..E.
-Expected<double> parse_weight(std::string_view text, const std::string& field);
 
 }  // namespace pdeface::server

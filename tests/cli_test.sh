@@ -8,7 +8,7 @@ mkdir -p "$out"
 fails=0
 check() { if ! eval "$2"; then echo "FAIL: $1"; fails=$((fails + 1)); else echo "ok: $1"; fi; }
 
-"$PDEFACE" synth --model "$out/head.pdef" --au AU12=0.8 --au L12=C --expression happy=0.5 --out "$out/face.glb"
+"$PDEFACE" synth --model "$out/head.pdef" --au AU12=0.4 --au L12=C --expression happy=0.5 --out "$out/face.glb"
 check "glb magic" '[ "$(head -c 4 "$out/face.glb")" = glTF ]'
 check "draco required" 'grep -a -q "\"extensionsRequired\":\[\"KHR_draco_mesh_compression\"\]" "$out/face.glb"'
 "$PDEFACE" synth --model "$out/head.json" --no-draco --format gltf --out "$out/face.gltf"
@@ -39,5 +39,19 @@ expect_usage_error_named "missing option" "out" synth --model "$out/head.pdef"
 head -c 300 "$out/head.pdef" > "$out/truncated.pdef"
 expect_usage_error_named "truncated model" "truncated" inspect "$out/truncated.pdef"
 check "no partial output" '[ ! -e "$out/x.glb" ]'
+
+# The weights the server takes and no others (tests/weight_cases.txt, shared with the server's test).
+while IFS=$'\t' read -r verdict weight; do
+  case "$verdict" in accept|reject) ;; *) continue ;; esac
+  status=0
+  "$PDEFACE" synth --model "$out/head.pdef" --format obj --u-per-patch 1 --v-samples 3 --au "AU12=$weight" \
+    --out "$out/w.obj" 2> "$out/err.txt" > /dev/null || status=$?
+  if [ "$verdict" = accept ]; then
+    check "weight '$weight' accepted" "[ $status = 0 ]"
+  else
+    check "weight '$weight' refused naming AU12" "[ $status = 2 ] && grep -q AU12 '$out/err.txt'"
+  fi
+done < "$WEIGHT_CASES"
+check "weight cases read" '[ "$(grep -c "^accept" "$WEIGHT_CASES")" -gt 5 ]'
 
 [ "$fails" = 0 ] || { echo "$fails check(s) failed"; exit 1; }

@@ -1,6 +1,9 @@
 // Bad input never takes the service down and never yields a mesh: every case below gets a
 // 4xx in the one JSON error shape naming the field, and the server keeps serving.
 #include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -123,6 +126,39 @@ TEST(ServerErrors, BadQueries) {
       {"formt=obj", {400, "invalid_argument", "formt"}},
   };
   for (const auto& [query, e] : cases) expect_error(c.Get("/v1/face?" + query), e, query);
+}
+
+// The CLI's test (tests/cli_test.sh) reads the same cases: one weight grammar for both.
+TEST(ServerErrors, WeightGrammarSharedWithTheCli) {
+  std::ifstream in(PDEFACE_WEIGHT_CASES);
+  ASSERT_TRUE(in) << PDEFACE_WEIGHT_CASES;
+  TestServer s;
+  auto c = s.client();
+  int accepted = 0, refused = 0;
+  for (std::string line; std::getline(in, line);) {
+    const size_t tab = line.find('\t');
+    if (line.empty() || line[0] == '#' || tab == std::string::npos) continue;
+    const std::string verdict = line.substr(0, tab), weight = line.substr(tab + 1);
+    std::string encoded;
+    for (unsigned char ch : weight) {
+      char buf[4];
+      std::snprintf(buf, sizeof buf, "%%%02X", ch);
+      encoded += std::isalnum(ch) || ch == '.' || ch == '-' ? std::string(1, char(ch)) : std::string(buf);
+    }
+    auto r = c.Get("/v1/face?format=obj&u_per_patch=1&v_samples=3&aus=AU12:" + encoded);
+    ASSERT_TRUE(r) << weight;
+    if (verdict == "accept") {
+      EXPECT_EQ(r->status, 200) << "'" << weight << "': " << r->body;
+      ++accepted;
+    } else {
+      ASSERT_EQ(verdict, "reject") << line;
+      EXPECT_EQ(r->status, 400) << "'" << weight << "'";
+      EXPECT_EQ(json::parse(r->body, nullptr, false)["error"]["field"], "aus.AU12") << "'" << weight << "'";
+      ++refused;
+    }
+  }
+  EXPECT_GT(accepted, 5);
+  EXPECT_GT(refused, 5);
 }
 
 // The names listed after "(expected " or "(it has " in an error message.
