@@ -10,6 +10,7 @@ add_library(pdeface_server_lib STATIC
   http_errors.cpp
   http_front.cpp
   http_server.cpp
+  memory_trimmer.cpp
   metrics.cpp
   model_registry.cpp
   model_reload.cpp
@@ -18,6 +19,7 @@ add_library(pdeface_server_lib STATIC
   rig_service.cpp
   routes.cpp
   sha256.cpp
+  storage_report.cpp
   synthesis_request.cpp
 )
 target_include_directories(pdeface_server_lib PUBLIC ${PDEFACE_SOURCE_DIR})

@@ -22,6 +22,7 @@
 #include "core/status.h"
 #include "core/tessellate.h"
 #include "server/lru_cache.h"
+#include "server/memory_trimmer.h"
 #include "server/model_registry.h"
 #include "server/rig_request.h"
 #include "server/synthesis_request.h"
@@ -108,12 +109,12 @@ struct CacheStats {
   uint64_t hits = 0, misses = 0;
   size_t bytes = 0, capacity_bytes = 0, entries = 0, evictions = 0;
   size_t bases = 0, basis_bytes = 0;
-  uint64_t allocator_trims = 0;  // times free heap pages went back to the system (see trimmer())
+  uint64_t allocator_trims = 0;  // times free heap pages went back to the system (MemoryTrimmer)
 };
 
 class FaceService {
  public:
-  ~FaceService();
+  ~FaceService() = default;
   FaceService(const FaceService&) = delete;
   FaceService& operator=(const FaceService&) = delete;
   // Builds the default-resolution basis of every model. `registry` must not be empty.
@@ -152,14 +153,13 @@ class FaceService {
   // one copy instead of building a parse tree and a body per request. Keys must be few.
   std::shared_ptr<const std::string> document(const std::string& key, const std::function<nlohmann::ordered_json()>& make);
   // Wakes the allocator trimmer (after a large reply was written, not only after builds).
-  void note_released() { after_build(); }
+  void note_released() { trimmer_.note_released(); }
 
  private:
   FaceService(ModelRegistry registry, ServiceOptions options);
   // nullptr: solve this resolution directly (its basis would be over budget).
   Expected<std::shared_ptr<const FaceBasis>> basis_for(const LoadedModel& model, const Resolution& resolution);
   Expected<std::shared_ptr<const MeshReply>> build(const PreparedRequest& request);
-  Expected<std::shared_ptr<const LoadedModel>> find_model(const std::string& id) const;  // "" = default
   Expected<std::shared_ptr<const MeshReply>> build_rig_reply(const PreparedRig& request) const;
 
   ModelRegistry registry_;
@@ -171,15 +171,10 @@ class FaceService {
   std::map<std::string, bool> building_;  // basis keys being built now (one builder per key)
   LruCache<MeshReply> replies_;
   std::atomic<uint64_t> hits_{0}, misses_{0};
-  // After each build the trimmer thread looks at the resident set and hands the allocator's
-  // free pages back once it has grown past a slack (see trimmer()); no request waits for it.
-  void after_build();
-  std::atomic<uint64_t> trims_{0};
-  void trimmer();
-  std::mutex trim_mutex_;
-  std::condition_variable trim_wake_;
-  bool trim_due_ = false, trim_stop_ = false;
-  std::thread trim_thread_;
+  // After each build the trimmer looks at the resident set and hands the allocator's free
+  // pages back once it has grown past a slack; no request waits for it.
+  void after_build() { trimmer_.note_released(); }
+  MemoryTrimmer trimmer_;
   std::mutex documents_mutex_;
   std::map<std::string, std::shared_ptr<const std::string>> documents_;
   std::once_flag storage_once_;

@@ -13,9 +13,7 @@ namespace {
 Status set_lossless_pdef(LoadedModel& m) {
   PdefWriteOptions exact;
   exact.encoding = CoefficientEncoding::kFloat64;
-  auto bytes = save_pdef(m.model, exact);
-  if (!bytes) return bytes.status();
-  m.pdef = std::move(bytes).value();
+  PDEFACE_ASSIGN_OR_RETURN(m.pdef, save_pdef(m.model, exact));
   return Status::ok();
 }
 
@@ -36,18 +34,18 @@ std::vector<std::string> find_bundled_models(const std::vector<std::string>& dir
 }
 
 Status ModelRegistry::add_file(const std::string& path) {
-  auto bytes = read_file(path);
-  if (!bytes) return bytes.status();
-  auto model = bytes->size() >= 4 && bytes->compare(0, 4, "PDEF") == 0 ? load_pdef(*bytes) : load_model_json(*bytes);
+  PDEFACE_ASSIGN_OR_RETURN(std::string bytes, read_file(path));
+  const bool is_pdef = bytes.size() >= 4 && bytes.compare(0, 4, "PDEF") == 0;
+  auto model = is_pdef ? load_pdef(bytes) : load_model_json(bytes);
   if (!model) return Status(model.status().code(), path + ": " + model.status().message(), model.status().field());
   PDEFACE_RETURN_IF_ERROR(validate_model(*model));
   LoadedModel m;
   m.model = std::move(model).value();
   m.origin = path;
-  m.file_bytes = bytes->size();
-  m.checksum = sha256_hex(*bytes);
-  if (bytes->compare(0, 4, "PDEF") == 0) {
-    m.pdef = std::move(bytes).value();
+  m.file_bytes = bytes.size();
+  m.checksum = sha256_hex(bytes);
+  if (is_pdef) {
+    m.pdef = std::move(bytes);
   } else {
     PDEFACE_RETURN_IF_ERROR(set_lossless_pdef(m));
   }
@@ -57,21 +55,19 @@ Status ModelRegistry::add_file(const std::string& path) {
 
 Status ModelRegistry::add_model(FaceModel model, const std::string& origin) {
   PDEFACE_RETURN_IF_ERROR(validate_model(model));
-  auto bytes = save_pdef(model);
-  if (!bytes) return bytes.status();
+  PDEFACE_ASSIGN_OR_RETURN(const std::string bytes, save_pdef(model));
   // The checksum covers the exact numbers served (float64, not the Q16 file): two synthetic
   // models that differ below Q16 resolution must not share ETags.
   PdefWriteOptions exact;
   exact.encoding = CoefficientEncoding::kFloat64;
   exact.deflate = false;
-  auto exact_bytes = save_pdef(model, exact);
-  if (!exact_bytes) return exact_bytes.status();
+  PDEFACE_ASSIGN_OR_RETURN(const std::string exact_bytes, save_pdef(model, exact));
   LoadedModel m;
   m.model = std::move(model);
   m.origin = origin;
   m.synthetic = true;
-  m.file_bytes = bytes->size();
-  m.checksum = sha256_hex(*exact_bytes);
+  m.file_bytes = bytes.size();
+  m.checksum = sha256_hex(exact_bytes);
   PDEFACE_RETURN_IF_ERROR(set_lossless_pdef(m));
   m.pdef_etag = "\"" + sha256_hex(m.pdef) + "\"";
   return add(std::move(m));
@@ -85,11 +81,12 @@ Status ModelRegistry::add(LoadedModel loaded) {
   return Status::ok();
 }
 
-const LoadedModel* ModelRegistry::find(const std::string& id) const {
+Expected<std::shared_ptr<const LoadedModel>> ModelRegistry::find(const std::string& id, const std::string& field) const {
+  if (id.empty() && !models_.empty()) return models_.front();
   for (const auto& m : models_) {
-    if (m->model.id == id) return m.get();
+    if (m->model.id == id) return m;
   }
-  return nullptr;
+  return not_found("unknown model '" + id.substr(0, 64) + "' (see /v1/models)", field);
 }
 
 }  // namespace pdeface::server

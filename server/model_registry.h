@@ -47,8 +47,9 @@ class ModelRegistry {
   const std::vector<std::shared_ptr<const LoadedModel>>& models() const { return models_; }
   // The model requests without "model" get: the first one added.
   const LoadedModel& default_model() const { return *models_.front(); }
-  // nullptr when absent.
-  const LoadedModel* find(const std::string& id) const;
+  // The one model lookup of the server: the model named `id` ("" = the default one), else a
+  // not_found naming `field` ("model" in mesh and rig requests, "id" in /v1/models/{id}).
+  Expected<std::shared_ptr<const LoadedModel>> find(const std::string& id, const std::string& field = "model") const;
 
  private:
   Status add(LoadedModel loaded);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "core/wire_values.h"
 #include "server/content_coding.h"
 #include "server/face_service.h"
 #include "server/sha256.h"
@@ -14,12 +15,6 @@ namespace pdeface::server {
 namespace {
 
 using ojson = nlohmann::ordered_json;
-
-std::string g17(double w) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", w);
-  return buf;
-}
 
 const char* naming_name(TargetNaming n) { return n == TargetNaming::kArkit ? "arkit" : "facs"; }
 
@@ -34,7 +29,7 @@ std::string rig_canonical(const PreparedRig& p) {
                   " targets=";
   for (const RigTargetPlan& t : p.plan.targets) {
     c += t.name + "=";
-    for (const auto& [i, w] : t.recipe) c += m.descriptors[size_t(i)].name + "*" + g17(w) + "+";
+    for (const auto& [i, w] : t.recipe) c += m.descriptors[size_t(i)].name + "*" + format_weight(w) + "+";
     c += ";";
   }
   // Skipped names reach the bytes (extras.pdeface.skipped).
@@ -45,25 +40,13 @@ std::string rig_canonical(const PreparedRig& p) {
 
 }  // namespace
 
-Expected<std::shared_ptr<const LoadedModel>> FaceService::find_model(const std::string& id) const {
-  if (id.empty()) return registry_.models().front();
-  for (const auto& m : registry_.models()) {
-    if (m->model.id == id) return m;
-  }
-  return not_found("unknown model '" + id.substr(0, 64) + "' (see /v1/models)", "model");
-}
-
 Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
   PreparedRig p;
-  auto model = find_model(req.model);
-  if (!model) return model.status();
-  p.model = *model;
+  PDEFACE_ASSIGN_OR_RETURN(p.model, registry_.find(req.model));
   p.options = req;
   p.resolution = req.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
-  auto plan = plan_rig(p.model->model, req.aus, req.naming);
-  if (!plan) return plan.status();
-  p.plan = std::move(plan).value();
+  PDEFACE_ASSIGN_OR_RETURN(p.plan, plan_rig(p.model->model, req.aus, req.naming));
   p.skipped = p.plan.skipped;
   PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.normals));
   p.canonical = "pdeface/v1 rig " + rig_canonical(p);
@@ -73,26 +56,24 @@ Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
 
 Expected<PreparedRig> FaceService::prepare_animation(const AnimateRequest& req) const {
   PreparedRig p;
-  auto model = find_model(req.rig.model);
-  if (!model) return model.status();
-  p.model = *model;
+  PDEFACE_ASSIGN_OR_RETURN(p.model, registry_.find(req.rig.model));
   p.options = req.rig;
   p.resolution = req.rig.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
-  auto resolved = resolve_animation(p.model->model, req.animation, req.rig.naming);
-  if (!resolved) return resolved.status();
-  p.skipped = resolved->skipped;
-  p.plan = animation_rig_plan(*resolved);
+  PDEFACE_ASSIGN_OR_RETURN(const ResolvedAnimation resolved,
+                           resolve_animation(p.model->model, req.animation, req.rig.naming));
+  p.skipped = resolved.skipped;
+  p.plan = animation_rig_plan(resolved);
   if (p.plan.targets.size() > kMaxRigTargets) {
     return out_of_range("the keyframes use more than " + std::to_string(kMaxRigTargets) + " action units", "keyframes");
   }
   PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.rig.normals));
-  p.animation = weights_animation(*resolved, req.animation.interpolation, req.animation.fps);
+  p.animation = weights_animation(resolved, req.animation.interpolation, req.animation.fps);
   // The track's numbers are part of the bytes: hash them into the key.
   std::string track = p.animation->cubic_spline ? "CUBICSPLINE" : "LINEAR";
-  for (float t : p.animation->times) track += " " + g17(t);
+  for (float t : p.animation->times) track += " " + format_weight(t);
   track += " |";
-  for (float v : p.animation->values) track += " " + g17(v);
+  for (float v : p.animation->values) track += " " + format_weight(v);
   p.canonical = "pdeface/v1 animate " + rig_canonical(p) + " track=" + sha256_hex(track);
   p.etag = "\"" + sha256_hex(p.canonical).substr(0, 32) + "\"";
   return p;
@@ -106,8 +87,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
       p.resolution.u_per_patch == Resolution{}.u_per_patch && p.resolution.v_samples == Resolution{}.v_samples;
   const FaceBasis* basis = default_resolution ? default_bases_.at(model.id).get() : nullptr;
   const auto started = SteadyClock::now();
-  auto rig = build_rig(model, p.resolution, p.plan, p.options.normals, basis);
-  if (!rig) return rig.status();
+  PDEFACE_ASSIGN_OR_RETURN(Rig rig, build_rig(model, p.resolution, p.plan, p.options.normals, basis));
   const double solve_ms = ms_since(started);
   RigWriteOptions o;
   o.binary = p.options.binary;
@@ -122,14 +102,15 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   }
   info["skipped"] = p.skipped;
   o.extras = {{"pdeface", std::move(info)}};
-  auto bytes = write_rig_gltf(std::move(rig).value(), o, p.animation ? &*p.animation : nullptr);
+  const size_t vertex_count = rig.neutral.vertex_count(), triangle_count = rig.neutral.triangle_count();
+  auto bytes = write_rig_gltf(std::move(rig), o, p.animation ? &*p.animation : nullptr);
   if (!bytes) return Status(StatusCode::kInternal, "glTF encoding failed: " + bytes.status().message());
   auto reply = std::make_shared<MeshReply>();
   reply->body = std::move(bytes).value();
   reply->content_type = o.binary ? "model/gltf-binary" : "model/gltf+json";
   reply->etag = p.etag;
-  reply->vertex_count = rig->neutral.vertex_count();
-  reply->triangle_count = rig->neutral.triangle_count();
+  reply->vertex_count = vertex_count;
+  reply->triangle_count = triangle_count;
   reply->model_id = model.id;
   reply->skipped = p.skipped;
   trim_slack(reply->body);  // encoders grow their output: keep little slack in the cache
@@ -156,10 +137,10 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const Prepare
   }
   ++misses_;
   if (cache_hit) *cache_hit = false;
-  Expected<std::shared_ptr<const MeshReply>> reply = build_rig_reply(p);
+  Expected<std::shared_ptr<const MeshReply>> built = build_rig_reply(p);
   after_build();
-  if (!reply) return reply.status();
-  replies_.put(p.canonical, *reply, (*reply)->held_bytes() + p.canonical.capacity());
+  PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<const MeshReply> reply, std::move(built));
+  replies_.put(p.canonical, reply, reply->held_bytes() + p.canonical.capacity());
   return reply;
 }
 
@@ -170,17 +151,14 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig_gzip(const Pr
     if (cache_hit) *cache_hit = true;
     return hit;
   }
-  auto plain = render_rig(p, cache_hit);
-  if (!plain) return plain.status();
-  const MeshReply& r = **plain;
+  PDEFACE_ASSIGN_OR_RETURN(const std::shared_ptr<const MeshReply> plain, render_rig(p, cache_hit));
+  const MeshReply& r = *plain;
   auto reply = std::make_shared<MeshReply>();
   {
     // zlib's state and the output (about 0.39 x the body) come on top of the plain body, inside
     // the route's work reservation (rig_build_bound), which by now holds only that body.
     const auto started = SteadyClock::now();
-    auto z = gzip_bytes(r.body, 6);
-    if (!z) return z.status();
-    reply->body = std::move(z).value();
+    PDEFACE_ASSIGN_OR_RETURN(reply->body, gzip_bytes(r.body, 6));
     reply->encode_ms = ms_since(started);
     reply->encode_name = "gzip";
   }

@@ -270,17 +270,18 @@ void get_models(const RouteContext& ctx, const httplib::Request& req, httplib::R
 
 void get_model(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   const std::string id = req.matches[1];
-  if (!ctx.service->registry().find(id)) return send_error(res, ctx.service->model_json(id).status());
+  if (id.empty() || !ctx.service->registry().find(id, "id")) return send_error(res, ctx.service->model_json(id).status());
   FaceService* service = ctx.service.get();
   send_document(req, res, service->document("model:" + id, [service, &id] { return *service->model_json(id); }));
 }
 
 void get_model_file(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
-  const LoadedModel* m = ctx.service->registry().find(req.matches[1]);
-  if (!m) {
-    return send_error(res, 404, "not_found", "unknown model '" + std::string(req.matches[1]).substr(0, 64) + "' (see /v1/models)",
-                      "id");
+  const std::string id = req.matches[1];
+  auto found = ctx.service->registry().find(id, "id");
+  if (id.empty() || !found) {
+    return send_error(res, 404, "not_found", "unknown model '" + id.substr(0, 64) + "' (see /v1/models)", "id");
   }
+  const LoadedModel* m = found->get();
   // The same revalidation as mesh replies: a restarted server may serve other numbers under
   // the same id, and the ETag (the bytes' SHA-256) says whether they changed.
   res.set_header("ETag", m->pdef_etag);

@@ -104,8 +104,9 @@ TEST(ServerRoutes, ModelFileLoadsToTheNumbersServed) {
     // A synthetic model is served losslessly: the file loads to the very coefficients solved.
     auto loaded = load_pdef(r->body);
     ASSERT_TRUE(loaded) << loaded.status().to_string();
-    const LoadedModel* served = s.service()->registry().find(id);
-    ASSERT_NE(served, nullptr);
+    auto found = s.service()->registry().find(id);
+    ASSERT_TRUE(found) << id;
+    const LoadedModel* served = found->get();
     EXPECT_EQ(loaded->neutral, served->model.neutral) << id;
     ASSERT_EQ(loaded->descriptors.size(), served->model.descriptors.size());
     for (size_t i = 0; i < loaded->descriptors.size(); ++i) {
