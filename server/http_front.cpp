@@ -588,8 +588,11 @@ void FrontServer::drain() {
   }
   // shutdown() wakes the accept() of httplib's loop with an error, which ends it; unlike
   // Server::stop() it leaves svr_sock_ set, which httplib's content providers check: a reply
-  // in flight is written whole instead of cut after its headers.
-  if (is_running()) ::shutdown(svr_sock_, SHUT_RDWR);
+  // in flight is written whole instead of cut after its headers. The socket listens from
+  // bind on, so a loop that has not started yet ends at its first accept() the same way (no
+  // caller has to wait for the loop to run before stopping it). The caller must not drain
+  // after the loop ended and closed the socket (HttpServer::stop).
+  if (svr_sock_ != INVALID_SOCKET) ::shutdown(svr_sock_, SHUT_RDWR);
 }
 
 bool FrontServer::process_and_close_socket(socket_t sock) {

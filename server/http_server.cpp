@@ -451,6 +451,8 @@ RouteContext HttpServer::context() const {
   ctx.metrics = const_cast<Metrics*>(&metrics_);
   ctx.log = log_.get();
   ctx.openapi_text = &options_.openapi_text;
+  HttpServer* self = const_cast<HttpServer*>(this);
+  ctx.install_service = [self](std::shared_ptr<FaceService> s) { self->set_service(std::move(s)); };
   return ctx;
 }
 
@@ -471,16 +473,17 @@ Expected<int> HttpServer::bind() {
 
 bool HttpServer::listen() {
   const bool ok = http_.listen_after_bind();
+  {
+    std::lock_guard<std::mutex> lock(stop_mutex_);
+    listen_returned_ = true;
+  }
   // After drain() httplib's accept loop ends on an accept() error: that is the normal end.
   return ok || http_.draining();
 }
 
 void HttpServer::stop() {
-  if (http_.is_running()) {
-    http_.drain();
-  } else {
-    http_.stop();
-  }
+  std::lock_guard<std::mutex> lock(stop_mutex_);
+  if (!listen_returned_) http_.drain();
 }
 
 }  // namespace pdeface::server

@@ -85,7 +85,8 @@ class HttpServer {
   bool listen();
   // Stops accepting and drains: every request in progress gets its whole reply, idle
   // keep-alive connections close, then listen() returns true. Safe from any thread (not
-  // from a signal handler).
+  // from a signal handler), and at any time after bind(): a listen() that has not begun its
+  // accept loop yet returns true at once when it does.
   void stop();
   bool is_running() const { return http_.is_running(); }
 
@@ -118,6 +119,8 @@ class HttpServer {
   mutable std::mutex service_mutex_;
   std::shared_ptr<FaceService> service_;
   std::shared_ptr<LruCache<PreparedRequest>> prepared_;  // for service_ only
+  std::mutex stop_mutex_;
+  bool listen_returned_ = false;  // the accept loop ended (its socket is closed): nothing to stop
 };
 
 }  // namespace pdeface::server

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -87,23 +88,29 @@ size_t memory_bound_bytes(size_t cache, size_t bases, size_t work, size_t buffer
          (size_t(4) << 20);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  if (!std::getenv("PDEFACE_MALLOC_DEFAULTS")) tune_malloc();
+// The command line, parsed: the server's options and what main resolves from them.
+struct Args {
   ServerOptions options;
+  ServiceOptions service;
   std::vector<std::string> model_files;
-  int cache_mb = int(ServiceOptions{}.reply_cache_bytes >> 20);
+  std::string admin_token;
   std::string web_root = "(default)";
+  int cache_mb = int(ServiceOptions{}.reply_cache_bytes >> 20);
+  int work_mb = int(ServerOptions{}.work_budget_bytes >> 20);
+  int buffer_mb = int(ServerOptions{}.request_buffer_bytes >> 20);
+};
 
+// Parses argv into `a`; a value when main must exit now with it (help, a bad option).
+std::optional<int> parse_args(int argc, char** argv, Args& a) {
   CLI::App app{"pdeface-server: facial expressions as glTF/OBJ over HTTP (API v1, proto/openapi.yaml)"};
+  ServerOptions& options = a.options;
   app.add_option("--bind", options.bind, "Address to listen on")->capture_default_str();
   app.add_option("--port", options.port, "TCP port (0: any free port, printed at start-up)")
       ->capture_default_str()
       ->check(CLI::Range(0, 65535));
-  app.add_option("--model", model_files, "Model file (.pdef or JSON), repeatable; the first is the default. "
-                                         "Default: the bundled models/ict-hifi.pdef and models/ict-thesis.pdef, "
-                                         "or the synthetic analytic head when they are absent");
+  app.add_option("--model", a.model_files, "Model file (.pdef or JSON), repeatable; the first is the default. "
+                                           "Default: the bundled models/ict-hifi.pdef and models/ict-thesis.pdef, "
+                                           "or the synthetic analytic head when they are absent");
   app.add_option("--threads", options.threads, "Mesh replies computed at once (more wait, then get 503)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
@@ -111,160 +118,189 @@ int main(int argc, char** argv) {
                  "Connections served at once, idle keep-alive ones included (a thread each)")
       ->capture_default_str()
       ->check(CLI::Range(16, 16384));
-  std::string admin_token;
-  app.add_option("--admin-token", admin_token,
+  app.add_option("--admin-token", a.admin_token,
                  "Bearer token that enables POST /admin/reload (prefer the environment variable: "
                  "arguments show in ps); without one, admin routes do not exist")
       ->envname("PDEFACE_ADMIN_TOKEN");
-  app.add_option("--cache-mb", cache_mb, "Reply cache budget in MiB (0 disables)")
+  app.add_option("--cache-mb", a.cache_mb, "Reply cache budget in MiB (0 disables)")
       ->capture_default_str()
       ->check(CLI::Range(0, 65536));
-  int work_mb = int(options.work_budget_bytes >> 20);
-  app.add_option("--work-mb", work_mb,
+  app.add_option("--work-mb", a.work_mb,
                  "Work budget in MiB: builds and replies in flight (a request needing more is refused, 400)")
       ->capture_default_str()
       ->check(CLI::Range(4, 65536));
-  int buffer_mb = int(options.request_buffer_bytes >> 20);
-  app.add_option("--buffer-mb", buffer_mb, "Request heads and bodies buffered by all connections, MiB (more: 503)")
+  app.add_option("--buffer-mb", a.buffer_mb, "Request heads and bodies buffered by all connections, MiB (more: 503)")
       ->capture_default_str()
       ->check(CLI::Range(1, 65536));
   app.add_option("--cors-origin", options.cors_origins, "Origin allowed to call the API from a browser, repeatable ('*': any)");
-  app.add_option("--web-root", web_root, "Directory served at / (default: clients/web of the source tree, if it exists; '' for none)");
+  app.add_option("--web-root", a.web_root, "Directory served at / (default: clients/web of the source tree, if it exists; '' for none)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
+  options.work_budget_bytes = size_t(a.work_mb) << 20;
+  options.request_buffer_bytes = size_t(a.buffer_mb) << 20;
+  a.service.reply_cache_bytes = size_t(a.cache_mb) << 20;
+  return std::nullopt;
+}
 
-  // Access lines are buffered (one write() per 64 KiB, not per request: the cached path's
-  // largest syscall cost, docs/BENCHMARKS.md (1)), written at least every second and on exit.
+struct Loggers {
+  std::shared_ptr<spdlog::logger> access, log;
+};
+
+// Access lines are buffered (one write() per 64 KiB, not per request: the cached path's
+// largest syscall cost, docs/BENCHMARKS.md (1)), written at least every second and on exit.
+Loggers make_loggers() {
   auto access = std::make_shared<spdlog::logger>("access", std::make_shared<BufferedLineSink>(STDOUT_FILENO));
   access->set_pattern("%v");
   spdlog::register_logger(access);
   auto log = spdlog::stderr_logger_mt("pdeface-server");
   log->set_pattern("[%Y-%m-%dT%H:%M:%S.%e%z] [%l] %v");
   log->flush_on(spdlog::level::info);
+  return {access, log};
+}
 
-  // Signals are taken by sigwait on this thread only: block them before any thread starts.
+// SIGTERM, SIGINT and SIGHUP, blocked in this thread (and so in every thread started after):
+// main takes them with sigwait.
+sigset_t block_signals() {
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
+
+// A thread and a socket per connection: raises the descriptor limit for them, or serves
+// fewer connections.
+void fit_descriptor_limit(ServerOptions& options, spdlog::logger& log) {
+  rlimit nofile{};
+  if (getrlimit(RLIMIT_NOFILE, &nofile) != 0) return;
+  const rlim_t want = rlim_t(options.max_connections) + 64;
+  if (nofile.rlim_cur < want) {
+    nofile.rlim_cur = std::min(want, nofile.rlim_max);
+    setrlimit(RLIMIT_NOFILE, &nofile);
+  }
+  if (nofile.rlim_cur < want) {
+    options.max_connections = int(std::max<rlim_t>(16, nofile.rlim_cur - 64));
+    log.warn("file descriptor limit {}: serving at most {} connections", nofile.rlim_cur, options.max_connections);
+  }
+}
+
+// The web root, the OpenAPI text and the model files when none were given: from the
+// checkout or installed layout around the executable, else the source tree.
+void find_files(Args& a, spdlog::logger& log) {
+  if (a.web_root == "(default)") a.web_root = first_existing(candidate_paths("clients/web", PDEFACE_SOURCE_WEB_ROOT));
+  a.options.web_root = a.web_root;
+  const std::string openapi_path = first_existing(candidate_paths("proto/openapi.yaml", PDEFACE_SOURCE_OPENAPI));
+  if (!openapi_path.empty()) {
+    if (auto text = read_file(openapi_path, 1u << 20)) a.options.openapi_text = *text;
+  }
+  if (a.model_files.empty()) {
+    a.model_files = find_bundled_models(candidate_paths("models", PDEFACE_SOURCE_MODELS_DIR));
+    if (a.model_files.empty()) {
+      log.warn("no bundled models (models/ict-hifi.pdef, models/ict-thesis.pdef) found; "
+               "serving the synthetic analytic head model instead");
+    }
+  }
+}
+
+void log_service(const Args& a, const FaceService& service, spdlog::logger& log) {
+  for (const auto& m : service.registry().models()) {
+    log.info("serving model {} ({}){} from {}", m->model.id, m->model.name,
+             m.get() == &service.registry().default_model() ? " [default]" : "", m->origin);
+  }
+  const ServerOptions& o = a.options;
+  const size_t bound = memory_bound_bytes(a.service.reply_cache_bytes, a.service.basis_cache_bytes,
+                                          o.work_budget_bytes, o.request_buffer_bytes, size_t(o.max_connections));
+  log.info("memory bound {:.1f} MiB ({:.1f} MB): 15 + cache {} + bases {} + work {} + buffers {} MiB + {} connections "
+           "x 24 KiB + 4",
+           double(bound) / double(1 << 20), double(bound) / 1e6, a.cache_mb, a.service.basis_cache_bytes >> 20,
+           a.work_mb, a.buffer_mb, o.max_connections);
+  log.info("ready: {} threads, reply cache {} MiB, body limit {} bytes", o.threads, a.cache_mb, o.max_body_bytes);
+}
+
+// Waits for SIGTERM / SIGINT (returned) or a failed listener (0); SIGHUP reloads the models.
+int serve_signals(const sigset_t& signals, ModelReloader& reloader, HttpServer& server,
+                  const std::atomic<bool>& listen_failed, spdlog::logger& log) {
+  int sig = 0;
+  for (;;) {
+    sigwait(&signals, &sig);
+    if (listen_failed) return 0;
+    if (sig != SIGHUP) return sig;
+    auto ids = reloader.reload([&server](std::shared_ptr<FaceService> s) { server.set_service(std::move(s)); });
+    if (!ids) {
+      log.error("SIGHUP: reload failed, still serving the previous models: {}", ids.status().to_string());
+    } else {
+      std::string list;
+      for (const std::string& id : *ids) list += (list.empty() ? "" : ", ") + id;
+      log.info("SIGHUP: reloaded models: {}", list);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (!std::getenv("PDEFACE_MALLOC_DEFAULTS")) tune_malloc();
+  Args args;
+  if (auto code = parse_args(argc, argv, args)) return *code;
+  const Loggers loggers = make_loggers();
+  spdlog::logger& log = *loggers.log;
+  // Signals are taken by sigwait on this thread only: block them before any thread starts.
+  const sigset_t signals = block_signals();
   // After the mask: the flusher thread must not take the signals. The guard flushes every
   // logger on each way out of main, after the server (declared later) has stopped.
   spdlog::flush_every(std::chrono::seconds(1));
   struct FlushLogs {
     ~FlushLogs() { spdlog::shutdown(); }
   } flush_logs;
+  fit_descriptor_limit(args.options, log);
+  find_files(args, log);
 
-  // A thread and a socket per connection: make sure the descriptor limit allows them.
-  if (rlimit nofile{}; getrlimit(RLIMIT_NOFILE, &nofile) == 0) {
-    const rlim_t want = rlim_t(options.max_connections) + 64;
-    if (nofile.rlim_cur < want) {
-      nofile.rlim_cur = std::min(want, nofile.rlim_max);
-      setrlimit(RLIMIT_NOFILE, &nofile);
-    }
-    if (nofile.rlim_cur < want) {
-      options.max_connections = int(std::max<rlim_t>(16, nofile.rlim_cur - 64));
-      log->warn("file descriptor limit {}: serving at most {} connections", nofile.rlim_cur, options.max_connections);
-    }
-  }
-
-  options.work_budget_bytes = size_t(work_mb) << 20;
-  options.request_buffer_bytes = size_t(buffer_mb) << 20;
-  if (web_root == "(default)") web_root = first_existing(candidate_paths("clients/web", PDEFACE_SOURCE_WEB_ROOT));
-  options.web_root = web_root;
-  const std::string openapi_path = first_existing(candidate_paths("proto/openapi.yaml", PDEFACE_SOURCE_OPENAPI));
-  if (!openapi_path.empty()) {
-    if (auto text = read_file(openapi_path, 1u << 20)) options.openapi_text = *text;
-  }
-
-  if (model_files.empty()) {
-    model_files = find_bundled_models(candidate_paths("models", PDEFACE_SOURCE_MODELS_DIR));
-    if (model_files.empty()) {
-      log->warn("no bundled models (models/ict-hifi.pdef, models/ict-thesis.pdef) found; "
-                "serving the synthetic analytic head model instead");
-    }
-  }
-  ServiceOptions service_options;
-  service_options.reply_cache_bytes = size_t(cache_mb) << 20;
-  HttpServer* serving = nullptr;
-  ModelReloader reloader(model_files, service_options,
-                         [&serving](std::shared_ptr<FaceService> s) { serving->set_service(std::move(s)); });
-
-  HttpServer server(options, access, log, admin_routes(admin_token, &reloader));
-  serving = &server;
+  ModelReloader reloader(args.model_files, args.service);
+  HttpServer server(args.options, loggers.access, loggers.log, admin_routes(args.admin_token, &reloader));
   auto port = server.bind();
   if (!port) {
-    log->error("{}", port.status().to_string());
+    log.error("{}", port.status().to_string());
     return 2;
   }
-  log->info("listening on http://{}:{}", options.bind, *port);
-  if (!admin_token.empty()) log->info("admin routes enabled (POST /admin/reload with the admin token)");
-  if (!options.web_root.empty()) log->info("serving {} at /", options.web_root);
+  log.info("listening on http://{}:{}", args.options.bind, *port);
+  if (!args.admin_token.empty()) log.info("admin routes enabled (POST /admin/reload with the admin token)");
+  if (!args.options.web_root.empty()) log.info("serving {} at /", args.options.web_root);
 
   std::atomic<bool> listen_failed{false};
-  std::atomic<bool> listener_done{false};
   std::thread listener([&] {
     if (!server.listen()) {
       listen_failed = true;
       kill(getpid(), SIGTERM);  // wake the sigwait below
     }
-    listener_done = true;
   });
+  // stop() works whether or not the accept loop has started (HttpServer::stop).
   auto shutdown = [&](int code) {
-    // stop() only acts once the accept loop runs: a fault found before then (a corrupt model)
-    // must wait for it, or the listener would start afterwards and never be stopped. The wait
-    // ends too when the listener has already returned (a stop() that came first, or a listen
-    // error): waiting on is_running() alone would then never end.
-    while (!server.is_running() && !listener_done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     server.stop();
     listener.join();
-    log->info("stopped");
+    log.info("stopped");
     return code;
   };
 
   // Models load after the port is open: /healthz answers at once, /readyz once they are in.
-  auto service = load_service(model_files, service_options);
+  auto service = load_service(args.model_files, args.service);
   if (!service) {
-    log->error("cannot load model: {}", service.status().to_string());
+    log.error("cannot load model: {}", service.status().to_string());
     return shutdown(2);
   }
-  for (const auto& m : (*service)->registry().models()) {
-    log->info("serving model {} ({}){} from {}", m->model.id, m->model.name,
-              m.get() == &(*service)->registry().default_model() ? " [default]" : "", m->origin);
-  }
+  log_service(args, **service, log);
   server.set_service(std::move(service).value());
-  const size_t bound = memory_bound_bytes(service_options.reply_cache_bytes, service_options.basis_cache_bytes,
-                                          options.work_budget_bytes, options.request_buffer_bytes,
-                                          size_t(options.max_connections));
-  log->info("memory bound {:.1f} MiB ({:.1f} MB): 15 + cache {} + bases {} + work {} + buffers {} MiB + {} connections "
-            "x 24 KiB + 4",
-            double(bound) / double(1 << 20), double(bound) / 1e6, cache_mb, service_options.basis_cache_bytes >> 20,
-            work_mb, buffer_mb, options.max_connections);
-  log->info("ready: {} threads, reply cache {} MiB, body limit {} bytes", options.threads, cache_mb,
-            options.max_body_bytes);
 
-  int sig = 0;
-  for (;;) {
-    sigwait(&signals, &sig);
-    if (sig != SIGHUP || listen_failed) break;
-    auto ids = reloader.reload();
-    if (!ids) {
-      log->error("SIGHUP: reload failed, still serving the previous models: {}", ids.status().to_string());
-    } else {
-      std::string list;
-      for (const std::string& id : *ids) list += (list.empty() ? "" : ", ") + id;
-      log->info("SIGHUP: reloaded models: {}", list);
-    }
-  }
+  const int sig = serve_signals(signals, reloader, server, listen_failed, log);
   if (listen_failed) {
-    log->error("the listener failed");
+    log.error("the listener failed");
     return shutdown(1);
   }
   server.stop();  // before the log line, which tells that no connection is accepted now
-  log->info("signal {}: stopped accepting; finishing in-flight requests", sig);
+  log.info("signal {}: stopped accepting; finishing in-flight requests", sig);
   return shutdown(0);
 }

@@ -10,18 +10,16 @@ Expected<std::shared_ptr<FaceService>> load_service(const std::vector<std::strin
   ModelRegistry registry;
   for (const std::string& f : files) PDEFACE_RETURN_IF_ERROR(registry.add_file(f));
   if (registry.empty()) PDEFACE_RETURN_IF_ERROR(registry.add_model(make_analytic_head_model()));
-  auto service = FaceService::create(std::move(registry), options);
-  if (!service) return service.status();
-  return std::shared_ptr<FaceService>(std::move(service).value());
+  PDEFACE_ASSIGN_OR_RETURN(std::unique_ptr<FaceService> service, FaceService::create(std::move(registry), options));
+  return std::shared_ptr<FaceService>(std::move(service));
 }
 
-Expected<std::vector<std::string>> ModelReloader::reload() {
+Expected<std::vector<std::string>> ModelReloader::reload(const Install& install) {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto service = load_service(files_, options_);
-  if (!service) return service.status();
+  PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<FaceService> service, load_service(files_, options_));
   std::vector<std::string> ids;
-  for (const auto& m : (*service)->registry().models()) ids.push_back(m->model.id);
-  install_(std::move(service).value());
+  for (const auto& m : service->registry().models()) ids.push_back(m->model.id);
+  install(std::move(service));
   return ids;
 }
 
@@ -34,6 +32,7 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
 
 std::vector<Route> admin_routes(const std::string& token, ModelReloader* reloader) {
   if (token.empty() || reloader == nullptr) return {};
+  // The route installs the new service in the server it runs in (ctx.install_service).
   auto reload = [token, reloader](const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
     const std::string auth = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
@@ -42,7 +41,7 @@ std::vector<Route> admin_routes(const std::string& token, ModelReloader* reloade
       return send_error(res, 401, "unauthorized", "admin routes need Authorization: Bearer <admin token>",
                         "Authorization");
     }
-    auto ids = reloader->reload();
+    auto ids = reloader->reload(ctx.install_service);
     if (!ids) {
       if (ctx.log) ctx.log->error("reload failed, still serving the previous models: {}", ids.status().to_string());
       return send_error(res, 500, "reload_failed",

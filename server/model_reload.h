@@ -27,18 +27,18 @@ Expected<std::shared_ptr<FaceService>> load_service(const std::vector<std::strin
 class ModelReloader {
  public:
   using Install = std::function<void(std::shared_ptr<FaceService>)>;
-  ModelReloader(std::vector<std::string> files, ServiceOptions options, Install install)
-      : files_(std::move(files)), options_(options), install_(std::move(install)) {}
+  ModelReloader(std::vector<std::string> files, ServiceOptions options)
+      : files_(std::move(files)), options_(options) {}
 
-  // Loads every file anew and installs the result; on error installs nothing. Calls are
-  // serialised. Returns the ids now served.
-  Expected<std::vector<std::string>> reload();
+  // Loads every file anew and hands the result to `install` (HttpServer::set_service of the
+  // server asking); on error installs nothing. Calls are serialised, installs included.
+  // Returns the ids now served.
+  Expected<std::vector<std::string>> reload(const Install& install);
   const std::vector<std::string>& files() const { return files_; }
 
  private:
   const std::vector<std::string> files_;
   const ServiceOptions options_;
-  const Install install_;
   std::mutex mutex_;
 };
 

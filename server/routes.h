@@ -35,6 +35,8 @@ struct RouteContext {
   // The work budget (--work-mb): bytes of builds and of replies in flight; null: unbounded.
   ByteBudget* replies = nullptr;
   std::chrono::milliseconds work_wait{30000};  // longest wait for it (then 503)
+  // Serves a new service from now on (HttpServer::set_service of this server): admin reload.
+  std::function<void(std::shared_ptr<FaceService>)> install_service;
 };
 
 using RouteHandler = std::function<void(const RouteContext&, const httplib::Request&, httplib::Response&)>;
