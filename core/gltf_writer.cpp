@@ -250,70 +250,68 @@ namespace {
 
 size_t padded(size_t bytes) { return (bytes + 3) / 4 * 4; }
 
-// `consumed`: the same targets as options.targets, whose arrays are freed once copied into
-// the buffer (the rig's morph data then exists once, not twice, while it is written).
-Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& options, std::vector<MorphTarget>* consumed) {
+// The steps of write_gltf_impl, each returning what it made: the buffer views and accessors
+// of the base mesh (the primitive), of the morph targets, of the animation; then the JSON
+// document; then the file's bytes.
+
+// One allocation for the plain buffer, whose size is known (no doubling while it grows), with
+// room in front for the .glb header and JSON chunk, which are put there in place at the end.
+void reserve_plain_buffer(ViewBuilder& vb, const Mesh& mesh, const GltfOptions& options) {
+  if (options.meshopt) return;
   const size_t n = mesh.vertex_count();
-  if (n == 0 || mesh.triangle_count() == 0) return invalid_argument("the mesh is empty", "mesh");
-  PDEFACE_RETURN_IF_ERROR(validate_extras(options, n));
-  const bool small_indices = n <= 65535;
-
-  ViewBuilder vb(options.meshopt);
-  if (!options.meshopt) {
-    // The plain buffer's size is known: one allocation, no doubling while it grows, and room
-    // in front for the .glb header and JSON chunk, which are put there in place at the end.
-    size_t bytes = 0;
-    if (!options.draco) {
-      bytes = 2 * padded(n * 12) + padded(n * 8) + padded(mesh.indices.size() * (small_indices ? 2 : 4));
-    } else if (options.draco_bitstream) {
-      bytes = padded(options.draco_bitstream->size());
-    }
-    for (const MorphTarget& t : options.targets) bytes += padded(t.positions.size() * 4) + padded(t.normals.size() * 4);
-    if (options.animation) bytes += padded(options.animation->times.size() * 4) + padded(options.animation->values.size() * 4);
-    vb.reserve(bytes + 65536 + 256 * options.targets.size());
+  size_t bytes = 0;
+  if (!options.draco) {
+    bytes = 2 * padded(n * 12) + padded(n * 8) + padded(mesh.indices.size() * (n <= 65535 ? 2 : 4));
+  } else if (options.draco_bitstream) {
+    bytes = padded(options.draco_bitstream->size());
   }
-  ojson accessors = ojson::array();
-  ojson prim{{"attributes", ojson::object()}, {"material", 0}, {"mode", 4}};
+  for (const MorphTarget& t : options.targets) bytes += padded(t.positions.size() * 4) + padded(t.normals.size() * 4);
+  if (options.animation) bytes += padded(options.animation->times.size() * 4) + padded(options.animation->values.size() * 4);
+  vb.reserve(bytes + 65536 + 256 * options.targets.size());
+}
 
+// A view of `bytes` for accessor `acc` (vertex attributes get a byteStride).
+Status add_view(ViewBuilder& vb, ojson& acc, const void* data, size_t bytes, size_t stride, int target,
+                MeshoptMode mode) {
+  PDEFACE_ASSIGN_OR_RETURN(const int view, vb.add(data, bytes, stride, target, mode, target == kArrayBuffer));
+  acc["bufferView"] = view;
+  return Status::ok();
+}
+
+// The mesh's POSITION, NORMAL, TEXCOORD_0 and indices (accessors 0-3), Draco-compressed or
+// not; returns the primitive.
+Expected<ojson> add_base_mesh(const Mesh& mesh, const GltfOptions& options, ViewBuilder& vb, ojson& accessors) {
+  const size_t n = mesh.vertex_count();
+  const bool small_indices = n <= 65535;
+  ojson prim{{"attributes", ojson::object()}, {"material", 0}, {"mode", 4}};
   ojson pos = accessor(kFloat, n, "VEC3");
   pos["min"] = min_max(mesh.positions, 3, false);
   pos["max"] = min_max(mesh.positions, 3, true);
   ojson nrm = accessor(kFloat, n, "VEC3");
   ojson tex = accessor(kFloat, n, "VEC2");
   ojson idx = accessor(small_indices ? kUint16 : kUint32, mesh.indices.size(), "SCALAR");
-
-  auto add_view = [&](const void* data, size_t bytes, size_t stride, int target, MeshoptMode mode) {
-    return vb.add(data, bytes, stride, target, mode, target == kArrayBuffer);
-  };
-  auto set_view = [](ojson& acc, const Expected<int>& view) -> Status {
-    if (!view) return view.status();
-    acc["bufferView"] = *view;
-    return Status::ok();
-  };
-
   if (options.draco) {
     if (options.draco_bitstream) {
       vb.add_raw(*options.draco_bitstream);
     } else {
-      auto encoded = encode_draco(mesh, options.draco_options);
-      if (!encoded) return encoded.status();
-      vb.add_raw(*encoded);
+      PDEFACE_ASSIGN_OR_RETURN(const std::string encoded, encode_draco(mesh, options.draco_options));
+      vb.add_raw(encoded);
     }
     // Draco attribute ids follow the order encode_draco adds them in.
     prim["extensions"] = {{"KHR_draco_mesh_compression",
                            {{"bufferView", 0}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}}}};
   } else {
     const auto attr = MeshoptMode::kAttributes;
-    PDEFACE_RETURN_IF_ERROR(set_view(pos, add_view(mesh.positions.data(), mesh.positions.size() * 4, 12, kArrayBuffer, attr)));
-    PDEFACE_RETURN_IF_ERROR(set_view(nrm, add_view(mesh.normals.data(), mesh.normals.size() * 4, 12, kArrayBuffer, attr)));
-    PDEFACE_RETURN_IF_ERROR(set_view(tex, add_view(mesh.uvs.data(), mesh.uvs.size() * 4, 8, kArrayBuffer, attr)));
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, pos, mesh.positions.data(), mesh.positions.size() * 4, 12, kArrayBuffer, attr));
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, nrm, mesh.normals.data(), mesh.normals.size() * 4, 12, kArrayBuffer, attr));
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, tex, mesh.uvs.data(), mesh.uvs.size() * 4, 8, kArrayBuffer, attr));
     if (small_indices) {
       std::vector<uint16_t> i16(mesh.indices.begin(), mesh.indices.end());
-      PDEFACE_RETURN_IF_ERROR(set_view(
-          idx, add_view(i16.data(), i16.size() * 2, 2, kElementArrayBuffer, MeshoptMode::kTriangles)));
+      PDEFACE_RETURN_IF_ERROR(
+          add_view(vb, idx, i16.data(), i16.size() * 2, 2, kElementArrayBuffer, MeshoptMode::kTriangles));
     } else {
-      PDEFACE_RETURN_IF_ERROR(set_view(idx, add_view(mesh.indices.data(), mesh.indices.size() * 4, 4,
-                                                     kElementArrayBuffer, MeshoptMode::kTriangles)));
+      PDEFACE_RETURN_IF_ERROR(add_view(vb, idx, mesh.indices.data(), mesh.indices.size() * 4, 4, kElementArrayBuffer,
+                                       MeshoptMode::kTriangles));
     }
   }
   accessors.push_back(pos);
@@ -322,56 +320,64 @@ Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& optio
   accessors.push_back(idx);
   prim["attributes"] = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
   prim["indices"] = 3;
+  return prim;
+}
 
-  // Morph targets: POSITION (with min/max, as glTF requires) and optionally NORMAL deltas.
-  if (!options.targets.empty()) {
-    ojson targets = ojson::array();
-    for (size_t ti = 0; ti < options.targets.size(); ++ti) {
-      const MorphTarget& t = options.targets[ti];
-      ojson tp = accessor(kFloat, n, "VEC3");
-      tp["min"] = min_max(t.positions, 3, false);
-      tp["max"] = min_max(t.positions, 3, true);
-      PDEFACE_RETURN_IF_ERROR(set_view(tp, add_view(t.positions.data(), t.positions.size() * 4, 12, kArrayBuffer,
-                                                    MeshoptMode::kAttributes)));
-      ojson entry{{"POSITION", accessors.size()}};
-      accessors.push_back(tp);
-      if (!t.normals.empty()) {
-        ojson tn = accessor(kFloat, n, "VEC3");
-        PDEFACE_RETURN_IF_ERROR(set_view(tn, add_view(t.normals.data(), t.normals.size() * 4, 12, kArrayBuffer,
-                                                      MeshoptMode::kAttributes)));
-        entry["NORMAL"] = accessors.size();
-        accessors.push_back(tn);
-      }
-      targets.push_back(entry);
-      if (consumed) {
-        std::vector<float>().swap((*consumed)[ti].positions);
-        std::vector<float>().swap((*consumed)[ti].normals);
-      }
+// Morph targets: POSITION (with min/max, as glTF requires) and optionally NORMAL deltas;
+// returns primitive.targets. `consumed` (may be null): the same targets, whose arrays are
+// freed once copied into the buffer.
+Expected<ojson> add_morph_targets(size_t n, const GltfOptions& options, ViewBuilder& vb, ojson& accessors,
+                                  std::vector<MorphTarget>* consumed) {
+  ojson targets = ojson::array();
+  for (size_t ti = 0; ti < options.targets.size(); ++ti) {
+    const MorphTarget& t = options.targets[ti];
+    ojson tp = accessor(kFloat, n, "VEC3");
+    tp["min"] = min_max(t.positions, 3, false);
+    tp["max"] = min_max(t.positions, 3, true);
+    PDEFACE_RETURN_IF_ERROR(
+        add_view(vb, tp, t.positions.data(), t.positions.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+    ojson entry{{"POSITION", accessors.size()}};
+    accessors.push_back(tp);
+    if (!t.normals.empty()) {
+      ojson tn = accessor(kFloat, n, "VEC3");
+      PDEFACE_RETURN_IF_ERROR(
+          add_view(vb, tn, t.normals.data(), t.normals.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+      entry["NORMAL"] = accessors.size();
+      accessors.push_back(tn);
     }
-    prim["targets"] = targets;
+    targets.push_back(entry);
+    if (consumed) {
+      std::vector<float>().swap((*consumed)[ti].positions);
+      std::vector<float>().swap((*consumed)[ti].normals);
+    }
   }
+  return targets;
+}
 
-  ojson animations;
-  if (options.animation) {
-    const WeightsAnimation& a = *options.animation;
-    ojson in = accessor(kFloat, a.times.size(), "SCALAR");
-    in["min"] = {double(a.times.front())};
-    in["max"] = {double(a.times.back())};
-    PDEFACE_RETURN_IF_ERROR(set_view(in, add_view(a.times.data(), a.times.size() * 4, 4, 0, MeshoptMode::kAttributes)));
-    const size_t in_index = accessors.size();
-    accessors.push_back(in);
-    ojson out = accessor(kFloat, a.values.size(), "SCALAR");
-    PDEFACE_RETURN_IF_ERROR(set_view(out, add_view(a.values.data(), a.values.size() * 4, 4, 0, MeshoptMode::kAttributes)));
-    const size_t out_index = accessors.size();
-    accessors.push_back(out);
-    animations = ojson::array();
-    animations.push_back(
-        {{"name", a.name},
-         {"channels", {{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}}},
-         {"samplers",
-          {{{"input", in_index}, {"output", out_index}, {"interpolation", a.cubic_spline ? "CUBICSPLINE" : "LINEAR"}}}}});
-  }
+// The weights animation's input and output accessors; returns the glTF animations array.
+Expected<ojson> add_animation(const WeightsAnimation& a, ViewBuilder& vb, ojson& accessors) {
+  ojson in = accessor(kFloat, a.times.size(), "SCALAR");
+  in["min"] = {double(a.times.front())};
+  in["max"] = {double(a.times.back())};
+  PDEFACE_RETURN_IF_ERROR(add_view(vb, in, a.times.data(), a.times.size() * 4, 4, 0, MeshoptMode::kAttributes));
+  const size_t in_index = accessors.size();
+  accessors.push_back(in);
+  ojson out = accessor(kFloat, a.values.size(), "SCALAR");
+  PDEFACE_RETURN_IF_ERROR(add_view(vb, out, a.values.data(), a.values.size() * 4, 4, 0, MeshoptMode::kAttributes));
+  const size_t out_index = accessors.size();
+  accessors.push_back(out);
+  ojson animations = ojson::array();
+  animations.push_back(
+      {{"name", a.name},
+       {"channels", {{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}}},
+       {"samplers",
+        {{{"input", in_index}, {"output", out_index}, {"interpolation", a.cubic_spline ? "CUBICSPLINE" : "LINEAR"}}}}});
+  return animations;
+}
 
+// The glTF document around the primitive: asset, extensions, scene, node, mesh (weights and
+// extras), material, animations, accessors, views and buffers.
+ojson gltf_document(const GltfOptions& options, ojson prim, ojson animations, ojson accessors, ViewBuilder& vb) {
   ojson gltf;
   gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
   if (options.draco) {
@@ -385,7 +391,7 @@ Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& optio
   gltf["scene"] = 0;
   gltf["scenes"] = {{{"nodes", {0}}}};
   gltf["nodes"] = {{{"mesh", 0}, {"name", options.mesh_name}}};
-  ojson m{{"name", options.mesh_name}, {"primitives", {prim}}};
+  ojson m{{"name", options.mesh_name}, {"primitives", {std::move(prim)}}};
   if (!options.targets.empty()) {
     ojson weights = ojson::array();
     for (size_t i = 0; i < options.targets.size(); ++i) {
@@ -407,11 +413,10 @@ Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& optio
                         {"pbrMetallicRoughness",
                          {{"baseColorFactor", {0.8, 0.62, 0.52, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.6}}},
                         {"doubleSided", true}}};
-  if (!animations.is_null()) gltf["animations"] = animations;
-  gltf["accessors"] = accessors;
+  if (!animations.is_null()) gltf["animations"] = std::move(animations);
+  gltf["accessors"] = std::move(accessors);
   gltf["bufferViews"] = vb.views();
-
-  std::string& bin = vb.bin();
+  const std::string& bin = vb.bin();
   ojson buffers = ojson::array();
   if (!options.binary) {
     buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
@@ -422,7 +427,11 @@ Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& optio
     buffers.push_back({{"byteLength", vb.fallback_bytes()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
   }
   gltf["buffers"] = buffers;
-  if (!options.binary) return gltf.dump();
+  return gltf;
+}
+
+// The .glb file: header, JSON chunk, BIN chunk (taking `bin`'s storage).
+std::string pack_glb(const ojson& gltf, std::string&& bin) {
   std::string json = gltf.dump();
   pad_to_4(json, ' ');
   std::string head;
@@ -438,6 +447,28 @@ Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& optio
   // In place when the buffer has the room (plain buffers reserved it): no second copy.
   bin.insert(0, head);
   return std::move(bin);
+}
+
+// `consumed`: the same targets as options.targets, whose arrays are freed once copied into
+// the buffer (the rig's morph data then exists once, not twice, while it is written).
+Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& options, std::vector<MorphTarget>* consumed) {
+  const size_t n = mesh.vertex_count();
+  if (n == 0 || mesh.triangle_count() == 0) return invalid_argument("the mesh is empty", "mesh");
+  PDEFACE_RETURN_IF_ERROR(validate_extras(options, n));
+  ViewBuilder vb(options.meshopt);
+  reserve_plain_buffer(vb, mesh, options);
+  ojson accessors = ojson::array();
+  PDEFACE_ASSIGN_OR_RETURN(ojson prim, add_base_mesh(mesh, options, vb, accessors));
+  if (!options.targets.empty()) {
+    PDEFACE_ASSIGN_OR_RETURN(prim["targets"], add_morph_targets(n, options, vb, accessors, consumed));
+  }
+  ojson animations;
+  if (options.animation) {
+    PDEFACE_ASSIGN_OR_RETURN(animations, add_animation(*options.animation, vb, accessors));
+  }
+  const ojson gltf = gltf_document(options, std::move(prim), std::move(animations), std::move(accessors), vb);
+  if (!options.binary) return gltf.dump();
+  return pack_glb(gltf, std::move(vb.bin()));
 }
 
 }  // namespace
