@@ -11,9 +11,7 @@ target_link_libraries(pdeface_encode_probe PRIVATE pdeface_core)
 target_compile_definitions(pdeface_encode_probe PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 
 # Whole requests in-process and over loopback, beside the Draco encode they contain.
-if(TARGET pdeface_server_lib)
-  add_executable(pdeface_server_bench server_bench.cpp bench_model.cpp)
-  target_compile_options(pdeface_server_bench PRIVATE ${PDEFACE_WARNINGS})
-  target_link_libraries(pdeface_server_bench PRIVATE pdeface_server_lib benchmark::benchmark)
-  target_compile_definitions(pdeface_server_bench PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
-endif()
+add_executable(pdeface_server_bench server_bench.cpp bench_model.cpp)
+target_compile_options(pdeface_server_bench PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface_server_bench PRIVATE pdeface_server_lib benchmark::benchmark)
+target_compile_definitions(pdeface_server_bench PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")

@@ -259,15 +259,4 @@ Expected<std::string> write_rig_gltf(Rig&& rig, const RigWriteOptions& options, 
   return write_gltf(rig.neutral, std::move(o));
 }
 
-std::vector<double> evaluate_rig_positions(const Mesh& neutral, const std::vector<MorphTarget>& targets,
-                                           const std::vector<double>& weights) {
-  std::vector<double> out(neutral.positions.begin(), neutral.positions.end());
-  for (size_t t = 0; t < targets.size() && t < weights.size(); ++t) {
-    if (weights[t] == 0.0) continue;
-    const std::vector<float>& d = targets[t].positions;
-    for (size_t i = 0; i < out.size() && i < d.size(); ++i) out[i] += weights[t] * double(d[i]);
-  }
-  return out;
-}
-
 }  // namespace pdeface

@@ -106,9 +106,4 @@ Expected<std::string> write_rig_gltf(const Rig& rig, const RigWriteOptions& opti
 Expected<std::string> write_rig_gltf(Rig&& rig, const RigWriteOptions& options,
                                      const WeightsAnimation* animation = nullptr);
 
-// The rig evaluated at per-target weights (one per target) as a viewer does it: base +
-// sum w_i delta_i per vertex, summed in double from the float32 data (metres, 3 per vertex).
-std::vector<double> evaluate_rig_positions(const Mesh& neutral, const std::vector<MorphTarget>& targets,
-                                           const std::vector<double>& weights);
-
 }  // namespace pdeface

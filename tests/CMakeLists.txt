@@ -14,38 +14,25 @@ gtest_discover_tests(pdeface_core_tests DISCOVERY_TIMEOUT 60)
 # The CLI, run as users' scripts run it.
 add_test(NAME cli.synth_and_inspect
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
+          WEIGHT_CASES=${CMAKE_CURRENT_SOURCE_DIR}/weight_cases.txt
           bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${CMAKE_CURRENT_BINARY_DIR}/cli)
 
 add_executable(pdeface_make_test_model make_test_model.cpp)
 target_link_libraries(pdeface_make_test_model PRIVATE pdeface_core)
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rig/CMakeLists.txt)
-  add_subdirectory(rig)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fit/CMakeLists.txt)
-  add_subdirectory(fit)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
-  add_subdirectory(server)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/contract/CMakeLists.txt AND TARGET pdeface-server)
-  add_subdirectory(contract)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt)
-  add_subdirectory(web)
-endif()
+add_subdirectory(rig)
+add_subdirectory(fit)
+add_subdirectory(server)
+add_subdirectory(contract)
+add_subdirectory(web)
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hardening/CMakeLists.txt)
-  add_subdirectory(hardening)
-endif()
+add_subdirectory(hardening)
 
 add_test(NAME gltf.validator
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf_validator_test.sh ${CMAKE_CURRENT_BINARY_DIR}/validator)
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/loadtest/CMakeLists.txt)
-  add_subdirectory(loadtest)
-endif()
+add_subdirectory(loadtest)
 
 # docker/rehearse.py's Dockerfile reader, .dockerignore rules, stage cache key and compose
 # settings (the whole image rehearsal is scripts/image_rehearsal.sh, run by scripts/test.sh).

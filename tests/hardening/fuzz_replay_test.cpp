@@ -41,11 +41,7 @@ int replay(const std::string& target, Entry entry) {
 
 TEST(FuzzReplay, ModelPdefCorpusAndCrashes) { EXPECT_GT(replay("model_pdef", pdeface::fuzz::model_pdef), 0); }
 TEST(FuzzReplay, ModelJsonCorpusAndCrashes) { EXPECT_GT(replay("model_json", pdeface::fuzz::model_json), 0); }
-#ifdef PDEFACE_FUZZ_HAVE_FIT
 TEST(FuzzReplay, ObjCorpusAndCrashes) { EXPECT_GT(replay("obj", pdeface::fuzz::obj), 0); }
-#endif
-#ifdef PDEFACE_FUZZ_HAVE_SERVER
 TEST(FuzzReplay, RequestCorpusAndCrashes) { EXPECT_GT(replay("request", pdeface::fuzz::request), 0); }
-#endif
 
 }  // namespace

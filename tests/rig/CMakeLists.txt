@@ -13,11 +13,9 @@ add_test(NAME gltf.validator.rig
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface> PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/rig_validator_test.sh ${CMAKE_CURRENT_BINARY_DIR}/validator)
 
-# The same through the real server binary (when the server is built).
-if(TARGET pdeface-server)
-  add_test(NAME gltf.validator.server_rig
-    COMMAND ${CMAKE_COMMAND} -E env PDEFACE_SERVER=$<TARGET_FILE:pdeface-server>
-            PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
-            bash ${CMAKE_CURRENT_SOURCE_DIR}/server_rig_validator_test.sh ${CMAKE_CURRENT_BINARY_DIR}/server)
-  set_tests_properties(gltf.validator.server_rig PROPERTIES TIMEOUT 300)
-endif()
+# The same through the real server binary.
+add_test(NAME gltf.validator.server_rig
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE_SERVER=$<TARGET_FILE:pdeface-server>
+          PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/server_rig_validator_test.sh ${CMAKE_CURRENT_BINARY_DIR}/server)
+set_tests_properties(gltf.validator.server_rig PROPERTIES TIMEOUT 300)
