@@ -10,7 +10,7 @@
 #include "core/face_request.h"
 #include "core/rig.h"
 #include "core/synthetic_models.h"
-#include "tests/rig/glb_reader.h"
+#include "tests/support/glb_reader.h"
 
 namespace pdeface {
 namespace {

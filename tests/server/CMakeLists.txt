@@ -1,20 +1,28 @@
 # The service's tests: the real server on an ephemeral loopback port, in-process (and the
 # real binary as a child process for signal handling and the curl client).
+# The support both server suites (here and tests/hardening) use, compiled once.
+add_library(pdeface_server_test_support STATIC server_test_support.cpp server_process.cpp)
+target_include_directories(pdeface_server_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(pdeface_server_test_support PRIVATE ${PDEFACE_WARNINGS})
+find_package(yaml-cpp REQUIRED)  # Debian's libyaml-cpp-dev: reads proto/openapi.yaml
+target_link_libraries(pdeface_server_test_support PUBLIC pdeface_server_lib GTest::gtest PRIVATE yaml-cpp)
+target_compile_definitions(pdeface_server_test_support PRIVATE
+  PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml")
+
 add_executable(pdeface_server_tests
-  server_test_support.cpp
   server_concurrency_test.cpp
   server_errors_test.cpp
   server_mesh_test.cpp
   server_rig_test.cpp
   server_routes_test.cpp
-  server_process.cpp
   server_signal_test.cpp
   server_units_test.cpp
 )
 target_compile_options(pdeface_server_tests PRIVATE ${PDEFACE_WARNINGS})
-target_link_libraries(pdeface_server_tests PRIVATE pdeface_server_lib GTest::gtest_main)
+target_link_libraries(pdeface_server_tests PRIVATE pdeface_server_test_support GTest::gtest_main)
 target_compile_definitions(pdeface_server_tests PRIVATE
   PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml"
+  PDEFACE_WEIGHT_CASES="${PDEFACE_SOURCE_DIR}/tests/weight_cases.txt"
   PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>"
   PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   PDEFACE_TEST_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
@@ -27,3 +35,10 @@ add_test(NAME server.curl_client_and_gltf_validator
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE_SERVER=$<TARGET_FILE:pdeface-server>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/curl_client_test.sh ${CMAKE_CURRENT_BINARY_DIR}/curl)
 set_tests_properties(server.curl_client_and_gltf_validator PROPERTIES TIMEOUT 300)
+
+# The CLI's synth and the server's GET /v1/face give the same bytes (one render path).
+add_test(NAME server.cli_same_bytes
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE_SERVER=$<TARGET_FILE:pdeface-server> PDEFACE=$<TARGET_FILE:pdeface>
+          PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_same_bytes_test.sh ${CMAKE_CURRENT_BINARY_DIR}/cli_same_bytes)
+set_tests_properties(server.cli_same_bytes PROPERTIES TIMEOUT 120)

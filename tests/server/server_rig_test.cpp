@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "server_test_support.h"
-#include "tests/rig/glb_reader.h"
+#include "tests/support/glb_reader.h"
 
 namespace pdeface::server::testing {
 namespace {

@@ -3,8 +3,10 @@
 #include <cstring>
 #include <fstream>
 #include <mutex>
+#include <regex>
 #include <stdexcept>
 
+#include <yaml-cpp/yaml.h>
 
 #include "core/synthetic_models.h"
 
@@ -84,164 +86,49 @@ std::string TestServer::app_log() const {
   return out;
 }
 
-// ---- YAML subset -------------------------------------------------------------------------
+// ---- YAML (Debian's yaml-cpp) ------------------------------------------------------------
 
 namespace {
 
-struct Line {
-  int indent;
-  std::string text;
-};
-
-std::string strip_comment(const std::string& s) {
-  char quote = 0;
-  for (size_t i = 0; i < s.size(); ++i) {
-    const char c = s[i];
-    if (quote) {
-      if (c == quote) quote = 0;
-    } else if (c == '\'' || c == '"') {
-      quote = c;
-    } else if (c == '#' && (i == 0 || s[i - 1] == ' ')) {
-      return s.substr(0, i);
-    }
-  }
-  return s;
+// A plain (unquoted) scalar as YAML 1.2's core schema types it; quoted ones stay strings.
+json yaml_scalar(const YAML::Node& n) {
+  const std::string& v = n.Scalar();
+  if (n.Tag() == "!") return v;  // quoted
+  if (v == "null" || v == "~" || v.empty()) return nullptr;
+  if (v == "true") return true;
+  if (v == "false") return false;
+  if (std::regex_match(v, std::regex("[-+]?[0-9]+"))) return std::stoll(v);
+  if (std::regex_match(v, std::regex("[-+]?([0-9]*\\.[0-9]+|[0-9]+\\.?)([eE][-+]?[0-9]+)?"))) return std::stod(v);
+  return v;
 }
 
-std::string trim(const std::string& s) {
-  const size_t a = s.find_first_not_of(' ');
-  if (a == std::string::npos) return "";
-  const size_t b = s.find_last_not_of(' ');
-  return s.substr(a, b - a + 1);
+json yaml_json(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Map: {
+      json out = json::object();
+      for (const auto& kv : n) out[kv.first.as<std::string>()] = yaml_json(kv.second);
+      return out;
+    }
+    case YAML::NodeType::Sequence: {
+      json out = json::array();
+      for (const auto& item : n) out.push_back(yaml_json(item));
+      return out;
+    }
+    case YAML::NodeType::Scalar:
+      return yaml_scalar(n);
+    default:
+      return nullptr;
+  }
 }
-
-json scalar(const std::string& raw) {
-  const std::string s = trim(raw);
-  if (s.empty()) return nullptr;
-  if (s.front() == '\'' || s.front() == '"') {
-    if (s.size() < 2 || s.back() != s.front()) throw std::runtime_error("unterminated string: " + s);
-    return s.substr(1, s.size() - 2);
-  }
-  if (s.front() == '[') {
-    if (s.back() != ']') throw std::runtime_error("flow list must end on its line: " + s);
-    json list = json::array();
-    const std::string inner = s.substr(1, s.size() - 2);
-    std::string item;
-    char quote = 0;
-    for (char c : inner) {
-      if (quote) {
-        if (c == quote) quote = 0;
-        item.push_back(c);
-      } else if (c == '\'' || c == '"') {
-        quote = c;
-        item.push_back(c);
-      } else if (c == ',') {
-        list.push_back(scalar(item));
-        item.clear();
-      } else {
-        item.push_back(c);
-      }
-    }
-    if (!trim(item).empty()) list.push_back(scalar(item));
-    return list;
-  }
-  if (s == "true") return true;
-  if (s == "false") return false;
-  if (s == "null" || s == "~") return nullptr;
-  char* end = nullptr;
-  const long long i = std::strtoll(s.c_str(), &end, 10);
-  if (*end == 0) return i;
-  const double d = std::strtod(s.c_str(), &end);
-  if (*end == 0 && s.find_first_of("0123456789") != std::string::npos && s.find('.') != std::string::npos) return d;
-  return s;
-}
-
-// Position of the ':' that ends a key, or npos.
-size_t key_colon(const std::string& s) {
-  size_t i = 0;
-  if (!s.empty() && (s[0] == '\'' || s[0] == '"')) {
-    const size_t close = s.find(s[0], 1);
-    if (close == std::string::npos) return std::string::npos;
-    i = close + 1;
-    return i < s.size() && s[i] == ':' ? i : std::string::npos;
-  }
-  if (!s.empty() && (s[0] == '[' || s[0] == '{')) return std::string::npos;
-  for (; i < s.size(); ++i) {
-    if (s[i] == ':' && (i + 1 == s.size() || s[i + 1] == ' ')) return i;
-  }
-  return std::string::npos;
-}
-
-bool is_item(const std::string& t) { return t == "-" || t.rfind("- ", 0) == 0; }
-
-class YamlParser {
- public:
-  explicit YamlParser(std::vector<Line> lines) : lines_(std::move(lines)) {}
-  json parse() { return lines_.empty() ? json(nullptr) : block(lines_[0].indent); }
-
- private:
-  json block(int indent) {
-    return is_item(lines_[i_].text) ? seq(indent) : map(indent);
-  }
-  json value_after_key(int indent, const std::string& rest) {
-    if (!trim(rest).empty()) return scalar(rest);
-    if (i_ < lines_.size() && lines_[i_].indent > indent) return block(lines_[i_].indent);
-    if (i_ < lines_.size() && lines_[i_].indent == indent && is_item(lines_[i_].text)) return seq(indent);
-    return nullptr;
-  }
-  json map(int indent) {
-    json m = json::object();
-    while (i_ < lines_.size() && lines_[i_].indent == indent && !is_item(lines_[i_].text)) {
-      const std::string t = lines_[i_].text;
-      const size_t colon = key_colon(t);
-      if (colon == std::string::npos) throw std::runtime_error("expected 'key: value': " + t);
-      std::string key = scalar(t.substr(0, colon)).is_string() ? scalar(t.substr(0, colon)).get<std::string>()
-                                                                : trim(t.substr(0, colon));
-      ++i_;
-      m[key] = value_after_key(indent, t.substr(colon + 1));
-    }
-    if (i_ < lines_.size() && lines_[i_].indent > indent) {
-      throw std::runtime_error("unexpected indentation: " + lines_[i_].text);
-    }
-    return m;
-  }
-  json seq(int indent) {
-    json s = json::array();
-    while (i_ < lines_.size() && lines_[i_].indent == indent && is_item(lines_[i_].text)) {
-      const std::string rest = lines_[i_].text == "-" ? "" : lines_[i_].text.substr(2);
-      if (trim(rest).empty()) {
-        ++i_;
-        s.push_back(i_ < lines_.size() && lines_[i_].indent > indent ? block(lines_[i_].indent) : json(nullptr));
-      } else if (key_colon(trim(rest)) != std::string::npos) {
-        // "- key: value" starts a map whose keys sit at indent + 2.
-        lines_[i_] = Line{indent + 2, trim(rest)};
-        s.push_back(map(indent + 2));
-      } else {
-        s.push_back(scalar(rest));
-        ++i_;
-      }
-    }
-    return s;
-  }
-  std::vector<Line> lines_;
-  size_t i_ = 0;
-};
 
 }  // namespace
 
-json parse_yaml_subset(const std::string& text) {
-  std::vector<Line> lines;
-  std::istringstream in(text);
-  for (std::string raw; std::getline(in, raw);) {
-    if (raw.find('\t') != std::string::npos) throw std::runtime_error("tab in YAML: " + raw);
-    const std::string s = strip_comment(raw);
-    if (trim(s).empty()) continue;
-    const int indent = int(s.find_first_not_of(' '));
-    std::string t = s.substr(size_t(indent));
-    while (!t.empty() && t.back() == ' ') t.pop_back();
-    lines.push_back({indent, t});
+json parse_yaml(const std::string& text) {
+  try {
+    return yaml_json(YAML::Load(text));
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(std::string("YAML: ") + e.what());
   }
-  return YamlParser(std::move(lines)).parse();
 }
 
 const json& openapi() {
@@ -250,7 +137,7 @@ const json& openapi() {
     if (!in) throw std::runtime_error("cannot read " PDEFACE_OPENAPI_PATH);
     std::stringstream ss;
     ss << in.rdbuf();
-    return parse_yaml_subset(ss.str());
+    return parse_yaml(ss.str());
   }();
   return doc;
 }
@@ -344,26 +231,10 @@ std::vector<std::string> schema_errors(const json& schema, const json& value) {
   return errors;
 }
 
-Glb read_glb(const std::string& b) {
-  auto u32 = [&](size_t at) {
-    if (at + 4 > b.size()) throw std::runtime_error("truncated glb");
-    uint32_t v;
-    std::memcpy(&v, b.data() + at, 4);
-    return v;
-  };
-  if (b.size() < 20 || b.compare(0, 4, "glTF") != 0) throw std::runtime_error("not a glb");
-  if (u32(4) != 2 || u32(8) != b.size()) throw std::runtime_error("glb header");
-  const uint32_t json_len = u32(12);
-  if (u32(16) != 0x4E4F534A) throw std::runtime_error("first chunk is not JSON");
-  Glb g;
-  g.json = json::parse(b.substr(20, json_len));
-  const size_t bin_at = 20 + json_len;
-  if (bin_at + 8 <= b.size()) {
-    const uint32_t bin_len = u32(bin_at);
-    if (u32(bin_at + 4) != 0x004E4942) throw std::runtime_error("second chunk is not BIN");
-    g.bin = b.substr(bin_at + 8, bin_len);
-  }
-  return g;
+Glb read_glb(const std::string& bytes) {
+  auto f = test::read_gltf(bytes);
+  if (!f) throw std::runtime_error(f.status().to_string());
+  return std::move(f).value();
 }
 
 }  // namespace pdeface::server::testing

@@ -1,6 +1,7 @@
 // Shared by the server tests: a real HttpServer on an ephemeral loopback port with the
-// synthetic models, an OpenAPI reader (the YAML subset proto/openapi.yaml keeps to) and a
-// JSON Schema checker for the replies, and a GLB reader.
+// synthetic models, an OpenAPI reader (yaml-cpp) and a
+// JSON Schema checker for the replies, and a GLB reader. Compiled once, into
+// pdeface_server_test_support (with server_process.cpp), for tests/server and tests/hardening.
 #pragma once
 
 #include <memory>
@@ -16,6 +17,7 @@
 #include "server/face_service.h"
 #include "server/http.h"
 #include "server/http_server.h"
+#include "tests/support/glb_reader.h"
 
 namespace pdeface::server::testing {
 
@@ -54,9 +56,9 @@ class TestServer {
   int port_ = 0;
 };
 
-// Parses the YAML subset of proto/openapi.yaml (block maps and sequences, flow lists,
-// one-line scalars, # comments) into JSON. Throws std::runtime_error on anything else.
-nlohmann::json parse_yaml_subset(const std::string& text);
+// YAML (Debian's yaml-cpp) as JSON: plain scalars typed as YAML 1.2's core schema does (null,
+// true / false, integers, floats), quoted ones strings. Throws std::runtime_error on bad YAML.
+nlohmann::json parse_yaml(const std::string& text);
 // proto/openapi.yaml of the source tree, parsed (once).
 const nlohmann::json& openapi();
 // The JSON schema of `path`'s `method` reply with `status` (application/json), resolved.
@@ -65,11 +67,9 @@ nlohmann::json response_schema(const std::string& path, const std::string& metho
 // additionalProperties, items, minimum, maximum, $ref into openapi()). Empty: valid.
 std::vector<std::string> schema_errors(const nlohmann::json& schema, const nlohmann::json& value);
 
-// The JSON chunk and the BIN chunk of a .glb; throws on a malformed file.
-struct Glb {
-  nlohmann::json json;
-  std::string bin;
-};
+// The JSON chunk and the BIN chunk of a .glb (tests/support/glb_reader.h, the tests' one
+// reader); throws on a malformed file.
+using Glb = test::GltfFile;
 Glb read_glb(const std::string& bytes);
 
 }  // namespace pdeface::server::testing

@@ -9,6 +9,7 @@
 #include "server/access_log.h"
 #include "server/lru_cache.h"
 #include "server/routes.h"
+#include "core/wire_values.h"
 #include "server/synthesis_request.h"
 #include "server_test_support.h"
 
@@ -152,8 +153,8 @@ TEST(ServerUnits, EtagMatching) {
   EXPECT_FALSE(etag_matches("\"ab", e));
 }
 
-TEST(ServerUnits, YamlSubsetReader) {
-  auto j = parse_yaml_subset(
+TEST(ServerUnits, YamlReader) {
+  auto j = parse_yaml(
       "a: 1\nb:\n  c: 'x: y'  # comment\n  d: [p, 'q', 3]\nlist:\n  - name: n\n    in: path\n  - plain\n"
       "'200':\n  e: true\nf: 'null'\ng: null\n");
   EXPECT_EQ(j["a"], 1);

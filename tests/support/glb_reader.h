@@ -1,6 +1,7 @@
-// A small reader of the glTF files core/gltf_writer.cpp writes, for tests: the JSON, and the
-// bytes of any buffer view, decoded with meshoptimizer's own decoders when the view uses
-// EXT_meshopt_compression. Independent of the writer's code paths.
+// The tests' one reader of the glTF files core/gltf_writer.cpp writes (.glb, or .gltf with
+// its buffer in a data: URI): the JSON, and the bytes of any buffer view, decoded with
+// meshoptimizer's own decoders when the view uses EXT_meshopt_compression. Checks the GLB
+// header and chunk types strictly. Independent of the writer's code paths.
 #pragma once
 
 #include <cstdint>
@@ -79,15 +80,25 @@ struct GltfFile {
 
 inline Expected<GltfFile> read_gltf(const std::string& bytes) {
   GltfFile f;
+  auto u32 = [&bytes](size_t at) {
+    uint32_t v = 0;
+    std::memcpy(&v, bytes.data() + at, 4);
+    return v;
+  };
   if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0) {
-    uint32_t json_len = 0;
-    std::memcpy(&json_len, bytes.data() + 12, 4);
-    if (20 + size_t(json_len) + 8 > bytes.size()) return data_loss("truncated glb");
+    if (u32(4) != 2) return data_loss("glb version is not 2");
+    if (u32(8) != bytes.size()) return data_loss("glb length is not the file's");
+    if (u32(16) != 0x4E4F534A) return data_loss("first chunk is not JSON");
+    const uint32_t json_len = u32(12);
+    if (20 + size_t(json_len) > bytes.size()) return data_loss("truncated JSON chunk");
     f.json = nlohmann::json::parse(bytes.substr(20, json_len), nullptr, false);
-    uint32_t bin_len = 0;
-    std::memcpy(&bin_len, bytes.data() + 20 + json_len, 4);
-    if (28 + size_t(json_len) + bin_len > bytes.size()) return data_loss("truncated BIN chunk");
-    f.bin = bytes.substr(28 + json_len, bin_len);
+    const size_t bin_at = 20 + size_t(json_len);
+    if (bin_at + 8 <= bytes.size()) {
+      if (u32(bin_at + 4) != 0x004E4942) return data_loss("second chunk is not BIN");
+      const uint32_t bin_len = u32(bin_at);
+      if (bin_at + 8 + bin_len > bytes.size()) return data_loss("truncated BIN chunk");
+      f.bin = bytes.substr(bin_at + 8, bin_len);
+    }
   } else {
     f.json = nlohmann::json::parse(bytes, nullptr, false);
     if (f.json.is_discarded()) return data_loss("not JSON");
