@@ -1,14 +1,20 @@
-# Sourced by the bench scripts and scripts/replicas.sh.
+# Sourced by the bench scripts, scripts/replicas.sh and the tests that start the real server
+# binary (tests/server, tests/rig, tests/loadtest): the one way they wait for it.
 #
-# ready_port LOG: waits up to 60 s until the pdeface-server whose stderr goes to LOG answers
-# /readyz, then prints its port; else prints the log to stderr and fails.
+# ready_port LOG [PID]: waits up to 60 s until the pdeface-server whose stderr goes to LOG
+# answers /readyz, then prints its port; else (or as soon as process PID, when given, has
+# exited) prints the log to stderr and fails.
 ready_port() {
-  local log=$1 port=
+  local log=$1 pid=${2:-} port=
   for _ in $(seq 600); do
-    port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$log" | head -n 1 || true)
+    port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$log" 2> /dev/null | head -n 1 || true)
     if [ -n "$port" ] && curl -sf "http://127.0.0.1:$port/readyz" > /dev/null; then
       echo "$port"
       return 0
+    fi
+    if [ -n "$pid" ] && ! kill -0 "$pid" 2> /dev/null; then
+      echo "ready_port: the server exited" >&2
+      break
     fi
     sleep 0.1
   done

@@ -472,20 +472,7 @@ TEST_P(Hostile, MoreIdleConnectionsThanThreadsDoNotBlockANewClient) {
 // ---- Budgets and timeouts of the bare server (README "Limits", docs/BENCHMARKS.md (5)) --------
 
 // A connected socket with a tiny receive buffer, so that a large reply cannot all be sent.
-int connect_slow_reader(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  const int small = 4096;
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(uint16_t(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
+int connect_slow_reader(int port) { return connect_loopback(port, 4096); }
 
 TEST(Budgets, ARequestOverTheWholeWorkBudgetIs400NamingTheResolution) {
   TestServer::Config config;

@@ -4,6 +4,8 @@
 # same bytes for the same request) and every storage claim must hold. No timing is asserted.
 #   loadtest_test.sh SERVER LOADTEST WORKDIR
 set -euo pipefail
+# shellcheck source=bench/server_lib.sh
+. "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
 server=$1 loadtest=$2 dir=$3
 mkdir -p "$dir"
 # Empty logs first: else a previous run's port could be read, or (with set -e) sed could fail on
@@ -14,14 +16,7 @@ mkdir -p "$dir"
 pid=$!
 trap 'kill -TERM "$pid" 2> /dev/null || true; wait "$pid" 2> /dev/null || true' EXIT
 
-port=
-for _ in $(seq 300); do
-  port=$(sed -n 's|.*listening on http://[0-9.]*:\([0-9]*\).*|\1|p' "$dir/server.log" | head -n 1 || true)
-  [ -n "$port" ] && break
-  kill -0 "$pid" 2> /dev/null || { cat "$dir/server.log"; echo "loadtest_test: the server exited"; exit 1; }
-  sleep 0.1
-done
-[ -n "$port" ] || { cat "$dir/server.log"; echo "loadtest_test: no port in the server log"; exit 1; }
+port=$(ready_port "$dir/server.log" "$pid")
 
 # 240 requests: 60 % repeated from 12 combinations, the rest unique; half POST, half GET.
 # Every reply, every consistency claim and the storage targets (each model as stored <= 1 % of

@@ -3,6 +3,8 @@
 # meshopt, glb and gltf, FACS and ARKit names, linear / cubic / sampled, a fitted ICT model)
 # and a synthesize reply with ARKit names all pass the Khronos glTF-Validator with 0 errors.
 set -euo pipefail
+# shellcheck source=bench/server_lib.sh
+. "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
 out=$1
 root=$(cd "$(dirname "$0")/../.." && pwd)
 rm -rf "$out"
@@ -13,13 +15,7 @@ models=(--model "$out/head.pdef")
 "$PDEFACE_SERVER" --port 0 --web-root '' "${models[@]}" > "$out/access.log" 2> "$out/server.log" &
 pid=$!
 trap 'kill $pid 2> /dev/null || true' EXIT
-for _ in $(seq 1 600); do
-  grep -q 'ready:' "$out/server.log" && break
-  kill -0 $pid 2> /dev/null || { cat "$out/server.log"; exit 1; }
-  sleep 0.1
-done
-port=$(sed -n 's/.*listening on http:\/\/127\.0\.0\.1:\([0-9]*\).*/\1/p' "$out/server.log" | head -1)
-[ -n "$port" ] || { echo "no port in the server log"; cat "$out/server.log"; exit 1; }
+port=$(ready_port "$out/server.log" $pid)
 base="http://127.0.0.1:$port"
 files=()
 get() {  # name query

@@ -3,6 +3,8 @@
 # a free port, runs clients/curl/pdeface-curl.sh against it, validates the glb and gltf
 # replies with the Khronos glTF-Validator, then stops the server with SIGTERM (exit 0).
 set -euo pipefail
+# shellcheck source=bench/server_lib.sh
+. "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
 out=$1
 root=$(cd "$(dirname "$0")/../.." && pwd)
 rm -rf "$out"
@@ -10,13 +12,7 @@ mkdir -p "$out"
 "$PDEFACE_SERVER" --port 0 > "$out/access.log" 2> "$out/server.log" &
 pid=$!
 trap 'kill $pid 2> /dev/null || true' EXIT
-for _ in $(seq 1 600); do
-  grep -q 'ready:' "$out/server.log" && break
-  kill -0 $pid 2> /dev/null || { cat "$out/server.log"; exit 1; }
-  sleep 0.1
-done
-port=$(sed -n 's/.*listening on http:\/\/127\.0\.0\.1:\([0-9]*\).*/\1/p' "$out/server.log" | head -1)
-[ -n "$port" ] || { echo "no port in the server log"; cat "$out/server.log"; exit 1; }
+port=$(ready_port "$out/server.log" $pid)
 bash "$root/clients/curl/pdeface-curl.sh" "http://127.0.0.1:$port" "$out/replies"
 node "$root/tests/js/validate_gltf.mjs" "$out/replies/face.glb" "$out/replies/face.gltf" "$out/replies/face-plain.glb" \
   "$out/replies/rig.glb" "$out/replies/rig-arkit.glb" "$out/replies/rig-gzip.glb" "$out/replies/animation.glb"

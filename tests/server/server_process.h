@@ -11,8 +11,9 @@
 
 namespace pdeface::server::testing {
 
-// A connected loopback TCP socket to `port`, or -1.
-int connect_loopback(int port);
+// A connected loopback TCP socket to `port`, or -1. `receive_buffer` > 0: SO_RCVBUF set to
+// it before connecting (a slow reader: a large reply cannot all be sent at once).
+int connect_loopback(int port, int receive_buffer = 0);
 // Sends all of `bytes` (no SIGPIPE); false when the peer is gone.
 bool send_all(int fd, const std::string& bytes);
 

@@ -2,25 +2,21 @@
 # chromium driven by playwright-core (clients/web/package-lock.json), headless, software WebGL.
 # Screenshots and report.json go to build/artifacts/web/.
 find_program(PDEFACE_NODE node)
-if(NOT TARGET pdeface-server)
-  message(STATUS "tests/web: no pdeface-server target; the browser test is not registered")
-elseif(NOT PDEFACE_NODE)
+if(NOT PDEFACE_NODE)
   message(STATUS "tests/web: node not found; the browser test is not registered")
 else()
-  add_test(NAME web.browser
-    COMMAND ${PDEFACE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web_test.mjs
-            --server $<TARGET_FILE:pdeface-server>
-            --web-root ${PROJECT_SOURCE_DIR}/clients/web
-            --artifacts ${PROJECT_BINARY_DIR}/artifacts/web)
   # One chromium with software WebGL takes most of a core: keep the other suites company,
   # but give it time on a busy machine (its waits have their own deadlines).
-  set_tests_properties(web.browser PROPERTIES TIMEOUT 600 PROCESSORS 2)
+  function(pdeface_web_test name script artifacts)
+    add_test(NAME ${name}
+      COMMAND ${PDEFACE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/${script}
+              --server $<TARGET_FILE:pdeface-server>
+              --web-root ${PROJECT_SOURCE_DIR}/clients/web
+              --artifacts ${PROJECT_BINARY_DIR}/artifacts/${artifacts})
+    set_tests_properties(${name} PROPERTIES TIMEOUT 600 PROCESSORS 2)
+  endfunction()
+  pdeface_web_test(web.browser web_test.mjs web)
   # The engine in the page (core/wasm/, built into clients/web/wasm/ by build-wasm/): its
   # positions against the server's for both bundled models, and the page's local mode.
-  add_test(NAME web.wasm
-    COMMAND ${PDEFACE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/wasm_test.mjs
-            --server $<TARGET_FILE:pdeface-server>
-            --web-root ${PROJECT_SOURCE_DIR}/clients/web
-            --artifacts ${PROJECT_BINARY_DIR}/artifacts/wasm)
-  set_tests_properties(web.wasm PROPERTIES TIMEOUT 600 PROCESSORS 2)
+  pdeface_web_test(web.wasm wasm_test.mjs wasm)
 endif()

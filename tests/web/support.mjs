@@ -1,4 +1,4 @@
-// Shared by the browser checks of the engine in the page (wasm_test.mjs) and its benchmark
+// Shared by the browser tests (web_test.mjs, wasm_test.mjs) and the engine's benchmark
 // (bench/wasm_bench.mjs): the real server on a loopback port, Debian's chromium, glb parsing.
 
 import { spawn } from 'node:child_process';
@@ -20,7 +20,9 @@ async function waitReady(base, child, waitMs) {
   return false;
 }
 
-// Starts pdeface-server on port 0 (the bundled models) and reads the port from its log.
+// Starts pdeface-server on port 0 (the bundled models) and reads the port the kernel gave it
+// from its log ("listening on http://127.0.0.1:PORT"), so a test can never reach another
+// process that took a probed port.
 export async function startServer(serverBin, webRoot, artifacts, waitMs = 90_000) {
   if (!serverBin || !fs.existsSync(serverBin)) throw new Error(`no server binary at ${serverBin}`);
   const child = spawn(serverBin, ['--bind', '127.0.0.1', '--port', '0', '--web-root', webRoot], { stdio: ['ignore', 'pipe', 'pipe'] });

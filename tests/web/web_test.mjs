@@ -20,10 +20,11 @@
 // usage: node web_test.mjs --server BIN --web-root DIR --artifacts DIR [--chromium PATH]
 // No wall-clock assertions: waits have generous deadlines only so that a hang fails.
 
-import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 import { pathToFileURL } from 'node:url';
+
+import { launchChromium, startServer } from './support.mjs';
 
 const args = Object.fromEntries(
   process.argv.slice(2).reduce((pairs, a, i, all) => (a.startsWith('--') ? [...pairs, [a.slice(2), all[i + 1]]] : pairs), []),
@@ -45,54 +46,6 @@ function check(name, ok, detail = '') {
   report.checks.push({ name, ok: !!ok, detail });
   log(`${ok ? 'ok  ' : 'FAIL'} ${name}${detail ? ': ' + detail : ''}`);
   if (!ok) throw new Error(`check failed: ${name} ${detail}`);
-}
-
-async function waitReady(base, child) {
-  const deadline = Date.now() + WAIT;
-  while (Date.now() < deadline) {
-    if (child.exitCode !== null) return false;
-    try {
-      const r = await fetch(base + '/readyz');
-      if (r.ok) return true;
-    } catch {
-      // not answering yet
-    }
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  return false;
-}
-
-// Starts the server on port 0 and reads the port the kernel gave it from its log ("listening on
-// http://127.0.0.1:PORT"), so the test can never reach another process that took a probed port.
-async function startServer() {
-  const child = spawn(serverBin, ['--bind', '127.0.0.1', '--port', '0', '--web-root', webRoot], {
-    stdio: ['ignore', 'pipe', 'pipe'],
-  });
-  const out = fs.createWriteStream(path.join(artifacts, 'server.log'));
-  child.stdout.pipe(out);
-  child.stderr.pipe(out);
-  const port = await new Promise((resolve) => {
-    let text = '';
-    const timer = setTimeout(() => resolve(null), WAIT);
-    const onData = (chunk) => {
-      text += chunk;
-      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(text);
-      if (m) {
-        clearTimeout(timer);
-        child.stderr.off('data', onData);
-        resolve(Number(m[1]));
-      }
-    };
-    child.stderr.on('data', onData);
-    child.on('exit', () => {
-      clearTimeout(timer);
-      resolve(null);
-    });
-  });
-  const base = `http://127.0.0.1:${port}`;
-  if (port !== null && (await waitReady(base, child))) return { child, base };
-  child.kill('SIGKILL');
-  throw new Error('pdeface-server did not become ready (see server.log)');
 }
 
 // Pixels that differ between two RGBA captures of the same size (any channel by more than 8).
@@ -201,17 +154,10 @@ async function main() {
   if (!fs.existsSync(chromiumPath)) throw new Error(`${chromiumPath} is missing: run scripts/setup.sh (Debian package chromium, scripts/packages.d/web.txt)`);
   if (!serverBin || !fs.existsSync(serverBin)) throw new Error(`no server binary at ${serverBin}`);
   const { chromium } = await import(pathToFileURL(playwright).href);
-  const { child, base } = await startServer();
+  const { child, base } = await startServer(serverBin, webRoot, artifacts, WAIT);
   log('server at', base);
   // Playwright's launch() gives chromium a fresh, empty --user-data-dir of its own.
-  const browser = await chromium.launch({
-    executablePath: chromiumPath,
-    headless: true,
-    args: [
-      '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-    ],
-  });
+  const browser = await launchChromium(chromium, chromiumPath);
   const consoleErrors = [];
   // Replies the test provokes on purpose (a rejected request, a missing route) make chromium
   // log "Failed to load resource"; those are expected, and only those.

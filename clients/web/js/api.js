@@ -55,8 +55,9 @@ export async function fetchBinary(route, init) {
   return { body, bytes: body.byteLength, latencyMs: performance.now() - start, headers: response.headers, route };
 }
 
-export function synthesize(request, signal) {
-  return fetchBinary('/v1/synthesize', {
+// A JSON request POSTed to `route`, a glb back.
+function postForGlb(route, request, signal) {
+  return fetchBinary(route, {
     method: 'POST',
     signal,
     headers: { 'content-type': 'application/json', accept: 'model/gltf-binary' },
@@ -64,13 +65,12 @@ export function synthesize(request, signal) {
   });
 }
 
+export function synthesize(request, signal) {
+  return postForGlb('/v1/synthesize', request, signal);
+}
+
 export function animate(request, signal) {
-  return fetchBinary('/v1/animate', {
-    method: 'POST',
-    signal,
-    headers: { 'content-type': 'application/json', accept: 'model/gltf-binary' },
-    body: JSON.stringify(request),
-  });
+  return postForGlb('/v1/animate', request, signal);
 }
 
 export function rig(params, signal) {

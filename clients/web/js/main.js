@@ -10,7 +10,7 @@
 import { ApiError, fetchBinary, getJson, listOf, synthesize, LatestOnly } from './api.js';
 import { Viewer, patchColour } from './viewer.js';
 import { groupAus, renderAuControls, recipeOf, describeRecipe } from './controls.js';
-import { renderStorage, renderLastReply } from './storage.js';
+import { renderStorage, renderLastReply, renderTermList } from './storage.js';
 import { AnimationPanel } from './animation.js';
 import { engineAvailable, loadEngine, EngineError } from './local_engine.js';
 
@@ -161,16 +161,7 @@ function renderLocalSolve(face, solveMs) {
     ['vertices', String(face.vertexCount)],
     ['triangles', String(face.indices.length / 3)],
   ];
-  const list = $('last-reply-list');
-  list.replaceChildren();
-  for (const [term, value, title] of rows) {
-    const dt = document.createElement('dt');
-    dt.textContent = term;
-    const dd = document.createElement('dd');
-    dd.textContent = value;
-    if (title) dd.title = title;
-    list.append(dt, dd);
-  }
+  renderTermList($('last-reply-list'), rows);
 }
 
 function requestMesh(delayMs) {

@@ -160,6 +160,11 @@ export function renderLastReply(list, reply, extra = []) {
   const timing = serverTiming(h.get('server-timing'));
   if (timing) rows.push(['server', timing, 'Server-Timing: where the server spent its time on this reply']);
   rows.push(...extra);
+  renderTermList(list, rows);
+}
+
+// Replaces a <dl>'s entries with rows of [term, value, title?] (the title a tooltip).
+export function renderTermList(list, rows) {
   list.replaceChildren();
   for (const [term, value, title] of rows) {
     const dt = document.createElement('dt');
