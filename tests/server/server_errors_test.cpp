@@ -153,7 +153,9 @@ TEST(ServerErrors, WeightGrammarSharedWithTheCli) {
     } else {
       ASSERT_EQ(verdict, "reject") << line;
       EXPECT_EQ(r->status, 400) << "'" << weight << "'";
-      EXPECT_EQ(json::parse(r->body, nullptr, false)["error"]["field"], "aus.AU12") << "'" << weight << "'";
+      const json body = json::parse(r->body, nullptr, false);
+      EXPECT_TRUE(body.is_object() && body.contains("error") && body["error"].value("field", "") == "aus.AU12")
+          << "'" << weight << "': " << r->body;
       ++refused;
     }
   }
