@@ -207,6 +207,7 @@ void find_files(Args& a, spdlog::logger& log) {
   }
 }
 
+// The models served, the memory bound, and the "ready:" line (tests and scripts wait for it).
 void log_service(const Args& a, const FaceService& service, spdlog::logger& log) {
   for (const auto& m : service.registry().models()) {
     log.info("serving model {} ({}){} from {}", m->model.id, m->model.name,
@@ -292,8 +293,9 @@ int main(int argc, char** argv) {
     log.error("cannot load model: {}", service.status().to_string());
     return shutdown(2);
   }
-  log_service(args, **service, log);
-  server.set_service(std::move(service).value());
+  const std::shared_ptr<FaceService> served = std::move(service).value();
+  server.set_service(served);
+  log_service(args, *served, log);  // "ready:" only once the service answers
 
   const int sig = serve_signals(signals, reloader, server, listen_failed, log);
   if (listen_failed) {
