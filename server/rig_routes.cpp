@@ -2,6 +2,7 @@
 // reply with the mesh headers plus X-Morph-Targets.
 #include <cstdio>
 
+#include "server/conditional_reply.h"
 #include "server/routes.h"
 
 #include "server/content_coding.h"
@@ -30,24 +31,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
   // service does (whole replies only: a Range is served from the identity bytes). As for
   // OBJ, the gzipped form has a weak validator and caches vary on Accept-Encoding.
   const bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip");
-  res.set_header("ETag", gzip ? "W/" + prepared->etag : prepared->etag);
-  res.set_header("Cache-Control", kRigCacheControl);
-  add_vary(res, "Accept-Encoding");
-  if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
-    // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
-    if (req.method != "GET" && req.method != "HEAD") {
-      res.headers.erase("ETag");
-      res.headers.erase("Cache-Control");
-      return send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation",
-                        "If-None-Match");
-    }
-    res.status = 304;
-    return;
-  }
-  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
-    res.set_header("Retry-After", "1");
-    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
-  }
+  if (answer_conditional_or_hold(ctx, req, res, prepared->etag, gzip, kRigCacheControl, work)) return;
   bool hit = false;
   auto reply = gzip ? ctx.service->render_rig_gzip(*prepared, &hit) : ctx.service->render_rig(*prepared, &hit);
   if (!reply) {

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 
+#include "server/conditional_reply.h"
 #include "server/http_errors.h"
 
 namespace pdeface::server {
@@ -142,24 +143,7 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
                                                 std::to_string(v) + " vertices",
                                             "resolution", "ask for a coarser grid or another format"));
   }
-  res.set_header("ETag", may_compress ? "W/" + prepared.etag : prepared.etag);
-  res.set_header("Cache-Control", kMeshCacheControl);
-  add_vary(res, "Accept-Encoding");
-  if (etag_matches(req.get_header_value("If-None-Match"), prepared.etag)) {
-    // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
-    if (req.method != "GET" && req.method != "HEAD") {
-      res.headers.erase("ETag");
-      res.headers.erase("Cache-Control");
-      return send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation",
-                        "If-None-Match");
-    }
-    res.status = 304;
-    return;
-  }
-  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
-    res.set_header("Retry-After", "1");
-    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
-  }
+  if (answer_conditional_or_hold(ctx, req, res, prepared.etag, may_compress, kMeshCacheControl, work)) return;
   bool hit = false;
   auto reply = ctx.service->render(prepared, &hit);
   if (!reply) {
@@ -371,6 +355,29 @@ void get_metrics(const RouteContext& ctx, const httplib::Request&, httplib::Resp
     text += buf;
   }
   res.set_content(text, "text/plain; version=0.0.4; charset=utf-8");
+}
+
+bool answer_conditional_or_hold(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
+                                const std::string& etag, bool weak, const char* cache_control, size_t work) {
+  res.set_header("ETag", weak ? "W/" + etag : etag);
+  res.set_header("Cache-Control", cache_control);
+  add_vary(res, "Accept-Encoding");
+  if (etag_matches(req.get_header_value("If-None-Match"), etag)) {
+    if (req.method != "GET" && req.method != "HEAD") {
+      res.headers.erase("ETag");
+      res.headers.erase("Cache-Control");
+      send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation", "If-None-Match");
+      return true;
+    }
+    res.status = 304;
+    return true;
+  }
+  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
+    res.set_header("Retry-After", "1");
+    send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+    return true;
+  }
+  return false;
 }
 
 }  // namespace pdeface::server
