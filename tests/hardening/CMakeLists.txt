@@ -29,9 +29,7 @@ add_executable(pdeface_hardening_server_tests
 target_compile_options(pdeface_hardening_server_tests PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface_hardening_server_tests PRIVATE pdeface_server_test_support GTest::gtest_main)
 target_compile_definitions(pdeface_hardening_server_tests PRIVATE
-  PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml"
   PDEFACE_NGINX_CONF="${PDEFACE_SOURCE_DIR}/docker/nginx.conf"
-  PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>"
   PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 add_dependencies(pdeface_hardening_server_tests pdeface-server)
 gtest_discover_tests(pdeface_hardening_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS hardening TIMEOUT 300)

@@ -6,8 +6,11 @@ target_include_directories(pdeface_server_test_support PUBLIC ${CMAKE_CURRENT_SO
 target_compile_options(pdeface_server_test_support PRIVATE ${PDEFACE_WARNINGS})
 find_package(yaml-cpp REQUIRED)  # Debian's libyaml-cpp-dev: reads proto/openapi.yaml
 target_link_libraries(pdeface_server_test_support PUBLIC pdeface_server_lib GTest::gtest PRIVATE yaml-cpp)
-target_compile_definitions(pdeface_server_test_support PRIVATE
-  PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml")
+# PUBLIC: the suites linking it read the same paths.
+target_compile_definitions(pdeface_server_test_support PUBLIC
+  PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml"
+  PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>")
+add_dependencies(pdeface_server_test_support pdeface-server)
 
 add_executable(pdeface_server_tests
   server_concurrency_test.cpp
@@ -21,9 +24,7 @@ add_executable(pdeface_server_tests
 target_compile_options(pdeface_server_tests PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface_server_tests PRIVATE pdeface_server_test_support GTest::gtest_main)
 target_compile_definitions(pdeface_server_tests PRIVATE
-  PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml"
   PDEFACE_WEIGHT_CASES="${PDEFACE_SOURCE_DIR}/tests/weight_cases.txt"
-  PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>"
   PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   PDEFACE_TEST_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 add_dependencies(pdeface_server_tests pdeface-server)
