@@ -5,6 +5,7 @@
 #include <memory>
 #include <string_view>
 
+#include "server/conditional_reply.h"
 #include "server/routes.h"
 
 #include "server/content_coding.h"
@@ -53,7 +54,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
   // default --work-mb) the plain body is compressed as it is sent, a piece at a time, with
   // chunked transfer coding and no Content-Length, in zlib's 320 KiB beside the body. As for
   // OBJ, the gzipped form has a weak validator and caches vary on Accept-Encoding.
-  bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip");
+  const bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip");
   const bool gzip_kept = gzip && (!ctx.replies || rig_gzip_bound(*prepared) <= ctx.replies->capacity());
   const size_t work = gzip_kept ? rig_gzip_bound(*prepared) : rig_build_bound(*prepared) + (gzip ? kGzipStateBytes : 0);
   if (ctx.replies && work > ctx.replies->capacity()) {
@@ -65,24 +66,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
                   double(work) / double(1 << 20), double(ctx.replies->capacity()) / double(1 << 20));
     return send_error(res, 400, "out_of_range", text, "aus");
   }
-  res.set_header("ETag", gzip ? "W/" + prepared->etag : prepared->etag);
-  res.set_header("Cache-Control", kRigCacheControl);
-  add_vary(res, "Accept-Encoding");
-  if (etag_matches(req.get_header_value("If-None-Match"), prepared->etag)) {
-    // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
-    if (req.method != "GET" && req.method != "HEAD") {
-      res.headers.erase("ETag");
-      res.headers.erase("Cache-Control");
-      return send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation",
-                        "If-None-Match");
-    }
-    res.status = 304;
-    return;
-  }
-  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
-    res.set_header("Retry-After", "1");
-    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
-  }
+  if (answer_conditional_or_hold(ctx, req, res, prepared->etag, gzip, kRigCacheControl, work)) return;
   bool hit = false;
   auto reply = gzip_kept ? ctx.service->render_rig_gzip(*prepared, &hit) : ctx.service->render_rig(*prepared, &hit);
   if (!reply) {

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 
+#include "server/conditional_reply.h"
 #include "server/http_errors.h"
 
 namespace pdeface::server {
@@ -142,24 +143,7 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
                                                 std::to_string(v) + " vertices",
                                             "resolution", "ask for a coarser grid or another format"));
   }
-  res.set_header("ETag", may_compress ? "W/" + prepared.etag : prepared.etag);
-  res.set_header("Cache-Control", kMeshCacheControl);
-  add_vary(res, "Accept-Encoding");
-  if (etag_matches(req.get_header_value("If-None-Match"), prepared.etag)) {
-    // RFC 9110 13.1.2: a matching If-None-Match is a 304 for GET and HEAD, a 412 otherwise.
-    if (req.method != "GET" && req.method != "HEAD") {
-      res.headers.erase("ETag");
-      res.headers.erase("Cache-Control");
-      return send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation",
-                        "If-None-Match");
-    }
-    res.status = 304;
-    return;
-  }
-  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
-    res.set_header("Retry-After", "1");
-    return send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
-  }
+  if (answer_conditional_or_hold(ctx, req, res, prepared.etag, may_compress, kMeshCacheControl, work)) return;
   bool hit = false;
   auto reply = ctx.service->render(prepared, &hit);
   if (!reply) {
@@ -270,17 +254,18 @@ void get_models(const RouteContext& ctx, const httplib::Request& req, httplib::R
 
 void get_model(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   const std::string id = req.matches[1];
-  if (!ctx.service->registry().find(id)) return send_error(res, ctx.service->model_json(id).status());
+  if (id.empty() || !ctx.service->registry().find(id, "id")) return send_error(res, ctx.service->model_json(id).status());
   FaceService* service = ctx.service.get();
   send_document(req, res, service->document("model:" + id, [service, &id] { return *service->model_json(id); }));
 }
 
 void get_model_file(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
-  const LoadedModel* m = ctx.service->registry().find(req.matches[1]);
-  if (!m) {
-    return send_error(res, 404, "not_found", "unknown model '" + std::string(req.matches[1]).substr(0, 64) + "' (see /v1/models)",
-                      "id");
+  const std::string id = req.matches[1];
+  auto found = ctx.service->registry().find(id, "id");
+  if (id.empty() || !found) {
+    return send_error(res, 404, "not_found", "unknown model '" + id.substr(0, 64) + "' (see /v1/models)", "id");
   }
+  const LoadedModel* m = found->get();
   // The same revalidation as mesh replies: a restarted server may serve other numbers under
   // the same id, and the ETag (the bytes' SHA-256) says whether they changed.
   res.set_header("ETag", m->pdef_etag);
@@ -370,6 +355,29 @@ void get_metrics(const RouteContext& ctx, const httplib::Request&, httplib::Resp
     text += buf;
   }
   res.set_content(text, "text/plain; version=0.0.4; charset=utf-8");
+}
+
+bool answer_conditional_or_hold(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res,
+                                const std::string& etag, bool weak, const char* cache_control, size_t work) {
+  res.set_header("ETag", weak ? "W/" + etag : etag);
+  res.set_header("Cache-Control", cache_control);
+  add_vary(res, "Accept-Encoding");
+  if (etag_matches(req.get_header_value("If-None-Match"), etag)) {
+    if (req.method != "GET" && req.method != "HEAD") {
+      res.headers.erase("ETag");
+      res.headers.erase("Cache-Control");
+      send_error(res, 412, "precondition_failed", "If-None-Match matches the current representation", "If-None-Match");
+      return true;
+    }
+    res.status = 304;
+    return true;
+  }
+  if (!hold_reply_bytes(ctx.replies, work, ctx.work_wait)) {
+    res.set_header("Retry-After", "1");
+    send_error(res, 503, "busy", "the work budget is taken by other requests; retry", "");
+    return true;
+  }
+  return false;
 }
 
 }  // namespace pdeface::server
