@@ -11,8 +11,8 @@
 # server, the bundled models and the web front-end with its one npm dependency (three.js: its
 # build/ and examples/, not its sources), plus only the shared libraries the two binaries link.
 #
-# Where no Docker engine runs (as on the CI machine), scripts/image_rehearsal.sh carries out
-# this file's instructions in debootstrap roots and checks the image it makes (docker/rehearse.py).
+# scripts/image_rehearsal.sh builds this file with podman (from a local debootstrap base) and
+# checks the image as compose.yaml and k8s/ run it (docker/image_checks.py).
 
 FROM debian:bookworm AS build
 ENV DEBIAN_FRONTEND=noninteractive

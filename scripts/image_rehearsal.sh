@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
-# Builds the server image (docker/Dockerfile) and the proxy image (docker/nginx.Dockerfile)
-# without a Docker engine and checks them: every instruction is carried out in Debian 12 roots
-# made by debootstrap, then the images run as docker/compose.yaml runs them (their users,
-# read-only roots, tmpfs) and are probed: HEALTHCHECK, models, a glb byte-identical to the host
-# build's directly and through nginx, the web page's modules, the CLI, exit 0 on their stop
-# signals. See docker/rehearse.py.
-# usage: scripts/image_rehearsal.sh [--keep]     (root; network to Debian's archive and npm)
-# Most of its time is the build stage (Debian packages, npm, and building the two binaries; the
-# unit tests run on the host, not in the image); a rerun with nothing changed reuses the
-# cached stages.
+# Builds the server image (docker/Dockerfile) and the proxy image (docker/nginx.Dockerfile) with
+# podman from a local Debian 12 base (debootstrap, `podman import`; no registry), runs them as
+# docker/compose.yaml says (three replicas behind the nginx edge, read-only roots, tmpfs, users,
+# healthcheck) and docker/k8s/deployment.yaml with `podman kube play`, and checks them:
+# HEALTHCHECK, models, a glb byte-identical to the host build's directly and through nginx,
+# the web page's modules, the CLI, exit 0 on the stop signals, the pod's probes. See
+# docker/image_checks.py.
+# usage: scripts/image_rehearsal.sh [--keep] [--rebuild-base]   (root; network to Debian's
+#        archive and npm)
+# Most of its time is the server image's build stage (Debian packages, npm, building the two
+# binaries); podman's layer cache skips what has not changed since the last build on this
+# machine, and the base images stay in podman's storage.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-exec python3 docker/rehearse.py --dockerfile docker/Dockerfile --context . --work build-image \
-  --host-server build/server/pdeface-server "$@"
+exec python3 docker/image_checks.py --host-server build/server/pdeface-server "$@"

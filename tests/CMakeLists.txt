@@ -46,10 +46,3 @@ add_test(NAME gltf.validator
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/loadtest/CMakeLists.txt)
   add_subdirectory(loadtest)
 endif()
-
-# docker/rehearse.py's Dockerfile reader, .dockerignore rules, stage cache key and compose
-# settings (the whole image rehearsal is scripts/image_rehearsal.sh, run by scripts/test.sh).
-find_package(Python3 COMPONENTS Interpreter)
-if(Python3_Interpreter_FOUND)
-  add_test(NAME docker.rehearse_units COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docker/rehearse_test.py)
-endif()
