@@ -400,7 +400,9 @@ Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& optio
   } else if (!options.extras.is_null()) {
     m["extras"] = options.extras;
   }
-  gltf["meshes"] = {m};
+  // Not `= {m}`: a braced list of one json is a one-element array under gcc but a copy of m
+  // under clang (CWG 2137), which made "meshes" an object in the clang (sanitizer, fuzz) build.
+  gltf["meshes"] = ojson::array({m});
   // Double-sided: the face is an open surface (its rim, and the eye and mouth openings, show
   // its inside), and viewers cull back faces of single-sided materials.
   gltf["materials"] = {{{"name", "skin"},
