@@ -5,11 +5,10 @@
 # sanitizer reports keep file:line, and the generated code is the same as with -g, so are the
 # outputs, while the compile takes about a third less).
 # usage: scripts/cmake_configure.sh release [cmake args...]   build/: the release (RelWithDebInfo)
-#        scripts/cmake_configure.sh asan [cmake args...]      build-asan/: gcc, ASan + UBSan
-#            (PDEFACE_SANITIZE), for scripts/sanitize.sh
-#        scripts/cmake_configure.sh fuzz [cmake args...]      build-fuzz/: clang-14, the libFuzzer
-#            targets (PDEFACE_FUZZ), for scripts/fuzz.sh. (One clang build for both failed 8
-#            GoogleTest tests with a json type_error under clang: not merged yet.)
+#        scripts/cmake_configure.sh asan|fuzz [cmake args...]  build-asan/: clang-14 with ASan +
+#            UBSan (PDEFACE_SANITIZE) and the libFuzzer targets (PDEFACE_FUZZ), one build for
+#            scripts/sanitize.sh (the test executables) and scripts/fuzz.sh (the fuzzers); the
+#            two names configure the same directory the same way.
 #        scripts/cmake_configure.sh wasm [cmake args...]      build-wasm/: Debian's emscripten,
 #            core's solver as WebAssembly for the web page (core/wasm/), written to
 #            clients/web/wasm/. Emscripten's own libraries (libc, libc++) are built once into
@@ -23,12 +22,11 @@ kind="${1:-}"
 args=(-G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG")
 case "$kind" in
   release) dir=build; cxx="${CXX:-}" ;;
-  asan) dir=build-asan; cxx="${CXX:-c++}"; args+=(-DPDEFACE_SANITIZE=ON) ;;
-  fuzz)
-    dir=build-fuzz
+  asan|fuzz)
+    dir=build-asan
     cxx="${PDEFACE_FUZZ_CXX:-$(command -v clang++-14 || command -v clang++ || true)}"
     [ -x "$cxx" ] || { echo "cmake_configure: clang++-14 not found (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 1; }
-    args+=(-DPDEFACE_FUZZ=ON -DPDEFACE_BUILD_TESTS=OFF) ;;
+    args+=(-DPDEFACE_SANITIZE=ON -DPDEFACE_FUZZ=ON -DPDEFACE_BUILD_TESTS=ON) ;;
   wasm)
     dir=build-wasm; cxx=""
     # shellcheck source=scripts/wasm_env.sh

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (fuzz/, clang-14, ASan + UBSan) in build-fuzz/
+# Builds the libFuzzer targets (fuzz/, clang-14, ASan + UBSan) in build-asan/
 # (scripts/cmake_configure.sh fuzz) and runs each for a bounded time on
 # a scratch copy of its committed corpus, as many targets at once as there are cores
 # (PDEFACE_JOBS). Fails on any crash, leak, timeout or sanitizer report; the reproducer is left
-# in build-fuzz/artifacts/<target>/ (copy it to fuzz/regressions/<target>/ and add a named test
+# in build-asan/artifacts/<target>/ (copy it to fuzz/regressions/<target>/ and add a named test
 # in tests/hardening/, see README).
 #
 # usage: scripts/fuzz.sh [--seconds N] [--merge] [target...]
@@ -27,18 +27,18 @@ while [ $# -gt 0 ]; do
 done
 jobs="${PDEFACE_JOBS:-$(nproc)}"
 scripts/cmake_configure.sh fuzz
-cmake --build build-fuzz -j "$jobs" --target fuzzers
+cmake --build build-asan -j "$jobs" --target fuzzers
 # (the list has no trailing newline: echo one, or read would fail the script under set -e)
-[ ${#targets[@]} -gt 0 ] || read -r -a targets < <(tr ';' ' ' < build-fuzz/fuzz/fuzzers.txt; echo)
+[ ${#targets[@]} -gt 0 ] || read -r -a targets < <(tr ';' ' ' < build-asan/fuzz/fuzzers.txt; echo)
 
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-# One target: its summary (or failure) goes to build-fuzz/run/<target>.out, its status to
+# One target: its summary (or failure) goes to build-asan/run/<target>.out, its status to
 # <target>.status; fuzz_one runs in the background, up to $jobs targets at once (each is one
 # process on one core), and the summaries are printed in order afterwards.
 fuzz_one() {
-  local t="$1" bin="build-fuzz/fuzz/fuzz_$1" work="build-fuzz/run/$1" art="build-fuzz/artifacts/$1"
-  local out="build-fuzz/run/$t.out"
+  local t="$1" bin="build-asan/fuzz/fuzz_$1" work="build-asan/run/$1" art="build-asan/artifacts/$1"
+  local out="build-asan/run/$t.out"
   rm -rf "$work"
   mkdir -p "$work" "$art"
   cp fuzz/corpus/"$t"/* "$work"/ 2> /dev/null || true
@@ -50,37 +50,37 @@ fuzz_one() {
     # -timeout: one input taking 10 s is a finding (a hang); -rss_limit_mb: so is 2 GiB.
     # The scratch corpus comes first: libFuzzer adds new inputs to the first directory only.
     if "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-         -artifact_prefix="$art/" "$work" "${extra[@]}" > "build-fuzz/run/$t.log" 2>&1; then
+         -artifact_prefix="$art/" "$work" "${extra[@]}" > "build-asan/run/$t.log" 2>&1; then
       # The figures the README and reports quote: executions, coverage, corpus size.
-      grep -E '^#[0-9]+ +DONE' "build-fuzz/run/$t.log" | tail -1 || true
-      grep -E 'stat::(number_of_executed_units|average_exec_per_sec|new_units_added|peak_rss_mb)' "build-fuzz/run/$t.log" | tr '\n' ' '
+      grep -E '^#[0-9]+ +DONE' "build-asan/run/$t.log" | tail -1 || true
+      grep -E 'stat::(number_of_executed_units|average_exec_per_sec|new_units_added|peak_rss_mb)' "build-asan/run/$t.log" | tr '\n' ' '
       echo
-      echo ok > "build-fuzz/run/$t.status"
+      echo ok > "build-asan/run/$t.status"
     else
-      echo "fuzz: $t FAILED; log build-fuzz/run/$t.log, reproducer in $art/:"
-      grep -E 'ERROR|runtime error|fuzz property|what\(\)|SUMMARY' "build-fuzz/run/$t.log" | head -5 || true
+      echo "fuzz: $t FAILED; log build-asan/run/$t.log, reproducer in $art/:"
+      grep -E 'ERROR|runtime error|fuzz property|what\(\)|SUMMARY' "build-asan/run/$t.log" | head -5 || true
       ls "$art"
-      echo failed > "build-fuzz/run/$t.status"
+      echo failed > "build-asan/run/$t.status"
     fi
     if [ "$merge" = 1 ]; then
       mkdir -p fuzz/corpus/"$t"
-      "$bin" -merge=1 fuzz/corpus/"$t" "$work" > "build-fuzz/run/$t.merge.log" 2>&1
+      "$bin" -merge=1 fuzz/corpus/"$t" "$work" > "build-asan/run/$t.merge.log" 2>&1
       echo "fuzz: $t corpus now $(ls fuzz/corpus/"$t" | wc -l) files, $(du -sh fuzz/corpus/"$t" | cut -f1)"
     fi
   } > "$out" 2>&1
 }
 
-mkdir -p build-fuzz/run
+mkdir -p build-asan/run
 failed=()
 running=0
 ran=()
 for t in "${targets[@]}"; do
-  if [ ! -x "build-fuzz/fuzz/fuzz_$t" ]; then
+  if [ ! -x "build-asan/fuzz/fuzz_$t" ]; then
     echo "fuzz: no target $t in this tree" >&2
     failed+=("$t")
     continue
   fi
-  rm -f "build-fuzz/run/$t.status"
+  rm -f "build-asan/run/$t.status"
   fuzz_one "$t" &
   ran+=("$t")
   running=$((running + 1))
@@ -91,8 +91,8 @@ for t in "${targets[@]}"; do
 done
 wait || true  # each target's status is in its .status file
 for t in "${ran[@]}"; do
-  cat "build-fuzz/run/$t.out"
-  [ "$(cat "build-fuzz/run/$t.status" 2> /dev/null)" = ok ] || failed+=("$t")
+  cat "build-asan/run/$t.out"
+  [ "$(cat "build-asan/run/$t.status" 2> /dev/null)" = ok ] || failed+=("$t")
 done
 if [ ${#failed[@]} -gt 0 ]; then
   echo "fuzz: failures in ${failed[*]}" >&2

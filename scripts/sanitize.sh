@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the project with AddressSanitizer + UndefinedBehaviorSanitizer (PDEFACE_SANITIZE=ON)
-# in build-asan/ (gcc; scripts/cmake_configure.sh asan) and runs the GoogleTest suites (core,
-# fit, server, hardening) under them.
+# in build-asan/ (clang-14; the same build holds the fuzzers, scripts/cmake_configure.sh asan)
+# and runs the GoogleTest suites (core, fit, server, hardening) under them.
 # Any sanitizer report fails the run: UBSan is built with -fno-sanitize-recover, and ASan and
 # LeakSanitizer abort the test that trips them.
 # usage: scripts/sanitize.sh [extra ctest args...]   (CI: called from scripts/test.sh)
