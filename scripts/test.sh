@@ -12,11 +12,12 @@ stage() {
 }
 stage setup scripts/setup.sh
 stage ctest ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
-# The unit suites again under ASan + UBSan (build-asan/), then every libFuzzer target for 60 s
-# on its committed corpus and regressions (build-fuzz/): any report fails the run.
+# The unit suites again under ASan + UBSan, then every libFuzzer target for 60 s on its
+# committed corpus and regressions, both from one clang-14 build (build-asan/): any report
+# fails the run.
 stage sanitize scripts/sanitize.sh
 stage fuzz scripts/fuzz.sh --seconds 60
-# The server image built from docker/Dockerfile without a Docker engine (none runs here), then
-# run and probed, with the proxy image in front as docker/compose.yaml has it (docker/rehearse.py).
+# The server and proxy images built with podman from a local Debian base, run as
+# docker/compose.yaml and docker/k8s/ say, and probed (docker/image_checks.py).
 stage image_rehearsal scripts/image_rehearsal.sh
 echo "test.sh: all stages passed in $((SECONDS - start)) s"
