@@ -28,7 +28,7 @@ readiness and startup probes (podman 4.3 turns only the liveness probe into a he
 which needs systemd timers to run by itself), preStop hooks, Services, the HPA, replicas > 1 of
 a Deployment (kube play makes one pod) and rolling updates; resource requests are not enforced.
 
-usage: docker/image_checks.py [--rebuild-base] [--keep] [--host-server build/server/pdeface-server]
+usage: docker/image_checks.py [--rebuild-base] [--no-build] [--keep] [--host-server build/server/pdeface-server]
 Needs root, podman, buildah, runc, containernetworking-plugins with dnsname, debootstrap, curl,
 python3-yaml; network access to the Debian archive and the npm registry, as a build would.
 """
@@ -345,7 +345,7 @@ def check_compose(compose_path, server_image, proxy_image, host_server, work, pr
         s["_name"] = n
     server, edge = services["pdeface"], services["nginx"]
     replicas = [f"{prefix}-pdeface-{i + 1}" for i in range(server.get("deploy", {}).get("replicas", 1))]
-    hc = server_image["Config"].get("Healthcheck")
+    hc = server_image.get("Healthcheck") or server_image["Config"].get("Healthcheck")
     check(hc and hc.get("Test"), "the server image has a HEALTHCHECK")
     chc = server["healthcheck"]
     check(hc and hc["Test"][1:] == chc["test"][1:],
@@ -553,6 +553,7 @@ def main():
                     help="a pdeface-server built on the host, whose reply the image's must equal ('' to skip)")
     ap.add_argument("--rebuild-base", action="store_true", help="debootstrap the base images again")
     ap.add_argument("--keep", action="store_true", help="leave the containers and network (stopped)")
+    ap.add_argument("--no-build", action="store_true", help="check the images built last time, as they are")
     a = ap.parse_args()
     if os.geteuid() != 0:
         print("image_checks: needs root (podman's storage and networks)", file=sys.stderr)
@@ -572,8 +573,12 @@ def main():
         created = podman("image", "inspect", "--format", "{{.Created}}", BASE).stdout.strip()
         log(f"base images {BASE}, {BASE_SLIM} reused from podman's storage (made {created}; "
             "--rebuild-base to debootstrap again)")
-    server_image = build(a.dockerfile, SERVER_IMAGE)
-    proxy_image = build(a.proxy_dockerfile, PROXY_IMAGE)
+    if a.no_build:
+        server_image, proxy_image = (json.loads(podman("image", "inspect", i).stdout)[0] for i in (SERVER_IMAGE, PROXY_IMAGE))
+        log(f"--no-build: checking {SERVER_IMAGE} ({server_image['Created']}) and {PROXY_IMAGE} as they are")
+    else:
+        server_image = build(a.dockerfile, SERVER_IMAGE)
+        proxy_image = build(a.proxy_dockerfile, PROXY_IMAGE)
     check = Checks()
     prefix = f"pdeface-check-{os.getpid()}"
     network = f"{prefix}-net"

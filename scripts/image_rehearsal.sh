@@ -6,7 +6,7 @@
 # HEALTHCHECK, models, a glb byte-identical to the host build's directly and through nginx,
 # the web page's modules, the CLI, exit 0 on the stop signals, the pod's probes. See
 # docker/image_checks.py.
-# usage: scripts/image_rehearsal.sh [--keep] [--rebuild-base]   (root; network to Debian's
+# usage: scripts/image_rehearsal.sh [--keep] [--rebuild-base] [--no-build]  (root; network to Debian's
 #        archive and npm)
 # Most of its time is the server image's build stage (Debian packages, npm, building the two
 # binaries); podman's layer cache skips what has not changed since the last build on this
