@@ -479,13 +479,31 @@ def check_kube(k8s_dir, compose_path, network, check):
     c = pod["containers"][0]
     compose_image = yaml.safe_load(open(compose_path))["services"]["pdeface"]["image"]
     check(compose_image == c["image"], f"k8s: the Deployment runs the image compose builds ({c['image']})")
-    manifest = os.path.join(k8s_dir, "deployment.yaml")
+    # podman 4.3's kube play publishes every containerPort on the host's 0.0.0.0 (so the
+    # replicas collide on 8080, as would anything else serving 8080 on the machine) and makes
+    # one pod per replica: play the Deployment with one replica and no published port. The
+    # probes, which name the port, are resolved from the manifest itself below.
+    played = json.loads(json.dumps(deployment))
+    played["spec"]["replicas"] = 1
+    for pc in played["spec"]["template"]["spec"]["containers"]:
+        pc.pop("ports", None)
+        for kind in ("startupProbe", "readinessProbe", "livenessProbe"):
+            get = pc.get(kind, {}).get("httpGet")
+            if get and not isinstance(get["port"], int):
+                get["port"] = {p.get("name"): p["containerPort"] for p in c.get("ports", [])}[get["port"]]
+    manifest = os.path.join(ROOT, "build-image", "deployment.podman.yaml")
+    with open(manifest, "w") as f:
+        f.write("# docker/k8s/deployment.yaml as docker/image_checks.py plays it: 1 replica, no ports\n")
+        yaml.safe_dump(played, f, sort_keys=False)
     r = podman("kube", "play", "--network", network, manifest, check=False)
-    if not check(r.returncode == 0, f"k8s: podman kube play {os.path.relpath(manifest, ROOT)} (exit {r.returncode}"
-                 + (f": {r.stderr.strip()[-300:]}" if r.returncode else "") + ")"):
+    if not check(r.returncode == 0, f"k8s: podman kube play of docker/k8s/deployment.yaml's Deployment (1 replica, "
+                 f"no host port; exit {r.returncode}" + (f": {r.stderr.strip()[-300:]}" if r.returncode else "") + ")"):
+        podman("kube", "down", manifest, check=False)
         return
     try:
-        name = f"{deployment['metadata']['name']}-pod-{c['name']}"
+        names = podman("ps", "--format", "{{.Names}}", check=False).stdout.split()
+        name = next((n for n in names if n.startswith(f"{deployment['metadata']['name']}-pod")
+                     and n.endswith(f"-{c['name']}")), f"{deployment['metadata']['name']}-pod-0-{c['name']}")
         info = inspect(name)
         security = {**pod.get("securityContext", {}), **c.get("securityContext", {})}
         uid = str(security.get("runAsUser", ""))
