@@ -25,8 +25,11 @@ grace period; and the manifests are cross-checked (kustomization, Service, HPA).
 
 What podman does not cover (the kubelet's part, done here by this script against the pod):
 readiness and startup probes (podman 4.3 turns only the liveness probe into a healthcheck,
-which needs systemd timers to run by itself), preStop hooks, Services, the HPA, replicas > 1 of
-a Deployment (kube play makes one pod) and rolling updates; resource requests are not enforced.
+which needs systemd timers to run by itself), preStop hooks, Services, the HPA, rolling updates,
+resource requests, and emptyDir's sizeLimit (the emptyDir is a podman volume). kube play makes a
+pod per replica but publishes each containerPort on the host's 0.0.0.0, so the replicas collide
+on 8080: the Deployment is played with one replica and no published port
+(build-image/deployment.podman.yaml), the probes reaching the pod on its network.
 
 usage: docker/image_checks.py [--rebuild-base] [--no-build] [--keep] [--host-server build/server/pdeface-server]
 Needs root, podman, buildah, runc, containernetworking-plugins with dnsname, debootstrap, curl,
