@@ -1,7 +1,8 @@
 # libFuzzer targets (PDEFACE_FUZZ=ON, clang only): one executable per parser of untrusted
 # bytes, with AddressSanitizer and UndefinedBehaviorSanitizer. scripts/fuzz.sh builds them in
-# build-asan/, the clang build the sanitizer suites run from (scripts/cmake_configure.sh), and runs them; tests/hardening/ replays the corpora and every saved
-# crash in the ordinary test build.
+# build-asan/, the clang build the sanitizer suites run from (scripts/cmake_configure.sh), and
+# runs them; tests/hardening/ replays the corpora and every saved crash in the ordinary test
+# build.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "PDEFACE_FUZZ needs clang: cmake -DCMAKE_CXX_COMPILER=clang++-14 -DPDEFACE_FUZZ=ON")
 endif()
