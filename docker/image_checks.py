@@ -205,6 +205,13 @@ def process_uid(name):
     return next((l.split()[1] for l in status.splitlines() if l.startswith("Uid:")), "?")
 
 
+def read_only_root(name):
+    """Whether root itself, in the container, cannot write to its root file system (EROFS, not
+    a permission error)."""
+    r = podman("exec", "--user", "0", name, "/bin/sh", "-c", "touch /.rw-probe", check=False)
+    return r.returncode != 0 and "Read-only file system" in r.stderr + r.stdout
+
+
 def seconds(v):
     """A compose / Docker duration ('10s', '1m30s', 15) in seconds."""
     if isinstance(v, (int, float)):
@@ -366,9 +373,9 @@ def check_compose(compose_path, server_image, proxy_image, host_server, work, pr
     uid = user.split(":")[0]
     running = process_uid(first)
     check(uid not in ("", "0", "root") and running == uid, f"runs as the image's user ({running}, not root)")
-    ro = podman("exec", first, "/bin/sh", "-c", "touch /usr/local/share/pdeface/x", check=False).returncode
+    ro = read_only_root(first)
     tmp = podman("exec", first, "/bin/sh", "-c", "touch /tmp/x && rm /tmp/x", check=False).returncode
-    check(ro != 0 and tmp == 0, f"the root is read-only and /tmp a writable tmpfs (touch: {ro}, {tmp})")
+    check(ro and tmp == 0, f"the root is read-only (touch / as root: EROFS) and /tmp a writable tmpfs")
     base = f"http://{address(first, network)}:8080"
     check(curl(base + "/readyz") == "200", "GET /readyz is 200")
     models_path = os.path.join(work, "models.json")
@@ -540,11 +547,11 @@ def check_kube(k8s_dir, compose_path, network, check):
               f"k8s: kube play runs it as runAsUser {uid} (process uid {running}), and runAsNonRoot holds")
         mounts = {m["Destination"]: m for m in info.get("Mounts", [])}
         tmp_dirs = [m["mountPath"] for m in c.get("volumeMounts", [])]
-        ro = podman("exec", name, "/bin/sh", "-c", "touch /usr/local/share/pdeface/x", check=False).returncode
+        ro = read_only_root(name)
         writable = all(podman("exec", name, "/bin/sh", "-c", f"touch {d}/x && rm {d}/x", check=False).returncode == 0
                        for d in tmp_dirs)
         check(info["HostConfig"].get("ReadonlyRootfs") == security.get("readOnlyRootFilesystem", False)
-              and ro != 0 and writable and all(d in mounts for d in tmp_dirs),
+              and ro and writable and all(d in mounts for d in tmp_dirs),
               f"k8s: read-only root and the emptyDir {', '.join(tmp_dirs)} writable, as the manifest says")
         args = info["Config"].get("Cmd") or []
         check(args == c.get("args"), f"k8s: the container runs the manifest's args ({' '.join(args)})")
