@@ -46,3 +46,10 @@ add_test(NAME gltf.validator
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/loadtest/CMakeLists.txt)
   add_subdirectory(loadtest)
 endif()
+
+# docker/image_checks.py's readings of docker/k8s/ and docker/compose.yaml (the whole image
+# check, podman build and run, is scripts/image_rehearsal.sh, run by scripts/test.sh).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME docker.image_checks_units COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docker/image_checks_test.py)
+endif()
