@@ -75,8 +75,18 @@ std::string mix_request(int c, int i) {
   }
 }
 
-TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
+// gcc defines __SANITIZE_ADDRESS__ under -fsanitize=address; clang 14 (the sanitizer build)
+// only answers __has_feature(address_sanitizer).
 #if defined(__SANITIZE_ADDRESS__)
+#define PDEFACE_TEST_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PDEFACE_TEST_UNDER_ASAN 1
+#endif
+#endif
+
+TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
+#if defined(PDEFACE_TEST_UNDER_ASAN)
   GTEST_SKIP() << "resident memory under ASan (shadow memory, quarantine) says nothing of the release build's";
 #endif
   ASSERT_GE(raise_fd_limit(), 2200);
