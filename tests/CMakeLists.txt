@@ -34,9 +34,9 @@ add_test(NAME gltf.validator
 
 add_subdirectory(loadtest)
 
-# docker/rehearse.py's Dockerfile reader, .dockerignore rules, stage cache key and compose
-# settings (the whole image rehearsal is scripts/image_rehearsal.sh, run by scripts/test.sh).
+# docker/image_checks.py's readings of docker/k8s/ and docker/compose.yaml (the whole image
+# check, podman build and run, is scripts/image_rehearsal.sh, run by scripts/test.sh).
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
-  add_test(NAME docker.rehearse_units COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docker/rehearse_test.py)
+  add_test(NAME docker.image_checks_units COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docker/image_checks_test.py)
 endif()
