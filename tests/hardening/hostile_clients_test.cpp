@@ -520,9 +520,10 @@ TEST_P(Hostile, AClientThatStopsReadingIsDroppedAtTheWriteTimeout) {
 }
 
 // nginx's limit_conn: at most 256 connections of one client address being served at once; the
-// next is 429 in the error shape, and the 256 are dropped at client_body_timeout. The 256 are POSTs whose bodies have not come (nginx counts a
-// connection once its head is read, and reads bodies itself: none reaches the server). The
-// bare server has no per-address limit: it sheds (SlowlorisCrowdDoesNotBlockANewClient).
+// next is 429 in the error shape, and the 256 are dropped at client_body_timeout. The 256 are
+// POSTs whose bodies have not come (nginx counts a connection once its head is read, and reads
+// bodies itself: none reaches the server). The bare server has no per-address limit: it sheds
+// (SlowlorisCrowdDoesNotBlockANewClient).
 TEST(Edge, MoreThan256ConnectionsFromOneAddressAre429) {
   ASSERT_GE(hardening::raise_fd_limit(), 600);
   Topology t(true, TestServer::Config{}, "Edge-limit-conn");
@@ -537,15 +538,24 @@ TEST(Edge, MoreThan256ConnectionsFromOneAddressAre429) {
     ASSERT_TRUE(send_all(fd, waiting));
     fds.push_back(fd);
   }
-  // nginx reads each head as it comes; give the last ones a moment, then the 257th.
-  const RawReply first = raw_request(port, get_request("/healthz"), 10s);
-  bool refused = first.status == 429;
-  for (int i = 0; i < 20 && !refused; ++i) {
-    std::this_thread::sleep_for(100ms);
-    refused = raw_request(port, get_request("/healthz"), 10s).status == 429;
+  // nginx reads each head as it comes, more slowly while other tests load the machine: the 257th
+  // is asked for every 200 ms for up to 20 s, while each of the 256 gets one more body byte a
+  // second (of its 100), so none reaches client_body_timeout meanwhile.
+  RawReply r;
+  int first_status = -1;
+  const auto until = std::chrono::steady_clock::now() + 20s;
+  auto fed = std::chrono::steady_clock::now();
+  while (r.status != 429 && std::chrono::steady_clock::now() < until) {
+    r = raw_request(port, get_request("/healthz"), 10s);
+    if (first_status < 0) first_status = r.status;
+    if (r.status == 429) break;
+    std::this_thread::sleep_for(200ms);
+    if (std::chrono::steady_clock::now() - fed > 1s) {
+      for (int fd : fds) send_all(fd, " ");
+      fed = std::chrono::steady_clock::now();
+    }
   }
-  ASSERT_TRUE(refused) << "a 257th connection was served (first status " << first.status << ")";
-  const RawReply r = raw_request(port, get_request("/healthz"), 10s);
+  ASSERT_EQ(r.status, 429) << "a 257th connection was served for 20 s (first status " << first_status << ")";
   expect_error(r, 429, "too_many_connections", "limit_conn refusal");
   EXPECT_EQ(still_open(fds), size_t(256)) << "the 256 were closed instead";
   // Their bodies never come: nginx's client_body_timeout (10 s) closes each (nginx ends a timed
