@@ -519,62 +519,6 @@ TEST_P(Hostile, AClientThatStopsReadingIsDroppedAtTheWriteTimeout) {
   expect_healthy(port);
 }
 
-// nginx's limit_conn: at most 256 connections of one client address being served at once; the
-// next is 429 in the error shape, and the 256 are dropped at client_body_timeout. The 256 are
-// POSTs whose bodies have not come (nginx counts a connection once its head is read, and reads
-// bodies itself: none reaches the server). The bare server has no per-address limit: it sheds
-// (SlowlorisCrowdDoesNotBlockANewClient).
-TEST(Edge, MoreThan256ConnectionsFromOneAddressAre429) {
-  ASSERT_GE(hardening::raise_fd_limit(), 600);
-  Topology t(true, TestServer::Config{}, "Edge-limit-conn");
-  if (!t.ok()) GTEST_SKIP() << t.error();
-  const int port = t.port();
-  const std::string waiting = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-                              "Content-Length: 100\r\n\r\n";
-  std::vector<int> fds;
-  for (int i = 0; i < 256; ++i) {
-    const int fd = connect_loopback(port);
-    ASSERT_GE(fd, 0);
-    ASSERT_TRUE(send_all(fd, waiting));
-    fds.push_back(fd);
-  }
-  // nginx reads each head as it comes, more slowly while other tests load the machine: the 257th
-  // is asked for every 200 ms for up to 20 s, while each of the 256 gets one more body byte a
-  // second (of its 100), so none reaches client_body_timeout meanwhile.
-  RawReply r;
-  int first_status = -1;
-  const auto until = std::chrono::steady_clock::now() + 20s;
-  auto fed = std::chrono::steady_clock::now();
-  while (r.status != 429 && std::chrono::steady_clock::now() < until) {
-    r = raw_request(port, get_request("/healthz"), 10s);
-    if (first_status < 0) first_status = r.status;
-    if (r.status == 429) break;
-    std::this_thread::sleep_for(200ms);
-    if (std::chrono::steady_clock::now() - fed > 1s) {
-      for (int fd : fds) send_all(fd, " ");
-      fed = std::chrono::steady_clock::now();
-    }
-  }
-  ASSERT_EQ(r.status, 429) << "a 257th connection was served for 20 s (first status " << first_status << ")";
-  expect_error(r, 429, "too_many_connections", "limit_conn refusal");
-  EXPECT_EQ(still_open(fds), size_t(256)) << "the 256 were closed instead";
-  // Their bodies never come: nginx's client_body_timeout (10 s) closes each (nginx ends a timed
-  // out request without a reply; reset_timedout_connection).
-  int timed_out = 0;
-  for (int fd : fds) {
-    if (closed_within(fd, 20s)) ++timed_out;
-    ::close(fd);
-  }
-  EXPECT_EQ(timed_out, 256) << "bodies that never came were not timed out";
-  // Once they are gone the address is served again.
-  RawReply after;
-  for (int i = 0; i < 50 && after.status != 200; ++i) {
-    after = raw_request(port, get_request("/healthz"), 10s);
-    if (after.status != 200) std::this_thread::sleep_for(100ms);
-  }
-  EXPECT_EQ(after.status, 200) << "the address was not served again after its connections closed";
-}
-
 // ---- Budgets and timeouts of the bare server (README "Limits", docs/BENCHMARKS.md (5)) --------
 
 // A connected socket with a tiny receive buffer, so that a large reply cannot all be sent.

@@ -44,6 +44,16 @@ std::string post(const std::string& target, const std::string& body, const std::
          std::to_string(body.size()) + "\r\n" + extra + "\r\n" + body;
 }
 
+// gcc defines __SANITIZE_ADDRESS__ under -fsanitize=address; clang 14 (the sanitizer build)
+// only answers __has_feature(address_sanitizer).
+#if defined(__SANITIZE_ADDRESS__)
+#define PDEFACE_TEST_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PDEFACE_TEST_UNDER_ASAN 1
+#endif
+#endif
+
 // The growth of the resident set (VmHWM after less VmRSS before) of a fresh server for one
 // request.
 size_t growth_of(const std::string& request, RawReply* reply) {
@@ -64,7 +74,7 @@ size_t growth_of(const std::string& request, RawReply* reply) {
 // costs what the plain rig costs plus zlib's state, never a second copy (which was 7 MB, and
 // 19 MB more while deflateBound's buffer was filled with zeros).
 TEST(MemoryBound, GzipOfTheDefaultRigCostsNoSecondCopy) {
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(PDEFACE_TEST_UNDER_ASAN)
   GTEST_SKIP() << "resident memory under ASan says nothing of the release build's";
 #endif
   RawReply plain, zipped;
@@ -112,16 +122,6 @@ std::string mix_request(int c, int i) {
     default: return get_request("/v1/aus");
   }
 }
-
-// gcc defines __SANITIZE_ADDRESS__ under -fsanitize=address; clang 14 (the sanitizer build)
-// only answers __has_feature(address_sanitizer).
-#if defined(__SANITIZE_ADDRESS__)
-#define PDEFACE_TEST_UNDER_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define PDEFACE_TEST_UNDER_ASAN 1
-#endif
-#endif
 
 TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
 #if defined(PDEFACE_TEST_UNDER_ASAN)
