@@ -415,11 +415,18 @@ def check_compose(compose_path, server_image, proxy_image, host_server, work, pr
     via = image_glb + ".via-nginx"
     check(curl(edge_base + FACE, via) == "200" and open(via, "rb").read() == glb,
           "nginx: the glb through the edge is byte-identical to the server's")
-    for _ in range(30):
-        curl(edge_base + "/v1/models", timeout=10)
-    hits = [podman("logs", r, check=False).stdout.count('"GET /v1/models') for r in replicas]
+    # nginx takes a replica out for fail_timeout (5 s) after one failed attempt (one still
+    # starting, say): up to four rounds of 30 requests, 6 s apart, until each replica has had some.
+    for round_ in range(4):
+        if round_:
+            time.sleep(6)
+        for _ in range(30):
+            curl(edge_base + "/v1/models", timeout=10)
+        hits = [podman("logs", r, check=False).stdout.count('"GET /v1/models') for r in replicas]
+        if all(h > 0 for h in hits):
+            break
     check(all(h > 0 for h in hits), f"nginx: `pdeface` resolves to every replica and requests reach each "
-          f"({' + '.join(map(str, hits))} of 30 GET /v1/models)")
+          f"({' + '.join(map(str, hits))} of {30 * (round_ + 1)} GET /v1/models)")
     check(curl(edge_base + "/admin/reload") == "404", "nginx: /admin/ is not exposed (404)")
     code = stop_exit_code(edge_name, 10)
     check(code == 0, f"nginx: {proxy_image['Config'].get('StopSignal')} stops it with exit code 0 (got {code})")
