@@ -6,9 +6,17 @@ target_include_directories(pdeface_server_test_support PUBLIC ${CMAKE_CURRENT_SO
 target_compile_options(pdeface_server_test_support PRIVATE ${PDEFACE_WARNINGS})
 find_package(yaml-cpp REQUIRED)  # Debian's libyaml-cpp-dev: reads proto/openapi.yaml
 target_link_libraries(pdeface_server_test_support PUBLIC pdeface_server_lib GTest::gtest PRIVATE yaml-cpp)
+# The replies' JSON Schema check: Debian's python3 with python3-jsonschema and python3-yaml
+# (scripts/packages.d/tests.txt), run as schema_check.py beside this file.
+find_program(PDEFACE_TEST_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT PDEFACE_TEST_PYTHON)
+  find_program(PDEFACE_TEST_PYTHON NAMES python3 REQUIRED)
+endif()
 # PUBLIC: the suites linking it read the same paths.
 target_compile_definitions(pdeface_server_test_support PUBLIC
   PDEFACE_OPENAPI_PATH="${PDEFACE_SOURCE_DIR}/proto/openapi.yaml"
+  PDEFACE_TEST_PYTHON="${PDEFACE_TEST_PYTHON}"
+  PDEFACE_SCHEMA_CHECK="${CMAKE_CURRENT_SOURCE_DIR}/schema_check.py"
   PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>")
 add_dependencies(pdeface_server_test_support pdeface-server)
 

@@ -1,5 +1,13 @@
 #include "server_test_support.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <mutex>
@@ -9,6 +17,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include "core/synthetic_models.h"
+
+extern char** environ;
 
 namespace pdeface::server::testing {
 
@@ -154,68 +164,55 @@ const json& resolve(const json& schema) {
   return schema;
 }
 
-bool type_matches(const std::string& type, const json& v) {
-  if (type == "object") return v.is_object();
-  if (type == "array") return v.is_array();
-  if (type == "string") return v.is_string();
-  if (type == "integer") return v.is_number_integer();
-  if (type == "number") return v.is_number();
-  if (type == "boolean") return v.is_boolean();
-  if (type == "null") return v.is_null();
-  throw std::runtime_error("unknown schema type " + type);
-}
+// tests/server/schema_check.py (Debian's python3-jsonschema) as a child process, started
+// once and asked one JSON line at a time: a process per check would cost ~0.2 s each.
+class SchemaChecker {
+ public:
+  SchemaChecker() {
+    std::signal(SIGPIPE, SIG_IGN);  // a checker that died is reported, not a SIGPIPE
+    int in[2], out[2];
+    if (::pipe2(in, O_CLOEXEC) != 0 || ::pipe2(out, O_CLOEXEC) != 0) throw std::runtime_error("schema checker: pipe");
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, in[0], 0);
+    posix_spawn_file_actions_adddup2(&actions, out[1], 1);
+    const char* argv[] = {PDEFACE_TEST_PYTHON, PDEFACE_SCHEMA_CHECK, PDEFACE_OPENAPI_PATH, nullptr};
+    const int rc = ::posix_spawn(&pid_, argv[0], &actions, nullptr, const_cast<char* const*>(argv), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    ::close(in[0]);
+    ::close(out[1]);
+    if (rc != 0) throw std::runtime_error(std::string("schema checker: cannot start ") + argv[0]);
+    to_ = ::fdopen(in[1], "w");
+    from_ = ::fdopen(out[0], "r");
+  }
+  ~SchemaChecker() {
+    std::fclose(to_);  // end of input: the checker exits
+    std::fclose(from_);
+    ::waitpid(pid_, nullptr, 0);
+  }
 
-void check(const json& schema_in, const json& v, const std::string& path, std::vector<std::string>& errors) {
-  const json& schema = resolve(schema_in);
-  if (schema.contains("type")) {
-    bool ok = false;
-    if (schema["type"].is_array()) {
-      for (const auto& t : schema["type"]) ok = ok || type_matches(t.get<std::string>(), v);
-    } else {
-      ok = type_matches(schema["type"].get<std::string>(), v);
+  std::vector<std::string> check(const json& schema, const json& value) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    const std::string line = json{{"schema", schema}, {"value", value}}.dump() + "\n";
+    char* reply = nullptr;
+    size_t cap = 0;
+    if (std::fwrite(line.data(), 1, line.size(), to_) != line.size() || std::fflush(to_) != 0 ||
+        ::getline(&reply, &cap, from_) < 0) {
+      std::free(reply);
+      throw std::runtime_error("schema checker " PDEFACE_SCHEMA_CHECK
+                               " did not answer (is python3-jsonschema installed?)");
     }
-    if (!ok) {
-      errors.push_back(path + ": expected type " + schema["type"].dump() + ", got " + v.dump().substr(0, 80));
-      return;
-    }
+    const json errors = json::parse(reply);
+    std::free(reply);
+    return errors.get<std::vector<std::string>>();
   }
-  if (schema.contains("enum")) {
-    bool found = false;
-    for (const auto& e : schema["enum"]) found = found || e == v;
-    if (!found) errors.push_back(path + ": " + v.dump() + " not in enum " + schema["enum"].dump());
-  }
-  if (v.is_number()) {
-    if (schema.contains("minimum") && v.get<double>() < schema["minimum"].get<double>()) {
-      errors.push_back(path + ": below minimum");
-    }
-    if (schema.contains("maximum") && v.get<double>() > schema["maximum"].get<double>()) {
-      errors.push_back(path + ": above maximum");
-    }
-  }
-  if (v.is_object()) {
-    if (schema.contains("required")) {
-      for (const auto& k : schema["required"]) {
-        if (!v.contains(k.get<std::string>())) errors.push_back(path + ": missing required key " + k.get<std::string>());
-      }
-    }
-    const json props = schema.value("properties", json::object());
-    for (auto it = v.begin(); it != v.end(); ++it) {
-      if (props.contains(it.key())) {
-        check(props[it.key()], it.value(), path + "." + it.key(), errors);
-      } else if (schema.contains("additionalProperties")) {
-        const json& ap = schema["additionalProperties"];
-        if (ap.is_boolean() && !ap.get<bool>()) {
-          errors.push_back(path + ": unexpected key " + it.key());
-        } else if (ap.is_object()) {
-          check(ap, it.value(), path + "." + it.key(), errors);
-        }
-      }
-    }
-  }
-  if (v.is_array() && schema.contains("items")) {
-    for (size_t i = 0; i < v.size(); ++i) check(schema["items"], v[i], path + "[" + std::to_string(i) + "]", errors);
-  }
-}
+
+ private:
+  pid_t pid_ = -1;
+  std::FILE* to_ = nullptr;
+  std::FILE* from_ = nullptr;
+  std::mutex mutex_;
+};
 
 }  // namespace
 
@@ -226,9 +223,8 @@ json response_schema(const std::string& path, const std::string& method, int sta
 }
 
 std::vector<std::string> schema_errors(const json& schema, const json& value) {
-  std::vector<std::string> errors;
-  check(schema, value, "$", errors);
-  return errors;
+  static SchemaChecker checker;
+  return checker.check(schema, value);
 }
 
 Glb read_glb(const std::string& bytes) {

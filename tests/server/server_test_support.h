@@ -1,6 +1,6 @@
 // Shared by the server tests: a real HttpServer on an ephemeral loopback port with the
-// synthetic models, an OpenAPI reader (yaml-cpp) and a
-// JSON Schema checker for the replies, and a GLB reader. Compiled once, into
+// synthetic models, an OpenAPI reader (yaml-cpp), the replies' JSON Schema check
+// (python3-jsonschema) and a GLB reader. Compiled once, into
 // pdeface_server_test_support (with server_process.cpp), for tests/server and tests/hardening.
 #pragma once
 
@@ -63,8 +63,9 @@ nlohmann::json parse_yaml(const std::string& text);
 const nlohmann::json& openapi();
 // The JSON schema of `path`'s `method` reply with `status` (application/json), resolved.
 nlohmann::json response_schema(const std::string& path, const std::string& method, int status);
-// Checks `value` against a JSON Schema subset (type, enum, required, properties,
-// additionalProperties, items, minimum, maximum, $ref into openapi()). Empty: valid.
+// Checks `value` against `schema` with Debian's python3-jsonschema (Draft 2020-12, $refs into
+// proto/openapi.yaml; tests/server/schema_check.py, one child process for all checks).
+// Empty: valid; else one "message at $/json/path" per error. Throws when the checker is gone.
 std::vector<std::string> schema_errors(const nlohmann::json& schema, const nlohmann::json& value);
 
 // The JSON chunk and the BIN chunk of a .glb (tests/support/glb_reader.h, the tests' one

@@ -170,5 +170,24 @@ TEST(ServerUnits, YamlReader) {
   EXPECT_TRUE(openapi()["components"]["schemas"].contains("Error"));
 }
 
+// The schema check (python3-jsonschema) passes a good Error body and names what is wrong in a
+// bad one: the checks of the replies can fail.
+TEST(ServerUnits, SchemaCheckFindsWhatIsWrong) {
+  const nlohmann::json& error = openapi()["components"]["schemas"]["Error"];
+  const auto good = nlohmann::json::parse(R"({"error": {"code": "bad_request", "message": "m", "field": null}})");
+  EXPECT_TRUE(schema_errors(error, good).empty());
+  auto wrong_type = good;
+  wrong_type["error"]["message"] = 3;
+  const auto errors = schema_errors(error, wrong_type);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_NE(errors[0].find("error/message"), std::string::npos) << errors[0];
+  EXPECT_FALSE(schema_errors(error, nlohmann::json::object()).empty());
+  EXPECT_FALSE(schema_errors(error, nlohmann::json::array()).empty());
+  // A $ref inside the schema is resolved into proto/openapi.yaml.
+  const auto ref = nlohmann::json{{"$ref", "#/components/schemas/Error"}};
+  EXPECT_TRUE(schema_errors(ref, good).empty());
+  EXPECT_FALSE(schema_errors(ref, wrong_type).empty());
+}
+
 }  // namespace
 }  // namespace pdeface::server::testing
