@@ -1,20 +1,13 @@
 #include "clients/loadtest/glb_check.h"
 
-#include <cstdint>
-#include <cstring>
-
 #include <Eigen/Geometry>  // draco headers after Eigen, as in core
 #include <draco/compression/decode.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/glb_reader.h"
+
 namespace pdeface::loadtest {
 namespace {
-
-uint32_t le32(const char* p) {
-  uint32_t v;
-  std::memcpy(&v, p, 4);
-  return v;  // x86 and ARM Linux are little-endian, as glb is
-}
 
 GlbFacts fail(std::string msg) {
   GlbFacts f;
@@ -25,24 +18,15 @@ GlbFacts fail(std::string msg) {
 }  // namespace
 
 GlbFacts check_glb(std::string_view b) {
+  // The container is read by the tests' one GLB reader (strict header and chunk checks); a
+  // .gltf text, which it also reads, is not a glb reply.
   if (b.size() < 20) return fail("glb shorter than its headers (" + std::to_string(b.size()) + " bytes)");
   if (b.substr(0, 4) != "glTF") return fail("glb magic is not glTF");
-  if (le32(b.data() + 4) != 2) return fail("glb version is not 2");
-  if (le32(b.data() + 8) != b.size()) return fail("glb length field " + std::to_string(le32(b.data() + 8)) + " != body " + std::to_string(b.size()));
-  const size_t json_len = le32(b.data() + 12);
-  if (std::string_view(b.data() + 16, 4) != "JSON") return fail("first glb chunk is not JSON");
-  if (json_len > b.size() - 20) return fail("JSON chunk overruns the file");
-  const std::string_view json_text = b.substr(20, json_len);
-  std::string_view bin;
-  size_t pos = 20 + json_len;
-  if (pos + 8 <= b.size()) {
-    const size_t bin_len = le32(b.data() + pos);
-    if (std::string_view(b.data() + pos + 4, 4) != std::string_view("BIN\0", 4)) return fail("second glb chunk is not BIN");
-    if (bin_len > b.size() - pos - 8) return fail("BIN chunk overruns the file");
-    bin = b.substr(pos + 8, bin_len);
-  }
-  const nlohmann::json j = nlohmann::json::parse(json_text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) return fail("glb JSON chunk does not parse");
+  auto file = test::read_gltf(std::string(b));
+  if (!file) return fail(file.status().message());
+  const nlohmann::json& j = file->json;
+  const std::string& bin = file->bin;
+  if (!j.is_object()) return fail("glb JSON chunk is not an object");
   try {
     const auto& prim = j.at("meshes").at(0).at("primitives").at(0);
     GlbFacts f;

@@ -1,6 +1,7 @@
 // Checks that bytes are a well-formed glTF 2.0 binary (.glb) whose one mesh primitive is
 // either plain accessors or KHR_draco_mesh_compression, and decodes the Draco bitstream with
-// Google's draco::Decoder. Bytes come from the network: every offset and length is checked
+// Google's draco::Decoder. The container is read by tests/support/glb_reader.h, the one GLB
+// reader of the tests and the tools. Bytes come from the network: every offset and length is checked
 // before use; a bad file gives an error message, never a crash.
 #pragma once
 

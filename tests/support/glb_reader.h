@@ -1,7 +1,8 @@
-// The tests' one reader of the glTF files core/gltf_writer.cpp writes (.glb, or .gltf with
-// its buffer in a data: URI): the JSON, and the bytes of any buffer view, decoded with
-// meshoptimizer's own decoders when the view uses EXT_meshopt_compression. Checks the GLB
-// header and chunk types strictly. Independent of the writer's code paths.
+// The one reader of the glTF files core/gltf_writer.cpp writes (.glb, or .gltf with its
+// buffer in a data: URI), for the tests and the load test (clients/loadtest): the JSON, and
+// the bytes of any buffer view, decoded with meshoptimizer's own decoders when the view uses
+// EXT_meshopt_compression. Checks the GLB header and chunk types strictly. Independent of the
+// writer's code paths.
 #pragma once
 
 #include <cstdint>
