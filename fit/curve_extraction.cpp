@@ -406,20 +406,10 @@ std::vector<std::vector<int>> boundary_loops(const Eigen::MatrixX3i& tris) {
   return loops;
 }
 
-}  // namespace
-
-Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config) {
-  if (ids.empty()) return invalid_argument("the face surface has no triangles in the vertex range", "surface_vertices");
-  CurveSet cs;
-  cs.projection.kind = config.projection;
-  cs.projection.axis_z = -config.axis_depth;
-  const ProjectionMap& proj = cs.projection;
-  const int n = config.curves;
-  const int samples = config.samples;
+// Step 1: the scan range of s, the surface's bounds.
+std::pair<double, double> scan_range(const MeshBvh& bvh, const std::vector<int>& ids, const ProjectionMap& proj) {
   const Eigen::MatrixX3d& V = bvh.vertices();
   const Eigen::MatrixX3i& T = bvh.triangles();
-
-  // Scan range of s: the surface's bounds.
   double s_min = 1e30, s_max = -1e30;
   for (int k = 0; k < int(ids.size()); ++k) {
     for (int c = 0; c < 3; ++c) {
@@ -429,130 +419,160 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
       s_max = std::max(s_max, s);
     }
   }
+  return {s_min, s_max};
+}
 
-  // Levels of the patch curves without openings (uniform or by arc length on the centre line).
+// Step 2: the levels (m) of the patch curves without openings, uniform or by arc length on the
+// centre line.
+Expected<std::vector<double>> curve_levels(const MeshBvh& bvh, const std::vector<int>& ids, const ProjectionMap& proj,
+                                           const FitConfig& config) {
+  const int n = config.curves;
   std::vector<double> levels(static_cast<size_t>(n));
   if (config.vertical_spacing == VerticalSpacing::kUniform) {
     for (int i = 0; i < n; ++i) levels[size_t(i)] = config.top - (config.top - config.bottom) * i / (n - 1);
-  } else {
-    const int dense = 2000;
-    std::vector<double> ys, lengths;
-    Eigen::Vector3d prev;
-    bool have_prev = false;
-    double total = 0;
-    for (int k = 0; k <= dense; ++k) {
-      const double y = config.top - (config.top - config.bottom) * k / dense;
-      const Cast c = cast(bvh, ids, proj, 0.0, y);
-      if (!c.hit) continue;
-      if (have_prev) total += (c.point - prev).norm();
-      prev = c.point;
-      have_prev = true;
-      ys.push_back(y);
-      lengths.push_back(total);
-    }
-    if (ys.size() < 2) return invalid_argument("the centre line hits no surface between top and bottom", "curves");
-    ys.front() = config.top;
-    ys.back() = config.bottom;
-    size_t k = 0;
-    for (int i = 0; i < n; ++i) {
-      const double target = total * i / (n - 1);
-      while (k + 2 < lengths.size() && lengths[k + 1] < target) ++k;
-      const double span = lengths[k + 1] - lengths[k];
-      const double t = span > 0 ? std::clamp((target - lengths[k]) / span, 0.0, 1.0) : 0.0;
-      levels[size_t(i)] = ys[k] + t * (ys[k + 1] - ys[k]);
-    }
-    levels.front() = config.top;
-    levels.back() = config.bottom;
+    return levels;
   }
+  const int dense = 2000;
+  std::vector<double> ys, lengths;
+  Eigen::Vector3d prev;
+  bool have_prev = false;
+  double total = 0;
+  for (int k = 0; k <= dense; ++k) {
+    const double y = config.top - (config.top - config.bottom) * k / dense;
+    const Cast c = cast(bvh, ids, proj, 0.0, y);
+    if (!c.hit) continue;
+    if (have_prev) total += (c.point - prev).norm();
+    prev = c.point;
+    have_prev = true;
+    ys.push_back(y);
+    lengths.push_back(total);
+  }
+  if (ys.size() < 2) return invalid_argument("the centre line hits no surface between top and bottom", "curves");
+  ys.front() = config.top;
+  ys.back() = config.bottom;
+  size_t k = 0;
+  for (int i = 0; i < n; ++i) {
+    const double target = total * i / (n - 1);
+    while (k + 2 < lengths.size() && lengths[k + 1] < target) ++k;
+    const double span = lengths[k + 1] - lengths[k];
+    const double t = span > 0 ? std::clamp((target - lengths[k]) / span, 0.0, 1.0) : 0.0;
+    levels[size_t(i)] = ys[k] + t * (ys[k + 1] - ys[k]);
+  }
+  levels.front() = config.top;
+  levels.back() = config.bottom;
+  return levels;
+}
 
-  // Openings: each named boundary loop of the surface, cut at its extreme-s corners into an
-  // upper and a lower margin.
-  std::vector<OpeningGeometry> openings;
-  std::map<int, std::pair<int, Eigen::Vector3d>> corner_of_vertex;  // vertex -> (bvh triangle, barycentric)
-  if (!config.openings.empty()) {
-    const std::vector<std::vector<int>> loops = boundary_loops(T);
-    for (Eigen::Index t = 0; t < T.rows(); ++t) {
-      for (int c = 0; c < 3; ++c) {
-        Eigen::Vector3d b = Eigen::Vector3d::Zero();
-        b[c] = 1;
-        corner_of_vertex.emplace(T(t, c), std::make_pair(int(t), b));
-      }
-    }
-    for (size_t o = 0; o < config.openings.size(); ++o) {
-      const OpeningSpec& spec = config.openings[o];
-      const std::string field = "curves.openings[" + std::to_string(o) + "]";
-      if (spec.vertex >= V.rows()) return out_of_range("vertex is beyond the mesh", field + ".vertex");
-      const Eigen::Vector3d q = V.row(spec.vertex).transpose();
-      // The loop nearest to the vertex, leaving out the surface's outer boundary (the longest loop).
-      size_t outer = 0;
-      for (size_t l = 1; l < loops.size(); ++l) {
-        if (loops[l].size() > loops[outer].size()) outer = l;
-      }
-      int best = -1;
-      double best_d = 1e30;
-      for (size_t l = 0; l < loops.size(); ++l) {
-        if (l == outer && loops.size() > 1) continue;
-        for (int v : loops[l]) {
-          const double d = (V.row(v).transpose() - q).norm();
-          if (d < best_d) best_d = d, best = int(l);
-        }
-      }
-      if (best < 0 || best_d > 0.01) {
-        return invalid_argument("no hole of the surface within 10 mm of the vertex (is the opening open in the mesh?)",
-                                field + ".vertex");
-      }
-      const std::vector<int>& loop = loops[size_t(best)];
-      std::vector<Eigen::Vector2d> sy;
-      for (int v : loop) sy.push_back(proj.parameters(V.row(v).transpose()));
-      size_t lo = 0, hi = 0;
-      for (size_t i = 1; i < loop.size(); ++i) {
-        if (sy[i].x() < sy[lo].x()) lo = i;
-        if (sy[i].x() > sy[hi].x()) hi = i;
-      }
-      // The two chains from the lo corner to the hi corner.
-      auto chain = [&](int dir) {
-        Margin m;
-        const size_t count = loop.size();
-        for (size_t i = lo;; i = (i + count + size_t(dir)) % count) {
-          // Ascending in s: a vertex that steps back (a fold of the margin) is skipped.
-          if (m.s.empty() || sy[i].x() > m.s.back() || i == hi) {
-            if (i == hi && !m.s.empty() && sy[i].x() <= m.s.back()) m.vertices.pop_back(), m.s.pop_back(), m.y.pop_back();
-            m.vertices.push_back(loop[i]);
-            m.s.push_back(sy[i].x());
-            m.y.push_back(sy[i].y());
-          }
-          if (i == hi) break;
-        }
-        return m;
-      };
-      Margin a = chain(1), b = chain(-1);
-      auto mean_y = [](const Margin& m) {
-        double t = 0;
-        for (double y : m.y) t += y;
-        return t / double(m.y.size());
-      };
-      OpeningGeometry g;
-      g.name = spec.name;
-      g.curve = spec.curve;
-      g.s0 = sy[lo].x();
-      g.s1 = sy[hi].x();
-      const bool a_up = mean_y(a) >= mean_y(b);
-      g.upper = a_up ? a : b;
-      g.lower = a_up ? b : a;
-      openings.push_back(std::move(g));
-    }
-    std::sort(openings.begin(), openings.end(), [](const OpeningGeometry& x, const OpeningGeometry& y) {
-      return x.curve != y.curve ? x.curve < y.curve : x.s0 < y.s0;
-    });
-    for (size_t i = 1; i < openings.size(); ++i) {
-      if (openings[i].curve == openings[i - 1].curve && openings[i].s0 <= openings[i - 1].s1) {
-        return invalid_argument("openings " + openings[i - 1].name + " and " + openings[i].name + " overlap", "curves.openings");
-      }
+// The openings of the surface, sorted by curve and s, and where each of the surface's vertices
+// is a triangle corner (bvh triangle, barycentric).
+struct Openings {
+  std::vector<OpeningGeometry> list;
+  std::map<int, std::pair<int, Eigen::Vector3d>> corner_of_vertex;
+};
+
+// Step 3: each named boundary loop of the surface, cut at its extreme-s corners into an upper
+// and a lower margin.
+Expected<Openings> find_openings(const MeshBvh& bvh, const ProjectionMap& proj, const FitConfig& config) {
+  Openings out;
+  if (config.openings.empty()) return out;
+  const Eigen::MatrixX3d& V = bvh.vertices();
+  const Eigen::MatrixX3i& T = bvh.triangles();
+  std::vector<OpeningGeometry>& openings = out.list;
+  std::map<int, std::pair<int, Eigen::Vector3d>>& corner_of_vertex = out.corner_of_vertex;
+  const std::vector<std::vector<int>> loops = boundary_loops(T);
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    for (int c = 0; c < 3; ++c) {
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      b[c] = 1;
+      corner_of_vertex.emplace(T(t, c), std::make_pair(int(t), b));
     }
   }
+  for (size_t o = 0; o < config.openings.size(); ++o) {
+    const OpeningSpec& spec = config.openings[o];
+    const std::string field = "curves.openings[" + std::to_string(o) + "]";
+    if (spec.vertex >= V.rows()) return out_of_range("vertex is beyond the mesh", field + ".vertex");
+    const Eigen::Vector3d q = V.row(spec.vertex).transpose();
+    // The loop nearest to the vertex, leaving out the surface's outer boundary (the longest loop).
+    size_t outer = 0;
+    for (size_t l = 1; l < loops.size(); ++l) {
+      if (loops[l].size() > loops[outer].size()) outer = l;
+    }
+    int best = -1;
+    double best_d = 1e30;
+    for (size_t l = 0; l < loops.size(); ++l) {
+      if (l == outer && loops.size() > 1) continue;
+      for (int v : loops[l]) {
+        const double d = (V.row(v).transpose() - q).norm();
+        if (d < best_d) best_d = d, best = int(l);
+      }
+    }
+    if (best < 0 || best_d > 0.01) {
+      return invalid_argument("no hole of the surface within 10 mm of the vertex (is the opening open in the mesh?)",
+                              field + ".vertex");
+    }
+    const std::vector<int>& loop = loops[size_t(best)];
+    std::vector<Eigen::Vector2d> sy;
+    for (int v : loop) sy.push_back(proj.parameters(V.row(v).transpose()));
+    size_t lo = 0, hi = 0;
+    for (size_t i = 1; i < loop.size(); ++i) {
+      if (sy[i].x() < sy[lo].x()) lo = i;
+      if (sy[i].x() > sy[hi].x()) hi = i;
+    }
+    // The two chains from the lo corner to the hi corner.
+    auto chain = [&](int dir) {
+      Margin m;
+      const size_t count = loop.size();
+      for (size_t i = lo;; i = (i + count + size_t(dir)) % count) {
+        // Ascending in s: a vertex that steps back (a fold of the margin) is skipped.
+        if (m.s.empty() || sy[i].x() > m.s.back() || i == hi) {
+          if (i == hi && !m.s.empty() && sy[i].x() <= m.s.back()) m.vertices.pop_back(), m.s.pop_back(), m.y.pop_back();
+          m.vertices.push_back(loop[i]);
+          m.s.push_back(sy[i].x());
+          m.y.push_back(sy[i].y());
+        }
+        if (i == hi) break;
+      }
+      return m;
+    };
+    Margin a = chain(1), b = chain(-1);
+    auto mean_y = [](const Margin& m) {
+      double t = 0;
+      for (double y : m.y) t += y;
+      return t / double(m.y.size());
+    };
+    OpeningGeometry g;
+    g.name = spec.name;
+    g.curve = spec.curve;
+    g.s0 = sy[lo].x();
+    g.s1 = sy[hi].x();
+    const bool a_up = mean_y(a) >= mean_y(b);
+    g.upper = a_up ? a : b;
+    g.lower = a_up ? b : a;
+    openings.push_back(std::move(g));
+  }
+  std::sort(openings.begin(), openings.end(), [](const OpeningGeometry& x, const OpeningGeometry& y) {
+    return x.curve != y.curve ? x.curve < y.curve : x.s0 < y.s0;
+  });
+  for (size_t i = 1; i < openings.size(); ++i) {
+    if (openings[i].curve == openings[i - 1].curve && openings[i].s0 <= openings[i - 1].s1) {
+      return invalid_argument("openings " + openings[i - 1].name + " and " + openings[i].name + " overlap", "curves.openings");
+    }
+  }
+  return out;
+}
 
-  // Height functions: per row, patch curves first, then one lower margin per split curve.
+// The height functions of the rows: the patch curves first, then one lower margin per split
+// curve (the curves that carry openings, ascending).
+struct RowHeights {
   std::vector<int> split_curves;
+  std::vector<HeightFn> fn;
+};
+
+// Step 4: the rows' height functions; between the anchors (the first and last curve, the split
+// curves' margins) the lower fn above and the upper fn below are blended.
+RowHeights row_heights(const std::vector<double>& levels, const std::vector<OpeningGeometry>& openings, int n) {
+  RowHeights out;
+  std::vector<int>& split_curves = out.split_curves;
   for (const OpeningGeometry& g : openings) {
     if (split_curves.empty() || split_curves.back() != g.curve) split_curves.push_back(g.curve);
   }
@@ -573,7 +593,8 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
   anchors[n - 1] = {HeightFn::level(levels.back()), HeightFn::level(levels.back())};
   for (int c : split_curves) anchors[c] = {margin_fn(c, true), margin_fn(c, false)};
   const int rows = n + int(split_curves.size());
-  std::vector<HeightFn> fn(static_cast<size_t>(rows));
+  std::vector<HeightFn>& fn = out.fn;
+  fn.resize(static_cast<size_t>(rows));
   for (int c = 0; c < n; ++c) {
     auto below = anchors.lower_bound(c);
     if (below->first == c) {
@@ -602,25 +623,22 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
     fn[size_t(c)] = h;
   }
   for (size_t k = 0; k < split_curves.size(); ++k) fn[size_t(n) + k] = anchors[split_curves[k]].second;
-  // Splits in the model's terms (openings as v-intervals, filled in once the samples exist).
-  cs.patch_curves = n;
-  for (int c : split_curves) {
-    CurveSplit sp;
-    sp.curve = c;
-    cs.splits.push_back(sp);
-  }
-  for (int c = 0; c < n; ++c) {
-    cs.order.push_back(c);
-    for (size_t k = 0; k < split_curves.size(); ++k) {
-      if (split_curves[k] == c) cs.order.push_back(n + int(k));
-    }
-  }
-  // Inside an opening, a split curve's point is on its margin: the margin's vertices blended
-  // linearly in s (exact on any mesh of the source topology).
-  auto margin_point = [&](int row, double s, SurfacePoint* out) {
-    const bool upper = row < n;
-    const int curve = upper ? row : split_curves[size_t(row - n)];
-    for (const OpeningGeometry& g : openings) {
+  return out;
+}
+
+// Inside an opening, a split curve's point is on its margin: the margin's vertices blended
+// linearly in s (exact on any mesh of the source topology).
+class MarginPoints {
+ public:
+  MarginPoints(const MeshBvh& bvh, const std::vector<int>& ids, const Openings& openings,
+               const std::vector<int>& split_curves, int n)
+      : V_(bvh.vertices()), T_(bvh.triangles()), ids_(ids), openings_(openings), split_curves_(split_curves), n_(n) {}
+
+  // Row `row`'s point at `s` when it lies inside an opening (true), else false.
+  bool at(int row, double s, SurfacePoint* out) const {
+    const bool upper = row < n_;
+    const int curve = upper ? row : split_curves_[size_t(row - n_)];
+    for (const OpeningGeometry& g : openings_.list) {
       if (g.curve != curve || !(s > g.s0 && s < g.s1)) continue;
       const Margin& m = upper ? g.upper : g.lower;
       size_t j = size_t(std::upper_bound(m.s.begin(), m.s.end(), s) - m.s.begin());
@@ -628,27 +646,46 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
       const double span = m.s[j + 1] - m.s[j];
       const double t = span > 0 ? std::clamp((s - m.s[j]) / span, 0.0, 1.0) : 0.0;
       SurfacePoint p;
-      const auto& ca = corner_of_vertex.at(m.vertices[j]);
-      const auto& cb = corner_of_vertex.at(m.vertices[j + 1]);
-      p.terms.push_back({ids[size_t(ca.first)], ca.second, 1.0 - t});
-      p.terms.push_back({ids[size_t(cb.first)], cb.second, t});
+      const auto& ca = openings_.corner_of_vertex.at(m.vertices[j]);
+      const auto& cb = openings_.corner_of_vertex.at(m.vertices[j + 1]);
+      p.terms.push_back({ids_[size_t(ca.first)], ca.second, 1.0 - t});
+      p.terms.push_back({ids_[size_t(cb.first)], cb.second, t});
       *out = p;
       return true;
     }
     return false;
-  };
-  auto point_position = [&](const SurfacePoint& p) {
+  }
+
+  Eigen::Vector3d position(const SurfacePoint& p) const {
     Eigen::Vector3d x = Eigen::Vector3d::Zero();
     for (const SurfacePoint::Term& t : p.terms) {
       // Terms name mesh triangles; the bvh holds them in `ids` order.
-      const auto it = std::lower_bound(ids.begin(), ids.end(), t.triangle);
-      const int k = int(it - ids.begin());
-      for (int c = 0; c < 3; ++c) x += t.weight * t.barycentric[c] * V.row(T(k, c)).transpose();
+      const auto it = std::lower_bound(ids_.begin(), ids_.end(), t.triangle);
+      const int k = int(it - ids_.begin());
+      for (int c = 0; c < 3; ++c) x += t.weight * t.barycentric[c] * V_.row(T_(k, c)).transpose();
     }
     return x;
-  };
+  }
 
-  // Extents: outermost hits of a dense scan along each patch curve, capped, smoothed, trimmed.
+ private:
+  const Eigen::MatrixX3d& V_;
+  const Eigen::MatrixX3i& T_;
+  const std::vector<int>& ids_;
+  const Openings& openings_;
+  const std::vector<int>& split_curves_;
+  int n_;
+};
+
+// Step 5, the extents: the outermost hits of a dense scan along each patch curve, capped,
+// smoothed, trimmed; a lower margin takes its split curve's. Sets cs.s_left, cs.s_right.
+Status curve_extents(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config, const RowHeights& rows_fn,
+                     const std::vector<OpeningGeometry>& openings, std::pair<double, double> range, CurveSet& cs) {
+  const int n = config.curves;
+  const std::vector<int>& split_curves = rows_fn.split_curves;
+  const std::vector<HeightFn>& fn = rows_fn.fn;
+  const ProjectionMap& proj = cs.projection;
+  const double s_min = range.first, s_max = range.second;
+  const int rows = n + int(split_curves.size());
   const int scan = 1201;
   std::vector<double> raw_left(static_cast<size_t>(n)), raw_right(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
@@ -697,140 +734,152 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
       return invalid_argument("opening " + g.name + " reaches beyond its curve's extent", "curves.openings");
     }
   }
+  return Status::ok();
+}
 
-  // Samples: the patch curves' s by the configured spacing; a lower margin takes its split
-  // curve's s, so the two margins meet sample for sample outside the openings.
-  cs.heights.resize(static_cast<size_t>(rows));
-  cs.sample_s.resize(static_cast<size_t>(rows));
-  cs.sample_y.resize(static_cast<size_t>(rows));
-  cs.points.resize(static_cast<size_t>(rows));
+// Step 6: the samples' s along patch curve `i` (from cs.s_left to cs.s_right) by the
+// configured spacing; arc length is measured on a dense trace (holes bridged by straight
+// segments; a split curve's trace runs along its upper margins).
+Expected<Eigen::VectorXd> sample_parameters(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config,
+                                            const CurveSet& cs, const HeightFn& f, const MarginPoints& margins, int i) {
+  const ProjectionMap& proj = cs.projection;
+  const int samples = config.samples;
+  const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
+  Eigen::VectorXd s(samples);
+  Eigen::VectorXd fraction(samples);
+  for (int j = 0; j < samples; ++j) {
+    const double v = kPi * j / (samples - 1);
+    const bool cheb = config.spacing == SampleSpacing::kChebyshev || config.spacing == SampleSpacing::kArclengthChebyshev;
+    fraction[j] = cheb ? 0.5 * (1.0 - std::cos(v)) : double(j) / (samples - 1);
+  }
+  if (config.spacing == SampleSpacing::kUniform || config.spacing == SampleSpacing::kChebyshev) {
+    for (int j = 0; j < samples; ++j) s[j] = l + (r - l) * fraction[j];
+    return s;
+  }
+  const int dense = std::max(8 * samples, 800);
+  std::vector<Cast> casts(static_cast<size_t>(dense));
+  Eigen::VectorXd ds(dense);
+  for (int k = 0; k < dense; ++k) {
+    ds[k] = l + (r - l) * k / (dense - 1);
+    SurfacePoint mp;
+    if (margins.at(i, ds[k], &mp)) {
+      casts[size_t(k)].hit = true;
+      casts[size_t(k)].point = margins.position(mp);
+    } else {
+      casts[size_t(k)] = cast(bvh, ids, proj, ds[k], f.at(ds[k]));
+    }
+  }
+  if (std::none_of(casts.begin(), casts.end(), [](const Cast& c) { return c.hit; })) {
+    return invalid_argument("curve " + std::to_string(i + 1) + " does not cross the face surface", "curves");
+  }
+  std::vector<double> length(size_t(dense), 0.0);
+  std::vector<Eigen::Vector3d> p3(static_cast<size_t>(dense));
+  for (int k = 0; k < dense; ++k) {
+    Eigen::Vector3d q = Eigen::Vector3d::Zero();
+    if (casts[size_t(k)].hit) {
+      q = casts[size_t(k)].point;
+    } else {
+      int a = k - 1, b = k + 1;
+      while (a >= 0 && !casts[size_t(a)].hit) --a;
+      while (b < dense && !casts[size_t(b)].hit) ++b;
+      if (a < 0) q = casts[size_t(b)].point;
+      else if (b >= dense) q = casts[size_t(a)].point;
+      else {
+        const double t = (ds[k] - ds[a]) / (ds[b] - ds[a]);
+        q = (1 - t) * casts[size_t(a)].point + t * casts[size_t(b)].point;
+      }
+    }
+    p3[size_t(k)] = q;
+    if (k > 0) length[size_t(k)] = length[size_t(k - 1)] + (q - p3[size_t(k - 1)]).norm();
+  }
+  const double total = length.back();
+  size_t k = 0;
+  for (int j = 0; j < samples; ++j) {
+    const double target = total * fraction[j];
+    while (k + 2 < length.size() && length[k + 1] < target) ++k;
+    const double span = length[k + 1] - length[k];
+    const double t = span > 0 ? std::clamp((target - length[k]) / span, 0.0, 1.0) : 0.0;
+    s[j] = ds[Eigen::Index(k)] + t * (ds[Eigen::Index(k + 1)] - ds[Eigen::Index(k)]);
+  }
+  s[0] = l;
+  s[samples - 1] = r;
+  return s;
+}
+
+// Step 7: neighbouring curves share their v-parameterisation: each curve's sample fractions
+// (s - left) / (right - left) become a Gaussian-weighted mean over the curves within
+// spacing_smoothing of it, so a feature that only some curves cross (the nose) does not shift
+// the samples of the next curve sideways (which shears the sheet between them).
+void smooth_spacing(const FitConfig& config, CurveSet& cs) {
+  const int n = config.curves;
+  const int samples = config.samples;
+  if (!(config.spacing_smoothing > 0 && n > 1)) return;
+  std::vector<Eigen::VectorXd> fractions(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
-    const HeightFn& f = fn[size_t(i)];
     const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
-    Eigen::VectorXd s(samples);
-    {
-      Eigen::VectorXd fraction(samples);
-      for (int j = 0; j < samples; ++j) {
-        const double v = kPi * j / (samples - 1);
-        const bool cheb = config.spacing == SampleSpacing::kChebyshev || config.spacing == SampleSpacing::kArclengthChebyshev;
-        fraction[j] = cheb ? 0.5 * (1.0 - std::cos(v)) : double(j) / (samples - 1);
-      }
-      if (config.spacing == SampleSpacing::kUniform || config.spacing == SampleSpacing::kChebyshev) {
-        for (int j = 0; j < samples; ++j) s[j] = l + (r - l) * fraction[j];
-      } else {
-        // Arc length of a dense trace (holes bridged by straight segments; a split curve's
-        // trace runs along its upper margins).
-        const int dense = std::max(8 * samples, 800);
-        std::vector<Cast> casts(static_cast<size_t>(dense));
-        Eigen::VectorXd ds(dense);
-        for (int k = 0; k < dense; ++k) {
-          ds[k] = l + (r - l) * k / (dense - 1);
-          SurfacePoint mp;
-          if (margin_point(i, ds[k], &mp)) {
-            casts[size_t(k)].hit = true;
-            casts[size_t(k)].point = point_position(mp);
-          } else {
-            casts[size_t(k)] = cast(bvh, ids, proj, ds[k], f.at(ds[k]));
-          }
-        }
-        if (std::none_of(casts.begin(), casts.end(), [](const Cast& c) { return c.hit; })) {
-          return invalid_argument("curve " + std::to_string(i + 1) + " does not cross the face surface", "curves");
-        }
-        std::vector<double> length(size_t(dense), 0.0);
-        std::vector<Eigen::Vector3d> p3(static_cast<size_t>(dense));
-        for (int k = 0; k < dense; ++k) {
-          Eigen::Vector3d q = Eigen::Vector3d::Zero();
-          if (casts[size_t(k)].hit) {
-            q = casts[size_t(k)].point;
-          } else {
-            int a = k - 1, b = k + 1;
-            while (a >= 0 && !casts[size_t(a)].hit) --a;
-            while (b < dense && !casts[size_t(b)].hit) ++b;
-            if (a < 0) q = casts[size_t(b)].point;
-            else if (b >= dense) q = casts[size_t(a)].point;
-            else {
-              const double t = (ds[k] - ds[a]) / (ds[b] - ds[a]);
-              q = (1 - t) * casts[size_t(a)].point + t * casts[size_t(b)].point;
-            }
-          }
-          p3[size_t(k)] = q;
-          if (k > 0) length[size_t(k)] = length[size_t(k - 1)] + (q - p3[size_t(k - 1)]).norm();
-        }
-        const double total = length.back();
-        size_t k = 0;
-        for (int j = 0; j < samples; ++j) {
-          const double target = total * fraction[j];
-          while (k + 2 < length.size() && length[k + 1] < target) ++k;
-          const double span = length[k + 1] - length[k];
-          const double t = span > 0 ? std::clamp((target - length[k]) / span, 0.0, 1.0) : 0.0;
-          s[j] = ds[Eigen::Index(k)] + t * (ds[Eigen::Index(k + 1)] - ds[Eigen::Index(k)]);
-        }
-        s[0] = l;
-        s[samples - 1] = r;
-      }
-    }
-    cs.sample_s[size_t(i)] = s;
+    fractions[size_t(i)] = (cs.sample_s[size_t(i)].array() - l) / std::max(1e-300, r - l);
   }
-  // Neighbouring curves share their v-parameterisation: each curve's sample fractions
-  // (s - left) / (right - left) become a Gaussian-weighted mean over the curves within
-  // spacing_smoothing of it, so a feature that only some curves cross (the nose) does not
-  // shift the samples of the next curve sideways (which shears the sheet between them).
-  if (config.spacing_smoothing > 0 && n > 1) {
-    std::vector<Eigen::VectorXd> fractions(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) {
-      const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
-      fractions[size_t(i)] = (cs.sample_s[size_t(i)].array() - l) / std::max(1e-300, r - l);
+  const double width = config.spacing_smoothing;
+  for (int i = 0; i < n; ++i) {
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(samples);
+    double total = 0;
+    for (int j = 0; j < n; ++j) {
+      const double d = (i - j) / width, g = std::exp(-0.5 * d * d);
+      if (g < 1e-6) continue;
+      mean += g * fractions[size_t(j)];
+      total += g;
     }
-    const double width = config.spacing_smoothing;
-    for (int i = 0; i < n; ++i) {
-      Eigen::VectorXd mean = Eigen::VectorXd::Zero(samples);
-      double total = 0;
-      for (int j = 0; j < n; ++j) {
-        const double d = (i - j) / width, g = std::exp(-0.5 * d * d);
-        if (g < 1e-6) continue;
-        mean += g * fractions[size_t(j)];
-        total += g;
-      }
-      mean /= total;
-      const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
-      cs.sample_s[size_t(i)] = (l + (r - l) * mean.array()).matrix();
-      cs.sample_s[size_t(i)][0] = l;
-      cs.sample_s[size_t(i)][samples - 1] = r;
-    }
+    mean /= total;
+    const double l = cs.s_left[size_t(i)], r = cs.s_right[size_t(i)];
+    cs.sample_s[size_t(i)] = (l + (r - l) * mean.array()).matrix();
+    cs.sample_s[size_t(i)][0] = l;
+    cs.sample_s[size_t(i)][samples - 1] = r;
   }
-  for (int i = 0; i < rows; ++i) {
-    const HeightFn& f = fn[size_t(i)];
-    cs.heights[size_t(i)] = f.at(0.0);
-    const Eigen::VectorXd s = i >= n ? cs.sample_s[size_t(split_curves[size_t(i - n)])] : cs.sample_s[size_t(i)];
-    std::vector<Cast> casts(static_cast<size_t>(samples));
-    std::vector<SurfacePoint> margin_points(static_cast<size_t>(samples));
-    std::vector<char> on_margin(static_cast<size_t>(samples), 0);
-    bool any = false;
-    Eigen::VectorXd ys(samples);
-    for (int j = 0; j < samples; ++j) {
-      ys[j] = f.at(s[j]);
-      if (margin_point(i, s[j], &margin_points[size_t(j)])) {
-        on_margin[size_t(j)] = 1;
-        any = true;
-        continue;
-      }
-      casts[size_t(j)] = cast(bvh, ids, proj, s[j], ys[j]);
-      any = any || casts[size_t(j)].hit;
+}
+
+// Step 8: row `i`'s samples on the surface: cast at (s, height(s)), on the margin inside an
+// opening, misses filled from their neighbours. Sets cs.heights, sample_s, sample_y, points.
+Status sample_row(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config, const RowHeights& rows_fn,
+                  const MarginPoints& margins, int i, CurveSet& cs) {
+  const int n = config.curves;
+  const int samples = config.samples;
+  const ProjectionMap& proj = cs.projection;
+  const std::vector<int>& split_curves = rows_fn.split_curves;
+  const HeightFn& f = rows_fn.fn[size_t(i)];
+  cs.heights[size_t(i)] = f.at(0.0);
+  const Eigen::VectorXd s = i >= n ? cs.sample_s[size_t(split_curves[size_t(i - n)])] : cs.sample_s[size_t(i)];
+  std::vector<Cast> casts(static_cast<size_t>(samples));
+  std::vector<SurfacePoint> margin_points(static_cast<size_t>(samples));
+  std::vector<char> on_margin(static_cast<size_t>(samples), 0);
+  bool any = false;
+  Eigen::VectorXd ys(samples);
+  for (int j = 0; j < samples; ++j) {
+    ys[j] = f.at(s[j]);
+    if (margins.at(i, s[j], &margin_points[size_t(j)])) {
+      on_margin[size_t(j)] = 1;
+      any = true;
+      continue;
     }
-    if (!any) return invalid_argument("curve " + std::to_string(i + 1) + " does not cross the face surface", "curves");
-    // Margin samples count as hits for filling the row's misses.
-    for (int j = 0; j < samples; ++j) {
-      if (on_margin[size_t(j)]) casts[size_t(j)].hit = true;
-    }
-    std::vector<SurfacePoint> row = fill_row(casts, s);
-    for (int j = 0; j < samples; ++j) {
-      if (on_margin[size_t(j)]) row[size_t(j)] = margin_points[size_t(j)];
-    }
-    cs.sample_s[size_t(i)] = s;
-    cs.sample_y[size_t(i)] = ys;
-    cs.points[size_t(i)] = std::move(row);
+    casts[size_t(j)] = cast(bvh, ids, proj, s[j], ys[j]);
+    any = any || casts[size_t(j)].hit;
   }
-  // The openings as v-intervals of their split curve's samples.
+  if (!any) return invalid_argument("curve " + std::to_string(i + 1) + " does not cross the face surface", "curves");
+  // Margin samples count as hits for filling the row's misses.
+  for (int j = 0; j < samples; ++j) {
+    if (on_margin[size_t(j)]) casts[size_t(j)].hit = true;
+  }
+  std::vector<SurfacePoint> row = fill_row(casts, s);
+  for (int j = 0; j < samples; ++j) {
+    if (on_margin[size_t(j)]) row[size_t(j)] = margin_points[size_t(j)];
+  }
+  cs.sample_s[size_t(i)] = s;
+  cs.sample_y[size_t(i)] = ys;
+  cs.points[size_t(i)] = std::move(row);
+  return Status::ok();
+}
+
+// Step 9: the openings as v-intervals of their split curve's samples.
+void opening_intervals(const std::vector<OpeningGeometry>& openings, CurveSet& cs) {
   for (const OpeningGeometry& g : openings) {
     const Eigen::VectorXd& s = cs.sample_s[size_t(g.curve)];
     auto v_of = [&](double x) {
@@ -844,6 +893,50 @@ Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& id
       if (sp.curve == g.curve) sp.openings.push_back({g.name, v_of(g.s0), v_of(g.s1)});
     }
   }
+}
+
+}  // namespace
+
+Expected<CurveSet> extract_curves(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config) {
+  if (ids.empty()) return invalid_argument("the face surface has no triangles in the vertex range", "surface_vertices");
+  CurveSet cs;
+  cs.projection.kind = config.projection;
+  cs.projection.axis_z = -config.axis_depth;
+  const int n = config.curves;
+  const std::pair<double, double> range = scan_range(bvh, ids, cs.projection);
+  PDEFACE_ASSIGN_OR_RETURN(const std::vector<double> levels, curve_levels(bvh, ids, cs.projection, config));
+  PDEFACE_ASSIGN_OR_RETURN(const Openings openings, find_openings(bvh, cs.projection, config));
+  const RowHeights heights = row_heights(levels, openings.list, n);
+  const std::vector<int>& split_curves = heights.split_curves;
+  const int rows = n + int(split_curves.size());
+  // Splits in the model's terms (openings as v-intervals, filled in once the samples exist).
+  cs.patch_curves = n;
+  for (int c : split_curves) {
+    CurveSplit sp;
+    sp.curve = c;
+    cs.splits.push_back(sp);
+  }
+  for (int c = 0; c < n; ++c) {
+    cs.order.push_back(c);
+    for (size_t k = 0; k < split_curves.size(); ++k) {
+      if (split_curves[k] == c) cs.order.push_back(n + int(k));
+    }
+  }
+  const MarginPoints margins(bvh, ids, openings, split_curves, n);
+  PDEFACE_RETURN_IF_ERROR(curve_extents(bvh, ids, config, heights, openings.list, range, cs));
+  // Samples: the patch curves' s by the configured spacing; a lower margin takes its split
+  // curve's s, so the two margins meet sample for sample outside the openings.
+  cs.heights.resize(static_cast<size_t>(rows));
+  cs.sample_s.resize(static_cast<size_t>(rows));
+  cs.sample_y.resize(static_cast<size_t>(rows));
+  cs.points.resize(static_cast<size_t>(rows));
+  for (int i = 0; i < n; ++i) {
+    PDEFACE_ASSIGN_OR_RETURN(cs.sample_s[size_t(i)],
+                             sample_parameters(bvh, ids, config, cs, heights.fn[size_t(i)], margins, i));
+  }
+  smooth_spacing(config, cs);
+  for (int i = 0; i < rows; ++i) PDEFACE_RETURN_IF_ERROR(sample_row(bvh, ids, config, heights, margins, i, cs));
+  opening_intervals(openings.list, cs);
   return cs;
 }
 

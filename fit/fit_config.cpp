@@ -90,6 +90,21 @@ Status get_enum(const json& j, const char* key, const std::string& field, E& out
   return invalid_argument("unknown value '" + s.substr(0, 64) + "' (expected " + allowed + ")", field + key);
 }
 
+// One term of a list of shapes: a name, or {shape (at most `max_len` bytes), weight in
+// [-10, 10]}; `what` is the error for any other entry (field `field`).
+Expected<ShapeTerm> parse_shape_term(const json& e, const std::string& field, size_t max_len, const char* what) {
+  ShapeTerm term;
+  if (e.is_string()) {
+    term.shape = e.get<std::string>();
+  } else if (e.is_object()) {
+    PDEFACE_RETURN_IF_ERROR(get_string(e, "shape", field + ".", term.shape, max_len));
+    PDEFACE_RETURN_IF_ERROR(get_number(e, "weight", field + ".", term.weight, -10, 10));
+  } else {
+    return invalid_argument(what, field);
+  }
+  return term;
+}
+
 }  // namespace
 
 std::string shape_path(const FitConfig& config, const std::string& shape) {
@@ -105,14 +120,11 @@ std::string shape_path(const FitConfig& config, const std::string& shape) {
   return (config.shape_dirs.empty() ? base / file : base / config.shape_dirs.front() / file).string();
 }
 
-Expected<FitConfig> parse_fit_config(const std::string& text, const std::string& config_path,
-                                     const std::string& data_dir_override) {
-  const std::string where = config_path.empty() ? std::string("config") : config_path;
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return invalid_argument("config is not valid JSON", where);
-  if (!j.is_object()) return invalid_argument("config must be a JSON object", where);
+namespace {
 
-  FitConfig c;
+// Where the data is (data_dir, relative to the config's folder unless overridden), what the
+// model is called, and the neutral mesh.
+Status parse_files(const json& j, const std::string& config_path, const std::string& data_dir_override, FitConfig& c) {
   c.config_path = config_path;
   const std::filesystem::path base =
       config_path.empty() ? std::filesystem::path(".") : std::filesystem::path(config_path).parent_path();
@@ -134,8 +146,11 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
   if (neutral.empty()) return invalid_argument("the neutral mesh is required", "neutral");
   c.neutral = (std::filesystem::path(c.data_dir) / neutral).string();
   PDEFACE_RETURN_IF_ERROR(get_string(j, "shape_file", "", c.shape_file));
+  return Status::ok();
+}
 
-  // Units and axes.
+// Units, axes and landmarks: how the source's frame maps to the model's.
+Status parse_frame(const json& j, FitConfig& c) {
   if (j.contains("units")) {
     const json& u = j.at("units");
     if (u.is_string()) {
@@ -173,8 +188,13 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
     }
   }
   if (c.nose_tip < 0) return invalid_argument("the nose tip vertex is required", "landmarks.nose_tip");
-  // The face surface: vertex ranges ([first, last] or a list of them), groups, exclusions, box.
-  auto ranges = [&](const char* key, std::vector<std::array<int, 2>>& out) -> Status {
+  return Status::ok();
+}
+
+// The face surface: vertex ranges ([first, last] or a list of them), groups, exclusions, box.
+Expected<SurfaceSelection> parse_surface(const json& j) {
+  SurfaceSelection sel;
+  auto ranges = [&j](const char* key, std::vector<std::array<int, 2>>& out) -> Status {
     if (!j.contains(key)) return Status::ok();
     const json& v = j.at(key);
     auto one = [&](const json& r) -> Status {
@@ -192,8 +212,8 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
     }
     return one(v);
   };
-  PDEFACE_RETURN_IF_ERROR(ranges("surface_vertices", c.surface.ranges));
-  PDEFACE_RETURN_IF_ERROR(ranges("surface_exclude", c.surface.exclude));
+  PDEFACE_RETURN_IF_ERROR(ranges("surface_vertices", sel.ranges));
+  PDEFACE_RETURN_IF_ERROR(ranges("surface_exclude", sel.exclude));
   if (j.contains("surface_groups")) {
     const json& g = j.at("surface_groups");
     if (!g.is_array() || g.empty() || g.size() > 4096) return invalid_argument("must be a list of OBJ group names", "surface_groups");
@@ -201,7 +221,7 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
       if (!e.is_string() || e.get<std::string>().empty() || e.get<std::string>().size() > 256) {
         return invalid_argument("must hold group names (1..256 bytes)", "surface_groups");
       }
-      c.surface.groups.push_back(e.get<std::string>());
+      sel.groups.push_back(e.get<std::string>());
     }
   }
   if (j.contains("surface_box")) {
@@ -216,16 +236,21 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
         if (!p[size_t(k)].is_number() || !std::isfinite(p[size_t(k)].get<double>())) {
           return invalid_argument("must hold finite numbers", std::string("surface_box.") + key);
         }
-        (key[1] == 'i' ? c.surface.box_min : c.surface.box_max)[size_t(k)] = p[size_t(k)].get<double>();
+        (key[1] == 'i' ? sel.box_min : sel.box_max)[size_t(k)] = p[size_t(k)].get<double>();
       }
     }
     for (int k = 0; k < 3; ++k) {
-      if (!(c.surface.box_min[size_t(k)] < c.surface.box_max[size_t(k)])) {
+      if (!(sel.box_min[size_t(k)] < sel.box_max[size_t(k)])) {
         return invalid_argument("min must be below max on every axis", "surface_box");
       }
     }
-    c.surface.has_box = true;
+    sel.has_box = true;
   }
+  return sel;
+}
+
+// Where the AU shapes are and how their vertices correspond to the neutral's.
+Status parse_shape_sources(const json& j, FitConfig& c) {
   if (j.contains("shape_dirs")) {
     const json& d = j.at("shape_dirs");
     if (!d.is_array() || d.size() > 64) return invalid_argument("must be a list of at most 64 folders", "shape_dirs");
@@ -237,89 +262,98 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
   PDEFACE_RETURN_IF_ERROR(get_enum(j, "correspondence", "", c.correspondence,
                                    {{"barycentric", Correspondence::kBarycentric},
                                     {"closest-point", Correspondence::kClosestPoint}}));
+  return Status::ok();
+}
 
-  // Action units.
-  if (j.contains("aus")) {
-    const json& aus = j.at("aus");
-    if (!aus.is_object() || aus.size() > size_t(kMaxAus)) return invalid_argument("must be an object of AU -> shapes", "aus");
-    for (auto it = aus.begin(); it != aus.end(); ++it) {
-      const std::string field = "aus." + it.key();
-      if (it.key().empty() || it.key().size() > 64) return invalid_argument("AU name must be 1..64 bytes", field);
-      AuSpec spec;
-      spec.name = it.key();
-      const json& list = it.value();
-      if (!list.is_array() || list.empty() || list.size() > 16) {
-        return invalid_argument("must be a list of 1..16 shapes", field);
-      }
-      for (const json& e : list) {
-        ShapeTerm term;
-        if (e.is_string()) {
-          term.shape = e.get<std::string>();
-        } else if (e.is_object()) {
-          PDEFACE_RETURN_IF_ERROR(get_string(e, "shape", field + ".", term.shape, 256));
-          PDEFACE_RETURN_IF_ERROR(get_number(e, "weight", field + ".", term.weight, -10, 10));
-        } else {
-          return invalid_argument("entries must be shape names or {shape, weight}", field);
-        }
-        if (term.shape.empty() || term.shape.size() > 256 || term.shape.find('/') != std::string::npos) {
-          return invalid_argument("bad shape name", field);
-        }
-        spec.terms.push_back(term);
-      }
-      c.aus.push_back(std::move(spec));
+// "aus": each AU's shapes and their weights.
+Expected<std::vector<AuSpec>> parse_aus(const json& j) {
+  std::vector<AuSpec> out;
+  if (!j.contains("aus")) return out;
+  const json& aus = j.at("aus");
+  if (!aus.is_object() || aus.size() > size_t(kMaxAus)) return invalid_argument("must be an object of AU -> shapes", "aus");
+  for (auto it = aus.begin(); it != aus.end(); ++it) {
+    const std::string field = "aus." + it.key();
+    if (it.key().empty() || it.key().size() > 64) return invalid_argument("AU name must be 1..64 bytes", field);
+    AuSpec spec;
+    spec.name = it.key();
+    const json& list = it.value();
+    if (!list.is_array() || list.empty() || list.size() > 16) {
+      return invalid_argument("must be a list of 1..16 shapes", field);
     }
+    for (const json& e : list) {
+      PDEFACE_ASSIGN_OR_RETURN(const ShapeTerm term,
+                               parse_shape_term(e, field, 256, "entries must be shape names or {shape, weight}"));
+      if (term.shape.empty() || term.shape.size() > 256 || term.shape.find('/') != std::string::npos) {
+        return invalid_argument("bad shape name", field);
+      }
+      spec.terms.push_back(term);
+    }
+    out.push_back(std::move(spec));
   }
+  return out;
+}
 
-  // Curves.
-  if (j.contains("curves")) {
-    const json& cv = j.at("curves");
-    if (!cv.is_object()) return invalid_argument("must be an object", "curves");
-    const std::string f = "curves.";
-    PDEFACE_RETURN_IF_ERROR(get_int(cv, "count", f, c.curves, 4, 301));
-    if ((c.curves - 1) % 3 != 0) return invalid_argument("must be 3 * patches + 1", "curves.count");
-    PDEFACE_RETURN_IF_ERROR(get_number(cv, "top", f, c.top, -10, 10));
-    PDEFACE_RETURN_IF_ERROR(get_number(cv, "bottom", f, c.bottom, -10, 10));
-    if (!(c.top > c.bottom)) return invalid_argument("top must be above bottom", "curves.top");
-    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "vertical_spacing", f, c.vertical_spacing,
-                                     {{"uniform", VerticalSpacing::kUniform}, {"arclength", VerticalSpacing::kArclength}}));
-    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "projection", f, c.projection,
-                                     {{"planar", Projection::kPlanar}, {"cylindrical", Projection::kCylindrical}}));
-    PDEFACE_RETURN_IF_ERROR(get_number(cv, "axis_depth", f, c.axis_depth, 1e-3, 100));
-    PDEFACE_RETURN_IF_ERROR(get_number(cv, "half_width_max", f, c.half_width_max, 1e-6, 1e9));
-    PDEFACE_RETURN_IF_ERROR(get_number(cv, "width_margin", f, c.width_margin, 0, 10));
-    PDEFACE_RETURN_IF_ERROR(get_int(cv, "width_smoothing", f, c.width_smoothing, 0, 50));
-    PDEFACE_RETURN_IF_ERROR(get_int(cv, "samples", f, c.samples, 3, kMaxSamples));
-    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "spacing", f, c.spacing,
-                                     {{"uniform", SampleSpacing::kUniform},
-                                      {"chebyshev", SampleSpacing::kChebyshev},
-                                      {"arclength", SampleSpacing::kArclength},
-                                      {"arclength-chebyshev", SampleSpacing::kArclengthChebyshev}}));
-    PDEFACE_RETURN_IF_ERROR(get_number(cv, "spacing_smoothing", f, c.spacing_smoothing, 0, 1000));
-    PDEFACE_RETURN_IF_ERROR(get_enum(cv, "ray_faces", f, c.ray_faces, {{"both", RayFaces::kBoth}, {"front", RayFaces::kFront}}));
-    if (cv.contains("openings")) {
-      const json& oj = cv.at("openings");
-      if (!oj.is_array() || oj.size() > 32) return invalid_argument("must be an array of at most 32 openings", "curves.openings");
-      for (size_t i = 0; i < oj.size(); ++i) {
-        const std::string of = "curves.openings[" + std::to_string(i) + "].";
-        if (!oj[i].is_object()) return invalid_argument("must be an object", of.substr(0, of.size() - 1));
-        OpeningSpec o;
-        PDEFACE_RETURN_IF_ERROR(get_string(oj[i], "name", of, o.name, 64));
-        PDEFACE_RETURN_IF_ERROR(get_int(oj[i], "curve", of, o.curve, 3, 300));
-        PDEFACE_RETURN_IF_ERROR(get_int(oj[i], "vertex", of, o.vertex, 0, kMaxVertexIndex));
-        if (o.name.empty()) return invalid_argument("needs a name", of + "name");
-        if (o.curve % 3 != 0 || o.curve >= c.curves - 1) {
-          return invalid_argument("must be a shared curve: a multiple of 3 below the last curve", of + "curve");
-        }
-        PDEFACE_RETURN_IF_ERROR(get_index_list(oj[i], "rim", of, o.rim));
-        if (!o.rim.empty() && (o.rim.size() < 3 || o.rim.size() > 256)) {
-          return invalid_argument("needs 3..256 vertices in order around the opening", of + "rim");
-        }
-        if (o.vertex < 0 && !o.rim.empty()) o.vertex = o.rim.front();
-        if (o.vertex < 0) return invalid_argument("needs a vertex on or near the opening's boundary (or a rim)", of + "vertex");
-        c.openings.push_back(std::move(o));
-      }
+// "curves.openings": the openings on shared curves of a layout of `curve_count` curves.
+Expected<std::vector<OpeningSpec>> parse_openings(const json& cv, int curve_count) {
+  std::vector<OpeningSpec> out;
+  if (!cv.contains("openings")) return out;
+  const json& oj = cv.at("openings");
+  if (!oj.is_array() || oj.size() > 32) return invalid_argument("must be an array of at most 32 openings", "curves.openings");
+  for (size_t i = 0; i < oj.size(); ++i) {
+    const std::string of = "curves.openings[" + std::to_string(i) + "].";
+    if (!oj[i].is_object()) return invalid_argument("must be an object", of.substr(0, of.size() - 1));
+    OpeningSpec o;
+    PDEFACE_RETURN_IF_ERROR(get_string(oj[i], "name", of, o.name, 64));
+    PDEFACE_RETURN_IF_ERROR(get_int(oj[i], "curve", of, o.curve, 3, 300));
+    PDEFACE_RETURN_IF_ERROR(get_int(oj[i], "vertex", of, o.vertex, 0, kMaxVertexIndex));
+    if (o.name.empty()) return invalid_argument("needs a name", of + "name");
+    if (o.curve % 3 != 0 || o.curve >= curve_count - 1) {
+      return invalid_argument("must be a shared curve: a multiple of 3 below the last curve", of + "curve");
     }
+    PDEFACE_RETURN_IF_ERROR(get_index_list(oj[i], "rim", of, o.rim));
+    if (!o.rim.empty() && (o.rim.size() < 3 || o.rim.size() > 256)) {
+      return invalid_argument("needs 3..256 vertices in order around the opening", of + "rim");
+    }
+    if (o.vertex < 0 && !o.rim.empty()) o.vertex = o.rim.front();
+    if (o.vertex < 0) return invalid_argument("needs a vertex on or near the opening's boundary (or a rim)", of + "vertex");
+    out.push_back(std::move(o));
   }
+  return out;
+}
+
+// "curves": the layout of the boundary curves and how they are cast onto the mesh.
+Status parse_curves(const json& j, FitConfig& c) {
+  if (!j.contains("curves")) return Status::ok();
+  const json& cv = j.at("curves");
+  if (!cv.is_object()) return invalid_argument("must be an object", "curves");
+  const std::string f = "curves.";
+  PDEFACE_RETURN_IF_ERROR(get_int(cv, "count", f, c.curves, 4, 301));
+  if ((c.curves - 1) % 3 != 0) return invalid_argument("must be 3 * patches + 1", "curves.count");
+  PDEFACE_RETURN_IF_ERROR(get_number(cv, "top", f, c.top, -10, 10));
+  PDEFACE_RETURN_IF_ERROR(get_number(cv, "bottom", f, c.bottom, -10, 10));
+  if (!(c.top > c.bottom)) return invalid_argument("top must be above bottom", "curves.top");
+  PDEFACE_RETURN_IF_ERROR(get_enum(cv, "vertical_spacing", f, c.vertical_spacing,
+                                   {{"uniform", VerticalSpacing::kUniform}, {"arclength", VerticalSpacing::kArclength}}));
+  PDEFACE_RETURN_IF_ERROR(get_enum(cv, "projection", f, c.projection,
+                                   {{"planar", Projection::kPlanar}, {"cylindrical", Projection::kCylindrical}}));
+  PDEFACE_RETURN_IF_ERROR(get_number(cv, "axis_depth", f, c.axis_depth, 1e-3, 100));
+  PDEFACE_RETURN_IF_ERROR(get_number(cv, "half_width_max", f, c.half_width_max, 1e-6, 1e9));
+  PDEFACE_RETURN_IF_ERROR(get_number(cv, "width_margin", f, c.width_margin, 0, 10));
+  PDEFACE_RETURN_IF_ERROR(get_int(cv, "width_smoothing", f, c.width_smoothing, 0, 50));
+  PDEFACE_RETURN_IF_ERROR(get_int(cv, "samples", f, c.samples, 3, kMaxSamples));
+  PDEFACE_RETURN_IF_ERROR(get_enum(cv, "spacing", f, c.spacing,
+                                   {{"uniform", SampleSpacing::kUniform},
+                                    {"chebyshev", SampleSpacing::kChebyshev},
+                                    {"arclength", SampleSpacing::kArclength},
+                                    {"arclength-chebyshev", SampleSpacing::kArclengthChebyshev}}));
+  PDEFACE_RETURN_IF_ERROR(get_number(cv, "spacing_smoothing", f, c.spacing_smoothing, 0, 1000));
+  PDEFACE_RETURN_IF_ERROR(get_enum(cv, "ray_faces", f, c.ray_faces, {{"both", RayFaces::kBoth}, {"front", RayFaces::kFront}}));
+  PDEFACE_ASSIGN_OR_RETURN(c.openings, parse_openings(cv, c.curves));
+  return Status::ok();
+}
+
+// The fit itself: modes, closure, smoothing, the surface refinement and the size options.
+Status parse_fit_options(const json& j, FitConfig& c) {
   PDEFACE_RETURN_IF_ERROR(get_int(j, "modes", "", c.modes, 0, kMaxModes));
   if (j.contains("closure")) {
     std::string s;
@@ -367,98 +401,116 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
     if (!j.at("uv").is_boolean()) return invalid_argument("must be true or false", "uv");
     c.fit_uv = j.at("uv").get<bool>();
   }
+  return Status::ok();
+}
 
-  if (j.contains("report")) {
-    const json& r = j.at("report");
-    if (!r.is_object()) return invalid_argument("must be an object", "report");
-    PDEFACE_RETURN_IF_ERROR(get_int(r, "u_per_patch", "report.", c.eval_u_per_patch, 1, 64));
-    PDEFACE_RETURN_IF_ERROR(get_int(r, "v_samples", "report.", c.eval_v_samples, 3, 512));
-    PDEFACE_RETURN_IF_ERROR(get_number(r, "coverage_mm", "report.", c.coverage_mm, 0, 1000));
-    PDEFACE_RETURN_IF_ERROR(get_number(r, "motion_min_mm", "report.", c.motion_min_mm, 0, 1000));
-    if (r.contains("cut_planes")) {
-      const json& cps = r.at("cut_planes");
-      if (!cps.is_array() || cps.size() > 16) return invalid_argument("must be a list", "report.cut_planes");
-      for (const json& e : cps) {
-        CutPlane cp;
-        if (!e.is_object()) return invalid_argument("entries must be objects", "report.cut_planes");
-        PDEFACE_RETURN_IF_ERROR(get_string(e, "name", "report.cut_planes.", cp.name, 64));
-        if (!e.contains("from") || !e.contains("to") || !e.at("from").is_array() || !e.at("to").is_array() ||
-            e.at("from").size() != 2 || e.at("to").size() != 2 || !e.at("from")[0].is_number() ||
-            !e.at("from")[1].is_number() || !e.at("to")[0].is_number() || !e.at("to")[1].is_number()) {
-          return invalid_argument("needs from: [x, y] and to: [x, y] in metres", "report.cut_planes." + cp.name);
-        }
-        cp.x0 = e.at("from")[0].get<double>();
-        cp.y0 = e.at("from")[1].get<double>();
-        cp.x1 = e.at("to")[0].get<double>();
-        cp.y1 = e.at("to")[1].get<double>();
-        c.cut_planes.push_back(cp);
+// "report": the evaluation resolution, cut planes, goals and expressions of `pdeface report`.
+Status parse_report_options(const json& j, FitConfig& c) {
+  if (!j.contains("report")) return Status::ok();
+  const json& r = j.at("report");
+  if (!r.is_object()) return invalid_argument("must be an object", "report");
+  PDEFACE_RETURN_IF_ERROR(get_int(r, "u_per_patch", "report.", c.eval_u_per_patch, 1, 64));
+  PDEFACE_RETURN_IF_ERROR(get_int(r, "v_samples", "report.", c.eval_v_samples, 3, 512));
+  PDEFACE_RETURN_IF_ERROR(get_number(r, "coverage_mm", "report.", c.coverage_mm, 0, 1000));
+  PDEFACE_RETURN_IF_ERROR(get_number(r, "motion_min_mm", "report.", c.motion_min_mm, 0, 1000));
+  if (r.contains("cut_planes")) {
+    const json& cps = r.at("cut_planes");
+    if (!cps.is_array() || cps.size() > 16) return invalid_argument("must be a list", "report.cut_planes");
+    for (const json& e : cps) {
+      CutPlane cp;
+      if (!e.is_object()) return invalid_argument("entries must be objects", "report.cut_planes");
+      PDEFACE_RETURN_IF_ERROR(get_string(e, "name", "report.cut_planes.", cp.name, 64));
+      if (!e.contains("from") || !e.contains("to") || !e.at("from").is_array() || !e.at("to").is_array() ||
+          e.at("from").size() != 2 || e.at("to").size() != 2 || !e.at("from")[0].is_number() ||
+          !e.at("from")[1].is_number() || !e.at("to")[0].is_number() || !e.at("to")[1].is_number()) {
+        return invalid_argument("needs from: [x, y] and to: [x, y] in metres", "report.cut_planes." + cp.name);
       }
-    }
-    if (r.contains("cut_plane_subjects")) {
-      const json& cs = r.at("cut_plane_subjects");
-      if (!cs.is_array() || cs.size() > 16) return invalid_argument("must be a list of names", "report.cut_plane_subjects");
-      c.cut_plane_subjects.clear();
-      for (const json& e : cs) {
-        if (!e.is_string()) return invalid_argument("must be a list of names", "report.cut_plane_subjects");
-        c.cut_plane_subjects.push_back(e.get<std::string>());
-      }
-    }
-    if (r.contains("goals")) {
-      const json& g = r.at("goals");
-      if (!g.is_object()) return invalid_argument("must be an object", "report.goals");
-      for (auto it = g.begin(); it != g.end(); ++it) {
-        if (!it.value().is_number()) return invalid_argument("must be a number", "report.goals." + it.key());
-        c.goals[it.key()] = it.value().get<double>();
-      }
-    }
-    if (r.contains("miss_notes")) {
-      const json& m = r.at("miss_notes");
-      if (!m.is_object()) return invalid_argument("must be an object goal -> text", "report.miss_notes");
-      for (auto it = m.begin(); it != m.end(); ++it) {
-        if (!it.value().is_string() || it.value().get<std::string>().size() > 2000) {
-          return invalid_argument("must be a text of at most 2000 characters", "report.miss_notes." + it.key());
-        }
-        if (!c.goals.count(it.key())) return invalid_argument("names no goal in report.goals", "report.miss_notes." + it.key());
-        c.miss_notes[it.key()] = it.value().get<std::string>();
-      }
-    }
-    if (r.contains("expressions")) {
-      const json& ex = r.at("expressions");
-      if (!ex.is_object()) return invalid_argument("must be an object name -> descriptors", "report.expressions");
-      for (auto it = ex.begin(); it != ex.end(); ++it) {
-        if (!it.value().is_array()) return invalid_argument("must be a list", "report.expressions." + it.key());
-        std::vector<ShapeTerm> names;
-        const std::string ef = "report.expressions." + it.key();
-        for (const json& e : it.value()) {
-          ShapeTerm term;
-          if (e.is_string()) {
-            term.shape = e.get<std::string>();
-          } else if (e.is_object()) {
-            PDEFACE_RETURN_IF_ERROR(get_string(e, "shape", ef + ".", term.shape, 64));
-            PDEFACE_RETURN_IF_ERROR(get_number(e, "weight", ef + ".", term.weight, -10, 10));
-            if (term.shape.empty()) return invalid_argument("needs a descriptor name", ef + ".shape");
-          } else {
-            return invalid_argument("must list descriptor names or {shape, weight}", ef);
-          }
-          names.push_back(term);
-        }
-        c.report_expressions[it.key()] = names;
-      }
-    }
-    if (r.contains("expression_truth")) {
-      const json& et = r.at("expression_truth");
-      if (!et.is_object() || et.size() > 64) return invalid_argument("must be an object expression -> shape", "report.expression_truth");
-      for (auto it = et.begin(); it != et.end(); ++it) {
-        const std::string ef = "report.expression_truth." + it.key();
-        if (!c.report_expressions.count(it.key())) return invalid_argument("names no report expression", ef);
-        if (!it.value().is_string() || it.value().get<std::string>().empty() ||
-            it.value().get<std::string>().size() > 256 || it.value().get<std::string>().find('/') != std::string::npos) {
-          return invalid_argument("must be a shape name", ef);
-        }
-        c.expression_truth[it.key()] = it.value().get<std::string>();
-      }
+      cp.x0 = e.at("from")[0].get<double>();
+      cp.y0 = e.at("from")[1].get<double>();
+      cp.x1 = e.at("to")[0].get<double>();
+      cp.y1 = e.at("to")[1].get<double>();
+      c.cut_planes.push_back(cp);
     }
   }
+  if (r.contains("cut_plane_subjects")) {
+    const json& cs = r.at("cut_plane_subjects");
+    if (!cs.is_array() || cs.size() > 16) return invalid_argument("must be a list of names", "report.cut_plane_subjects");
+    c.cut_plane_subjects.clear();
+    for (const json& e : cs) {
+      if (!e.is_string()) return invalid_argument("must be a list of names", "report.cut_plane_subjects");
+      c.cut_plane_subjects.push_back(e.get<std::string>());
+    }
+  }
+  if (r.contains("goals")) {
+    const json& g = r.at("goals");
+    if (!g.is_object()) return invalid_argument("must be an object", "report.goals");
+    for (auto it = g.begin(); it != g.end(); ++it) {
+      if (!it.value().is_number()) return invalid_argument("must be a number", "report.goals." + it.key());
+      c.goals[it.key()] = it.value().get<double>();
+    }
+  }
+  if (r.contains("miss_notes")) {
+    const json& m = r.at("miss_notes");
+    if (!m.is_object()) return invalid_argument("must be an object goal -> text", "report.miss_notes");
+    for (auto it = m.begin(); it != m.end(); ++it) {
+      if (!it.value().is_string() || it.value().get<std::string>().size() > 2000) {
+        return invalid_argument("must be a text of at most 2000 characters", "report.miss_notes." + it.key());
+      }
+      if (!c.goals.count(it.key())) return invalid_argument("names no goal in report.goals", "report.miss_notes." + it.key());
+      c.miss_notes[it.key()] = it.value().get<std::string>();
+    }
+  }
+  if (r.contains("expressions")) {
+    const json& ex = r.at("expressions");
+    if (!ex.is_object()) return invalid_argument("must be an object name -> descriptors", "report.expressions");
+    for (auto it = ex.begin(); it != ex.end(); ++it) {
+      if (!it.value().is_array()) return invalid_argument("must be a list", "report.expressions." + it.key());
+      std::vector<ShapeTerm> names;
+      const std::string ef = "report.expressions." + it.key();
+      for (const json& e : it.value()) {
+        PDEFACE_ASSIGN_OR_RETURN(const ShapeTerm term,
+                                 parse_shape_term(e, ef, 64, "must list descriptor names or {shape, weight}"));
+        if (e.is_object() && term.shape.empty()) return invalid_argument("needs a descriptor name", ef + ".shape");
+        names.push_back(term);
+      }
+      c.report_expressions[it.key()] = names;
+    }
+  }
+  if (r.contains("expression_truth")) {
+    const json& et = r.at("expression_truth");
+    if (!et.is_object() || et.size() > 64) return invalid_argument("must be an object expression -> shape", "report.expression_truth");
+    for (auto it = et.begin(); it != et.end(); ++it) {
+      const std::string ef = "report.expression_truth." + it.key();
+      if (!c.report_expressions.count(it.key())) return invalid_argument("names no report expression", ef);
+      if (!it.value().is_string() || it.value().get<std::string>().empty() ||
+          it.value().get<std::string>().size() > 256 || it.value().get<std::string>().find('/') != std::string::npos) {
+        return invalid_argument("must be a shape name", ef);
+      }
+      c.expression_truth[it.key()] = it.value().get<std::string>();
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<FitConfig> parse_fit_config(const std::string& text, const std::string& config_path,
+                                     const std::string& data_dir_override) {
+  const std::string where = config_path.empty() ? std::string("config") : config_path;
+  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return invalid_argument("config is not valid JSON", where);
+  if (!j.is_object()) return invalid_argument("config must be a JSON object", where);
+
+  // The sections in the order their errors are reported.
+  FitConfig c;
+  PDEFACE_RETURN_IF_ERROR(parse_files(j, config_path, data_dir_override, c));
+  PDEFACE_RETURN_IF_ERROR(parse_frame(j, c));
+  PDEFACE_ASSIGN_OR_RETURN(c.surface, parse_surface(j));
+  PDEFACE_RETURN_IF_ERROR(parse_shape_sources(j, c));
+  PDEFACE_ASSIGN_OR_RETURN(c.aus, parse_aus(j));
+  PDEFACE_RETURN_IF_ERROR(parse_curves(j, c));
+  PDEFACE_RETURN_IF_ERROR(parse_fit_options(j, c));
+  PDEFACE_RETURN_IF_ERROR(parse_report_options(j, c));
   return c;
 }
 

@@ -194,8 +194,10 @@ std::vector<Eigen::MatrixXd> au_curve_samples(const FitConfig& config, const Sou
   return out;
 }
 
-Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& src, FitDiagnostics* diagnostics,
-                                   const ProgressFn& progress) {
+namespace {
+
+// Step 1: what the model says of itself (names, source, basis), before any fit.
+FaceModel model_header(const FitConfig& config, const SourceData& src) {
   FaceModel model;
   model.id = config.id;
   model.name = config.name;
@@ -206,105 +208,131 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
   model.closure = config.closure;
   model.smoothing = config.smoothing.value_or(config.smoothing_candidates.front());
   model.splits = src.curves.splits;
+  return model;
+}
 
+// The least-squares curve fits of the neutral face, its texture coordinates and each AU face
+// (independent of the smoothing), with the samples they were fitted to.
+struct CurveFits {
+  std::vector<Eigen::MatrixXd> neutral_samples;  // one S x 3 matrix a curve, metres
+  Eigen::MatrixXd neutral;                       // curves x coefficients * 3
+  Eigen::MatrixXd uv;                            // empty unless the config fits UVs
+  std::vector<std::vector<Eigen::MatrixXd>> au_samples;
+  std::vector<Eigen::MatrixXd> aus;
+};
+
+// Step 2: the curve fits.
+Expected<CurveFits> fit_source_curves(const FitConfig& config, const SourceData& src, const ProgressFn& progress) {
+  CurveFits fits;
   const int n = src.curves.curve_count();
-  std::vector<Eigen::MatrixXd> neutral_samples(static_cast<size_t>(n));
+  fits.neutral_samples.resize(static_cast<size_t>(n));
   for (int c = 0; c < n; ++c) {
-    neutral_samples[size_t(c)] = curve_positions(src.curves, c, src.neutral.vertices, src.neutral.triangles);
+    fits.neutral_samples[size_t(c)] = curve_positions(src.curves, c, src.neutral.vertices, src.neutral.triangles);
   }
   say(progress, "fitting the neutral face: " + std::to_string(n) + " curves, N = " + std::to_string(config.modes));
-  Expected<Eigen::MatrixXd> neutral = fit_curves(neutral_samples, config.closure, config.modes);
-  if (!neutral) return neutral.status();
-  const Eigen::MatrixXd curve_fit = *neutral;
-  model.neutral = curve_fit;
+  PDEFACE_ASSIGN_OR_RETURN(fits.neutral, fit_curves(fits.neutral_samples, config.closure, config.modes));
 
   if (config.fit_uv && src.neutral.has_texcoords()) {
     std::vector<Eigen::MatrixXd> uv(static_cast<size_t>(n));
     for (int c = 0; c < n; ++c) uv[size_t(c)] = curve_texcoords(src.curves, c, src.neutral);
-    Expected<Eigen::MatrixXd> uv_fit = fit_curves(uv, config.closure, config.modes);
-    if (!uv_fit) return uv_fit.status();
-    model.uv = *uv_fit;
+    PDEFACE_ASSIGN_OR_RETURN(fits.uv, fit_curves(uv, config.closure, config.modes));
   }
 
-  // Action-unit curve fits (independent of the smoothing).
-  std::vector<std::vector<Eigen::MatrixXd>> au_samples;
-  std::vector<Eigen::MatrixXd> au_fits;
   for (size_t i = 0; i < src.aus.size(); ++i) {
-    au_samples.push_back(au_curve_samples(config, src, src.aus[i]));
-    Expected<Eigen::MatrixXd> m = fit_curves(au_samples.back(), config.closure, config.modes);
+    fits.au_samples.push_back(au_curve_samples(config, src, src.aus[i]));
+    Expected<Eigen::MatrixXd> m = fit_curves(fits.au_samples.back(), config.closure, config.modes);
     if (!m) return Status(m.status().code(), m.status().message(), "aus." + src.aus[i].name);
-    au_fits.push_back(*m);
+    fits.aus.push_back(*m);
   }
   say(progress, "fitted " + std::to_string(src.aus.size()) + " action units");
+  return fits;
+}
 
+// The source's covered vertices, the targets of the surface refinement and of the smoothing's
+// score.
+struct CoveredPoints {
+  std::vector<int> ids;    // into src.neutral.vertices
+  Eigen::MatrixX3d points; // their neutral positions, metres
+  std::vector<int> all;    // 0 .. ids.size() - 1
+};
+
+CoveredPoints covered_points(const SourceData& src) {
+  CoveredPoints c;
+  c.ids = src.covered;
+  c.points.resize(Eigen::Index(c.ids.size()), 3);
+  for (size_t i = 0; i < c.ids.size(); ++i) c.points.row(Eigen::Index(i)) = src.neutral.vertices.row(c.ids[i]);
+  c.all.resize(c.ids.size());
+  for (size_t i = 0; i < c.all.size(); ++i) c.all[i] = int(i);
+  return c;
+}
+
+// Step 3: the surface refinement for `m`'s smoothing: sets m.neutral and, when `aus_out` is
+// given, the AU coefficient matrices (the curve fits when the method is curves only).
+Status refine_surface(const FitConfig& config, const SourceData& src, const CurveFits& fits,
+                      const CoveredPoints& covered, FaceModel& m, std::vector<Eigen::MatrixXd>* aus_out) {
   const Resolution eval{config.eval_u_per_patch, config.eval_v_samples};
-  std::vector<int> covered = src.covered;
-  Eigen::MatrixX3d covered_points(Eigen::Index(covered.size()), 3);
-  for (size_t i = 0; i < covered.size(); ++i) covered_points.row(Eigen::Index(i)) = src.neutral.vertices.row(covered[i]);
-  std::vector<int> all(covered.size());
-  for (size_t i = 0; i < all.size(); ++i) all[i] = int(i);
-
-  // Surface refinement for one smoothing value: returns the neutral and AU coefficient matrices.
-  auto refine = [&](FaceModel& m, std::vector<Eigen::MatrixXd>* aus_out) -> Status {
-    m.neutral = curve_fit;
-    if (aus_out) *aus_out = au_fits;
-    if (config.method != FitMethod::kSurface) return Status::ok();
-    std::vector<SurfaceParameter> params(covered.size());
-    for (size_t i = 0; i < covered.size(); ++i) {
-      params[i] = parameter_from_projection(src.curves, covered_points.row(Eigen::Index(i)).transpose());
-    }
-    for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
-      Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
-                                                             config.surface_regularization, config.surface_seam_weight,
-                                                             src.curves.heights, config.surface_weld_weight);
-      if (!fitter) return fitter.status();
-      m.neutral = fitter->solve(covered_points, neutral_samples, curve_fit);
-      if (it + 1 < config.surface_iterations) {
-        Expected<PdeSurface> s = make_pde_surface(m, m.neutral, eval);
-        if (!s) return s.status();
-        for (size_t i = 0; i < covered.size(); ++i) {
-          params[i] = parameter_from_surface(*s, eval.u_per_patch, v_range(m.closure),
-                                             covered_points.row(Eigen::Index(i)).transpose());
+  m.neutral = fits.neutral;
+  if (aus_out) *aus_out = fits.aus;
+  if (config.method != FitMethod::kSurface) return Status::ok();
+  const Eigen::MatrixX3d& points = covered.points;
+  std::vector<SurfaceParameter> params(covered.ids.size());
+  for (size_t i = 0; i < covered.ids.size(); ++i) {
+    params[i] = parameter_from_projection(src.curves, points.row(Eigen::Index(i)).transpose());
+  }
+  for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
+    Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
+                                                           config.surface_regularization, config.surface_seam_weight,
+                                                           src.curves.heights, config.surface_weld_weight);
+    if (!fitter) return fitter.status();
+    m.neutral = fitter->solve(points, fits.neutral_samples, fits.neutral);
+    if (it + 1 < config.surface_iterations) {
+      PDEFACE_ASSIGN_OR_RETURN(PdeSurface s, make_pde_surface(m, m.neutral, eval));
+      for (size_t i = 0; i < covered.ids.size(); ++i) {
+        params[i] = parameter_from_surface(s, eval.u_per_patch, v_range(m.closure), points.row(Eigen::Index(i)).transpose());
+      }
+    } else if (aus_out) {
+      for (size_t a = 0; a < src.aus.size(); ++a) {
+        if (!src.aus[a].same_topology) continue;  // no vertex correspondence: keep the curve fit
+        Eigen::MatrixX3d targets(Eigen::Index(covered.ids.size()), 3);
+        for (size_t i = 0; i < covered.ids.size(); ++i) {
+          targets.row(Eigen::Index(i)) = src.aus[a].mesh.vertices.row(covered.ids[i]);
         }
-      } else if (aus_out) {
-        for (size_t a = 0; a < src.aus.size(); ++a) {
-          if (!src.aus[a].same_topology) continue;  // no vertex correspondence: keep the curve fit
-          Eigen::MatrixX3d targets(Eigen::Index(covered.size()), 3);
-          for (size_t i = 0; i < covered.size(); ++i) targets.row(Eigen::Index(i)) = src.aus[a].mesh.vertices.row(covered[i]);
-          (*aus_out)[a] = fitter->solve(targets, au_samples[a], au_fits[a]);
-          for (int extra = 0; extra < config.surface_au_iterations; ++extra) {
-            Expected<PdeSurface> s = make_pde_surface(m, (*aus_out)[a], eval);
-            if (!s) return s.status();
-            std::vector<SurfaceParameter> au_params(covered.size());
-            for (size_t i = 0; i < covered.size(); ++i) {
-              au_params[i] = parameter_from_surface(*s, eval.u_per_patch, v_range(m.closure),
-                                                    targets.row(Eigen::Index(i)).transpose());
-            }
-            Expected<SurfaceFitter> au_fitter = SurfaceFitter::create(m, au_params, src.curves.samples(),
-                                                                      config.surface_curve_weight,
-                                                                      config.surface_regularization,
-                                                                      config.surface_seam_weight, src.curves.heights,
-                                                                      config.surface_weld_weight);
-            if (!au_fitter) return au_fitter.status();
-            (*aus_out)[a] = au_fitter->solve(targets, au_samples[a], au_fits[a]);
+        (*aus_out)[a] = fitter->solve(targets, fits.au_samples[a], fits.aus[a]);
+        for (int extra = 0; extra < config.surface_au_iterations; ++extra) {
+          PDEFACE_ASSIGN_OR_RETURN(PdeSurface s, make_pde_surface(m, (*aus_out)[a], eval));
+          std::vector<SurfaceParameter> au_params(covered.ids.size());
+          for (size_t i = 0; i < covered.ids.size(); ++i) {
+            au_params[i] = parameter_from_surface(s, eval.u_per_patch, v_range(m.closure),
+                                                  targets.row(Eigen::Index(i)).transpose());
           }
+          Expected<SurfaceFitter> au_fitter = SurfaceFitter::create(m, au_params, src.curves.samples(),
+                                                                    config.surface_curve_weight,
+                                                                    config.surface_regularization,
+                                                                    config.surface_seam_weight, src.curves.heights,
+                                                                    config.surface_weld_weight);
+          if (!au_fitter) return au_fitter.status();
+          (*aus_out)[a] = au_fitter->solve(targets, fits.au_samples[a], fits.aus[a]);
         }
       }
     }
-    return Status::ok();
-  };
+  }
+  return Status::ok();
+}
 
-  // Smoothing: fixed, or the candidate with the smallest neutral RMS.
+// Step 4: the smoothing a, fixed or the candidate with the smallest symmetric neutral RMS.
+Expected<double> choose_smoothing(const FitConfig& config, const SourceData& src, const CurveFits& fits,
+                                  const CoveredPoints& covered, const FaceModel& model, FitDiagnostics* diagnostics,
+                                  const ProgressFn& progress) {
+  const Resolution eval{config.eval_u_per_patch, config.eval_v_samples};
   std::vector<double> candidates = config.smoothing ? std::vector<double>{*config.smoothing} : config.smoothing_candidates;
   double best_rms = 1e300, best_a = candidates.front();
   for (double a : candidates) {
     FaceModel trial = model;
     trial.smoothing = a;
-    PDEFACE_RETURN_IF_ERROR(refine(trial, nullptr));
-    Expected<PdeSurface> s = make_pde_surface(trial, trial.neutral, eval);
-    if (!s) return s.status();
-    const DistanceStats st = distance_stats(distances_to(s->bvh, covered_points, all));
-    const DistanceStats back = distance_stats(pde_to_source(*s, *src.surface_bvh, src.curves.projection));
+    PDEFACE_RETURN_IF_ERROR(refine_surface(config, src, fits, covered, trial, nullptr));
+    PDEFACE_ASSIGN_OR_RETURN(PdeSurface s, make_pde_surface(trial, trial.neutral, eval));
+    const DistanceStats st = distance_stats(distances_to(s.bvh, covered.points, covered.all));
+    const DistanceStats back = distance_stats(pde_to_source(s, *src.surface_bvh, src.curves.projection));
     const double score = std::sqrt(0.5 * (st.rms_mm * st.rms_mm + back.rms_mm * back.rms_mm));
     if (diagnostics) diagnostics->smoothing_trials.push_back({a, st.rms_mm, back.rms_mm, score});
     char line[200];
@@ -316,18 +344,21 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
       best_a = a;
     }
   }
-  model.smoothing = best_a;
-  std::vector<Eigen::MatrixXd> au_final;
-  PDEFACE_RETURN_IF_ERROR(refine(model, &au_final));
+  return best_a;
+}
 
-  // Sparse descriptors.
+// Step 5: sparse descriptors, the rows that move more than the threshold, small coefficients
+// zeroed.
+std::vector<Descriptor> sparse_descriptors(const FitConfig& config, const SourceData& src,
+                                           const std::vector<Eigen::MatrixXd>& au_final, const Eigen::MatrixXd& neutral) {
   const double threshold = config.descriptor_threshold_mm * 1e-3;
   const double floor = config.coefficient_floor_mm * 1e-3;
+  std::vector<Descriptor> out;
   for (size_t a = 0; a < src.aus.size(); ++a) {
-    const Eigen::MatrixXd delta = au_final[a] - model.neutral;
+    const Eigen::MatrixXd delta = au_final[a] - neutral;
     Descriptor d;
     d.name = src.aus[a].name;
-    for (int c = 0; c < n; ++c) {
+    for (int c = 0; c < int(delta.rows()); ++c) {
       if (delta.row(c).cwiseAbs().maxCoeff() > threshold) d.rows.push_back(c);
     }
     d.delta.resize(Eigen::Index(d.rows.size()), delta.cols());
@@ -337,10 +368,14 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
         if (std::abs(d.delta(Eigen::Index(r), k)) < floor) d.delta(Eigen::Index(r), k) = 0;
       }
     }
-    model.descriptors.push_back(std::move(d));
+    out.push_back(std::move(d));
   }
-  // Size options: the q16 file step is a power of two, so values rounded to a coarser power of
-  // two share low zero bits that deflate removes; zeroed high modes cost almost nothing.
+  return out;
+}
+
+// Step 6, size options: the q16 file step is a power of two, so values rounded to a coarser
+// power of two share low zero bits that deflate removes; zeroed high modes cost almost nothing.
+void apply_size_options(const FitConfig& config, FaceModel& model) {
   auto snap = [](Eigen::MatrixXd& m, double quantum) {
     if (quantum <= 0) return;
     const double step = std::ldexp(1.0, int(std::floor(std::log2(quantum))));
@@ -361,6 +396,22 @@ Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& sr
     cap_modes(model.uv, 2, config.uv_modes);
     snap(model.uv, config.uv_quantum);
   }
+}
+
+}  // namespace
+
+Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& src, FitDiagnostics* diagnostics,
+                                   const ProgressFn& progress) {
+  FaceModel model = model_header(config, src);
+  PDEFACE_ASSIGN_OR_RETURN(const CurveFits fits, fit_source_curves(config, src, progress));
+  model.neutral = fits.neutral;
+  if (fits.uv.size() > 0) model.uv = fits.uv;
+  const CoveredPoints covered = covered_points(src);
+  PDEFACE_ASSIGN_OR_RETURN(model.smoothing, choose_smoothing(config, src, fits, covered, model, diagnostics, progress));
+  std::vector<Eigen::MatrixXd> au_final;
+  PDEFACE_RETURN_IF_ERROR(refine_surface(config, src, fits, covered, model, &au_final));
+  model.descriptors = sparse_descriptors(config, src, au_final, model.neutral);
+  apply_size_options(config, model);
   PDEFACE_RETURN_IF_ERROR(validate_model(model));
   return model;
 }
