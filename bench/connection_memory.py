@@ -9,21 +9,11 @@ count, closes them and prints VmRSS again.
          head: a head of 28 KB, unfinished
 """
 import argparse
-import re
 import resource
 import socket
-import subprocess
 import time
 
-
-def mem(pid):
-    out = {}
-    with open("/proc/%d/status" % pid) as f:
-        for line in f:
-            if line.startswith(("VmRSS", "VmHWM", "Threads")):
-                k, v = line.split(":")
-                out[k] = int(v.split()[0]) / (1 if k == "Threads" else 1024.0)
-    return out
+from bench_server import mem, start_server
 
 
 def main():
@@ -35,17 +25,9 @@ def main():
     a = ap.parse_args()
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     resource.setrlimit(resource.RLIMIT_NOFILE, (min(hard, max(soft, 2 * a.n + 64)), hard))
-    p = subprocess.Popen([a.server, "--port", "0", "--web-root", ""], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True)
-    port = None
-    for line in p.stderr:
-        m = re.search(r"listening on http://127\.0\.0\.1:(\d+)", line)
-        if m:
-            port = int(m.group(1))
-        if "ready:" in line:
-            break
+    p, port = start_server(a.server)
     time.sleep(0.5)
-    print("ready", mem(p.pid))
+    print("ready", mem(p.pid, threads=True))
     socks = []
     for _ in range(a.n):
         s = socket.create_connection(("127.0.0.1", port))
@@ -57,11 +39,11 @@ def main():
         else:
             s.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\n" + (b"X-Q: " + b"q" * 7000 + b"\r\n") * 4)
     time.sleep(3)
-    print(a.mode, a.n, mem(p.pid))
+    print(a.mode, a.n, mem(p.pid, threads=True))
     for s in socks:
         s.close()
     time.sleep(1)
-    print("closed", mem(p.pid))
+    print("closed", mem(p.pid, threads=True))
     p.terminate()
     p.wait()
 

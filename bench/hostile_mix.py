@@ -17,10 +17,11 @@ import os
 import random
 import re
 import socket
-import subprocess
 import sys
 import threading
 import time
+
+from bench_server import mem, start_server
 
 AUS = ["AU1", "AU2", "AU4", "AU5", "AU6", "AU7", "AU9", "AU10", "AU12", "AU15", "AU17", "AU20", "AU23", "AU25", "AU26",
        "L12", "R12", "L6", "R6"]
@@ -128,16 +129,6 @@ def exchange(port, data, how, counts, lock):
         counts[key] += 1
 
 
-def mem(pid):
-    out = {}
-    with open("/proc/%d/status" % pid) as f:
-        for line in f:
-            if line.startswith(("VmRSS", "VmHWM")):
-                k, v = line.split(":")
-                out[k] = int(v.split()[0]) / 1024.0
-    return out
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--requests", type=int, default=20000)
@@ -149,17 +140,11 @@ def main():
     ap.add_argument("--seed", type=int, default=13)
     ap.add_argument("server_args", nargs="*")
     a = ap.parse_args()
-    proc = subprocess.Popen([a.server, "--port", "0", "--web-root", ""] + a.server_args,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    port = None
-    for line in proc.stderr:
-        m = re.search(r"listening on http://127\.0\.0\.1:(\d+)", line)
-        if m:
-            port = int(m.group(1))
+    def show_bound(line):
         if "memory bound" in line:
             print(line.strip().split("] ", 2)[-1], flush=True)
-        if "ready:" in line:
-            break
+
+    proc, port = start_server(a.server, a.server_args, on_line=show_bound)
     threading.Thread(target=lambda: [None for _ in proc.stderr], daemon=True).start()
     print("ready: VmRSS %.1f MiB" % mem(proc.pid)["VmRSS"], flush=True)
     counts = collections.Counter()

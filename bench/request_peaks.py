@@ -9,20 +9,10 @@ server/face_service.cpp and server/rig_service.cpp are calibrated against these 
                                                         Accept-Encoding: gzip)
 """
 import argparse
-import re
 import socket
-import subprocess
 import time
 
-
-def mem(pid):
-    out = {}
-    with open("/proc/%d/status" % pid) as f:
-        for line in f:
-            if line.startswith(("VmRSS", "VmHWM")):
-                k, v = line.split(":")
-                out[k] = int(v.split()[0]) / 1024.0
-    return out
+from bench_server import mem, start_server
 
 
 def exchange(port, data):
@@ -46,15 +36,7 @@ def main():
     a = ap.parse_args()
     coding = "Accept-Encoding: gzip\r\n" if a.gzip else ""
     for t in a.targets:
-        p = subprocess.Popen([a.server, "--port", "0", "--web-root", ""], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True)
-        port = None
-        for line in p.stderr:
-            m = re.search(r"listening on http://127\.0\.0\.1:(\d+)", line)
-            if m:
-                port = int(m.group(1))
-            if "ready:" in line:
-                break
+        p, port = start_server(a.server)
         exchange(port, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
         time.sleep(0.3)
         before = mem(p.pid)

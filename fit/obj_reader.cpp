@@ -55,6 +55,34 @@ int resolve_index(long long index, long long count) {
   return -1;
 }
 
+// Appends the numbers of a "v" line (3: x y z) or a "vt" line (2: u v) to `out`, which holds
+// at most limits.max_vertices points; the errors name the line.
+Status read_coordinates(const std::vector<std::string_view>& tokens, bool texcoord, const ObjLimits& limits,
+                        const std::string& name, size_t line_number, std::vector<double>& out) {
+  const size_t dims = texcoord ? 2 : 3;
+  if (tokens.size() < dims + 1) {
+    return invalid_argument(at_line(name, line_number) +
+                                (texcoord ? ": texture coordinate needs 2 values" : ": vertex needs 3 coordinates"),
+                            name);
+  }
+  if (out.size() / dims >= size_t(limits.max_vertices)) {
+    return out_of_range(at_line(name, line_number) +
+                            (texcoord ? std::string(": too many texture coordinates")
+                                      : ": more than " + std::to_string(limits.max_vertices) + " vertices"),
+                        name);
+  }
+  for (size_t d = 0; d < dims; ++d) {
+    double x = 0;
+    if (!parse_double(tokens[d + 1], x)) {
+      return invalid_argument(at_line(name, line_number) + (texcoord ? ": texture coordinate '" : ": vertex coordinate '") +
+                                  std::string(tokens[d + 1].substr(0, 32)) + "' is not a finite number",
+                              name);
+    }
+    out.push_back(x);
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name, const ObjLimits& limits) {
@@ -91,42 +119,10 @@ Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name,
     }
     if (tokens.empty()) continue;
     const std::string_view kind = tokens[0];
-    if (kind == "v") {
-      if (tokens.size() < 4) {
-        return invalid_argument(at_line(name, line_number) + ": vertex needs 3 coordinates", name);
-      }
-      if (positions.size() / 3 >= size_t(limits.max_vertices)) {
-        return out_of_range(at_line(name, line_number) + ": more than " + std::to_string(limits.max_vertices) +
-                                " vertices",
-                            name);
-      }
-      for (int d = 0; d < 3; ++d) {
-        double x = 0;
-        if (!parse_double(tokens[size_t(d) + 1], x)) {
-          return invalid_argument(at_line(name, line_number) + ": vertex coordinate '" +
-                                      std::string(tokens[size_t(d) + 1].substr(0, 32)) +
-                                      "' is not a finite number",
-                                  name);
-        }
-        positions.push_back(x);
-      }
-    } else if (kind == "vt") {
-      if (tokens.size() < 3) {
-        return invalid_argument(at_line(name, line_number) + ": texture coordinate needs 2 values", name);
-      }
-      if (texcoords.size() / 2 >= size_t(limits.max_vertices)) {
-        return out_of_range(at_line(name, line_number) + ": too many texture coordinates", name);
-      }
-      for (int d = 0; d < 2; ++d) {
-        double x = 0;
-        if (!parse_double(tokens[size_t(d) + 1], x)) {
-          return invalid_argument(at_line(name, line_number) + ": texture coordinate '" +
-                                      std::string(tokens[size_t(d) + 1].substr(0, 32)) +
-                                      "' is not a finite number",
-                                  name);
-        }
-        texcoords.push_back(x);
-      }
+    if (kind == "v" || kind == "vt") {
+      const bool texcoord = kind == "vt";
+      PDEFACE_RETURN_IF_ERROR(read_coordinates(tokens, texcoord, limits, name, line_number,
+                                               texcoord ? texcoords : positions));
     } else if (kind == "g") {
       // The first name is the group ("g" alone returns to no group).
       if (tokens.size() < 2) {

@@ -18,19 +18,13 @@
 #include "fit/fit_model.h"
 #include "fit/mesh_bvh.h"
 #include "fit/obj_reader.h"
+#include "tests/fit/fit_test_files.h"
 
 namespace pdeface::fit {
 namespace {
 
-std::string temp_dir() {
-  const std::filesystem::path d = std::filesystem::path(PDEFACE_TEST_TMP) /
-                                  ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d.string();
-}
-
-void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+using testing::temp_dir;
+using testing::write;
 
 constexpr double kR = 0.1;            // head radius (m)
 constexpr double kCz = -0.1;          // centre z: the front pole (nose tip) is at the origin

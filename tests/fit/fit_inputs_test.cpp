@@ -8,21 +8,13 @@
 
 #include "fit/fit_config.h"
 #include "fit/fit_model.h"
+#include "tests/fit/fit_test_files.h"
 
 namespace pdeface::fit {
 namespace {
 
-std::string temp_dir() {
-  // One directory per test: ctest runs these tests in parallel, and each writes its own
-  // config.json.
-  const std::filesystem::path d = std::filesystem::path(PDEFACE_TEST_TMP) /
-                                  ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d.string();
-}
-
-void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+using testing::temp_dir;
+using testing::write;
 
 const char* kMesh = "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nv 0 0 0.2\nf 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\n";
 
