@@ -17,12 +17,24 @@
 FROM debian:bookworm AS build
 ENV DEBIAN_FRONTEND=noninteractive
 # setup.sh needs only these to start; it installs everything else it lists.
-RUN apt-get update -q \
+# apt keeps what it downloads (the base's docker-clean would delete it), in the cache mount.
+RUN --mount=type=cache,id=pdeface-apt,target=/var/cache/apt,sharing=locked \
+    rm -f /etc/apt/apt.conf.d/docker-clean \
+ && echo 'Binary::apt::APT::Keep-Downloaded-Packages "true";' > /etc/apt/apt.conf.d/keep-cache \
+ && apt-get update -q \
  && apt-get install -y -q --no-install-recommends ca-certificates git \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
-RUN scripts/setup.sh --image
+# Cache mounts (BuildKit's and buildah's syntax; they are not layers, nothing of them is in the
+# image): apt's downloaded packages, npm's cache and ccache's objects stay on the build host
+# between builds, so a rebuild after a source change downloads nothing again and recompiles
+# only what changed (setup.sh --image installs ccache, scripts/packages.d/build.txt; the
+# objects are keyed relative to /src, scripts/cmake_configure.sh).
+RUN --mount=type=cache,id=pdeface-apt,target=/var/cache/apt,sharing=locked \
+    --mount=type=cache,id=pdeface-npm,target=/root/.npm \
+    --mount=type=cache,id=pdeface-ccache,target=/root/.cache/ccache \
+    scripts/setup.sh --image
 # The Debian packages that own the shared libraries of the two binaries: the runtime stage
 # installs these. (ldd may print /lib paths that dpkg registered under /usr/lib, or a symlink:
 # try each.)

@@ -39,7 +39,12 @@ case "$kind" in
   *) echo "usage: scripts/cmake_configure.sh release|asan|fuzz|wasm [cmake args...]" >&2; exit 2 ;;
 esac
 [ -z "$cxx" ] || args+=(-DCMAKE_CXX_COMPILER="$cxx")
-[ "$kind" = wasm ] || ! command -v ccache > /dev/null || args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+# ccache keys paths relative to the checkout (CCACHE_BASEDIR) and leaves the build directory
+# out of the key (CCACHE_NOHASHDIR: -g1 would put it in), so another clone or worktree of the
+# same sources, wherever it is, is a cache hit; its line tables then name the first clone's
+# build directory, which only a debugger's source lookup would notice.
+[ "$kind" = wasm ] || ! command -v ccache > /dev/null ||
+  args+=("-DCMAKE_CXX_COMPILER_LAUNCHER=/usr/bin/env;CCACHE_BASEDIR=$PWD;CCACHE_NOHASHDIR=1;ccache")
 
 cache="$dir/CMakeCache.txt"
 if [ -f "$cache" ]; then

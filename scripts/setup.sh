@@ -5,7 +5,7 @@
 # usage: scripts/setup.sh [--no-build] [--image]
 #   --no-build  install only
 #   --image     only what the server image's build stage needs (docker/Dockerfile): the core,
-#               server and fit (the CLI's report) packages and the web front-end's runtime npm
+#               server and fit (the CLI's report) packages, ccache and the web front-end's runtime npm
 #               packages (three.js); none of the test, benchmark or fuzzing tools of
 #               scripts/packages.d/; and it builds only the two binaries of the image
 #               (pdeface-server, pdeface), no tests, and not the WebAssembly engine (no
@@ -30,7 +30,7 @@ packages=(
 )
 # Each part of the project lists the further Debian packages it needs in scripts/packages.d/.
 lists=(scripts/packages.d/*.txt)
-[ "$image" = 0 ] || lists=(scripts/packages.d/server.txt scripts/packages.d/fit.txt)
+[ "$image" = 0 ] || lists=(scripts/packages.d/build.txt scripts/packages.d/server.txt scripts/packages.d/fit.txt)
 for list in "${lists[@]}"; do
   [ -e "$list" ] || continue
   while read -r p; do packages+=("$p"); done < <(grep -v '^#' "$list" | tr ' ' '\n' | grep .)
