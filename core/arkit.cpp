@@ -1,6 +1,9 @@
 #include "core/arkit.h"
 
+#include <algorithm>
 #include <cctype>
+
+#include "core/face_model.h"
 
 namespace pdeface {
 
@@ -132,15 +135,71 @@ const ArkitShape* find_arkit_shape(std::string_view name) {
   return nullptr;
 }
 
-std::string arkit_name_for_au(std::string_view canonical_au) {
+namespace {
+
+// The one ARKit-52 shape of `table` that is exactly `au` at weight 1, or empty.
+std::string single_shape_for(const std::vector<ArkitShape>& table, std::string_view au) {
   std::string found;
-  for (const ArkitShape& s : arkit_shapes()) {
-    if (s.terms.size() == 1 && s.terms[0].au == canonical_au && s.terms[0].weight == 1.0) {
+  for (const ArkitShape& s : table) {
+    if (s.terms.size() == 1 && s.terms[0].au == au && s.terms[0].weight == 1.0 && is_arkit52_name(s.name)) {
       if (!found.empty()) return {};
       found = s.name;
     }
   }
   return found;
+}
+
+}  // namespace
+
+std::string arkit_name_for_au(std::string_view canonical_au) { return single_shape_for(arkit_shapes(), canonical_au); }
+
+bool is_arkit52_name(std::string_view name) {
+  for (const ArkitShape& s : arkit_shapes()) {
+    if (s.name == name) return true;
+  }
+  return false;
+}
+
+const std::vector<ArkitShape>& ict_name_table() {
+  static const std::vector<ArkitShape> kTable = [] {
+    std::vector<ArkitShape> t;
+    for (const auto* list : {&arkit_shapes(), &ict_extra_shapes()}) {
+      for (const ArkitShape& s : *list) {
+        if (!s.terms.empty()) t.push_back(s);
+      }
+    }
+    std::sort(t.begin(), t.end(), [](const ArkitShape& a, const ArkitShape& b) { return a.name < b.name; });
+    return t;
+  }();
+  return kTable;
+}
+
+const std::vector<ArkitShape>& model_name_table(const FaceModel& model) {
+  return model.arkit_names.empty() ? ict_name_table() : model.arkit_names;
+}
+
+const ArkitShape* find_model_shape(const FaceModel& model, std::string_view name) {
+  const ArkitShape* shape = find_arkit_shape(name);
+  if (!shape || model.arkit_names.empty() || is_tracker_channel(shape->name)) return shape;
+  for (const ArkitShape& s : model.arkit_names) {
+    if (s.name == shape->name) return &s;
+  }
+  // Not in the model's table: the same shape without terms (static, as find_arkit_shape's).
+  static const std::vector<ArkitShape> kUnmapped = [] {
+    std::vector<ArkitShape> t;
+    for (const auto* list : {&arkit_shapes(), &ict_extra_shapes()}) {
+      for (const ArkitShape& s : *list) t.push_back({s.name, {}});
+    }
+    return t;
+  }();
+  for (const ArkitShape& s : kUnmapped) {
+    if (s.name == shape->name) return &s;
+  }
+  return nullptr;  // unreachable: every shape find_arkit_shape returns is in the lists above
+}
+
+std::string model_arkit_name_for_au(const FaceModel& model, std::string_view descriptor) {
+  return single_shape_for(model_name_table(model), descriptor);
 }
 
 }  // namespace pdeface

@@ -23,9 +23,11 @@ struct AuTerm {
 };
 
 struct ArkitShape {
-  const char* name;           // ARKit spelling, "mouthSmileLeft"
+  std::string name;           // ARKit spelling, "mouthSmileLeft"
   std::vector<AuTerm> terms;  // empty: no FACS counterpart in ICT's table (eyeLookUpLeft, tongueOut, ...)
 };
+
+struct FaceModel;
 
 // The 52 ARKit shapes in Apple's order, each with its AU terms:
 //   x_L / xLeft -> the one-sided AU ("L12"); shapes ARKit keeps bilateral map to the
@@ -58,5 +60,26 @@ bool is_tracker_channel(std::string_view name);
 // ("L12" -> "mouthSmileLeft", "AU1" -> "browInnerUp", "AU27" -> "jawOpen"); empty otherwise
 // ("AU12" is mouthSmileLeft + mouthSmileRight, two shapes).
 std::string arkit_name_for_au(std::string_view canonical_au);
+
+// ICT's table as a model's name table (FaceModel::arkit_names): every shape of arkit_shapes()
+// and ict_extra_shapes() that has terms, ascending by name.
+const std::vector<ArkitShape>& ict_name_table();
+
+// A model's own names: the table it was fitted with (its config's "arkit_names", stored in
+// the .pdef, format v3), or ICT's table for a model without one. In a model's table each
+// term's `au` is one of its descriptors.
+const std::vector<ArkitShape>& model_name_table(const FaceModel& model);
+
+// find_arkit_shape, then that shape as the model's table has it: its terms there, or no terms
+// when the table lacks it (skipped like eyeLookUpLeft). Tracker channels come back as they are.
+const ArkitShape* find_model_shape(const FaceModel& model, std::string_view name);
+
+// arkit_name_for_au over the model's table: the ARKit-52 shape that is exactly `descriptor`
+// at weight 1, when exactly one is ("AU26" -> "jawOpen" in makehuman-facs); ICT's extra
+// spellings (browInnerUp_L) are not ARKit names and are never returned.
+std::string model_arkit_name_for_au(const FaceModel& model, std::string_view descriptor);
+
+// True when `name` is one of the 52 ARKit shapes, spelled exactly as Apple does.
+bool is_arkit52_name(std::string_view name);
 
 }  // namespace pdeface

@@ -63,6 +63,44 @@ bool bounded(const Eigen::MatrixXd& m) {
 
 }  // namespace
 
+namespace {
+
+// The model's own ARKit/ICT name table (FaceModel::arkit_names).
+Status validate_name_table(const FaceModel& m) {
+  if (m.arkit_names.size() > kMaxNamedShapes) {
+    return out_of_range("at most " + std::to_string(kMaxNamedShapes) + " shapes", "arkit_names");
+  }
+  for (size_t i = 0; i < m.arkit_names.size(); ++i) {
+    const ArkitShape& s = m.arkit_names[i];
+    const std::string field = "arkit_names." + s.name.substr(0, 64);
+    const ArkitShape* known = find_arkit_shape(s.name);
+    if (!known || is_tracker_channel(s.name)) {
+      return invalid_argument("not an ARKit-52 or ICT shape name", field);
+    }
+    if (known->name != s.name) return invalid_argument("must be spelled " + known->name, field);
+    if (i > 0 && !(m.arkit_names[i - 1].name < s.name)) {
+      return invalid_argument("shapes must be unique and ascending by name", field);
+    }
+    if (s.terms.empty() || s.terms.size() > kMaxNameTerms) {
+      return invalid_argument("needs 1.." + std::to_string(kMaxNameTerms) + " descriptors", field);
+    }
+    for (size_t t = 0; t < s.terms.size(); ++t) {
+      const AuTerm& term = s.terms[t];
+      const std::string tf = field + "." + term.au.substr(0, 64);
+      if (m.descriptor_index(term.au) < 0) return not_found(m.no_such_descriptor(term.au), tf);
+      if (t > 0 && !(s.terms[t - 1].au < term.au)) {
+        return invalid_argument("descriptors must be unique and ascending by name", tf);
+      }
+      if (!std::isfinite(term.weight) || !(term.weight > 0) || term.weight > 1) {
+        return out_of_range("weight must be in (0, 1]", tf);
+      }
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
 Status validate_model(const FaceModel& m) {
   if (!valid_key(m.id)) return invalid_argument("id must be 1..64 characters of [A-Za-z0-9._-]", "id");
   if (m.name.size() > kMaxTextBytes) return out_of_range("name is longer than 4096 bytes", "name");
@@ -136,7 +174,7 @@ Status validate_model(const FaceModel& m) {
     }
     if (!bounded(d.delta)) return invalid_argument("a coefficient is not finite or over 1e6", field + "." + d.name);
   }
-  return Status::ok();
+  return validate_name_table(m);
 }
 
 Eigen::MatrixXd compose(const FaceModel& model, const DescriptorWeights& weights) {

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 
+#include "core/arkit.h"
 #include "core/fourier_curve.h"
 #include "core/status.h"
 
@@ -49,6 +50,9 @@ struct CurveSplit {
   std::vector<Opening> openings;  // ascending, disjoint
 };
 inline constexpr int kMaxSplits = 16;
+// A model's name table (format v3): at most this many shapes, each of 1..kMaxNameTerms terms.
+inline constexpr size_t kMaxNamedShapes = 128;
+inline constexpr size_t kMaxNameTerms = 8;
 inline constexpr int kMaxOpeningsPerSplit = 8;
 
 struct FaceModel {
@@ -67,6 +71,11 @@ struct FaceModel {
   Eigen::MatrixXd uv;
   std::vector<Descriptor> descriptors;
   std::vector<CurveSplit> splits;  // ascending curve; empty in version 1 files
+  // The model's ARKit and ICT names (format v3, the fit config's "arkit_names"): each shape an
+  // ARKit-52 or ICT-extra name in its canonical spelling, ascending by name, with its terms
+  // (descriptor names, ascending, weight in (0, 1]). Empty: ICT's table (core/arkit.h),
+  // which is what version 1 and 2 files mean.
+  std::vector<ArkitShape> arkit_names;
 
   int curve_count() const { return int(neutral.rows()); }
   int patch_count() const { return (curve_count() - int(splits.size()) - 1) / 3; }

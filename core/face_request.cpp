@@ -27,7 +27,8 @@ Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequ
   };
   for (const auto& [raw, w] : request.aus) {
     const std::string field = "aus." + raw.substr(0, 64);
-    if (const ArkitShape* shape = find_arkit_shape(raw)) {
+    // The model's own table first (its config's arkit_names), ICT's for a model without one.
+    if (const ArkitShape* shape = find_model_shape(model, raw)) {
       // ARKit trackers send all 52 coefficients every frame (and Live Link Face its head and
       // eye rotations, in radians, beside them), so a name this model cannot make is skipped
       // and listed, never an error, whatever its weight.

@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -151,6 +152,12 @@ bool get_matrix(Reader& rd, Eigen::Index rows, Eigen::Index cols, CoefficientEnc
 
 Status corrupt(const std::string& what) { return data_loss("model file is corrupt: " + what, "model"); }
 
+// The lowest version that holds the model: 3 with a name table, 2 with splits, else 1.
+uint16_t pdef_version(const FaceModel& m) {
+  if (!m.arkit_names.empty()) return kPdefVersion3;
+  return m.splits.empty() ? kPdefVersion1 : kPdefVersion;
+}
+
 }  // namespace
 
 Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& options) {
@@ -170,7 +177,7 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
   p.str(model.units);
   p.str(model.source);
   p.str(model.licence);
-  const uint16_t version = model.splits.empty() ? kPdefVersion1 : kPdefVersion;
+  const uint16_t version = pdef_version(model);
   if (version >= 2) {
     p.u16(uint16_t(model.splits.size()));
     for (const CurveSplit& sp : model.splits) {
@@ -190,6 +197,17 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
     p.u16(uint16_t(d.rows.size()));
     for (int r : d.rows) p.u16(uint16_t(r));
     if (!d.rows.empty()) put_matrix(p, d.delta, options.encoding);
+  }
+  if (version >= 3) {
+    p.u16(uint16_t(model.arkit_names.size()));
+    for (const ArkitShape& shape : model.arkit_names) {
+      p.str(shape.name);
+      p.u8(uint8_t(shape.terms.size()));
+      for (const AuTerm& t : shape.terms) {
+        p.str(t.au);
+        p.f64(t.weight);
+      }
+    }
   }
   (void)k;
   const std::string& raw = p.data();
@@ -225,8 +243,8 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   const uint16_t flags = h.u16();
   const uint32_t stored_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
   const uint32_t raw_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
-  if (version != kPdefVersion1 && version != kPdefVersion) {
-    return data_loss("unsupported .pdef version " + std::to_string(version) + " (this build reads versions 1 and 2)",
+  if (version != kPdefVersion1 && version != kPdefVersion && version != kPdefVersion3) {
+    return data_loss("unsupported .pdef version " + std::to_string(version) + " (this build reads versions 1 to 3)",
                      "model");
   }
   if ((flags & ~kFlagDeflate) != 0) return corrupt("unknown flags");
@@ -317,6 +335,24 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
     }
     if (!rd.ok()) return corrupt("truncated descriptor");
   }
+  if (version >= 3) {
+    // The name table: every count is checked before it sizes anything; validate_model then
+    // checks the names, their order, the descriptors they name and the weights.
+    const uint16_t shapes = rd.u16();
+    if (!rd.ok() || shapes == 0 || shapes > kMaxNamedShapes) return corrupt("bad name table size");
+    m.arkit_names.resize(shapes);
+    for (ArkitShape& shape : m.arkit_names) {
+      shape.name = rd.str(kMaxNameBytes);
+      const uint8_t terms = rd.u8();
+      if (!rd.ok() || terms == 0 || terms > kMaxNameTerms) return corrupt("bad name table entry");
+      shape.terms.resize(terms);
+      for (AuTerm& t : shape.terms) {
+        t.au = rd.str(kMaxNameBytes);
+        t.weight = rd.f64();
+      }
+      if (!rd.ok()) return corrupt("truncated name table");
+    }
+  }
   if (rd.remaining() != 0) return corrupt("trailing bytes after the last descriptor");
   const Status valid = validate_model(m);
   if (!valid.is_ok()) return data_loss("model file is invalid: " + valid.to_string(), "model");
@@ -357,7 +393,7 @@ Expected<std::string> save_model_json(const FaceModel& m) {
   PDEFACE_RETURN_IF_ERROR(validate_model(m));
   nlohmann::ordered_json j;
   j["format"] = "pdeface-model";
-  j["version"] = m.splits.empty() ? kPdefVersion1 : kPdefVersion;
+  j["version"] = pdef_version(m);
   j["id"] = m.id;
   j["name"] = m.name;
   j["units"] = m.units;
@@ -380,7 +416,49 @@ Expected<std::string> save_model_json(const FaceModel& m) {
   for (const Descriptor& d : m.descriptors) {
     j["descriptors"].push_back({{"name", d.name}, {"rows", d.rows}, {"delta", matrix_json(d.delta)}});
   }
+  if (!m.arkit_names.empty()) {
+    nlohmann::ordered_json names = nlohmann::ordered_json::object();
+    for (const ArkitShape& shape : m.arkit_names) {
+      nlohmann::ordered_json terms = nlohmann::ordered_json::object();
+      for (const AuTerm& t : shape.terms) terms[t.au] = t.weight;
+      names[shape.name] = std::move(terms);
+    }
+    j["arkit_names"] = std::move(names);
+  }
   return j.dump(1);
+}
+
+Expected<std::vector<ArkitShape>> parse_name_table(const json& j, const std::string& field) {
+  if (!j.is_object() || j.empty() || j.size() > kMaxNamedShapes) {
+    return invalid_argument("must be an object of 1.." + std::to_string(kMaxNamedShapes) +
+                                " ARKit or ICT shapes -> {descriptor: weight}",
+                            field);
+  }
+  std::vector<ArkitShape> out;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string sf = field + "." + it.key().substr(0, 64);
+    const ArkitShape* known = find_arkit_shape(it.key());
+    if (!known || is_tracker_channel(known->name)) return invalid_argument("not an ARKit-52 or ICT shape name", sf);
+    const json& terms = it.value();
+    if (!terms.is_object() || terms.empty() || terms.size() > kMaxNameTerms) {
+      return invalid_argument("must be an object of 1.." + std::to_string(kMaxNameTerms) + " descriptor -> weight", sf);
+    }
+    ArkitShape shape{known->name, {}};
+    for (auto t = terms.begin(); t != terms.end(); ++t) {
+      const std::string tf = sf + "." + t.key().substr(0, 64);
+      if (t.key().empty() || t.key().size() > kMaxNameBytes) return invalid_argument("descriptor name must be 1..64 bytes", tf);
+      if (!t.value().is_number()) return invalid_argument("weight must be a number", tf);
+      const double w = t.value().get<double>();
+      if (!std::isfinite(w) || !(w > 0) || w > 1) return out_of_range("weight must be in (0, 1]", tf);
+      shape.terms.push_back({t.key(), w});
+    }
+    for (const ArkitShape& other : out) {
+      if (other.name == shape.name) return invalid_argument("names " + shape.name + " twice", sf);
+    }
+    out.push_back(std::move(shape));
+  }
+  std::sort(out.begin(), out.end(), [](const ArkitShape& a, const ArkitShape& b) { return a.name < b.name; });
+  return out;
 }
 
 Expected<FaceModel> load_model_json(std::string_view text) {
@@ -398,8 +476,9 @@ Expected<FaceModel> load_model_json(std::string_view text) {
     return invalid_argument("must be \"pdeface-model\"", "format");
   }
   if (!j.contains("version") || !j["version"].is_number_integer() ||
-      (j["version"].get<int64_t>() != kPdefVersion1 && j["version"].get<int64_t>() != kPdefVersion)) {
-    return invalid_argument("unsupported version (this build reads versions 1 and 2)", "version");
+      (j["version"].get<int64_t>() != kPdefVersion1 && j["version"].get<int64_t>() != kPdefVersion &&
+       j["version"].get<int64_t>() != kPdefVersion3)) {
+    return invalid_argument("unsupported version (this build reads versions 1 to 3)", "version");
   }
   FaceModel m;
   if (j.contains("splits")) {
@@ -481,6 +560,10 @@ Expected<FaceModel> load_model_json(std::string_view text) {
       return invalid_argument("delta must be rows x 3K numbers", field);
     }
     m.descriptors.push_back(std::move(d));
+  }
+  if (j.contains("arkit_names")) {
+    if (j["version"].get<int64_t>() < 3) return invalid_argument("arkit_names need version 3", "arkit_names");
+    PDEFACE_ASSIGN_OR_RETURN(m.arkit_names, parse_name_table(j["arkit_names"], "arkit_names"));
   }
   PDEFACE_RETURN_IF_ERROR(validate_model(m));
   return m;

@@ -6,6 +6,9 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include "core/face_model.h"
 #include "core/status.h"
@@ -13,9 +16,12 @@
 namespace pdeface {
 
 // Files with split curves (eye and mouth openings) are version 2; models without are still
-// written as version 1, byte for byte as before. Loaders read both.
+// written as version 1, byte for byte as before. A model with a name table of its own
+// (FaceModel::arkit_names) is version 3: version 2's layout plus the table after the last
+// descriptor. Loaders read all three.
 inline constexpr uint16_t kPdefVersion = 2;
 inline constexpr uint16_t kPdefVersion1 = 1;
+inline constexpr uint16_t kPdefVersion3 = 3;
 // Largest .pdef file accepted (and largest inflated payload): far above any real model.
 inline constexpr size_t kMaxModelFileBytes = 64u << 20;
 
@@ -38,6 +44,13 @@ Expected<FaceModel> load_pdef(std::string_view bytes);
 // JSON form: same content, numbers as JSON numbers (shortest round-trip form).
 Expected<std::string> save_model_json(const FaceModel& model);
 Expected<FaceModel> load_model_json(std::string_view text);
+
+// A name table in JSON, as the fit config's "arkit_names" and the model JSON's have it:
+// {"jawOpen": {"AU26": 1}, "mouthRollLower": {"AU28": 0.5}, ...}, each key an ARKit-52 or ICT
+// shape name in any spelling find_arkit_shape takes (stored canonical), each value 1..8
+// descriptor -> weight in (0, 1]. Returns the table ascending by name; errors name the field
+// (`field`.shape.descriptor). Whether the descriptors exist is validate_model's check.
+Expected<std::vector<ArkitShape>> parse_name_table(const nlohmann::json& j, const std::string& field);
 
 // File helpers. read_file caps the size at kMaxModelFileBytes. write_file_atomic writes a
 // temporary file beside `path`, flushes it and renames it over `path`, so readers see the

@@ -26,20 +26,22 @@ DescriptorWeights arkit_recipe(const FaceModel& model, const ArkitShape& shape) 
 std::vector<RigTargetPlan> descriptor_targets(const FaceModel& model, int index, TargetNaming naming) {
   const std::string& name = model.descriptors[size_t(index)].name;
   if (naming == TargetNaming::kFacs) return {{name, {{index, 1.0}}}};
-  if (std::string arkit = arkit_name_for_au(name); !arkit.empty()) return {{arkit, {{index, 1.0}}}};
+  if (std::string arkit = model_arkit_name_for_au(model, name); !arkit.empty()) return {{arkit, {{index, 1.0}}}};
   if (name.size() > 2 && name.compare(0, 2, "AU") == 0) {
     // A bilateral AU that ARKit has as two one-sided shapes (AU12: mouthSmileLeft and
     // mouthSmileRight): those two, made of the model's L and R descriptors.
     const std::string number = name.substr(2);
-    const std::string left = arkit_name_for_au("L" + number), right = arkit_name_for_au("R" + number);
+    const std::string left = model_arkit_name_for_au(model, "L" + number),
+                      right = model_arkit_name_for_au(model, "R" + number);
     const int li = model.descriptor_index("L" + number), ri = model.descriptor_index("R" + number);
     if (!left.empty() && !right.empty() && li >= 0 && ri >= 0) return {{left, {{li, 1.0}}}, {right, {{ri, 1.0}}}};
     // An AU that ARKit splits into parts of itself (AU28: mouthRollLower and mouthRollUpper,
-    // half of it each): those parts, which add up to the AU.
+    // half of it each; in makehuman-facs's table the bilateral AU4 as browDownLeft and
+    // browDownRight): those parts, which add up to the AU.
     std::vector<RigTargetPlan> parts;
     double total = 0;
-    for (const ArkitShape& shape : arkit_shapes()) {
-      if (shape.terms.size() != 1 || shape.terms[0].au != name) continue;
+    for (const ArkitShape& shape : model_name_table(model)) {
+      if (shape.terms.size() != 1 || shape.terms[0].au != name || !is_arkit52_name(shape.name)) continue;
       parts.push_back({shape.name, {{index, shape.terms[0].weight}}});
       total += shape.terms[0].weight;
     }
@@ -56,9 +58,9 @@ Expected<NamePlan> plan_name(const FaceModel& model, const std::string& raw, Tar
     out.targets = descriptor_targets(model, index, naming);
     return out;
   }
-  if (const ArkitShape* shape = find_arkit_shape(raw)) {
+  if (const ArkitShape* shape = find_model_shape(model, raw)) {
     DescriptorWeights recipe = arkit_recipe(model, *shape);
-    if (recipe.empty()) {  // no AU in ICT's table (eyeLookUpLeft, HeadYaw), or one the model lacks
+    if (recipe.empty()) {  // no AU in the model's table (eyeLookUpLeft, HeadYaw), or one the model lacks
       out.skipped = shape->name;
       return out;
     }
@@ -93,14 +95,24 @@ Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string
         plan.targets.push_back({model.descriptors[i].name, {{int(i), 1.0}}});
       }
     } else {
+      std::vector<bool> used(model.descriptors.size(), false);
       for (const ArkitShape& shape : arkit_shapes()) {
-        DescriptorWeights recipe = arkit_recipe(model, shape);
+        DescriptorWeights recipe = arkit_recipe(model, *find_model_shape(model, shape.name));
         if (recipe.empty()) {
           plan.unavailable.push_back(shape.name);
           plan.skipped.push_back(shape.name);
         } else {
+          for (const auto& [index, w] : recipe) used[size_t(index)] = true;
           plan.targets.push_back({shape.name, recipe});
         }
+      }
+      // No descriptor is dropped: one that no ARKit-52 shape uses (AU26 in ICT's models,
+      // AU23 in makehuman-facs, the bilateral AU12 beside mouthSmileLeft/Right) keeps a target
+      // under its FACS name, unless an ARKit target already has that name.
+      for (size_t i = 0; i < model.descriptors.size(); ++i) {
+        const std::string& name = model.descriptors[i].name;
+        if (used[i] || is_arkit52_name(name)) continue;
+        plan.targets.push_back({name, {{int(i), 1.0}}});
       }
     }
     if (plan.targets.size() > kMaxRigTargets) {

@@ -1,10 +1,12 @@
 #include "fit/fit_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
 
+#include "core/model_io.h"
 #include "fit/obj_reader.h"
 
 namespace pdeface::fit {
@@ -293,6 +295,19 @@ Expected<std::vector<AuSpec>> parse_aus(const json& j) {
   return out;
 }
 
+// "arkit_names": the model's name table; every descriptor it names is one of "aus".
+Status parse_arkit_names(const json& j, FitConfig& c) {
+  if (!j.contains("arkit_names")) return Status::ok();
+  PDEFACE_ASSIGN_OR_RETURN(c.arkit_names, parse_name_table(j.at("arkit_names"), "arkit_names"));
+  for (const ArkitShape& shape : c.arkit_names) {
+    for (const AuTerm& t : shape.terms) {
+      const bool known = std::any_of(c.aus.begin(), c.aus.end(), [&](const AuSpec& a) { return a.name == t.au; });
+      if (!known) return not_found("names no AU of \"aus\"", "arkit_names." + shape.name + "." + t.au.substr(0, 64));
+    }
+  }
+  return Status::ok();
+}
+
 // "curves.openings": the openings on shared curves of a layout of `curve_count` curves.
 Expected<std::vector<OpeningSpec>> parse_openings(const json& cv, int curve_count) {
   std::vector<OpeningSpec> out;
@@ -508,6 +523,7 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
   PDEFACE_ASSIGN_OR_RETURN(c.surface, parse_surface(j));
   PDEFACE_RETURN_IF_ERROR(parse_shape_sources(j, c));
   PDEFACE_ASSIGN_OR_RETURN(c.aus, parse_aus(j));
+  PDEFACE_RETURN_IF_ERROR(parse_arkit_names(j, c));
   PDEFACE_RETURN_IF_ERROR(parse_curves(j, c));
   PDEFACE_RETURN_IF_ERROR(parse_fit_options(j, c));
   PDEFACE_RETURN_IF_ERROR(parse_report_options(j, c));

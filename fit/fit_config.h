@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "core/arkit.h"
 #include "core/fourier_curve.h"
 #include "core/status.h"
 
@@ -88,6 +89,10 @@ struct FitConfig {
   std::string shape_file = "{name}.obj";  // pattern: {name} is replaced by the shape name
   std::vector<std::string> shape_dirs;    // folders of data_dir searched in order for shapes (none: data_dir)
   std::vector<AuSpec> aus;
+  // "arkit_names": the model's ARKit and ICT names, shape -> {descriptor: weight}, ascending by
+  // shape (core/model_io.h parse_name_table). Absent: ICT's table (core/arkit.h). A table equal
+  // to ICT's is stored as none, so ICT's models stay version 1 and 2 files.
+  std::vector<ArkitShape> arkit_names;
 
   // Pre-processing (thesis 4.3.1).
   double metres_per_unit = 1;                 // from "units": "m", "cm", "mm" or a number

@@ -196,6 +196,15 @@ std::vector<Eigen::MatrixXd> au_curve_samples(const FitConfig& config, const Sou
 
 namespace {
 
+// Two name tables (both ascending by shape and, within one, by descriptor) alike.
+bool same_names(const std::vector<ArkitShape>& a, const std::vector<ArkitShape>& b) {
+  return std::equal(a.begin(), a.end(), b.begin(), b.end(), [](const ArkitShape& x, const ArkitShape& y) {
+    return x.name == y.name &&
+           std::equal(x.terms.begin(), x.terms.end(), y.terms.begin(), y.terms.end(),
+                      [](const AuTerm& p, const AuTerm& q) { return p.au == q.au && p.weight == q.weight; });
+  });
+}
+
 // Step 1: what the model says of itself (names, source, basis), before any fit.
 FaceModel model_header(const FitConfig& config, const SourceData& src) {
   FaceModel model;
@@ -208,6 +217,7 @@ FaceModel model_header(const FitConfig& config, const SourceData& src) {
   model.closure = config.closure;
   model.smoothing = config.smoothing.value_or(config.smoothing_candidates.front());
   model.splits = src.curves.splits;
+  model.arkit_names = same_names(config.arkit_names, ict_name_table()) ? std::vector<ArkitShape>{} : config.arkit_names;
   return model;
 }
 
