@@ -96,6 +96,15 @@ std::vector<int> mapped_thesis_curves(int au, int curves) {
   return out;
 }
 
+// Removes `descriptor` from the model's name table (and the shapes left with no term), so a
+// model without that descriptor is valid.
+void drop_names_of(FaceModel& m, const std::string& descriptor) {
+  for (ArkitShape& shape : m.arkit_names) {
+    std::erase_if(shape.terms, [&](const AuTerm& t) { return t.au == descriptor; });
+  }
+  std::erase_if(m.arkit_names, [](const ArkitShape& shape) { return shape.terms.empty(); });
+}
+
 Expected<size_t> saved_size(const FaceModel& m) {
   Expected<std::string> b = save_pdef(m);
   if (!b) return b.status();
@@ -297,6 +306,7 @@ Status add_descriptor_fields(const FaceModel& model, const std::string& name, si
   }
   FaceModel without = model;
   without.descriptors.erase(without.descriptors.begin() + model.descriptor_index(name));
+  drop_names_of(without, name);
   PDEFACE_ASSIGN_OR_RETURN(const size_t ws, saved_size(without));
   e["bytes"] = full_size - ws;
   return Status::ok();
@@ -623,7 +633,7 @@ std::string report_markdown(const ordered_json& j, const ReportFigures& f, const
   }
   const auto& b = j["bytes"];
   md += "## Bytes\n\n| what | bytes |\n|---|---|\n";
-  for (const char* k : {"model_file", "neutral_with_uv", "neutral_without_uv", "uv_curves", "descriptors_total",
+  for (const char* k : {"model_file", "neutral_with_uv", "neutral_without_uv", "uv_curves", "descriptors_total", "name_table",
                         "in_memory_doubles", "source_files_on_disk", "source_obj_uncompressed", "neutral_obj_uncompressed"}) {
     md += std::string("| ") + k + " | " + std::to_string(b[k].get<size_t>()) + " |\n";
   }
@@ -677,12 +687,14 @@ Expected<Creases> measure_creases(const FaceModel& model, const Resolution& res)
 
 // Where the bytes go: the model file's parts, the model in memory, and the source meshes.
 Expected<ordered_json> bytes_json(const FitConfig& config, const FaceModel& model, size_t file_bytes) {
-  FaceModel neutral_only = model;
+  FaceModel no_names = model;
+  no_names.arkit_names.clear();
+  FaceModel neutral_only = no_names;
   neutral_only.descriptors.clear();
   FaceModel no_uv = neutral_only;
   no_uv.uv.resize(0, 0);
-  Expected<size_t> n_only = saved_size(neutral_only), n_no_uv = saved_size(no_uv);
-  if (!n_only || !n_no_uv) return internal_error("cannot size the model", "report");
+  Expected<size_t> n_only = saved_size(neutral_only), n_no_uv = saved_size(no_uv), n_no_names = saved_size(no_names);
+  if (!n_only || !n_no_uv || !n_no_names) return internal_error("cannot size the model", "report");
   size_t source_gz = 0, source_raw = 0;
   std::set<std::string> files = {config.neutral};
   for (const AuSpec& a : config.aus) {
@@ -699,7 +711,8 @@ Expected<ordered_json> bytes_json(const FitConfig& config, const FaceModel& mode
                      {"neutral_with_uv", *n_only},
                      {"neutral_without_uv", *n_no_uv},
                      {"uv_curves", *n_only - *n_no_uv},
-                     {"descriptors_total", file_bytes - *n_only},
+                     {"descriptors_total", *n_no_names - *n_only},
+                     {"name_table", file_bytes - *n_no_names},
                      {"in_memory_doubles", in_memory_bytes(model)},
                      {"source_meshes", files.size()},
                      {"source_files_on_disk", source_gz},
