@@ -1,4 +1,9 @@
+#include <zlib.h>
+
+#include <cmath>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "core/face_request.h"
 #include "core/model_io.h"
@@ -137,10 +142,112 @@ TEST(ModelIo, BadSplitsAreRejectedNamingTheField) {
 
 TEST(ModelIo, NewerVersionIsAClearError) {
   std::string bytes = *save_pdef(make_analytic_head_model());
-  bytes[4] = 3;
+  bytes[4] = 4;
   auto r = load_pdef(bytes);
   ASSERT_FALSE(r.has_value());
-  EXPECT_NE(r.status().message().find("version 3"), std::string::npos);
+  EXPECT_NE(r.status().message().find("version 4"), std::string::npos);
+}
+
+// The analytic head (AU1, AU2, AU4, AU6, AU9, AU12, L12, R12, AU15, AU17) with a name table
+// of its own, as a fit config's "arkit_names" gives one.
+FaceModel model_with_names() {
+  FaceModel m = make_analytic_head_model();
+  m.arkit_names = {{"browDownLeft", {{"AU4", 0.5}}},
+                   {"browDownRight", {{"AU4", 0.5}}},
+                   {"browInnerUp_L", {{"AU1", 0.5}, {"AU2", 0.25}}},
+                   {"jawOpen", {{"AU17", 1}}}};
+  return m;
+}
+
+TEST(ModelIo, NameTableRoundTripsAsVersion3AndFilesWithoutStayAsTheyWere) {
+  const FaceModel m = model_with_names();
+  ASSERT_TRUE(validate_model(m).is_ok()) << validate_model(m).to_string();
+  for (CoefficientEncoding enc : {CoefficientEncoding::kFloat64, CoefficientEncoding::kQ16}) {
+    for (bool deflate : {false, true}) {
+      auto bytes = save_pdef(m, {enc, deflate});
+      ASSERT_TRUE(bytes.has_value()) << bytes.status().to_string();
+      EXPECT_EQ(uint8_t((*bytes)[4]), 3);
+      auto back = load_pdef(*bytes);
+      ASSERT_TRUE(back.has_value()) << back.status().to_string();
+      ASSERT_EQ(back->arkit_names.size(), 4u);
+      for (size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(back->arkit_names[i].name, m.arkit_names[i].name);
+        ASSERT_EQ(back->arkit_names[i].terms.size(), m.arkit_names[i].terms.size());
+        for (size_t t = 0; t < m.arkit_names[i].terms.size(); ++t) {
+          EXPECT_EQ(back->arkit_names[i].terms[t].au, m.arkit_names[i].terms[t].au);
+          EXPECT_EQ(back->arkit_names[i].terms[t].weight, m.arkit_names[i].terms[t].weight);
+        }
+      }
+      EXPECT_EQ(*save_pdef(*back, {enc, deflate}), *bytes);
+    }
+  }
+  // Without a table the bytes are those of a model that never had one (version 1 here).
+  FaceModel plain = m;
+  plain.arkit_names.clear();
+  EXPECT_EQ(*save_pdef(plain), *save_pdef(make_analytic_head_model()));
+  EXPECT_EQ(uint8_t((*save_pdef(plain))[4]), 1);
+  // JSON: the same table, version 3; a version 2 document with one is an error.
+  auto json = save_model_json(m);
+  ASSERT_TRUE(json.has_value());
+  EXPECT_NE(json->find("\"arkit_names\""), std::string::npos);
+  auto back = load_model_json(*json);
+  ASSERT_TRUE(back.has_value()) << back.status().to_string();
+  ASSERT_EQ(back->arkit_names.size(), 4u);
+  EXPECT_EQ(back->arkit_names[2].terms[1].weight, 0.25);
+  std::string v2 = *json;
+  v2.replace(v2.find("\"version\": 3"), 12, "\"version\": 2");
+  EXPECT_EQ(load_model_json(v2).status().field(), "arkit_names");
+  // Loaded whole or not at all: every truncated prefix, and a byte more, fail cleanly.
+  const std::string bytes = *save_pdef(m, {CoefficientEncoding::kQ16, false});
+  for (size_t n = 0; n < bytes.size(); n += 5) EXPECT_FALSE(load_pdef(bytes.substr(0, n)).has_value()) << n;
+}
+
+TEST(ModelIo, BadNameTablesAreRejectedNamingTheField) {
+  auto field_of = [](void (*change)(FaceModel&)) {
+    FaceModel m = model_with_names();
+    change(m);
+    return validate_model(m).field();
+  };
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].name = "jawOpened"; }), "arkit_names.jawOpened");
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].name = "HeadYaw"; }), "arkit_names.HeadYaw");
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].name = "jawopen"; }), "arkit_names.jawopen");
+  EXPECT_EQ(field_of([](FaceModel& m) { std::swap(m.arkit_names[0], m.arkit_names[3]); }), "arkit_names.browDownRight");
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].terms[0].au = "AU27"; }), "arkit_names.jawOpen.AU27");
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].terms[0].weight = 0; }), "arkit_names.jawOpen.AU17");
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].terms[0].weight = 1.5; }), "arkit_names.jawOpen.AU17");
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].terms[0].weight = std::nan(""); }), "arkit_names.jawOpen.AU17");
+  EXPECT_EQ(field_of([](FaceModel& m) { m.arkit_names[3].terms.clear(); }), "arkit_names.jawOpen");
+  EXPECT_EQ(field_of([](FaceModel& m) { std::swap(m.arkit_names[2].terms[0], m.arkit_names[2].terms[1]); }),
+            "arkit_names.browInnerUp_L.AU1");
+  // A .pdef whose table names a descriptor the file lacks is refused whole, naming the table.
+  FaceModel m = model_with_names();
+  std::string bytes = *save_pdef(m, {CoefficientEncoding::kFloat64, false});
+  const size_t at = bytes.rfind("AU17");
+  ASSERT_NE(at, std::string::npos);
+  bytes.replace(at, 4, "AU27");
+  // Re-seal the checksum so the loader reaches the table.
+  const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - 4));
+  for (int i = 0; i < 4; ++i) bytes[bytes.size() - 4 + size_t(i)] = char((crc >> (8 * i)) & 0xff);
+  auto r = load_pdef(bytes);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.status().message().find("arkit_names.jawOpen.AU27"), std::string::npos) << r.status().to_string();
+}
+
+TEST(ModelIo, NameTableJsonIsCanonicalAndErrorsNameTheField) {
+  const auto parse = [](const char* text) { return parse_name_table(nlohmann::json::parse(text), "arkit_names"); };
+  auto t = parse(R"({"mouthSmile_L": {"L12": 1}, "browInnerUp": {"AU1": 1}})");
+  ASSERT_TRUE(t.has_value()) << t.status().to_string();
+  ASSERT_EQ(t->size(), 2u);
+  EXPECT_EQ((*t)[0].name, "browInnerUp");
+  EXPECT_EQ((*t)[1].name, "mouthSmileLeft");  // ICT's spelling, stored as ARKit's
+  EXPECT_EQ(parse(R"({"smile": {"AU12": 1}})").status().field(), "arkit_names.smile");
+  EXPECT_EQ(parse(R"({"HeadYaw": {"AU12": 1}})").status().field(), "arkit_names.HeadYaw");
+  EXPECT_EQ(parse(R"({"jawOpen": {"AU26": 2}})").status().field(), "arkit_names.jawOpen.AU26");
+  EXPECT_EQ(parse(R"({"jawOpen": {"AU26": "1"}})").status().field(), "arkit_names.jawOpen.AU26");
+  EXPECT_EQ(parse(R"({"jawOpen": {}})").status().field(), "arkit_names.jawOpen");
+  EXPECT_EQ(parse(R"({"mouthSmile_L": {"L12": 1}, "mouthSmileLeft": {"L12": 1}})").status().code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(parse(R"([])").status().field(), "arkit_names");
 }
 
 TEST(ModelIo, JsonWithNonFiniteOrMisshapenNumbersIsRejected) {

@@ -6,6 +6,7 @@ add_executable(pdeface_rig_tests
 )
 target_compile_options(pdeface_rig_tests PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface_rig_tests PRIVATE pdeface_core meshoptimizer::meshoptimizer GTest::gtest_main)
+target_compile_definitions(pdeface_rig_tests PRIVATE PDEFACE_TEST_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 gtest_discover_tests(pdeface_rig_tests DISCOVERY_TIMEOUT 60)
 
 # Every rig and animation variant the CLI writes passes the Khronos glTF-Validator.

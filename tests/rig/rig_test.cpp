@@ -7,7 +7,10 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "core/face_request.h"
+#include "core/model_io.h"
 #include "core/rig.h"
 #include "core/synthetic_models.h"
 #include "tests/support/glb_reader.h"
@@ -46,15 +49,94 @@ TEST(RigPlan, DefaultFacsIsEveryDescriptorInOrder) {
   }
 }
 
-TEST(RigPlan, DefaultArkitIsEveryShapeTheModelCanMake) {
+TEST(RigPlan, DefaultArkitIsEveryShapeTheModelCanMakeThenEveryOtherDescriptor) {
   auto p = plan_rig(head(), {}, TargetNaming::kArkit);
   ASSERT_TRUE(p.has_value());
   // The analytic head has AU1, L12, R12 and AU17 as single ARKit shapes; AU2, AU4, AU6, AU9,
-  // AU15 exist only bilaterally, so their one-sided ARKit shapes are unavailable.
+  // AU15 exist only bilaterally, so their one-sided ARKit shapes are unavailable, and they
+  // (with the bilateral AU12) keep targets under their FACS names: no descriptor is dropped.
   EXPECT_EQ(names_of(*p), (std::vector<std::string>{"mouthSmileLeft", "mouthSmileRight", "mouthShrugLower",
-                                                     "browInnerUp"}));
-  EXPECT_EQ(p->unavailable.size() + p->targets.size(), 52u);
+                                                     "browInnerUp", "AU2", "AU4", "AU6", "AU9", "AU12", "AU15"}));
+  EXPECT_EQ(p->unavailable.size() + 4, 52u);
   EXPECT_NE(std::find(p->unavailable.begin(), p->unavailable.end(), "jawOpen"), p->unavailable.end());
+}
+
+// Every descriptor of `model` is in some target's recipe of its default ARKit rig, and the
+// target names are unique.
+void expect_every_descriptor_named(const FaceModel& model) {
+  auto p = plan_rig(model, {}, TargetNaming::kArkit);
+  ASSERT_TRUE(p.has_value()) << model.id << ": " << p.status().to_string();
+  std::set<int> used;
+  std::set<std::string> names;
+  for (const RigTargetPlan& t : p->targets) {
+    EXPECT_TRUE(names.insert(t.name).second) << model.id << ": target " << t.name << " twice";
+    for (const auto& [index, w] : t.recipe) used.insert(index);
+  }
+  for (size_t i = 0; i < model.descriptors.size(); ++i) {
+    EXPECT_TRUE(used.count(int(i))) << model.id << ": descriptor " << model.descriptors[i].name << " is in no target";
+  }
+}
+
+TEST(RigPlan, ModelsOwnNameTableNamesItsTargets) {
+  FaceModel m = head();
+  // As makehuman-facs's config: a bilateral AU stands for a Left/Right pair, half on each side.
+  m.arkit_names = {{"browDownLeft", {{"AU4", 0.5}}}, {"browDownRight", {{"AU4", 0.5}}}, {"jawOpen", {{"AU17", 1}}},
+                   {"mouthSmileLeft", {{"L12", 1}}}};
+  ASSERT_TRUE(validate_model(m).is_ok()) << validate_model(m).to_string();
+  auto p = plan_rig(m, {}, TargetNaming::kArkit);
+  ASSERT_TRUE(p.has_value());
+  // Only the table's shapes are ARKit targets (mouthSmileRight is not in it: R12 keeps its
+  // FACS name), then every descriptor no shape uses.
+  EXPECT_EQ(names_of(*p), (std::vector<std::string>{"jawOpen", "mouthSmileLeft", "browDownLeft", "browDownRight",
+                                                     "AU1", "AU2", "AU6", "AU9", "AU12", "R12", "AU15"}));
+  expect_every_descriptor_named(m);
+  // Asked for by FACS name under arkit: AU17 is jawOpen, AU4 its two halves.
+  auto some = plan_rig(m, {"AU17", "AU4", "mouthSmile_R"}, TargetNaming::kArkit);
+  ASSERT_TRUE(some.has_value()) << some.status().to_string();
+  EXPECT_EQ(names_of(*some), (std::vector<std::string>{"jawOpen", "browDownLeft", "browDownRight"}));
+  EXPECT_EQ(some->targets[1].recipe, (DescriptorWeights{{m.descriptor_index("AU4"), 0.5}}));
+  EXPECT_EQ(some->skipped, (std::vector<std::string>{"mouthSmileRight"}));
+  // Requests: both halves at 1 are AU4 at 1; jawOpen is AU17; a shape the table lacks is skipped.
+  FaceRequest req;
+  req.aus = {{"browDownLeft", 1}, {"browDown_R", 1}, {"jawOpen", 0.5}, {"mouthSmileRight", 1}};
+  auto r = resolve_face(m, req);
+  ASSERT_TRUE(r.has_value()) << r.status().to_string();
+  EXPECT_DOUBLE_EQ(r->named.at("AU4"), 1.0);
+  EXPECT_DOUBLE_EQ(r->named.at("AU17"), 0.5);
+  EXPECT_EQ(r->named.size(), 2u);
+  EXPECT_EQ(r->skipped, (std::vector<std::string>{"mouthSmileRight"}));
+  // The same model without a table reads names through ICT's.
+  req.aus = {{"jawOpen", 0.5}, {"mouthSmileRight", 1}};
+  r = resolve_face(head(), req);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_DOUBLE_EQ(r->named.at("R12"), 1.0);
+  EXPECT_EQ(r->skipped, (std::vector<std::string>{"jawOpen"}));
+}
+
+// The bundled models: each default ARKit rig names every descriptor; makehuman-facs's own
+// table gives it jawOpen (AU26) and mouthUpperUpLeft (L10), which ICT's table cannot.
+TEST(RigPlan, BundledModelsNameEveryDescriptor) {
+  for (const char* id : {"ict-hifi", "ict-thesis", "makehuman-facs"}) {
+    auto m = load_model_file(std::string(PDEFACE_TEST_MODELS_DIR) + "/" + id + ".pdef");
+    ASSERT_TRUE(m.has_value()) << m.status().to_string();
+    expect_every_descriptor_named(*m);
+  }
+  auto mh = load_model_file(std::string(PDEFACE_TEST_MODELS_DIR) + "/makehuman-facs.pdef");
+  ASSERT_TRUE(mh.has_value());
+  EXPECT_FALSE(mh->arkit_names.empty());
+  auto facs = plan_rig(*mh, {"jawOpen", "mouthUpperUpLeft"}, TargetNaming::kFacs);
+  ASSERT_TRUE(facs.has_value()) << facs.status().to_string();
+  EXPECT_EQ(names_of(*facs), (std::vector<std::string>{"AU26", "L10"}));
+  auto arkit = plan_rig(*mh, {"AU26", "L10", "AU4"}, TargetNaming::kArkit);
+  ASSERT_TRUE(arkit.has_value()) << arkit.status().to_string();
+  EXPECT_EQ(names_of(*arkit), (std::vector<std::string>{"jawOpen", "mouthUpperUpLeft", "browDownLeft", "browDownRight"}));
+  // ICT's models read their names through ICT's table (their files carry none).
+  auto hifi = load_model_file(std::string(PDEFACE_TEST_MODELS_DIR) + "/ict-hifi.pdef");
+  ASSERT_TRUE(hifi.has_value());
+  EXPECT_TRUE(hifi->arkit_names.empty());
+  arkit = plan_rig(*hifi, {"AU27", "L11"}, TargetNaming::kArkit);
+  ASSERT_TRUE(arkit.has_value());
+  EXPECT_EQ(names_of(*arkit), (std::vector<std::string>{"jawOpen", "mouthUpperUpLeft"}));
 }
 
 TEST(RigPlan, NamesFollowTheChosenVocabulary) {
