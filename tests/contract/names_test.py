@@ -17,6 +17,7 @@ checks = harness.Checks("names")
 PDEFACE = os.environ["PDEFACE"]
 OUT = sys.argv[1] if len(sys.argv) > 1 else "names-out"
 MODEL_FILE = os.path.join(harness.ROOT, "models", "ict-hifi.pdef")
+MH_FILE = os.path.join(harness.ROOT, "models", "makehuman-facs.pdef")
 RES = {"u_per_patch": 3, "v_samples": 13}  # small grids: names are what is tested
 RES_Q = "&u_per_patch=3&v_samples=13"
 CLI_RES = ["--u-per-patch", "3", "--v-samples", "13"]
@@ -47,6 +48,31 @@ def cli(args, out):
     p = subprocess.run([PDEFACE, *args, "--model", MODEL_FILE, *CLI_RES, "--out", out], capture_output=True, text=True)
     notes = [l.split("has no ")[1].split(";")[0] for l in p.stderr.splitlines() if "note: the model has no" in l]
     return p.returncode, notes, p.stderr
+
+
+def makehuman_names():
+    """makehuman-facs (served only when asked: --model) names through its own table (its
+    config's arkit_names): jawOpen is its AU26, mouthUpperUpLeft its L10, browDownLeft half its
+    bilateral AU4; its other descriptors keep their FACS names, on the server and in the CLI."""
+    s = harness.Server(["--model", MH_FILE])
+    try:
+        mh_facs = [a["name"] for a in s.request("GET", "/v1/models/makehuman-facs").json()["aus"]]
+        checks.check(len(mh_facs) == 47, "makehuman-facs has %d descriptors" % len(mh_facs))
+        m = s.request("GET", "/v1/rig?names=arkit" + RES_Q)
+        checks.check(m.status == 200, "makehuman-facs arkit rig: %d %s" % (m.status, m.body[:200]))
+        m_names = targets(m.body)[0] if m.status == 200 else []
+        checks.check(len(set(m_names)) == len(m_names) and all(n in ARKIT or n in mh_facs for n in m_names) and
+                     {"jawOpen", "mouthUpperUpLeft", "mouthUpperUpRight", "browDownLeft", "AU23", "AU25"} <= set(m_names),
+                     "makehuman-facs arkit rig: %s" % m_names)
+        p = subprocess.run([PDEFACE, "rig", "--names", "arkit", "--model", MH_FILE, *CLI_RES, "--out",
+                            os.path.join(OUT, "cli-makehuman-arkit.glb")], capture_output=True, text=True)
+        checks.check(p.returncode == 0 and targets(open(os.path.join(OUT, "cli-makehuman-arkit.glb"), "rb").read())[0] == m_names,
+                     "cli makehuman-facs arkit rig: exit %d %s" % (p.returncode, p.stderr[-300:]))
+        m = s.request("GET", "/v1/face?aus=jawOpen:0.5,mouthUpperUp_L:0.5,browDownLeft:1,browDownRight:1" + RES_Q)
+        checks.check(m.status == 200 and skipped_header(m) == [], "makehuman-facs ARKit names in a face: %d %r" %
+                     (m.status, skipped_header(m)))
+    finally:
+        s.stop()
 
 
 def main():
@@ -101,11 +127,15 @@ def main():
             checks.check(must in rig_names, "rig arkit: %s is a target" % must)
         for lacking in ["eyeLookDownLeft", "tongueOut", "mouthClose"]:
             checks.check(lacking in rig_skipped, "rig arkit: %s skipped" % lacking)
+        # The default arkit rig: the same ARKit targets, then every descriptor no ARKit shape
+        # uses under its FACS name (AU26, the bilateral AU12), so no descriptor is dropped.
         d = s.request("GET", "/v1/rig?names=arkit" + RES_Q)
         d_names, d_info, _ = targets(d.body)
-        checks.check(d_names == rig_names and skipped_header(d) == rig_skipped == d_info["skipped"],
+        extra = d_names[len(rig_names):]
+        checks.check(d_names[:len(rig_names)] == rig_names and skipped_header(d) == rig_skipped == d_info["skipped"],
                      "default arkit rig: %s skipped %s" % (d_names, skipped_header(d)))
-
+        checks.check(extra == [n for n in facs if n in extra] and all(n not in ARKIT for n in extra) and
+                     {"AU26", "AU12", "L1"} <= set(extra), "default arkit rig: FACS-named rest %s" % extra)
         weights = {n: 0.4 for n in ARKIT}
         weights.update({n: -0.3 for n in LIVE_LINK})  # radians, not weights: never range-checked
         for route in ["face", "synthesize"]:
@@ -188,6 +218,7 @@ def main():
                      "skipped per request: %r %r %r" % (skipped_header(a), skipped_header(b), skipped_header(c)))
     finally:
         s.stop()
+    makehuman_names()
     checks.finish()
 
 
