@@ -32,8 +32,14 @@ int main(int argc, char** argv) {
   pdeface::FaceModel head = pdeface::make_analytic_head_model(2, 13);
   // Keep two descriptors of the head: enough to exercise the descriptor records.
   head.descriptors.resize(2);
+  // The head with a name table of its own (format v3), as makehuman-facs has one.
+  pdeface::FaceModel named = head;
+  named.arkit_names = {{"browInnerUp", {{head.descriptors[0].name, 1}}},
+                       {"browOuterUpLeft", {{head.descriptors[0].name, 0.5}, {head.descriptors[1].name, 0.5}}},
+                       {"browOuterUpRight", {{head.descriptors[1].name, 0.5}}}};
   bool ok = true;
-  for (const auto& [name, model] : {std::pair{"cylinder", &cylinder}, {"vase", &vase}, {"head", &head}}) {
+  for (const auto& [name, model] :
+       {std::pair{"cylinder", &cylinder}, {"vase", &vase}, {"head", &head}, {"head-named", &named}}) {
     const std::string p = out + "/model_pdef/" + name;
     ok &= put(p + "-q16-deflate.pdef", pdeface::save_pdef(*model));
     ok &= put(p + "-f64.pdef", pdeface::save_pdef(*model, {CoefficientEncoding::kFloat64, false}));

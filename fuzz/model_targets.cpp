@@ -26,9 +26,9 @@ void put_u32(std::string& s, uint32_t v) {
 
 // A .pdef file around an uncompressed payload, with a correct header and checksum
 // (proto/model-format.md).
-std::string wrap_payload(std::string_view payload) {
+std::string wrap_payload(std::string_view payload, uint16_t version) {
   std::string f = "PDEF";
-  put_u16(f, kPdefVersion);
+  put_u16(f, version);
   put_u16(f, 0);  // flags: not deflated
   put_u32(f, uint32_t(payload.size()));
   put_u32(f, uint32_t(payload.size()));
@@ -44,6 +44,14 @@ bool same_model(const FaceModel& a, const FaceModel& b) {
     return false;
   }
   if (a.uv.size() != 0 && a.uv != b.uv) return false;
+  if (a.arkit_names.size() != b.arkit_names.size()) return false;
+  for (size_t i = 0; i < a.arkit_names.size(); ++i) {
+    const ArkitShape &x = a.arkit_names[i], &y = b.arkit_names[i];
+    if (x.name != y.name || x.terms.size() != y.terms.size()) return false;
+    for (size_t t = 0; t < x.terms.size(); ++t) {
+      if (x.terms[t].au != y.terms[t].au || x.terms[t].weight != y.terms[t].weight) return false;
+    }
+  }
   for (size_t i = 0; i < a.descriptors.size(); ++i) {
     const Descriptor &x = a.descriptors[i], &y = b.descriptors[i];
     if (x.name != y.name || x.rows != y.rows || x.delta.rows() != y.delta.rows() || x.delta.cols() != y.delta.cols())
@@ -73,11 +81,17 @@ void check_solves(const FaceModel& m) {
 int model_pdef(const uint8_t* data, size_t size) {
   std::string_view bytes(reinterpret_cast<const char*>(data), size);
   std::string wrapped;
-  if (bytes.substr(0, 4) != "PDEF") {
-    wrapped = wrap_payload(bytes);
+  const bool bare = bytes.substr(0, 4) != "PDEF";
+  if (bare) {
+    wrapped = wrap_payload(bytes, kPdefVersion);
     bytes = wrapped;
   }
   auto m = load_pdef(bytes);
+  if (!m && bare) {
+    // A bare payload with a name table after its descriptors is a version 3 one.
+    wrapped = wrap_payload(std::string_view(reinterpret_cast<const char*>(data), size), kPdefVersion3);
+    m = load_pdef(wrapped);
+  }
   if (!m) {
     PDEFACE_FUZZ_CHECK(!m.status().message().empty());
     return 0;

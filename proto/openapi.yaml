@@ -455,7 +455,7 @@ paths:
         - name: aus
           in: query
           required: false
-          description: "comma-separated targets, FACS (AU12, 12, L12) or ARKit / ICT names (mouthSmileLeft, mouthSmile_L); default: every descriptor of the model (names=facs) or every ARKit-52 shape the model can make (names=arkit)"
+          description: "comma-separated targets, FACS (AU12, 12, L12) or ARKit / ICT names (mouthSmileLeft, mouthSmile_L); default: every descriptor of the model (names=facs) or every ARKit-52 shape the model can make followed by every descriptor no such shape uses, under its FACS name (names=arkit), so no descriptor is left out"
           example: 'AU1,L12,mouthSmileRight,mouthRollLower,mouthRollUpper,eyeLookUpLeft'
           schema:
             type: string
@@ -970,7 +970,7 @@ components:
           description: "model id (default: the server's default model, see /v1/models)"
         aus:
           type: object
-          description: "AU name to weight: AU12 or 12 (both sides), L12 / R12 (one side), or an ARKit-52 / ICT name (mouthSmileLeft, mouthSmile_L, browInnerUp, jawOpen; Left is the subject's left) mapped through ICT's table, skipped (X-Skipped-Aus) when the model cannot make it; a number in [0, 1] or a FACS intensity letter A=0.2, B=0.4, C=0.6, D=0.8, E=1.0"
+          description: "AU name to weight: AU12 or 12 (both sides), L12 / R12 (one side), or an ARKit-52 / ICT name (mouthSmileLeft, mouthSmile_L, browInnerUp, jawOpen; Left is the subject's left) mapped through the model's own name table (its .pdef's, from the fit config's arkit_names) or, for a model without one, ICT's table, skipped (X-Skipped-Aus) when the model cannot make it; a number in [0, 1] or a FACS intensity letter A=0.2, B=0.4, C=0.6, D=0.8, E=1.0"
           additionalProperties:
             type: [number, string]
         expression:
