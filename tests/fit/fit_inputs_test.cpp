@@ -94,6 +94,44 @@ TEST(FitInputs, BadConfigFieldIsNamed) {
   ASSERT_FALSE(c);
 }
 
+TEST(FitInputs, ArkitNamesNameTheConfigsAus) {
+  const std::string head = R"({"neutral": "n.obj", "landmarks": {"nose_tip": 0}, "aus": {"AU26": ["26"], "AU4": ["4"]}, )";
+  Expected<FitConfig> c =
+      parse_fit_config(head + R"("arkit_names": {"jawOpen": {"AU26": 1}, "browDown_L": {"AU4": 0.5}}})", "");
+  ASSERT_TRUE(c) << c.status().to_string();
+  ASSERT_EQ(c->arkit_names.size(), 2u);
+  EXPECT_EQ(c->arkit_names[0].name, "browDownLeft");  // ICT's spelling stored as ARKit's, ascending
+  EXPECT_EQ(c->arkit_names[0].terms[0].weight, 0.5);
+  EXPECT_EQ(c->arkit_names[1].name, "jawOpen");
+  c = parse_fit_config(head + R"("arkit_names": {"jawOpen": {"AU27": 1}}})", "");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.status().field(), "arkit_names.jawOpen.AU27");
+  c = parse_fit_config(head + R"("arkit_names": {"jawOpened": {"AU26": 1}}})", "");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.status().field(), "arkit_names.jawOpened");
+}
+
+// ICT's configs write ICT's table out in full: exactly the built-in one (core/arkit.h), so
+// the fit stores none and ICT's models stay the files they were.
+TEST(FitInputs, IctConfigsHoldIctsTable) {
+  for (const char* id : {"ict", "ict-hifi", "ict-thesis"}) {
+    const std::string path = std::string(PDEFACE_TEST_DATA_DIR) + "/../../models/" + id + ".config.json";
+    std::ifstream in(path);
+    ASSERT_TRUE(in) << path;
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    Expected<FitConfig> c = parse_fit_config(text, path, "/nonexistent");
+    ASSERT_TRUE(c) << c.status().to_string();
+    const std::vector<ArkitShape>& ict = ict_name_table();
+    ASSERT_EQ(c->arkit_names.size(), ict.size()) << id;
+    for (size_t i = 0; i < ict.size(); ++i) {
+      EXPECT_EQ(c->arkit_names[i].name, ict[i].name) << id;
+      ASSERT_EQ(c->arkit_names[i].terms.size(), ict[i].terms.size()) << id << " " << ict[i].name;
+      EXPECT_EQ(c->arkit_names[i].terms[0].au, ict[i].terms[0].au) << id << " " << ict[i].name;
+      EXPECT_EQ(c->arkit_names[i].terms[0].weight, ict[i].terms[0].weight) << id << " " << ict[i].name;
+    }
+  }
+}
+
 TEST(FitInputs, MissNotesNameGoals) {
   const std::string head = R"({"neutral": "n.obj", "landmarks": {"nose_tip": 0}, "report": {"goals": {"neutral_rms_mm": 0.5}, )";
   Expected<FitConfig> c = parse_fit_config(head + R"("miss_notes": {"neutral_rms_mm": "too few curves"}}})", "");

@@ -20,6 +20,9 @@ import json, sys
 c = json.load(open(sys.argv[1]))
 c["id"] = "makehuman-ci"
 c["aus"] = {k: c["aus"][k] for k in ["AU12", "L12", "AU26", "AU45"]}
+# The name table keeps the shapes of those AUs (jawOpen is AU26, mouthSmileLeft L12).
+names = {s: {d: w for d, w in t.items() if d in c["aus"]} for s, t in c["arkit_names"].items()}
+c["arkit_names"] = {s: t for s, t in names.items() if t}
 c["curves"]["samples"] = 37
 c["smoothing"] = 0.1
 r = c["report"]
@@ -34,7 +37,8 @@ PY
 "$PDEFACE" fit --quiet --config "$work/ci.config.json" --data-dir "$work/data" --out "$work/ci.pdef"
 "$PDEFACE" report --quiet --config "$work/ci.config.json" --data-dir "$work/data" --model "$work/ci.pdef" --out "$work/report"
 "$PDEFACE" inspect "$work/ci.pdef" > "$work/inspect.txt"
-python3 - "$work/report/report.json" "$work/inspect.txt" <<'PY'
+"$PDEFACE" rig --model "$work/ci.pdef" --names arkit --u-per-patch 2 --v-samples 5 --out "$work/rig.glb" 2> /dev/null
+python3 - "$work/report/report.json" "$work/inspect.txt" "$work/rig.glb" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1]))
 fails = []
@@ -55,6 +59,14 @@ print("happy (AU12) vs 06_Happy: recipe scan RMS %.3f mm, PDE RMS %.3f mm" %
 rows = json.load(open(sys.argv[2]))["curves"]
 print("coefficient rows %d (46 curves + 2 margins)" % rows)
 if rows != 48: fails.append("the model has %d curve rows, not 46 + 2 margins: an opening is missing" % rows)
+# The model names through its config's table: jawOpen is its AU26; every descriptor is a
+# target (AU12 and AU45, which no ARKit shape of the table uses, under their FACS names).
+import struct
+glb = open(sys.argv[3], "rb").read()
+n = struct.unpack("<I", glb[12:16])[0]
+names = json.loads(glb[20:20 + n])["meshes"][0]["extras"]["targetNames"]
+print("arkit rig targets: %s" % names)
+if names != ["jawOpen", "mouthSmileLeft", "AU12", "AU45"]: fails.append("arkit rig targets %s" % names)
 if fails:
     print("FAIL: " + "; ".join(fails)); sys.exit(1)
 print("ok")
