@@ -89,8 +89,10 @@ TEST(ServerRig, MeshoptArkitNamesEtagsAndCache) {
   ASSERT_EQ(packed->status, 200) << packed->body;
   EXPECT_LT(packed->body.size() * 2, plain->body.size());
   const test::GltfFile a = file_of(plain), b = file_of(packed);
+  // The ARKit shapes the analytic head makes, then its other descriptors under FACS names.
   EXPECT_EQ(a.json["meshes"][0]["extras"]["targetNames"],
-            json::array({"mouthSmileLeft", "mouthSmileRight", "mouthShrugLower", "browInnerUp"}));
+            json::array({"mouthSmileLeft", "mouthSmileRight", "mouthShrugLower", "browInnerUp", "AU2", "AU4", "AU6",
+                         "AU9", "AU12", "AU15"}));
   EXPECT_EQ(b.json["extensionsRequired"], json::array({"EXT_meshopt_compression"}));
   for (size_t v = 0; v < a.json["bufferViews"].size(); ++v) {
     auto x = a.view_bytes(int(v)), y = b.view_bytes(int(v));
