@@ -14,6 +14,7 @@
 #include "cli/fit_commands.h"
 #include "cli/rig_commands.h"
 #include "core/action_units.h"
+#include "core/avatar_io.h"
 #include "core/face_request.h"
 #include "core/face_mesh.h"
 #include "core/gltf_writer.h"
@@ -28,7 +29,7 @@ namespace pdeface::cli {
 namespace {
 
 struct SynthArgs {
-  std::string model, format = "glb", out, expression;
+  std::string model, format = "glb", out, expression, part = "face", avatar;
   std::vector<std::string> aus;
   bool no_draco = false;
   Resolution resolution;
@@ -68,15 +69,35 @@ int run_synth(const SynthArgs& a) {
   encoding.draco = !a.no_draco && *format != MeshFormat::kObj;
   encoding.draco_options = a.draco;
   if (encoding.draco) PDEFACE_CLI_TRY(validate_draco_options(a.draco));
+  auto part = parse_mesh_part(a.part, "--part");
+  if (!part) return fail(part.status());
+  if (*part == MeshPart::kAvatar && *format == MeshFormat::kObj) {
+    return fail(invalid_argument("the avatar is glb or gltf only", "--part"));
+  }
+  AvatarModel avatar;
+  if (*part == MeshPart::kAvatar) {
+    // The model's companion file (core/avatar_io.h), or --avatar.
+    const std::string path = a.avatar.empty() ? avatar_path_for(a.model) : a.avatar;
+    auto bytes = read_file(path, kMaxAvatarFileBytes);
+    if (!bytes) return fail(bytes.status());
+    auto loaded = load_avatar(*bytes);
+    if (!loaded) return fail(Status(loaded.status().code(), path + ": " + loaded.status().message(), "--avatar"));
+    PDEFACE_CLI_TRY(check_avatar_matches(*loaded, *model));
+    avatar = std::move(loaded).value();
+  }
   auto samples = solve_face(*model, resolved->weights, a.resolution);
   if (!samples) return fail(samples.status());
   const Mesh mesh = build_mesh(*samples, model->metres_per_unit(), a.resolution.u_per_patch);
-  auto encoded = encode_face(*model, *samples, mesh, resolved->named, a.resolution, encoding);
+  size_t vertices = mesh.vertex_count(), triangles = mesh.triangle_count();
+  auto encoded = *part == MeshPart::kAvatar
+                     ? encode_avatar(*model, avatar, *samples, mesh, resolved->weights, resolved->named, a.resolution,
+                                     encoding, &vertices, &triangles)
+                     : encode_face(*model, *samples, mesh, resolved->named, a.resolution, encoding);
   if (!encoded) return fail(encoded.status());
   const std::string& bytes = *encoded;
   PDEFACE_CLI_TRY(write_file_atomic(a.out, bytes));
   std::fprintf(stderr, "pdeface: wrote %s (%zu bytes, %zu vertices, %zu triangles)\n", a.out.c_str(), bytes.size(),
-               mesh.vertex_count(), mesh.triangle_count());
+               vertices, triangles);
   return 0;
 }
 
@@ -101,6 +122,9 @@ int main(int argc, char** argv) {
   s->add_option("--au", synth.aus, "Action unit and weight, e.g. AU12=0.8, L6=0.4, AU4=C (repeatable)");
   s->add_option("--expression", synth.expression, "Named expression with optional weight, e.g. happy=0.6");
   s->add_option("--format", synth.format, "glb, gltf or obj")->capture_default_str();
+  s->add_option("--part", synth.part, "face (the PDE face alone) or avatar (with head, eyes, teeth, mouth)")
+      ->capture_default_str();
+  s->add_option("--avatar", synth.avatar, "Avatar companion file (default: the model file's .avatar)");
   s->add_flag("--no-draco", synth.no_draco, "Write glTF without KHR_draco_mesh_compression");
   s->add_option("--u-per-patch", synth.resolution.u_per_patch, "Grid rows per patch (1..64)")->capture_default_str();
   s->add_option("--v-samples", synth.resolution.v_samples, "Grid columns (3..512)")->capture_default_str();

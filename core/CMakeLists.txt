@@ -3,6 +3,8 @@ add_library(pdeface_core STATIC
   action_units.cpp
   animation.cpp
   arkit.cpp
+  avatar.cpp
+  avatar_io.cpp
   face_mesh.cpp
   face_model.cpp
   face_request.cpp

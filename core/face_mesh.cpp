@@ -80,4 +80,47 @@ Expected<std::string> encode_face(const FaceModel& model, const SurfaceSamples& 
   return write_gltf(mesh, o);
 }
 
+const char* mesh_part_name(MeshPart p) { return p == MeshPart::kAvatar ? "avatar" : "face"; }
+
+Expected<MeshPart> parse_mesh_part(std::string_view s, const std::string& field) {
+  if (s == "face") return MeshPart::kFace;
+  if (s == "avatar") return MeshPart::kAvatar;
+  return invalid_argument("unknown part '" + clip_name(s) + "' (expected face or avatar)", field);
+}
+
+Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const SurfaceSamples& samples,
+                                    const Mesh& mesh, const DescriptorWeights& weights,
+                                    const std::map<std::string, double>& named, const Resolution& resolution,
+                                    const FaceEncoding& encoding, size_t* vertices, size_t* triangles) {
+  if (encoding.format == MeshFormat::kObj) return invalid_argument("the avatar is glb or gltf only", "part");
+  PDEFACE_ASSIGN_OR_RETURN(const std::vector<AvatarMeshPart> parts, assemble_avatar(model, avatar, mesh, weights));
+  // Linear base colours of untextured parts; the skin's is the face's own.
+  std::vector<SceneMaterial> materials(kAvatarMaterialCount);
+  materials[0] = {"skin", {0.8f, 0.62f, 0.52f, 1.0f}, 0.0f, 0.6f, true};
+  materials[1] = {"eye", {0.9f, 0.88f, 0.85f, 1.0f}, 0.0f, 0.15f, false};
+  materials[2] = {"teeth", {0.85f, 0.82f, 0.72f, 1.0f}, 0.0f, 0.3f, false};
+  materials[3] = {"mouth", {0.45f, 0.12f, 0.12f, 1.0f}, 0.0f, 0.5f, true};
+  materials[4] = {"iris", {0.12f, 0.18f, 0.25f, 1.0f}, 0.0f, 0.15f, false};
+  std::vector<ScenePart> scene;
+  size_t nv = 0, nt = 0;
+  for (const AvatarMeshPart& p : parts) {
+    scene.push_back({p.name, &p.mesh, int(p.material), nullptr});
+    nv += p.mesh.vertex_count();
+    nt += p.mesh.triangle_count();
+  }
+  ojson extras = {{"model", model.id},
+                  {"part", "avatar"},
+                  {"aus", named_json(named)},
+                  {"resolution", {{"u_per_patch", resolution.u_per_patch}, {"v_samples", resolution.v_samples}}}};
+  if (!model.splits.empty()) extras["openings"] = openings_json(mesh_openings(model, samples));
+  scene[0].extras = {{"pdeface", extras}};
+  SceneOptions o;
+  o.binary = encoding.format == MeshFormat::kGlb;
+  o.draco = encoding.draco;
+  o.draco_options = encoding.draco_options;
+  if (vertices) *vertices = nv;
+  if (triangles) *triangles = nt;
+  return write_gltf_scene(scene, materials, o);
+}
+
 }  // namespace pdeface

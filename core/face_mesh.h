@@ -7,6 +7,7 @@
 #include <map>
 #include <string>
 
+#include "core/avatar.h"
 #include "core/face_model.h"
 #include "core/gltf_writer.h"
 #include "core/status.h"
@@ -39,6 +40,23 @@ struct FaceEncoding {
 Expected<std::string> encode_face(const FaceModel& model, const SurfaceSamples& samples, const Mesh& mesh,
                                   const std::map<std::string, double>& named, const Resolution& resolution,
                                   const FaceEncoding& encoding);
+
+// What a mesh reply shows: the PDE face alone (the default) or the avatar (the face joined to
+// the model's companion parts: head, eyes, teeth, mouth interior).
+enum class MeshPart { kFace, kAvatar };
+const char* mesh_part_name(MeshPart p);  // "face", "avatar"
+Expected<MeshPart> parse_mesh_part(std::string_view name, const std::string& field);
+
+// The file bytes of an avatar: assemble_avatar(model, avatar, mesh, weights), one glTF node
+// per part with the skin (double-sided), eye, iris, teeth and mouth-interior materials;
+// mesh.extras.pdeface on the face as encode_face writes it, plus "part": "avatar". glb or
+// gltf only (OBJ is an invalid_argument naming "part"). `encoding.draco_bitstream` is
+// ignored (each primitive is encoded here). Counts of all parts in *vertices / *triangles.
+Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const SurfaceSamples& samples,
+                                    const Mesh& mesh, const DescriptorWeights& weights,
+                                    const std::map<std::string, double>& named, const Resolution& resolution,
+                                    const FaceEncoding& encoding, size_t* vertices = nullptr,
+                                    size_t* triangles = nullptr);
 
 // The MIME type of a format's bytes (model/gltf-binary, model/gltf+json, text/plain; charset=utf-8).
 const char* mesh_content_type(MeshFormat f);

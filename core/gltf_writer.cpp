@@ -483,6 +483,101 @@ Expected<std::string> write_gltf(const Mesh& mesh, GltfOptions&& options) {
   return write_gltf_impl(mesh, options, &options.targets);
 }
 
+Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, const std::vector<SceneMaterial>& materials,
+                                       const SceneOptions& options) {
+  if (parts.empty()) return invalid_argument("no parts", "parts");
+  if (materials.empty()) return invalid_argument("no materials", "materials");
+  if (options.draco) PDEFACE_RETURN_IF_ERROR(validate_draco_options(options.draco_options));
+  ViewBuilder vb(false);
+  ojson accessors = ojson::array(), meshes = ojson::array(), nodes = ojson::array(), root = ojson::array();
+  for (size_t pi = 0; pi < parts.size(); ++pi) {
+    const ScenePart& part = parts[pi];
+    const std::string field = "parts[" + std::to_string(pi) + "]";
+    if (!part.mesh || part.mesh->vertex_count() == 0 || part.mesh->triangle_count() == 0) {
+      return invalid_argument("empty mesh", field);
+    }
+    const Mesh& mesh = *part.mesh;
+    const size_t n = mesh.vertex_count();
+    if (mesh.normals.size() != 3 * n || mesh.uvs.size() != 2 * n) return invalid_argument("attribute sizes", field);
+    if (!all_finite(mesh.positions) || !all_finite(mesh.normals) || !all_finite(mesh.uvs)) {
+      return invalid_argument("non-finite attribute", field);
+    }
+    if (part.material < 0 || size_t(part.material) >= materials.size()) return invalid_argument("no such material", field);
+    const size_t first = accessors.size();
+    const bool small = n <= 65535;
+    ojson pos = accessor(kFloat, n, "VEC3");
+    pos["min"] = min_max(mesh.positions, 3, false);
+    pos["max"] = min_max(mesh.positions, 3, true);
+    ojson nrm = accessor(kFloat, n, "VEC3");
+    ojson tex = accessor(kFloat, n, "VEC2");
+    ojson idx = accessor(small ? kUint16 : kUint32, mesh.indices.size(), "SCALAR");
+    ojson prim{{"attributes", {{"POSITION", first}, {"NORMAL", first + 1}, {"TEXCOORD_0", first + 2}}},
+               {"indices", first + 3},
+               {"material", part.material},
+               {"mode", 4}};
+    if (options.draco) {
+      PDEFACE_ASSIGN_OR_RETURN(const std::string encoded, encode_draco(mesh, options.draco_options));
+      const int view = vb.add_raw(encoded);
+      prim["extensions"] = {{"KHR_draco_mesh_compression",
+                             {{"bufferView", view}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}}}};
+    } else {
+      const auto attr = MeshoptMode::kAttributes;
+      PDEFACE_RETURN_IF_ERROR(add_view(vb, pos, mesh.positions.data(), mesh.positions.size() * 4, 12, kArrayBuffer, attr));
+      PDEFACE_RETURN_IF_ERROR(add_view(vb, nrm, mesh.normals.data(), mesh.normals.size() * 4, 12, kArrayBuffer, attr));
+      PDEFACE_RETURN_IF_ERROR(add_view(vb, tex, mesh.uvs.data(), mesh.uvs.size() * 4, 8, kArrayBuffer, attr));
+      if (small) {
+        std::vector<uint16_t> i16(mesh.indices.begin(), mesh.indices.end());
+        PDEFACE_RETURN_IF_ERROR(add_view(vb, idx, i16.data(), i16.size() * 2, 2, kElementArrayBuffer, MeshoptMode::kTriangles));
+      } else {
+        PDEFACE_RETURN_IF_ERROR(add_view(vb, idx, mesh.indices.data(), mesh.indices.size() * 4, 4, kElementArrayBuffer,
+                                         MeshoptMode::kTriangles));
+      }
+    }
+    accessors.push_back(pos);
+    accessors.push_back(nrm);
+    accessors.push_back(tex);
+    accessors.push_back(idx);
+    ojson m{{"name", part.name}, {"primitives", ojson::array({prim})}};
+    if (!part.extras.is_null()) m["extras"] = part.extras;
+    meshes.push_back(m);
+    nodes.push_back({{"mesh", pi}, {"name", part.name}});
+    root.push_back(pi);
+  }
+  ojson gltf;
+  gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
+  if (options.draco) {
+    gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+    gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  }
+  gltf["scene"] = 0;
+  gltf["scenes"] = ojson::array({ojson{{"nodes", root}}});
+  gltf["nodes"] = std::move(nodes);
+  gltf["meshes"] = std::move(meshes);
+  ojson mats = ojson::array();
+  for (const SceneMaterial& mt : materials) {
+    ojson color = ojson::array();
+    for (float c : mt.base_color) color.push_back(double(c));
+    ojson j{{"name", mt.name},
+            {"pbrMetallicRoughness",
+             {{"baseColorFactor", color}, {"metallicFactor", double(mt.metallic)}, {"roughnessFactor", double(mt.roughness)}}}};
+    if (mt.double_sided) j["doubleSided"] = true;
+    mats.push_back(j);
+  }
+  gltf["materials"] = std::move(mats);
+  gltf["accessors"] = std::move(accessors);
+  gltf["bufferViews"] = vb.views();
+  const std::string& bin = vb.bin();
+  ojson buffers = ojson::array();
+  if (!options.binary) {
+    buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
+  } else {
+    buffers.push_back({{"byteLength", bin.size()}});
+  }
+  gltf["buffers"] = buffers;
+  if (!options.binary) return gltf.dump();
+  return pack_glb(gltf, std::move(vb.bin()));
+}
+
 std::string base64_encode(std::string_view in) {
   static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;

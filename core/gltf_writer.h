@@ -91,6 +91,29 @@ Expected<std::string> write_gltf(const Mesh& mesh, const GltfOptions& options);
 // morph data is then held once while it is written, not twice).
 Expected<std::string> write_gltf(const Mesh& mesh, GltfOptions&& options);
 
+// A scene of several meshes (the avatar: face, head, eyes, teeth, ...): one node and one mesh
+// of one primitive per part, each with its material, Draco-compressed per primitive or plain.
+// No morph targets. Output bytes are deterministic.
+struct SceneMaterial {
+  std::string name;
+  float base_color[4] = {0.8f, 0.62f, 0.52f, 1.0f};  // linear RGBA
+  float metallic = 0.0f, roughness = 0.6f;
+  bool double_sided = false;
+};
+struct ScenePart {
+  std::string name;
+  const Mesh* mesh = nullptr;  // positions (m), normals, uvs, indices; not owned
+  int material = 0;            // index into the materials
+  nlohmann::ordered_json extras;  // mesh.extras, or null
+};
+struct SceneOptions {
+  bool binary = true;
+  bool draco = true;
+  DracoOptions draco_options;
+};
+Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, const std::vector<SceneMaterial>& materials,
+                                       const SceneOptions& options);
+
 // Draco bitstream of the mesh alone (POSITION, NORMAL, TEX_COORD_0 and the triangles), for
 // the writer above and for measuring encode cost in benchmarks.
 Expected<std::string> encode_draco(const Mesh& mesh, const DracoOptions& options);

@@ -2,6 +2,7 @@
 # core stays free of file access beyond its model I/O. libpng writes the report's renders.
 find_package(PNG REQUIRED)
 add_library(pdeface_fit STATIC
+  avatar_build.cpp
   curve_extraction.cpp
   face_metrics.cpp
   fit_config.cpp

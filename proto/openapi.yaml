@@ -327,6 +327,13 @@ paths:
           schema:
             type: string
             enum: [draco, none]
+        - name: part
+          in: query
+          required: false
+          description: "face (default): the PDE face alone; avatar: the face joined to the model's head, eyes, teeth and mouth interior (one node per part; glb or gltf only; 404 not_found naming part for a model without an avatar file)"
+          schema:
+            type: string
+            enum: [face, avatar]
         - name: u_per_patch
           in: query
           required: false
@@ -991,6 +998,10 @@ components:
           description: "default draco (glb and gltf); obj is never compressed"
         draco:
           $ref: '#/components/schemas/DracoOptions'
+        part:
+          type: string
+          enum: [face, avatar]
+          description: "face (default): the PDE face alone; avatar: with the model's head, eyes, teeth and mouth interior (glb or gltf)"
     ModelAu:
       type: object
       required: [name, facs_name, side, region, curves, bytes_q16]
@@ -1237,6 +1248,35 @@ components:
                 required: [obj_per_pdef_file, glb_per_pdef_file, draco_glb_per_pdef_file, obj_per_draco_glb, glb_per_draco_glb, obj_per_neutral_in_memory]
                 additionalProperties:
                   type: number
+              avatar:
+                description: "the model's avatar companion file (<model>.avatar: head, eyes, teeth, mouth interior) beside the .pdef, and the happy avatar at the default resolution; null when the model has none"
+                oneOf:
+                  - type: 'null'
+                  - type: object
+                    required: [file_bytes, in_memory_bytes, parts, part_vertices, part_triangles, descriptors, file_per_pdef_file, glb_bytes, draco_glb_bytes, vertices, triangles]
+                    properties:
+                      file_bytes:
+                        type: integer
+                      in_memory_bytes:
+                        type: integer
+                      parts:
+                        type: integer
+                      part_vertices:
+                        type: integer
+                      part_triangles:
+                        type: integer
+                      descriptors:
+                        type: integer
+                      file_per_pdef_file:
+                        type: number
+                      glb_bytes:
+                        type: integer
+                      draco_glb_bytes:
+                        type: integer
+                      vertices:
+                        type: integer
+                      triangles:
+                        type: integer
         thesis:
           type: object
           required: [neutral_bytes, mesh_bytes_min, mesh_bytes_max, note]

@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Rebuilds the bundled models and their reports, byte for byte:
 #   models/ict-thesis.pdef, models/ict-hifi.pdef (ICT-FaceKit), models/makehuman-facs.pdef
-#   (MakeHuman hm08 + FACSHuman), models/<id>.report/{report.json,report.md,*.svg,*.png}
+#   (MakeHuman hm08 + FACSHuman), models/<id>.report/{report.json,report.md,*.svg,*.png},
+#   and the ICT models' avatar companions models/ict-{thesis,hifi}.avatar (head, eyes, teeth,
+#   mouth interior from models/ict.avatar.json) with their renders report/avatar-*.png.
+#   makehuman-facs has no avatar: its helper meshes (eyes, teeth, tongue) are not read yet.
 # usage: scripts/build-models.sh [ICT_DATA_DIR [MAKEHUMAN_DATA_DIR]]
 #   defaults: ../shared/data/ict-facekit and ../shared/data/makehuman-facshuman beside the repo.
 # FACSHuman's targets come as one archive: it is unpacked (with a link to the base mesh) into
@@ -24,11 +27,18 @@ build_one() {  # id data_dir
   rm -rf "$root/models/$1.report"
   "$PDEFACE" report --config "$config" --data-dir "$2" --model "$root/models/$1.pdef" --out "$root/models/$1.report"
 }
-for id in ict-thesis ict-hifi; do build_one "$id" "$data"; done
+build_avatar() {  # id data_dir
+  "$PDEFACE" avatar --config "$root/models/$1.config.json" --avatar-config "$root/models/ict.avatar.json" \
+    --data-dir "$2" --model "$root/models/$1.pdef" --out "$root/models/$1.avatar" --renders "$root/models/$1.report"
+}
+for id in ict-thesis ict-hifi; do
+  build_one "$id" "$data"
+  build_avatar "$id" "$data"
+done
 unpacked=$root/build/data/makehuman-facshuman
 rm -rf "$unpacked"
 mkdir -p "$unpacked"
 ln -s "$mh/base.obj.gz" "$unpacked/base.obj.gz"
 tar -xzf "$mh/facshuman-targets.tar.gz" -C "$unpacked"
 build_one makehuman-facs "$unpacked"
-ls -l "$root"/models/*.pdef
+ls -l "$root"/models/*.pdef "$root"/models/*.avatar

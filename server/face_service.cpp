@@ -74,6 +74,11 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   p.draco = req.draco && req.format != MeshFormat::kObj;
   p.draco_options = req.draco_options;
   if (p.draco) PDEFACE_RETURN_IF_ERROR(validate_draco_options(p.draco_options));
+  p.part = req.part;
+  if (p.part == MeshPart::kAvatar && !p.model->avatar) {
+    return not_found("model '" + model.id + "' has no avatar (no " + model.id +
+                         ".avatar beside its file): ask for part face", "part");
+  }
 
   std::string c = "pdeface/v1 model=" + model.id + " sha256=" + p.model->checksum +
                   " resolution=" + std::to_string(p.resolution.u_per_patch) + "x" +
@@ -85,6 +90,8 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
          std::to_string(o.texcoord_bits) + "," + std::to_string(o.speed) + "," +
          normal_prediction_name(o.normal_prediction);
   }
+  // Face replies keep the canonical form (and ETags) they had before parts existed.
+  if (p.part == MeshPart::kAvatar) c += " part=avatar avatar_sha256=" + p.model->avatar_checksum;
   c += " weights=";
   for (const auto& [name, w] : p.resolved.named) c += name + ":" + format_weight(w) + ";";
   p.canonical = std::move(c);
@@ -99,8 +106,15 @@ size_t grid_vertex_count(const FaceModel& model, const Resolution& r) {
 
 // Measured on the bundled ict-hifi (13,213 vertices at the default grid, 52,706 at 24 x 146):
 // Draco glb 5.7 / 19.9 MiB, plain glb 3.1 / 11.8, OBJ 4.4 / 19.2 (bench/request_peaks.py).
+// An avatar adds its parts (the face's boundary copies are under 4 x the grid's side).
+size_t avatar_vertex_count(const PreparedRequest& p) {
+  if (p.part != MeshPart::kAvatar || !p.model->avatar) return 0;
+  return p.model->avatar->vertex_count() + 2 * size_t(p.resolution.v_samples) +
+         2 * size_t(p.model->model.patch_count() * p.resolution.u_per_patch + 1 + int(p.model->model.splits.size()));
+}
+
 size_t mesh_build_bound(const PreparedRequest& p) {
-  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  const size_t v = grid_vertex_count(p.model->model, p.resolution) + avatar_vertex_count(p);
   size_t per_vertex = 400;                                       // Draco: the encoder's buffers
   if (p.format == MeshFormat::kObj) per_vertex = 380;           // text, reserved once
   else if (p.format == MeshFormat::kGltf) per_vertex = p.draco ? 420 : 320;  // base64 as well
@@ -109,7 +123,7 @@ size_t mesh_build_bound(const PreparedRequest& p) {
 }
 
 size_t mesh_reply_bound(const PreparedRequest& p) {
-  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  const size_t v = grid_vertex_count(p.model->model, p.resolution) + avatar_vertex_count(p);
   if (p.format == MeshFormat::kObj) return 4096 + v * 230;
   if (p.draco) return 65536 + v * 16;
   return 65536 + v * (p.format == MeshFormat::kGltf ? 66 : 48);
@@ -185,6 +199,19 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
   encoding.format = p.format;
   encoding.draco = p.draco;
   encoding.draco_options = p.draco_options;
+  if (p.part == MeshPart::kAvatar) {
+    size_t nv = 0, nt = 0;
+    auto bytes = encode_avatar(model, *p.model->avatar, samples, mesh, p.resolved.weights, p.resolved.named,
+                               p.resolution, encoding, &nv, &nt);
+    if (!bytes) return Status(StatusCode::kInternal, "avatar encoding failed: " + bytes.status().message());
+    reply->vertex_count = nv;
+    reply->triangle_count = nt;
+    reply->body = std::move(bytes).value();
+    reply->content_type = mesh_content_type(p.format);
+    trim_slack(reply->body);
+    reply->build_ms = ms_since(started);
+    return std::shared_ptr<const MeshReply>(std::move(reply));
+  }
   std::string bitstream;
   if (p.draco) {
     // Encoded here rather than inside write_gltf, to time the Draco encode on its own.
@@ -281,8 +308,9 @@ ojson FaceService::expressions_json() const {
 ojson FaceService::storage_json() {
   std::call_once(storage_once_, [this] {
     auto basis_bytes = [this](const std::string& id) { return default_bases_.at(id)->bytes(); };
-    auto encode = [this](const std::string& id, MeshFormat format, bool draco) -> Expected<EncodedFaceSize> {
+    auto encode = [this](const std::string& id, MeshFormat format, bool draco, MeshPart part) -> Expected<EncodedFaceSize> {
       SynthesisRequest req;
+      req.part = part;
       req.model = id;
       req.face.expression = "happy";
       req.format = format;

@@ -76,6 +76,7 @@ struct PreparedRequest {
   MeshFormat format = MeshFormat::kGlb;
   bool draco = true;
   DracoOptions draco_options;
+  MeshPart part = MeshPart::kFace;  // kAvatar: the model has an avatar (checked by prepare)
   // Canonical form: model id and checksum, resolution, format, compression (and Draco
   // options when compressed), resolved weights sorted by descriptor name. The cache key.
   std::string canonical;

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "core/avatar_io.h"
 #include "core/model_io.h"
 #include "server/sha256.h"
 
@@ -50,6 +51,19 @@ Status ModelRegistry::add_file(const std::string& path) {
     PDEFACE_RETURN_IF_ERROR(set_lossless_pdef(m));
   }
   m.pdef_etag = "\"" + sha256_hex(m.pdef) + "\"";
+  const std::string avatar_path = avatar_path_for(path);
+  std::error_code ec;
+  if (avatar_path != path && std::filesystem::exists(avatar_path, ec)) {
+    PDEFACE_ASSIGN_OR_RETURN(const std::string avatar_bytes, read_file(avatar_path, kMaxAvatarFileBytes));
+    auto avatar = load_avatar(avatar_bytes);
+    if (!avatar) return Status(avatar.status().code(), avatar_path + ": " + avatar.status().message(), "avatar");
+    if (Status st = check_avatar_matches(*avatar, m.model); !st.is_ok()) {
+      return Status(st.code(), avatar_path + ": " + st.message(), "avatar");
+    }
+    m.avatar = std::make_shared<const AvatarModel>(std::move(avatar).value());
+    m.avatar_file_bytes = avatar_bytes.size();
+    m.avatar_checksum = sha256_hex(avatar_bytes);
+  }
   return add(std::move(m));
 }
 

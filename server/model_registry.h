@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/avatar.h"
 #include "core/face_model.h"
 #include "core/status.h"
 
@@ -26,6 +27,12 @@ struct LoadedModel {
   // the quoted SHA-256 of these bytes.
   std::string pdef;
   std::string pdef_etag;
+  // The model's avatar companion (<model>.avatar beside a .pdef file), when there is one:
+  // loaded whole with the model or the model is not added. Its bytes' size and SHA-256 (part
+  // of the ETag of avatar replies).
+  std::shared_ptr<const AvatarModel> avatar;
+  size_t avatar_file_bytes = 0;
+  std::string avatar_checksum;
 };
 
 // The bundled models, in serving order (the first is the default).

@@ -7,7 +7,7 @@ namespace pdeface::server {
 using ojson = nlohmann::ordered_json;
 
 ojson storage_report(const ModelRegistry& registry, const std::function<size_t(const std::string&)>& basis_bytes,
-                     const std::function<Expected<EncodedFaceSize>(const std::string&, MeshFormat, bool)>& encode) {
+                     const std::function<Expected<EncodedFaceSize>(const std::string&, MeshFormat, bool, MeshPart)>& encode) {
   ojson models = ojson::array();
   for (const auto& lm : registry.models()) {
     const FaceModel& m = lm->model;
@@ -27,7 +27,7 @@ ojson storage_report(const ModelRegistry& registry, const std::function<size_t(c
     const MeshFormat formats[3] = {MeshFormat::kObj, MeshFormat::kGlb, MeshFormat::kGlb};
     const bool draco[3] = {false, false, true};
     for (int i = 0; i < 3; ++i) {
-      auto e = encode(m.id, formats[i], draco[i]);
+      auto e = encode(m.id, formats[i], draco[i], MeshPart::kFace);
       if (!e) continue;
       sizes[i] = e->bytes;
       face["vertices"] = e->vertices;
@@ -37,6 +37,28 @@ ojson storage_report(const ModelRegistry& registry, const std::function<size_t(c
     face["glb_bytes"] = sizes[1];
     face["draco_glb_bytes"] = sizes[2];
     auto ratio = [](size_t a, size_t b) { return b ? double(a) / double(b) : 0.0; };
+    ojson avatar = nullptr;
+    if (lm->avatar) {
+      const AvatarModel& a = *lm->avatar;
+      size_t held = 0;
+      for (const AvatarPart& p : a.parts) held += (p.positions.size() + p.uvs.size()) * 4 + p.indices.size() * 4;
+      for (const AvatarDescriptor& d : a.descriptors) {
+        for (const AvatarPartDelta& pd : d.parts) held += pd.vertices.size() * 4 + pd.deltas.size() * 4;
+      }
+      const auto plain = encode(m.id, MeshFormat::kGlb, false, MeshPart::kAvatar);
+      const auto packed = encode(m.id, MeshFormat::kGlb, true, MeshPart::kAvatar);
+      avatar = {{"file_bytes", lm->avatar_file_bytes},
+                {"in_memory_bytes", held},
+                {"parts", a.parts.size()},
+                {"part_vertices", a.vertex_count()},
+                {"part_triangles", a.triangle_count()},
+                {"descriptors", a.descriptors.size()},
+                {"file_per_pdef_file", ratio(lm->avatar_file_bytes, lm->file_bytes)},
+                {"glb_bytes", plain ? plain->bytes : 0},
+                {"draco_glb_bytes", packed ? packed->bytes : 0},
+                {"vertices", packed ? packed->vertices : 0},
+                {"triangles", packed ? packed->triangles : 0}};
+    }
     models.push_back({{"model", m.id},
                       {"synthetic", lm->synthetic},
                       {"in_memory",
@@ -54,7 +76,8 @@ ojson storage_report(const ModelRegistry& registry, const std::function<size_t(c
                         {"draco_glb_per_pdef_file", ratio(sizes[2], lm->file_bytes)},
                         {"obj_per_draco_glb", ratio(sizes[0], sizes[2])},
                         {"glb_per_draco_glb", ratio(sizes[1], sizes[2])},
-                        {"obj_per_neutral_in_memory", ratio(sizes[0], neutral_bytes)}}}});
+                        {"obj_per_neutral_in_memory", ratio(sizes[0], neutral_bytes)}}},
+                      {"avatar", std::move(avatar)}});
   }
   const ThesisStorageFigures& t = kThesisStorage;
   return {{"units", "bytes"},

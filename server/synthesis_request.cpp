@@ -27,6 +27,9 @@ Status set_model(SynthesisRequest& r, std::string_view s) {
 
 // Checks after both forms: compression against format.
 Status finish(SynthesisRequest& r, bool compression_given) {
+  if (r.part == MeshPart::kAvatar && r.format == MeshFormat::kObj) {
+    return invalid_argument("part avatar is glb or gltf only (format obj has the face alone)", "part");
+  }
   if (r.format == MeshFormat::kObj) {
     if (compression_given && r.draco) {
       return invalid_argument("format obj has no Draco form (use compression none)", "compression");
@@ -73,6 +76,9 @@ Expected<SynthesisRequest> parse_synthesis_json(std::string_view body) {
     } else if (key == "format") {
       PDEFACE_ASSIGN_OR_RETURN(const std::string s, json_string(v, "format", 64));
       PDEFACE_ASSIGN_OR_RETURN(r.format, parse_format(s));
+    } else if (key == "part") {
+      PDEFACE_ASSIGN_OR_RETURN(const std::string s, json_string(v, "part", 64));
+      PDEFACE_ASSIGN_OR_RETURN(r.part, parse_mesh_part(s, "part"));
     } else if (key == "compression") {
       PDEFACE_ASSIGN_OR_RETURN(const std::string s, json_string(v, "compression", 64));
       PDEFACE_ASSIGN_OR_RETURN(r.draco, parse_compression(s));
@@ -102,7 +108,7 @@ Expected<SynthesisRequest> parse_synthesis_json(std::string_view body) {
     } else {
       return invalid_argument("unknown key '" + clip_name(key) +
                                   "' (expected model, aus, expression, expression_weight, resolution, format, "
-                                  "compression, draco)",
+                                  "compression, draco, part)",
                               clip_name(key));
     }
   }
@@ -144,6 +150,8 @@ Expected<SynthesisRequest> parse_synthesis_query(const std::multimap<std::string
       PDEFACE_ASSIGN_OR_RETURN(r.face.expression_weight, parse_weight(v, "expression_weight"));
     } else if (key == "format") {
       PDEFACE_ASSIGN_OR_RETURN(r.format, parse_format(v));
+    } else if (key == "part") {
+      PDEFACE_ASSIGN_OR_RETURN(r.part, parse_mesh_part(v, "part"));
     } else if (key == "compression") {
       PDEFACE_ASSIGN_OR_RETURN(r.draco, parse_compression(v));
       compression_given = true;
@@ -166,7 +174,7 @@ Expected<SynthesisRequest> parse_synthesis_query(const std::multimap<std::string
                                parse_int(v, "draco." + sub));
     } else {
       return invalid_argument("unknown query parameter '" + clip_name(key) +
-                                  "' (expected model, aus, expression, expression_weight, format, compression, "
+                                  "' (expected model, aus, expression, expression_weight, format, compression, part, "
                                   "u_per_patch, v_samples, draco_position_bits, draco_normal_bits, "
                                   "draco_texcoord_bits, draco_speed, draco_normal_prediction)",
                               clip_name(key));

@@ -31,13 +31,14 @@ struct SynthesisRequest {
   MeshFormat format = MeshFormat::kGlb;
   bool draco = true;                     // KHR_draco_mesh_compression (glb / gltf only)
   DracoOptions draco_options;            // defaults of core/gltf_writer.h
+  MeshPart part = MeshPart::kFace;       // "part": face (default) or avatar (glb / gltf only)
 };
 
 // POST /v1/synthesize body: a JSON object (see proto/openapi.yaml SynthesizeRequest).
 Expected<SynthesisRequest> parse_synthesis_json(std::string_view body);
 
 // GET /v1/face query parameters: aus=AU12:0.8,L6:0.4,AU4:C  expression=happy[:0.6]
-// expression_weight=  format=  compression=  model=  u_per_patch=  v_samples=
+// expression_weight=  format=  compression=  part=face|avatar  model=  u_per_patch=  v_samples=
 // draco_position_bits=  draco_normal_bits=  draco_texcoord_bits=  draco_speed=
 // draco_normal_prediction=geometric|difference
 // Each parameter at most once.

@@ -1,6 +1,7 @@
 include(GoogleTest)
 
 add_executable(pdeface_core_tests
+  core_avatar_test.cpp
   core_fourier_curve_test.cpp
   core_model_io_test.cpp
   core_pde_patch_test.cpp
@@ -9,6 +10,7 @@ add_executable(pdeface_core_tests
 )
 target_compile_options(pdeface_core_tests PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface_core_tests PRIVATE pdeface_core GTest::gtest_main)
+target_compile_definitions(pdeface_core_tests PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 gtest_discover_tests(pdeface_core_tests DISCOVERY_TIMEOUT 60)
 
 # The CLI, run as users' scripts run it.

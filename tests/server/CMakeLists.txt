@@ -43,3 +43,10 @@ add_test(NAME server.cli_same_bytes
           PDEFACE_MAKE_MODEL=$<TARGET_FILE:pdeface_make_test_model>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_same_bytes_test.sh ${CMAKE_CURRENT_BINARY_DIR}/cli_same_bytes)
 set_tests_properties(server.cli_same_bytes PROPERTIES TIMEOUT 120)
+
+# The avatar (issue 15): part=avatar from the server and the CLI, the same bytes, its errors,
+# /v1/storage and the Khronos validator, on the bundled ict-hifi and its companion file.
+add_test(NAME server.avatar
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE_SERVER=$<TARGET_FILE:pdeface-server> PDEFACE=$<TARGET_FILE:pdeface>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/avatar_test.sh ${CMAKE_CURRENT_BINARY_DIR}/avatar)
+set_tests_properties(server.avatar PROPERTIES TIMEOUT 180)

@@ -1,0 +1,139 @@
+// An avatar: the PDE face joined to the rest of a head (issue 15). The non-PDE parts of the
+// scan (head and neck with the scan's face outside the PDE sheet, mouth socket, gums and
+// tongue, teeth, eyeballs, eye sockets) come from the model's companion file
+// (core/avatar_io.h, proto/avatar-format.md) with, per descriptor of the model, the sparse
+// deltas the same scan shapes give those parts. assemble_avatar() poses them with a request's
+// weights and joins the head to the solved face along the face's outer boundary: the head's
+// seam ring is snapped onto the face's boundary, the head vertices near it follow with a
+// falloff, and a strip of triangles between the face's boundary vertices and the ring closes
+// what is left, so the two meet without a crack at every resolution and under every AU.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/face_model.h"
+#include "core/status.h"
+#include "core/tessellate.h"
+
+namespace pdeface {
+
+// kEye is the sclera, kIris the iris and pupil, kMouth the mouth interior (socket, gums, tongue).
+enum class AvatarMaterial : uint8_t { kSkin = 0, kEye = 1, kTeeth = 2, kMouth = 3, kIris = 4 };
+inline constexpr int kAvatarMaterialCount = 5;
+const char* avatar_material_name(AvatarMaterial m);  // "skin", "eye", "teeth", "mouth", "iris"
+
+// One rigid-topology part at rest (the neutral), in the model's frame, metres.
+struct AvatarPart {
+  std::string name;  // "head", "teeth", "eyeball_left", ...: [A-Za-z0-9._-], 1..64 bytes
+  AvatarMaterial material = AvatarMaterial::kSkin;
+  std::vector<float> positions;   // 3 per vertex, metres
+  std::vector<float> uvs;         // 2 per vertex (the scan's UV layout)
+  std::vector<uint32_t> indices;  // 3 per triangle, counter-clockwise from outside
+  size_t vertex_count() const { return positions.size() / 3; }
+};
+
+// What a descriptor does to one part: `vertices` (ascending) move by `deltas` (3 each, m).
+struct AvatarPartDelta {
+  std::vector<uint32_t> vertices;
+  std::vector<float> deltas;
+};
+
+// A descriptor's deltas on every part (parts.size() entries, many empty), named as the
+// model's descriptor it belongs to.
+struct AvatarDescriptor {
+  std::string name;
+  std::vector<AvatarPartDelta> parts;
+};
+
+// Where the head meets the face. The face's outer boundary is parametrised by t in [0, 4):
+// [0, 1) the top row left to right (v / pi), [1, 2) the v = pi side top to bottom (u), [2, 3)
+// the bottom row right to left, [3, 4) the v = 0 side bottom to top; u is the global
+// parameter down the face, (patch + step / u_per_patch) / patches. t is intrinsic to the
+// surface, so the join is the same at every resolution.
+struct AvatarSeam {
+  int part = 0;                  // the head part
+  std::vector<uint32_t> ring;    // head vertices on the seam, in ascending t
+  std::vector<float> ring_t;     // their t, strictly ascending, in [0, 4)
+  // Head vertices near the seam (not on it) follow ring vertex blend_ring[i] (an index into
+  // `ring`) with weight blend_weight[i] in (0, 1].
+  std::vector<uint32_t> blend_vertices;
+  std::vector<uint32_t> blend_ring;
+  std::vector<float> blend_weight;
+};
+
+// An eyeball part and its centre (m, fitted to the sclera), the pivot of gaze rotations.
+struct AvatarEye {
+  int part = 0;
+  float centre[3] = {0, 0, 0};
+};
+
+struct AvatarModel {
+  std::string model_id;  // the FaceModel::id it belongs to
+  std::vector<AvatarPart> parts;
+  std::vector<AvatarDescriptor> descriptors;  // a subset of the model's, by name
+  AvatarSeam seam;
+  std::vector<AvatarEye> eyes;
+  size_t vertex_count() const;
+  size_t triangle_count() const;
+};
+
+// Caps the loader and validate_avatar enforce.
+inline constexpr size_t kMaxAvatarParts = 32;
+inline constexpr size_t kMaxAvatarVertices = 1u << 20;  // all parts together
+inline constexpr size_t kMaxAvatarTriangles = 1u << 21;
+
+// Every invariant: names, counts, indices in range, finite numbers, ascending vertex lists
+// and ring t, seam part and blend entries in range, weights in (0, 1]. The first violation,
+// naming the field ("parts[2].indices", "seam.ring_t").
+Status validate_avatar(const AvatarModel& avatar);
+// The avatar belongs to `model`: same id and every descriptor name is one of the model's.
+Status check_avatar_matches(const AvatarModel& avatar, const FaceModel& model);
+
+// The face mesh's outer boundary: its vertices in ascending t (see AvatarSeam), one loop.
+// Needs a kReflect model and the mesh build_mesh made of it.
+struct FaceBoundary {
+  std::vector<uint32_t> vertices;
+  std::vector<double> t;
+};
+Expected<FaceBoundary> face_boundary(const FaceModel& model, const Mesh& face);
+// The point of the boundary loop at parameter t (linear between its vertices), metres.
+void boundary_point(const FaceBoundary& b, const Mesh& face, double t, float out[3]);
+
+// A posed part ready for the writers (Mesh's grid fields unused: rows = cols = 0).
+struct AvatarMeshPart {
+  std::string name;
+  AvatarMaterial material = AvatarMaterial::kSkin;
+  Mesh mesh;
+};
+
+// The avatar for a solved face: parts[0] is the face itself (`face`, as build_mesh made it,
+// name "face", skin), then the avatar's parts posed with `weights` (descriptor indices of
+// `model`; descriptors the avatar lacks move nothing) and the head joined to the face.
+// Normals are area-weighted vertex normals, the face's own on the join.
+Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, const AvatarModel& avatar,
+                                                      const Mesh& face, const DescriptorWeights& weights);
+
+// How well the head meets the face in an assembled avatar (parts from assemble_avatar), mm.
+struct SeamMeasure {
+  double gap_mm = 0;         // largest distance from a face boundary vertex to the head's surface
+  double ring_gap_mm = 0;    // largest distance from a head ring vertex to the face's boundary polyline
+  double strip_width_mm = 0; // largest distance from a face boundary vertex to the head's ring polyline
+  size_t boundary_vertices = 0, ring_vertices = 0;
+};
+Expected<SeamMeasure> measure_seam(const FaceModel& model, const AvatarModel& avatar,
+                                   const std::vector<AvatarMeshPart>& parts);
+
+// The teeth against the lips: the closest distance (mm) from a teeth vertex to the face's
+// triangles within `lip_radius_m` of the mouth opening's margins, and the teeth vertices in
+// front of the lips (nearer the viewer, +z, than the lip surface straight ahead of them).
+struct TeethLipMeasure {
+  double closest_mm = 0;
+  size_t teeth_in_front = 0;
+  size_t lip_triangles = 0;
+};
+Expected<TeethLipMeasure> measure_teeth_lips(const FaceModel& model, const std::vector<AvatarMeshPart>& parts,
+                                             double lip_radius_m = 0.012);
+
+}  // namespace pdeface

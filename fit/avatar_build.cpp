@@ -1,0 +1,377 @@
+#include "fit/avatar_build.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <set>
+
+#include <Eigen/Dense>
+#include <nlohmann/json.hpp>
+
+#include "core/model_io.h"
+#include "core/tessellate.h"
+
+namespace pdeface::fit {
+
+namespace {
+
+using nlohmann::json;
+
+Expected<AvatarMaterial> parse_material(const std::string& s, const std::string& field) {
+  if (s == "skin") return AvatarMaterial::kSkin;
+  if (s == "eye") return AvatarMaterial::kEye;
+  if (s == "teeth") return AvatarMaterial::kTeeth;
+  if (s == "mouth") return AvatarMaterial::kMouth;
+  if (s == "iris") return AvatarMaterial::kIris;
+  return invalid_argument("unknown material '" + s.substr(0, 64) + "' (expected skin, eye, iris, teeth or mouth)", field);
+}
+
+// Even-odd test of p in the closed polygon `poly` (2-D).
+bool inside(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& p) {
+  bool in = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d& a = poly[i];
+    const Eigen::Vector2d& b = poly[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+      in = !in;
+    }
+  }
+  return in;
+}
+
+// Least-squares sphere centre of the points: |p|^2 = 2 c.p + k.
+Eigen::Vector3d sphere_centre(const std::vector<Eigen::Vector3d>& pts) {
+  Eigen::MatrixXd a(Eigen::Index(pts.size()), 4);
+  Eigen::VectorXd b(Eigen::Index(pts.size()));
+  for (size_t i = 0; i < pts.size(); ++i) {
+    a.row(Eigen::Index(i)) << 2 * pts[i].x(), 2 * pts[i].y(), 2 * pts[i].z(), 1.0;
+    b(Eigen::Index(i)) = pts[i].squaredNorm();
+  }
+  const Eigen::Vector4d x = a.colPivHouseholderQr().solve(b);
+  return x.head<3>();
+}
+
+}  // namespace
+
+Expected<AvatarConfig> load_avatar_config(const std::string& path) {
+  PDEFACE_ASSIGN_OR_RETURN(const std::string text, read_file(path, 1u << 20));
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return invalid_argument(path + ": not a JSON object", "avatar_config");
+  AvatarConfig c;
+  for (const auto& [key, value] : j.items()) {
+    if (key != "parts" && key != "seam_blend_mm" && key != "delta_threshold_mm") {
+      return invalid_argument(path + ": unknown key '" + key + "'", key);
+    }
+  }
+  if (j.contains("seam_blend_mm")) c.seam_blend_mm = j["seam_blend_mm"].get<double>();
+  if (j.contains("delta_threshold_mm")) c.delta_threshold_mm = j["delta_threshold_mm"].get<double>();
+  if (!j.contains("parts") || !j["parts"].is_array()) return invalid_argument(path + ": needs a parts array", "parts");
+  int seams = 0;
+  for (size_t i = 0; i < j["parts"].size(); ++i) {
+    const json& p = j["parts"][i];
+    const std::string field = "parts[" + std::to_string(i) + "]";
+    if (!p.is_object() || !p.contains("name") || !p.contains("vertices") || !p["vertices"].is_array() ||
+        p["vertices"].size() != 2) {
+      return invalid_argument(path + ": a part needs name and vertices [first, last]", field);
+    }
+    AvatarPartSpec s;
+    s.name = p["name"].get<std::string>();
+    s.first = p["vertices"][0].get<int>();
+    s.last = p["vertices"][1].get<int>();
+    if (s.first < 0 || s.last < s.first) return invalid_argument(path + ": bad vertex range", field + ".vertices");
+    PDEFACE_ASSIGN_OR_RETURN(s.material, parse_material(p.value("material", "skin"), field + ".material"));
+    s.seam = p.value("seam", false);
+    s.beyond_face = p.value("beyond_face", -1);
+    s.eye_group = p.value("eye", "");
+    s.eye = !s.eye_group.empty();
+    seams += s.seam;
+    c.parts.push_back(s);
+  }
+  if (seams != 1) return invalid_argument(path + ": exactly one part must have \"seam\": true", "parts");
+  return c;
+}
+
+Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& source, const FaceModel& model,
+                                   const AvatarConfig& ac) {
+  const TriangleMesh& mesh = source.neutral;
+  const Eigen::MatrixX3d& nv = mesh.vertices;
+  if (!mesh.has_texcoords()) return invalid_argument("the neutral mesh has no texture coordinates", "neutral");
+  // The neutral PDE face, fine enough to stand for the sheet's boundary.
+  const Resolution fine{12, 145};
+  PDEFACE_ASSIGN_OR_RETURN(const SurfaceSamples samples, solve_surface(model, model.neutral, fine));
+  const Mesh face = build_mesh(samples, model.metres_per_unit(), fine.u_per_patch);
+  PDEFACE_ASSIGN_OR_RETURN(const FaceBoundary boundary, face_boundary(model, face));
+  std::vector<Eigen::Vector2d> outline;
+  std::vector<Eigen::Vector3d> bpos;
+  for (uint32_t v : boundary.vertices) {
+    const Eigen::Vector3d p(face.positions[3 * v], face.positions[3 * v + 1], face.positions[3 * v + 2]);
+    bpos.push_back(p);
+    outline.push_back(source.curves.projection.parameters(p));
+  }
+  const std::set<int> surface_vertices = [&] {
+    std::set<int> s;
+    for (int t : source.surface_ids) {
+      for (int c = 0; c < 3; ++c) s.insert(mesh.triangles(t, c));
+    }
+    return s;
+  }();
+
+  AvatarModel a;
+  a.model_id = model.id;
+  std::vector<std::vector<int>> part_source;  // per part: source vertex of each part vertex
+  for (size_t pi = 0; pi < ac.parts.size(); ++pi) {
+    const AvatarPartSpec& spec = ac.parts[pi];
+    if (spec.last >= mesh.vertex_count()) return invalid_argument("vertex range beyond the mesh", spec.name);
+    auto in_range = [&](int v) { return v >= spec.first && v <= spec.last; };
+    std::vector<int> tris;
+    for (int t = 0; t < mesh.triangle_count(); ++t) {
+      if (in_range(mesh.triangles(t, 0)) && in_range(mesh.triangles(t, 1)) && in_range(mesh.triangles(t, 2))) tris.push_back(t);
+    }
+    if (spec.seam) {
+      // Leave out what the PDE sheet covers: triangles on a face vertex inside its outline.
+      std::vector<char> covered(size_t(mesh.vertex_count()), 0);
+      for (int v : surface_vertices) {
+        const Eigen::Vector3d p = nv.row(v).transpose();
+        if (in_range(v) && inside(outline, source.curves.projection.parameters(p))) covered[size_t(v)] = 1;
+      }
+      std::vector<int> kept;
+      for (int t : tris) {
+        if (!covered[size_t(mesh.triangles(t, 0))] && !covered[size_t(mesh.triangles(t, 1))] &&
+            !covered[size_t(mesh.triangles(t, 2))]) {
+          kept.push_back(t);
+        }
+      }
+      // Of the rest, what connects (through kept triangles) to the part beyond the face.
+      std::map<int, int> parent;
+      std::function<int(int)> find = [&](int x) {
+        auto it = parent.find(x);
+        if (it == parent.end()) return parent[x] = x;
+        if (it->second == x) return x;
+        return it->second = find(it->second);
+      };
+      for (int t : kept) {
+        const int r0 = find(mesh.triangles(t, 0));
+        for (int c = 1; c < 3; ++c) {
+          const int rc = find(mesh.triangles(t, c));
+          if (rc != r0) parent[rc] = r0;
+        }
+      }
+      std::set<int> roots;
+      for (int t : kept) {
+        for (int c = 0; c < 3; ++c) {
+          if (mesh.triangles(t, c) >= spec.beyond_face && spec.beyond_face >= 0) roots.insert(find(mesh.triangles(t, c)));
+        }
+      }
+      tris.clear();
+      for (int t : kept) {
+        if (spec.beyond_face < 0 || roots.count(find(mesh.triangles(t, 0)))) tris.push_back(t);
+      }
+    }
+    if (tris.empty()) return invalid_argument("part has no triangles", spec.name);
+    // Part vertices: one per (vertex, texcoord) corner pair.
+    AvatarPart part;
+    part.name = spec.name;
+    part.material = spec.material;
+    std::map<std::pair<int, int>, uint32_t> corner;
+    std::vector<int> src;
+    for (int t : tris) {
+      for (int c = 0; c < 3; ++c) {
+        const int v = mesh.triangles(t, c), w = mesh.tex_triangles(t, c);
+        auto [it, added] = corner.emplace(std::make_pair(v, w), uint32_t(src.size()));
+        if (added) {
+          src.push_back(v);
+          for (int d = 0; d < 3; ++d) part.positions.push_back(float(nv(v, d)));
+          part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 0)) : 0.0f);
+          part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 1)) : 0.0f);
+        }
+        part.indices.push_back(it->second);
+      }
+    }
+    if (spec.seam) {
+      // Boundary edges by source vertex (UV seams are not holes); the loop nearest the sheet.
+      std::map<std::pair<int, int>, int> edge_count;
+      for (int t : tris) {
+        for (int c = 0; c < 3; ++c) {
+          const int x = mesh.triangles(t, c), y = mesh.triangles(t, (c + 1) % 3);
+          ++edge_count[{std::min(x, y), std::max(x, y)}];
+        }
+      }
+      std::multimap<int, int> next;  // directed boundary half-edges, as the triangles wind
+      for (int t : tris) {
+        for (int c = 0; c < 3; ++c) {
+          const int x = mesh.triangles(t, c), y = mesh.triangles(t, (c + 1) % 3);
+          if (edge_count[{std::min(x, y), std::max(x, y)}] == 1) next.emplace(x, y);
+        }
+      }
+      std::vector<std::vector<int>> loops;
+      while (!next.empty()) {
+        std::vector<int> loop;
+        int start = next.begin()->first, cur = start;
+        for (;;) {
+          auto it = next.find(cur);
+          if (it == next.end()) break;
+          loop.push_back(cur);
+          cur = it->second;
+          next.erase(it);
+          if (cur == start) break;
+        }
+        loops.push_back(loop);
+      }
+      auto to_outline = [&](int v) {
+        const Eigen::Vector3d p = nv.row(v).transpose();
+        double best = 1e9;
+        for (size_t k = 0; k < bpos.size(); ++k) best = std::min(best, (bpos[k] - p).norm());
+        return best;
+      };
+      size_t best_loop = 0;
+      double best_score = 1e18;
+      for (size_t l = 0; l < loops.size(); ++l) {
+        if (loops[l].size() < 8) continue;
+        double sum = 0;
+        for (int v : loops[l]) sum += to_outline(v);
+        const double score = sum / double(loops[l].size());
+        if (score < best_score) best_score = score, best_loop = l;
+      }
+      if (loops.empty()) return invalid_argument("the seam part has no hole for the face", spec.name);
+      std::vector<int> ring = loops[best_loop];
+      // t of each ring vertex: the nearest point of the face's boundary loop.
+      const size_t m = bpos.size();
+      std::vector<double> t(ring.size());
+      for (size_t k = 0; k < ring.size(); ++k) {
+        const Eigen::Vector3d p = nv.row(ring[k]).transpose();
+        double best = 1e18;
+        for (size_t j = 0; j < m; ++j) {
+          const Eigen::Vector3d a0 = bpos[j], a1 = bpos[(j + 1) % m];
+          const double l2 = (a1 - a0).squaredNorm();
+          const double s = l2 > 0 ? std::clamp((p - a0).dot(a1 - a0) / l2, 0.0, 1.0) : 0.0;
+          const double d = (a0 + s * (a1 - a0) - p).norm();
+          if (d < best) {
+            best = d;
+            const double t0 = boundary.t[j], t1 = j + 1 < m ? boundary.t[j + 1] : boundary.t[0] + 4.0;
+            t[k] = std::fmod(t0 + s * (t1 - t0), 4.0);
+          }
+        }
+      }
+      // Unwrap around the loop; the ring runs the way t grows, or is reversed.
+      auto wrap = [](double d) { return d - 4.0 * std::floor((d + 2.0) / 4.0); };
+      double total = 0;
+      for (size_t k = 0; k < ring.size(); ++k) total += wrap(t[(k + 1) % ring.size()] - t[k]);
+      if (total < 0) {
+        std::reverse(ring.begin(), ring.end());
+        std::reverse(t.begin(), t.end());
+      }
+      size_t start = size_t(std::min_element(t.begin(), t.end()) - t.begin());
+      std::rotate(ring.begin(), ring.begin() + long(start), ring.end());
+      std::rotate(t.begin(), t.begin() + long(start), t.end());
+      // Strictly ascending, within one turn: a running maximum with a minimum step, then
+      // rescaled into [t0, t0 + 4) if the steps pushed it past.
+      const double eps = 3.0 / 65536.0;
+      std::vector<double> u(ring.size());
+      u[0] = t[0];
+      for (size_t k = 1; k < ring.size(); ++k) {
+        double x = t[k];
+        while (x < u[k - 1] - 2.0) x += 4.0;
+        u[k] = std::max(x, u[k - 1] + eps);
+      }
+      const double limit = u[0] + 4.0 - eps;
+      if (u.back() > limit) {
+        for (double& x : u) x = u[0] + (x - u[0]) * (limit - u[0]) / (u.back() - u[0]);
+      }
+      // Into [0, 4) ascending (the ones past 4 come first).
+      std::vector<std::pair<double, int>> order;
+      for (size_t k = 0; k < ring.size(); ++k) order.push_back({std::fmod(u[k], 4.0), ring[k]});
+      std::sort(order.begin(), order.end());
+      // Each ring source vertex: one part vertex in the ring, its UV copies follow it exactly.
+      std::map<int, std::vector<uint32_t>> copies;
+      for (uint32_t pv = 0; pv < src.size(); ++pv) copies[src[pv]].push_back(pv);
+      AvatarSeam& seam = a.seam;
+      seam.part = int(pi);
+      std::set<uint32_t> in_ring;
+      std::map<int, uint32_t> ring_index_of_source;
+      for (const auto& [tv, sv] : order) {
+        ring_index_of_source[sv] = uint32_t(seam.ring.size());
+        seam.ring.push_back(copies[sv][0]);
+        seam.ring_t.push_back(float(tv));
+        for (uint32_t pv : copies[sv]) in_ring.insert(pv);
+      }
+      // Falloff: vertices within seam_blend_mm of the ring follow its nearest vertex.
+      const double radius = ac.seam_blend_mm * 1e-3;
+      for (uint32_t pv = 0; pv < src.size(); ++pv) {
+        if (in_ring.count(pv)) {
+          const uint32_t r = ring_index_of_source[src[pv]];
+          if (seam.ring[r] != pv) {
+            seam.blend_vertices.push_back(pv);
+            seam.blend_ring.push_back(r);
+            seam.blend_weight.push_back(1.0f);
+          }
+          continue;
+        }
+        const Eigen::Vector3d p = nv.row(src[pv]).transpose();
+        double best = 1e18;
+        uint32_t best_r = 0;
+        for (uint32_t r = 0; r < seam.ring.size(); ++r) {
+          const double d = (nv.row(src[seam.ring[r]]).transpose() - p).norm();
+          if (d < best) best = d, best_r = r;
+        }
+        if (best >= radius) continue;
+        const double s = best / radius;
+        const double w = 1.0 - s * s * (3.0 - 2.0 * s);
+        if (w * 255.0 < 0.5) continue;
+        seam.blend_vertices.push_back(pv);
+        seam.blend_ring.push_back(best_r);
+        seam.blend_weight.push_back(float(w));
+      }
+    }
+    if (spec.eye && (spec.material == AvatarMaterial::kEye)) {
+      std::vector<Eigen::Vector3d> pts;
+      for (int v = spec.first; v <= spec.last; ++v) pts.push_back(nv.row(v).transpose());
+      const Eigen::Vector3d c = sphere_centre(pts);
+      AvatarEye eye;
+      eye.part = int(pi);
+      for (int d = 0; d < 3; ++d) eye.centre[d] = float(c(d));
+      a.eyes.push_back(eye);
+    }
+    part_source.push_back(std::move(src));
+    a.parts.push_back(std::move(part));
+  }
+  // Irises share their eye's centre.
+  for (size_t pi = 0; pi < ac.parts.size(); ++pi) {
+    const AvatarPartSpec& spec = ac.parts[pi];
+    if (!spec.eye || spec.material == AvatarMaterial::kEye) continue;
+    for (size_t e = 0, n = a.eyes.size(); e < n; ++e) {
+      if (ac.parts[size_t(a.eyes[e].part)].eye_group == spec.eye_group) {
+        AvatarEye eye = a.eyes[e];
+        eye.part = int(pi);
+        a.eyes.push_back(eye);
+        break;
+      }
+    }
+  }
+  // Descriptor deltas from the same shapes the config maps each AU to.
+  const double threshold = ac.delta_threshold_mm * 1e-3;
+  for (const SourceData::Au& au : source.aus) {
+    if (!model.find_descriptor(au.name) || !au.same_topology) continue;
+    AvatarDescriptor d;
+    d.name = au.name;
+    size_t moved = 0;
+    for (size_t pi = 0; pi < a.parts.size(); ++pi) {
+      AvatarPartDelta pd;
+      const std::vector<int>& src = part_source[pi];
+      for (uint32_t pv = 0; pv < src.size(); ++pv) {
+        const Eigen::Vector3d delta = (au.mesh.vertices.row(src[pv]) - nv.row(src[pv])).transpose();
+        if (delta.cwiseAbs().maxCoeff() <= threshold) continue;
+        pd.vertices.push_back(pv);
+        for (int c = 0; c < 3; ++c) pd.deltas.push_back(float(delta(c)));
+      }
+      moved += pd.vertices.size();
+      d.parts.push_back(std::move(pd));
+    }
+    if (moved) a.descriptors.push_back(std::move(d));
+  }
+  (void)config;
+  PDEFACE_RETURN_IF_ERROR(validate_avatar(a));
+  return a;
+}
+
+}  // namespace pdeface::fit

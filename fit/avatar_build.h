@@ -1,0 +1,47 @@
+// Builds a model's avatar companion (core/avatar.h) from the fit's source data: the scan's
+// parts named by an avatar config (vertex ranges of the neutral mesh, a material each), their
+// UVs and triangles, per descriptor the deltas the same shapes give them, the seam where the
+// head meets the PDE face, and the eyeball centres. `pdeface avatar` writes it.
+//
+// Avatar config (JSON, e.g. models/ict.avatar.json):
+//   {"parts": [{"name": "head", "vertices": [0, 11247], "material": "skin", "seam": true}, ...],
+//    "seam_blend_mm": 25, "delta_threshold_mm": 0.05}
+// The seam part's triangles on a face vertex inside the PDE sheet's outer boundary (seen in
+// the fit's projection) are left out, and of the rest only what is connected to the part's
+// vertices beyond the face (`beyond_face`, the first vertex of the head and neck) is kept.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/avatar.h"
+#include "core/face_model.h"
+#include "core/status.h"
+#include "fit/fit_config.h"
+#include "fit/fit_model.h"
+
+namespace pdeface::fit {
+
+struct AvatarPartSpec {
+  std::string name;
+  int first = 0, last = 0;  // inclusive vertex range of the neutral mesh
+  AvatarMaterial material = AvatarMaterial::kSkin;
+  bool seam = false;         // the head: joined to the face
+  int beyond_face = -1;      // seam part: first vertex not of the scan's face (keep what connects to it)
+  bool eye = false;          // an eyeball part (sclera or iris): gets a centre
+  std::string eye_group;     // parts of one eye share the sclera's centre ("left", "right")
+};
+
+struct AvatarConfig {
+  std::vector<AvatarPartSpec> parts;
+  double seam_blend_mm = 25;
+  double delta_threshold_mm = 0.05;
+};
+
+Expected<AvatarConfig> load_avatar_config(const std::string& path);
+
+// The avatar of `model` (fitted from `source` with `config`).
+Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& source, const FaceModel& model,
+                                   const AvatarConfig& avatar_config);
+
+}  // namespace pdeface::fit

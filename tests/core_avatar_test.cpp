@@ -1,0 +1,187 @@
+// The avatar (issue 15) on the bundled ict-hifi model and its companion file: the file
+// round-trips and refuses damaged bytes; the head meets the face without a crack under every
+// expression and every AU at weight 1 (the seam's largest gap, measured); the teeth stay
+// behind the lips at neutral and with the jaw open (AU27 at 1); parts move with the AUs.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "core/action_units.h"
+#include "core/avatar.h"
+#include "core/avatar_io.h"
+#include "core/face_mesh.h"
+#include "core/face_request.h"
+#include "core/model_io.h"
+
+namespace pdeface {
+namespace {
+
+const std::string kModel = std::string(PDEFACE_MODELS_DIR) + "/ict-hifi.pdef";
+
+struct Loaded {
+  FaceModel model;
+  AvatarModel avatar;
+  std::string bytes;
+};
+
+const Loaded& bundled() {
+  static const Loaded l = [] {
+    Loaded x;
+    auto m = load_model_file(kModel);
+    EXPECT_TRUE(m.has_value()) << m.status().to_string();
+    x.model = *m;
+    auto b = read_file(avatar_path_for(kModel), kMaxAvatarFileBytes);
+    EXPECT_TRUE(b.has_value()) << b.status().to_string();
+    x.bytes = *b;
+    auto a = load_avatar(x.bytes);
+    EXPECT_TRUE(a.has_value()) << a.status().to_string();
+    x.avatar = *a;
+    return x;
+  }();
+  return l;
+}
+
+std::vector<AvatarMeshPart> assemble(const Loaded& l, const FaceRequest& req, const Resolution& res = {}) {
+  auto r = resolve_face(l.model, req);
+  EXPECT_TRUE(r.has_value()) << r.status().to_string();
+  auto samples = solve_face(l.model, r->weights, res);
+  EXPECT_TRUE(samples.has_value());
+  const Mesh face = build_mesh(*samples, l.model.metres_per_unit(), res.u_per_patch);
+  auto parts = assemble_avatar(l.model, l.avatar, face, r->weights);
+  EXPECT_TRUE(parts.has_value()) << parts.status().to_string();
+  return *parts;
+}
+
+TEST(Avatar, CompanionFileLoadsAndSavesToTheSameBytes) {
+  const Loaded& l = bundled();
+  EXPECT_EQ(l.avatar.model_id, "ict-hifi");
+  EXPECT_TRUE(check_avatar_matches(l.avatar, l.model).is_ok());
+  auto again = save_avatar(l.avatar);
+  ASSERT_TRUE(again.has_value()) << again.status().to_string();
+  EXPECT_EQ(*again, l.bytes) << "save(load(file)) must be the file";
+  std::printf("ict-hifi.avatar: %zu bytes, %zu parts, %zu vertices, %zu triangles, %zu descriptors\n", l.bytes.size(),
+              l.avatar.parts.size(), l.avatar.vertex_count(), l.avatar.triangle_count(), l.avatar.descriptors.size());
+  // The jaw carries the lower teeth: AU27's deltas move the teeth part.
+  bool teeth_move = false;
+  for (const AvatarDescriptor& d : l.avatar.descriptors) {
+    if (d.name != "AU27") continue;
+    for (size_t p = 0; p < l.avatar.parts.size(); ++p) {
+      if (l.avatar.parts[p].name == "teeth") teeth_move = !d.parts[p].vertices.empty();
+    }
+  }
+  EXPECT_TRUE(teeth_move);
+}
+
+TEST(Avatar, DamagedFilesAreRefusedWhole) {
+  const std::string& bytes = bundled().bytes;
+  // Every prefix up to the header and beyond, and a spread of longer ones.
+  for (size_t n = 0; n < bytes.size(); n += (n < 64 ? 1 : bytes.size() / 97 + 1)) {
+    auto a = load_avatar(std::string_view(bytes).substr(0, n));
+    ASSERT_FALSE(a.has_value()) << "prefix of " << n << " bytes loaded";
+    EXPECT_EQ(a.status().code(), StatusCode::kDataLoss) << a.status().to_string();
+  }
+  for (size_t i = 0; i < bytes.size(); i += bytes.size() / 61 + 1) {
+    std::string flipped = bytes;
+    flipped[i] = char(flipped[i] ^ 0x10);
+    EXPECT_FALSE(load_avatar(flipped).has_value()) << "a flipped bit at " << i << " loaded";
+  }
+  std::string other_version = bytes;
+  other_version[4] = 2;
+  auto v = load_avatar(other_version);
+  ASSERT_FALSE(v.has_value());
+  EXPECT_NE(v.status().message().find("version"), std::string::npos);
+}
+
+TEST(Avatar, NoCrackBetweenHeadAndFaceUnderEveryExpressionAndEveryAu) {
+  const Loaded& l = bundled();
+  std::vector<std::pair<std::string, FaceRequest>> cases;
+  cases.push_back({"neutral", {}});
+  for (const Expression& e : expressions()) {
+    FaceRequest r;
+    r.expression = e.name;
+    cases.push_back({e.name, r});
+  }
+  for (const Descriptor& d : l.model.descriptors) {
+    FaceRequest r;
+    r.aus = {{d.name, 1.0}};
+    cases.push_back({d.name, r});
+  }
+  double worst_gap = 0, worst_ring = 0, worst_strip = 0;
+  std::string worst_strip_case;
+  for (const auto& [name, req] : cases) {
+    for (const Resolution res : {Resolution{}, Resolution{6, 37}}) {
+      const std::vector<AvatarMeshPart> parts = assemble(l, req, res);
+      auto s = measure_seam(l.model, l.avatar, parts);
+      ASSERT_TRUE(s.has_value()) << s.status().to_string();
+      EXPECT_LT(s->gap_mm, 1e-3) << name;
+      EXPECT_LT(s->ring_gap_mm, 1e-3) << name;
+      worst_gap = std::max(worst_gap, s->gap_mm);
+      worst_ring = std::max(worst_ring, s->ring_gap_mm);
+      if (s->strip_width_mm > worst_strip) worst_strip = s->strip_width_mm, worst_strip_case = name;
+    }
+  }
+  // The strip is the band the zipper fills between the face's boundary and the snapped ring.
+  EXPECT_LT(worst_strip, 3.0);
+  std::printf("seam over %zu cases x 2 resolutions: largest gap %.6f mm, ring off the boundary %.6f mm, "
+              "widest strip %.3f mm (%s)\n",
+              cases.size(), worst_gap, worst_ring, worst_strip, worst_strip_case.c_str());
+}
+
+TEST(Avatar, TeethStayBehindTheLips) {
+  const Loaded& l = bundled();
+  FaceRequest neutral, open;
+  open.aus = {{"AU27", 1.0}};
+  for (const auto& [name, req] : {std::pair{"neutral", neutral}, std::pair{"AU27", open}}) {
+    const std::vector<AvatarMeshPart> parts = assemble(l, req);
+    auto m = measure_teeth_lips(l.model, parts);
+    ASSERT_TRUE(m.has_value()) << m.status().to_string();
+    EXPECT_GT(m->lip_triangles, 100u) << name;
+    EXPECT_EQ(m->teeth_in_front, 0u) << name;
+    EXPECT_GT(m->closest_mm, 0.5) << name;
+    std::printf("teeth vs lips at %s: closest %.2f mm, %zu teeth vertices in front of the lips (%zu lip triangles)\n",
+                name, m->closest_mm, m->teeth_in_front, m->lip_triangles);
+  }
+}
+
+TEST(Avatar, JawOpenMovesTheLowerTeethAndTheAvatarEncodes) {
+  const Loaded& l = bundled();
+  FaceRequest open;
+  open.aus = {{"AU27", 1.0}};
+  const std::vector<AvatarMeshPart> rest = assemble(l, {}), moved = assemble(l, open);
+  ASSERT_EQ(rest.size(), moved.size());
+  for (size_t p = 0; p < rest.size(); ++p) {
+    double largest = 0;
+    for (size_t i = 0; i < rest[p].mesh.positions.size(); ++i) {
+      largest = std::max(largest, double(std::abs(rest[p].mesh.positions[i] - moved[p].mesh.positions[i])));
+    }
+    if (rest[p].name == "teeth" || rest[p].name == "gums_tongue") EXPECT_GT(largest, 0.005) << rest[p].name;
+    if (rest[p].name == "eyeball_left") EXPECT_EQ(largest, 0.0);
+    // Normals stay unit length on every part.
+    for (size_t i = 0; i + 2 < moved[p].mesh.normals.size(); i += 3) {
+      const float* n = &moved[p].mesh.normals[i];
+      ASSERT_NEAR(std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), 1.0, 1e-5) << moved[p].name;
+    }
+  }
+  auto r = resolve_face(l.model, open);
+  ASSERT_TRUE(r.has_value());
+  const Resolution res;
+  auto samples = solve_face(l.model, r->weights, res);
+  ASSERT_TRUE(samples.has_value());
+  const Mesh face = build_mesh(*samples, l.model.metres_per_unit(), res.u_per_patch);
+  FaceEncoding enc;
+  size_t nv = 0, nt = 0;
+  auto glb = encode_avatar(l.model, l.avatar, *samples, face, r->weights, r->named, res, enc, &nv, &nt);
+  ASSERT_TRUE(glb.has_value()) << glb.status().to_string();
+  EXPECT_EQ(glb->substr(0, 4), "glTF");
+  EXPECT_GT(nv, face.vertex_count() + l.avatar.vertex_count() - 1);
+  enc.format = MeshFormat::kObj;
+  auto obj = encode_avatar(l.model, l.avatar, *samples, face, r->weights, r->named, res, enc);
+  ASSERT_FALSE(obj.has_value());
+  EXPECT_EQ(obj.status().field(), "part");
+}
+
+}  // namespace
+}  // namespace pdeface

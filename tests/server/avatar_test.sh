@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# The avatar (issue 15) through the real pdeface-server and CLI on the bundled ict-hifi model
+# and its companion file models/ict-hifi.avatar: `part=avatar` on GET /v1/face and POST
+# /v1/synthesize gives the bytes `pdeface synth --part avatar` writes; bad values are a 400
+# naming "part"; the face stays the default; /v1/storage lists the avatar's bytes beside the
+# .pdef's; every avatar glb and glTF passes the Khronos validator with 0 errors.
+set -euo pipefail
+# shellcheck source=bench/server_lib.sh
+. "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
+root=$(cd "$(dirname "$0")/../.." && pwd)
+out=$1
+rm -rf "$out"
+mkdir -p "$out"
+model=$root/models/ict-hifi.pdef
+"$PDEFACE_SERVER" --port 0 --model "$model" > "$out/access.log" 2> "$out/server.log" &
+pid=$!
+trap 'kill $pid 2> /dev/null || true' EXIT
+port=$(ready_port "$out/server.log" $pid)
+base=http://127.0.0.1:$port
+fails=0
+check() {  # description, command...
+  local what=$1; shift
+  if "$@"; then echo "ok: $what"; else echo "FAIL: $what"; fails=$((fails + 1)); fi
+}
+same() {  # name, query, CLI arguments...
+  local name=$1 query=$2; shift 2
+  curl -sS -f -o "$out/$name.server" "$base/v1/face?$query"
+  "$PDEFACE" synth --model "$model" "$@" --out "$out/$name.cli" 2> /dev/null
+  check "$name: the CLI's $(wc -c < "$out/$name.cli") bytes are the server's" cmp -s "$out/$name.server" "$out/$name.cli"
+}
+same avatar-draco-glb "part=avatar&aus=AU27:1" --part avatar --au AU27=1
+same avatar-plain-glb "part=avatar&expression=happy&compression=none" --part avatar --expression happy --no-draco
+same avatar-gltf "part=avatar&aus=L12:C&format=gltf&u_per_patch=6&v_samples=37" --part avatar --au L12=C --format gltf \
+  --u-per-patch 6 --v-samples 37
+same face-default "aus=AU27:1" --au AU27=1
+curl -sS -f -o "$out/post.glb" -H 'Content-Type: application/json' -d '{"part": "avatar", "aus": {"AU27": 1}}' \
+  "$base/v1/synthesize"
+check "POST part avatar = GET part avatar" cmp -s "$out/post.glb" "$out/avatar-draco-glb.server"
+check "the avatar is not the face" bash -c "! cmp -s '$out/avatar-draco-glb.server' '$out/face-default.server'"
+meshes() { python3 -c '
+import json, struct, sys
+b = open(sys.argv[1], "rb").read()
+n = struct.unpack_from("<I", b, 12)[0]
+print(" ".join(m["name"] for m in json.loads(b[20:20 + n])["meshes"]))' "$1"; }
+names=$(meshes "$out/avatar-draco-glb.server")
+echo "avatar meshes: $names"
+for part in face head teeth gums_tongue mouth_socket eyeball_left eyeball_right iris_left iris_right; do
+  check "the avatar has $part" grep -qw "$part" <<< "$names"
+done
+check "the face alone is one mesh" test "$(meshes "$out/face-default.server")" = pdeface
+status_field() {  # query -> "status field"
+  curl -sS -o "$out/error.json" -w '%{http_code}' "$base/v1/face?$1" > "$out/status"
+  echo "$(cat "$out/status") $(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["error"]["field"])' "$out/error.json")"
+}
+check "part=hat is a 400 naming part" test "$(status_field 'part=hat')" = "400 part"
+check "part=avatar&format=obj is a 400 naming part" test "$(status_field 'part=avatar&format=obj')" = "400 part"
+code=$(curl -sS -o "$out/error.json" -w '%{http_code}' -H 'Content-Type: application/json' -d '{"part": 3}' "$base/v1/synthesize")
+check "a part that is not a string is a 400" test "$code" = 400
+curl -sS -f -o "$out/storage.json" "$base/v1/storage"
+python3 - "$out/storage.json" <<'PY' || fails=$((fails + 1))
+import json, sys
+m = json.load(open(sys.argv[1]))["models"][0]
+a = m["avatar"]
+assert a and a["file_bytes"] > 0 and a["draco_glb_bytes"] > m["face"]["draco_glb_bytes"], a
+print(f"ok: /v1/storage: pdef {m['pdef_file_bytes']} B, avatar file {a['file_bytes']} B, "
+      f"happy face Draco glb {m['face']['draco_glb_bytes']} B, happy avatar Draco glb {a['draco_glb_bytes']} B")
+PY
+check "the server kept serving" curl -sSf -o /dev/null "$base/readyz"
+node "$root/tests/js/validate_gltf.mjs" "$out/avatar-draco-glb.server" "$out/avatar-plain-glb.server" \
+  "$out/avatar-gltf.server" || fails=$((fails + 1))
+kill -TERM $pid
+trap - EXIT
+wait $pid
+[ "$fails" = 0 ] || { echo "$fails check(s) failed"; exit 1; }
+echo "all avatar checks passed"
