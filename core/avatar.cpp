@@ -144,16 +144,10 @@ Status validate_avatar(const AvatarModel& a) {
       if (v >= n) return invalid_argument("index out of range", f + ".indices");
     }
   }
-  for (size_t d = 0; d < a.descriptors.size(); ++d) {
-    const AvatarDescriptor& ds = a.descriptors[d];
-    const std::string f = "descriptors[" + std::to_string(d) + "]";
-    if (!valid_name(ds.name)) return invalid_argument("bad descriptor name", f + ".name");
-    for (size_t j = 0; j < d; ++j) {
-      if (a.descriptors[j].name == ds.name) return invalid_argument("duplicate descriptor '" + ds.name + "'", f);
-    }
-    if (ds.parts.size() != a.parts.size()) return invalid_argument("one entry per part", f + ".parts");
-    for (size_t i = 0; i < ds.parts.size(); ++i) {
-      const AvatarPartDelta& pd = ds.parts[i];
+  auto check_deltas = [&](const std::vector<AvatarPartDelta>& deltas, const std::string& f) -> Status {
+    if (deltas.size() != a.parts.size()) return invalid_argument("one entry per part", f + ".parts");
+    for (size_t i = 0; i < deltas.size(); ++i) {
+      const AvatarPartDelta& pd = deltas[i];
       const std::string g = f + ".parts[" + std::to_string(i) + "]";
       if (pd.deltas.size() != 3 * pd.vertices.size()) return invalid_argument("3 numbers per vertex", g + ".deltas");
       if (!finite(pd.deltas)) return invalid_argument("non-finite delta", g + ".deltas");
@@ -163,6 +157,28 @@ Status validate_avatar(const AvatarModel& a) {
         }
       }
     }
+    return Status::ok();
+  };
+  if (a.shapes.size() > kMaxDescriptors) return invalid_argument("too many shapes", "shapes");
+  for (size_t k = 0; k < a.shapes.size(); ++k) {
+    const std::string f = "shapes[" + std::to_string(k) + "]";
+    if (!valid_name(a.shapes[k].name)) return invalid_argument("bad shape name", f + ".name");
+    PDEFACE_RETURN_IF_ERROR(check_deltas(a.shapes[k].parts, f));
+  }
+  for (size_t d = 0; d < a.descriptors.size(); ++d) {
+    const AvatarDescriptor& ds = a.descriptors[d];
+    const std::string f = "descriptors[" + std::to_string(d) + "]";
+    if (!valid_name(ds.name)) return invalid_argument("bad descriptor name", f + ".name");
+    for (size_t j = 0; j < d; ++j) {
+      if (a.descriptors[j].name == ds.name) return invalid_argument("duplicate descriptor '" + ds.name + "'", f);
+    }
+    if (ds.terms.empty() || ds.terms.size() > 16) return invalid_argument("1..16 terms", f + ".terms");
+    for (const auto& [shape, w] : ds.terms) {
+      if (shape >= a.shapes.size() || !std::isfinite(w) || std::abs(w) > 16) {
+        return invalid_argument("terms name a shape and a finite weight", f + ".terms");
+      }
+    }
+    PDEFACE_RETURN_IF_ERROR(check_deltas(ds.parts, f));
   }
   const AvatarSeam& s = a.seam;
   if (s.part < 0 || size_t(s.part) >= a.parts.size()) return invalid_argument("no such part", "seam.part");
@@ -189,6 +205,29 @@ Status validate_avatar(const AvatarModel& a) {
     }
   }
   return Status::ok();
+}
+
+void expand_descriptors(AvatarModel& a) {
+  for (AvatarDescriptor& d : a.descriptors) {
+    d.parts.assign(a.parts.size(), {});
+    for (size_t pi = 0; pi < a.parts.size(); ++pi) {
+      std::vector<float> sum(3 * a.parts[pi].vertex_count(), 0.0f);
+      std::vector<char> touched(a.parts[pi].vertex_count(), 0);
+      for (const auto& [shape, w] : d.terms) {
+        const AvatarPartDelta& sd = a.shapes[shape].parts[pi];
+        for (size_t k = 0; k < sd.vertices.size(); ++k) {
+          touched[sd.vertices[k]] = 1;
+          for (int c = 0; c < 3; ++c) sum[3 * sd.vertices[k] + size_t(c)] += w * sd.deltas[3 * k + size_t(c)];
+        }
+      }
+      AvatarPartDelta& out = d.parts[pi];
+      for (uint32_t v = 0; v < touched.size(); ++v) {
+        if (!touched[v]) continue;
+        out.vertices.push_back(v);
+        for (int c = 0; c < 3; ++c) out.deltas.push_back(sum[3 * v + size_t(c)]);
+      }
+    }
+  }
 }
 
 Status check_avatar_matches(const AvatarModel& a, const FaceModel& model) {

@@ -40,10 +40,19 @@ struct AvatarPartDelta {
   std::vector<float> deltas;
 };
 
-// A descriptor's deltas on every part (parts.size() entries, many empty), named as the
-// model's descriptor it belongs to.
+// A scan shape's deltas on every part (parts.size() entries, many empty): ICT's mouthSmile_L,
+// jawOpen, ... Stored once however many descriptors use it.
+struct AvatarShape {
+  std::string name;
+  std::vector<AvatarPartDelta> parts;
+};
+
+// A descriptor, named as the model's descriptor it belongs to: the weighted sum of the shapes
+// the fit config maps it to (AU12 = mouthSmile_L + mouthSmile_R, AU26 = 0.5 jawOpen), and
+// that sum on every part (expand_descriptors fills `parts` from `terms`).
 struct AvatarDescriptor {
   std::string name;
+  std::vector<std::pair<uint32_t, float>> terms;  // (index into shapes, weight)
   std::vector<AvatarPartDelta> parts;
 };
 
@@ -72,6 +81,7 @@ struct AvatarEye {
 struct AvatarModel {
   std::string model_id;  // the FaceModel::id it belongs to
   std::vector<AvatarPart> parts;
+  std::vector<AvatarShape> shapes;
   std::vector<AvatarDescriptor> descriptors;  // a subset of the model's, by name
   AvatarSeam seam;
   std::vector<AvatarEye> eyes;
@@ -83,6 +93,10 @@ struct AvatarModel {
 inline constexpr size_t kMaxAvatarParts = 32;
 inline constexpr size_t kMaxAvatarVertices = 1u << 20;  // all parts together
 inline constexpr size_t kMaxAvatarTriangles = 1u << 21;
+
+// Fills every descriptor's `parts` with the sum of its terms (vertices ascending, float
+// sums in term order). Needs valid shapes and terms (validate_avatar checks them first).
+void expand_descriptors(AvatarModel& avatar);
 
 // Every invariant: names, counts, indices in range, finite numbers, ascending vertex lists
 // and ring t, seam part and blend entries in range, weights in (0, 1]. The first violation,

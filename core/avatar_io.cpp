@@ -201,18 +201,31 @@ Expected<std::string> save_avatar(const AvatarModel& a) {
       prev = i;
     }
   }
-  p.u16(uint16_t(a.descriptors.size()));
-  for (const AvatarDescriptor& d : a.descriptors) {
-    p.str(d.name);
-    for (const AvatarPartDelta& pd : d.parts) {
+  auto put_deltas = [&](const std::vector<AvatarPartDelta>& parts, const std::string& field) -> Status {
+    for (const AvatarPartDelta& pd : parts) {
       put_ascending(p, pd.vertices);
       for (int c = 0; c < 3; ++c) {
         for (size_t k = 0; k < pd.vertices.size(); ++k) {
           const double q = std::round(pd.deltas[3 * k + size_t(c)] / kAvatarDeltaStep);
-          if (std::abs(q) > 32767) return out_of_range("a delta over 0.327 m", "descriptors." + d.name);
+          if (std::abs(q) > 32767) return out_of_range("a delta over 1.6 m", field);
           p.u16(uint16_t(int16_t(q)));
         }
       }
+    }
+    return Status::ok();
+  };
+  p.u16(uint16_t(a.shapes.size()));
+  for (const AvatarShape& sh : a.shapes) {
+    p.str(sh.name);
+    PDEFACE_RETURN_IF_ERROR(put_deltas(sh.parts, "shapes." + sh.name));
+  }
+  p.u16(uint16_t(a.descriptors.size()));
+  for (const AvatarDescriptor& d : a.descriptors) {
+    p.str(d.name);
+    p.u8(uint8_t(d.terms.size()));
+    for (const auto& [shape, w] : d.terms) {
+      p.u16(uint16_t(shape));
+      p.f32(w);
     }
   }
   const AvatarSeam& s = a.seam;
@@ -324,24 +337,39 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
     }
     a.parts.push_back(std::move(part));
   }
-  const uint16_t descriptors = r.u16();
-  if (!r.count_fits(descriptors, 1 + parts, kMaxDescriptors)) return corrupt("descriptor count");
-  for (uint16_t d = 0; d < descriptors; ++d) {
-    AvatarDescriptor ds;
-    ds.name = r.str();
+  const uint16_t shapes = r.u16();
+  if (!r.count_fits(shapes, 1 + parts, kMaxDescriptors)) return corrupt("shape count");
+  for (uint16_t k = 0; k < shapes; ++k) {
+    AvatarShape sh;
+    sh.name = r.str();
     for (uint8_t i = 0; i < parts; ++i) {
       AvatarPartDelta pd;
       if (!get_ascending(r, pd.vertices, a.parts[i].vertex_count()) || !r.count_fits(pd.vertices.size() * 3, 2, SIZE_MAX)) {
-        return corrupt("deltas of descriptor " + std::to_string(d));
+        return corrupt("deltas of shape " + std::to_string(k));
       }
       pd.deltas.resize(pd.vertices.size() * 3);
       for (int c = 0; c < 3; ++c) {
-        for (size_t k = 0; k < pd.vertices.size(); ++k) {
-          pd.deltas[3 * k + size_t(c)] = float(int16_t(r.u16()) * kAvatarDeltaStep);
+        for (size_t j = 0; j < pd.vertices.size(); ++j) {
+          pd.deltas[3 * j + size_t(c)] = float(int16_t(r.u16()) * kAvatarDeltaStep);
         }
       }
-      ds.parts.push_back(std::move(pd));
+      sh.parts.push_back(std::move(pd));
     }
+    a.shapes.push_back(std::move(sh));
+  }
+  const uint16_t descriptors = r.u16();
+  if (!r.count_fits(descriptors, 2, kMaxDescriptors)) return corrupt("descriptor count");
+  for (uint16_t d = 0; d < descriptors; ++d) {
+    AvatarDescriptor ds;
+    ds.name = r.str();
+    const uint8_t terms = r.u8();
+    if (!r.count_fits(terms, 6, 16)) return corrupt("terms of descriptor " + std::to_string(d));
+    for (uint8_t k = 0; k < terms; ++k) {
+      const uint16_t shape = r.u16();
+      const float w = r.f32();
+      ds.terms.push_back({shape, w});
+    }
+    ds.parts.assign(parts, {});
     a.descriptors.push_back(std::move(ds));
   }
   AvatarSeam& s = a.seam;
@@ -385,6 +413,7 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
   if (!r.ok()) return corrupt("truncated payload");
   if (r.remaining() != 0) return corrupt("trailing bytes in the payload");
   if (Status st = validate_avatar(a); !st.is_ok()) return corrupt(st.field() + ": " + st.message());
+  expand_descriptors(a);
   return a;
 }
 

@@ -348,27 +348,52 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
       }
     }
   }
-  // Descriptor deltas from the same shapes the config maps each AU to.
+  // Descriptor deltas from the same shapes the config maps each AU to, each shape stored once:
+  // a shape is known from an AU that is that one shape (its delta over its weight); an AU
+  // with a shape no such AU has is stored as a shape of its own.
   const double threshold = ac.delta_threshold_mm * 1e-3;
-  for (const SourceData::Au& au : source.aus) {
-    if (!model.find_descriptor(au.name) || !au.same_topology) continue;
-    AvatarDescriptor d;
-    d.name = au.name;
-    size_t moved = 0;
+  std::map<std::string, const AuSpec*> spec_of;
+  for (const AuSpec& s : config.aus) spec_of[s.name] = &s;
+  std::map<std::string, uint32_t> shape_index;
+  auto add_shape = [&](const std::string& name, const SourceData::Au& au, double scale) {
+    AvatarShape sh;
+    sh.name = name;
     for (size_t pi = 0; pi < a.parts.size(); ++pi) {
       AvatarPartDelta pd;
       const std::vector<int>& src = part_source[pi];
       for (uint32_t pv = 0; pv < src.size(); ++pv) {
-        const Eigen::Vector3d delta = (au.mesh.vertices.row(src[pv]) - nv.row(src[pv])).transpose();
+        const Eigen::Vector3d delta = scale * (au.mesh.vertices.row(src[pv]) - nv.row(src[pv])).transpose();
         if (delta.cwiseAbs().maxCoeff() <= threshold) continue;
         pd.vertices.push_back(pv);
         for (int c = 0; c < 3; ++c) pd.deltas.push_back(float(delta(c)));
       }
-      moved += pd.vertices.size();
-      d.parts.push_back(std::move(pd));
+      sh.parts.push_back(std::move(pd));
     }
-    if (moved) a.descriptors.push_back(std::move(d));
+    shape_index[name] = uint32_t(a.shapes.size());
+    a.shapes.push_back(std::move(sh));
+  };
+  for (const SourceData::Au& au : source.aus) {
+    auto it = spec_of.find(au.name);
+    if (it == spec_of.end() || !au.same_topology || it->second->terms.size() != 1) continue;
+    const ShapeTerm& t = it->second->terms[0];
+    if (!shape_index.count(t.shape) && t.weight != 0) add_shape(t.shape, au, 1.0 / t.weight);
   }
+  for (const SourceData::Au& au : source.aus) {
+    auto it = spec_of.find(au.name);
+    if (!model.find_descriptor(au.name) || it == spec_of.end() || !au.same_topology) continue;
+    AvatarDescriptor d;
+    d.name = au.name;
+    bool known = true;
+    for (const ShapeTerm& t : it->second->terms) known = known && shape_index.count(t.shape);
+    if (known) {
+      for (const ShapeTerm& t : it->second->terms) d.terms.push_back({shape_index[t.shape], float(t.weight)});
+    } else {
+      add_shape(au.name, au, 1.0);
+      d.terms.push_back({shape_index[au.name], 1.0f});
+    }
+    a.descriptors.push_back(std::move(d));
+  }
+  expand_descriptors(a);
   (void)config;
   PDEFACE_RETURN_IF_ERROR(validate_avatar(a));
   return a;

@@ -157,8 +157,12 @@ TEST(Avatar, JawOpenMovesTheLowerTeethAndTheAvatarEncodes) {
     for (size_t i = 0; i < rest[p].mesh.positions.size(); ++i) {
       largest = std::max(largest, double(std::abs(rest[p].mesh.positions[i] - moved[p].mesh.positions[i])));
     }
-    if (rest[p].name == "teeth" || rest[p].name == "gums_tongue") EXPECT_GT(largest, 0.005) << rest[p].name;
-    if (rest[p].name == "eyeball_left") EXPECT_EQ(largest, 0.0);
+    if (rest[p].name == "teeth" || rest[p].name == "gums_tongue") {
+      EXPECT_GT(largest, 0.005) << rest[p].name;
+    }
+    if (rest[p].name == "eyeball_left") {
+      EXPECT_EQ(largest, 0.0);
+    }
     // Normals stay unit length on every part.
     for (size_t i = 0; i + 2 < moved[p].mesh.normals.size(); i += 3) {
       const float* n = &moved[p].mesh.normals[i];
