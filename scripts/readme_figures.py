@@ -133,6 +133,20 @@ def pdef(name):
     return os.path.getsize(os.path.join(ROOT, "models", name + ".pdef"))
 
 
+def avatar_file(name):
+    return os.path.getsize(os.path.join(ROOT, "models", name + ".avatar"))
+
+
+def synth_bytes(*args):
+    """Bytes of `pdeface synth --model models/ict-hifi.pdef ARGS` (the CLI writes what the server sends)."""
+    cli = os.environ.get("PDEFACE", os.path.join(ROOT, "build", "cli", "pdeface"))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "out.glb")
+        subprocess.run([cli, "synth", "--model", os.path.join(ROOT, "models", "ict-hifi.pdef"), *args, "--out", out],
+                       check=True, capture_output=True)
+        return os.path.getsize(out)
+
+
 # NAME -> (what it measures, the regex of its quoted form, measure -> [(value, kind)], format).
 # kind "size" is checked within TOLERANCE, "count" exactly.
 FIGURES = {
@@ -140,6 +154,16 @@ FIGURES = {
                             lambda: [(pdef("ict-hifi"), "count")], lambda v: "{:,} B".format(v[0])),
     "pdef-kb:ict-hifi": ("models/ict-hifi.pdef's size in KB", r"[0-9]+ KB",
                          lambda: [(pdef("ict-hifi") / 1e3, "size")], lambda v: "%d KB" % round(v[0])),
+    "avatar-bytes:ict-hifi": ("models/ict-hifi.avatar's size", r"[0-9][0-9,]* B",
+                              lambda: [(avatar_file("ict-hifi"), "count")], lambda v: "{:,} B".format(v[0])),
+    "avatar-glb:ict-hifi": ("the happy avatar of ict-hifi as Draco glb (pdeface synth --part avatar)", r"[0-9][0-9,]* B",
+                            lambda: [(synth_bytes("--part", "avatar", "--expression", "happy"), "size")],
+                            lambda v: "{:,} B".format(v[0])),
+    "avatar-plain-glb:ict-hifi": ("the happy avatar of ict-hifi as plain glb", r"[0-9][0-9,]* B",
+                                  lambda: [(synth_bytes("--part", "avatar", "--expression", "happy", "--no-draco"),
+                                            "size")], lambda v: "{:,} B".format(v[0])),
+    "face-glb:ict-hifi": ("the happy face of ict-hifi as Draco glb (pdeface synth)", r"[0-9][0-9,]* B",
+                          lambda: [(synth_bytes("--expression", "happy"), "size")], lambda v: "{:,} B".format(v[0])),
     "memory-bound": ("the server's logged memory bound for its defaults", r"[0-9.]+ MiB \([0-9.]+ MB\)",
                      lambda: [(x, "size") for x in memory_bound()], lambda v: "%.1f MiB (%.1f MB)" % (v[0], v[1])),
     "rig-build-mib": ("a default /v1/rig's resident growth (bench/request_peaks.py)", r"[0-9.]+ MiB",
