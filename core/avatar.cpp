@@ -114,6 +114,18 @@ size_t AvatarModel::vertex_count() const {
   return n;
 }
 
+size_t AvatarModel::held_bytes() const {
+  size_t n = sizeof(AvatarModel);
+  for (const AvatarPart& p : parts) n += (p.positions.capacity() + p.uvs.capacity() + p.indices.capacity()) * 4;
+  for (const AvatarShape& sh : shapes) {
+    for (const AvatarPartDelta& pd : sh.parts) n += (pd.vertices.capacity() + pd.deltas.capacity()) * 4 + sizeof(pd);
+  }
+  for (const AvatarDescriptor& d : descriptors) n += sizeof(d) + d.terms.capacity() * 8;
+  n += (seam.ring.capacity() + seam.ring_t.capacity() + seam.blend_vertices.capacity() + seam.blend_ring.capacity() +
+        seam.blend_weight.capacity()) * 4;
+  return n;
+}
+
 size_t AvatarModel::triangle_count() const {
   size_t n = 0;
   for (const AvatarPart& p : parts) n += p.indices.size() / 3;
@@ -178,7 +190,6 @@ Status validate_avatar(const AvatarModel& a) {
         return invalid_argument("terms name a shape and a finite weight", f + ".terms");
       }
     }
-    PDEFACE_RETURN_IF_ERROR(check_deltas(ds.parts, f));
   }
   const AvatarSeam& s = a.seam;
   if (s.part < 0 || size_t(s.part) >= a.parts.size()) return invalid_argument("no such part", "seam.part");
@@ -205,29 +216,6 @@ Status validate_avatar(const AvatarModel& a) {
     }
   }
   return Status::ok();
-}
-
-void expand_descriptors(AvatarModel& a) {
-  for (AvatarDescriptor& d : a.descriptors) {
-    d.parts.assign(a.parts.size(), {});
-    for (size_t pi = 0; pi < a.parts.size(); ++pi) {
-      std::vector<float> sum(3 * a.parts[pi].vertex_count(), 0.0f);
-      std::vector<char> touched(a.parts[pi].vertex_count(), 0);
-      for (const auto& [shape, w] : d.terms) {
-        const AvatarPartDelta& sd = a.shapes[shape].parts[pi];
-        for (size_t k = 0; k < sd.vertices.size(); ++k) {
-          touched[sd.vertices[k]] = 1;
-          for (int c = 0; c < 3; ++c) sum[3 * sd.vertices[k] + size_t(c)] += w * sd.deltas[3 * k + size_t(c)];
-        }
-      }
-      AvatarPartDelta& out = d.parts[pi];
-      for (uint32_t v = 0; v < touched.size(); ++v) {
-        if (!touched[v]) continue;
-        out.vertices.push_back(v);
-        for (int c = 0; c < 3; ++c) out.deltas.push_back(sum[3 * v + size_t(c)]);
-      }
-    }
-  }
 }
 
 Status check_avatar_matches(const AvatarModel& a, const FaceModel& model) {
@@ -302,16 +290,19 @@ Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, co
     m.mesh.indices = p.indices;
     out.push_back(std::move(m));
   }
-  // Pose: rest + sum w * delta (in the order the weights come, as compose() adds them).
+  // Pose: rest + sum over the request's descriptors and their shapes of w * weight * delta.
   for (const auto& [index, w] : weights) {
     if (index < 0 || size_t(index) >= model.descriptors.size() || w == 0) continue;
     auto it = by_name.find(model.descriptors[size_t(index)].name);
     if (it == by_name.end()) continue;
-    for (size_t pi = 0; pi < avatar.parts.size(); ++pi) {
-      const AvatarPartDelta& pd = it->second->parts[pi];
-      std::vector<float>& pos = out[pi + 1].mesh.positions;
-      for (size_t k = 0; k < pd.vertices.size(); ++k) {
-        for (int c = 0; c < 3; ++c) pos[3 * pd.vertices[k] + size_t(c)] += float(w * pd.deltas[3 * k + size_t(c)]);
+    for (const auto& [shape, tw] : it->second->terms) {
+      const double f = w * double(tw);
+      for (size_t pi = 0; pi < avatar.parts.size(); ++pi) {
+        const AvatarPartDelta& pd = avatar.shapes[shape].parts[pi];
+        std::vector<float>& pos = out[pi + 1].mesh.positions;
+        for (size_t k = 0; k < pd.vertices.size(); ++k) {
+          for (int c = 0; c < 3; ++c) pos[3 * pd.vertices[k] + size_t(c)] += float(f * pd.deltas[3 * k + size_t(c)]);
+        }
       }
     }
   }

@@ -48,12 +48,11 @@ struct AvatarShape {
 };
 
 // A descriptor, named as the model's descriptor it belongs to: the weighted sum of the shapes
-// the fit config maps it to (AU12 = mouthSmile_L + mouthSmile_R, AU26 = 0.5 jawOpen), and
-// that sum on every part (expand_descriptors fills `parts` from `terms`).
+// the fit config maps it to (AU12 = mouthSmile_L + mouthSmile_R, AU26 = 0.5 jawOpen). The sum
+// is never formed: a pose adds each shape at its weight, so a shape is held once in memory.
 struct AvatarDescriptor {
   std::string name;
   std::vector<std::pair<uint32_t, float>> terms;  // (index into shapes, weight)
-  std::vector<AvatarPartDelta> parts;
 };
 
 // Where the head meets the face. The face's outer boundary is parametrised by t in [0, 4):
@@ -87,16 +86,13 @@ struct AvatarModel {
   std::vector<AvatarEye> eyes;
   size_t vertex_count() const;
   size_t triangle_count() const;
+  size_t held_bytes() const;  // what its arrays hold in memory
 };
 
 // Caps the loader and validate_avatar enforce.
 inline constexpr size_t kMaxAvatarParts = 32;
 inline constexpr size_t kMaxAvatarVertices = 1u << 20;  // all parts together
 inline constexpr size_t kMaxAvatarTriangles = 1u << 21;
-
-// Fills every descriptor's `parts` with the sum of its terms (vertices ascending, float
-// sums in term order). Needs valid shapes and terms (validate_avatar checks them first).
-void expand_descriptors(AvatarModel& avatar);
 
 // Every invariant: names, counts, indices in range, finite numbers, ascending vertex lists
 // and ring t, seam part and blend entries in range, weights in (0, 1]. The first violation,

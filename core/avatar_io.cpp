@@ -369,7 +369,6 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
       const float w = r.f32();
       ds.terms.push_back({shape, w});
     }
-    ds.parts.assign(parts, {});
     a.descriptors.push_back(std::move(ds));
   }
   AvatarSeam& s = a.seam;
@@ -413,7 +412,6 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
   if (!r.ok()) return corrupt("truncated payload");
   if (r.remaining() != 0) return corrupt("trailing bytes in the payload");
   if (Status st = validate_avatar(a); !st.is_ok()) return corrupt(st.field() + ": " + st.message());
-  expand_descriptors(a);
   return a;
 }
 

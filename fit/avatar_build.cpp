@@ -393,7 +393,6 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
     }
     a.descriptors.push_back(std::move(d));
   }
-  expand_descriptors(a);
   (void)config;
   PDEFACE_RETURN_IF_ERROR(validate_avatar(a));
   return a;

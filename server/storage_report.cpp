@@ -40,11 +40,7 @@ ojson storage_report(const ModelRegistry& registry, const std::function<size_t(c
     ojson avatar = nullptr;
     if (lm->avatar) {
       const AvatarModel& a = *lm->avatar;
-      size_t held = 0;
-      for (const AvatarPart& p : a.parts) held += (p.positions.size() + p.uvs.size()) * 4 + p.indices.size() * 4;
-      for (const AvatarDescriptor& d : a.descriptors) {
-        for (const AvatarPartDelta& pd : d.parts) held += pd.vertices.size() * 4 + pd.deltas.size() * 4;
-      }
+      const size_t held = a.held_bytes();
       const auto plain = encode(m.id, MeshFormat::kGlb, false, MeshPart::kAvatar);
       const auto packed = encode(m.id, MeshFormat::kGlb, true, MeshPart::kAvatar);
       avatar = {{"file_bytes", lm->avatar_file_bytes},

@@ -62,14 +62,18 @@ TEST(Avatar, CompanionFileLoadsAndSavesToTheSameBytes) {
   auto again = save_avatar(l.avatar);
   ASSERT_TRUE(again.has_value()) << again.status().to_string();
   EXPECT_EQ(*again, l.bytes) << "save(load(file)) must be the file";
-  std::printf("ict-hifi.avatar: %zu bytes, %zu parts, %zu vertices, %zu triangles, %zu descriptors\n", l.bytes.size(),
-              l.avatar.parts.size(), l.avatar.vertex_count(), l.avatar.triangle_count(), l.avatar.descriptors.size());
+  std::printf("ict-hifi.avatar: %zu bytes, %zu parts, %zu vertices, %zu triangles, %zu shapes, %zu descriptors, "
+              "%zu bytes in memory\n",
+              l.bytes.size(), l.avatar.parts.size(), l.avatar.vertex_count(), l.avatar.triangle_count(),
+              l.avatar.shapes.size(), l.avatar.descriptors.size(), l.avatar.held_bytes());
   // The jaw carries the lower teeth: AU27's deltas move the teeth part.
   bool teeth_move = false;
   for (const AvatarDescriptor& d : l.avatar.descriptors) {
     if (d.name != "AU27") continue;
-    for (size_t p = 0; p < l.avatar.parts.size(); ++p) {
-      if (l.avatar.parts[p].name == "teeth") teeth_move = !d.parts[p].vertices.empty();
+    for (const auto& [shape, w] : d.terms) {
+      for (size_t p = 0; p < l.avatar.parts.size(); ++p) {
+        if (l.avatar.parts[p].name == "teeth") teeth_move = teeth_move || !l.avatar.shapes[shape].parts[p].vertices.empty();
+      }
     }
   }
   EXPECT_TRUE(teeth_move);
