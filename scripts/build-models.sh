@@ -2,8 +2,9 @@
 # Rebuilds the bundled models and their reports, byte for byte:
 #   models/ict-thesis.pdef, models/ict-hifi.pdef (ICT-FaceKit), models/makehuman-facs.pdef
 #   (MakeHuman hm08 + FACSHuman), models/<id>.report/{report.json,report.md,*.svg,*.png},
-#   and the ICT models' avatar companions models/ict-{thesis,hifi}.avatar (head, eyes, teeth,
-#   mouth interior from models/ict.avatar.json) with their renders report/avatar-*.png.
+#   and ict-hifi's avatar companion models/ict-hifi.avatar (head, eyes, teeth, mouth interior
+#   from models/ict.avatar.json) with its renders report/avatar-*.png. ict-thesis has none: a
+#   second bundled avatar (2.5 MB held) would put the server's default memory bound past 96 MB.
 #   makehuman-facs has no avatar: its helper meshes (eyes, teeth, tongue) are not read yet.
 # usage: scripts/build-models.sh [ICT_DATA_DIR [MAKEHUMAN_DATA_DIR]]
 #   defaults: ../shared/data/ict-facekit and ../shared/data/makehuman-facshuman beside the repo.
@@ -31,10 +32,8 @@ build_avatar() {  # id data_dir
   "$PDEFACE" avatar --config "$root/models/$1.config.json" --avatar-config "$root/models/ict.avatar.json" \
     --data-dir "$2" --model "$root/models/$1.pdef" --out "$root/models/$1.avatar" --renders "$root/models/$1.report"
 }
-for id in ict-thesis ict-hifi; do
-  build_one "$id" "$data"
-  build_avatar "$id" "$data"
-done
+for id in ict-thesis ict-hifi; do build_one "$id" "$data"; done
+build_avatar ict-hifi "$data"
 unpacked=$root/build/data/makehuman-facshuman
 rm -rf "$unpacked"
 mkdir -p "$unpacked"

@@ -60,6 +60,11 @@ Expected<std::unique_ptr<FaceService>> FaceService::create(ModelRegistry registr
     }
     s->default_bases_[m->model.id] = std::make_shared<const FaceBasis>(std::move(basis).value());
   }
+  // The storage figures of models with avatars are made now, before any request: their avatar
+  // encodings are built outside the work budget, so not while requests are in flight.
+  bool avatars = false;
+  for (const auto& m : s->registry_.models()) avatars = avatars || m->avatar != nullptr;
+  if (avatars) s->storage_json();
   return s;
 }
 

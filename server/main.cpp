@@ -214,18 +214,17 @@ void log_service(const Args& a, const FaceService& service, spdlog::logger& log)
              m.get() == &service.registry().default_model() ? " [default]" : "", m->origin);
   }
   const ServerOptions& o = a.options;
-  // Avatars (issue 15) are held with their models, and /v1/storage builds one plain avatar glb
-  // outside the work budget: their arrays plus 4 MiB, in whole MiB; 0 without avatars.
+  // Avatars (issue 15) are held with their models (their arrays, in bytes; /v1/storage's
+  // avatar encodings are made at start-up, before any request, and kept).
   size_t avatar_bytes = 0;
   for (const auto& m : service.registry().models()) avatar_bytes += m->avatar ? m->avatar->held_bytes() : 0;
-  const size_t avatar_mib = avatar_bytes ? (avatar_bytes + (size_t(5) << 20) - 1) >> 20 : 0;
   const size_t bound = memory_bound_bytes(a.service.reply_cache_bytes, a.service.basis_cache_bytes,
                                           o.work_budget_bytes, o.request_buffer_bytes, size_t(o.max_connections)) +
-                       (avatar_mib << 20);
+                       avatar_bytes;
   log.info("memory bound {:.1f} MiB ({:.1f} MB): 15 + cache {} + bases {} + work {} + buffers {} MiB + {} connections "
-           "x 24 KiB + 4 + avatars {}",
+           "x 24 KiB + 4 + avatars {:.1f}",
            double(bound) / double(1 << 20), double(bound) / 1e6, a.cache_mb, a.service.basis_cache_bytes >> 20,
-           a.work_mb, a.buffer_mb, o.max_connections, avatar_mib);
+           a.work_mb, a.buffer_mb, o.max_connections, double(avatar_bytes) / double(1 << 20));
   log.info("ready: {} threads, reply cache {} MiB, body limit {} bytes", o.threads, a.cache_mb, o.max_body_bytes);
 }
 
