@@ -10,7 +10,8 @@
 #   defaults: ../shared/data/ict-facekit and ../shared/data/makehuman-facshuman beside the repo.
 # FACSHuman's targets come as one archive: it is unpacked (with a link to the base mesh) into
 # build/data/makehuman-facshuman, the data_dir models/makehuman-facs.config.json names.
-# Builds the pdeface binary in build/ first (cmake, -j2) unless PDEFACE points at one.
+# Builds the pdeface binary in build/ first (scripts/cmake_configure.sh release) unless PDEFACE
+# points at one.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 data=${1:-$root/../shared/data/ict-facekit}
@@ -18,8 +19,10 @@ data=$(cd "$data" && pwd)
 mh=${2:-$root/../shared/data/makehuman-facshuman}
 mh=$(cd "$mh" && pwd)
 if [[ -z "${PDEFACE:-}" ]]; then
-  cmake -S "$root" -B "$root/build" -DCMAKE_BUILD_TYPE=Release > /dev/null
-  cmake --build "$root/build" -j2 --target pdeface > /dev/null
+  # The release build as every script configures it (scripts/cmake_configure.sh), so an
+  # existing build/ is not reconfigured to another build type.
+  "$root/scripts/cmake_configure.sh" release
+  cmake --build "$root/build" -j "$(nproc)" --target pdeface > /dev/null
   PDEFACE=$root/build/cli/pdeface
 fi
 build_one() {  # id data_dir
