@@ -278,28 +278,30 @@ Status add_view(ViewBuilder& vb, ojson& acc, const void* data, size_t bytes, siz
   return Status::ok();
 }
 
-// The mesh's POSITION, NORMAL, TEXCOORD_0 and indices (accessors 0-3), Draco-compressed or
-// not; returns the primitive.
-Expected<ojson> add_base_mesh(const Mesh& mesh, const GltfOptions& options, ViewBuilder& vb, ojson& accessors) {
+// The mesh's POSITION, NORMAL, TEXCOORD_0 and indices, appended to `accessors`: Draco-compressed
+// (into `prim`'s KHR_draco_mesh_compression extension; `bitstream` when the caller has encoded it
+// already, null: encoded here) or in plain views. The caller names the accessors in `prim`.
+Status add_mesh_accessors(const Mesh& mesh, bool draco, const DracoOptions& draco_options,
+                          const std::string* bitstream, ViewBuilder& vb, ojson& accessors, ojson& prim) {
   const size_t n = mesh.vertex_count();
   const bool small_indices = n <= 65535;
-  ojson prim{{"attributes", ojson::object()}, {"material", 0}, {"mode", 4}};
   ojson pos = accessor(kFloat, n, "VEC3");
   pos["min"] = min_max(mesh.positions, 3, false);
   pos["max"] = min_max(mesh.positions, 3, true);
   ojson nrm = accessor(kFloat, n, "VEC3");
   ojson tex = accessor(kFloat, n, "VEC2");
   ojson idx = accessor(small_indices ? kUint16 : kUint32, mesh.indices.size(), "SCALAR");
-  if (options.draco) {
-    if (options.draco_bitstream) {
-      vb.add_raw(*options.draco_bitstream);
+  if (draco) {
+    int view;
+    if (bitstream) {
+      view = vb.add_raw(*bitstream);
     } else {
-      PDEFACE_ASSIGN_OR_RETURN(const std::string encoded, encode_draco(mesh, options.draco_options));
-      vb.add_raw(encoded);
+      PDEFACE_ASSIGN_OR_RETURN(const std::string encoded, encode_draco(mesh, draco_options));
+      view = vb.add_raw(encoded);
     }
     // Draco attribute ids follow the order encode_draco adds them in.
     prim["extensions"] = {{"KHR_draco_mesh_compression",
-                           {{"bufferView", 0}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}}}};
+                           {{"bufferView", view}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}}}};
   } else {
     const auto attr = MeshoptMode::kAttributes;
     PDEFACE_RETURN_IF_ERROR(add_view(vb, pos, mesh.positions.data(), mesh.positions.size() * 4, 12, kArrayBuffer, attr));
@@ -318,6 +320,13 @@ Expected<ojson> add_base_mesh(const Mesh& mesh, const GltfOptions& options, View
   accessors.push_back(nrm);
   accessors.push_back(tex);
   accessors.push_back(idx);
+  return Status::ok();
+}
+
+// The mesh of write_gltf (accessors 0-3); returns the primitive.
+Expected<ojson> add_base_mesh(const Mesh& mesh, const GltfOptions& options, ViewBuilder& vb, ojson& accessors) {
+  ojson prim{{"attributes", ojson::object()}, {"material", 0}, {"mode", 4}};
+  PDEFACE_RETURN_IF_ERROR(add_mesh_accessors(mesh, options.draco, options.draco_options, options.draco_bitstream, vb, accessors, prim));
   prim["attributes"] = {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}};
   prim["indices"] = 3;
   return prim;
@@ -504,39 +513,11 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     }
     if (part.material < 0 || size_t(part.material) >= materials.size()) return invalid_argument("no such material", field);
     const size_t first = accessors.size();
-    const bool small = n <= 65535;
-    ojson pos = accessor(kFloat, n, "VEC3");
-    pos["min"] = min_max(mesh.positions, 3, false);
-    pos["max"] = min_max(mesh.positions, 3, true);
-    ojson nrm = accessor(kFloat, n, "VEC3");
-    ojson tex = accessor(kFloat, n, "VEC2");
-    ojson idx = accessor(small ? kUint16 : kUint32, mesh.indices.size(), "SCALAR");
     ojson prim{{"attributes", {{"POSITION", first}, {"NORMAL", first + 1}, {"TEXCOORD_0", first + 2}}},
                {"indices", first + 3},
                {"material", part.material},
                {"mode", 4}};
-    if (options.draco) {
-      PDEFACE_ASSIGN_OR_RETURN(const std::string encoded, encode_draco(mesh, options.draco_options));
-      const int view = vb.add_raw(encoded);
-      prim["extensions"] = {{"KHR_draco_mesh_compression",
-                             {{"bufferView", view}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}}}};
-    } else {
-      const auto attr = MeshoptMode::kAttributes;
-      PDEFACE_RETURN_IF_ERROR(add_view(vb, pos, mesh.positions.data(), mesh.positions.size() * 4, 12, kArrayBuffer, attr));
-      PDEFACE_RETURN_IF_ERROR(add_view(vb, nrm, mesh.normals.data(), mesh.normals.size() * 4, 12, kArrayBuffer, attr));
-      PDEFACE_RETURN_IF_ERROR(add_view(vb, tex, mesh.uvs.data(), mesh.uvs.size() * 4, 8, kArrayBuffer, attr));
-      if (small) {
-        std::vector<uint16_t> i16(mesh.indices.begin(), mesh.indices.end());
-        PDEFACE_RETURN_IF_ERROR(add_view(vb, idx, i16.data(), i16.size() * 2, 2, kElementArrayBuffer, MeshoptMode::kTriangles));
-      } else {
-        PDEFACE_RETURN_IF_ERROR(add_view(vb, idx, mesh.indices.data(), mesh.indices.size() * 4, 4, kElementArrayBuffer,
-                                         MeshoptMode::kTriangles));
-      }
-    }
-    accessors.push_back(pos);
-    accessors.push_back(nrm);
-    accessors.push_back(tex);
-    accessors.push_back(idx);
+    PDEFACE_RETURN_IF_ERROR(add_mesh_accessors(mesh, options.draco, options.draco_options, nullptr, vb, accessors, prim));
     ojson m{{"name", part.name}, {"primitives", ojson::array({prim})}};
     if (!part.extras.is_null()) m["extras"] = part.extras;
     meshes.push_back(m);
