@@ -143,6 +143,42 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+  /v1/models/{id}/avatar:
+    get:
+      operationId: getModelAvatar
+      summary: "The model's avatar companion file (proto/avatar-format.md: the head, mouth socket, gums and tongue, teeth, eyeballs and irises, and each scan shape's deltas on them), for clients that assemble the avatar themselves (the web page's local mode: core/wasm's assemble_avatar gives the same parts as part=avatar on /v1/synthesize). The bytes are the companion file's (core's save_avatar of the avatar the server poses, which re-creates the file byte for byte). ETag is the bytes' SHA-256; Cache-Control public, no-cache; If-None-Match gives 304. /v1/models/{id} says whether a model has one (avatar, null without)."
+      parameters:
+        - name: id
+          in: path
+          required: true
+          example: ict-hifi
+          schema:
+            type: string
+      responses:
+        '200':
+          description: the avatar file's bytes (about 450 KB for ict-hifi)
+          headers:
+            ETag:
+              schema:
+                type: string
+                pattern: '^"[0-9a-f]{64}"$'
+            Cache-Control:
+              schema:
+                type: string
+                enum: ['public, no-cache']
+          content:
+            application/octet-stream:
+              schema:
+                type: string
+                format: binary
+        '304':
+          description: If-None-Match names the current ETag
+        '404':
+          description: "no such model, or the model has no avatar (code not_found, field id; the message names the model)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/aus:
     get:
       operationId: listActionUnits
@@ -1026,7 +1062,7 @@ components:
           minimum: 0
     ModelFacts:
       type: object
-      required: [id, name, curves, patches, modes, closure, smoothing, units, has_uv, source, licence, aus, bytes, default, synthetic, file, checksum_sha256, default_resolution]
+      required: [id, name, curves, patches, modes, closure, smoothing, units, has_uv, source, licence, aus, bytes, default, synthetic, file, checksum_sha256, default_resolution, avatar]
       properties:
         id:
           type: string
@@ -1089,6 +1125,29 @@ components:
           type: string
         default_resolution:
           $ref: '#/components/schemas/Resolution'
+        avatar:
+          description: "the model's avatar (part=avatar on /v1/face and /v1/synthesize), null when it has none"
+          oneOf:
+            - type: 'null'
+            - type: object
+              additionalProperties: false
+              required: [file_bytes, file_sha256, file, parts]
+              properties:
+                file_bytes:
+                  type: integer
+                  minimum: 1
+                  description: "bytes of the companion file (GET file)"
+                file_sha256:
+                  type: string
+                  pattern: '^[0-9a-f]{64}$'
+                file:
+                  type: string
+                  description: "where the companion file is served: /v1/models/{id}/avatar"
+                parts:
+                  type: array
+                  description: "the parts beside the face, as the avatar glb's nodes name them"
+                  items:
+                    type: string
     ModelList:
       type: object
       required: [default, models]

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "core/action_units.h"
+#include "core/avatar_io.h"
 #include "core/face_mesh.h"
 #include "core/model_facts.h"
 #include "core/wire_values.h"
@@ -153,6 +154,39 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedReq
   return reply;
 }
 
+size_t FaceService::avatar_file_bound(const LoadedModel& m) {
+  return m.avatar ? m.avatar->held_bytes() + 3 * m.avatar_file_bytes + 65536 : 0;
+}
+
+Expected<std::shared_ptr<const MeshReply>> FaceService::avatar_file(const LoadedModel& m, bool* cache_hit) {
+  if (!m.avatar) {
+    return not_found("model '" + m.model.id + "' has no avatar (no " + m.model.id + ".avatar beside its file)", "id");
+  }
+  const std::string key = "avatar-file " + m.model.id + " " + m.avatar_checksum;
+  if (auto hit = replies_.get(key)) {
+    ++hits_;
+    if (cache_hit) *cache_hit = true;
+    return hit;
+  }
+  ++misses_;
+  if (cache_hit) *cache_hit = false;
+  // No Server-Timing (build_ms 0): the encode is once per model, not a solve.
+  auto bytes = save_avatar(*m.avatar);
+  after_build();
+  if (!bytes) return Status(StatusCode::kInternal, "avatar file encoding failed: " + bytes.status().message());
+  auto reply = std::make_shared<MeshReply>();
+  reply->body = std::move(bytes).value();
+  reply->content_type = "application/octet-stream";
+  reply->etag = "\"" + sha256_hex(reply->body) + "\"";
+  reply->vertex_count = m.avatar->vertex_count();
+  reply->triangle_count = m.avatar->triangle_count();
+  reply->model_id = m.model.id;
+  trim_slack(reply->body);
+  std::shared_ptr<const MeshReply> out(std::move(reply));
+  replies_.put(key, out, out->held_bytes() + key.capacity());
+  return out;
+}
+
 Expected<std::shared_ptr<const MeshReply>> FaceService::synthesize(const SynthesisRequest& request, bool* cache_hit) {
   PDEFACE_ASSIGN_OR_RETURN(const PreparedRequest p, prepare(request));
   return render(p, cache_hit);
@@ -251,6 +285,17 @@ Expected<ojson> FaceService::model_json(const std::string& id) const {
   facts["file"] = m->synthetic ? ojson(nullptr) : ojson(std::filesystem::path(m->origin).filename().string());
   facts["checksum_sha256"] = m->checksum;
   facts["default_resolution"] = resolution_json(Resolution{});
+  // The avatar (part=avatar on the mesh routes) and its companion file for local solves.
+  ojson avatar = nullptr;
+  if (m->avatar) {
+    ojson parts = ojson::array();
+    for (const AvatarPart& p : m->avatar->parts) parts.push_back(p.name);
+    avatar = {{"file_bytes", m->avatar_file_bytes},
+              {"file_sha256", m->avatar_checksum},
+              {"file", "/v1/models/" + m->model.id + "/avatar"},
+              {"parts", std::move(parts)}};
+  }
+  facts["avatar"] = std::move(avatar);
   return facts;
 }
 

@@ -146,6 +146,16 @@ class FaceService {
   // beside the plain one: rigs are float arrays that gzip about halves (README).
   Expected<std::shared_ptr<const MeshReply>> render_rig_gzip(const PreparedRig& request, bool* cache_hit = nullptr);
 
+  // The model's avatar companion file (GET /v1/models/{id}/avatar, the page's local avatar):
+  // core's save_avatar of the avatar the server poses, which is the file's own bytes for the
+  // files `pdeface avatar` writes (tests/core_avatar_test.cpp), so it loads to exactly the
+  // numbers served. Encoded on first use and kept in the reply cache (no second copy is held
+  // beside the model: the memory bound counts the cache). etag: the bytes' quoted SHA-256.
+  // not_found naming `id` when the model has no avatar.
+  Expected<std::shared_ptr<const MeshReply>> avatar_file(const LoadedModel& model, bool* cache_hit = nullptr);
+  // Working memory of avatar_file's encode, at most (the quantized payload, its deflated copy).
+  static size_t avatar_file_bound(const LoadedModel& model);
+
   const ModelRegistry& registry() const { return registry_; }
 
   // JSON documents of the read-only routes (shapes in proto/openapi.yaml).

@@ -73,6 +73,7 @@ std::vector<Route> default_routes() {
       {"GET", "/v1/models", "/v1/models", true, get_models},
       {"GET", R"(/v1/models/([^/]+))", "/v1/models/{id}", true, get_model},
       {"GET", R"(/v1/models/([^/]+)/file)", "/v1/models/{id}/file", true, get_model_file},
+      {"GET", R"(/v1/models/([^/]+)/avatar)", "/v1/models/{id}/avatar", true, get_model_avatar, true},
       {"GET", "/v1/aus", "/v1/aus", true, get_aus},
       {"GET", "/v1/expressions", "/v1/expressions", true, get_expressions},
       {"GET", "/v1/storage", "/v1/storage", true, get_storage, true},
@@ -205,7 +206,7 @@ void get_index(const RouteContext&, const httplib::Request&, httplib::Response& 
                   {"api", "v1"},
                   {"openapi", "/openapi.yaml"},
                   {"routes",
-                   {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/models/{id}/file", "/v1/aus", "/v1/expressions",
+                   {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/models/{id}/file", "/v1/models/{id}/avatar", "/v1/aus", "/v1/expressions",
                     "/v1/synthesize", "/v1/face", "/v1/storage", "/v1/rig", "/v1/animate", "/metrics"}}});
 }
 
@@ -276,6 +277,37 @@ void get_model_file(const RouteContext& ctx, const httplib::Request& req, httpli
   }
   res.set_header("X-Model", m->model.id);
   res.set_content(m->pdef, "application/octet-stream");
+}
+
+void get_model_avatar(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  const std::string id = req.matches[1];
+  auto found = ctx.service->registry().find(id, "id");
+  if (id.empty() || !found) {
+    return send_error(res, 404, "not_found", "unknown model '" + id.substr(0, 64) + "' (see /v1/models)", "id");
+  }
+  const std::shared_ptr<const LoadedModel>& m = *found;
+  if (!m->avatar) {
+    return send_error(res, 404, "not_found",
+                      "model '" + m->model.id + "' has no avatar (no " + m->model.id +
+                          ".avatar beside its file; /v1/models/{id} says avatar null)",
+                      "id");
+  }
+  // The served bytes are the companion file's (FaceService::avatar_file), so its SHA-256 is
+  // the ETag before anything is encoded; the reply's own hash is sent with the bytes.
+  const std::string etag = "\"" + m->avatar_checksum + "\"";
+  if (answer_conditional_or_hold(ctx, req, res, etag, false, kMeshCacheControl, FaceService::avatar_file_bound(*m))) return;
+  bool hit = false;
+  auto reply = ctx.service->avatar_file(*m, &hit);
+  if (!reply) {
+    release_reply_bytes();
+    ctx.log->error("{} {}: {}", req.method, req.path, reply.status().to_string());
+    return send_error(res, reply.status());
+  }
+  resize_reply_bytes((*reply)->body.size(), ctx.work_wait);
+  res.headers.erase("ETag");
+  res.set_header("ETag", (*reply)->etag);
+  send_mesh_reply(req, res, *reply, hit, false,
+                  {{"Content-Disposition", mesh_disposition(m->model.id, "avatar", "avatar")}});
 }
 
 void get_aus(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {

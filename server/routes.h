@@ -87,6 +87,9 @@ void get_models(const RouteContext&, const httplib::Request&, httplib::Response&
 void get_model(const RouteContext&, const httplib::Request&, httplib::Response&);
 // The model as a .pdef (LoadedModel::pdef), with ETag and Cache-Control: the page's local solve.
 void get_model_file(const RouteContext&, const httplib::Request&, httplib::Response&);
+// The model's avatar companion file (FaceService::avatar_file), ETag and Cache-Control as the
+// model file's; 404 naming id when the model has none: the page's local avatar.
+void get_model_avatar(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_aus(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_expressions(const RouteContext&, const httplib::Request&, httplib::Response&);
 void post_synthesize(const RouteContext&, const httplib::Request&, httplib::Response&);

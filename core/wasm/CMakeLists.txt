@@ -2,9 +2,10 @@
 # module for the web page (clients/web/js/local_engine.js). Configured by
 # scripts/cmake_configure.sh wasm (build-wasm/, Debian's emscripten); writes
 # pdeface_wasm.js and pdeface_wasm.wasm into clients/web/wasm/, which pdeface-server serves
-# from its web root. No Draco, glTF writer, meshoptimizer or server code: only these sources.
+# from its web root. No Draco, glTF writer, meshoptimizer or server code: only these sources
+# (avatar.cpp and avatar_io.cpp: the avatar companion file and assemble_avatar, issue 15).
 set(PDEFACE_WASM_CORE_SOURCES
-  action_units.cpp arkit.cpp face_model.cpp face_request.cpp fourier_curve.cpp model_io.cpp
+  action_units.cpp arkit.cpp avatar.cpp avatar_io.cpp face_model.cpp face_request.cpp fourier_curve.cpp model_io.cpp
   pde_patch.cpp status.cpp tessellate.cpp)
 list(TRANSFORM PDEFACE_WASM_CORE_SOURCES PREPEND ${PDEFACE_SOURCE_DIR}/core/)
 
@@ -31,7 +32,10 @@ set(PDEFACE_WASM_EXPORTS
   _pdeface_open _pdeface_close _pdeface_error_code _pdeface_error_message _pdeface_error_field
   _pdeface_model_info _pdeface_set_resolution _pdeface_solve _pdeface_vertex_count _pdeface_positions
   _pdeface_normals _pdeface_index_count _pdeface_indices _pdeface_indices_changed _pdeface_grid_rows
-  _pdeface_grid_cols _pdeface_skipped _pdeface_openings _malloc _free)
+  _pdeface_grid_cols _pdeface_skipped _pdeface_openings
+  _pdeface_open_avatar _pdeface_has_avatar _pdeface_assemble_avatar _pdeface_avatar_part_count _pdeface_avatar_parts
+  _pdeface_avatar_indices_changed _pdeface_avatar_vertex_count _pdeface_avatar_positions _pdeface_avatar_normals
+  _pdeface_avatar_uv_count _pdeface_avatar_uvs _pdeface_avatar_index_count _pdeface_avatar_indices _malloc _free)
 list(JOIN PDEFACE_WASM_EXPORTS "," PDEFACE_WASM_EXPORT_LIST)
 target_link_options(pdeface_wasm PRIVATE -O2
   -sENVIRONMENT=web -sMODULARIZE=1 -sEXPORT_ES6=1 -sEXPORT_NAME=createPdefaceEngine

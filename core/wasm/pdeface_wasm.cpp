@@ -4,7 +4,10 @@
 // a solve is exactly the server's (FaceBasis::evaluate then build_mesh), so the page's
 // positions equal the server's mesh for the same weights and resolution.
 //
-// A handle owns one model, the basis of one resolution and the last mesh. Errors are values:
+// A handle owns one model, the basis of one resolution and the last mesh; with the model's
+// avatar companion file opened (pdeface_open_avatar), the last solve's avatar too: the face
+// joined to the head, eyes, teeth and mouth interior by core's assemble_avatar, exactly as the
+// server's part=avatar reply holds them (one part per glTF node there). Errors are values:
 // a call that fails returns nonzero and leaves its Status on the handle (code, message, field),
 // and the handle keeps its last good mesh.
 #include <emscripten/emscripten.h>
@@ -17,6 +20,8 @@
 #include <string_view>
 
 #include "core/action_units.h"
+#include "core/avatar.h"
+#include "core/avatar_io.h"
 #include "core/face_model.h"
 #include "core/face_request.h"
 #include "core/model_io.h"
@@ -37,6 +42,12 @@ struct Handle {
   std::string openings;          // JSON array, the server's mesh.extras.pdeface.openings
   std::string info;              // JSON object describing the model
   Status error;
+  // The avatar (pdeface_open_avatar) and the last pdeface_assemble_avatar's parts.
+  std::optional<AvatarModel> avatar;
+  DescriptorWeights weights;         // the last solve's
+  std::vector<AvatarMeshPart> parts; // parts[0] is the face
+  bool parts_indices_changed = false;
+  std::string parts_info;            // JSON array: [{"name", "material"}] per part
 };
 
 // Minimal JSON string escaping for the names a model may hold ([A-Za-z0-9._-] ids and
@@ -163,6 +174,7 @@ EMSCRIPTEN_KEEPALIVE int pdeface_solve(Handle* h, const char* names, const doubl
     h->openings = h->model.splits.empty() ? "[]" : openings_json(mesh_openings(h->model, samples));
   }
   h->mesh = std::move(mesh);
+  h->weights = resolved->weights;
   h->skipped.clear();
   for (const std::string& s : resolved->skipped) h->skipped += (h->skipped.empty() ? "" : "\n") + s;
   h->error = Status::ok();
@@ -185,5 +197,75 @@ EMSCRIPTEN_KEEPALIVE int pdeface_grid_cols(Handle* h) { return h->mesh.cols; }
 EMSCRIPTEN_KEEPALIVE const char* pdeface_skipped(Handle* h) { return h->skipped.c_str(); }
 // JSON array of the mesh's openings, as the service writes them in mesh.extras.pdeface.openings.
 EMSCRIPTEN_KEEPALIVE const char* pdeface_openings(Handle* h) { return h->openings.c_str(); }
+
+// Opens the model's avatar companion file (GET /v1/models/{id}/avatar; `size` bytes at
+// `bytes`, copied): loaded whole and checked against the model, or refused with the handle's
+// error (data_loss for damaged bytes, field "avatar"). 0 on success.
+EMSCRIPTEN_KEEPALIVE int pdeface_open_avatar(Handle* h, const uint8_t* bytes, uint32_t size) {
+  if (!h->loaded) return fail(h, invalid_argument("no model is loaded", "model"));
+  auto avatar = load_avatar(std::string_view(reinterpret_cast<const char*>(bytes), size));
+  if (!avatar) return fail(h, Status(avatar.status().code(), "avatar file: " + avatar.status().message(), "avatar"));
+  if (Status s = check_avatar_matches(*avatar, h->model); !s.is_ok()) {
+    return fail(h, Status(s.code(), "avatar file: " + s.message(), "avatar"));
+  }
+  h->avatar.emplace(std::move(avatar).value());
+  h->parts.clear();
+  h->parts_info.clear();
+  h->error = Status::ok();
+  return 0;
+}
+
+EMSCRIPTEN_KEEPALIVE int pdeface_has_avatar(Handle* h) { return h->avatar ? 1 : 0; }
+
+// Assembles the avatar of the last solve (its face and weights): core's assemble_avatar, the
+// server's part=avatar. 0 on success; the parts are then read with the accessors below.
+EMSCRIPTEN_KEEPALIVE int pdeface_assemble_avatar(Handle* h) {
+  if (!h->avatar) return fail(h, not_found("no avatar is open (pdeface_open_avatar)", "part"));
+  if (h->mesh.vertex_count() == 0) return fail(h, invalid_argument("nothing is solved yet", "part"));
+  auto parts = assemble_avatar(h->model, *h->avatar, h->mesh, h->weights);
+  if (!parts) return fail(h, parts.status());
+  bool changed = parts->size() != h->parts.size();
+  for (size_t i = 0; !changed && i < parts->size(); ++i) changed = (*parts)[i].mesh.indices != h->parts[i].mesh.indices;
+  h->parts_indices_changed = changed;
+  h->parts = std::move(parts).value();
+  if (changed || h->parts_info.empty()) {
+    h->parts_info = "[";
+    for (size_t i = 0; i < h->parts.size(); ++i) {
+      h->parts_info += std::string(i ? "," : "") + "{\"name\":" + json_string(h->parts[i].name) +
+                       ",\"material\":" + json_string(avatar_material_name(h->parts[i].material)) + "}";
+    }
+    h->parts_info += "]";
+  }
+  h->error = Status::ok();
+  return 0;
+}
+
+// The last assembly: part_count parts (the face first), their names and materials as a JSON
+// array; per part, vertex_count vertices (3 floats of position in metres, 3 of unit normal, 2
+// of UV) and index_count uint32 indices. Valid until the next pdeface_assemble_avatar.
+EMSCRIPTEN_KEEPALIVE uint32_t pdeface_avatar_part_count(Handle* h) { return uint32_t(h->parts.size()); }
+EMSCRIPTEN_KEEPALIVE const char* pdeface_avatar_parts(Handle* h) { return h->parts_info.c_str(); }
+EMSCRIPTEN_KEEPALIVE int pdeface_avatar_indices_changed(Handle* h) { return h->parts_indices_changed ? 1 : 0; }
+EMSCRIPTEN_KEEPALIVE uint32_t pdeface_avatar_vertex_count(Handle* h, uint32_t i) {
+  return i < h->parts.size() ? uint32_t(h->parts[i].mesh.vertex_count()) : 0;
+}
+EMSCRIPTEN_KEEPALIVE const float* pdeface_avatar_positions(Handle* h, uint32_t i) {
+  return i < h->parts.size() ? h->parts[i].mesh.positions.data() : nullptr;
+}
+EMSCRIPTEN_KEEPALIVE const float* pdeface_avatar_normals(Handle* h, uint32_t i) {
+  return i < h->parts.size() ? h->parts[i].mesh.normals.data() : nullptr;
+}
+EMSCRIPTEN_KEEPALIVE uint32_t pdeface_avatar_uv_count(Handle* h, uint32_t i) {
+  return i < h->parts.size() ? uint32_t(h->parts[i].mesh.uvs.size() / 2) : 0;
+}
+EMSCRIPTEN_KEEPALIVE const float* pdeface_avatar_uvs(Handle* h, uint32_t i) {
+  return i < h->parts.size() ? h->parts[i].mesh.uvs.data() : nullptr;
+}
+EMSCRIPTEN_KEEPALIVE uint32_t pdeface_avatar_index_count(Handle* h, uint32_t i) {
+  return i < h->parts.size() ? uint32_t(h->parts[i].mesh.indices.size()) : 0;
+}
+EMSCRIPTEN_KEEPALIVE const uint32_t* pdeface_avatar_indices(Handle* h, uint32_t i) {
+  return i < h->parts.size() ? h->parts[i].mesh.indices.data() : nullptr;
+}
 
 }  // extern "C"

@@ -4,7 +4,10 @@
 // two expressions, or the current sliders, in action-unit space.
 //
 // Those routes come with the rigs issue; a server without them answers 404 and the panel
-// says so instead of failing.
+// says so instead of failing. With the avatar shown ("Show: Avatar"), the rig and the
+// animations are the avatar's (part=avatar: one node and mesh per part, each with its own
+// morph targets, all driven by the same weights); a server whose rig routes do not know
+// part answers 400 naming it, and the panel then animates the face alone and says so.
 
 import { ApiError, animate, rig } from './api.js';
 import { renderLastReply } from './storage.js';
@@ -14,11 +17,12 @@ const SLIDERS = '(the sliders now)';
 
 export class AnimationPanel {
   // ctx: {viewer, $, state, showError, setStatus, resolution(), currentAus(), currentPreset(),
-  //       recipes(), backToLive(), afterShow()}
+  //       recipes(), backToLive(), afterShow(), currentPart()}
   constructor(ctx) {
     this.ctx = ctx;
     this.rigCache = new Map(); // "model|u|v" -> parsed glTF of the rig
     this.available = null;     // null unknown, true, false (routes answered 404)
+    this.avatarRigs = null;    // null unknown, true, false (part=avatar answered 400 naming part)
     this.controller = null;
     const { $ } = ctx;
     this.el = {
@@ -79,9 +83,30 @@ export class AnimationPanel {
     try {
       const r = await fetch('/v1/rig?' + params, { method: 'HEAD' });
       this.setAvailable(r.status !== 404);
+      if (r.status !== 404 && this.model.avatar) {
+        params.set('part', 'avatar');
+        const a = await fetch('/v1/rig?' + params, { method: 'HEAD' });
+        this.avatarRigs = a.status !== 400;
+        document.body.dataset.avatarRigs = this.avatarRigs ? 'available' : 'unavailable';
+        this.noteAvatar();
+      }
     } catch {
       this.setAvailable(true);
     }
+  }
+
+  // The part the rig and animations are of: the avatar's when it is shown and the server's
+  // rig routes know part=avatar.
+  part() {
+    return this.ctx.currentPart && this.ctx.currentPart() === 'avatar' && this.avatarRigs !== false ? 'avatar' : 'face';
+  }
+
+  noteAvatar() {
+    if (this.available === false) return;
+    const shown = this.ctx.currentPart && this.ctx.currentPart() === 'avatar';
+    this.el.message.textContent = shown && this.avatarRigs === false
+      ? 'This server\'s rig routes do not know part=avatar yet (400 naming part): rigs and animations show the face alone.'
+      : '';
   }
 
   setAvailable(yes) {
@@ -122,6 +147,7 @@ export class AnimationPanel {
     // Morph targets cannot be Draco-compressed; EXT_meshopt_compression (decoded by three's
     // MeshoptDecoder) makes the rig 2-3.5x smaller than plain float32 buffers.
     const body = { model: this.model.id, interpolation: this.el.interp.value, resolution: this.ctx.resolution(), compression: 'meshopt' };
+    if (this.part() === 'avatar') body.part = 'avatar';
     if (Array.isArray(keys)) body.keyframes = keys;
     else Object.assign(body, keys);
     return body;
@@ -170,16 +196,19 @@ export class AnimationPanel {
   async enterRig() {
     const { viewer, setStatus, showError, state } = this.ctx;
     const res = this.ctx.resolution();
-    const key = `${this.model.id}|${res.u_per_patch}|${res.v_samples}`;
+    const part = this.part();
+    const key = `${this.model.id}|${res.u_per_patch}|${res.v_samples}|${part}`;
     try {
       let gltf = this.rigCache.get(key);
       if (!gltf) {
         setStatus('Fetching the rig…');
         const names = (this.model.aus || []).map((a) => a.name);
-        const reply = await rig({
+        const params = {
           model: this.model.id, aus: names.join(','), names: 'facs', compression: 'meshopt',
           u_per_patch: res.u_per_patch, v_samples: res.v_samples,
-        });
+        };
+        if (part === 'avatar') params.part = 'avatar';
+        const reply = await rig(params);
         gltf = await viewer.parse(reply.body);
         this.rigCache.set(key, gltf);
         renderLastReply(this.ctx.$('last-reply-list'), reply, [['morph targets', String(names.length)]]);
@@ -193,7 +222,9 @@ export class AnimationPanel {
       this.el.mix.disabled = false;
       this.driveRig();
       const n = viewer.mesh.morphTargetInfluences ? viewer.mesh.morphTargetInfluences.length : 0;
-      setStatus(`Rig: ${n} morph targets. The sliders now drive it here, with no requests.`);
+      const parts = viewer.parts.filter((m) => m.morphTargetInfluences).length;
+      document.body.dataset.rigPart = part;
+      setStatus(`Rig${part === 'avatar' ? ' of the avatar' : ''}: ${n} morph targets${parts ? ` on the face, and its own on ${parts} further parts` : ''}. The sliders now drive it here, with no requests.`);
       showError(null);
     } catch (e) {
       if (e instanceof ApiError && e.status === 404 && e.route.startsWith('/v1/rig')) this.setAvailable(false);

@@ -9,6 +9,12 @@
 //   face.solve({ aus: { AU12: 0.8, L6: 0.4, jawOpen: 0.2 } });
 //   face.writeGeometry(geometry);                      // a THREE.BufferGeometry, reused frame to frame
 //
+// The avatar (the face joined to the head, eyes, teeth and mouth interior: issue 15) from the
+// model's companion file (GET /v1/models/{id}/avatar, about 450 KB, fetched once):
+//   face.openAvatar(new Uint8Array(await (await fetch('/v1/models/ict-hifi/avatar')).arrayBuffer()));
+//   face.solve({ aus: { AU27: 1 } }).assembleAvatar();  // core's assemble_avatar, the server's part=avatar
+//   for (const part of face.avatarParts) part.writeGeometry(new THREE.BufferGeometry(), THREE);
+//
 // Errors are EngineError with the service's shape: code, message, field.
 
 import { inflate } from 'pako';
@@ -70,6 +76,66 @@ export class Engine {
   }
 }
 
+// One part of an assembled avatar: views into the module's memory, valid until the next
+// assembleAvatar (copy what you keep).
+export class AvatarPart {
+  constructor(face, index, name, material) {
+    this.face = face;
+    this.index = index;
+    this.name = name;          // "face", "head", "teeth", "eyeball_left", ...
+    this.material = material;  // "skin", "eye", "iris", "teeth", "mouth"
+  }
+
+  get vertexCount() {
+    return this.face.m._pdeface_avatar_vertex_count(this.face.h, this.index);
+  }
+
+  view(Type, ptr, count) {
+    return new Type(Type === Uint32Array ? this.face.m.HEAPU32.buffer : this.face.m.HEAPF32.buffer, ptr, count);
+  }
+
+  get positions() {
+    return this.view(Float32Array, this.face.m._pdeface_avatar_positions(this.face.h, this.index), 3 * this.vertexCount);
+  }
+
+  get normals() {
+    return this.view(Float32Array, this.face.m._pdeface_avatar_normals(this.face.h, this.index), 3 * this.vertexCount);
+  }
+
+  get uvs() {
+    const n = this.face.m._pdeface_avatar_uv_count(this.face.h, this.index);
+    return this.view(Float32Array, this.face.m._pdeface_avatar_uvs(this.face.h, this.index), 2 * n);
+  }
+
+  get indices() {
+    const m = this.face.m;
+    return this.view(Uint32Array, m._pdeface_avatar_indices(this.face.h, this.index), m._pdeface_avatar_index_count(this.face.h, this.index));
+  }
+
+  // Writes the part into a THREE.BufferGeometry: positions and normals in place when the
+  // geometry was made from this part at the same assembly version, everything otherwise.
+  writeGeometry(geometry, THREE) {
+    const pos = geometry.getAttribute('position');
+    if (pos && geometry.userData.pdefaceAvatarVersion === this.face.avatarVersion && pos.count === this.vertexCount) {
+      pos.array.set(this.positions);
+      pos.needsUpdate = true;
+      const nrm = geometry.getAttribute('normal');
+      nrm.array.set(this.normals);
+      nrm.needsUpdate = true;
+    } else {
+      geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(this.positions), 3));
+      geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(this.normals), 3));
+      const uvs = this.uvs;
+      if (uvs.length === 2 * this.vertexCount) geometry.setAttribute('uv', new THREE.BufferAttribute(new Float32Array(uvs), 2));
+      geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(this.indices), 1));
+      geometry.userData.pdefaceAvatarVersion = this.face.avatarVersion;
+    }
+    geometry.computeBoundingSphere();
+    geometry.computeBoundingBox();
+    return geometry;
+  }
+}
+
 export class LocalFace {
   constructor(m, handle) {
     this.m = m;
@@ -80,6 +146,37 @@ export class LocalFace {
     this.skipped = [];
     this.openings = [];
     this.indexVersion = 0;  // counts the solves whose triangles differ from the one before
+    this.hasAvatar = false;
+    this.avatarParts = [];  // AvatarPart per part of the last assembleAvatar, the face first
+    this.avatarVersion = 0; // counts the assemblies whose parts or triangles differ from the one before
+  }
+
+  // Opens the model's avatar companion file (Uint8Array or ArrayBuffer): loaded whole and
+  // checked against the model, or an EngineError (data_loss for damaged bytes, field avatar).
+  openAvatar(bytes) {
+    const m = this.m;
+    const data = bytes instanceof Uint8Array ? bytes : new Uint8Array(bytes);
+    const ptr = m._malloc(Math.max(1, data.length));
+    m.HEAPU8.set(data, ptr);
+    const rc = m._pdeface_open_avatar(this.h, ptr, data.length);
+    m._free(ptr);
+    this.check(rc);
+    this.hasAvatar = true;
+    this.avatarParts = [];
+    return this;
+  }
+
+  // The avatar of the last solve: core's assemble_avatar (the server's part=avatar), its parts
+  // in avatarParts (names and materials as the server's glb nodes). Throws EngineError.
+  assembleAvatar() {
+    const m = this.m;
+    this.check(m._pdeface_assemble_avatar(this.h));
+    if (m._pdeface_avatar_indices_changed(this.h) || !this.avatarParts.length) {
+      const info = JSON.parse(m.UTF8ToString(m._pdeface_avatar_parts(this.h)));
+      this.avatarParts = info.map((p, i) => new AvatarPart(this, i, p.name, p.material));
+      this.avatarVersion += 1;
+    }
+    return this;
   }
 
   // The handle's last error as an EngineError.

@@ -6,6 +6,10 @@
 //   - server: POST /v1/synthesize (debounced; the latest request wins, older ones are aborted).
 // ?engine=server or ?engine=local in the page's URL picks one. Errors are shown as they come:
 // code, message and the field they name.
+// What is shown is the avatar (the face joined to the head, eyes, teeth and mouth interior)
+// when the model has one (/v1/models/{id} "avatar"), else the face; the "Show" toggle picks
+// "Face only". Server: "part": "avatar" on /v1/synthesize. Local: the companion file
+// (GET /v1/models/{id}/avatar, fetched once) in the wasm engine, assembled per solve.
 
 import { ApiError, fetchBinary, getJson, listOf, synthesize, LatestOnly } from './api.js';
 import { Viewer, patchColour } from './viewer.js';
@@ -29,7 +33,13 @@ const state = {
   engine: 'server',   // 'server' | 'local': who solves the live face
   local: null,        // {engine, faces: Map model id -> LocalFace, fileBytes: Map id -> bytes} once loaded
   localSolveMs: [],   // the last local solves' times (ms), newest last
+  partChoice: 'avatar', // the "Show" toggle: 'avatar' | 'face' (the avatar only where the model has one)
 };
+
+// The part shown: the avatar when chosen and the model has one.
+export function currentPart() {
+  return state.partChoice === 'avatar' && state.model && state.model.avatar ? 'avatar' : 'face';
+}
 
 // Without WebGL there is nothing to draw on: say so rather than leave "Loading…" up.
 function makeViewer() {
@@ -87,6 +97,7 @@ function currentView() {
 // The request the controls describe (POST /v1/synthesize's body).
 export function meshRequest() {
   const request = { model: state.model.id, aus: state.aus.read(), format: 'glb', resolution: resolution() };
+  if (currentPart() === 'avatar') request.part = 'avatar';
   const preset = $('preset').value;
   if (preset) {
     request.expression = preset;
@@ -100,15 +111,21 @@ export function meshRequest() {
 }
 
 // The local engine and the model's file, fetched once per model (the browser revalidates the
-// file by its ETag on later visits).
-async function localFace(id) {
-  if (!state.local) state.local = { engine: await loadEngine(), faces: new Map(), fileBytes: new Map() };
+// file by its ETag on later visits); with `avatar`, the model's avatar companion file too.
+async function localFace(id, avatar = false) {
+  if (!state.local) state.local = { engine: await loadEngine(), faces: new Map(), fileBytes: new Map(), avatarBytes: new Map() };
   if (!state.local.faces.has(id)) {
     const file = await fetchBinary(`/v1/models/${encodeURIComponent(id)}/file`);
     state.local.faces.set(id, state.local.engine.open(file.body));
     state.local.fileBytes.set(id, file.bytes);
   }
-  return state.local.faces.get(id);
+  const face = state.local.faces.get(id);
+  if (avatar && !face.hasAvatar) {
+    const file = await fetchBinary(`/v1/models/${encodeURIComponent(id)}/avatar`);
+    face.openAvatar(file.body);
+    state.local.avatarBytes.set(id, file.bytes);
+  }
+  return face;
 }
 
 let localFrame = 0;
@@ -131,10 +148,13 @@ function solveLocally() {
     if (!face.resolution || face.resolution.u_per_patch !== res.u_per_patch || face.resolution.v_samples !== res.v_samples) {
       face.setResolution(res);
     }
+    const avatar = request.part === 'avatar' && face.hasAvatar;
     const t0 = performance.now();
     face.solve(request);
+    if (avatar) face.assembleAvatar();
     const solveMs = performance.now() - t0;
-    viewer.showSolved(face);
+    if (avatar) viewer.showSolvedAvatar(face);
+    else viewer.showSolved(face);
     state.localSolveMs.push(solveMs);
     if (state.localSolveMs.length > 600) state.localSolveMs.shift();
     updateViewNote();
@@ -143,7 +163,7 @@ function solveLocally() {
     renderLocalSolve(face, solveMs);
     const skipped = face.skipped.length ? ` The model lacks ${face.skipped.join(', ')}; made without them.` : '';
     const n = Object.keys(request.aus).length;
-    setStatus(`Face ${state.meshSeq}: ${n} action unit${n === 1 ? '' : 's'}` +
+    setStatus(`${avatar ? 'Avatar' : 'Face'} ${state.meshSeq}: ${n} action unit${n === 1 ? '' : 's'}` +
       `${request.expression ? ` + ${request.expression} × ${request.expression_weight}` : ''}, solved in the page.${skipped}`);
     showError(null);
   } catch (e) {
@@ -161,6 +181,11 @@ function renderLocalSolve(face, solveMs) {
     ['vertices', String(face.vertexCount)],
     ['triangles', String(face.indices.length / 3)],
   ];
+  if (viewer.isAvatar) {
+    const parts = face.avatarParts;
+    rows.push(['avatar file', `${state.local.avatarBytes.get(state.model.id).toLocaleString('en')} bytes, fetched once`]);
+    rows.push(['avatar', `${parts.length} parts, ${parts.reduce((n, p) => n + p.vertexCount, 0)} vertices`, 'core\'s assemble_avatar, as the server\'s part=avatar']);
+  }
   renderTermList($('last-reply-list'), rows);
 }
 
@@ -188,12 +213,12 @@ function requestMesh(delayMs) {
       updateViewNote();
       state.meshSeq += 1;
       document.body.dataset.meshSeq = String(state.meshSeq);
-      renderLastReply($('last-reply-list'), reply, [['compression', request.compression]]);
+      renderLastReply($('last-reply-list'), reply, [['compression', request.compression], ['part', request.part || 'face']]);
       const meta = viewer.mesh.userData.pdeface || {};
       const missing = reply.headers.get('x-skipped-aus') ? reply.headers.get('x-skipped-aus').split(',') : meta.skipped || [];
       const skipped = missing.length ? ` The model lacks ${missing.join(', ')}; made without them.` : '';
       const n = Object.keys(request.aus).length;
-      setStatus(`Face ${state.meshSeq}: ${n} action unit${n === 1 ? '' : 's'}` +
+      setStatus(`${request.part === 'avatar' ? 'Avatar' : 'Face'} ${state.meshSeq}: ${n} action unit${n === 1 ? '' : 's'}` +
         `${request.expression ? ` + ${request.expression} × ${request.expression_weight}` : ''}.${skipped}`);
       showError(null);
     } catch (e) {
@@ -245,8 +270,9 @@ function onViewChange() {
 
 async function loadModel(id) {
   const model = await getJson(`/v1/models/${encodeURIComponent(id)}`);
-  if (state.engine === 'local') await localFace(id);
+  if (state.engine === 'local') await localFace(id, state.partChoice === 'avatar' && !!model.avatar);
   state.model = model;
+  updatePartControls();
   state.groups = groupAus(model.aus || [], state.catalogue);
   state.aus = renderAuControls(state.groups, $('aus-upper'), $('aus-lower'), {
     onChange: () => requestMesh(),
@@ -256,6 +282,33 @@ async function loadModel(id) {
   $('view-patches-label').textContent = `${model.patches ?? ''} patches`.trim();
   $('view-curves-label').textContent = `${model.curves ?? ''} boundary curves`.trim();
   if (state.storage) renderStorage($('storage'), state.storage, model.id);
+}
+
+// The "Show" toggle: Avatar is offered where the model has one, and says why where not.
+function updatePartControls() {
+  const model = state.model;
+  const has = !!(model && model.avatar);
+  $('part-avatar').disabled = !has;
+  $(`part-${currentPart()}`).checked = true;
+  document.body.dataset.part = currentPart();
+  $('part-note').textContent = !model ? ''
+    : has ? (currentPart() === 'avatar'
+      ? `Avatar: the PDE face joined to the scan's ${model.avatar.parts.map((p) => p.replace(/_/g, ' ')).join(', ')}.`
+      : 'Face only: the PDE surface alone, as the service sends it by default.')
+      : `Avatar not available: model ${model.id} has no avatar companion file on this server (/v1/models/${model.id} says "avatar": null), so the face alone is shown.`;
+  animation.noteAvatar();
+}
+
+async function setPart(part) {
+  state.partChoice = part;
+  if (state.mode !== 'live') {
+    animation.leave();
+    state.mode = 'live';
+  }
+  if (state.engine === 'local' && state.model && currentPart() === 'avatar') await localFace(state.model.id, true);
+  updatePartControls();
+  viewer.framed = false; // the head and the face alone want different framings
+  requestMesh(0);
 }
 
 function fillPresets() {
@@ -277,6 +330,7 @@ const animation = new AnimationPanel({
   resolution,
   currentAus: () => state.aus.read(),
   currentPreset: () => ($('preset').value ? { name: $('preset').value, weight: Number($('preset-weight').value) } : null),
+  currentPart: () => currentPart(),
   recipes: () => new Map(state.expressions.map((e) => [e.name, recipeOf(e)])),
   backToLive: () => {
     state.mode = 'live';
@@ -313,6 +367,9 @@ function wire() {
       showError(e);
     }
   });
+  for (const input of document.querySelectorAll('input[name=part]')) {
+    input.addEventListener('change', () => setPart(input.value).catch(showError));
+  }
   for (const input of document.querySelectorAll('input[name=engine]')) {
     input.addEventListener('change', () => setEngine(input.value).catch(showError));
   }
@@ -328,7 +385,7 @@ function wire() {
 async function setEngine(engine) {
   if (engine === 'local') {
     try {
-      if (state.model) await localFace(state.model.id);
+      if (state.model) await localFace(state.model.id, currentPart() === 'avatar');
     } catch (e) {
       $('engine-server').checked = true;
       state.engine = 'server';
@@ -397,5 +454,5 @@ async function start() {
 }
 
 // For tests and for curious developers in the console.
-window.pdeface = { state, viewer, meshRequest, idle: () => latest.idle() && !localFrame };
+window.pdeface = { state, viewer, meshRequest, currentPart, idle: () => latest.idle() && !localFrame };
 start();

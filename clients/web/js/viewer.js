@@ -1,5 +1,8 @@
 // The three.js view: a lit, orbitable face, and the method's views of it (wireframe, the ten
 // patches in distinct colours as in the thesis's figure 4-8a, the 31 boundary curves as lines).
+// An avatar (part=avatar: the face joined to the head, eyes, teeth and mouth interior) is the
+// face plus one mesh per further part, each drawn with its material (skin, eye, iris, teeth,
+// mouth); the method's views apply to the face, the rest stays shaded (wireframe: all parts).
 // Renders on demand (camera moves, new mesh, animation frames) rather than in a constant loop,
 // so an idle page costs nothing.
 
@@ -21,6 +24,15 @@ const WIRE = new THREE.Color('#a8d4ff');
 const CURVE_COLOUR = new THREE.Color('#ffffff');
 const SHARED_CURVE_COLOUR = new THREE.Color('#ffd166');
 const TOUCHED_CURVE_COLOUR = new THREE.Color('#ff3b3b');
+// The avatar's materials (core/face_mesh.cpp encode_avatar's, linear RGB, and whether both
+// sides show); skin is the face's own colour so that head and face match.
+export const AVATAR_MATERIALS = {
+  skin: { color: SKIN, roughness: 0.6, doubleSided: true },
+  eye: { color: new THREE.Color().setRGB(0.9, 0.88, 0.85), roughness: 0.15, doubleSided: false },
+  teeth: { color: new THREE.Color().setRGB(0.85, 0.82, 0.72), roughness: 0.3, doubleSided: false },
+  mouth: { color: new THREE.Color().setRGB(0.45, 0.12, 0.12), roughness: 0.5, doubleSided: true },
+  iris: { color: new THREE.Color().setRGB(0.12, 0.18, 0.25), roughness: 0.15, doubleSided: false },
+};
 
 export class Viewer {
   constructor(canvas) {
@@ -56,6 +68,7 @@ export class Viewer {
     this.root = new THREE.Group(); // what is shown: the face and its overlays
     this.scene.add(this.root);
     this.mesh = null;          // THREE.Mesh of the face shown
+    this.parts = [];           // the avatar's other meshes (head, teeth, eyeballs, ...), none for a face
     this.grid = null;          // {rows, cols, uPerPatch} when the vertex order is the grid's
     this.view = 'shaded';
     this.touchedCurves = [];   // 1-based curve numbers to highlight in the curves view
@@ -87,16 +100,22 @@ export class Viewer {
     return this.loader.parseAsync(buffer, './');
   }
 
-  // Shows a parsed glTF: its first mesh becomes the face. The first face shown frames the
-  // camera; later ones keep the user's view.
+  // Shows a parsed glTF: its mesh named "face" (an avatar's) or else its first mesh becomes
+  // the face, any other meshes the avatar's parts, known by their glTF material's name. The
+  // first face shown frames the camera; later ones keep the user's view.
   show(gltf) {
     this.stopAnimation();
     this.clear();
-    let mesh = null;
-    gltf.scene.traverse((o) => { if (!mesh && o.isMesh) mesh = o; });
-    if (!mesh) throw new Error('the reply holds no mesh');
+    const meshes = [];
+    gltf.scene.traverse((o) => { if (o.isMesh) meshes.push(o); });
+    if (!meshes.length) throw new Error('the reply holds no mesh');
+    const mesh = meshes.find((o) => o.name === 'face') || meshes[0];
+    for (const o of meshes) {
+      if (o.userData.avatarMaterial === undefined) o.userData.avatarMaterial = (o.material && o.material.name) || 'skin';
+    }
     this.gltfScene = gltf.scene;
     this.mesh = mesh;
+    this.parts = meshes.filter((o) => o !== mesh);
     this.root.add(gltf.scene);
     this.grid = gridOf(mesh);
     this.applyView();
@@ -113,8 +132,8 @@ export class Viewer {
   // the patch and curve views, which de-index the geometry or draw lines from it, rebuild.
   showSolved(face) {
     const mesh = this.mesh;
-    const inPlace = mesh && mesh.userData.localFace && !mesh.userData.patchColoured && this.view !== 'curves' &&
-      mesh.geometry.userData.pdefaceIndexVersion === face.indexVersion;
+    const inPlace = mesh && mesh.userData.localFace && !this.parts.length && !mesh.userData.patchColoured &&
+      this.view !== 'curves' && mesh.geometry.userData.pdefaceIndexVersion === face.indexVersion;
     if (inPlace) {
       face.writeGeometry(mesh.geometry, THREE);
       mesh.userData.pdeface = face.meta;
@@ -130,6 +149,41 @@ export class Viewer {
     return this.show({ scene });
   }
 
+  // Shows the avatar the page assembled itself (LocalFace.assembleAvatar() after solve()): the
+  // face and one mesh per part, as the server's part=avatar glb has them. Updated in place
+  // (two attribute uploads per part) while the parts and their triangles stay the same.
+  showSolvedAvatar(face) {
+    const parts = face.avatarParts;
+    const mesh = this.mesh;
+    const inPlace = mesh && mesh.userData.localAvatar === face.avatarVersion && mesh.userData.localEngine === face &&
+      !mesh.userData.patchColoured && this.view !== 'curves' && this.parts.length + 1 === parts.length;
+    if (inPlace) {
+      parts[0].writeGeometry(mesh.geometry, THREE);
+      mesh.userData.pdeface = face.meta;
+      for (let i = 1; i < parts.length; i++) parts[i].writeGeometry(this.parts[i - 1].geometry, THREE);
+      this.render();
+      return mesh;
+    }
+    const scene = new THREE.Group();
+    for (const part of parts) {
+      const m = new THREE.Mesh(part.writeGeometry(new THREE.BufferGeometry(), THREE));
+      m.name = part.name;
+      m.userData.avatarMaterial = part.material;
+      scene.add(m);
+    }
+    const solved = scene.children[0];
+    solved.userData.pdeface = face.meta;
+    solved.userData.localFace = true;
+    solved.userData.localAvatar = face.avatarVersion;
+    solved.userData.localEngine = face;
+    return this.show({ scene });
+  }
+
+  // True when an avatar (the face and further parts) is shown.
+  get isAvatar() {
+    return this.parts.length > 0;
+  }
+
   clear() {
     for (const child of [...this.root.children]) {
       this.root.remove(child);
@@ -139,6 +193,7 @@ export class Viewer {
       });
     }
     this.mesh = null;
+    this.parts = [];
     this.overlay = null;
   }
 
@@ -211,6 +266,18 @@ export class Viewer {
     });
     if (mesh.material) [].concat(mesh.material).forEach((m) => m.dispose());
     mesh.material = material;
+    for (const part of this.parts) {
+      const look = AVATAR_MATERIALS[part.userData.avatarMaterial] || AVATAR_MATERIALS.skin;
+      if (part.material) [].concat(part.material).forEach((m) => m.dispose());
+      part.material = new THREE.MeshStandardMaterial({
+        name: part.userData.avatarMaterial,
+        color: this.view === 'wireframe' ? WIRE : look.color,
+        roughness: look.roughness,
+        metalness: 0.0,
+        side: look.doubleSided || this.view === 'wireframe' ? THREE.DoubleSide : THREE.FrontSide,
+        wireframe: this.view === 'wireframe',
+      });
+    }
     if (wantPatches) {
       this.ensurePatchColours();
     }
@@ -380,14 +447,17 @@ export class Viewer {
     this.action = null;
   }
 
-  // Sets morph-target weights by name on the shown rig (local animation, no request).
+  // Sets morph-target weights by name on the shown rig (local animation, no request): on the
+  // face and, for an avatar's rig, on every part that has morph targets (each its own names).
   setMorphWeights(weights) {
-    const mesh = this.mesh;
-    if (!mesh || !mesh.morphTargetDictionary) return;
-    mesh.morphTargetInfluences.fill(0);
-    for (const [name, w] of Object.entries(weights)) {
-      const i = mesh.morphTargetDictionary[name];
-      if (i !== undefined) mesh.morphTargetInfluences[i] = w;
+    if (!this.mesh) return;
+    for (const mesh of [this.mesh, ...this.parts]) {
+      if (!mesh.morphTargetDictionary) continue;
+      mesh.morphTargetInfluences.fill(0);
+      for (const [name, w] of Object.entries(weights)) {
+        const i = mesh.morphTargetDictionary[name];
+        if (i !== undefined) mesh.morphTargetInfluences[i] = w;
+      }
     }
     this.render();
   }
