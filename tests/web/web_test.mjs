@@ -4,6 +4,12 @@
 // drives Debian's chromium (playwright-core, headless, software WebGL) and checks that:
 //   - the page loads from the server and shows a face (a mesh request, a rendering), with
 //     three.js and the Draco decoder served by the server itself (no CDN);
+//   - the default view is the avatar (issue 15): the request asks for part avatar, the scene
+//     holds the head, teeth and eyeball meshes, the eye openings show the eyeballs instead of
+//     the background, and seen from the side the head fills what the face alone leaves empty;
+//     "Face only" shows the face alone (the same pixels are then the background), and back;
+//     the same in local mode (the wasm engine assembling the avatar from the companion file);
+//     a model without an avatar disables the toggle and says why;
 //   - the storage panel shows model bytes against mesh bytes and the last reply's size and latency;
 //   - every control has an accessible name and is reachable with Tab;
 //   - a slider moved by keyboard sends a new mesh request and changes the rendering (pixels);
@@ -138,6 +144,92 @@ async function shot(page, name, opts = {}) {
   return file;
 }
 
+// The avatar as the page shows it: the part chosen, the meshes of the scene and the request
+// the controls describe.
+async function shownParts(page) {
+  return page.evaluate(() => {
+    const v = window.pdeface.viewer;
+    return { part: window.pdeface.currentPart(), meshes: [v.mesh.name, ...v.parts.map((m) => m.name)], request: window.pdeface.meshRequest() };
+  });
+}
+
+// Points inside the avatar's head behind the face (model frame, m): above the ears, a sixth and
+// a third of the head's depth behind its middle. From the side the head covers them; the face
+// alone (a sheet at the front) leaves the background there.
+async function headPoints(page) {
+  return page.evaluate(() => {
+    const head = window.pdeface.viewer.parts.find((m) => m.name === 'head');
+    if (!head) return null;
+    head.geometry.computeBoundingBox();
+    const b = head.geometry.boundingBox;
+    const c = [(b.min.x + b.max.x) / 2, (b.min.y + b.max.y) / 2, (b.min.z + b.max.z) / 2];
+    const h = b.max.y - b.min.y, d = b.max.z - b.min.z;
+    return [[c[0], c[1] + 0.15 * h, c[2] - d / 6], [c[0], c[1] + 0.15 * h, c[2] - d / 3]];
+  });
+}
+
+// The colours at `points` with the camera turned a quarter round the target (the subject's
+// left), then the camera put back. Optionally a screenshot of that view.
+async function sidePixels(page, points, file) {
+  const rgb = await page.evaluate((points) => {
+    const v = window.pdeface.viewer;
+    const saved = [v.camera.position.clone(), v.controls.target.clone()];
+    v.orbit(-Math.PI / 2);
+    v.render();
+    const c = document.getElementById('view');
+    const t = document.createElement('canvas');
+    t.width = c.width;
+    t.height = c.height;
+    const g = t.getContext('2d');
+    g.drawImage(c, 0, 0);
+    window.pdefaceSaved = saved;
+    return points.map((p) => {
+      const ndc = v.camera.position.clone().set(p[0], p[1], p[2]).project(v.camera);
+      const x = Math.round((ndc.x + 1) / 2 * t.width), y = Math.round((1 - ndc.y) / 2 * t.height);
+      const d = g.getImageData(Math.min(t.width - 1, Math.max(0, x)), Math.min(t.height - 1, Math.max(0, y)), 1, 1).data;
+      return [d[0], d[1], d[2]];
+    });
+  }, points);
+  if (file) await shot(page, file);
+  await page.evaluate(() => {
+    const v = window.pdeface.viewer;
+    v.camera.position.copy(window.pdefaceSaved[0]);
+    v.controls.target.copy(window.pdefaceSaved[1]);
+    v.controls.update();
+    v.render();
+  });
+  return rgb;
+}
+
+const isDark = (rgb) => Math.max(...rgb) < 40; // the background, #0c0e11; lit surfaces are brighter
+
+// The avatar's checks, and with `faceOnly` their opposites (which shows that they can fail):
+// the part meshes, the eye openings' pixels, the head behind the face from the side.
+async function checkAvatarShown(page, label, points, faceOnly = false) {
+  const shown = await shownParts(page);
+  const eyes = (await openingPixels(page)).filter((o) => o.centre[1] > 0.01);
+  const side = await sidePixels(page, points, `${label.replace(/[^a-z0-9]+/gi, '-')}-${faceOnly ? 'face-only' : 'avatar'}-side.png`);
+  if (!faceOnly) {
+    check(`${label}: the avatar is shown, with head, teeth and eyeballs`, shown.part === 'avatar' && shown.request.part === 'avatar' &&
+      ['face', 'head', 'teeth', 'eyeball_left', 'eyeball_right'].every((n) => shown.meshes.includes(n)), shown.meshes.join(', '));
+    check(`${label}: the eye openings show the eyeballs, not the background`, eyes.length >= 2 && eyes.every((o) => !isDark(o.rgb)),
+      JSON.stringify(eyes.map((o) => o.rgb)));
+    check(`${label}: from the side, the head fills the space behind the face`, side.every((c) => !isDark(c)), JSON.stringify(side));
+  } else {
+    check(`${label}: face only: one mesh, no part in the request`, shown.part === 'face' && !('part' in shown.request) &&
+      shown.meshes.length === 1, shown.meshes.join(', '));
+    check(`${label}: face only: the background shows through the eye openings`, eyes.length >= 2 && eyes.every((o) => isDark(o.rgb)),
+      JSON.stringify(eyes.map((o) => o.rgb)));
+    check(`${label}: face only: from the side, the background behind the face`, side.every((c) => isDark(c)), JSON.stringify(side));
+  }
+}
+
+async function choosePart(page, part) {
+  const seq = await meshSeq(page);
+  await page.check(`#part-${part}`);
+  return waitMesh(page, seq);
+}
+
 async function meshSeq(page) {
   return Number(await page.evaluate(() => document.body.dataset.meshSeq || 0));
 }
@@ -145,6 +237,44 @@ async function meshSeq(page) {
 async function waitMesh(page, after) {
   await page.waitForFunction((n) => Number(document.body.dataset.meshSeq || 0) > n && window.pdeface.idle(), after, { timeout: WAIT });
   return meshSeq(page);
+}
+
+// The avatar's rig (GET /v1/rig?part=avatar): every part an AU moves has its own morph
+// targets, and the sliders drive them all with no request. Skipped, and logged, only while
+// the server's rig routes answer 400 naming part (they come with the avatar rigs).
+async function avatarRig(page, synthRequests) {
+  if ((await page.evaluate(() => document.body.dataset.animation)) === 'unavailable') return;
+  const probe = await page.evaluate(async () => {
+    const r = await fetch('/v1/rig?model=ict-hifi&aus=AU27&u_per_patch=3&v_samples=19&part=avatar', { method: 'HEAD' });
+    return r.status;
+  });
+  if (probe === 400) {
+    report.notes.push('avatar rig not checked: GET /v1/rig answers 400 for part=avatar on this server');
+    log('note: avatar rig not checked: GET /v1/rig answers 400 for part=avatar on this server');
+    return;
+  }
+  const n0 = synthRequests.length;
+  await page.focus('#anim-rig-local');
+  await page.keyboard.press('Enter');
+  await page.waitForFunction(() => window.pdeface.state.mode === 'rig', null, { timeout: WAIT });
+  const rigged = await page.evaluate(() => {
+    const v = window.pdeface.viewer;
+    return { part: document.body.dataset.rigPart, meshes: [v.mesh, ...v.parts].filter((m) => m.morphTargetInfluences).map((m) => m.name) };
+  });
+  check('the avatar\'s rig: the face and the parts the AUs move have morph targets',
+    rigged.part === 'avatar' && ['face', 'teeth'].every((n) => rigged.meshes.includes(n)), rigged.meshes.join(', '));
+  const teeth = () => page.evaluate(() => Array.from(window.pdeface.viewer.parts.find((m) => m.name === 'teeth').morphTargetInfluences));
+  const t0 = await teeth();
+  await page.focus('#au-AU27');
+  await page.keyboard.press('End');
+  await page.waitForTimeout(200);
+  const t1 = await teeth();
+  check('the avatar\'s rig: AU27 drives the teeth\'s morph weights, with no request',
+    synthRequests.length === n0 && t1.some((w, i) => w !== t0[i]), `${t1.filter((w) => w > 0).length} weights set`);
+  await shot(page, 'wide-avatar-rig-AU27.png');
+  await page.keyboard.press('Home');
+  await page.click('#anim-stop');
+  await waitMesh(page, await meshSeq(page));
 }
 
 async function main() {
@@ -190,6 +320,18 @@ async function main() {
     const threeServedLocally = await page.evaluate(() => performance.getEntriesByType('resource').map((e) => e.name).filter((n) => /three|draco/.test(n)));
     check('three.js, GLTFLoader, DRACOLoader served from the server (no CDN)',
       threeServedLocally.length > 0 && threeServedLocally.every((n) => n.startsWith(base + '/')), `${threeServedLocally.length} files`);
+
+    // The avatar by default (ict-hifi has one), then the face alone with the toggle.
+    check('the first request asks for the avatar', synthRequests[0].part === 'avatar', JSON.stringify(synthRequests[0]));
+    const points = await headPoints(page);
+    check('the avatar has a head', !!points);
+    await shot(page, 'wide-avatar-front.png');
+    await page.evaluate(() => window.pdeface.viewer.orbit(-Math.PI / 5));
+    await shot(page, 'wide-avatar-three-quarter.png');
+    await page.evaluate(() => window.pdeface.viewer.frame());
+    await checkAvatarShown(page, 'server', points);
+    await choosePart(page, 'face');
+    await checkAvatarShown(page, 'server', points, true);
     await shot(page, 'wide-initial.png');
     const before = await capture(page);
     const nonBackground = await page.evaluate(() => {
@@ -425,6 +567,15 @@ async function main() {
     check('the orbit buttons work from the keyboard', pixelDiff(o0, o2) > 20, `${pixelDiff(o0, o2)} pixels differ`);
     await shot(page, 'wide-orbited.png');
 
+    // Back to the avatar with the toggle (the sliders as they are: the last face's AUs).
+    const s0 = await meshSeq(page);
+    await page.focus('#reset-aus');
+    await page.keyboard.press('Enter');
+    await waitMesh(page, s0);
+    await choosePart(page, 'avatar');
+    await checkAvatarShown(page, 'server, toggled back', points);
+    await avatarRig(page, synthRequests);
+
     // Another model: its sliders replace the first's and the next request names it.
     const models = await page.evaluate(() => [...document.querySelectorAll('#model option')].map((o) => o.value));
     if (models.length > 1) {
@@ -437,6 +588,62 @@ async function main() {
       const shownModel = await page.evaluate(() => window.pdeface.state.model.id);
       check('choosing another model rebuilds the sliders and asks for its face', asked.model === other && shownModel === other, other);
       await shot(page, 'wide-other-model.png');
+      // ict-thesis has no avatar: the face, the toggle disabled, and the reason on the page.
+      const toggle = await page.evaluate(() => ({
+        disabled: document.getElementById('part-avatar').disabled, note: document.getElementById('part-note').textContent,
+        avatar: window.pdeface.state.model.avatar, part: window.pdeface.currentPart(), meshes: 1 + window.pdeface.viewer.parts.length,
+      }));
+      if (toggle.avatar === null) {
+        check(`${other} has no avatar: the face alone, the toggle disabled with the reason`, toggle.disabled && toggle.part === 'face' &&
+          toggle.meshes === 1 && !('part' in asked) && /no avatar/.test(toggle.note), toggle.note);
+      }
+      seq = await meshSeq(page);
+      await page.selectOption('#model', current);
+      seq = await waitMesh(page, seq);
+    }
+
+    // Local mode (the wasm engine in the page) on the same page, where the server has it.
+    if (await page.evaluate(() => !document.getElementById('engine-local').disabled)) {
+      const n0 = synthRequests.length;
+      await page.check('#engine-local');
+      await page.waitForFunction(() => window.pdeface.state.engine === 'local' && window.pdeface.viewer.mesh.userData.localFace, null, { timeout: WAIT });
+      await waitMesh(page, (await meshSeq(page)) - 1);
+      await page.evaluate(() => window.pdeface.viewer.frame());
+      await checkAvatarShown(page, 'local', points);
+      await shot(page, 'wide-local-avatar.png');
+      // The page's avatar against the server's (plain glb, the same request): every part's
+      // positions within float rounding.
+      const agree = await page.evaluate(async () => {
+        const request = { ...window.pdeface.meshRequest(), compression: 'none' };
+        const r = await fetch('/v1/synthesize', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(request) });
+        const gltf = await window.pdeface.viewer.parse(await r.arrayBuffer());
+        const server = new Map();
+        gltf.scene.traverse((o) => { if (o.isMesh) server.set(o.name, o.geometry.attributes.position.array); });
+        const v = window.pdeface.viewer;
+        let max = 0, compared = 0;
+        const missing = [];
+        for (const m of [v.mesh, ...v.parts]) {
+          const s = server.get(m.name), l = m.geometry.attributes.position.array;
+          if (!s || s.length !== l.length) { missing.push(m.name); continue; }
+          for (let i = 0; i < l.length; i++) max = Math.max(max, Math.abs(s[i] - l[i]));
+          compared++;
+        }
+        return { max, compared, parts: server.size, missing };
+      });
+      check('local: the page\'s avatar equals the server\'s part by part (positions within 1e-6 m)',
+        agree.missing.length === 0 && agree.compared === agree.parts && agree.max <= 1e-6,
+        `${agree.compared}/${agree.parts} parts, max |diff| ${agree.max.toExponential(2)} m${agree.missing.length ? `, missing ${agree.missing}` : ''}`);
+      await choosePart(page, 'face');
+      await checkAvatarShown(page, 'local', points, true);
+      await choosePart(page, 'avatar');
+      check('local: the avatar came from the companion file, with no mesh request',
+        synthRequests.length === n0 + 1 && await page.evaluate(() => performance.getEntriesByType('resource').some((e) => e.name.endsWith('/v1/models/ict-hifi/avatar'))),
+        `${synthRequests.length - n0} POST /v1/synthesize (the test's own comparison)`);
+      await page.check('#engine-server');
+      await waitMesh(page, (await meshSeq(page)) - 1);
+    } else {
+      report.notes.push('local mode not checked: this server has no WebAssembly build (clients/web/wasm/)');
+      log('note: local mode not checked (no wasm build)');
     }
     await page.close();
 

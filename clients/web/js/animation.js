@@ -83,13 +83,6 @@ export class AnimationPanel {
     try {
       const r = await fetch('/v1/rig?' + params, { method: 'HEAD' });
       this.setAvailable(r.status !== 404);
-      if (r.status !== 404 && this.model.avatar) {
-        params.set('part', 'avatar');
-        const a = await fetch('/v1/rig?' + params, { method: 'HEAD' });
-        this.avatarRigs = a.status !== 400;
-        document.body.dataset.avatarRigs = this.avatarRigs ? 'available' : 'unavailable';
-        this.noteAvatar();
-      }
     } catch {
       this.setAvailable(true);
     }
@@ -99,6 +92,16 @@ export class AnimationPanel {
   // rig routes know part=avatar.
   part() {
     return this.ctx.currentPart && this.ctx.currentPart() === 'avatar' && this.avatarRigs !== false ? 'avatar' : 'face';
+  }
+
+  // A 400 naming part to a part=avatar rig or animation: this server's rig routes have no
+  // avatar yet. Remembered (the panel then asks for the face) and said; true when so.
+  avatarRefused(e, part) {
+    if (part !== 'avatar' || !(e instanceof ApiError) || e.status !== 400 || e.field !== 'part') return false;
+    this.avatarRigs = false;
+    document.body.dataset.avatarRigs = 'unavailable';
+    this.noteAvatar();
+    return true;
   }
 
   noteAvatar() {
@@ -159,7 +162,15 @@ export class AnimationPanel {
     const controller = (this.controller = new AbortController());
     setStatus('Fetching the animation…');
     try {
-      const reply = await animate(this.body(keyframes), controller.signal);
+      let reply;
+      const body = this.body(keyframes);
+      try {
+        reply = await animate(body, controller.signal);
+      } catch (e) {
+        if (!this.avatarRefused(e, body.part)) throw e;
+        reply = await animate(this.body(keyframes), controller.signal);
+      }
+      document.body.dataset.animationPart = this.part();
       const gltf = await viewer.parse(reply.body);
       if (controller.signal.aborted) return;
       if (!gltf.animations.length) throw new Error('the animation reply holds no animation');
@@ -196,7 +207,7 @@ export class AnimationPanel {
   async enterRig() {
     const { viewer, setStatus, showError, state } = this.ctx;
     const res = this.ctx.resolution();
-    const part = this.part();
+    let part = this.part();
     const key = `${this.model.id}|${res.u_per_patch}|${res.v_samples}|${part}`;
     try {
       let gltf = this.rigCache.get(key);
@@ -208,9 +219,17 @@ export class AnimationPanel {
           u_per_patch: res.u_per_patch, v_samples: res.v_samples,
         };
         if (part === 'avatar') params.part = 'avatar';
-        const reply = await rig(params);
+        let reply;
+        try {
+          reply = await rig(params);
+        } catch (e) {
+          if (!this.avatarRefused(e, part)) throw e;
+          delete params.part;
+          part = 'face';
+          reply = await rig(params);
+        }
         gltf = await viewer.parse(reply.body);
-        this.rigCache.set(key, gltf);
+        this.rigCache.set(`${this.model.id}|${res.u_per_patch}|${res.v_samples}|${part}`, gltf);
         renderLastReply(this.ctx.$('last-reply-list'), reply, [['morph targets', String(names.length)]]);
       }
       state.mode = 'rig';
