@@ -64,13 +64,22 @@ export function launchChromium(chromium, executablePath = '/usr/bin/chromium') {
   });
 }
 
-// POSITION, NORMAL and the indices of the first primitive of an uncompressed glb.
-export function parseGlb(buf) {
+// Every mesh of an uncompressed glb (an avatar's parts): name, and its first primitive's
+// POSITION, NORMAL and indices.
+export function parseGlbMeshes(buf) {
+  const jsonLength = buf.readUInt32LE(12);
+  const gltf = JSON.parse(buf.subarray(20, 20 + jsonLength).toString('utf8'));
+  return gltf.meshes.map((m, i) => ({ name: m.name, ...parseGlb(buf, i) }));
+}
+
+// POSITION, NORMAL and the indices of the first primitive of an uncompressed glb (of mesh
+// `meshIndex`, the first by default).
+export function parseGlb(buf, meshIndex = 0) {
   if (buf.readUInt32LE(0) !== 0x46546c67) throw new Error('not a glb');
   const jsonLength = buf.readUInt32LE(12);
   const gltf = JSON.parse(buf.subarray(20, 20 + jsonLength).toString('utf8'));
   const binStart = 20 + jsonLength + 8;
-  const prim = gltf.meshes[0].primitives[0];
+  const prim = gltf.meshes[meshIndex].primitives[0];
   const read = (accessorIndex, Type, components) => {
     const a = gltf.accessors[accessorIndex];
     const view = gltf.bufferViews[a.bufferView];
@@ -84,6 +93,6 @@ export function parseGlb(buf) {
     positions: read(prim.attributes.POSITION, Float32Array, 3),
     normals: read(prim.attributes.NORMAL, Float32Array, 3),
     indices: Array.from(read(prim.indices, IndexType, 1)),
-    extras: gltf.meshes[0].extras,
+    extras: gltf.meshes[meshIndex].extras,
   };
 }

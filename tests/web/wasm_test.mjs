@@ -7,6 +7,10 @@
 //     with AUs, closed lids and parted lips) at the default and two other resolutions, the
 //     positions the page computes equal the server's (POST /v1/synthesize, glb without
 //     compression) within 1e-6 m, the triangles are the same, and the normals agree;
+//   - the avatar (issue 15): GET /v1/models/ict-hifi/avatar is the companion file with ETag and
+//     304, a model without one is a 404 naming it; the page's engine assembles from it, for
+//     several AU sets and two resolutions, every part the server's part=avatar glb has, with
+//     the same positions (within 1e-6 m) and triangles; a damaged file is a data_loss error;
 //   - a name the model lacks is the same error (code, field) locally as from the service;
 //   - the page itself, in local mode, animates the face from the model file alone: slider
 //     moves change the pixels with no mesh request.
@@ -17,7 +21,7 @@
 import fs from 'node:fs';
 import path from 'node:path';
 import { pathToFileURL } from 'node:url';
-import { startServer, launchChromium, parseGlb } from './support.mjs';
+import { startServer, launchChromium, parseGlb, parseGlbMeshes } from './support.mjs';
 
 const args = Object.fromEntries(
   process.argv.slice(2).reduce((pairs, a, i, all) => (a.startsWith('--') ? [...pairs, [a.slice(2), all[i + 1]]] : pairs), []),
@@ -138,6 +142,66 @@ async function main() {
         }
       }
     }
+
+    // The avatar: the companion file, served and revalidated; assembled here as the server does.
+    const avatarFile = await fetch(base + '/v1/models/ict-hifi/avatar');
+    const avatarEtag = avatarFile.headers.get('etag');
+    const avatarBytes = new Uint8Array(await avatarFile.arrayBuffer());
+    const facts = await (await fetch(base + '/v1/models/ict-hifi')).json();
+    check('GET /v1/models/ict-hifi/avatar: the companion file (PDAV) with ETag and Cache-Control, its size in /v1/models/{id}',
+      avatarFile.ok && Buffer.from(avatarBytes.slice(0, 4)).toString() === 'PDAV' && /^"[0-9a-f]{64}"$/.test(avatarEtag || '') &&
+      avatarFile.headers.get('cache-control') === 'public, no-cache' && facts.avatar && facts.avatar.file_bytes === avatarBytes.length &&
+      avatarEtag === `"${facts.avatar.file_sha256}"`, `${avatarBytes.length} B, ETag ${avatarEtag}`);
+    const avatarAgain = await fetch(base + '/v1/models/ict-hifi/avatar', { headers: { 'if-none-match': avatarEtag } });
+    check('the avatar file revalidates with 304', avatarAgain.status === 304, String(avatarAgain.status));
+    const noAvatar = await fetch(base + '/v1/models/ict-thesis/avatar');
+    const noAvatarError = noAvatar.status === 404 ? (await noAvatar.json()).error : {};
+    check('a model without an avatar: 404 naming the model', noAvatar.status === 404 && noAvatarError.field === 'id' &&
+      /ict-thesis/.test(noAvatarError.message), JSON.stringify(noAvatarError));
+    const opened = await page.evaluate(async () => {
+      const bytes = new Uint8Array(await (await fetch('/v1/models/ict-hifi/avatar')).arrayBuffer());
+      window.testFaces['ict-hifi'].openAvatar(bytes);
+      return window.testFaces['ict-hifi'].hasAvatar;
+    });
+    check('the page opens the avatar file', opened);
+    for (const resolution of RESOLUTIONS.slice(0, 2)) {
+      for (const request of REQUESTS.filter((r) => ['neutral', 'one-sided', 'expression + AUs', 'lids closed, lips parted'].includes(r.label))) {
+        const body = { model: 'ict-hifi', part: 'avatar', aus: request.aus, format: 'glb', compression: 'none', resolution };
+        if (request.expression) Object.assign(body, { expression: request.expression, expression_weight: request.expression_weight });
+        const r = await fetch(base + '/v1/synthesize', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(body) });
+        const server = parseGlbMeshes(Buffer.from(await r.arrayBuffer()));
+        const local = await page.evaluate(({ request, resolution }) => {
+          const face = window.testFaces['ict-hifi'];
+          if (!face.resolution || face.resolution.u_per_patch !== resolution.u_per_patch ||
+              face.resolution.v_samples !== resolution.v_samples) face.setResolution(resolution);
+          face.solve(request).assembleAvatar();
+          return face.avatarParts.map((p) => ({ name: p.name, material: p.material, positions: Array.from(p.positions), indices: Array.from(p.indices) }));
+        }, { request, resolution });
+        let maxPos = 0, same = local.length === server.length;
+        for (let i = 0; same && i < server.length; i++) {
+          const s = server[i], l = local[i];
+          same = s.name === l.name && s.positions.length === l.positions.length && s.indices.length === l.indices.length &&
+            l.indices.every((x, k) => x === s.indices[k]);
+          for (let k = 0; same && k < s.positions.length; k++) maxPos = Math.max(maxPos, Math.abs(s.positions[k] - l.positions[k]));
+        }
+        const label = `avatar ${resolution.u_per_patch}x${resolution.v_samples} ${request.label}`;
+        report.comparisons.push({ label, parts: server.length, vertices: server.reduce((n, m) => n + m.positions.length / 3, 0), max_position_error_m: maxPos });
+        check(`${label}: the page's parts are the server's (names, triangles, positions within 1e-6 m)`, same && maxPos <= TOLERANCE_M,
+          `${server.length} parts (${local.map((p) => p.name).join(', ')}), max |diff| ${maxPos.toExponential(2)} m`);
+      }
+    }
+    const damaged = await page.evaluate(async () => {
+      const bytes = new Uint8Array(await (await fetch('/v1/models/ict-hifi/avatar')).arrayBuffer());
+      bytes[bytes.length >> 1] ^= 0xff;
+      try {
+        window.testEngine.open(new Uint8Array(await (await fetch('/v1/models/ict-hifi/file')).arrayBuffer())).openAvatar(bytes);
+        return null;
+      } catch (e) {
+        return { code: e.code, message: e.message, field: e.field };
+      }
+    });
+    check('a damaged avatar file is a clear error, not a crash', damaged && damaged.code === 'data_loss' && damaged.field === 'avatar',
+      JSON.stringify(damaged));
 
     // An AU the model lacks and a bad weight: the same errors as the service's.
     for (const [aus, what] of [[{ AU99: 0.5 }, 'an AU the model lacks'], [{ AU12: 1.5 }, 'a weight over 1'], [{ AU12: 1, '12': 0.5 }, 'AUs adding past 1']]) {
