@@ -65,6 +65,24 @@ assert a and a["file_bytes"] > 0 and a["draco_glb_bytes"] > m["face"]["draco_glb
 print(f"ok: /v1/storage: pdef {m['pdef_file_bytes']} B, avatar file {a['file_bytes']} B, "
       f"happy face Draco glb {m['face']['draco_glb_bytes']} B, happy avatar Draco glb {a['draco_glb_bytes']} B")
 PY
+# The companion file for clients that assemble the avatar themselves (the page's local mode):
+# the file's own bytes, its SHA-256 as the ETag (also in /v1/models/{id}), 304 on revalidation,
+# a 404 naming the model for a model without one.
+curl -sS -f -D "$out/avatar-file.headers" -o "$out/avatar-file" "$base/v1/models/ict-hifi/avatar"
+check "GET /v1/models/ict-hifi/avatar is models/ict-hifi.avatar byte for byte" cmp -s "$out/avatar-file" "$root/models/ict-hifi.avatar"
+etag=$(tr -d '\r' < "$out/avatar-file.headers" | sed -n 's/^[Ee][Tt][Aa][Gg]: //p')
+check "its ETag is the file's SHA-256" test "$etag" = "\"$(sha256sum "$root/models/ict-hifi.avatar" | cut -d' ' -f1)\""
+check "it is application/octet-stream" grep -qi '^content-type: application/octet-stream' "$out/avatar-file.headers"
+code=$(curl -sS -o /dev/null -w '%{http_code}' -H "If-None-Match: $etag" "$base/v1/models/ict-hifi/avatar")
+check "If-None-Match gives 304" test "$code" = 304
+curl -sS -f -o "$out/model.json" "$base/v1/models/ict-hifi"
+check "/v1/models/ict-hifi names the avatar file, its bytes and SHA-256" python3 -c '
+import json, sys
+a = json.load(open(sys.argv[1]))["avatar"]
+assert a["file"] == "/v1/models/ict-hifi/avatar" and a["file_bytes"] == int(sys.argv[2]) and "\"%s\"" % a["file_sha256"] == sys.argv[3], a
+assert "head" in a["parts"] and "teeth" in a["parts"], a' "$out/model.json" "$(wc -c < "$root/models/ict-hifi.avatar")" "$etag"
+code=$(curl -sS -o "$out/error.json" -w '%{http_code}' "$base/v1/models/nope/avatar")
+check "an unknown model's avatar is a 404 naming id" test "$code $(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["error"]["field"])' "$out/error.json")" = "404 id"
 check "the server kept serving" curl -sSf -o /dev/null "$base/readyz"
 node "$root/tests/js/validate_gltf.mjs" "$out/avatar-draco-glb.server" "$out/avatar-plain-glb.server" \
   "$out/avatar-gltf.server" || fails=$((fails + 1))
