@@ -90,10 +90,21 @@ export function renderStorage(container, storage, modelId) {
   if (thesis.neutral_bytes) book.push({ label: 'thesis: neutral PDE face', value: thesis.neutral_bytes, kind: 'thesis' });
   if (thesis.mesh_bytes_min) book.push({ label: 'thesis: scanned mesh, from', value: thesis.mesh_bytes_min, kind: 'thesis' });
   if (thesis.mesh_bytes_max) book.push({ label: 'thesis: scanned mesh, to', value: thesis.mesh_bytes_max, kind: 'thesis' });
-  const max = Math.max(1, ...[...model, ...mesh, ...book].map((x) => x.value));
+  // The avatar (issue 15): its companion file beside the .pdef, and the happy avatar as meshes.
+  const avatar = entry.avatar || null;
+  const avatarBars = !avatar ? [] : [
+    { label: '.avatar companion file', value: avatar.file_bytes, kind: 'model' },
+    { label: 'avatar glb, uncompressed', value: avatar.glb_bytes, kind: 'mesh' },
+    { label: 'avatar glb, Draco', value: avatar.draco_glb_bytes, kind: 'mesh' },
+  ].filter((x) => x.value);
+  const max = Math.max(1, ...[...model, ...mesh, ...book, ...avatarBars].map((x) => x.value));
   container.append(heading(`Model ${entry.model}${entry.synthetic ? ' (synthetic)' : ''}`), barList(model, max));
   const what = [face.expression, face.vertices && `${Number(face.vertices).toLocaleString('en')} vertices`].filter(Boolean).join(', ');
   container.append(heading(`The same face as a mesh${what ? ` (${what})` : ''}`), barList(mesh, max));
+  if (avatarBars.length) {
+    const n = avatar.vertices ? ` (${face.expression || 'happy'}, ${Number(avatar.vertices).toLocaleString('en')} vertices)` : '';
+    container.append(heading(`The avatar: head, eyes, teeth, mouth${n}`), barList(avatarBars, max));
+  }
   if (book.length) container.append(heading('The thesis’s figures'), barList(book, max));
   const r = entry.ratios || {};
   const lines = [];
