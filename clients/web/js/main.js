@@ -8,7 +8,7 @@
 // code, message and the field they name.
 // What is shown is the avatar (the face joined to the head, eyes, teeth and mouth interior)
 // when the model has one (/v1/models/{id} "avatar"), else the face; the "Show" toggle picks
-// "Face only". Server: "part": "avatar" on /v1/synthesize. Local: the companion file
+// "Face only" (?part=face in the page's URL starts there). Server: "part": "avatar" on /v1/synthesize. Local: the companion file
 // (GET /v1/models/{id}/avatar, fetched once) in the wasm engine, assembled per solve.
 
 import { ApiError, fetchBinary, getJson, listOf, synthesize, LatestOnly } from './api.js';
@@ -417,6 +417,7 @@ async function chooseEngine() {
 
 async function start() {
   wire();
+  if (new URLSearchParams(location.search).get('part') === 'face') state.partChoice = 'face';
   try {
     const [models, catalogue, expressions] = await Promise.all([
       getJson('/v1/models'), getJson('/v1/aus'), getJson('/v1/expressions'),
