@@ -293,7 +293,7 @@ function updatePartControls() {
   document.body.dataset.part = currentPart();
   $('part-note').textContent = !model ? ''
     : has ? (currentPart() === 'avatar'
-      ? `Avatar: the PDE face joined to the scan's ${model.avatar.parts.map((p) => p.replace(/_/g, ' ')).join(', ')}.`
+      ? `Avatar: the PDE face joined to the scan's head, eyes, teeth and mouth interior (${model.avatar.parts.length} parts).`
       : 'Face only: the PDE surface alone, as the service sends it by default.')
       : `Avatar not available: model ${model.id} has no avatar companion file on this server (/v1/models/${model.id} says "avatar": null), so the face alone is shown.`;
   animation.noteAvatar();
