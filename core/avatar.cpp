@@ -151,6 +151,14 @@ Status validate_avatar(const AvatarModel& a) {
     if (n == 0 || p.positions.size() != 3 * n) return invalid_argument("3 numbers per vertex", f + ".positions");
     if (p.uvs.size() != 2 * n) return invalid_argument("2 numbers per vertex", f + ".uvs");
     if (!finite(p.positions) || !finite(p.uvs)) return invalid_argument("non-finite number", f + ".positions");
+    // What the file's 16-bit quantization (minimum and step per axis) can hold and read back.
+    for (const auto* v : {&p.positions, &p.uvs}) {
+      for (float x : *v) {
+        if (std::abs(x) > kMaxAvatarCoordinate) {
+          return invalid_argument("coordinates must lie within +-1e4", f + (v == &p.uvs ? ".uvs" : ".positions"));
+        }
+      }
+    }
     if (p.indices.empty() || p.indices.size() % 3) return invalid_argument("3 indices per triangle", f + ".indices");
     for (uint32_t v : p.indices) {
       if (v >= n) return invalid_argument("index out of range", f + ".indices");

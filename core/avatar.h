@@ -93,6 +93,7 @@ struct AvatarModel {
 inline constexpr size_t kMaxAvatarParts = 32;
 inline constexpr size_t kMaxAvatarVertices = 1u << 20;  // all parts together
 inline constexpr size_t kMaxAvatarTriangles = 1u << 21;
+inline constexpr float kMaxAvatarCoordinate = 1e4f;  // |position| (m) and |uv|
 
 // Every invariant: names, counts, indices in range, finite numbers, ascending vertex lists
 // and ring t, seam part and blend entries in range, weights in (0, 1]. The first violation,

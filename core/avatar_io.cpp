@@ -7,6 +7,8 @@
 
 #include <zlib.h>
 
+#include "core/byte_io.h"
+
 namespace pdeface {
 
 namespace {
@@ -14,104 +16,11 @@ namespace {
 constexpr char kMagic[4] = {'P', 'D', 'A', 'V'};
 constexpr size_t kHeaderBytes = 20;  // magic, version, flags, stored, raw, crc
 
-class Writer {
- public:
-  void u8(uint8_t v) { s_.push_back(char(v)); }
-  void u16(uint16_t v) {
-    u8(uint8_t(v & 0xff));
-    u8(uint8_t(v >> 8));
-  }
-  void u32(uint32_t v) {
-    for (int i = 0; i < 4; ++i) u8(uint8_t((v >> (8 * i)) & 0xff));
-  }
-  void f32(float f) {
-    uint32_t v;
-    std::memcpy(&v, &f, 4);
-    u32(v);
-  }
-  void varint(uint32_t v) {
-    while (v >= 0x80) {
-      u8(uint8_t(v | 0x80));
-      v >>= 7;
-    }
-    u8(uint8_t(v));
-  }
-  void zigzag(int64_t d) { varint(uint32_t(d < 0 ? ((-d) << 1) - 1 : d << 1)); }
-  void str(const std::string& t) {
-    u8(uint8_t(t.size()));
-    s_ += t;
-  }
-  std::string& data() { return s_; }
-
- private:
-  std::string s_;
-};
-
-class Reader {
- public:
-  explicit Reader(std::string_view s) : s_(s) {}
-  bool ok() const { return ok_; }
-  size_t remaining() const { return ok_ ? s_.size() - pos_ : 0; }
-  bool need(size_t n) {
-    if (!ok_ || s_.size() - pos_ < n) ok_ = false;
-    return ok_;
-  }
-  uint8_t u8() { return need(1) ? uint8_t(s_[pos_++]) : 0; }
-  uint16_t u16() {
-    const uint16_t lo = u8();
-    return uint16_t(lo | uint16_t(u8()) << 8);
-  }
-  uint32_t u32() {
-    uint32_t v = 0;
-    for (int i = 0; i < 4; ++i) v |= uint32_t(u8()) << (8 * i);
-    return v;
-  }
-  float f32() {
-    const uint32_t v = u32();
-    float f;
-    std::memcpy(&f, &v, 4);
-    return f;
-  }
-  uint32_t varint() {
-    uint32_t v = 0;
-    for (int shift = 0; shift < 35; shift += 7) {
-      const uint8_t b = u8();
-      if (!ok_) return 0;
-      if (shift == 28 && b > 0x0f) break;
-      v |= uint32_t(b & 0x7f) << shift;
-      if (!(b & 0x80)) return v;
-    }
-    ok_ = false;
-    return 0;
-  }
-  int64_t zigzag() {
-    const uint32_t v = varint();
-    return (v & 1) ? -int64_t((v + uint64_t(1)) >> 1) : int64_t(v >> 1);
-  }
-  std::string str() {
-    const uint8_t n = u8();
-    if (!need(n)) return {};
-    std::string out(s_.substr(pos_, n));
-    pos_ += n;
-    return out;
-  }
-  // A count that must fit in what is left, at `min_bytes` each, and under `cap`.
-  bool count_fits(size_t count, size_t min_bytes, size_t cap) {
-    if (count > cap || count * min_bytes > remaining()) ok_ = false;
-    return ok_;
-  }
-
- private:
-  std::string_view s_;
-  size_t pos_ = 0;
-  bool ok_ = true;
-};
-
 Status corrupt(const std::string& what) { return data_loss("corrupt avatar file: " + what, "avatar"); }
 
 // Per axis of a dims-wide array: minimum, step over 65535 levels, then all of axis 0's
 // quantized values, then axis 1's ... (axis-major: deflate finds more runs).
-void put_quantized(Writer& w, const std::vector<float>& v, int dims) {
+void put_quantized(ByteWriter& w, const std::vector<float>& v, int dims) {
   const size_t n = v.size() / size_t(dims);
   std::vector<float> lo(static_cast<size_t>(dims)), step(static_cast<size_t>(dims));
   for (int d = 0; d < dims; ++d) {
@@ -121,7 +30,10 @@ void put_quantized(Writer& w, const std::vector<float>& v, int dims) {
       mx = std::max(mx, v[i * size_t(dims) + size_t(d)]);
     }
     lo[size_t(d)] = mn;
-    step[size_t(d)] = mx > mn ? float((double(mx) - double(mn)) / 65535.0) : 1.0f;
+    // A step that underflows to zero (an extent of a few denormals) would divide 0 by 0:
+    // such an axis is stored as flat, every value its minimum (off by less than 1e-40).
+    const float st = float((double(mx) - double(mn)) / 65535.0);
+    step[size_t(d)] = mx > mn && st > 0 ? st : 1.0f;
     w.f32(lo[size_t(d)]);
     w.f32(step[size_t(d)]);
   }
@@ -133,7 +45,7 @@ void put_quantized(Writer& w, const std::vector<float>& v, int dims) {
   }
 }
 
-bool get_quantized(Reader& r, std::vector<float>& v, size_t n, int dims) {
+bool get_quantized(ByteReader& r, std::vector<float>& v, size_t n, int dims) {
   std::vector<double> lo(static_cast<size_t>(dims)), step(static_cast<size_t>(dims));
   for (int d = 0; d < dims; ++d) {
     lo[size_t(d)] = r.f32();
@@ -151,7 +63,7 @@ bool get_quantized(Reader& r, std::vector<float>& v, size_t n, int dims) {
   return r.ok();
 }
 
-void put_ascending(Writer& w, const std::vector<uint32_t>& v) {
+void put_ascending(ByteWriter& w, const std::vector<uint32_t>& v) {
   w.varint(uint32_t(v.size()));
   uint32_t prev = 0;
   for (size_t i = 0; i < v.size(); ++i) {
@@ -160,7 +72,7 @@ void put_ascending(Writer& w, const std::vector<uint32_t>& v) {
   }
 }
 
-bool get_ascending(Reader& r, std::vector<uint32_t>& v, size_t cap) {
+bool get_ascending(ByteReader& r, std::vector<uint32_t>& v, size_t cap) {
   const uint32_t n = r.varint();
   if (!r.count_fits(n, 1, cap)) return false;
   v.resize(n);
@@ -185,11 +97,11 @@ std::string avatar_path_for(const std::string& model_path) {
 
 Expected<std::string> save_avatar(const AvatarModel& a) {
   PDEFACE_RETURN_IF_ERROR(validate_avatar(a));
-  Writer p;
-  p.str(a.model_id);
+  ByteWriter p;
+  p.str8(a.model_id);
   p.u8(uint8_t(a.parts.size()));
   for (const AvatarPart& part : a.parts) {
-    p.str(part.name);
+    p.str8(part.name);
     p.u8(uint8_t(part.material));
     p.u32(uint32_t(part.vertex_count()));
     p.u32(uint32_t(part.indices.size() / 3));
@@ -207,7 +119,7 @@ Expected<std::string> save_avatar(const AvatarModel& a) {
       for (int c = 0; c < 3; ++c) {
         for (size_t k = 0; k < pd.vertices.size(); ++k) {
           const double q = std::round(pd.deltas[3 * k + size_t(c)] / kAvatarDeltaStep);
-          if (std::abs(q) > 32767) return out_of_range("a delta over 1.6 m", field);
+          if (q < -32768 || q > 32767) return out_of_range("a delta over 1.6 m", field);
           p.u16(uint16_t(int16_t(q)));
         }
       }
@@ -216,12 +128,12 @@ Expected<std::string> save_avatar(const AvatarModel& a) {
   };
   p.u16(uint16_t(a.shapes.size()));
   for (const AvatarShape& sh : a.shapes) {
-    p.str(sh.name);
+    p.str8(sh.name);
     PDEFACE_RETURN_IF_ERROR(put_deltas(sh.parts, "shapes." + sh.name));
   }
   p.u16(uint16_t(a.descriptors.size()));
   for (const AvatarDescriptor& d : a.descriptors) {
-    p.str(d.name);
+    p.str8(d.name);
     p.u8(uint8_t(d.terms.size()));
     for (const auto& [shape, w] : d.terms) {
       p.u16(uint16_t(shape));
@@ -267,7 +179,7 @@ Expected<std::string> save_avatar(const AvatarModel& a) {
     return internal_error("zlib compression failed");
   }
   stored.resize(len);
-  Writer out;
+  ByteWriter out;
   out.data().append(kMagic, 4);
   out.u16(kAvatarVersion);
   out.u16(0);
@@ -285,7 +197,7 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
   if (bytes.size() < kHeaderBytes) return corrupt("truncated (shorter than the header)");
   if (bytes.size() > kMaxAvatarFileBytes) return out_of_range("avatar file is larger than 64 MiB", "avatar");
   if (std::memcmp(bytes.data(), kMagic, 4) != 0) return corrupt("not an avatar file (bad magic)");
-  Reader h(bytes.substr(4, kHeaderBytes - 4));
+  ByteReader h(bytes.substr(4, kHeaderBytes - 4));
   const uint16_t version = h.u16(), flags = h.u16();
   const uint32_t stored_len = h.u32(), raw_len = h.u32(), want_crc = h.u32();
   if (version != kAvatarVersion) {
@@ -308,15 +220,15 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
     return corrupt("payload does not inflate to its stated size");
   }
 
-  Reader r(raw);
+  ByteReader r(raw);
   AvatarModel a;
-  a.model_id = r.str();
+  a.model_id = r.str8();
   const uint8_t parts = r.u8();
   if (!r.ok() || parts == 0 || parts > kMaxAvatarParts) return corrupt("part count");
   size_t total_vertices = 0, total_triangles = 0;
   for (uint8_t i = 0; i < parts; ++i) {
     AvatarPart part;
-    part.name = r.str();
+    part.name = r.str8();
     part.material = AvatarMaterial(r.u8());
     const uint32_t nv = r.u32(), nt = r.u32();
     total_vertices += nv;
@@ -341,7 +253,7 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
   if (!r.count_fits(shapes, 1 + parts, kMaxDescriptors)) return corrupt("shape count");
   for (uint16_t k = 0; k < shapes; ++k) {
     AvatarShape sh;
-    sh.name = r.str();
+    sh.name = r.str8();
     for (uint8_t i = 0; i < parts; ++i) {
       AvatarPartDelta pd;
       if (!get_ascending(r, pd.vertices, a.parts[i].vertex_count()) || !r.count_fits(pd.vertices.size() * 3, 2, SIZE_MAX)) {
@@ -361,7 +273,7 @@ Expected<AvatarModel> load_avatar(std::string_view bytes) {
   if (!r.count_fits(descriptors, 2, kMaxDescriptors)) return corrupt("descriptor count");
   for (uint16_t d = 0; d < descriptors; ++d) {
     AvatarDescriptor ds;
-    ds.name = r.str();
+    ds.name = r.str8();
     const uint8_t terms = r.u8();
     if (!r.count_fits(terms, 6, 16)) return corrupt("terms of descriptor " + std::to_string(d));
     for (uint8_t k = 0; k < terms; ++k) {

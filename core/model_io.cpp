@@ -13,6 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/byte_io.h"
+
 namespace pdeface {
 
 namespace {
@@ -22,72 +24,6 @@ constexpr size_t kHeaderBytes = 16;
 constexpr size_t kTrailerBytes = 4;
 constexpr uint16_t kFlagDeflate = 1;
 constexpr int kMinExponent = -80, kMaxExponent = 16;
-
-class Writer {
- public:
-  void u8(uint8_t v) { s_.push_back(char(v)); }
-  void u16(uint16_t v) { for (int i = 0; i < 2; ++i) s_.push_back(char((v >> (8 * i)) & 0xff)); }
-  void u32(uint32_t v) { for (int i = 0; i < 4; ++i) s_.push_back(char((v >> (8 * i)) & 0xff)); }
-  void f64(double d) {
-    uint64_t v;
-    std::memcpy(&v, &d, 8);
-    for (int i = 0; i < 8; ++i) s_.push_back(char((v >> (8 * i)) & 0xff));
-  }
-  void str(const std::string& t) { u16(uint16_t(t.size())); s_ += t; }
-  void bytes(const std::string& t) { s_ += t; }
-  std::string& data() { return s_; }
-
- private:
-  std::string s_;
-};
-
-class Reader {
- public:
-  explicit Reader(std::string_view s) : s_(s) {}
-  bool ok() const { return ok_; }
-  size_t remaining() const { return s_.size() - pos_; }
-  bool need(size_t n) {
-    if (!ok_ || remaining() < n) ok_ = false;
-    return ok_;
-  }
-  uint8_t u8() { return need(1) ? uint8_t(s_[pos_++]) : 0; }
-  uint16_t u16() {
-    if (!need(2)) return 0;
-    const uint16_t v = uint16_t(uint8_t(s_[pos_]) | uint8_t(s_[pos_ + 1]) << 8);
-    pos_ += 2;
-    return v;
-  }
-  double f64() {
-    if (!need(8)) return 0;
-    uint64_t v = 0;
-    for (int i = 0; i < 8; ++i) v |= uint64_t(uint8_t(s_[pos_ + size_t(i)])) << (8 * i);
-    pos_ += 8;
-    double d;
-    std::memcpy(&d, &v, 8);
-    return d;
-  }
-  std::string str(size_t max_len) {
-    const uint16_t n = u16();
-    if (n > max_len || !need(n)) {
-      ok_ = false;
-      return {};
-    }
-    std::string out(s_.substr(pos_, n));
-    pos_ += n;
-    return out;
-  }
-  std::string_view take(size_t n) {
-    if (!need(n)) return {};
-    std::string_view out = s_.substr(pos_, n);
-    pos_ += n;
-    return out;
-  }
-
- private:
-  std::string_view s_;
-  size_t pos_ = 0;
-  bool ok_ = true;
-};
 
 // Smallest power-of-two step 2^e with max|x| / 2^e <= 32767.
 int q16_exponent(const Eigen::MatrixXd& m) {
@@ -102,7 +38,7 @@ int q16_exponent(const Eigen::MatrixXd& m) {
 // Matrices: f64 row-major; or q16: exponent, then the int16 values column by column, each
 // column delta-coded down the curves (neighbouring curves are alike) and split into a plane of
 // low bytes and a plane of high bytes, which is what deflate compresses well.
-void put_matrix(Writer& w, const Eigen::MatrixXd& m, CoefficientEncoding enc) {
+void put_matrix(ByteWriter& w, const Eigen::MatrixXd& m, CoefficientEncoding enc) {
   if (enc == CoefficientEncoding::kFloat64) {
     for (Eigen::Index r = 0; r < m.rows(); ++r)
       for (Eigen::Index c = 0; c < m.cols(); ++c) w.f64(m(r, c));
@@ -125,7 +61,7 @@ void put_matrix(Writer& w, const Eigen::MatrixXd& m, CoefficientEncoding enc) {
   w.bytes(hi);
 }
 
-bool get_matrix(Reader& rd, Eigen::Index rows, Eigen::Index cols, CoefficientEncoding enc, Eigen::MatrixXd* out) {
+bool get_matrix(ByteReader& rd, Eigen::Index rows, Eigen::Index cols, CoefficientEncoding enc, Eigen::MatrixXd* out) {
   out->resize(rows, cols);
   const size_t count = size_t(rows * cols);
   if (enc == CoefficientEncoding::kFloat64) {
@@ -163,7 +99,7 @@ uint16_t pdef_version(const FaceModel& m) {
 Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& options) {
   PDEFACE_RETURN_IF_ERROR(validate_model(model));
   const int k = model.coefficient_count();
-  Writer p;
+  ByteWriter p;
   p.u8(uint8_t(options.encoding));
   p.u8(uint8_t(model.closure));
   p.u16(uint16_t(model.modes));
@@ -172,11 +108,11 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
   p.u8(model.uv.size() != 0 ? 1 : 0);
   p.u8(0);
   p.f64(model.smoothing);
-  p.str(model.id);
-  p.str(model.name);
-  p.str(model.units);
-  p.str(model.source);
-  p.str(model.licence);
+  p.str16(model.id);
+  p.str16(model.name);
+  p.str16(model.units);
+  p.str16(model.source);
+  p.str16(model.licence);
   const uint16_t version = pdef_version(model);
   if (version >= 2) {
     p.u16(uint16_t(model.splits.size()));
@@ -184,7 +120,7 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
       p.u16(uint16_t(sp.curve));
       p.u8(uint8_t(sp.openings.size()));
       for (const Opening& o : sp.openings) {
-        p.str(o.name);
+        p.str16(o.name);
         p.f64(o.v_begin);
         p.f64(o.v_end);
       }
@@ -193,7 +129,7 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
   put_matrix(p, model.neutral, options.encoding);
   if (model.uv.size() != 0) put_matrix(p, model.uv, options.encoding);
   for (const Descriptor& d : model.descriptors) {
-    p.str(d.name);
+    p.str16(d.name);
     p.u16(uint16_t(d.rows.size()));
     for (int r : d.rows) p.u16(uint16_t(r));
     if (!d.rows.empty()) put_matrix(p, d.delta, options.encoding);
@@ -201,10 +137,10 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
   if (version >= 3) {
     p.u16(uint16_t(model.arkit_names.size()));
     for (const ArkitShape& shape : model.arkit_names) {
-      p.str(shape.name);
+      p.str16(shape.name);
       p.u8(uint8_t(shape.terms.size()));
       for (const AuTerm& t : shape.terms) {
-        p.str(t.au);
+        p.str16(t.au);
         p.f64(t.weight);
       }
     }
@@ -222,7 +158,7 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
     stored.resize(len);
   }
   if (raw.size() > kMaxModelFileBytes) return out_of_range("model is larger than the format's cap", "model");
-  Writer out;
+  ByteWriter out;
   out.bytes(std::string(kMagic, 4));
   out.u16(version);
   out.u16(options.deflate ? kFlagDeflate : 0);
@@ -238,7 +174,7 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   if (bytes.size() < kHeaderBytes + kTrailerBytes) return corrupt("truncated (shorter than the header)");
   if (bytes.size() > kMaxModelFileBytes) return out_of_range("model file is larger than 64 MiB", "model");
   if (std::memcmp(bytes.data(), kMagic, 4) != 0) return corrupt("not a .pdef file (bad magic)");
-  Reader h(bytes.substr(4, kHeaderBytes - 4));
+  ByteReader h(bytes.substr(4, kHeaderBytes - 4));
   const uint16_t version = h.u16();
   const uint16_t flags = h.u16();
   const uint32_t stored_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
@@ -252,7 +188,7 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
     return corrupt("truncated or padded (payload size " + std::to_string(stored_len) + " does not match the file)");
   }
   if (raw_len > kMaxModelFileBytes) return corrupt("payload size over the cap");
-  Reader t(bytes.substr(bytes.size() - kTrailerBytes));
+  ByteReader t(bytes.substr(bytes.size() - kTrailerBytes));
   const uint32_t want_crc = uint32_t(t.u16()) | uint32_t(t.u16()) << 16;
   const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - kTrailerBytes));
   if (uint32_t(crc) != want_crc) return corrupt("checksum mismatch");
@@ -272,7 +208,7 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
     return corrupt("payload sizes disagree");
   }
 
-  Reader rd(payload);
+  ByteReader rd(payload);
   FaceModel m;
   const uint8_t enc_byte = rd.u8();
   const uint8_t closure = rd.u8();
@@ -292,11 +228,11 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   const auto enc = CoefficientEncoding(enc_byte);
   m.closure = Closure(closure);
   m.modes = modes;
-  m.id = rd.str(kMaxNameBytes);
-  m.name = rd.str(kMaxTextBytes);
-  m.units = rd.str(kMaxNameBytes);
-  m.source = rd.str(kMaxTextBytes);
-  m.licence = rd.str(kMaxTextBytes);
+  m.id = rd.str16(kMaxNameBytes);
+  m.name = rd.str16(kMaxTextBytes);
+  m.units = rd.str16(kMaxNameBytes);
+  m.source = rd.str16(kMaxTextBytes);
+  m.licence = rd.str16(kMaxTextBytes);
   if (!rd.ok()) return corrupt("truncated or oversized text fields");
   if (version >= 2) {
     const uint16_t split_count = rd.u16();
@@ -308,7 +244,7 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
       if (!rd.ok() || openings > kMaxOpeningsPerSplit) return corrupt("bad split header");
       sp.openings.resize(openings);
       for (Opening& o : sp.openings) {
-        o.name = rd.str(kMaxNameBytes);
+        o.name = rd.str16(kMaxNameBytes);
         o.v_begin = rd.f64();
         o.v_end = rd.f64();
       }
@@ -323,7 +259,7 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   if (has_uv && !get_matrix(rd, curves, 2 * k, enc, &m.uv)) return corrupt("truncated uv coefficients");
   m.descriptors.resize(descriptor_count);
   for (Descriptor& d : m.descriptors) {
-    d.name = rd.str(kMaxNameBytes);
+    d.name = rd.str16(kMaxNameBytes);
     const uint16_t rows = rd.u16();
     if (!rd.ok() || rows > curves) return corrupt("bad descriptor header");
     d.rows.resize(rows);
@@ -342,12 +278,12 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
     if (!rd.ok() || shapes == 0 || shapes > kMaxNamedShapes) return corrupt("bad name table size");
     m.arkit_names.resize(shapes);
     for (ArkitShape& shape : m.arkit_names) {
-      shape.name = rd.str(kMaxNameBytes);
+      shape.name = rd.str16(kMaxNameBytes);
       const uint8_t terms = rd.u8();
       if (!rd.ok() || terms == 0 || terms > kMaxNameTerms) return corrupt("bad name table entry");
       shape.terms.resize(terms);
       for (AuTerm& t : shape.terms) {
-        t.au = rd.str(kMaxNameBytes);
+        t.au = rd.str16(kMaxNameBytes);
         t.weight = rd.f64();
       }
       if (!rd.ok()) return corrupt("truncated name table");

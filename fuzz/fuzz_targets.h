@@ -19,6 +19,13 @@ int model_pdef(const uint8_t* data, size_t size);
 // exactly and solve to a finite surface.
 int model_json(const uint8_t* data, size_t size);
 
+// core/avatar_io.h load_avatar (the .avatar companion file). Input starting with "PDAV" is a
+// whole file; anything else is taken as the inflated payload and wrapped in a valid header,
+// deflate stream and checksum first. An avatar that loads is valid (validate_avatar), re-saves,
+// and loads back with the same structure (names, counts, indices, seam, eyes and deltas
+// exactly; positions and UVs within one quantum of their part's extent).
+int avatar(const uint8_t* data, size_t size);
+
 // fit/obj_reader.h parse_obj (built when fit/ is in the tree). A mesh that parses has
 // vertices and triangles, finite positions and every index in range; an error names the
 // file and is never empty.

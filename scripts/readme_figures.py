@@ -172,7 +172,7 @@ FIGURES = {
                         lambda: [(tree_bytes(os.path.join(ROOT, "node_modules")) / 1e6, "size")],
                         lambda v: "%d MB" % round(v[0])),
 }
-for _t in ("model_pdef", "model_json", "obj", "request"):
+for _t in ("model_pdef", "model_json", "avatar", "obj", "request"):
     FIGURES["corpus:" + _t] = ("fuzz/corpus/%s: files and kB" % _t, r"[0-9][0-9,]* files, [0-9]+ kB",
                                (lambda t: lambda: [(corpus(t)[0], "count"), (corpus(t)[1], "size")])(_t),
                                lambda v: "{:,} files, {:d} kB".format(v[0], round(v[1])))

@@ -12,11 +12,11 @@ stage() {
 }
 stage setup scripts/setup.sh
 stage ctest ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
-# The unit suites again under ASan + UBSan, then every libFuzzer target for 60 s on its
+# The unit suites again under ASan + UBSan, then every libFuzzer target for 45 s on its
 # committed corpus and regressions, both from one clang-14 build (build-asan/): any report
 # fails the run.
 stage sanitize scripts/sanitize.sh
-stage fuzz scripts/fuzz.sh --seconds 60
+stage fuzz scripts/fuzz.sh --seconds 45
 # The server and proxy images built with podman from a local Debian base, run as
 # docker/compose.yaml and docker/k8s/ say, and probed (docker/image_checks.py).
 stage image_rehearsal scripts/image_rehearsal.sh

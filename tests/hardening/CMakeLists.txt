@@ -6,6 +6,7 @@ set(PDEFACE_HARDENING_SOURCES
   fuzz_replay_test.cpp
   model_regression_test.cpp
   ${PDEFACE_SOURCE_DIR}/fuzz/model_targets.cpp
+  ${PDEFACE_SOURCE_DIR}/fuzz/avatar_targets.cpp
   ${PDEFACE_SOURCE_DIR}/fuzz/obj_targets.cpp
   ${PDEFACE_SOURCE_DIR}/fuzz/request_targets.cpp
 )

@@ -41,6 +41,7 @@ int replay(const std::string& target, Entry entry) {
 
 TEST(FuzzReplay, ModelPdefCorpusAndCrashes) { EXPECT_GT(replay("model_pdef", pdeface::fuzz::model_pdef), 0); }
 TEST(FuzzReplay, ModelJsonCorpusAndCrashes) { EXPECT_GT(replay("model_json", pdeface::fuzz::model_json), 0); }
+TEST(FuzzReplay, AvatarCorpusAndCrashes) { EXPECT_GT(replay("avatar", pdeface::fuzz::avatar), 0); }
 TEST(FuzzReplay, ObjCorpusAndCrashes) { EXPECT_GT(replay("obj", pdeface::fuzz::obj), 0); }
 TEST(FuzzReplay, RequestCorpusAndCrashes) { EXPECT_GT(replay("request", pdeface::fuzz::request), 0); }
 

@@ -3,8 +3,12 @@
 // (fuzz_replay_test.cpp).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <fstream>
+#include <iterator>
 #include <string>
 
+#include "core/avatar_io.h"
 #include "core/gltf_writer.h"
 #include "core/model_io.h"
 #include "core/synthetic_models.h"
@@ -16,6 +20,64 @@ namespace {
 // fuzz/regressions/model_json/format-not-a-string.json: {"format": []} threw
 // nlohmann::type_error out of load_model_json (json::value() throws on a type mismatch),
 // which would have terminated a server reloading such a file.
+// What writing the avatar fuzz target (fuzz/avatar_targets.cpp: an avatar that loads must
+// re-save and load back) showed of the .avatar format before any fuzzing ran: the loader read
+// a stored delta of -32768 steps that the saver then refused (it allowed only |q| <= 32767),
+// and a part could hold coordinates (|x| > 1e6) whose quantized minimum the loader refuses, so
+// save_avatar wrote files load_avatar rejects. The int16 range is now allowed both ways, and
+// validate_avatar caps |coordinate| at kMaxAvatarCoordinate.
+AvatarModel small_avatar_seed() {
+  std::ifstream in(std::string(PDEFACE_FUZZ_DIR) + "/corpus/avatar/small.avatar", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto a = load_avatar(bytes);
+  EXPECT_TRUE(a.has_value()) << a.status().to_string();
+  return a.has_value() ? *a : AvatarModel{};
+}
+
+TEST(AvatarRegression, TheSmallestStoredDeltaSavesAgain) {
+  AvatarModel a = small_avatar_seed();
+  ASSERT_FALSE(a.shapes.empty());
+  a.shapes[0].parts[0].deltas[1] = float(-32768 * kAvatarDeltaStep);
+  auto saved = save_avatar(a);
+  ASSERT_TRUE(saved.has_value()) << saved.status().to_string();
+  auto again = load_avatar(*saved);
+  ASSERT_TRUE(again.has_value()) << again.status().to_string();
+  EXPECT_FLOAT_EQ(again->shapes[0].parts[0].deltas[1], float(-32768 * kAvatarDeltaStep));
+  a.shapes[0].parts[0].deltas[1] = float(-32769 * kAvatarDeltaStep);
+  EXPECT_FALSE(save_avatar(a).has_value());
+}
+
+TEST(AvatarRegression, CoordinatesTheFileCannotHoldAreRefusedBeforeSaving) {
+  AvatarModel a = small_avatar_seed();
+  ASSERT_FALSE(a.parts.empty());
+  a.parts[0].positions[0] = 2e6f;
+  EXPECT_EQ(validate_avatar(a).field(), "parts[0].positions");
+  EXPECT_FALSE(save_avatar(a).has_value());
+  a.parts[0].positions[0] = 0;
+  a.parts[0].uvs[0] = -2e4f;
+  EXPECT_EQ(validate_avatar(a).field(), "parts[0].uvs");
+  a.parts[0].uvs[0] = float(kMaxAvatarCoordinate);
+  auto saved = save_avatar(a);
+  ASSERT_TRUE(saved.has_value()) << saved.status().to_string();
+  EXPECT_TRUE(load_avatar(*saved).has_value());
+}
+
+// fuzz/regressions/avatar/step-underflows-to-zero: a part whose x coordinates differ by a few
+// denormals (1e-45 m) loaded, and save_avatar's step, (max - min) / 65535 in float, was 0:
+// 0 / 0 cast to uint16 (UBSan: -nan outside the range of unsigned short). Such an axis is now
+// stored flat.
+TEST(AvatarRegression, AnExtentOfDenormalsSavesAsFlat) {
+  AvatarModel a = small_avatar_seed();
+  ASSERT_FALSE(a.parts.empty());
+  std::vector<float>& p = a.parts[0].positions;
+  for (size_t i = 0; i < p.size(); i += 3) p[i] = i ? 1e-45f : 0.0f;
+  auto saved = save_avatar(a);
+  ASSERT_TRUE(saved.has_value()) << saved.status().to_string();
+  auto again = load_avatar(*saved);
+  ASSERT_TRUE(again.has_value()) << again.status().to_string();
+  for (size_t i = 0; i < p.size(); i += 3) EXPECT_LE(std::abs(again->parts[0].positions[i] - p[i]), 1e-40f);
+}
+
 TEST(ModelJsonRegression, FormatOfAnotherTypeIsAnErrorNotAThrow) {
   for (const char* text : {R"({"format": []})", R"({"format": 7})", R"({"format": null})", R"({"format": {}})"}) {
     SCOPED_TRACE(text);
