@@ -292,7 +292,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
   for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
     Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                            config.surface_regularization, config.surface_seam_weight,
-                                                           src.curves.heights, config.surface_weld_weight);
+                                                           src.curves.heights, config.surface_weld_weight,
+                                                           config.surface_fairness_weight);
     if (!fitter) return fitter.status();
     m.neutral = fitter->solve(points, fits.neutral_samples, fits.neutral);
     if (it + 1 < config.surface_iterations) {
@@ -319,7 +320,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                                     config.surface_curve_weight,
                                                                     config.surface_regularization,
                                                                     config.surface_seam_weight, src.curves.heights,
-                                                                    config.surface_weld_weight);
+                                                                    config.surface_weld_weight,
+                                                                    config.surface_fairness_weight);
           if (!au_fitter) return au_fitter.status();
           (*aus_out)[a] = au_fitter->solve(targets, fits.au_samples[a], fits.aus[a]);
         }

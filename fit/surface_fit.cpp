@@ -93,7 +93,8 @@ void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std:
 
 Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                               int samples_per_curve, double mu, double ridge, double seam,
-                                              const std::vector<double>& heights, double weld) {
+                                              const std::vector<double>& heights, double weld,
+                                              double fairness) {
   Expected<PatchSolver> solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
   if (!solver) return solver.status();
   SurfaceFitter f;
@@ -228,6 +229,28 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
           }
         }
         accumulate(seam * 2.0 / double(samples_per_curve));  // as heavy as a seam's per-mode rows
+      }
+    }
+  }
+  // Fairness: the bending energy down the face, mode by mode (orthogonal in v like the seams).
+  if (fairness > 0 && int(heights.size()) == f.curves_) {
+    constexpr int kFairSamples = 9;
+    for (int p = 0; p < f.patches_; ++p) {
+      const std::array<int, 4>& rows = f.patch_rows_[size_t(p)];
+      const double h = std::max(1e-9, heights[size_t(rows[0])] - heights[size_t(rows[3])]);
+      const double weight = fairness * h / kFairSamples;
+      for (int i = 0; i < kFairSamples; ++i) {
+        const double u = double(i) / (kFairSamples - 1);
+        for (int k = 0; k < f.k_; ++k) {
+          const std::array<double, 4> w2 = f.solver_[0].weights(mode_of_coefficient(f.closure_, k), u, 2);
+          cols.clear();
+          vals.clear();
+          for (int j = 0; j < 4; ++j) {
+            cols.push_back(rows[size_t(j)] * f.k_ + k);
+            vals.push_back(w2[size_t(j)] / (h * h));
+          }
+          accumulate(weight);
+        }
       }
     }
   }

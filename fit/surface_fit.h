@@ -46,9 +46,15 @@ class SurfaceFitter {
   // position continuity only, and without this term the fit leaves creases at the seams.
   // weld > 0 adds weld * |C_upper(v_s) - C_lower(v_s)|^2 at the curve samples outside the
   // openings of every split (model.splits), so the two margins agree where they are welded.
+  // fairness > 0 adds fairness * sum_p sum_i (h_p / 9) * |d2X/dy2|^2 per Fourier coefficient at
+  // u = i / 8 (i = 0..8) of every patch p (y the height down the face, m; h_p the patch's
+  // height): a bending energy down the face. Without it each patch bends where its four curves
+  // make it, and the fit's freedom between curves shows as horizontal ripples (bands) the scan
+  // does not have; the term trades them against fit error.
   static Expected<SurfaceFitter> create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                         int samples_per_curve, double mu, double ridge, double seam = 0,
-                                        const std::vector<double>& heights = {}, double weld = 0);
+                                        const std::vector<double>& heights = {}, double weld = 0,
+                                        double fairness = 0);
   // points: params.size() x 3 targets; curve_samples: per curve S x 3; initial: curves x 3K (for
   // the ridge). Returns curves x 3K.
   Eigen::MatrixXd solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
