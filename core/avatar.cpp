@@ -76,6 +76,48 @@ std::vector<float> vertex_normals(const std::vector<float>& positions, const std
   return out;
 }
 
+// An eyeball to keep the lids out of: its posed triangles, centre and largest radius (m).
+struct EyeBall {
+  V3 centre;
+  const Mesh* mesh = nullptr;
+  double r_max = 0;
+};
+std::vector<EyeBall> eyeballs(const AvatarModel& avatar, const std::vector<AvatarMeshPart>& parts) {
+  std::vector<EyeBall> out;
+  for (const AvatarEye& e : avatar.eyes) {
+    if (e.part < 0 || size_t(e.part) + 1 >= parts.size()) continue;
+    if (avatar.parts[size_t(e.part)].material != AvatarMaterial::kEye) continue;  // the sclera's ball
+    EyeBall b;
+    b.centre = {e.centre[0], e.centre[1], e.centre[2]};
+    b.mesh = &parts[size_t(e.part) + 1].mesh;
+    for (size_t i = 0; i < b.mesh->vertex_count(); ++i) b.r_max = std::max(b.r_max, norm(at(b.mesh->positions, i) - b.centre));
+    out.push_back(b);
+  }
+  return out;
+}
+// Where the ray from the eyeball's centre along unit `dir` leaves its triangles (the farthest
+// hit, m); NaN when it meets none (Moller-Trumbore, both facings).
+double eyeball_radius(const EyeBall& b, V3 dir) {
+  double best = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<float>& p = b.mesh->positions;
+  const std::vector<uint32_t>& ix = b.mesh->indices;
+  for (size_t t = 0; t + 2 < ix.size(); t += 3) {
+    const V3 v0 = at(p, ix[t]), e1 = at(p, ix[t + 1]) - v0, e2 = at(p, ix[t + 2]) - v0;
+    const V3 h = cross(dir, e2);
+    const double det = dot(e1, h);
+    if (std::abs(det) < 1e-18) continue;
+    const V3 s = b.centre - v0;
+    const double u = dot(s, h) / det;
+    if (u < 0 || u > 1) continue;
+    const V3 q = cross(s, e1);
+    const double v = dot(dir, q) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double dist = dot(e2, q) / det;
+    if (dist > 0 && !(dist <= best)) best = dist;
+  }
+  return best;
+}
+
 bool valid_name(const std::string& s) {
   if (s.empty() || s.size() > kMaxNameBytes) return false;
   return std::all_of(s.begin(), s.end(), [](char c) {
@@ -358,6 +400,8 @@ Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, co
     for (size_t t = 0; t < strip.size(); t += 3) std::swap(strip[t + 1], strip[t + 2]);
   }
   head.indices.insert(head.indices.end(), strip.begin(), strip.end());
+  // Lids onto the posed eyeballs (the face's vertices only; the join is far from the eyes).
+  seat_lids_on_eyes(avatar, out);
 
   for (size_t pi = 1; pi < out.size(); ++pi) {
     Mesh& mm = out[pi].mesh;
@@ -481,6 +525,174 @@ Expected<TeethLipMeasure> measure_teeth_lips(const FaceModel& model, const std::
   }
   r.closest_mm = 1e3 * best;
   return r;
+}
+
+Expected<EyeLidMeasure> measure_lids_eyes(const AvatarModel& avatar, const std::vector<AvatarMeshPart>& parts) {
+  if (parts.size() != avatar.parts.size() + 1) return invalid_argument("not this avatar's parts", "parts");
+  const std::vector<EyeBall> balls = eyeballs(avatar, parts);
+  if (balls.empty()) return invalid_argument("the avatar has no eyeball", "avatar.eyes");
+  const Mesh& face = parts[0].mesh;
+  // Rim vertices: on an edge of one triangle. Only those near an eyeball count, which leaves
+  // the outer boundary out (on ICT's face it passes no nearer than 19 mm to an eyeball).
+  std::map<std::pair<uint32_t, uint32_t>, int> edges;
+  for (size_t t = 0; t + 2 < face.indices.size(); t += 3) {
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = face.indices[t + size_t(k)], b = face.indices[t + size_t((k + 1) % 3)];
+      ++edges[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  std::vector<char> rim(face.vertex_count(), 0);
+  for (const auto& [e, count] : edges) {
+    if (count == 1) rim[e.first] = rim[e.second] = 1;
+  }
+  EyeLidMeasure m;
+  m.margin_gap_max_mm = -std::numeric_limits<double>::infinity();
+  m.margin_gap_min_mm = std::numeric_limits<double>::infinity();
+  constexpr double kMarginReach = 0.010;
+  for (size_t v = 0; v < face.vertex_count(); ++v) {
+    const V3 p = at(face.positions, v);
+    for (const EyeBall& b : balls) {
+      const double d = norm(p - b.centre);
+      if (d > b.r_max + kMarginReach || d <= 0) continue;
+      const double r = eyeball_radius(b, (1.0 / d) * (p - b.centre));
+      if (!std::isfinite(r)) continue;
+      const double gap = d - r;
+      if (gap < 0) {
+        ++m.inside_vertices;
+        m.penetration_mm = std::max(m.penetration_mm, -1e3 * gap);
+      }
+      if (rim[v] && gap < kMarginReach) {
+        ++m.margin_vertices;
+        m.margin_gap_max_mm = std::max(m.margin_gap_max_mm, 1e3 * gap);
+        m.margin_gap_min_mm = std::min(m.margin_gap_min_mm, 1e3 * gap);
+      }
+    }
+  }
+  if (m.margin_vertices == 0) m.margin_gap_max_mm = m.margin_gap_min_mm = 0;
+  return m;
+}
+
+namespace {
+
+// The face's boundary vertices (on an edge of exactly one triangle), as flags.
+std::vector<char> boundary_flags(const Mesh& face) {
+  std::vector<uint64_t> keys;
+  keys.reserve(face.indices.size());
+  for (size_t t = 0; t + 2 < face.indices.size(); t += 3) {
+    for (int k = 0; k < 3; ++k) {
+      const uint64_t a = face.indices[t + size_t(k)], b = face.indices[t + size_t((k + 1) % 3)];
+      keys.push_back(std::min(a, b) << 32 | std::max(a, b));
+    }
+  }
+  std::sort(keys.begin(), keys.end());
+  std::vector<char> out(face.vertex_count(), 0);
+  for (size_t i = 0; i < keys.size();) {
+    size_t j = i;
+    while (j < keys.size() && keys[j] == keys[i]) ++j;
+    if (j - i == 1) out[keys[i] >> 32] = out[keys[i] & 0xffffffffu] = 1;
+    i = j;
+  }
+  return out;
+}
+
+// Quadratic smooth maximum of x and 0 over [-w, w]: x above w, 0 below -w, C1 between.
+double smooth_max0(double x, double w) {
+  if (x >= w) return x;
+  if (x <= -w) return 0;
+  return (x + w) * (x + w) / (4 * w);
+}
+
+}  // namespace
+
+size_t seat_lids_on_eyes(const AvatarModel& avatar, std::vector<AvatarMeshPart>& parts, const LidSeating& o) {
+  if (parts.size() != avatar.parts.size() + 1 || !(o.falloff_m > 0) || !(o.margin_m >= 0) || !(o.seat_radius_m >= 0)) {
+    return 0;
+  }
+  const std::vector<EyeBall> balls = eyeballs(avatar, parts);
+  Mesh& face = parts[0].mesh;
+  const size_t nv = face.vertex_count();
+  std::vector<char> moved(nv, 0);
+  // 1. Seat the margins: each rim vertex standing off an eyeball by less than seat_reach_m
+  // goes onto it (r + margin), and the lid around it follows with weight (1 - s / R)^2 at
+  // distance s from the nearest such rim vertex (R = seat_radius_m), along the ray from the
+  // eyeball's centre, inward only.
+  if (o.seat_radius_m > 0) {
+    const std::vector<char> rim = boundary_flags(face);
+    for (const EyeBall& b : balls) {
+      std::vector<V3> seated;
+      for (size_t v = 0; v < nv; ++v) {
+        if (!rim[v]) continue;
+        const V3 p = at(face.positions, v);
+        const double d = norm(p - b.centre);
+        if (d <= 0 || d > b.r_max + o.seat_reach_m) continue;
+        const double r = eyeball_radius(b, (1.0 / d) * (p - b.centre));
+        if (std::isfinite(r) && d - r < o.seat_reach_m) seated.push_back(p);
+      }
+      if (seated.empty()) continue;
+      std::vector<V3> next(nv);
+      std::vector<char> change(nv, 0);
+      for (size_t v = 0; v < nv; ++v) {
+        const V3 p = at(face.positions, v);
+        const double d = norm(p - b.centre);
+        if (d <= 0 || d > b.r_max + o.seat_reach_m + o.seat_radius_m) continue;
+        double s = std::numeric_limits<double>::infinity();
+        for (const V3& q : seated) s = std::min(s, norm(p - q));
+        if (s >= o.seat_radius_m) continue;
+        const V3 dir = (1.0 / d) * (p - b.centre);
+        const double r = eyeball_radius(b, dir);
+        if (!std::isfinite(r)) continue;
+        const double target = r + o.margin_m;
+        if (d <= target) continue;
+        const double w = (1 - s / o.seat_radius_m) * (1 - s / o.seat_radius_m);
+        next[v] = b.centre + (d + w * (target - d)) * dir;
+        change[v] = 1;
+      }
+      for (size_t v = 0; v < nv; ++v) {
+        if (change[v]) put(face.positions, v, next[v]), moved[v] = 1;
+      }
+    }
+  }
+  // 2. Push out: no face vertex stays inside an eyeball (+ margin).
+  for (size_t v = 0; v < nv; ++v) {
+    V3 p = at(face.positions, v);
+    bool changed = false;
+    for (const EyeBall& b : balls) {
+      const double d = norm(p - b.centre);
+      if (d >= b.r_max + o.margin_m + o.falloff_m || d <= 0) continue;
+      const V3 dir = (1.0 / d) * (p - b.centre);
+      const double r = eyeball_radius(b, dir);
+      if (!std::isfinite(r)) continue;
+      const double target = r + o.margin_m, x = d - target;
+      if (x >= o.falloff_m) continue;
+      p = b.centre + (target + smooth_max0(x, o.falloff_m)) * dir;
+      changed = true;
+    }
+    if (changed) {
+      put(face.positions, v, p);
+      moved[v] = 1;
+    }
+  }
+  size_t count = 0;
+  for (char m : moved) count += m ? 1 : 0;
+  if (count == 0) return 0;
+  // The normals of every corner of a triangle that moved: area-weighted over the posed face
+  // (they agree with the analytic ones to about 0.1 deg where nothing moved).
+  const std::vector<float> n = vertex_normals(face.positions, face.indices);
+  std::vector<char> renormal(nv, 0);
+  for (size_t t = 0; t + 2 < face.indices.size(); t += 3) {
+    const uint32_t a = face.indices[t], b = face.indices[t + 1], c = face.indices[t + 2];
+    if (moved[a] || moved[b] || moved[c]) renormal[a] = renormal[b] = renormal[c] = 1;
+  }
+  // Keep the face's orientation (build_mesh turns its normals toward +z).
+  double agree = 0;
+  for (size_t v = 0; v < nv; ++v) {
+    if (!renormal[v]) agree += dot(at(n, v), at(face.normals, v));
+  }
+  const double sign = agree < 0 ? -1.0 : 1.0;
+  for (size_t v = 0; v < nv; ++v) {
+    if (renormal[v]) put(face.normals, v, sign * at(n, v));
+  }
+  return count;
 }
 
 }  // namespace pdeface

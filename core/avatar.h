@@ -121,7 +121,8 @@ struct AvatarMeshPart {
 // The avatar for a solved face: parts[0] is the face itself (`face`, as build_mesh made it,
 // name "face", skin), then the avatar's parts posed with `weights` (descriptor indices of
 // `model`; descriptors the avatar lacks move nothing) and the head joined to the face.
-// Normals are area-weighted vertex normals, the face's own on the join.
+// Normals are area-weighted vertex normals, the face's own on the join. The face's lids are
+// seated on the eyeballs (seat_lids_on_eyes with its defaults).
 Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, const AvatarModel& avatar,
                                                       const Mesh& face, const DescriptorWeights& weights);
 
@@ -145,5 +146,41 @@ struct TeethLipMeasure {
 };
 Expected<TeethLipMeasure> measure_teeth_lips(const FaceModel& model, const std::vector<AvatarMeshPart>& parts,
                                              double lip_radius_m = 0.012);
+
+// The lids against the eyeballs in an assembled avatar (parts from assemble_avatar), mm. Each
+// face vertex within reach of an eyeball (a part of material kEye with an AvatarEye centre)
+// is measured along the ray from the eyeball's centre through it, against where that ray
+// leaves the posed eyeball's triangles (so the cornea's bulge counts): inside is
+// penetration. The margins are the face's opening rims (boundary edges off the outer
+// boundary) within 10 mm of an eyeball's surface: their gap is how far they stand off it
+// (negative inside). A closed lid (AU45 at 1) should show a gap near zero and no penetration.
+struct EyeLidMeasure {
+  double penetration_mm = 0;   // deepest face vertex inside an eyeball (0: none inside)
+  size_t inside_vertices = 0;  // face vertices inside an eyeball
+  double margin_gap_max_mm = 0, margin_gap_min_mm = 0;  // over the margin vertices
+  size_t margin_vertices = 0;
+};
+Expected<EyeLidMeasure> measure_lids_eyes(const AvatarModel& avatar, const std::vector<AvatarMeshPart>& parts);
+
+// Lids that meet the eyeballs: moves the face's vertices (parts[0]) of an assembled avatar
+// onto the posed eyeballs, along rays from each eyeball's centre (r: where the ray leaves
+// the eyeball's triangles, so the cornea's bulge counts; r' = r + margin_m).
+//   1. Seating: the opening rims (the face's boundary vertices) that stand off an eyeball by
+//      less than seat_reach_m go onto r', and the lid within seat_radius_m of them follows
+//      with weight (1 - s / seat_radius_m)^2 (s the distance to the nearest seated rim
+//      vertex), inward only: the fitted sheet leaves the lid margins 0.5 mm off the eyeball
+//      along the lids and up to 3-4 mm at the corners (measure_lids_eyes). The corners are
+//      left where they are (beyond seat_reach_m): pulled back 3 mm they drag a groove out
+//      along the welded margin row.
+//   2. Push-out: a vertex at d goes to r' + smooth_max(d - r', 0), the quadratic smooth
+//      maximum over [-falloff_m, falloff_m] (C1: none stays inside, those just outside move
+//      a little, no kink).
+// The normals of the moved vertices' triangles are recomputed (area-weighted). Returns how
+// many vertices moved. assemble_avatar runs it with the defaults after posing the eyeballs.
+struct LidSeating {
+  double margin_m = 0.0003, falloff_m = 0.001;
+  double seat_reach_m = 0.0015, seat_radius_m = 0.004;  // seat_radius_m 0: no seating
+};
+size_t seat_lids_on_eyes(const AvatarModel& avatar, std::vector<AvatarMeshPart>& parts, const LidSeating& options = {});
 
 }  // namespace pdeface

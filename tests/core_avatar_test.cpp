@@ -1,7 +1,8 @@
 // The avatar (issue 15) on the bundled ict-hifi model and its companion file: the file
 // round-trips and refuses damaged bytes; the head meets the face without a crack under every
 // expression and every AU at weight 1 (the seam's largest gap, measured); the teeth stay
-// behind the lips at neutral and with the jaw open (AU27 at 1); parts move with the AUs.
+// behind the lips at neutral and with the jaw open (AU27 at 1); the lids rest on the eyeballs
+// and never pass through them; parts move with the AUs.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -147,6 +148,82 @@ TEST(Avatar, TeethStayBehindTheLips) {
     EXPECT_GT(m->closest_mm, 0.5) << name;
     std::printf("teeth vs lips at %s: closest %.2f mm, %zu teeth vertices in front of the lips (%zu lip triangles)\n",
                 name, m->closest_mm, m->teeth_in_front, m->lip_triangles);
+  }
+}
+
+// The lids against the eyeballs, over the poses that move them: neutral, the blinks (AU45 and
+// one side each) at 1 and 0.5, the lid AUs and every preset. Assembled, no face vertex is
+// inside an eyeball and the lid margins rest within 0.3-0.6 mm of it along the lids (the
+// corners stand off a few mm); without seat_lids_on_eyes the margins stand off further and
+// AU45 pushes lids into the eyeballs, which the same checks catch.
+TEST(Avatar, LidsRestOnTheEyeballsAndNeverPassThrough) {
+  const Loaded& l = bundled();
+  std::vector<std::pair<std::string, FaceRequest>> cases;
+  cases.push_back({"neutral", {}});
+  for (const char* au : {"AU45", "L45", "R45", "AU5", "AU6", "AU7", "AU43"}) {
+    for (double w : {0.5, 1.0}) {
+      FaceRequest r;
+      r.aus = {{au, w}};
+      if (resolve_face(l.model, r).has_value()) cases.push_back({std::string(au) + "=" + std::to_string(w), r});
+    }
+  }
+  for (const Expression& e : expressions()) {
+    FaceRequest r;
+    r.expression = e.name;
+    cases.push_back({e.name, r});
+  }
+  double worst_inside = 0, widest = 0;
+  size_t seated_along_lids = 0, margins = 0;
+  for (const auto& [name, req] : cases) {
+    std::vector<AvatarMeshPart> parts = assemble(l, req);
+    auto m = measure_lids_eyes(l.avatar, parts);
+    ASSERT_TRUE(m.has_value()) << m.status().to_string();
+    EXPECT_GT(m->margin_vertices, 20u) << name;  // both eyes' rims at the default resolution
+    EXPECT_EQ(m->inside_vertices, 0u) << name;
+    EXPECT_GE(m->margin_gap_min_mm, 0.29) << name;
+    // Seated rims sit at margin + falloff / 4 = 0.55 mm; the corners, left alone, further.
+    EXPECT_LT(m->margin_gap_min_mm, 0.6) << name;
+    worst_inside = std::max(worst_inside, m->penetration_mm);
+    widest = std::max(widest, m->margin_gap_max_mm);
+    margins += m->margin_vertices;
+    // The pass is idempotent: a second run moves nothing further out of the eyeballs.
+    const size_t again = seat_lids_on_eyes(l.avatar, parts);
+    auto m2 = measure_lids_eyes(l.avatar, parts);
+    ASSERT_TRUE(m2.has_value());
+    EXPECT_EQ(m2->inside_vertices, 0u) << name;
+    EXPECT_NEAR(m2->margin_gap_min_mm, m->margin_gap_min_mm, 0.3) << name;
+    seated_along_lids += again > 0 ? 1 : 0;
+  }
+  std::printf("lids vs eyeballs over %zu poses: deepest inside %.3f mm, margin gap up to %.2f mm (%zu margin "
+              "vertices measured, %zu poses where a second pass still moved vertices)\n",
+              cases.size(), worst_inside, widest, margins, seated_along_lids);
+  // A face pushed into an eyeball on purpose is pushed back out, smoothly: no vertex inside,
+  // and the moved region's normals stay unit length.
+  std::vector<AvatarMeshPart> parts = assemble(l, {});
+  const AvatarEye& eye = l.avatar.eyes.front();
+  Mesh& face = parts[0].mesh;
+  size_t pushed = 0;
+  for (size_t v = 0; v < face.vertex_count(); ++v) {
+    float* p = &face.positions[3 * v];
+    const double dx = p[0] - eye.centre[0], dy = p[1] - eye.centre[1], dz = p[2] - eye.centre[2];
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (d < 0.025 && d > 0) {
+      const double f = 0.9;  // 10 % toward the centre: 1.5-2.5 mm deep
+      p[0] = float(eye.centre[0] + f * dx), p[1] = float(eye.centre[1] + f * dy), p[2] = float(eye.centre[2] + f * dz);
+      ++pushed;
+    }
+  }
+  ASSERT_GT(pushed, 50u);
+  auto before = measure_lids_eyes(l.avatar, parts);
+  ASSERT_TRUE(before.has_value());
+  EXPECT_GT(before->penetration_mm, 0.5);
+  EXPECT_GT(seat_lids_on_eyes(l.avatar, parts), 0u);
+  auto after = measure_lids_eyes(l.avatar, parts);
+  ASSERT_TRUE(after.has_value());
+  EXPECT_EQ(after->inside_vertices, 0u);
+  for (size_t i = 0; i + 2 < face.normals.size(); i += 3) {
+    const float* n = &face.normals[i];
+    ASSERT_NEAR(std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), 1.0, 1e-5);
   }
 }
 
