@@ -8,6 +8,9 @@
 
 #include "cli/cli_util.h"
 #include "core/animation.h"
+#include "core/avatar_io.h"
+#include "core/avatar_rig.h"
+#include "core/face_mesh.h"
 #include "core/model_io.h"
 #include "core/rig.h"
 #include "core/tessellate.h"
@@ -17,7 +20,7 @@ namespace pdeface::cli {
 namespace {
 
 struct RigArgs {
-  std::string model, out, format = "glb", names = "facs", compression = "none";
+  std::string model, out, format = "glb", names = "facs", compression = "none", part = "face", avatar;
   std::vector<std::string> aus;
   bool no_normals = false;
   Resolution resolution;
@@ -38,7 +41,30 @@ void add_common(CLI::App* c, RigArgs& a) {
   c->add_flag("--no-normals", a.no_normals, "Leave out the morph targets' NORMAL deltas");
   c->add_option("--u-per-patch", a.resolution.u_per_patch, "Grid rows per patch (1..64)")->capture_default_str();
   c->add_option("--v-samples", a.resolution.v_samples, "Grid columns (3..512)")->capture_default_str();
+  c->add_option("--part", a.part, "face (the PDE face alone) or avatar (one mesh per part, each with its targets)")
+      ->capture_default_str();
+  c->add_option("--avatar", a.avatar, "Avatar companion file (default: the model file's .avatar)");
   c->add_option("--out", a.out, "Output file")->required();
+}
+
+// The model's avatar companion file (or --avatar), for --part avatar.
+Expected<AvatarModel> load_avatar_for(const RigArgs& a, const FaceModel& model) {
+  const std::string path = a.avatar.empty() ? avatar_path_for(a.model) : a.avatar;
+  PDEFACE_ASSIGN_OR_RETURN(const std::string bytes, read_file(path, kMaxAvatarFileBytes));
+  auto loaded = load_avatar(bytes);
+  if (!loaded) return Status(loaded.status().code(), path + ": " + loaded.status().message(), "--avatar");
+  PDEFACE_RETURN_IF_ERROR(check_avatar_matches(*loaded, model));
+  return loaded;
+}
+
+// The extras GET /v1/rig and POST /v1/animate write, in their order: model, part (avatars),
+// names, resolution, then the caller's.
+nlohmann::ordered_json rig_info(const RigArgs& a, const FaceModel& model) {
+  nlohmann::ordered_json info = {{"model", model.id}};
+  if (a.part == "avatar") info["part"] = "avatar";
+  info["names"] = a.names;
+  info["resolution"] = {{"u_per_patch", a.resolution.u_per_patch}, {"v_samples", a.resolution.v_samples}};
+  return info;
 }
 
 Status check_common(const RigArgs& a, TargetNaming* naming) {
@@ -47,12 +73,29 @@ Status check_common(const RigArgs& a, TargetNaming* naming) {
     return invalid_argument("must be none or meshopt (Draco cannot carry morph targets)", "--compression");
   }
   if (a.format != "glb" && a.format != "gltf") return invalid_argument("must be glb or gltf", "--format");
+  if (a.part != "face" && a.part != "avatar") return invalid_argument("must be face or avatar", "--part");
   *naming = a.names == "arkit" ? TargetNaming::kArkit : TargetNaming::kFacs;
   return Status::ok();
 }
 
 int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, const WeightsAnimation* animation,
               nlohmann::ordered_json extras) {
+  if (a.part == "avatar") {
+    auto avatar = load_avatar_for(a, model);
+    if (!avatar) return fail(avatar.status());
+    AvatarRigWriteOptions o;
+    o.binary = a.format == "glb";
+    o.meshopt = a.compression == "meshopt";
+    o.normals = !a.no_normals;
+    o.extras = std::move(extras);
+    AvatarRigCounts counts;
+    auto bytes = write_avatar_rig(model, *avatar, a.resolution, plan, o, animation, nullptr, &counts);
+    if (!bytes) return fail(bytes.status());
+    PDEFACE_CLI_TRY(write_file_atomic(a.out, *bytes));
+    std::fprintf(stderr, "pdeface: wrote %s (%zu bytes, %zu vertices in %zu meshes, %zu targets)\n", a.out.c_str(),
+                 bytes->size(), counts.vertices, counts.targets_per_part.size(), plan.targets.size());
+    return 0;
+  }
   // No basis: only the plan's descriptors are solved.
   auto rig = build_rig(model, a.resolution, plan, !a.no_normals);
   if (!rig) return fail(rig.status());
@@ -75,26 +118,20 @@ void note_skipped(const std::vector<std::string>& skipped) {
   }
 }
 
-nlohmann::ordered_json resolution_json(const Resolution& r) {
-  return {{"u_per_patch", r.u_per_patch}, {"v_samples", r.v_samples}};
-}
-
 int run_rig(const RigArgs& a) {
   TargetNaming naming;
   PDEFACE_CLI_TRY(check_common(a, &naming));
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
   PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
-  auto plan = plan_rig(*model, a.aus, naming);
+  auto plan = a.part == "avatar" ? plan_avatar_rig(*model, a.aus, naming) : plan_rig(*model, a.aus, naming);
   if (!plan) return fail(plan.status());
   note_skipped(plan->skipped);
   // The same extras, in the same order, as GET /v1/rig's.
-  nlohmann::ordered_json extras = {{"pdeface",
-                                    {{"model", model->id},
-                                     {"names", a.names},
-                                     {"resolution", resolution_json(a.resolution)},
-                                     {"unavailable", plan->unavailable},
-                                     {"skipped", plan->skipped}}}};
+  nlohmann::ordered_json info = rig_info(a, *model);
+  info["unavailable"] = plan->unavailable;
+  info["skipped"] = plan->skipped;
+  nlohmann::ordered_json extras = {{"pdeface", std::move(info)}};
   return write_rig(a, *model, *plan, nullptr, std::move(extras));
 }
 
@@ -118,17 +155,15 @@ int run_animate(const RigArgs& a) {
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
   PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
-  auto resolved = resolve_animation(*model, *request, naming);
+  auto resolved = resolve_animation(*model, *request, naming, a.part == "avatar");
   if (!resolved) return fail(resolved.status());
   note_skipped(resolved->skipped);
   const WeightsAnimation anim = weights_animation(*resolved, request->interpolation, request->fps);
   // The same extras, in the same order, as POST /v1/animate's.
-  nlohmann::ordered_json extras = {{"pdeface",
-                                    {{"model", model->id},
-                                     {"names", a.names},
-                                     {"resolution", resolution_json(a.resolution)},
-                                     {"interpolation", anim.cubic_spline ? "CUBICSPLINE" : "LINEAR"},
-                                     {"skipped", resolved->skipped}}}};
+  nlohmann::ordered_json info = rig_info(a, *model);
+  info["interpolation"] = anim.cubic_spline ? "CUBICSPLINE" : "LINEAR";
+  info["skipped"] = resolved->skipped;
+  nlohmann::ordered_json extras = {{"pdeface", std::move(info)}};
   return write_rig(a, *model, animation_rig_plan(*resolved), &anim, std::move(extras));
 }
 

@@ -4,11 +4,13 @@ add_library(pdeface_core STATIC
   animation.cpp
   arkit.cpp
   avatar.cpp
+  avatar_rig.cpp
   avatar_io.cpp
   face_mesh.cpp
   face_model.cpp
   face_request.cpp
   fourier_curve.cpp
+  gaze.cpp
   gltf_writer.cpp
   model_io.cpp
   model_facts.cpp

@@ -139,7 +139,7 @@ Expected<std::vector<Keyframe>> animation_preset(std::string_view name) {
 }
 
 Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const AnimationRequest& request,
-                                              TargetNaming naming) {
+                                              TargetNaming naming, bool gaze) {
   PDEFACE_RETURN_IF_ERROR(validate_animation(request));
   ResolvedAnimation out;
   std::map<std::string, size_t> column;               // target name -> index in out.targets
@@ -151,15 +151,29 @@ Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const Anim
     key[it->second] += w;
   };
   for (size_t i = 0; i < request.keyframes.size(); ++i) {
-    const FaceRequest& face = request.keyframes[i].face;
     const std::string at = "keyframes[" + std::to_string(i) + "].";
+    FaceRequest face = request.keyframes[i].face;
+    std::map<size_t, double> key;
+    if (gaze) {
+      Gaze unused;
+      auto rest = take_gaze(face, &unused);  // checks the gaze names' weights
+      if (!rest) return Status(rest.status().code(), rest.status().message(), at + rest.status().field());
+      for (const auto& [raw, w] : face.aus) {
+        for (auto& [name, g] : gaze_targets(raw, naming == TargetNaming::kArkit)) {
+          RigTargetPlan t;
+          t.name = name;
+          t.gaze = g;
+          add(key, t, w);
+        }
+      }
+      face = std::move(rest).value();
+    }
     // Checks names and weights, and lists what the model lacks.
     auto r = resolve_request(model, face);
     if (!r) return Status(r.status().code(), r.status().message(), at + r.status().field());
     for (const std::string& s : r->skipped) {
       if (skipped.insert(s).second) out.skipped.push_back(s);
     }
-    std::map<size_t, double> key;
     for (const auto& [raw, w] : face.aus) {
       auto plan = plan_name(model, raw, naming);
       if (!plan) return Status(plan.status().code(), plan.status().message(), at + plan.status().field());

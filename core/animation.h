@@ -81,8 +81,10 @@ struct ResolvedAnimation {
 // keyframe neutral, or every name skipped) is an invalid_argument (field "keyframes").
 // Played at its weights, the rig is the face resolve_request gives for each keyframe, except
 // that under kArkit a bilateral AU is played by its two one-sided descriptors.
+// With `gaze` (avatar animations) gaze names (AU61, eyeLookOutLeft; core/gaze.h) become gaze
+// targets (gaze_targets) instead of errors or skipped names.
 Expected<ResolvedAnimation> resolve_animation(const FaceModel& model, const AnimationRequest& request,
-                                              TargetNaming naming = TargetNaming::kFacs);
+                                              TargetNaming naming = TargetNaming::kFacs, bool gaze = false);
 
 // The rig an animation drives: its targets, in order, and its skipped names.
 RigPlan animation_rig_plan(const ResolvedAnimation& animation);

@@ -272,7 +272,8 @@ void boundary_point(const FaceBoundary& b, const Mesh& face, double t, float out
 }
 
 Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, const AvatarModel& avatar,
-                                                      const Mesh& face, const DescriptorWeights& weights) {
+                                                      const Mesh& face, const DescriptorWeights& weights,
+                                                      const Gaze* gaze) {
   PDEFACE_RETURN_IF_ERROR(check_avatar_matches(avatar, model));
   PDEFACE_ASSIGN_OR_RETURN(const FaceBoundary boundary, face_boundary(model, face));
   std::map<std::string, const AvatarDescriptor*> by_name;
@@ -303,6 +304,23 @@ Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, co
         for (size_t k = 0; k < pd.vertices.size(); ++k) {
           for (int c = 0; c < 3; ++c) pos[3 * pd.vertices[k] + size_t(c)] += float(f * pd.deltas[3 * k + size_t(c)]);
         }
+      }
+    }
+  }
+
+  // Gaze: each eye's parts turn rigidly about the eye's centre.
+  if (gaze && !gaze->zero()) {
+    for (const AvatarEye& eye : avatar.eyes) {
+      const EyeGaze& g = gaze->eyes[eye.centre[0] >= 0 ? 0 : 1];
+      if (g.zero()) continue;
+      double r[9];
+      eye_rotation(g, r);
+      const V3 c{eye.centre[0], eye.centre[1], eye.centre[2]};
+      std::vector<float>& pos = out[size_t(eye.part) + 1].mesh.positions;
+      for (size_t v = 0; v < pos.size() / 3; ++v) {
+        const V3 d = at(pos, v) - c;
+        put(pos, v, c + V3{r[0] * d.x + r[1] * d.y + r[2] * d.z, r[3] * d.x + r[4] * d.y + r[5] * d.z,
+                           r[6] * d.x + r[7] * d.y + r[8] * d.z});
       }
     }
   }

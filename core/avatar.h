@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/face_model.h"
+#include "core/gaze.h"
 #include "core/status.h"
 #include "core/tessellate.h"
 
@@ -121,9 +122,12 @@ struct AvatarMeshPart {
 // The avatar for a solved face: parts[0] is the face itself (`face`, as build_mesh made it,
 // name "face", skin), then the avatar's parts posed with `weights` (descriptor indices of
 // `model`; descriptors the avatar lacks move nothing) and the head joined to the face.
-// Normals are area-weighted vertex normals, the face's own on the join.
+// Normals are area-weighted vertex normals, the face's own on the join. `gaze` (may be null)
+// turns each eye's parts (AvatarModel::eyes: the subject's left eye is the one at +x) about its
+// centre by eye_rotation (core/gaze.h), a rigid rotation.
 Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, const AvatarModel& avatar,
-                                                      const Mesh& face, const DescriptorWeights& weights);
+                                                      const Mesh& face, const DescriptorWeights& weights,
+                                                      const Gaze* gaze = nullptr);
 
 // How well the head meets the face in an assembled avatar (parts from assemble_avatar), mm.
 struct SeamMeasure {

@@ -1,5 +1,6 @@
 #include "core/face_mesh.h"
 
+#include "core/avatar_rig.h"
 #include "core/obj_writer.h"
 #include "core/wire_values.h"
 
@@ -94,13 +95,7 @@ Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& a
                                     const FaceEncoding& encoding, size_t* vertices, size_t* triangles) {
   if (encoding.format == MeshFormat::kObj) return invalid_argument("the avatar is glb or gltf only", "part");
   PDEFACE_ASSIGN_OR_RETURN(const std::vector<AvatarMeshPart> parts, assemble_avatar(model, avatar, mesh, weights));
-  // Linear base colours of untextured parts; the skin's is the face's own.
-  std::vector<SceneMaterial> materials(kAvatarMaterialCount);
-  materials[0] = {"skin", {0.8f, 0.62f, 0.52f, 1.0f}, 0.0f, 0.6f, true};
-  materials[1] = {"eye", {0.9f, 0.88f, 0.85f, 1.0f}, 0.0f, 0.15f, false};
-  materials[2] = {"teeth", {0.85f, 0.82f, 0.72f, 1.0f}, 0.0f, 0.3f, false};
-  materials[3] = {"mouth", {0.45f, 0.12f, 0.12f, 1.0f}, 0.0f, 0.5f, true};
-  materials[4] = {"iris", {0.12f, 0.18f, 0.25f, 1.0f}, 0.0f, 0.15f, false};
+  const std::vector<SceneMaterial> materials = avatar_materials();
   std::vector<ScenePart> scene;
   size_t nv = 0, nt = 0;
   for (const AvatarMeshPart& p : parts) {

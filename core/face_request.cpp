@@ -109,4 +109,28 @@ Expected<ResolvedRequest> resolve_face(const FaceModel& model, const FaceRequest
   return resolved;
 }
 
+Expected<FaceRequest> take_gaze(const FaceRequest& request, Gaze* gaze) {
+  FaceRequest rest;
+  rest.expression = request.expression;
+  rest.expression_weight = request.expression_weight;
+  Gaze sum;
+  for (const auto& [raw, w] : request.aus) {
+    const std::optional<Gaze> g = gaze_of_name(raw);
+    if (!g) {
+      rest.aus.emplace_back(raw, w);
+      continue;
+    }
+    const std::string field = "aus." + raw.substr(0, 64);
+    PDEFACE_RETURN_IF_ERROR(check_weight(w, field));
+    sum.add(*g, w);
+    for (const EyeGaze& e : sum.eyes) {
+      for (double v : {e.left, e.right, e.up, e.down}) {
+        if (v > kMaxWeight + 1e-9) return out_of_range("the gaze names of one eye and direction add up past 1", field);
+      }
+    }
+  }
+  *gaze = sum;
+  return rest;
+}
+
 }  // namespace pdeface

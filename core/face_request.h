@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/face_model.h"
+#include "core/gaze.h"
 #include "core/status.h"
 
 namespace pdeface {
@@ -44,5 +45,12 @@ Expected<ResolvedRequest> resolve_request(const FaceModel& model, const FaceRequ
 // "AU12,L12") add up, and that sum must be in [0, 1] too (out_of_range naming
 // "aus.<descriptor>"); an expression's AUs may still add to them.
 Expected<ResolvedRequest> resolve_face(const FaceModel& model, const FaceRequest& request);
+
+// For avatar requests (part=avatar): takes the gaze names (AU61-AU64, L61.., eyeLook*; core/gaze.h)
+// out of `request` and sums them at their weights into *gaze; the rest is returned for
+// resolve_face. Each weight is checked as resolve_request checks one (field "aus.<name>"), and
+// each eye's sum per direction must stay in [0, 1] (out_of_range naming the name that passes it).
+// A face-only request leaves gaze names to resolve_request (AU61 is no descriptor: an error).
+Expected<FaceRequest> take_gaze(const FaceRequest& request, Gaze* gaze);
 
 }  // namespace pdeface

@@ -492,13 +492,112 @@ Expected<std::string> write_gltf(const Mesh& mesh, GltfOptions&& options) {
   return write_gltf_impl(mesh, options, &options.targets);
 }
 
+SparseMorphTarget sparse_morph_target(const std::vector<float>& positions, const std::vector<float>& normals) {
+  SparseMorphTarget t;
+  t.present = true;
+  const size_t n = positions.size() / 3;
+  const bool with_normals = !normals.empty();
+  for (size_t v = 0; v < n; ++v) {
+    bool moves = positions[3 * v] != 0 || positions[3 * v + 1] != 0 || positions[3 * v + 2] != 0;
+    if (with_normals) moves = moves || normals[3 * v] != 0 || normals[3 * v + 1] != 0 || normals[3 * v + 2] != 0;
+    if (!moves) continue;
+    t.vertices.push_back(uint32_t(v));
+    t.positions.insert(t.positions.end(), positions.begin() + long(3 * v), positions.begin() + long(3 * v + 3));
+    if (with_normals) t.normals.insert(t.normals.end(), normals.begin() + long(3 * v), normals.begin() + long(3 * v + 3));
+  }
+  return t;
+}
+
+namespace {
+
+// min or max per axis of a sparse target's full array (zeros where it lists no vertex).
+ojson sparse_min_max(const SparseMorphTarget& t, size_t n, bool want_max) {
+  ojson out = min_max(t.positions, 3, want_max);
+  if (t.vertices.size() < n) {
+    for (auto& v : out) v = want_max ? std::max(v.get<double>(), 0.0) : std::min(v.get<double>(), 0.0);
+  }
+  if (t.vertices.empty()) out = {0.0, 0.0, 0.0};
+  return out;
+}
+
+// One part's target: POSITION (and NORMAL) accessors, sparse or dense; returns the targets entry.
+Expected<ojson> add_scene_target(const SparseMorphTarget& t, size_t n, bool meshopt, ViewBuilder& vb,
+                                 ojson& accessors) {
+  const size_t k = t.vertices.size();
+  const bool normals = !t.normals.empty();
+  if (t.positions.size() != 3 * k || (normals && t.normals.size() != 3 * k)) {
+    return invalid_argument("3 numbers per listed vertex", "targets");
+  }
+  for (size_t i = 0; i < k; ++i) {
+    if (t.vertices[i] >= n || (i && t.vertices[i] <= t.vertices[i - 1])) {
+      return invalid_argument("listed vertices must ascend and be in range", "targets");
+    }
+  }
+  if (!all_finite(t.positions) || !all_finite(t.normals)) return invalid_argument("non-finite delta", "targets");
+  // Meshopt's attribute codec takes strides that are multiples of 4: 32-bit indices there.
+  const bool small = !meshopt && n <= 65535;
+  const size_t index_bytes = small ? 2 : 4;
+  const size_t per = normals ? 24 : 12;
+  const bool sparse = k * (index_bytes + per) < n * per;
+  ojson tp = accessor(kFloat, n, "VEC3");
+  tp["min"] = sparse_min_max(t, n, false);
+  tp["max"] = sparse_min_max(t, n, true);
+  ojson tn = accessor(kFloat, n, "VEC3");
+  if (sparse && k > 0) {
+    int index_view;
+    if (small) {
+      std::vector<uint16_t> i16(t.vertices.begin(), t.vertices.end());
+      PDEFACE_ASSIGN_OR_RETURN(index_view, vb.add(i16.data(), i16.size() * 2, 2, 0, MeshoptMode::kAttributes, false));
+    } else {
+      PDEFACE_ASSIGN_OR_RETURN(index_view,
+                               vb.add(t.vertices.data(), k * 4, 4, 0, MeshoptMode::kAttributes, false));
+    }
+    const int type = small ? kUint16 : kUint32;
+    PDEFACE_ASSIGN_OR_RETURN(const int pv, vb.add(t.positions.data(), k * 12, 12, 0, MeshoptMode::kAttributes, false));
+    tp["sparse"] = {{"count", k}, {"indices", {{"bufferView", index_view}, {"componentType", type}}},
+                    {"values", {{"bufferView", pv}}}};
+    if (normals) {
+      PDEFACE_ASSIGN_OR_RETURN(const int nv, vb.add(t.normals.data(), k * 12, 12, 0, MeshoptMode::kAttributes, false));
+      tn["sparse"] = {{"count", k}, {"indices", {{"bufferView", index_view}, {"componentType", type}}},
+                      {"values", {{"bufferView", nv}}}};
+    }
+  } else if (k > 0) {
+    std::vector<float> dense(3 * n, 0.0f);
+    for (size_t i = 0; i < k; ++i) std::copy_n(&t.positions[3 * i], 3, &dense[3 * size_t(t.vertices[i])]);
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, tp, dense.data(), dense.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+    if (normals) {
+      std::fill(dense.begin(), dense.end(), 0.0f);
+      for (size_t i = 0; i < k; ++i) std::copy_n(&t.normals[3 * i], 3, &dense[3 * size_t(t.vertices[i])]);
+      PDEFACE_RETURN_IF_ERROR(add_view(vb, tn, dense.data(), dense.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+    }
+  }
+  // k == 0: accessors without a bufferView, all zeros.
+  ojson entry{{"POSITION", accessors.size()}};
+  accessors.push_back(tp);
+  if (normals) {
+    entry["NORMAL"] = accessors.size();
+    accessors.push_back(tn);
+  }
+  return entry;
+}
+
+}  // namespace
+
 Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, const std::vector<SceneMaterial>& materials,
-                                       const SceneOptions& options) {
+                                       const SceneOptions& options, const SceneMorphs* morphs,
+                                       std::vector<size_t>* targets_per_part) {
   if (parts.empty()) return invalid_argument("no parts", "parts");
   if (materials.empty()) return invalid_argument("no materials", "materials");
+  if (options.draco && (morphs || options.meshopt)) {
+    return invalid_argument("KHR_draco_mesh_compression cannot carry morph targets (use none or meshopt)",
+                            "compression");
+  }
   if (options.draco) PDEFACE_RETURN_IF_ERROR(validate_draco_options(options.draco_options));
-  ViewBuilder vb(false);
+  ViewBuilder vb(options.meshopt);
+  // One reservation (pages the writer does not reach are never touched): no copy while it grows.
+  if (morphs && morphs->reserve_bytes) vb.reserve(morphs->reserve_bytes);
   ojson accessors = ojson::array(), meshes = ojson::array(), nodes = ojson::array(), root = ojson::array();
+  std::vector<ojson> prims;
   for (size_t pi = 0; pi < parts.size(); ++pi) {
     const ScenePart& part = parts[pi];
     const std::string field = "parts[" + std::to_string(pi) + "]";
@@ -512,23 +611,108 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
       return invalid_argument("non-finite attribute", field);
     }
     if (part.material < 0 || size_t(part.material) >= materials.size()) return invalid_argument("no such material", field);
+    if (morphs && !part.extras.is_null() && !part.extras.is_object()) return invalid_argument("extras must be an object", field);
     const size_t first = accessors.size();
     ojson prim{{"attributes", {{"POSITION", first}, {"NORMAL", first + 1}, {"TEXCOORD_0", first + 2}}},
                {"indices", first + 3},
                {"material", part.material},
                {"mode", 4}};
     PDEFACE_RETURN_IF_ERROR(add_mesh_accessors(mesh, options.draco, options.draco_options, nullptr, vb, accessors, prim));
+    prims.push_back(std::move(prim));
+  }
+  // Morph targets, one at a time across the parts: per part its targets' entries and indices.
+  std::vector<ojson> part_targets(parts.size(), ojson::array());
+  std::vector<std::vector<size_t>> part_target_index(parts.size());
+  if (morphs) {
+    if (!morphs->source) return invalid_argument("no target source", "targets");
+    for (size_t t = 0; t < morphs->names.size(); ++t) {
+      std::vector<SparseMorphTarget> deltas(parts.size());
+      PDEFACE_RETURN_IF_ERROR(morphs->source(t, deltas));
+      if (deltas.size() != parts.size()) return invalid_argument("one entry per part", "targets");
+      for (size_t pi = 0; pi < parts.size(); ++pi) {
+        SparseMorphTarget& d = deltas[pi];
+        if (!d.present) continue;
+        if (d.normals.empty() == morphs->normals && !d.vertices.empty()) {
+          return invalid_argument("every target has normals or none has", "targets");
+        }
+        PDEFACE_ASSIGN_OR_RETURN(ojson entry,
+                                 add_scene_target(d, parts[pi].mesh->vertex_count(), options.meshopt, vb, accessors));
+        part_targets[pi].push_back(std::move(entry));
+        part_target_index[pi].push_back(t);
+        d = SparseMorphTarget();  // written: free it before the next part's
+      }
+    }
+  }
+  ojson animations;
+  if (morphs && morphs->animation) {
+    const WeightsAnimation& a = *morphs->animation;
+    const size_t count = morphs->names.size(), blocks = a.cubic_spline ? 3 : 1;
+    if (a.times.empty() || a.values.size() != a.times.size() * blocks * count || !all_finite(a.values)) {
+      return invalid_argument("values must hold one number per key, target (and tangent)", "animation.values");
+    }
+    for (size_t i = 0; i < a.times.size(); ++i) {
+      if (!std::isfinite(a.times[i]) || a.times[i] < 0 || (i > 0 && !(a.times[i] > a.times[i - 1]))) {
+        return invalid_argument("times must be finite, >= 0 and strictly increasing", "animation.times");
+      }
+    }
+    ojson in = accessor(kFloat, a.times.size(), "SCALAR");
+    in["min"] = {double(a.times.front())};
+    in["max"] = {double(a.times.back())};
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, in, a.times.data(), a.times.size() * 4, 4, 0, MeshoptMode::kAttributes));
+    const size_t in_index = accessors.size();
+    accessors.push_back(in);
+    ojson channels = ojson::array(), samplers = ojson::array();
+    for (size_t pi = 0; pi < parts.size(); ++pi) {
+      const std::vector<size_t>& cols = part_target_index[pi];
+      if (cols.empty()) continue;
+      std::vector<float> values;
+      values.reserve(a.times.size() * blocks * cols.size());
+      for (size_t key = 0; key < a.times.size(); ++key) {
+        for (size_t b = 0; b < blocks; ++b) {
+          for (size_t c : cols) values.push_back(a.values[(key * blocks + b) * count + c]);
+        }
+      }
+      ojson out = accessor(kFloat, values.size(), "SCALAR");
+      PDEFACE_RETURN_IF_ERROR(add_view(vb, out, values.data(), values.size() * 4, 4, 0, MeshoptMode::kAttributes));
+      channels.push_back({{"sampler", samplers.size()}, {"target", {{"node", pi}, {"path", "weights"}}}});
+      samplers.push_back(
+          {{"input", in_index}, {"output", accessors.size()}, {"interpolation", a.cubic_spline ? "CUBICSPLINE" : "LINEAR"}});
+      accessors.push_back(out);
+    }
+    animations = ojson::array({ojson{{"name", a.name}, {"channels", channels}, {"samplers", samplers}}});
+  }
+  for (size_t pi = 0; pi < parts.size(); ++pi) {
+    const ScenePart& part = parts[pi];
+    ojson prim = std::move(prims[pi]);
+    const bool with_targets = !part_targets[pi].empty();
+    if (with_targets) prim["targets"] = std::move(part_targets[pi]);
     ojson m{{"name", part.name}, {"primitives", ojson::array({prim})}};
-    if (!part.extras.is_null()) m["extras"] = part.extras;
+    if (with_targets) {
+      ojson weights = ojson::array(), names = ojson::array();
+      for (size_t t : part_target_index[pi]) {
+        weights.push_back(0.0);
+        names.push_back(morphs->names[t]);
+      }
+      m["weights"] = weights;
+      ojson extras = part.extras.is_null() ? ojson::object() : part.extras;
+      extras["targetNames"] = names;
+      m["extras"] = extras;
+    } else if (!part.extras.is_null()) {
+      m["extras"] = part.extras;
+    }
     meshes.push_back(m);
     nodes.push_back({{"mesh", pi}, {"name", part.name}});
     root.push_back(pi);
+    if (targets_per_part) targets_per_part->push_back(part_target_index[pi].size());
   }
   ojson gltf;
   gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
   if (options.draco) {
     gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
     gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  } else if (options.meshopt) {
+    gltf["extensionsUsed"] = {"EXT_meshopt_compression"};
+    gltf["extensionsRequired"] = {"EXT_meshopt_compression"};
   }
   gltf["scene"] = 0;
   gltf["scenes"] = ojson::array({ojson{{"nodes", root}}});
@@ -545,6 +729,7 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     mats.push_back(j);
   }
   gltf["materials"] = std::move(mats);
+  if (!animations.is_null()) gltf["animations"] = std::move(animations);
   gltf["accessors"] = std::move(accessors);
   gltf["bufferViews"] = vb.views();
   const std::string& bin = vb.bin();
@@ -553,6 +738,9 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
   } else {
     buffers.push_back({{"byteLength", bin.size()}});
+  }
+  if (options.meshopt) {
+    buffers.push_back({{"byteLength", vb.fallback_bytes()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
   }
   gltf["buffers"] = buffers;
   if (!options.binary) return gltf.dump();

@@ -5,6 +5,7 @@
 // Output bytes are a deterministic function of the mesh and the options (ETags rely on it).
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -110,9 +111,45 @@ struct SceneOptions {
   bool binary = true;
   bool draco = true;
   DracoOptions draco_options;
+  bool meshopt = false;  // EXT_meshopt_compression on every view (exclusive with draco)
 };
+
+// A morph target of one mesh of a scene, listing only the vertices it moves. Written as a glTF
+// sparse accessor (no bufferView: zeros but at the listed vertices) when that is smaller than
+// the dense array (fewer than about 3/4 of the vertices listed), dense otherwise; the same
+// floats either way.
+struct SparseMorphTarget {
+  bool present = false;            // the mesh has this target (even if it lists no vertex)
+  std::vector<uint32_t> vertices;  // ascending, each < the mesh's vertex count
+  std::vector<float> positions;    // 3 per listed vertex, metres
+  std::vector<float> normals;      // empty, or 3 per listed vertex
+};
+// The listed form of dense deltas (3 floats per vertex; `normals` empty or as many): the
+// vertices whose position or normal delta is not exactly 0. present = true.
+SparseMorphTarget sparse_morph_target(const std::vector<float>& positions, const std::vector<float>& normals);
+
+// Morph targets of a scene's meshes, made one target at a time (so that only the buffer and one
+// target's deltas are held while writing, never every target at once).
+struct SceneMorphs {
+  std::vector<std::string> names;  // the targets, in order; each mesh's targetNames is its subset
+  bool normals = true;             // every present target has normals (or none has)
+  // Fills out[part] (parts.size() entries, given default) with target t's deltas on each part
+  // that has it (present); a part left not present does not get the target.
+  std::function<Status(size_t t, std::vector<SparseMorphTarget>& out)> source;
+  // One channel per mesh with targets, path "weights", each its own sampler: `animation`'s
+  // values are over all targets (layout as WeightsAnimation), each channel gets its mesh's
+  // columns in its targets' order. Null: none.
+  const WeightsAnimation* animation = nullptr;
+  size_t reserve_bytes = 0;  // plain buffer bytes expected (one allocation), a hint
+};
+
+// Without `morphs` the bytes are those of the scene alone. With `morphs`: no Draco
+// (invalid_argument naming "compression"); mesh.weights and extras.targetNames on each mesh
+// with targets (extras must then be null or an object). Counts of targets per part in
+// *targets_per_part (may be null).
 Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, const std::vector<SceneMaterial>& materials,
-                                       const SceneOptions& options);
+                                       const SceneOptions& options, const SceneMorphs* morphs = nullptr,
+                                       std::vector<size_t>* targets_per_part = nullptr);
 
 // Draco bitstream of the mesh alone (POSITION, NORMAL, TEX_COORD_0 and the triangles), for
 // the writer above and for measuring encode cost in benchmarks.

@@ -171,15 +171,79 @@ Status check_rig_size(const FaceModel& model, const Resolution& resolution, size
   return Status::ok();
 }
 
-Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, const RigPlan& plan, bool normals,
-                        const FaceBasis* basis) {
+Expected<RigTargetSolver> RigTargetSolver::create(const FaceModel& model, const Resolution& resolution, bool normals,
+                                                  const FaceBasis* basis) {
   PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
   if (basis && (basis->resolution().u_per_patch != resolution.u_per_patch ||
                 basis->resolution().v_samples != resolution.v_samples)) {
     return invalid_argument("the basis is for another resolution", "resolution");
   }
-  const int upp = resolution.u_per_patch;
+  RigTargetSolver s;
+  s.model_ = &model;
+  s.resolution_ = resolution;
+  s.normals_ = normals;
+  s.basis_ = basis;
+  if (basis) {
+    s.neutral_ = basis->neutral();
+  } else {
+    auto n = solve_surface(model, model.neutral, resolution);
+    if (!n) return n.status();
+    s.neutral_ = std::move(n).value();
+    // Descriptor fields carry no uv: texture coordinates do not move with expressions.
+    s.delta_model_ = model;
+    s.delta_model_.uv.resize(0, 0);
+    s.delta_model_.descriptors.clear();
+  }
+  s.neutral_mesh_ = build_mesh(s.neutral_, model.metres_per_unit(), resolution.u_per_patch);
+  return s;
+}
+
+Expected<MorphTarget> RigTargetSolver::solve(const std::string& name, const DescriptorWeights& recipe) const {
+  const FaceModel& model = *model_;
   const double mpu = model.metres_per_unit();
+  const int upp = resolution_.u_per_patch;
+  const size_t grid = size_t(neutral_.rows) * size_t(neutral_.cols), vertices = neutral_mesh_.vertex_count();
+  MorphTarget target;
+  target.name = name;
+  SurfaceSamples moved;
+  Eigen::MatrixX3d delta;
+  if (basis_) {
+    delta = Eigen::MatrixX3d::Zero(Eigen::Index(grid), 3);
+    for (const auto& [index, w] : recipe) delta += w * basis_->position_delta(index);
+    if (normals_) moved = basis_->evaluate(recipe);
+  } else {
+    Eigen::MatrixXd coeffs = Eigen::MatrixXd::Zero(model.neutral.rows(), model.neutral.cols());
+    for (const auto& [index, w] : recipe) {
+      const Descriptor& d = model.descriptors[size_t(index)];
+      for (size_t r = 0; r < d.rows.size(); ++r) coeffs.row(d.rows[r]) += w * d.delta.row(Eigen::Index(r));
+    }
+    auto field = solve_surface(delta_model_, coeffs, resolution_);
+    if (!field) return field.status();
+    delta = field->position;
+    if (normals_) {
+      moved = neutral_;
+      add_scaled(moved, 1.0, *field);
+    }
+  }
+  // Welded margins move by the mean of their two samples' motion, as build_mesh places them.
+  if (vertices != grid) delta = vertex_field(neutral_mesh_, delta);
+  target.positions.resize(vertices * 3);
+  for (size_t i = 0; i < vertices; ++i) {
+    for (int d = 0; d < 3; ++d) target.positions[i * 3 + size_t(d)] = float(delta(Eigen::Index(i), d) * mpu);
+  }
+  if (normals_) {
+    const Mesh moved_mesh = build_mesh(moved, mpu, upp);
+    // build_mesh orients each surface on its own; keep the neutral's orientation.
+    const float sign = moved_mesh.indices[1] == neutral_mesh_.indices[1] ? 1.0f : -1.0f;
+    target.normals.resize(vertices * 3);
+    for (size_t i = 0; i < vertices * 3; ++i) target.normals[i] = sign * moved_mesh.normals[i] - neutral_mesh_.normals[i];
+  }
+  return target;
+}
+
+Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, const RigPlan& plan, bool normals,
+                        const FaceBasis* basis) {
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
   PDEFACE_RETURN_IF_ERROR(check_rig_size(model, resolution, plan.targets.size(), normals));
   for (const RigTargetPlan& t : plan.targets) {
     for (const auto& [index, w] : t.recipe) {
@@ -188,58 +252,11 @@ Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, co
       }
     }
   }
-  SurfaceSamples neutral;
-  if (basis) {
-    neutral = basis->neutral();
-  } else {
-    auto s = solve_surface(model, model.neutral, resolution);
-    if (!s) return s.status();
-    neutral = std::move(s).value();
-  }
-  // Descriptor fields carry no uv: texture coordinates do not move with expressions.
-  FaceModel delta_model = model;
-  delta_model.uv.resize(0, 0);
-  delta_model.descriptors.clear();
-
+  PDEFACE_ASSIGN_OR_RETURN(const RigTargetSolver solver, RigTargetSolver::create(model, resolution, normals, basis));
   Rig rig;
-  rig.neutral = build_mesh(neutral, mpu, upp);
-  const size_t grid = size_t(neutral.rows) * size_t(neutral.cols), vertices = rig.neutral.vertex_count();
+  rig.neutral = solver.neutral();
   for (const RigTargetPlan& t : plan.targets) {
-    MorphTarget target;
-    target.name = t.name;
-    SurfaceSamples moved;
-    Eigen::MatrixX3d delta;
-    if (basis) {
-      delta = Eigen::MatrixX3d::Zero(Eigen::Index(grid), 3);
-      for (const auto& [index, w] : t.recipe) delta += w * basis->position_delta(index);
-      if (normals) moved = basis->evaluate(t.recipe);
-    } else {
-      Eigen::MatrixXd coeffs = Eigen::MatrixXd::Zero(model.neutral.rows(), model.neutral.cols());
-      for (const auto& [index, w] : t.recipe) {
-        const Descriptor& d = model.descriptors[size_t(index)];
-        for (size_t r = 0; r < d.rows.size(); ++r) coeffs.row(d.rows[r]) += w * d.delta.row(Eigen::Index(r));
-      }
-      auto field = solve_surface(delta_model, coeffs, resolution);
-      if (!field) return field.status();
-      delta = field->position;
-      if (normals) {
-        moved = neutral;
-        add_scaled(moved, 1.0, *field);
-      }
-    }
-    // Welded margins move by the mean of their two samples' motion, as build_mesh places them.
-    if (vertices != grid) delta = vertex_field(rig.neutral, delta);
-    target.positions.resize(vertices * 3);
-    for (size_t i = 0; i < vertices; ++i) {
-      for (int d = 0; d < 3; ++d) target.positions[i * 3 + size_t(d)] = float(delta(Eigen::Index(i), d) * mpu);
-    }
-    if (normals) {
-      const Mesh moved_mesh = build_mesh(moved, mpu, upp);
-      // build_mesh orients each surface on its own; keep the neutral's orientation.
-      const float sign = moved_mesh.indices[1] == rig.neutral.indices[1] ? 1.0f : -1.0f;
-      target.normals.resize(vertices * 3);
-      for (size_t i = 0; i < vertices * 3; ++i) target.normals[i] = sign * moved_mesh.normals[i] - rig.neutral.normals[i];
-    }
+    PDEFACE_ASSIGN_OR_RETURN(MorphTarget target, solver.solve(t.name, t.recipe));
     rig.targets.push_back(std::move(target));
   }
   return rig;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/face_model.h"
+#include "core/gaze.h"
 #include "core/gltf_writer.h"
 #include "core/status.h"
 #include "core/tessellate.h"
@@ -33,8 +34,13 @@ inline constexpr size_t kMaxRigTargets = 64;
 inline constexpr size_t kMaxRigDeltaBytes = size_t(64) << 20;
 
 struct RigTargetPlan {
+  RigTargetPlan() = default;
+  RigTargetPlan(std::string n, DescriptorWeights r) : name(std::move(n)), recipe(std::move(r)) {}
   std::string name;           // as it will appear in targetNames
   DescriptorWeights recipe;   // the target = sum of weight * descriptor delta (one term, or 0.5 AU28)
+  // Avatar rigs only (core/avatar_rig.h): the eyes' turn at weight 1 (AU61-AU64, eyeLook*);
+  // such a target has no recipe and moves the eye parts alone.
+  Gaze gaze;
 };
 
 struct RigPlan {
@@ -88,6 +94,28 @@ Status check_rig_size(const FaceModel& model, const Resolution& resolution, size
 // kMaxRigDeltaBytes, before solving anything.
 Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, const RigPlan& plan, bool normals,
                         const FaceBasis* basis = nullptr);
+
+// One target at a time, for writers that stream them (core/avatar_rig.h): the neutral mesh
+// once, then each target as build_rig makes it (the same floats). `basis` as for build_rig;
+// it must outlive the solver.
+class RigTargetSolver {
+ public:
+  static Expected<RigTargetSolver> create(const FaceModel& model, const Resolution& resolution, bool normals,
+                                          const FaceBasis* basis = nullptr);
+  const Mesh& neutral() const { return neutral_mesh_; }
+  // The target of `recipe` (descriptor indices of the model, checked by the caller).
+  Expected<MorphTarget> solve(const std::string& name, const DescriptorWeights& recipe) const;
+
+ private:
+  RigTargetSolver() = default;
+  const FaceModel* model_ = nullptr;
+  FaceModel delta_model_;
+  Resolution resolution_;
+  bool normals_ = true;
+  const FaceBasis* basis_ = nullptr;
+  SurfaceSamples neutral_;
+  Mesh neutral_mesh_;
+};
 
 // How a rig is written. Draco cannot carry morph targets, so the choice is plain float32
 // buffers or EXT_meshopt_compression (lossless here; then a required extension).

@@ -60,6 +60,15 @@ Expected<std::unique_ptr<FaceService>> FaceService::create(ModelRegistry registr
     }
     s->default_bases_[m->model.id] = std::make_shared<const FaceBasis>(std::move(basis).value());
   }
+  // Avatar rigs' sizes at the default resolution, for their memory bounds (about 0.3 s a model).
+  for (const auto& m : s->registry_.models()) {
+    if (!m->avatar) continue;
+    auto sizes = measure_avatar_rig(m->model, *m->avatar, Resolution{}, s->default_bases_.at(m->model.id).get());
+    if (!sizes) {
+      return Status(sizes.status().code(), "model '" + m->model.id + "' avatar: " + sizes.status().message(), "avatar");
+    }
+    s->avatar_rig_sizes_[m->model.id] = std::move(sizes).value();
+  }
   // The storage figures of models with avatars are made now, before any request: their avatar
   // encodings are built outside the work budget, so not while requests are in flight.
   bool avatars = false;

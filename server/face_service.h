@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/avatar_rig.h"
 #include "core/status.h"
 #include "core/tessellate.h"
 #include "server/lru_cache.h"
@@ -93,6 +94,10 @@ struct PreparedRig {
   std::vector<std::string> skipped;           // keyframe AUs / ARKit shapes the model lacks
   std::string canonical;                      // the cache key; names every byte of the reply
   std::string etag;
+  // options.part == kAvatar: at most the plain binary buffer's bytes (avatar_rig_buffer_bound),
+  // exact lists (the default resolution, measured at start-up) or not.
+  size_t avatar_buffer_bytes = 0;
+  bool avatar_sizes_exact = false;
 };
 
 // Upper bounds, in bytes, of the memory a request needs while it is built (samples, mesh,
@@ -104,9 +109,15 @@ struct PreparedRig {
 size_t mesh_build_bound(const PreparedRequest& p);
 size_t mesh_reply_bound(const PreparedRequest& p);
 size_t rig_build_bound(const PreparedRig& p);
+// Avatar rigs: what building one target costs beside the body, per face vertex and per avatar
+// vertex (calibrated in docs/BENCHMARKS.md (5)).
+inline constexpr size_t kAvatarRigFaceBytesPerVertex = 250;
+inline constexpr size_t kAvatarRigPartBytesPerVertex = 70;
 // A rig's glb or glTF bytes at most (the base's positions, normals, UVs and indices, a
 // position and a normal delta per target, the JSON; base64 for glTF).
 size_t rig_body_bound(const PreparedRig& p);
+// An avatar rig's JSON (accessors, views, names) at most.
+size_t avatar_json_bound(const PreparedRig& p);
 // A gzip-compressed rig kept in the reply cache holds its plain body beside the compressed
 // copy (at most kRigGzipRatio of it: rigs compress to 0.39-0.51 at level 6; one that would
 // not is streamed instead) and zlib's state: the larger of this and rig_build_bound. The
@@ -171,10 +182,14 @@ class FaceService {
   Expected<std::shared_ptr<const FaceBasis>> basis_for(const LoadedModel& model, const Resolution& resolution);
   Expected<std::shared_ptr<const MeshReply>> build(const PreparedRequest& request);
   Expected<std::shared_ptr<const MeshReply>> build_rig_reply(const PreparedRig& request) const;
+  // Sets p.avatar_buffer_bytes and p.avatar_sizes_exact for an avatar rig (nothing for a face's).
+  void size_avatar_rig(PreparedRig& p) const;
 
   ModelRegistry registry_;
   ServiceOptions options_;
   std::map<std::string, std::shared_ptr<const FaceBasis>> default_bases_;  // by model id, immutable after create
+  // Models with avatars: their rigs' lists at the default resolution (for bounds), by model id.
+  std::map<std::string, AvatarRigSizes> avatar_rig_sizes_;
   LruCache<FaceBasis> bases_;
   std::mutex building_mutex_;
   std::condition_variable building_done_;

@@ -79,14 +79,16 @@ Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::strin
       PDEFACE_RETURN_IF_ERROR(set_compression(r, v));
     } else if (key == "normals") {
       PDEFACE_RETURN_IF_ERROR(set_normals(r, v));
+    } else if (key == "part") {
+      PDEFACE_ASSIGN_OR_RETURN(r.part, parse_mesh_part(v, "part"));
     } else if (key == "u_per_patch" || key == "v_samples") {
       PDEFACE_ASSIGN_OR_RETURN((key == "u_per_patch" ? res.u_per_patch : res.v_samples),
                                parse_int(v, "resolution." + key));
       res_given = true;
     } else {
       return invalid_argument("unknown query parameter '" + clip_name(key) +
-                                  "' (expected model, aus, names, format, compression, normals, u_per_patch, "
-                                  "v_samples)",
+                                  "' (expected model, aus, names, format, compression, normals, part, "
+                                  "u_per_patch, v_samples)",
                               clip_name(key));
     }
   }
@@ -107,7 +109,7 @@ Expected<AnimateRequest> parse_animate_json(std::string_view body) {
       if (!v.is_string()) return invalid_argument("must be a string", key);
       return clip_name(v.get<std::string>());
     };
-    if (key == "model" || key == "names" || key == "format" || key == "compression") {
+    if (key == "model" || key == "names" || key == "format" || key == "compression" || key == "part") {
       PDEFACE_ASSIGN_OR_RETURN(const std::string s, text());
       if (key == "model") {
         if (v.get<std::string>().size() > kMaxModelIdBytes) {
@@ -118,6 +120,9 @@ Expected<AnimateRequest> parse_animate_json(std::string_view body) {
       if (key == "names") PDEFACE_RETURN_IF_ERROR(set_names(r.rig, s));
       if (key == "format") PDEFACE_RETURN_IF_ERROR(set_format(r.rig, s));
       if (key == "compression") PDEFACE_RETURN_IF_ERROR(set_compression(r.rig, s));
+      if (key == "part") {
+        PDEFACE_ASSIGN_OR_RETURN(r.rig.part, parse_mesh_part(s, "part"));
+      }
     } else if (key == "normals") {
       if (!v.is_boolean()) return invalid_argument("must be true or false", "normals");
       r.rig.normals = v.get<bool>();
@@ -137,7 +142,7 @@ Expected<AnimateRequest> parse_animate_json(std::string_view body) {
     }
   }
   PDEFACE_ASSIGN_OR_RETURN(
-      r.animation, parse_animation_json(j, {"model", "names", "format", "compression", "normals", "resolution"}));
+      r.animation, parse_animation_json(j, {"model", "names", "format", "compression", "normals", "part", "resolution"}));
   return r;
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/animation.h"
+#include "core/face_mesh.h"
 #include "core/rig.h"
 #include "core/status.h"
 #include "core/tessellate.h"
@@ -27,6 +28,9 @@ struct RigRequest {
   // smaller, measured in the README) needs a loader with a meshopt decoder.
   bool meshopt = false;
   bool normals = true;   // NORMAL morph targets
+  // face (default): the PDE face's rig; avatar: one mesh per part, each with the targets that
+  // move it (core/avatar_rig.h), gaze targets on the eyes.
+  MeshPart part = MeshPart::kFace;
 };
 
 struct AnimateRequest {
@@ -35,11 +39,11 @@ struct AnimateRequest {
 };
 
 // GET /v1/rig: model= aus=AU1,L12,mouthSmileLeft names=facs|arkit u_per_patch= v_samples=
-// format=glb|gltf compression=none|meshopt normals=true|false. Each at most once.
+// format=glb|gltf compression=none|meshopt normals=true|false part=face|avatar. Each at most once.
 Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::string>& params);
 
 // POST /v1/animate: the body of core/animation.h parse_animation_json plus "model", "names",
-// "format", "compression", "normals" and "resolution": {"u_per_patch", "v_samples"}.
+// "format", "compression", "normals", "part" and "resolution": {"u_per_patch", "v_samples"}.
 Expected<AnimateRequest> parse_animate_json(std::string_view body);
 
 }  // namespace pdeface::server

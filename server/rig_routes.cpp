@@ -62,7 +62,11 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     std::snprintf(text, sizeof text,
                   "a rig of %zu targets at %zu vertices needs about %.1f MiB to build and send, over the server's work "
                   "budget of %.1f MiB (--work-mb); ask for fewer targets, format=glb or a coarser grid",
-                  prepared->plan.targets.size(), grid_vertex_count(prepared->model->model, prepared->resolution),
+                  prepared->plan.targets.size(),
+                  grid_vertex_count(prepared->model->model, prepared->resolution) +
+                      (prepared->options.part == MeshPart::kAvatar && prepared->model->avatar
+                           ? prepared->model->avatar->vertex_count()
+                           : 0),
                   double(work) / double(1 << 20), double(ctx.replies->capacity()) / double(1 << 20));
     return send_error(res, 400, "out_of_range", text, "aus");
   }

@@ -32,13 +32,44 @@ std::string rig_canonical(const PreparedRig& p) {
     for (const auto& [i, w] : t.recipe) c += m.descriptors[size_t(i)].name + "*" + format_weight(w) + "+";
     c += ";";
   }
+  for (const RigTargetPlan& t : p.plan.targets) {
+    if (!t.gaze.zero()) c += " gaze." + t.name + "=" + gaze_key(t.gaze);
+  }
+  // Face rigs keep the canonical form (and ETags) they had before parts existed.
+  if (p.options.part == MeshPart::kAvatar) c += " part=avatar avatar_sha256=" + p.model->avatar_checksum;
   // Skipped names reach the bytes (extras.pdeface.skipped).
   c += " unavailable=" + std::to_string(p.plan.unavailable.size()) + " skipped=";
   for (const std::string& s : p.plan.skipped) c += s + ",";
   return c;
 }
 
+Status check_avatar(const LoadedModel& m, MeshPart part) {
+  if (part == MeshPart::kAvatar && !m.avatar) {
+    return not_found("model '" + m.model.id + "' has no avatar (no " + m.model.id +
+                         ".avatar beside its file): ask for part face", "part");
+  }
+  return Status::ok();
+}
+
+// The avatar's counterpart of check_rig_size's byte cap (the work budget bounds it further).
+Status check_avatar_rig_size(const PreparedRig& p) {
+  if (p.avatar_buffer_bytes > kMaxRigDeltaBytes) {
+    return out_of_range("the avatar rig would exceed " + std::to_string(kMaxRigDeltaBytes >> 20) +
+                            " MiB; ask for fewer targets or a coarser resolution",
+                        "aus");
+  }
+  return Status::ok();
+}
+
 }  // namespace
+
+void FaceService::size_avatar_rig(PreparedRig& p) const {
+  if (p.options.part != MeshPart::kAvatar) return;
+  const AvatarRigSizes& sizes = avatar_rig_sizes_.at(p.model->model.id);
+  p.avatar_buffer_bytes = avatar_rig_buffer_bound(p.model->model, *p.model->avatar, sizes, p.resolution, p.plan,
+                                                  p.options.normals, &p.avatar_sizes_exact);
+  if (p.animation) p.avatar_buffer_bytes += 4 * (p.animation->times.size() + 2 * p.animation->values.size());
+}
 
 Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
   PreparedRig p;
@@ -46,9 +77,19 @@ Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
   p.options = req;
   p.resolution = req.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
-  PDEFACE_ASSIGN_OR_RETURN(p.plan, plan_rig(p.model->model, req.aus, req.naming));
+  PDEFACE_RETURN_IF_ERROR(check_avatar(*p.model, req.part));
+  if (req.part == MeshPart::kAvatar) {
+    PDEFACE_ASSIGN_OR_RETURN(p.plan, plan_avatar_rig(p.model->model, req.aus, req.naming));
+  } else {
+    PDEFACE_ASSIGN_OR_RETURN(p.plan, plan_rig(p.model->model, req.aus, req.naming));
+  }
   p.skipped = p.plan.skipped;
-  PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.normals));
+  if (req.part == MeshPart::kAvatar) {
+    size_avatar_rig(p);
+    PDEFACE_RETURN_IF_ERROR(check_avatar_rig_size(p));
+  } else {
+    PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.normals));
+  }
   p.canonical = "pdeface/v1 rig " + rig_canonical(p);
   p.etag = "\"" + sha256_hex(p.canonical).substr(0, 32) + "\"";
   return p;
@@ -60,20 +101,26 @@ Expected<PreparedRig> FaceService::prepare_animation(const AnimateRequest& req) 
   p.options = req.rig;
   p.resolution = req.rig.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
+  PDEFACE_RETURN_IF_ERROR(check_avatar(*p.model, req.rig.part));
   PDEFACE_ASSIGN_OR_RETURN(const ResolvedAnimation resolved,
-                           resolve_animation(p.model->model, req.animation, req.rig.naming));
+                           resolve_animation(p.model->model, req.animation, req.rig.naming,
+                                             req.rig.part == MeshPart::kAvatar));
   p.skipped = resolved.skipped;
   p.plan = animation_rig_plan(resolved);
-  if (p.plan.targets.size() > kMaxRigTargets) {
-    return out_of_range("the keyframes use more than " + std::to_string(kMaxRigTargets) + " action units", "keyframes");
+  const bool avatar = req.rig.part == MeshPart::kAvatar;
+  const size_t cap = avatar ? kMaxAvatarRigTargets : kMaxRigTargets;
+  if (p.plan.targets.size() > cap) {
+    return out_of_range("the keyframes use more than " + std::to_string(cap) + " action units", "keyframes");
   }
-  PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.rig.normals));
+  if (!avatar) PDEFACE_RETURN_IF_ERROR(check_rig_size(p.model->model, p.resolution, p.plan.targets.size(), req.rig.normals));
   p.animation = weights_animation(resolved, req.animation.interpolation, req.animation.fps);
   // The track's numbers are part of the bytes: hash them into the key.
   std::string track = p.animation->cubic_spline ? "CUBICSPLINE" : "LINEAR";
   for (float t : p.animation->times) track += " " + format_weight(t);
   track += " |";
   for (float v : p.animation->values) track += " " + format_weight(v);
+  size_avatar_rig(p);
+  if (avatar) PDEFACE_RETURN_IF_ERROR(check_avatar_rig_size(p));
   p.canonical = "pdeface/v1 animate " + rig_canonical(p) + " track=" + sha256_hex(track);
   p.etag = "\"" + sha256_hex(p.canonical).substr(0, 32) + "\"";
   return p;
@@ -87,20 +134,47 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
       p.resolution.u_per_patch == Resolution{}.u_per_patch && p.resolution.v_samples == Resolution{}.v_samples;
   const FaceBasis* basis = default_resolution ? default_bases_.at(model.id).get() : nullptr;
   const auto started = SteadyClock::now();
-  PDEFACE_ASSIGN_OR_RETURN(Rig rig, build_rig(model, p.resolution, p.plan, p.options.normals, basis));
-  const double solve_ms = ms_since(started);
-  RigWriteOptions o;
-  o.binary = p.options.binary;
-  o.meshopt = p.options.meshopt;
-  ojson info = {{"model", model.id},
-                {"names", naming_name(p.options.naming)},
-                {"resolution", {{"u_per_patch", p.resolution.u_per_patch}, {"v_samples", p.resolution.v_samples}}}};
+  ojson info = {{"model", model.id}};
+  if (p.options.part == MeshPart::kAvatar) info["part"] = "avatar";
+  info["names"] = naming_name(p.options.naming);
+  info["resolution"] = {{"u_per_patch", p.resolution.u_per_patch}, {"v_samples", p.resolution.v_samples}};
   if (p.animation) {
     info["interpolation"] = p.animation->cubic_spline ? "CUBICSPLINE" : "LINEAR";
   } else {
     info["unavailable"] = p.plan.unavailable;
   }
   info["skipped"] = p.skipped;
+  if (p.options.part == MeshPart::kAvatar) {
+    AvatarRigWriteOptions ao;
+    ao.binary = p.options.binary;
+    ao.meshopt = p.options.meshopt;
+    ao.normals = p.options.normals;
+    ao.extras = {{"pdeface", std::move(info)}};
+    // One allocation: the buffer, the JSON in front of it (a .glb is put together in place).
+    ao.reserve_bytes = p.avatar_buffer_bytes + avatar_json_bound(p);
+    AvatarRigCounts counts;
+    auto bytes = write_avatar_rig(model, *p.model->avatar, p.resolution, p.plan, ao, p.animation ? &*p.animation : nullptr,
+                                  basis, &counts);
+    if (!bytes) return Status(StatusCode::kInternal, "glTF encoding failed: " + bytes.status().message());
+    auto reply = std::make_shared<MeshReply>();
+    reply->body = std::move(bytes).value();
+    reply->content_type = ao.binary ? "model/gltf-binary" : "model/gltf+json";
+    reply->etag = p.etag;
+    reply->vertex_count = counts.vertices;
+    reply->triangle_count = counts.triangles;
+    reply->model_id = model.id;
+    reply->skipped = p.skipped;
+    // Not trimmed: the reservation is an upper bound whose pages past the body were never
+    // touched (an mmap'd block), and shrinking it would copy the body. The cache counts it whole.
+    reply->solve_ms = ms_since(started);
+    reply->build_ms = reply->solve_ms;
+    return std::shared_ptr<const MeshReply>(std::move(reply));
+  }
+  PDEFACE_ASSIGN_OR_RETURN(Rig rig, build_rig(model, p.resolution, p.plan, p.options.normals, basis));
+  const double solve_ms = ms_since(started);
+  RigWriteOptions o;
+  o.binary = p.options.binary;
+  o.meshopt = p.options.meshopt;
   o.extras = {{"pdeface", std::move(info)}};
   const size_t vertex_count = rig.neutral.vertex_count(), triangle_count = rig.neutral.triangle_count();
   auto bytes = write_rig_gltf(std::move(rig), o, p.animation ? &*p.animation : nullptr);
@@ -119,11 +193,27 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   return std::shared_ptr<const MeshReply>(std::move(reply));
 }
 
+// An avatar rig's JSON: per mesh and target its accessors (sparse ones name three views), views
+// and name; measured 0.2 MB for the default 62-target rig of ict-hifi.
+size_t avatar_json_bound(const PreparedRig& p) {
+  const size_t parts = p.model->avatar ? p.model->avatar->parts.size() + 1 : 1;
+  return 65536 + parts * p.plan.targets.size() * 832;
+}
+
 // Every target's morph data exists whole once (the writer frees each as it copies it into
 // the buffer): measured 22.3 MiB for ict-hifi's 58 targets with normals at the default grid
 // (a 19.1 MB glb), plain or meshopt. glTF JSON adds the base64 text and its dump.
 size_t rig_build_bound(const PreparedRig& p) {
   const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  if (p.options.part == MeshPart::kAvatar) {
+    // The body (written into one reservation of at most this, never copied), and while each
+    // target is made: the face's solve, its delta and mesh at weight 1, the posed avatar and one
+    // part's dense deltas. glTF JSON holds the buffer beside its base64 text and the dump.
+    const size_t body = rig_body_bound(p);
+    const size_t work = v * kAvatarRigFaceBytesPerVertex + p.model->avatar->vertex_count() * kAvatarRigPartBytesPerVertex;
+    const size_t out = p.options.binary ? body : p.avatar_buffer_bytes + 2 * body;
+    return (size_t(2) << 20) + work + out;
+  }
   const size_t per_target = p.options.normals ? 26 : 13;
   const size_t bytes = v * (150 + p.plan.targets.size() * per_target);
   return (size_t(2) << 20) + (p.options.binary ? bytes : bytes * 3);
@@ -133,6 +223,10 @@ size_t rig_build_bound(const PreparedRig& p) {
 // 1,441 B a vertex, against 64 + 58 x 24 = 1,456 here, plus 1 MiB for the JSON and animations.
 size_t rig_body_bound(const PreparedRig& p) {
   const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  if (p.options.part == MeshPart::kAvatar) {
+    const size_t json = avatar_json_bound(p);
+    return p.options.binary ? p.avatar_buffer_bytes + json : p.avatar_buffer_bytes / 3 * 4 + 4 + json;
+  }
   const size_t per_target = p.options.normals ? 24 : 12;
   const size_t glb = v * (64 + p.plan.targets.size() * per_target) + (size_t(1) << 20);
   return p.options.binary ? glb : glb / 3 * 4 + 4;

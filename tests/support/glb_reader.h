@@ -50,32 +50,58 @@ struct GltfFile {
   }
 
   // Accessor `index` as floats (FLOAT) or widened indices (UNSIGNED_SHORT / UNSIGNED_INT).
+  // An accessor without a bufferView is zeros; accessor.sparse replaces the listed elements.
   template <typename T>
   Expected<std::vector<T>> accessor(int index) const {
     const nlohmann::json& a = json.at("accessors").at(size_t(index));
-    auto bytes = view_bytes(a.at("bufferView").get<int>());
-    if (!bytes) return bytes.status();
     const int type = a.at("componentType").get<int>();
     const std::string t = a.at("type").get<std::string>();
     const size_t comps = t == "SCALAR" ? 1 : t == "VEC2" ? 2 : t == "VEC3" ? 3 : 4;
     const size_t n = a.at("count").get<size_t>() * comps;
-    std::vector<T> out(n);
-    for (size_t i = 0; i < n; ++i) {
-      if (type == 5126) {
-        float f;
-        std::memcpy(&f, bytes->data() + 4 * i, 4);
-        out[i] = T(f);
-      } else if (type == 5123) {
-        uint16_t u;
-        std::memcpy(&u, bytes->data() + 2 * i, 2);
-        out[i] = T(u);
-      } else {
-        uint32_t u;
-        std::memcpy(&u, bytes->data() + 4 * i, 4);
-        out[i] = T(u);
+    std::vector<T> out(n, T(0));
+    if (a.contains("bufferView")) {
+      auto bytes = view_bytes(a.at("bufferView").get<int>());
+      if (!bytes) return bytes.status();
+      decode(*bytes, type, n, out.data());
+    }
+    if (a.contains("sparse")) {
+      const nlohmann::json& sp = a["sparse"];
+      const size_t k = sp.at("count").get<size_t>();
+      auto ib = view_bytes(sp.at("indices").at("bufferView").get<int>());
+      if (!ib) return ib.status();
+      auto vb = view_bytes(sp.at("values").at("bufferView").get<int>());
+      if (!vb) return vb.status();
+      const int itype = sp["indices"].at("componentType").get<int>();
+      if (ib->size() < k * (itype == 5123 ? 2 : 4) || vb->size() < k * comps * 4) return data_loss("short sparse view");
+      std::vector<uint32_t> idx(k);
+      decode(*ib, itype, k, idx.data());
+      std::vector<T> values(k * comps);
+      decode(*vb, type, k * comps, values.data());
+      for (size_t i = 0; i < k; ++i) {
+        if (idx[i] * comps + comps > n || (i && idx[i] <= idx[i - 1])) return data_loss("bad sparse index");
+        for (size_t c = 0; c < comps; ++c) out[idx[i] * comps + c] = values[i * comps + c];
       }
     }
     return out;
+  }
+
+  template <typename T>
+  static void decode(const std::string& bytes, int type, size_t n, T* out) {
+    for (size_t i = 0; i < n; ++i) {
+      if (type == 5126) {
+        float f;
+        std::memcpy(&f, bytes.data() + 4 * i, 4);
+        out[i] = T(f);
+      } else if (type == 5123) {
+        uint16_t u;
+        std::memcpy(&u, bytes.data() + 2 * i, 2);
+        out[i] = T(u);
+      } else {
+        uint32_t u;
+        std::memcpy(&u, bytes.data() + 4 * i, 4);
+        out[i] = T(u);
+      }
+    }
   }
 };
 
