@@ -56,6 +56,13 @@ int run_synth(const SynthArgs& a) {
     }
   }
   // The server's steps (core/face_mesh.h): resolve, solve, mesh, encode; the same bytes.
+  // An avatar takes its gaze (AU61-AU64, eyeLook*) out first: the eyes turn, the face does not.
+  Gaze gaze;
+  if (a.part == "avatar") {
+    auto rest = take_gaze(req, &gaze);
+    if (!rest) return fail(rest.status());
+    req = std::move(rest).value();
+  }
   auto resolved = resolve_face(*model, req);
   if (!resolved) return fail(resolved.status());
   for (const std::string& s : resolved->skipped) {
@@ -91,7 +98,7 @@ int run_synth(const SynthArgs& a) {
   size_t vertices = mesh.vertex_count(), triangles = mesh.triangle_count();
   auto encoded = *part == MeshPart::kAvatar
                      ? encode_avatar(*model, avatar, *samples, mesh, resolved->weights, resolved->named, a.resolution,
-                                     encoding, &vertices, &triangles)
+                                     encoding, &vertices, &triangles, &gaze)
                      : encode_face(*model, *samples, mesh, resolved->named, a.resolution, encoding);
   if (!encoded) return fail(encoded.status());
   const std::string& bytes = *encoded;

@@ -92,9 +92,10 @@ Expected<MeshPart> parse_mesh_part(std::string_view s, const std::string& field)
 Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const SurfaceSamples& samples,
                                     const Mesh& mesh, const DescriptorWeights& weights,
                                     const std::map<std::string, double>& named, const Resolution& resolution,
-                                    const FaceEncoding& encoding, size_t* vertices, size_t* triangles) {
+                                    const FaceEncoding& encoding, size_t* vertices, size_t* triangles,
+                                    const Gaze* gaze) {
   if (encoding.format == MeshFormat::kObj) return invalid_argument("the avatar is glb or gltf only", "part");
-  PDEFACE_ASSIGN_OR_RETURN(const std::vector<AvatarMeshPart> parts, assemble_avatar(model, avatar, mesh, weights));
+  PDEFACE_ASSIGN_OR_RETURN(const std::vector<AvatarMeshPart> parts, assemble_avatar(model, avatar, mesh, weights, gaze));
   const std::vector<SceneMaterial> materials = avatar_materials();
   std::vector<ScenePart> scene;
   size_t nv = 0, nt = 0;
@@ -108,6 +109,20 @@ Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& a
                   {"aus", named_json(named)},
                   {"resolution", {{"u_per_patch", resolution.u_per_patch}, {"v_samples", resolution.v_samples}}}};
   if (!model.splits.empty()) extras["openings"] = openings_json(mesh_openings(model, samples));
+  if (gaze && !gaze->zero()) {
+    ojson eyes = ojson::object();
+    const char* side[2] = {"left_eye", "right_eye"};
+    for (int e = 0; e < 2; ++e) {
+      const EyeGaze& g = gaze->eyes[e];
+      ojson one = ojson::object();
+      if (g.left != 0) one["AU61"] = g.left;
+      if (g.right != 0) one["AU62"] = g.right;
+      if (g.up != 0) one["AU63"] = g.up;
+      if (g.down != 0) one["AU64"] = g.down;
+      if (!one.empty()) eyes[side[e]] = one;
+    }
+    extras["gaze"] = eyes;
+  }
   scene[0].extras = {{"pdeface", extras}};
   SceneOptions o;
   o.binary = encoding.format == MeshFormat::kGlb;

@@ -50,13 +50,14 @@ Expected<MeshPart> parse_mesh_part(std::string_view name, const std::string& fie
 // The file bytes of an avatar: assemble_avatar(model, avatar, mesh, weights), one glTF node
 // per part with the skin (double-sided), eye, iris, teeth and mouth-interior materials;
 // mesh.extras.pdeface on the face as encode_face writes it, plus "part": "avatar". glb or
-// gltf only (OBJ is an invalid_argument naming "part"). `encoding.draco_bitstream` is
+// gltf only (OBJ is an invalid_argument naming "part"). `gaze` (may be null) turns the eyes
+// (extras.pdeface.gaze lists its weights per eye when it is not zero). `encoding.draco_bitstream` is
 // ignored (each primitive is encoded here). Counts of all parts in *vertices / *triangles.
 Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const SurfaceSamples& samples,
                                     const Mesh& mesh, const DescriptorWeights& weights,
                                     const std::map<std::string, double>& named, const Resolution& resolution,
                                     const FaceEncoding& encoding, size_t* vertices = nullptr,
-                                    size_t* triangles = nullptr);
+                                    size_t* triangles = nullptr, const Gaze* gaze = nullptr);
 
 // The MIME type of a format's bytes (model/gltf-binary, model/gltf+json, text/plain; charset=utf-8).
 const char* mesh_content_type(MeshFormat f);

@@ -81,7 +81,13 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   PreparedRequest p;
   PDEFACE_ASSIGN_OR_RETURN(p.model, registry_.find(req.model));
   const FaceModel& model = p.model->model;
-  PDEFACE_ASSIGN_OR_RETURN(p.resolved, resolve_face(model, req.face));
+  if (req.part == MeshPart::kAvatar && p.model->avatar) {
+    // Gaze turns the avatar's eyes; a face-only request naming AU61 is refused as before.
+    PDEFACE_ASSIGN_OR_RETURN(const FaceRequest rest, take_gaze(req.face, &p.gaze));
+    PDEFACE_ASSIGN_OR_RETURN(p.resolved, resolve_face(model, rest));
+  } else {
+    PDEFACE_ASSIGN_OR_RETURN(p.resolved, resolve_face(model, req.face));
+  }
   p.resolution = req.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, model.patch_count()));
   p.format = req.format;
@@ -106,6 +112,7 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   }
   // Face replies keep the canonical form (and ETags) they had before parts existed.
   if (p.part == MeshPart::kAvatar) c += " part=avatar avatar_sha256=" + p.model->avatar_checksum;
+  if (!p.gaze.zero()) c += " gaze=" + gaze_key(p.gaze);
   c += " weights=";
   for (const auto& [name, w] : p.resolved.named) c += name + ":" + format_weight(w) + ";";
   p.canonical = std::move(c);
@@ -216,7 +223,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
   if (p.part == MeshPart::kAvatar) {
     size_t nv = 0, nt = 0;
     auto bytes = encode_avatar(model, *p.model->avatar, samples, mesh, p.resolved.weights, p.resolved.named,
-                               p.resolution, encoding, &nv, &nt);
+                               p.resolution, encoding, &nv, &nt, &p.gaze);
     if (!bytes) return Status(StatusCode::kInternal, "avatar encoding failed: " + bytes.status().message());
     reply->vertex_count = nv;
     reply->triangle_count = nt;

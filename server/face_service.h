@@ -78,6 +78,7 @@ struct PreparedRequest {
   bool draco = true;
   DracoOptions draco_options;
   MeshPart part = MeshPart::kFace;  // kAvatar: the model has an avatar (checked by prepare)
+  Gaze gaze;                        // kAvatar: AU61-AU64 / eyeLook* of the request (core/gaze.h)
   // Canonical form: model id and checksum, resolution, format, compression (and Draco
   // options when compressed), resolved weights sorted by descriptor name. The cache key.
   std::string canonical;

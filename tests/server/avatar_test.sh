@@ -3,7 +3,10 @@
 # and its companion file models/ict-hifi.avatar: `part=avatar` on GET /v1/face and POST
 # /v1/synthesize gives the bytes `pdeface synth --part avatar` writes; bad values are a 400
 # naming "part"; the face stays the default; /v1/storage lists the avatar's bytes beside the
-# .pdef's; every avatar glb and glTF passes the Khronos validator with 0 errors.
+# .pdef's; every avatar glb and glTF passes the Khronos validator with 0 errors. Avatar rigs and
+# animations (part=avatar on GET /v1/rig, POST /v1/animate, `pdeface rig|animate --part avatar`):
+# the same bytes from both, one mesh per part each with the targets that move it, gaze on the
+# eyes; the face rig stays the default; part=avatar for a model without an avatar is a 404.
 set -euo pipefail
 # shellcheck source=bench/server_lib.sh
 . "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
@@ -12,7 +15,7 @@ out=$1
 rm -rf "$out"
 mkdir -p "$out"
 model=$root/models/ict-hifi.pdef
-"$PDEFACE_SERVER" --port 0 --model "$model" > "$out/access.log" 2> "$out/server.log" &
+"$PDEFACE_SERVER" --port 0 --model "$model" --model "$root/models/ict-thesis.pdef" > "$out/access.log" 2> "$out/server.log" &
 pid=$!
 trap 'kill $pid 2> /dev/null || true' EXIT
 port=$(ready_port "$out/server.log" $pid)
@@ -65,9 +68,79 @@ assert a and a["file_bytes"] > 0 and a["draco_glb_bytes"] > m["face"]["draco_glb
 print(f"ok: /v1/storage: pdef {m['pdef_file_bytes']} B, avatar file {a['file_bytes']} B, "
       f"happy face Draco glb {m['face']['draco_glb_bytes']} B, happy avatar Draco glb {a['draco_glb_bytes']} B")
 PY
+# Gaze (AU61-AU64, eyeLook*) turns the avatar's eyes; the face alone still refuses AU61.
+same avatar-gaze "part=avatar&aus=AU61:0.5,eyeLookUpLeft:0.3,AU12:0.4" --part avatar --au AU61=0.5 \
+  --au eyeLookUpLeft=0.3 --au AU12=0.4
+check "gaze changes the avatar" bash -c "! cmp -s '$out/avatar-gaze.server' '$out/avatar-draco-glb.server'"
+check "the face alone refuses AU61 as before (404 aus.AU61)" test "$(status_field 'aus=AU61:0.5')" = "404 aus.AU61"
+
+# Avatar rigs and animations: the server's bytes are the CLI's.
+rig_same() {  # name, query, CLI arguments...
+  local name=$1 query=$2; shift 2
+  curl -sS -f -o "$out/$name.server" "$base/v1/rig?$query"
+  "$PDEFACE" rig --model "$model" "$@" --out "$out/$name.cli" 2> /dev/null
+  check "$name: the CLI's $(wc -c < "$out/$name.cli") bytes are the server's" cmp -s "$out/$name.server" "$out/$name.cli"
+}
+rig_same avatar-rig "part=avatar" --part avatar
+rig_same avatar-rig-arkit-meshopt "part=avatar&names=arkit&compression=meshopt&aus=AU27,AU61,mouthSmileLeft,eyeLookUpRight" \
+  --part avatar --names arkit --compression meshopt --au AU27 --au AU61 --au mouthSmileLeft --au eyeLookUpRight
+rig_same avatar-rig-gltf "part=avatar&format=gltf&u_per_patch=6&v_samples=37&normals=false&aus=AU27,L12,AU61" \
+  --part avatar --format gltf --u-per-patch 6 --v-samples 37 --no-normals --au AU27 --au L12 --au AU61
+rig_same face-rig "aus=AU27,L12" --au AU27 --au L12
+cat > "$out/animate.json" <<'JSON'
+{"part": "avatar", "keyframes": [{"t": 0, "expression": "neutral"}, {"t": 0.5, "aus": {"AU27": 1, "AU61": 0.8}},
+ {"t": 1.2, "expression": "happy", "aus": {"eyeLookDownLeft": 0.5}}], "interpolation": "cubic",
+ "resolution": {"u_per_patch": 6, "v_samples": 37}}
+JSON
+curl -sS -f -o "$out/avatar-anim.server" -H 'Content-Type: application/json' --data-binary "@$out/animate.json" \
+  "$base/v1/animate"
+python3 -c 'import json,sys; j=json.load(open(sys.argv[1])); del j["part"], j["resolution"]; json.dump(j, open(sys.argv[2], "w"))' \
+  "$out/animate.json" "$out/animate-cli.json"
+"$PDEFACE" animate --model "$model" --part avatar --request "$out/animate-cli.json" --u-per-patch 6 --v-samples 37 \
+  --out "$out/avatar-anim.cli" 2> /dev/null
+check "avatar animation: the CLI's bytes are the server's" cmp -s "$out/avatar-anim.server" "$out/avatar-anim.cli"
+python3 - "$out/avatar-rig.server" "$out/avatar-anim.server" "$out/face-rig.server" <<'PY' || fails=$((fails + 1))
+import json, struct, sys
+def doc(path):
+    b = open(path, "rb").read()
+    n = struct.unpack_from("<I", b, 12)[0]
+    return json.loads(b[20:20 + n])
+rig = doc(sys.argv[1])
+names = {m["name"]: m.get("extras", {}).get("targetNames", []) for m in rig["meshes"]}
+assert len(rig["meshes"]) == 11, list(names)
+assert len(names["face"]) == 58 and names["face"][0] == "AU1", names["face"][:3]
+assert names["teeth"] == ["AU26", "AU27", "AU29", "L30", "R30"], names["teeth"]
+for eye in ("eyeball_left", "iris_left", "eyeball_right", "iris_right"):
+    assert names[eye] == ["AU61", "AU62", "AU63", "AU64"], (eye, names[eye])
+assert "AU27" in names["head"] and "AU61" not in names["head"], names["head"]
+assert rig["meshes"][0]["extras"]["pdeface"]["part"] == "avatar"
+for m in rig["meshes"]:
+    t = m["primitives"][0].get("targets", [])
+    assert len(t) == len(m.get("weights", [])) == len(m.get("extras", {}).get("targetNames", [])), m["name"]
+sparse = sum(1 for a in rig["accessors"] if "sparse" in a)
+assert sparse > 100, sparse
+anim = doc(sys.argv[2])
+with_targets = [i for i, m in enumerate(anim["meshes"]) if m["primitives"][0].get("targets")]
+chans = anim["animations"][0]["channels"]
+assert sorted(c["target"]["node"] for c in chans) == with_targets, (chans, with_targets)
+anames = {m["name"]: m.get("extras", {}).get("targetNames", []) for m in anim["meshes"]}
+assert anames["iris_left"] == ["AU61", "L64"], anames["iris_left"]
+assert anames["iris_right"] == ["AU61"], anames["iris_right"]
+face = doc(sys.argv[3])
+assert len(face["meshes"]) == 1 and face["meshes"][0]["extras"]["targetNames"] == ["AU27", "L12"]
+print(f"ok: avatar rig: 11 meshes, {sparse} sparse accessors, teeth {names['teeth']}, eyes gaze only; "
+      f"animation: {len(chans)} channels")
+PY
+code=$(curl -sS -o "$out/error.json" -w '%{http_code}' "$base/v1/rig?part=avatar&model=ict-thesis")
+check "a rig of part avatar for a model without one is a 404 naming part" \
+  test "$code $(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["error"]["field"])' "$out/error.json")" = "404 part"
+code=$(curl -sS -o "$out/error.json" -w '%{http_code}' -H 'Content-Type: application/json' \
+  -d '{"part": "hat", "preset": "thesis"}' "$base/v1/animate")
+check "POST /v1/animate part hat is a 400" test "$code" = 400
 check "the server kept serving" curl -sSf -o /dev/null "$base/readyz"
 node "$root/tests/js/validate_gltf.mjs" "$out/avatar-draco-glb.server" "$out/avatar-plain-glb.server" \
-  "$out/avatar-gltf.server" || fails=$((fails + 1))
+  "$out/avatar-gltf.server" "$out/avatar-gaze.server" "$out/avatar-rig.server" "$out/avatar-rig-arkit-meshopt.server" \
+  "$out/avatar-rig-gltf.server" "$out/avatar-anim.server" || fails=$((fails + 1))
 kill -TERM $pid
 trap - EXIT
 wait $pid
