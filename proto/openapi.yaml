@@ -330,7 +330,7 @@ paths:
         - name: part
           in: query
           required: false
-          description: "face (default): the PDE face alone; avatar: the face joined to the model's head, eyes, teeth and mouth interior (one node per part; glb or gltf only; 404 not_found naming part for a model without an avatar file)"
+          description: "face (default): the PDE face alone; avatar: the face joined to the model's head, eyes, teeth and mouth interior (one node per part; glb or gltf only; 404 not_found naming part for a model without an avatar file). With avatar, aus may name gaze: AU61-AU64 (eyes left, right, up, down; both eyes; L61..R64 one eye) and ARKit's eyeLookIn/Out/Up/Down Left/Right, turning the eyeballs and irises about their centres (30 deg to the side, 25 up, 30 down at weight 1; per eye and direction the weights add up to at most 1); the face alone refuses AU61 as before (404, no such descriptor)"
           schema:
             type: string
             enum: [face, avatar]
@@ -457,8 +457,15 @@ paths:
   /v1/rig:
     get:
       operationId: getRig
-      summary: "A blendshape rig: the neutral PDE face with one morph target per action unit (the exact PDE displacement, POSITION and optionally NORMAL deltas), target names in mesh.extras.targetNames, mesh.weights all 0. Uncompressed by default: the one form every viewer and DCC tool reads (Blender 3.4's importer reads neither Draco nor meshopt); gzip-compressed on the wire (Content-Encoding gzip, about half the bytes) for clients that send Accept-Encoding gzip. compression=meshopt gives EXT_meshopt_compression (lossless; a required extension whose fallback buffer is a placeholder without data, so the loader needs a meshopt decoder). Draco cannot carry morph targets. Names the model lacks are skipped (X-Skipped-Aus, mesh.extras.pdeface.skipped). Caps: at most 64 targets and 64 MiB of morph data."
+      summary: "A blendshape rig: the neutral PDE face with one morph target per action unit (the exact PDE displacement, POSITION and optionally NORMAL deltas), target names in mesh.extras.targetNames, mesh.weights all 0. Uncompressed by default: the one form every viewer and DCC tool reads (Blender 3.4's importer reads neither Draco nor meshopt); gzip-compressed on the wire (Content-Encoding gzip, about half the bytes) for clients that send Accept-Encoding gzip. compression=meshopt gives EXT_meshopt_compression (lossless; a required extension whose fallback buffer is a placeholder without data, so the loader needs a meshopt decoder). Draco cannot carry morph targets. Names the model lacks are skipped (X-Skipped-Aus, mesh.extras.pdeface.skipped). Caps: at most 64 targets and 64 MiB of morph data (avatar rigs: 72 targets, and the server's work budget: the default list at the default grid fits the default --work-mb 24)."
       parameters:
+        - name: part
+          in: query
+          required: false
+          description: "face (default): the PDE face's rig, the same bytes as before parts existed; avatar: one node and mesh per part of the avatar (as GET /v1/face?part=avatar, the same materials), each mesh with the morph targets that move that part and only those, in its own extras.targetNames (three.js morphTargetDictionary is per mesh); the face has every descriptor target, the head's include the seam's motion; gaze targets (AU61-AU64, or eyeLook* per eye under names=arkit) on the eyeball and iris meshes, in the default list too. Targets that move few vertices are glTF sparse accessors. 404 not_found naming part for a model without an avatar file"
+          schema:
+            type: string
+            enum: [face, avatar]
         - name: aus
           in: query
           required: false
@@ -565,7 +572,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Error'
         '404':
-          description: "unknown model, or an AU number FACS does not have (AU99; field aus.<name>). AUs and ARKit shapes the model lacks are skipped, not errors"
+          description: "unknown model, or an AU number FACS does not have (AU99; field aus.<name>), or part avatar for a model without an avatar (field part). AUs and ARKit shapes the model lacks are skipped, not errors"
           content:
             application/json:
               schema:
@@ -573,7 +580,7 @@ paths:
   /v1/animate:
     post:
       operationId: animate
-      summary: "The rig of the AUs the keyframes use plus one glTF animation (channel path weights) of their morph-target weights. Keyframes are interpolated in AU space, so one expression blends into the next without passing through neutral. interpolation linear: LINEAR keys; cubic: CUBICSPLINE with monotone (PCHIP) tangents, zero at the ends, no overshoot; with fps the curve is sampled and written as LINEAR keys. Caps: 256 keyframes, 60 s, keys at least 0.001 s apart, fps 1..120."
+      summary: "The rig of the AUs the keyframes use plus one glTF animation (channel path weights) of their morph-target weights (with part avatar: the avatar rig of GET /v1/rig?part=avatar, one channel per mesh with targets, each driving that mesh's targets in its order; gaze names in keyframes become gaze targets). Keyframes are interpolated in AU space, so one expression blends into the next without passing through neutral. interpolation linear: LINEAR keys; cubic: CUBICSPLINE with monotone (PCHIP) tangents, zero at the ends, no overshoot; with fps the curve is sampled and written as LINEAR keys. Caps: 256 keyframes, 60 s, keys at least 0.001 s apart, fps 1..120."
       requestBody:
         required: true
         content:
@@ -650,7 +657,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Error'
         '404':
-          description: "unknown model, preset or expression, or an AU number FACS does not have (field e.g. keyframes[1].aus.AU99)"
+          description: "unknown model, preset or expression, or an AU number FACS does not have (field e.g. keyframes[1].aus.AU99), or part avatar for a model without an avatar (field part)"
           content:
             application/json:
               schema:
@@ -909,6 +916,10 @@ components:
           enum: [none, meshopt]
         normals:
           type: boolean
+        part:
+          type: string
+          enum: [face, avatar]
+          description: "face (default) or avatar: the rig of GET /v1/rig?part=avatar"
         resolution:
           $ref: '#/components/schemas/Resolution'
     Keyframe:
@@ -1001,7 +1012,7 @@ components:
         part:
           type: string
           enum: [face, avatar]
-          description: "face (default): the PDE face alone; avatar: with the model's head, eyes, teeth and mouth interior (glb or gltf)"
+          description: "face (default): the PDE face alone; avatar: with the model's head, eyes, teeth and mouth interior (glb or gltf; gaze names in aus turn the eyes, as for GET /v1/face)"
     ModelAu:
       type: object
       required: [name, facs_name, side, region, curves, bytes_q16]

@@ -3,7 +3,7 @@
 // under 96 MB. The real binary with its defaults (both bundled models, --cache-mb 16,
 // --work-mb 24, --buffer-mb 2, --max-connections 1024) takes a small hostile mix: a crowd of
 // 1,000 idle keep-alive connections, the largest requests the budgets admit in each format
-// (meshes at 24 x 146 per patch, the default rig of every target, glTF JSON, OBJ the client
+// (meshes at 24 x 146 per patch, the default rig of every target, the avatar's, glTF JSON, OBJ the client
 // may have compressed), uncached faces, JSON documents, 64 KiB bodies, bodies over the cap,
 // header floods, long paths and multi-range requests, from 12 clients at once. Then VmHWM
 // (the peak resident set, from /proc) must be within the stated bound, and the server healthy.
@@ -95,7 +95,7 @@ TEST(MemoryBound, GzipOfTheDefaultRigCostsNoSecondCopy) {
 // The mix: request i of client c (deterministic; weights vary so that faces are built).
 std::string mix_request(int c, int i) {
   const std::string w = "0." + std::to_string(10 + (c * 37 + i * 11) % 89);
-  switch ((c * 3 + i) % 16) {
+  switch ((c * 3 + i) % 18) {
     case 0: return get_request("/v1/face?aus=AU12:" + w + "&u_per_patch=24&v_samples=146");
     case 1: return get_request("/v1/face?aus=AU4:" + w + "&u_per_patch=24&v_samples=146&format=obj");
     case 2: return get_request("/v1/rig", i % 2 ? "Accept-Encoding: gzip\r\n" : "");
@@ -119,6 +119,9 @@ std::string mix_request(int c, int i) {
     }
     case 13: return get_request("/v1/face?aus=AU15:" + w + "&expression=happy:0.5");
     case 14: return post("/v1/animate", "{\"preset\": \"thesis\"}");
+    // The avatar's rig of every target (issue 15), plain and gzipped, and its animation.
+    case 15: return get_request("/v1/rig?part=avatar", i % 2 ? "Accept-Encoding: gzip\r\n" : "");
+    case 16: return post("/v1/animate", "{\"preset\": \"thesis\", \"part\": \"avatar\", \"compression\": \"meshopt\"}");
     default: return get_request("/v1/aus");
   }
 }
