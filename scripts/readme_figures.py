@@ -112,6 +112,23 @@ def rig_build_mib():
     return float(re.search(r"growth +([0-9.]+) MiB", out).group(1))
 
 
+def avatar_rig_build_mib():
+    """Resident growth of one default /v1/rig?part=avatar on a fresh server (bench/request_peaks.py)."""
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "request_peaks.py"), "--server", server_binary(),
+                          "/v1/rig?part=avatar"], check=True, capture_output=True, text=True).stdout
+    return float(re.search(r"growth +([0-9.]+) MiB", out).group(1))
+
+
+def rig_bytes(*args):
+    """Bytes of `pdeface rig --model models/ict-hifi.pdef ARGS` (every target, the default grid)."""
+    cli = os.environ.get("PDEFACE", os.path.join(ROOT, "build", "cli", "pdeface"))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "rig.glb")
+        subprocess.run([cli, "rig", "--model", os.path.join(ROOT, "models", "ict-hifi.pdef"), *args, "--out", out],
+                       check=True, capture_output=True)
+        return os.path.getsize(out)
+
+
 def corpus(target):
     """(files, kB) of fuzz/corpus/TARGET."""
     d = os.path.join(ROOT, "fuzz", "corpus", target)
@@ -168,6 +185,18 @@ FIGURES = {
                      lambda: [(x, "size") for x in memory_bound()], lambda v: "%.1f MiB (%.1f MB)" % (v[0], v[1])),
     "rig-build-mib": ("a default /v1/rig's resident growth (bench/request_peaks.py)", r"[0-9.]+ MiB",
                       lambda: [(rig_build_mib(), "size")], lambda v: "%.1f MiB" % v[0]),
+    "face-rig:ict-hifi": ("ict-hifi's rig of every target, plain glb (pdeface rig)", r"[0-9.]+ MB",
+                          lambda: [(rig_bytes() / 1e6, "size")], lambda v: mb(v[0] * 1e6)),
+    "avatar-rig:ict-hifi": ("ict-hifi's avatar rig of every target, plain glb (pdeface rig --part avatar)", r"[0-9.]+ MB",
+                            lambda: [(rig_bytes("--part", "avatar") / 1e6, "size")], lambda v: mb(v[0] * 1e6)),
+    "avatar-rig-meshopt:ict-hifi": ("the same with --compression meshopt", r"[0-9.]+ MB",
+                                    lambda: [(rig_bytes("--part", "avatar", "--compression", "meshopt") / 1e6, "size")],
+                                    lambda v: mb(v[0] * 1e6)),
+    "avatar-rig-nn:ict-hifi": ("the same plain with --no-normals", r"[0-9.]+ MB",
+                               lambda: [(rig_bytes("--part", "avatar", "--no-normals") / 1e6, "size")],
+                               lambda v: mb(v[0] * 1e6)),
+    "avatar-rig-build-mib": ("a default /v1/rig?part=avatar's resident growth (bench/request_peaks.py)", r"[0-9.]+ MiB",
+                             lambda: [(avatar_rig_build_mib(), "size")], lambda v: "%.1f MiB" % v[0]),
     "node-modules-mb": ("the root node_modules after npm ci", r"[0-9]+ MB",
                         lambda: [(tree_bytes(os.path.join(ROOT, "node_modules")) / 1e6, "size")],
                         lambda v: "%d MB" % round(v[0])),
