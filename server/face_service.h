@@ -112,8 +112,8 @@ size_t mesh_reply_bound(const PreparedRequest& p);
 size_t rig_build_bound(const PreparedRig& p);
 // Avatar rigs: what building one target costs beside the body, per face vertex and per avatar
 // vertex (calibrated in docs/BENCHMARKS.md (5)).
-inline constexpr size_t kAvatarRigFaceBytesPerVertex = 250;
-inline constexpr size_t kAvatarRigPartBytesPerVertex = 70;
+inline constexpr size_t kAvatarRigFaceBytesPerVertex = 300;
+inline constexpr size_t kAvatarRigPartBytesPerVertex = 90;
 // A rig's glb or glTF bytes at most (the base's positions, normals, UVs and indices, a
 // position and a normal delta per target, the JSON; base64 for glTF).
 size_t rig_body_bound(const PreparedRig& p);
