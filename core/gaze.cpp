@@ -2,8 +2,7 @@
 
 #include <cctype>
 #include <cmath>
-
-#include "core/wire_values.h"
+#include <cstdio>
 
 namespace pdeface {
 
@@ -144,7 +143,9 @@ std::string gaze_key(const Gaze& g) {
   std::string s;
   for (int e = 0; e < 2; ++e) {
     for (int k = 0; k < 4; ++k) {
-      s += (s.empty() ? "" : ",") + format_weight(field(g.eyes[e], k));
+      char text[32];
+      std::snprintf(text, sizeof text, "%.17g", field(g.eyes[e], k));
+      s += (s.empty() ? "" : ",") + std::string(text);
     }
   }
   return s;

@@ -4,7 +4,7 @@
 # pdeface_wasm.js and pdeface_wasm.wasm into clients/web/wasm/, which pdeface-server serves
 # from its web root. No Draco, glTF writer, meshoptimizer or server code: only these sources.
 set(PDEFACE_WASM_CORE_SOURCES
-  action_units.cpp arkit.cpp face_model.cpp face_request.cpp fourier_curve.cpp model_io.cpp
+  action_units.cpp arkit.cpp face_model.cpp face_request.cpp fourier_curve.cpp gaze.cpp model_io.cpp
   pde_patch.cpp status.cpp tessellate.cpp)
 list(TRANSFORM PDEFACE_WASM_CORE_SOURCES PREPEND ${PDEFACE_SOURCE_DIR}/core/)
 
