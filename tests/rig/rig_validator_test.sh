@@ -46,4 +46,11 @@ status=0
 status=0
 "$PDEFACE" rig "${m[@]}" --au AU99 --out "$out/x.glb" 2> "$out/err.txt" || status=$?
 [ $status = 2 ] && grep -q "aus.AU99" "$out/err.txt"
+# --part: face or avatar, and an avatar needs the model's companion file (the analytic head has none).
+status=0
+"$PDEFACE" rig "${m[@]}" --part hat --out "$out/x.glb" 2> "$out/err.txt" || status=$?
+[ $status = 2 ] && grep -q -- "--part" "$out/err.txt"
+status=0
+"$PDEFACE" animate "${m[@]}" --preset thesis --part avatar --out "$out/x.glb" 2> "$out/err.txt" || status=$?
+[ $status = 2 ] && grep -q "head.avatar" "$out/err.txt"
 echo "rig validator test: ok"
