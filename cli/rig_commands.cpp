@@ -1,6 +1,7 @@
 #include "cli/rig_commands.h"
 
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -80,6 +81,15 @@ Status check_common(const RigArgs& a, TargetNaming* naming) {
 
 int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, const WeightsAnimation* animation,
               nlohmann::ordered_json extras) {
+  // At the default grid the server takes the targets from its basis (a sum of descriptor
+  // fields), elsewhere it solves each target: so does the CLI, for the same floats.
+  std::optional<FaceBasis> basis;
+  if (a.resolution.u_per_patch == Resolution{}.u_per_patch && a.resolution.v_samples == Resolution{}.v_samples) {
+    auto b = FaceBasis::create(model, a.resolution);
+    if (!b) return fail(b.status());
+    basis.emplace(std::move(b).value());
+  }
+  const FaceBasis* basis_ptr = basis ? &*basis : nullptr;
   if (a.part == "avatar") {
     auto avatar = load_avatar_for(a, model);
     if (!avatar) return fail(avatar.status());
@@ -89,15 +99,14 @@ int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, con
     o.normals = !a.no_normals;
     o.extras = std::move(extras);
     AvatarRigCounts counts;
-    auto bytes = write_avatar_rig(model, *avatar, a.resolution, plan, o, animation, nullptr, &counts);
+    auto bytes = write_avatar_rig(model, *avatar, a.resolution, plan, o, animation, basis_ptr, &counts);
     if (!bytes) return fail(bytes.status());
     PDEFACE_CLI_TRY(write_file_atomic(a.out, *bytes));
     std::fprintf(stderr, "pdeface: wrote %s (%zu bytes, %zu vertices in %zu meshes, %zu targets)\n", a.out.c_str(),
                  bytes->size(), counts.vertices, counts.targets_per_part.size(), plan.targets.size());
     return 0;
   }
-  // No basis: only the plan's descriptors are solved.
-  auto rig = build_rig(model, a.resolution, plan, !a.no_normals);
+  auto rig = build_rig(model, a.resolution, plan, !a.no_normals, basis_ptr);
   if (!rig) return fail(rig.status());
   RigWriteOptions o;
   o.binary = a.format == "glb";

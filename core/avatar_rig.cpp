@@ -1,9 +1,36 @@
 #include "core/avatar_rig.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 namespace pdeface {
+
+namespace {
+
+// Area-weighted vertex normals (as assemble_avatar makes them); +z on no triangle of area.
+std::vector<float> area_normals(const std::vector<float>& p, const std::vector<uint32_t>& idx) {
+  std::vector<double> acc(p.size(), 0.0);
+  for (size_t t = 0; t + 2 < idx.size(); t += 3) {
+    const float* a = &p[3 * idx[t]];
+    const float* b = &p[3 * idx[t + 1]];
+    const float* c = &p[3 * idx[t + 2]];
+    const double u[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+    const double v[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+    const double f[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    for (int k = 0; k < 3; ++k) {
+      for (int d = 0; d < 3; ++d) acc[3 * idx[t + size_t(k)] + size_t(d)] += f[d];
+    }
+  }
+  std::vector<float> out(p.size());
+  for (size_t i = 0; i < p.size(); i += 3) {
+    const double l = std::sqrt(acc[i] * acc[i] + acc[i + 1] * acc[i + 1] + acc[i + 2] * acc[i + 2]);
+    for (int d = 0; d < 3; ++d) out[i + size_t(d)] = l > 0 ? float(acc[i + size_t(d)] / l) : (d == 2 ? 1.0f : 0.0f);
+  }
+  return out;
+}
+
+}  // namespace
 
 std::vector<SceneMaterial> avatar_materials() {
   // Linear base colours of untextured parts; the skin's is the face's own.
@@ -101,10 +128,9 @@ Status AvatarRigBuilder::target(const RigTargetPlan& t, std::vector<SparseMorphT
     }
   }
   const Mesh& face_neutral = solver_->neutral();
-  MorphTarget face_delta;
   std::vector<AvatarMeshPart> posed;
   if (!t.recipe.empty()) {
-    PDEFACE_ASSIGN_OR_RETURN(face_delta, solver_->solve(t.name, t.recipe));
+    PDEFACE_ASSIGN_OR_RETURN(const MorphTarget face_delta, solver_->solve(t.name, t.recipe));
     // The face at weight 1 of the target, as a renderer plays it: neutral + delta.
     Mesh face = face_neutral;
     for (size_t i = 0; i < face.positions.size(); ++i) face.positions[i] += face_delta.positions[i];
@@ -112,36 +138,49 @@ Status AvatarRigBuilder::target(const RigTargetPlan& t, std::vector<SparseMorphT
       for (size_t i = 0; i < face.normals.size(); ++i) face.normals[i] += face_delta.normals[i];
     }
     PDEFACE_ASSIGN_OR_RETURN(posed, assemble_avatar(*model_, *avatar_, face, t.recipe, t.gaze.zero() ? nullptr : &t.gaze));
-    out[0] = sparse_morph_target(face_delta.positions, face_delta.normals);
   } else {
     PDEFACE_ASSIGN_OR_RETURN(posed, assemble_avatar(*model_, *avatar_, face_neutral, {}, &t.gaze));
   }
+  // Every part's delta is the assembled avatar's at weight 1 less the neutral's: for the face the
+  // PDE delta plus what seating the lids on the eyeballs changes (assemble_avatar), for the
+  // others the scan shapes, the seam's motion and gaze.
   const size_t head = size_t(avatar_->seam.part) + 1;
   const size_t head_rest = avatar_->parts[size_t(avatar_->seam.part)].vertex_count();
-  for (size_t p = 1; p < neutral_.size(); ++p) {
+  std::vector<float> face_dp, face_dn;
+  for (size_t p = 0; p < neutral_.size(); ++p) {
     const Mesh& a = neutral_[p].mesh;
     const Mesh& b = posed[p].mesh;
-    // One topology for every target: the strip's winding follows the face and must not turn.
-    if (a.indices != b.indices) return internal_error("the avatar's join changed its triangles under " + t.name);
+    if (a.positions.size() != b.positions.size()) return internal_error("the avatar's parts changed under " + t.name);
     std::vector<float> dp(a.positions.size()), dn;
     for (size_t i = 0; i < dp.size(); ++i) dp[i] = b.positions[i] - a.positions[i];
     if (normals_) {
+      // One topology for every target: the rig keeps the neutral's triangles. assemble_avatar
+      // winds the strip by the face's facing, which a target may turn over (AU27 of the refitted
+      // ict-hifi); the strip's vertices are the same, so only the normals are taken again here
+      // with the neutral's winding.
+      const std::vector<float> bn = a.indices == b.indices ? b.normals : area_normals(b.positions, a.indices);
       dn.resize(a.normals.size());
-      for (size_t i = 0; i < dn.size(); ++i) dn[i] = b.normals[i] - a.normals[i];
+      for (size_t i = 0; i < dn.size(); ++i) dn[i] = bn[i] - a.normals[i];
     }
-    if (p == head && !face_delta.positions.empty()) {
+    if (p == head) {
       // The strip's copies of the face's boundary carry the face's own deltas, bit for bit: the
       // face and the head then meet at every weight, not only at 0 and 1.
       for (size_t k = 0; k < boundary_.vertices.size(); ++k) {
         const size_t v = head_rest + k, f = boundary_.vertices[k];
         for (int c = 0; c < 3; ++c) {
-          dp[3 * v + size_t(c)] = face_delta.positions[3 * f + size_t(c)];
-          if (normals_) dn[3 * v + size_t(c)] = face_delta.normals[3 * f + size_t(c)];
+          dp[3 * v + size_t(c)] = face_dp[3 * f + size_t(c)];
+          if (normals_) dn[3 * v + size_t(c)] = face_dn[3 * f + size_t(c)];
         }
       }
     }
     out[p] = sparse_morph_target(dp, dn);
-    out[p].present = !out[p].vertices.empty();
+    // The face has every descriptor's target; the other parts (and the face under gaze) the
+    // targets that move them.
+    out[p].present = (p == 0 && !t.recipe.empty()) || !out[p].vertices.empty();
+    if (p == 0) {
+      face_dp = std::move(dp);
+      face_dn = std::move(dn);
+    }
   }
   return Status::ok();
 }
@@ -200,6 +239,17 @@ Expected<AvatarRigSizes> measure_avatar_rig(const FaceModel& model, const Avatar
     for (const SparseMorphTarget& t : out) listed.push_back(t.present ? uint32_t(std::max<size_t>(t.vertices.size(), 1)) : 0);
     sizes.listed.push_back(std::move(listed));
   }
+  for (const bool arkit : {false, true}) {
+    for (auto& [name, gaze] : all_gaze_targets(arkit)) {
+      RigTargetPlan t;
+      t.name = name;
+      t.gaze = gaze;
+      PDEFACE_RETURN_IF_ERROR(builder.target(t, out));
+      std::vector<uint32_t> listed;
+      for (const SparseMorphTarget& x : out) listed.push_back(x.present ? uint32_t(std::max<size_t>(x.vertices.size(), 1)) : 0);
+      sizes.gaze_listed.emplace_back(gaze, std::move(listed));
+    }
+  }
   return sizes;
 }
 
@@ -241,7 +291,17 @@ size_t avatar_rig_buffer_bound(const FaceModel& model, const AvatarModel& avatar
     bytes += n[p] * 32 + pad4(3 * tris * (n[p] <= 65535 ? 2 : 4));
   }
   for (const RigTargetPlan& t : plan.targets) {
-    if (t.recipe.empty()) {  // gaze: every vertex of the eyes' parts it turns
+    if (t.recipe.empty()) {
+      // Gaze: as measured, or every vertex of the eyes' parts it turns and the face.
+      const std::vector<uint32_t>* listed = nullptr;
+      for (const auto& [gaze, l] : sizes.gaze_listed) {
+        if (exact && gaze == t.gaze) listed = &l;
+      }
+      if (listed) {
+        for (size_t p = 0; p < parts; ++p) bytes += target_bytes(std::min<size_t>((*listed)[p], n[p]), n[p], normals);
+        continue;
+      }
+      bytes += target_bytes(n[0], n[0], normals);
       for (const AvatarEye& eye : avatar.eyes) {
         if (!t.gaze.eyes[eye.centre[0] >= 0 ? 0 : 1].zero()) bytes += target_bytes(n[size_t(eye.part) + 1], n[size_t(eye.part) + 1], normals);
       }

@@ -70,6 +70,9 @@ class AvatarRigBuilder {
 struct AvatarRigSizes {
   Resolution resolution;
   std::vector<std::vector<uint32_t>> listed;  // [descriptor][part], parts as neutral() (the face first)
+  // The gaze targets a plan can hold (AU61..AU64 both eyes, and each eye's), each with its lists:
+  // turned eyes move their parts and, where the lids are seated on them, the face.
+  std::vector<std::pair<Gaze, std::vector<uint32_t>>> gaze_listed;
   std::vector<uint32_t> part_vertices;        // per part at `resolution`, the head with the strip's copies
   size_t boundary_vertices = 0;               // the strip's copies at `resolution`
 };

@@ -1,6 +1,7 @@
 // Avatar rigs (core/avatar_rig.h) and gaze (core/gaze.h) on the bundled ict-hifi model and its
 // companion file: read back from the written glb (plain and meshopt), neutral + sum w_i
-// target_i is assemble_avatar at weights w on every part (the join is linear); the strip's
+// target_i is assemble_avatar at weights w on every part but the face (the join is linear; the
+// face's lid seating is not, and is measured); the strip's
 // copies move with the face at any weights (no crack); each mesh has the targets that move it;
 // the animation drives every mesh; gaze turns the eyes the way its AU says, rigidly.
 #include <algorithm>
@@ -134,7 +135,7 @@ TEST(AvatarRig, PlayedAtAnyMixItIsTheAssembledAvatarOnEveryPart) {
   for (bool meshopt : {false, true}) {
     const std::vector<RigMesh> rig = read_rig(write_and_read(l, *plan, res, meshopt));
     ASSERT_EQ(rig.size(), l.avatar.parts.size() + 1);
-    double worst_mm = 0;
+    double worst_mm = 0, worst_face_mm = 0;
     for (int trial = 0; trial < 4; ++trial) {
       // 3 or 4 of the targets at weights in (0, 1).
       std::vector<size_t> pick(plan->targets.size());
@@ -157,12 +158,20 @@ TEST(AvatarRig, PlayedAtAnyMixItIsTheAssembledAvatarOnEveryPart) {
             << rig[p].name << ": the rig's triangles are the avatar's";
         double d = 0;
         for (size_t i = 0; i < played[p].size(); ++i) d = std::max(d, double(std::abs(played[p][i] - truth[p].mesh.positions[i])));
-        EXPECT_LT(d * 1e3, 1e-3) << rig[p].name << " off the assembled avatar";
-        worst_mm = std::max(worst_mm, d * 1e3);
+        if (p == 0) {
+          // The face: its PDE deltas are linear, seating its lids on the eyeballs
+          // (assemble_avatar's seat_lids_on_eyes) is not: the rig blends the seated lids.
+          EXPECT_LT(d * 1e3, 0.5) << "face off the assembled avatar";
+          worst_face_mm = std::max(worst_face_mm, d * 1e3);
+        } else {
+          EXPECT_LT(d * 1e3, 1e-3) << rig[p].name << " off the assembled avatar";
+          worst_mm = std::max(worst_mm, d * 1e3);
+        }
       }
     }
-    std::printf("avatar rig (%s) played at 4 random mixes of 3-4 AUs: largest distance to assemble_avatar %.7f mm\n",
-                meshopt ? "meshopt" : "plain", worst_mm);
+    std::printf("avatar rig (%s) played at 4 random mixes of 3-4 AUs: largest distance to assemble_avatar %.7f mm "
+                "on the parts but the face, %.4f mm on the face (its lids' seating)\n",
+                meshopt ? "meshopt" : "plain", worst_mm, worst_face_mm);
   }
 }
 
@@ -221,7 +230,8 @@ TEST(AvatarRig, EachMeshHasTheTargetsThatMoveItAndTheAnimationDrivesEveryOne) {
   EXPECT_EQ(names["teeth"], (std::vector<std::string>{"AU27"}));
   EXPECT_EQ(names["eyeball_left"], (std::vector<std::string>{"AU61"}));
   EXPECT_EQ(names["iris_right"], (std::vector<std::string>{"AU61"}));
-  EXPECT_EQ(names["face"].size(), aplan.targets.size() - 1);  // all but AU61
+  // The face: every target (AU61 as well: its lids are seated on the turned eyeballs).
+  EXPECT_EQ(names["face"].size(), aplan.targets.size());
   EXPECT_TRUE(std::find(names["head"].begin(), names["head"].end(), "AU27") != names["head"].end());
   // One channel per mesh with targets, its sampler's output its targets x 3 (cubic) per key.
   const auto& a = f.json.at("animations").at(0);
@@ -303,9 +313,20 @@ TEST(Gaze, EachAuTurnsTheIrisesItsWayAndTheEyeballStaysRigid) {
       }
       EXPECT_LT(worst * 1e3, 1e-4) << c.au << " " << eye << ": not a rigid motion";
     }
-    // The rest of the avatar does not move.
+    // The rest of the avatar does not move, but for the lids, seated on the turned eyeballs
+    // (assemble_avatar): face vertices within 25 mm of an eye's centre.
     EXPECT_EQ(rest[index("teeth")].mesh.positions, turned[index("teeth")].mesh.positions);
-    EXPECT_EQ(rest[0].mesh.positions, turned[0].mesh.positions);
+    const auto& f0 = rest[0].mesh.positions;
+    const auto& f1 = turned[0].mesh.positions;
+    for (size_t i = 0; i < f0.size(); i += 3) {
+      if (f0[i] == f1[i] && f0[i + 1] == f1[i + 1] && f0[i + 2] == f1[i + 2]) continue;
+      double nearest = 1;
+      for (const AvatarEye& eye : l.avatar.eyes) {
+        nearest = std::min(nearest, std::sqrt(std::pow(f0[i] - eye.centre[0], 2) + std::pow(f0[i + 1] - eye.centre[1], 2) +
+                                              std::pow(f0[i + 2] - eye.centre[2], 2)));
+      }
+      ASSERT_LT(nearest, 0.025) << c.au << ": a face vertex far from the eyes moved";
+    }
   }
   // A face-only request naming AU61 is refused as before (no such descriptor).
   FaceRequest face_only;
