@@ -1,5 +1,6 @@
 #include "core/face_mesh.h"
 
+#include "core/avatar_rig.h"
 #include "core/obj_writer.h"
 #include "core/wire_values.h"
 
@@ -91,16 +92,11 @@ Expected<MeshPart> parse_mesh_part(std::string_view s, const std::string& field)
 Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const SurfaceSamples& samples,
                                     const Mesh& mesh, const DescriptorWeights& weights,
                                     const std::map<std::string, double>& named, const Resolution& resolution,
-                                    const FaceEncoding& encoding, size_t* vertices, size_t* triangles) {
+                                    const FaceEncoding& encoding, size_t* vertices, size_t* triangles,
+                                    const Gaze* gaze) {
   if (encoding.format == MeshFormat::kObj) return invalid_argument("the avatar is glb or gltf only", "part");
-  PDEFACE_ASSIGN_OR_RETURN(const std::vector<AvatarMeshPart> parts, assemble_avatar(model, avatar, mesh, weights));
-  // Linear base colours of untextured parts; the skin's is the face's own.
-  std::vector<SceneMaterial> materials(kAvatarMaterialCount);
-  materials[0] = {"skin", {0.8f, 0.62f, 0.52f, 1.0f}, 0.0f, 0.6f, true};
-  materials[1] = {"eye", {0.9f, 0.88f, 0.85f, 1.0f}, 0.0f, 0.15f, false};
-  materials[2] = {"teeth", {0.85f, 0.82f, 0.72f, 1.0f}, 0.0f, 0.3f, false};
-  materials[3] = {"mouth", {0.45f, 0.12f, 0.12f, 1.0f}, 0.0f, 0.5f, true};
-  materials[4] = {"iris", {0.12f, 0.18f, 0.25f, 1.0f}, 0.0f, 0.15f, false};
+  PDEFACE_ASSIGN_OR_RETURN(const std::vector<AvatarMeshPart> parts, assemble_avatar(model, avatar, mesh, weights, gaze));
+  const std::vector<SceneMaterial> materials = avatar_materials();
   std::vector<ScenePart> scene;
   size_t nv = 0, nt = 0;
   for (const AvatarMeshPart& p : parts) {
@@ -113,6 +109,20 @@ Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& a
                   {"aus", named_json(named)},
                   {"resolution", {{"u_per_patch", resolution.u_per_patch}, {"v_samples", resolution.v_samples}}}};
   if (!model.splits.empty()) extras["openings"] = openings_json(mesh_openings(model, samples));
+  if (gaze && !gaze->zero()) {
+    ojson eyes = ojson::object();
+    const char* side[2] = {"left_eye", "right_eye"};
+    for (int e = 0; e < 2; ++e) {
+      const EyeGaze& g = gaze->eyes[e];
+      ojson one = ojson::object();
+      if (g.left != 0) one["AU61"] = g.left;
+      if (g.right != 0) one["AU62"] = g.right;
+      if (g.up != 0) one["AU63"] = g.up;
+      if (g.down != 0) one["AU64"] = g.down;
+      if (!one.empty()) eyes[side[e]] = one;
+    }
+    extras["gaze"] = eyes;
+  }
   scene[0].extras = {{"pdeface", extras}};
   SceneOptions o;
   o.binary = encoding.format == MeshFormat::kGlb;

@@ -5,7 +5,8 @@
 # from its web root. No Draco, glTF writer, meshoptimizer or server code: only these sources
 # (avatar.cpp and avatar_io.cpp: the avatar companion file and assemble_avatar, issue 15).
 set(PDEFACE_WASM_CORE_SOURCES
-  action_units.cpp arkit.cpp avatar.cpp avatar_io.cpp face_model.cpp face_request.cpp fourier_curve.cpp model_io.cpp
+  action_units.cpp arkit.cpp avatar.cpp avatar_io.cpp face_model.cpp face_request.cpp fourier_curve.cpp gaze.cpp
+  model_io.cpp
   pde_patch.cpp status.cpp tessellate.cpp)
 list(TRANSFORM PDEFACE_WASM_CORE_SOURCES PREPEND ${PDEFACE_SOURCE_DIR}/core/)
 
