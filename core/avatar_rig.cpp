@@ -43,6 +43,19 @@ std::vector<SceneMaterial> avatar_materials() {
   return materials;
 }
 
+std::vector<ScenePart> avatar_scene(const std::vector<AvatarMeshPart>& parts, size_t* vertices, size_t* triangles) {
+  std::vector<ScenePart> scene;
+  size_t nv = 0, nt = 0;
+  for (const AvatarMeshPart& p : parts) {
+    scene.push_back({p.name, &p.mesh, int(p.material), nullptr});
+    nv += p.mesh.vertex_count();
+    nt += p.mesh.triangle_count();
+  }
+  if (vertices) *vertices = nv;
+  if (triangles) *triangles = nt;
+  return scene;
+}
+
 Expected<RigPlan> plan_avatar_rig(const FaceModel& model, const std::vector<std::string>& requested,
                                   TargetNaming naming) {
   const bool arkit = naming == TargetNaming::kArkit;
@@ -195,13 +208,8 @@ Expected<std::string> write_avatar_rig(const FaceModel& model, const AvatarModel
   PDEFACE_ASSIGN_OR_RETURN(const AvatarRigBuilder builder,
                            AvatarRigBuilder::create(model, avatar, resolution, options.normals, basis));
   const std::vector<AvatarMeshPart>& parts = builder.neutral();
-  std::vector<ScenePart> scene;
   size_t nv = 0, nt = 0;
-  for (const AvatarMeshPart& p : parts) {
-    scene.push_back({p.name, &p.mesh, int(p.material), nullptr});
-    nv += p.mesh.vertex_count();
-    nt += p.mesh.triangle_count();
-  }
+  std::vector<ScenePart> scene = avatar_scene(parts, &nv, &nt);
   scene[0].extras = options.extras;
   SceneMorphs morphs;
   for (const RigTargetPlan& t : plan.targets) morphs.names.push_back(t.name);

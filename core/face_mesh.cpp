@@ -97,13 +97,8 @@ Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& a
   if (encoding.format == MeshFormat::kObj) return invalid_argument("the avatar is glb or gltf only", "part");
   PDEFACE_ASSIGN_OR_RETURN(const std::vector<AvatarMeshPart> parts, assemble_avatar(model, avatar, mesh, weights, gaze));
   const std::vector<SceneMaterial> materials = avatar_materials();
-  std::vector<ScenePart> scene;
   size_t nv = 0, nt = 0;
-  for (const AvatarMeshPart& p : parts) {
-    scene.push_back({p.name, &p.mesh, int(p.material), nullptr});
-    nv += p.mesh.vertex_count();
-    nt += p.mesh.triangle_count();
-  }
+  std::vector<ScenePart> scene = avatar_scene(parts, &nv, &nt);
   ojson extras = {{"model", model.id},
                   {"part", "avatar"},
                   {"aus", named_json(named)},

@@ -363,14 +363,20 @@ Expected<ojson> add_morph_targets(size_t n, const GltfOptions& options, ViewBuil
   return targets;
 }
 
-// The weights animation's input and output accessors; returns the glTF animations array.
-Expected<ojson> add_animation(const WeightsAnimation& a, ViewBuilder& vb, ojson& accessors) {
+// The animation's key times as an accessor (with the min and max glTF requires of a sampler's
+// input); returns its index.
+Expected<size_t> add_key_times(const WeightsAnimation& a, ViewBuilder& vb, ojson& accessors) {
   ojson in = accessor(kFloat, a.times.size(), "SCALAR");
   in["min"] = {double(a.times.front())};
   in["max"] = {double(a.times.back())};
   PDEFACE_RETURN_IF_ERROR(add_view(vb, in, a.times.data(), a.times.size() * 4, 4, 0, MeshoptMode::kAttributes));
-  const size_t in_index = accessors.size();
   accessors.push_back(in);
+  return accessors.size() - 1;
+}
+
+// The weights animation's input and output accessors; returns the glTF animations array.
+Expected<ojson> add_animation(const WeightsAnimation& a, ViewBuilder& vb, ojson& accessors) {
+  PDEFACE_ASSIGN_OR_RETURN(const size_t in_index, add_key_times(a, vb, accessors));
   ojson out = accessor(kFloat, a.values.size(), "SCALAR");
   PDEFACE_RETURN_IF_ERROR(add_view(vb, out, a.values.data(), a.values.size() * 4, 4, 0, MeshoptMode::kAttributes));
   const size_t out_index = accessors.size();
@@ -655,12 +661,7 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
         return invalid_argument("times must be finite, >= 0 and strictly increasing", "animation.times");
       }
     }
-    ojson in = accessor(kFloat, a.times.size(), "SCALAR");
-    in["min"] = {double(a.times.front())};
-    in["max"] = {double(a.times.back())};
-    PDEFACE_RETURN_IF_ERROR(add_view(vb, in, a.times.data(), a.times.size() * 4, 4, 0, MeshoptMode::kAttributes));
-    const size_t in_index = accessors.size();
-    accessors.push_back(in);
+    PDEFACE_ASSIGN_OR_RETURN(const size_t in_index, add_key_times(a, vb, accessors));
     ojson channels = ojson::array(), samplers = ojson::array();
     for (size_t pi = 0; pi < parts.size(); ++pi) {
       const std::vector<size_t>& cols = part_target_index[pi];

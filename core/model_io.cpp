@@ -188,8 +188,8 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
     return corrupt("truncated or padded (payload size " + std::to_string(stored_len) + " does not match the file)");
   }
   if (raw_len > kMaxModelFileBytes) return corrupt("payload size over the cap");
-  ByteReader t(bytes.substr(bytes.size() - kTrailerBytes));
-  const uint32_t want_crc = uint32_t(t.u16()) | uint32_t(t.u16()) << 16;
+  ByteReader trailer(bytes.substr(bytes.size() - kTrailerBytes));
+  const uint32_t want_crc = uint32_t(trailer.u16()) | uint32_t(trailer.u16()) << 16;
   const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - kTrailerBytes));
   if (uint32_t(crc) != want_crc) return corrupt("checksum mismatch");
 
