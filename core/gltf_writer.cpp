@@ -390,6 +390,25 @@ Expected<ojson> add_animation(const WeightsAnimation& a, ViewBuilder& vb, ojson&
   return animations;
 }
 
+// The document's tail, shared by the face, rig and scene writers: animations (when any),
+// accessors, views and buffers (the data embedded as base64 in .gltf; the meshopt fallback).
+void add_data(ojson& gltf, ojson animations, ojson accessors, ViewBuilder& vb, bool binary, bool meshopt) {
+  if (!animations.is_null()) gltf["animations"] = std::move(animations);
+  gltf["accessors"] = std::move(accessors);
+  gltf["bufferViews"] = vb.views();
+  const std::string& bin = vb.bin();
+  ojson buffers = ojson::array();
+  if (!binary) {
+    buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
+  } else {
+    buffers.push_back({{"byteLength", bin.size()}});
+  }
+  if (meshopt) {
+    buffers.push_back({{"byteLength", vb.fallback_bytes()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
+  }
+  gltf["buffers"] = buffers;
+}
+
 // The glTF document around the primitive: asset, extensions, scene, node, mesh (weights and
 // extras), material, animations, accessors, views and buffers.
 ojson gltf_document(const GltfOptions& options, ojson prim, ojson animations, ojson accessors, ViewBuilder& vb) {
@@ -430,20 +449,7 @@ ojson gltf_document(const GltfOptions& options, ojson prim, ojson animations, oj
                         {"pbrMetallicRoughness",
                          {{"baseColorFactor", {0.8, 0.62, 0.52, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.6}}},
                         {"doubleSided", true}}};
-  if (!animations.is_null()) gltf["animations"] = std::move(animations);
-  gltf["accessors"] = std::move(accessors);
-  gltf["bufferViews"] = vb.views();
-  const std::string& bin = vb.bin();
-  ojson buffers = ojson::array();
-  if (!options.binary) {
-    buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
-  } else {
-    buffers.push_back({{"byteLength", bin.size()}});
-  }
-  if (options.meshopt) {
-    buffers.push_back({{"byteLength", vb.fallback_bytes()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
-  }
-  gltf["buffers"] = buffers;
+  add_data(gltf, std::move(animations), std::move(accessors), vb, options.binary, options.meshopt);
   return gltf;
 }
 
@@ -730,20 +736,7 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     mats.push_back(j);
   }
   gltf["materials"] = std::move(mats);
-  if (!animations.is_null()) gltf["animations"] = std::move(animations);
-  gltf["accessors"] = std::move(accessors);
-  gltf["bufferViews"] = vb.views();
-  const std::string& bin = vb.bin();
-  ojson buffers = ojson::array();
-  if (!options.binary) {
-    buffers.push_back({{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64_encode(bin)}});
-  } else {
-    buffers.push_back({{"byteLength", bin.size()}});
-  }
-  if (options.meshopt) {
-    buffers.push_back({{"byteLength", vb.fallback_bytes()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
-  }
-  gltf["buffers"] = buffers;
+  add_data(gltf, std::move(animations), std::move(accessors), vb, options.binary, options.meshopt);
   if (!options.binary) return gltf.dump();
   return pack_glb(gltf, std::move(vb.bin()));
 }
