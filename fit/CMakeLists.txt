@@ -3,6 +3,7 @@
 find_package(PNG REQUIRED)
 add_library(pdeface_fit STATIC
   avatar_build.cpp
+  bands.cpp
   curve_extraction.cpp
   face_metrics.cpp
   fit_config.cpp

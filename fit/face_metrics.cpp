@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <unordered_map>
 
 #include <Eigen/Geometry>
 
@@ -19,6 +21,59 @@ Eigen::Vector3d face_cross(const Mesh& m, size_t t) {
                         c = mesh_position(m, m.indices[3 * t + 2]);
   return (b - a).cross(c - a);
 }
+
+// The angle (deg) between unit vector n and the direction of sum (NaN when sum vanishes).
+double angle_to_mean(const Eigen::Vector3d& n, const Eigen::Vector3d& sum) {
+  if (!(sum.norm() > 0) || !(n.norm() > 0)) return std::numeric_limits<double>::quiet_NaN();
+  return std::atan2(n.cross(sum).norm(), n.dot(sum)) * 180.0 / M_PI;
+}
+
+// Undirected edges of a triangle list, each with the number of triangles using it.
+std::map<std::pair<int, int>, int> edge_uses(const Eigen::MatrixX3i& triangles) {
+  std::map<std::pair<int, int>, int> uses;
+  for (Eigen::Index t = 0; t < triangles.rows(); ++t) {
+    for (int e = 0; e < 3; ++e) {
+      const int a = triangles(t, e), b = triangles(t, (e + 1) % 3);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  return uses;
+}
+
+// Points in cubic cells of one size: the indices within a radius of a point.
+class PointGrid {
+ public:
+  PointGrid(const Eigen::MatrixX3d& points, const std::vector<int>& ids, double cell) : points_(points), cell_(cell) {
+    for (int i : ids) cells_[key(cell_of(points.row(i).transpose()))].push_back(i);
+  }
+  template <typename F>
+  void within(const Eigen::Vector3d& p, double radius, F&& visit) const {
+    const Eigen::Vector3i c = cell_of(p);
+    const int reach = int(std::ceil(radius / cell_));
+    for (int dx = -reach; dx <= reach; ++dx) {
+      for (int dy = -reach; dy <= reach; ++dy) {
+        for (int dz = -reach; dz <= reach; ++dz) {
+          auto it = cells_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (int i : it->second) {
+            if ((points_.row(i).transpose() - p).squaredNorm() <= radius * radius) visit(i);
+          }
+        }
+      }
+    }
+  }
+
+ private:
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const {
+    return {int(std::floor(p.x() / cell_)), int(std::floor(p.y() / cell_)), int(std::floor(p.z() / cell_))};
+  }
+  static int64_t key(const Eigen::Vector3i& c) {
+    return (int64_t(c.x() + (1 << 20)) << 42) | (int64_t(c.y() + (1 << 20)) << 21) | int64_t(c.z() + (1 << 20));
+  }
+  const Eigen::MatrixX3d& points_;
+  double cell_;
+  std::unordered_map<int64_t, std::vector<int>> cells_;
+};
 
 }  // namespace
 
@@ -142,6 +197,120 @@ Expected<int> folded_triangles(const Mesh& neutral, const Mesh& posed) {
     folded += a.dot(b) < 0;
   }
   return folded;
+}
+
+std::vector<double> one_ring_roughness(const Eigen::MatrixX3d& normals, const Eigen::MatrixX3i& triangles) {
+  const Eigen::Index n = normals.rows();
+  Eigen::MatrixX3d sum = Eigen::MatrixX3d::Zero(n, 3);
+  for (const auto& [edge, uses] : edge_uses(triangles)) {
+    sum.row(edge.first) += normals.row(edge.second);
+    sum.row(edge.second) += normals.row(edge.first);
+  }
+  std::vector<double> out(static_cast<size_t>(n));
+  for (Eigen::Index v = 0; v < n; ++v) out[size_t(v)] = angle_to_mean(normals.row(v).transpose(), sum.row(v).transpose());
+  return out;
+}
+
+std::vector<char> away_from_boundary(int vertex_count, const Eigen::MatrixX3i& triangles, int rings) {
+  const std::map<std::pair<int, int>, int> uses = edge_uses(triangles);
+  std::vector<int> dist(static_cast<size_t>(vertex_count), -1);  // rings from the boundary; -1 unknown
+  std::vector<int> front;
+  for (const auto& [edge, count] : uses) {
+    if (count != 1) continue;
+    for (int v : {edge.first, edge.second}) {
+      if (dist[size_t(v)] < 0) dist[size_t(v)] = 0, front.push_back(v);
+    }
+  }
+  std::vector<std::vector<int>> ring(static_cast<size_t>(vertex_count));
+  for (const auto& [edge, count] : uses) {
+    ring[size_t(edge.first)].push_back(edge.second);
+    ring[size_t(edge.second)].push_back(edge.first);
+  }
+  for (int r = 1; r < rings && !front.empty(); ++r) {
+    std::vector<int> next;
+    for (int v : front) {
+      for (int w : ring[size_t(v)]) {
+        if (dist[size_t(w)] < 0) dist[size_t(w)] = r, next.push_back(w);
+      }
+    }
+    front = std::move(next);
+  }
+  std::vector<char> out(static_cast<size_t>(vertex_count), 0);
+  for (int v = 0; v < vertex_count; ++v) out[size_t(v)] = !ring[size_t(v)].empty() && dist[size_t(v)] < 0;
+  return out;
+}
+
+double one_ring_p99(const Eigen::MatrixX3d& normals, const Eigen::MatrixX3i& triangles, const std::vector<int>& region) {
+  const std::vector<double> r = one_ring_roughness(normals, triangles);
+  std::vector<double> picked;
+  picked.reserve(region.size());
+  for (int v : region) {
+    if (std::isfinite(r[size_t(v)])) picked.push_back(r[size_t(v)]);
+  }
+  return percentile(std::move(picked), 0.99);
+}
+
+Eigen::MatrixX3d mesh_positions(const Mesh& mesh) {
+  Eigen::MatrixX3d p(Eigen::Index(mesh.vertex_count()), 3);
+  for (Eigen::Index i = 0; i < p.rows(); ++i) p.row(i) = mesh_position(mesh, uint32_t(i)).transpose();
+  return p;
+}
+
+Eigen::MatrixX3d mesh_normals(const Mesh& mesh) {
+  Eigen::MatrixX3d n(Eigen::Index(mesh.vertex_count()), 3);
+  for (Eigen::Index i = 0; i < n.rows(); ++i) {
+    for (int d = 0; d < 3; ++d) n(i, d) = mesh.normals[size_t(3 * i + d)];
+  }
+  return n;
+}
+
+Eigen::MatrixX3i mesh_triangles(const Mesh& mesh) {
+  Eigen::MatrixX3i t(Eigen::Index(mesh.triangle_count()), 3);
+  for (Eigen::Index i = 0; i < t.rows(); ++i) {
+    for (int d = 0; d < 3; ++d) t(i, d) = int(mesh.indices[size_t(3 * i + d)]);
+  }
+  return t;
+}
+
+SmoothSkin smooth_skin_roughness(const Eigen::MatrixX3d& scan_points, const Eigen::MatrixX3d& scan_normals,
+                                 const std::vector<int>& candidates, const Mesh& pde, const MeshBvh& pde_bvh,
+                                 double radius_m) {
+  SmoothSkin out;
+  // The PDE shading normal at each candidate's closest point, stored per scan vertex.
+  Eigen::MatrixX3d pde_normals = Eigen::MatrixX3d::Zero(scan_points.rows(), 3);
+  for (int v : candidates) {
+    const SurfaceHit h = pde_bvh.closest_point(scan_points.row(v).transpose());
+    if (h.valid()) pde_normals.row(v) = interpolated_normal(pde, h).transpose();
+  }
+  const PointGrid grid(scan_points, candidates, radius_m);
+  std::vector<double> scan_r, pde_r;
+  scan_r.reserve(candidates.size());
+  pde_r.reserve(candidates.size());
+  for (int v : candidates) {
+    Eigen::Vector3d scan_sum = Eigen::Vector3d::Zero(), pde_sum = Eigen::Vector3d::Zero();
+    grid.within(scan_points.row(v).transpose(), radius_m, [&](int w) {
+      scan_sum += scan_normals.row(w).transpose();
+      pde_sum += pde_normals.row(w).transpose();
+    });
+    scan_r.push_back(angle_to_mean(scan_normals.row(v).transpose(), scan_sum));
+    pde_r.push_back(angle_to_mean(pde_normals.row(v).transpose(), pde_sum));
+  }
+  std::vector<double> finite;
+  for (double r : scan_r) {
+    if (std::isfinite(r)) finite.push_back(r);
+  }
+  const double median = percentile(finite, 0.5);
+  std::vector<double> scan_smooth, pde_smooth;
+  for (size_t i = 0; i < scan_r.size(); ++i) {
+    if (!(scan_r[i] <= median) || !std::isfinite(pde_r[i])) continue;
+    scan_smooth.push_back(scan_r[i]);
+    pde_smooth.push_back(pde_r[i]);
+  }
+  out.points = int(scan_smooth.size());
+  out.scan_p95_deg = percentile(scan_smooth, 0.95);
+  out.pde_p95_deg = percentile(pde_smooth, 0.95);
+  out.ratio = out.scan_p95_deg > 0 ? out.pde_p95_deg / out.scan_p95_deg : std::numeric_limits<double>::quiet_NaN();
+  return out;
 }
 
 }  // namespace pdeface::fit

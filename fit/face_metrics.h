@@ -83,4 +83,45 @@ PdeToScan pde_to_scan(const Eigen::MatrixX3d& pde_vertices, const MeshBvh& scan_
 // either are not counted. Invalid argument when the index buffers differ.
 Expected<int> folded_triangles(const Mesh& neutral, const Mesh& posed);
 
+// Band measures: how rough a surface's shading is, so that bands (row-to-row steps of the
+// normals across a face, at rest or in motion) show as a figure.
+//
+// One-ring roughness at a vertex: the angle (deg) between its normal and the mean of the
+// normals of its one-ring (the vertices sharing an edge with it). `normals` V x 3 unit (a
+// Mesh's shading normals, or area_weighted_normals of a scan); NaN where a vertex has no
+// neighbour or the neighbours' mean vanishes. Returns V values.
+std::vector<double> one_ring_roughness(const Eigen::MatrixX3d& normals, const Eigen::MatrixX3i& triangles);
+
+// Flags (one per vertex of `vertex_count`) of the vertices at least `rings` edges away from
+// every boundary vertex (a vertex on an edge that only one triangle uses); 0 for vertices no
+// triangle uses.
+std::vector<char> away_from_boundary(int vertex_count, const Eigen::MatrixX3i& triangles, int rings);
+
+// The p99 of one_ring_roughness over the vertices of `region` (indices; NaN values skipped):
+// the figure the one-ring ratio divides, a pose's over its own neutral's on the same region.
+double one_ring_p99(const Eigen::MatrixX3d& normals, const Eigen::MatrixX3i& triangles, const std::vector<int>& region);
+
+// A Mesh's positions, normals and triangles as Eigen matrices.
+Eigen::MatrixX3d mesh_positions(const Mesh& mesh);
+Eigen::MatrixX3d mesh_normals(const Mesh& mesh);
+Eigen::MatrixX3i mesh_triangles(const Mesh& mesh);
+
+struct SmoothSkin {
+  int points = 0;           // candidates measured (smoother than the scan's median)
+  double scan_p95_deg = 0;  // the scan's roughness over them
+  double pde_p95_deg = 0;   // the PDE's at the same points
+  double ratio = 0;         // pde over scan; NaN when nothing qualifies
+};
+
+// Smooth-skin roughness at `radius_m` (3 mm): at each candidate scan vertex v (indices into
+// scan_points, V x 3 m), the scan's roughness is the angle between its normal (scan_normals,
+// unit) and the mean scan normal over the candidates within radius_m of v; the PDE's is the
+// same angle between the PDE shading normal at v's closest PDE point (interpolated_normal) and
+// the mean of those normals over the same neighbours. Both are read where the scan is smoother
+// than its median (cheeks, forehead: where a band shows most): p95 of each, and PDE over scan.
+// A surface against itself measures 1.
+SmoothSkin smooth_skin_roughness(const Eigen::MatrixX3d& scan_points, const Eigen::MatrixX3d& scan_normals,
+                                 const std::vector<int>& candidates, const Mesh& pde, const MeshBvh& pde_bvh,
+                                 double radius_m = 3e-3);
+
 }  // namespace pdeface::fit

@@ -411,6 +411,13 @@ Status parse_fit_options(const json& j, FitConfig& c) {
   PDEFACE_RETURN_IF_ERROR(get_number(j, "quantum_mm", "", c.quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_quantum_mm", "", c.descriptor_quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_int(j, "descriptor_modes", "", c.descriptor_modes, -1, kMaxModes));
+  if (j.contains("descriptor_rounding")) {
+    const json& r = j.at("descriptor_rounding");
+    if (!r.is_string() || (r != "nearest" && r != "smooth")) {
+      return invalid_argument("must be \"nearest\" or \"smooth\"", "descriptor_rounding");
+    }
+    c.descriptor_smooth_rounding = r == "smooth";
+  }
   PDEFACE_RETURN_IF_ERROR(get_int(j, "uv_modes", "", c.uv_modes, -1, kMaxModes));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "uv_quantum", "", c.uv_quantum, 0, 1));
   if (j.contains("uv")) {

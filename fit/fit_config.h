@@ -128,6 +128,10 @@ struct FitConfig {
   double quantum_mm = 0;                      // >0: neutral coefficients rounded to 2^k m <= quantum (smaller files)
   double descriptor_quantum_mm = 0;           // >0: the same for descriptor deltas
   int descriptor_modes = -1;                  // >=0: descriptor coefficients of higher modes are set to zero
+  // Descriptor rounding: false rounds each coefficient to the nearest step; true picks, per
+  // coefficient, the step below or above on every run of neighbouring curves so that the
+  // rounding error varies smoothly from curve to curve (no row-to-row steps, i.e. bands).
+  bool descriptor_smooth_rounding = false;
   int uv_modes = -1;                          // >=0: UV coefficients of higher modes are set to zero
   double uv_quantum = 0;                      // >0: UV coefficients rounded to 2^k <= uv_quantum (UV units)
   FitMethod method = FitMethod::kCurves;

@@ -1,6 +1,7 @@
 #include "fit/fit_model.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -385,6 +386,77 @@ std::vector<Descriptor> sparse_descriptors(const FitConfig& config, const Source
   return out;
 }
 
+// Rounds x (values in steps) to an integer within one step, floor or ceiling, choosing along
+// the sequence so that the rounding errors e_i have the smallest sum of squared second
+// differences (e_{i-1} - 2 e_i + e_{i+1})^2 plus a small pull (1/16) to the nearest value: the
+// error then bends smoothly along the sequence instead of jumping between neighbours. Dynamic
+// programming over the last two choices (4 states).
+std::vector<double> smooth_round(const std::vector<double>& x) {
+  const size_t n = x.size();
+  std::vector<double> out(n);
+  if (n < 3) {
+    for (size_t i = 0; i < n; ++i) out[i] = std::round(x[i]);
+    return out;
+  }
+  auto err = [&](size_t i, int c) { return std::floor(x[i]) + c - x[i]; };
+  auto pull = [&](size_t i, int c) { return err(i, c) * err(i, c) / 16.0; };
+  // cost[s]: state s = (choice at i-1) * 2 + (choice at i); back[i][s]: choice at i-2.
+  std::vector<std::array<double, 4>> cost(n);
+  std::vector<std::array<int, 4>> back(n);
+  for (int a = 0; a < 2; ++a) {
+    for (int b = 0; b < 2; ++b) cost[1][a * 2 + b] = pull(0, a) + pull(1, b);
+  }
+  for (size_t i = 2; i < n; ++i) {
+    for (int b = 0; b < 2; ++b) {
+      for (int c = 0; c < 2; ++c) {
+        double best = 1e300;
+        int arg = 0;
+        for (int a = 0; a < 2; ++a) {
+          const double d2 = err(i - 2, a) - 2 * err(i - 1, b) + err(i, c);
+          const double total = cost[i - 1][a * 2 + b] + d2 * d2;
+          if (total < best) best = total, arg = a;
+        }
+        cost[i][b * 2 + c] = best + pull(i, c);
+        back[i][b * 2 + c] = arg;
+      }
+    }
+  }
+  int s = 0;
+  for (int k = 1; k < 4; ++k) {
+    if (cost[n - 1][k] < cost[n - 1][s]) s = k;
+  }
+  int b = s / 2, c = s % 2;
+  for (size_t i = n - 1; i >= 2; --i) {
+    out[i] = std::floor(x[i]) + c;
+    const int a = back[i][b * 2 + c];
+    c = b;
+    b = a;
+  }
+  out[1] = std::floor(x[1]) + c;
+  out[0] = std::floor(x[0]) + b;
+  return out;
+}
+
+// A descriptor's deltas rounded to `step` (m) with smooth_round along every run of
+// neighbouring patch curves (rows r, r + 1, ... up to the last patch curve), per coefficient;
+// the margin rows of the openings (after the patch curves) round to the nearest step.
+void smooth_snap(Descriptor& d, double step, int last_patch_curve) {
+  size_t start = 0;
+  while (start < d.rows.size()) {
+    size_t end = start + 1;
+    while (end < d.rows.size() && d.rows[end] == d.rows[end - 1] + 1 && d.rows[end] <= last_patch_curve) ++end;
+    for (Eigen::Index k = 0; k < d.delta.cols(); ++k) {
+      std::vector<double> x;
+      for (size_t r = start; r < end; ++r) x.push_back(d.delta(Eigen::Index(r), k) / step);
+      const std::vector<double> q = d.rows[start] <= last_patch_curve ? smooth_round(x) : std::vector<double>{};
+      for (size_t r = start; r < end; ++r) {
+        d.delta(Eigen::Index(r), k) = step * (q.empty() ? std::round(x[r - start]) : q[r - start]);
+      }
+    }
+    start = end;
+  }
+}
+
 // Step 6, size options: the q16 file step is a power of two, so values rounded to a coarser
 // power of two share low zero bits that deflate removes; zeroed high modes cost almost nothing.
 void apply_size_options(const FitConfig& config, FaceModel& model) {
@@ -402,7 +474,12 @@ void apply_size_options(const FitConfig& config, FaceModel& model) {
   snap(model.neutral, config.quantum_mm * 1e-3);
   for (Descriptor& d : model.descriptors) {
     cap_modes(d.delta, 3, config.descriptor_modes);
-    snap(d.delta, config.descriptor_quantum_mm * 1e-3);
+    if (config.descriptor_smooth_rounding && config.descriptor_quantum_mm > 0) {
+      const double q = config.descriptor_quantum_mm * 1e-3;
+      smooth_snap(d, std::ldexp(1.0, int(std::floor(std::log2(q)))), 3 * model.patch_count());
+    } else {
+      snap(d.delta, config.descriptor_quantum_mm * 1e-3);
+    }
   }
   if (model.uv.size() > 0) {
     cap_modes(model.uv, 2, config.uv_modes);

@@ -15,6 +15,7 @@
 #include "core/face_request.h"
 #include "core/model_io.h"
 #include "core/tessellate.h"
+#include "fit/bands.h"
 #include "fit/face_metrics.h"
 #include "fit/obj_reader.h"
 #include "fit/render.h"
@@ -433,6 +434,9 @@ struct ReportFigures {
   double crease_p95 = 0, crease_max = 0;
   int folded_worst = 0;
   std::string folded_worst_name;
+  double normal_away_median = 0, normal_away_p95 = 0, weld_p95 = 0;  // NaN when not measured
+  double one_ring_worst = 0, smooth_skin_worst = 0;                  // fit/bands.h
+  std::string one_ring_worst_name, smooth_skin_worst_name;
 };
 
 // report.json's goals: each of config.goals against its figure.
@@ -468,6 +472,15 @@ ordered_json goals_json(const FitConfig& config, const ReportFigures& f) {
   goal("crease_max_deg", "crease max (deg) <=", f.crease_max, true);
   goal("folded_triangles", "folded triangles, worst AU at 0.25 / 0.5 / 1, expression or preset <=", double(f.folded_worst), true,
        f.folded_worst_name);
+  // Issue 25: features away from the rims, the welds, and the bands.
+  goal("normal_error_away_median_deg", "normal error median, visible, > 3 mm from the rims (deg) <=", f.normal_away_median,
+       true);
+  goal("normal_error_away_p95_deg", "normal error p95, visible, > 3 mm from the rims (deg) <=", f.normal_away_p95, true);
+  goal("weld_crease_p95_deg", "weld crease p95 (deg) <=", f.weld_p95, true);
+  goal("one_ring_ratio", "one-ring roughness ratio, worst descriptor at 0.5 / 1 or preset <=", f.one_ring_worst, true,
+       f.one_ring_worst_name);
+  goal("smooth_skin_ratio", "smooth-skin roughness PDE / scan, neutral, worst descriptor at 1 or preset <=",
+       f.smooth_skin_worst, true, f.smooth_skin_worst_name);
   return goals;
 }
 
@@ -552,6 +565,7 @@ std::string report_markdown(const ordered_json& j, const ReportFigures& f, const
           " (UV units).\n\n";
   }
   md += viewer_markdown(j);
+  if (j.contains("bands")) md += bands_markdown(j["bands"]);
   std::string au_rows_viewer;
   md += "## Action units at weight 1\n\n";
   md += "RMS / p95 / max against each AU's own source mesh; ratio = RMS / neutral RMS; motion = median relative error "
@@ -883,6 +897,7 @@ Expected<FoldedTriangles> count_folded_triangles(const FaceModel& model, const R
 struct InnerFace {
   std::vector<int> inner;        // inner-face vertices (none without landmarks.inner_face)
   std::vector<char> on_surface;  // per source vertex: on a face triangle
+  std::vector<Eigen::Vector2d> hull;  // front-view hull of the landmarks (projection parameters)
   int inner_visible = 0;
   double coverage = 0, coverage_all = 0;
   ordered_json json;
@@ -895,7 +910,8 @@ InnerFace measure_inner_face(const FitConfig& config, const SourceData& src, con
   for (int v : config.inner_face) {
     if (v < src.neutral.vertex_count()) marks.push_back(src.curves.projection.parameters(nv.row(v).transpose()));
   }
-  const std::vector<Eigen::Vector2d> hull = convex_hull(marks);
+  f.hull = convex_hull(marks);
+  const std::vector<Eigen::Vector2d>& hull = f.hull;
   f.on_surface.assign(size_t(src.neutral.vertex_count()), 0);
   for (int t : src.surface_ids) {
     for (int c = 0; c < 3; ++c) f.on_surface[size_t(src.neutral.triangles(t, c))] = 1;
@@ -1488,6 +1504,10 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   PDEFACE_ASSIGN_OR_RETURN(const FoldedTriangles folded, count_folded_triangles(model, res, fold_subjects));
   j["folded_triangles"] = folded.json;
   const int folded_worst = folded.worst;
+  say("measuring bands");
+  BandInputs band_inputs{&model, &src, inner_face.hull, face_tris, measured, both.visible};
+  PDEFACE_ASSIGN_OR_RETURN(const Bands bands, measure_bands(band_inputs));
+  j["bands"] = bands.json;
   const std::string folded_worst_name = folded.worst_name;
   const double motion_median = median(au_medians);
   j["motion_summary"] = {{"median_of_au_medians", au_medians.empty() ? ordered_json() : ordered_json(round_to(motion_median, 4))},
@@ -1526,6 +1546,14 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   figures.crease_max = crease_max;
   figures.folded_worst = folded_worst;
   figures.folded_worst_name = folded_worst_name;
+  auto figure = [](const ordered_json& x) { return x.is_number() ? x.get<double>() : std::nan(""); };
+  figures.normal_away_median = figure(viewer.normal_error["away_from_rims"]["median"]);
+  figures.normal_away_p95 = figure(viewer.normal_error["away_from_rims"]["p95"]);
+  figures.weld_p95 = j.contains("weld_creases") ? figure(j["weld_creases"]["p95"]) : std::nan("");
+  figures.one_ring_worst = bands.worst_one_ring;
+  figures.one_ring_worst_name = bands.worst_one_ring_name;
+  figures.smooth_skin_worst = bands.worst_smooth;
+  figures.smooth_skin_worst_name = bands.worst_smooth_name;
   j["goals"] = goals_json(config, figures);
 
   PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / "report.json").string(), j.dump(2) + "\n"));

@@ -9,7 +9,8 @@ add_executable(pdeface_fit_tests
 )
 target_compile_options(pdeface_fit_tests PRIVATE ${PDEFACE_WARNINGS})
 target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data"
-                           PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+                           PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+                           PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 target_link_libraries(pdeface_fit_tests PRIVATE pdeface_fit GTest::gtest_main)
 gtest_discover_tests(pdeface_fit_tests DISCOVERY_TIMEOUT 60)
 

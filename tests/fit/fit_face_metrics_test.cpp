@@ -1,11 +1,15 @@
 // Properties of the viewer-side measures (fit/face_metrics.h): a surface measured against
 // itself has no normal error and no distance, turned-over normals measure 180 degrees, a
-// sheet over a hole shows in PDE -> scan, a triangle turned inside out is counted as folded.
+// sheet over a hole shows in PDE -> scan, a triangle turned inside out is counted as folded;
+// the band measures (one-ring ratio, smooth-skin roughness) read 1 for a smooth change and
+// more for rows stepped apart, on a grid and on the bundled ict-hifi model.
 #include <cmath>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "core/model_io.h"
+#include "core/tessellate.h"
 #include "fit/face_metrics.h"
 
 namespace pdeface::fit {
@@ -169,5 +173,104 @@ TEST(FaceMetrics, PercentileIsNearestRank) {
   EXPECT_TRUE(std::isnan(percentile({}, 0.5)));
 }
 
+// The grid of `grid` with every `period`-th row of vertices raised by `step` m: a band.
+TriangleMesh banded(TriangleMesh m, int n, int period, double step) {
+  for (int r = 0; r < n; r += period) {
+    for (int c = 0; c < n; ++c) m.vertices(r * n + c, 2) += step;
+  }
+  return m;
+}
+
+std::vector<int> front_interior(const Eigen::MatrixX3d& normals, const Eigen::MatrixX3i& triangles) {
+  const std::vector<char> inside = away_from_boundary(int(normals.rows()), triangles, 2);
+  std::vector<int> out;
+  for (Eigen::Index v = 0; v < normals.rows(); ++v) {
+    if (inside[size_t(v)] && normals(v, 2) > 0) out.push_back(int(v));
+  }
+  return out;
+}
+
+TEST(FaceMetrics, AwayFromBoundaryLeavesOutTheOuterRings) {
+  const TriangleMesh m = grid(9, 0.05);
+  const std::vector<char> two = away_from_boundary(m.vertex_count(), m.triangles, 2);
+  int kept = 0;
+  for (char c : two) kept += c;
+  EXPECT_EQ(kept, 5 * 5);  // rows and columns 2..6
+  EXPECT_EQ(two[size_t(1 * 9 + 4)], 0);
+  EXPECT_EQ(two[size_t(2 * 9 + 2)], 1);
+}
+
+TEST(FaceMetrics, OneRingRatioIsOneForASmoothChangeAndMoreForBands) {
+  // A wavy sheet (waves about 100 mm long, 4 mm high) whose sharpest bends set the p99.
+  const int n = 61;
+  TriangleMesh rest = grid(n, 0.05);
+  for (Eigen::Index v = 0; v < rest.vertices.rows(); ++v) {
+    rest.vertices(v, 2) = 0.004 * std::sin(60 * rest.vertices(v, 0)) * std::cos(50 * rest.vertices(v, 1));
+  }
+  const Eigen::MatrixX3d rest_n = area_weighted_normals(rest.vertices, rest.triangles);
+  const std::vector<int> region = front_interior(rest_n, rest.triangles);
+  const double base = one_ring_p99(rest_n, rest.triangles, region);
+  ASSERT_GT(base, 0);
+  // A smooth change (the sheet stretched 5 % down the face) keeps the ratio near 1.
+  TriangleMesh moved = rest;
+  moved.vertices.col(1) *= 1.05;
+  const double smooth = one_ring_p99(area_weighted_normals(moved.vertices, moved.triangles), moved.triangles, region);
+  EXPECT_LT(smooth / base, 1.05) << smooth / base;
+  EXPECT_GT(smooth / base, 0.9);
+  // The same change with every fourth row 0.1 mm higher: bands (1.7 mm rows here).
+  const TriangleMesh bands = banded(moved, n, 4, 1e-4);
+  const double stepped = one_ring_p99(area_weighted_normals(bands.vertices, bands.triangles), bands.triangles, region);
+  EXPECT_GT(stepped / base, 1.5) << stepped / base;
+}
+
+TEST(FaceMetrics, SmoothSkinOfASurfaceAgainstItselfIsOneAndBandsRaiseIt) {
+  const int n = 61;
+  const TriangleMesh scan = grid(n, 0.05);
+  const Eigen::MatrixX3d scan_n = area_weighted_normals(scan.vertices, scan.triangles);
+  const std::vector<int> candidates = front_interior(scan_n, scan.triangles);
+  const PdeSurface same = as_pde(scan, scan_n);
+  const SmoothSkin s = smooth_skin_roughness(scan.vertices, scan_n, candidates, same.mesh, same.bvh);
+  EXPECT_GT(s.points, int(candidates.size()) / 3);
+  EXPECT_NEAR(s.ratio, 1.0, 1e-3);  // float positions and normals
+  const TriangleMesh b = banded(scan, n, 4, 1e-4);
+  const PdeSurface bands = as_pde(b, area_weighted_normals(b.vertices, b.triangles));
+  const SmoothSkin t = smooth_skin_roughness(scan.vertices, scan_n, candidates, bands.mesh, bands.bvh);
+  EXPECT_GT(t.ratio, 1.5);
+}
+
+// The bundled ict-hifi model at the served resolution: a smooth pose made of it (the face
+// stretched 3 % down, as one descriptor over every curve) measures a one-ring ratio within
+// the goal (1.05); the same pose with every other curve stepped 0.2 mm forward (a
+// deliberately banded model: one step of the bundled descriptors' rounding) fails it. The model's own AU12 is measured too (finite).
+TEST(FaceMetrics, OneRingRatioOnTheBundledModelFailsWhenItsRowsAreBanded) {
+  Expected<FaceModel> model = load_model_file(std::string(PDEFACE_MODELS_DIR) + "/ict-hifi.pdef");
+  ASSERT_TRUE(model) << model.status().to_string();
+  auto ratio = [&](const FaceModel& m, int descriptor) {
+    Expected<FaceBasis> basis = FaceBasis::create(m, Resolution{});
+    EXPECT_TRUE(basis) << basis.status().to_string();
+    const Mesh rest = build_mesh(basis->neutral(), m.metres_per_unit(), Resolution{}.u_per_patch);
+    const Mesh posed = build_mesh(basis->evaluate({{descriptor, 1.0}}), m.metres_per_unit(), Resolution{}.u_per_patch);
+    const Eigen::MatrixX3i tris = mesh_triangles(rest);
+    const std::vector<int> region = front_interior(mesh_normals(rest), tris);
+    return one_ring_p99(mesh_normals(posed), tris, region) / one_ring_p99(mesh_normals(rest), tris, region);
+  };
+  const int au12 = model->descriptor_index("AU12");
+  ASSERT_GE(au12, 0);
+  EXPECT_TRUE(std::isfinite(ratio(*model, au12)));
+  FaceModel smooth = *model;
+  Descriptor& d = smooth.descriptors[size_t(au12)];
+  d.rows.clear();
+  for (int r = 0; r < smooth.curve_count(); ++r) d.rows.push_back(r);
+  d.delta = Eigen::MatrixXd::Zero(smooth.neutral.rows(), smooth.neutral.cols());
+  for (Eigen::Index k = 1; k < d.delta.cols(); k += 3) d.delta.col(k) = 0.03 * smooth.neutral.col(k);
+  const double stretched = ratio(smooth, au12);
+  EXPECT_LT(stretched, 1.05);
+  FaceModel bands = smooth;
+  const double step = 2e-4 / bands.metres_per_unit();  // 0.2 mm (the bundled descriptor step) in model units
+  Descriptor& b = bands.descriptors[size_t(au12)];
+  for (Eigen::Index r = 0; r < b.delta.rows(); r += 2) b.delta(r, 2) += step;  // constant term of z
+  const double stepped = ratio(bands, au12);
+  EXPECT_GT(stepped, 1.05) << "stretched " << stretched << ", banded " << stepped;
+}
 }  // namespace
 }  // namespace pdeface::fit

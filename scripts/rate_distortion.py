@@ -1,0 +1,223 @@
+#!/usr/bin/env python3
+"""Rate-distortion sweep of ict-hifi: what each byte of the model buys.
+
+Fits ict-hifi's config at several budgets (curve count, N, samples per curve, descriptor
+quantum and threshold changed from models/ict-hifi.config.json, nothing else), reports each
+with `pdeface report`, and prints one table: bytes, normal error (median / p95, visible and
+more than 3 mm from the openings' rims, deg), both-way neutral RMS (source -> PDE over the
+covered vertices / PDE -> source over every PDE vertex, mm), the worst one-ring roughness
+ratio and the worst smooth-skin roughness ratio (fit/bands.h), the worst AU's PDE -> source
+max (mm), the blink gap when the report measures one, and the worst folded-triangle count.
+
+usage: scripts/rate_distortion.py [--pdeface build/cli/pdeface] [--work build/rate-distortion]
+                                  [--only NAME,...] [--jobs 1] [--write]
+  --write: replaces the table between the markers in models/README.md and writes the plot
+  models/rate-distortion.svg. A variant whose report.json exists for the same config is not
+  refitted (delete --work to start over).
+"""
+import argparse
+import concurrent.futures
+import copy
+import hashlib
+import json
+import os
+import pathlib
+import re
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+BASE = ROOT / "models" / "ict-hifi.config.json"
+
+# name -> (what, overrides of the config: dotted keys). Openings sit on the curve nearest the
+# same height when the curve count changes.
+VARIANTS = [
+    ("n8", "46 curves, N 8, 41 samples, steps 0.3 mm, rows > 0.6 mm",
+     {"modes": 8, "curves.samples": 41, "descriptor_quantum_mm": 0.3}),
+    ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi before)", {}),
+    ("n16", "46 curves, N 16, 81 samples, steps 0.2 mm, rows > 0.3 mm",
+     {"modes": 16, "curves.samples": 81, "descriptor_threshold_mm": 0.3}),
+    ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm",
+     {"modes": 24, "curves.samples": 121}),
+    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm",
+     {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
+    ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm",
+     {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
+    ("n32q05", "46 curves, N 32, 161 samples, steps 0.05 mm, rows > 0.1 mm",
+     {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.05, "descriptor_threshold_mm": 0.1}),
+    ("c61n24", "61 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm",
+     {"curves.count": 61, "modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1,
+      "descriptor_threshold_mm": 0.2}),
+]
+
+
+def variant_config(overrides):
+    c = json.loads(BASE.read_text())
+    c["data_dir"] = str((BASE.parent / c["data_dir"]).resolve())
+    old_count = c["curves"]["count"]
+    for key, value in overrides.items():
+        node = c
+        parts = key.split(".")
+        for p in parts[:-1]:
+            node = node[p]
+        node[parts[-1]] = value
+    new_count = c["curves"]["count"]
+    if new_count != old_count:
+        for o in c["curves"]["openings"]:
+            o["curve"] = round(o["curve"] * (new_count - 1) / (old_count - 1))
+    return c
+
+
+def run_variant(pdeface, work, name, overrides):
+    out = work / name
+    out.mkdir(parents=True, exist_ok=True)
+    config = variant_config(overrides)
+    text = json.dumps(config, indent=2) + "\n"
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    report = out / "report" / "report.json"
+    stamp = out / "config.sha256"
+    if report.exists() and stamp.exists() and stamp.read_text().strip() == digest:
+        return name, json.loads(report.read_text())
+    (out / "config.json").write_text(text)
+    model = out / "model.pdef"
+    nice = ["nice", "-n", "10"]
+    subprocess.run(nice + [pdeface, "fit", "--config", str(out / "config.json"), "--out", str(model)],
+                   check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(nice + [pdeface, "report", "--quiet", "--config", str(out / "config.json"), "--model", str(model),
+                           "--out", str(out / "report")], check=True, stdout=subprocess.DEVNULL)
+    stamp.write_text(digest + "\n")
+    return name, json.loads(report.read_text())
+
+
+def goal(j, key):
+    for g in j.get("goals", []):
+        if g["key"] == key:
+            return g["value"]
+    return None
+
+
+def row(name, what, j):
+    away = j["normal_error"]["away_from_rims"]
+    bands = j.get("bands", {})
+    blink = j.get("blink_gap", {}).get("widest_mm") if isinstance(j.get("blink_gap"), dict) else None
+    return {
+        "name": name, "what": what, "bytes": j["model"]["file_bytes"],
+        "normal_median": away["median"], "normal_p95": away["p95"],
+        "rms_s2p": j["neutral"]["source_to_pde"]["rms_mm"],
+        "rms_p2s": j["inner_face"]["pde_to_source_all"]["rms_mm"],
+        "pde_max": j["inner_face"]["pde_to_source_all"]["max_mm"],
+        "au_max": goal(j, "au_pde_to_source_max_mm"),
+        "one_ring": bands.get("worst_one_ring_ratio"), "one_ring_pose": bands.get("worst_one_ring_pose", "-"),
+        "skin_rest": bands.get("neutral_smooth_skin", {}).get("ratio"),
+        "skin": bands.get("worst_smooth_skin_ratio"), "skin_pose": bands.get("worst_smooth_skin_pose", "-"),
+        "weld_p95": j.get("weld_creases", {}).get("p95"),
+        "motion": j["motion_summary"]["median_of_au_medians"],
+        "blink": blink, "folds": j["folded_triangles"]["worst"],
+    }
+
+
+def f(x, d=2):
+    return "-" if x is None else f"{x:.{d}f}"
+
+
+def table(rows):
+    out = ["| budget | bytes | normal error med / p95 (deg) | RMS both ways (mm) | PDE -> scan max neutral / worst AU (mm) "
+           "| one-ring ratio (worst pose) | smooth skin rest / worst (pose) | weld p95 (deg) | motion | blink gap (mm) "
+           "| folds |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: r["bytes"]):
+        out.append(f"| {r['what']} | {r['bytes']:,} | {f(r['normal_median'])} / {f(r['normal_p95'])} | "
+                   f"{f(r['rms_s2p'], 3)} / {f(r['rms_p2s'], 3)} | {f(r['pde_max'])} / {f(r['au_max'])} | "
+                   f"{f(r['one_ring'])} ({r['one_ring_pose']}) | {f(r['skin_rest'])} / {f(r['skin'])} ({r['skin_pose']}) | "
+                   f"{f(r['weld_p95'])} | {f(r['motion'], 3)} | {f(r['blink'])} | {r['folds']} |")
+    return "\n".join(out)
+
+
+def svg(rows):
+    """Two panels over bytes (KB): normal error median and p95 (deg); the band ratios."""
+    rows = sorted(rows, key=lambda r: r["bytes"])
+    w, h, pad = 360, 260, 50
+    xmax = max(64, max(r["bytes"] for r in rows) / 1024 * 1.05)
+    panels = [("normal error away from rims (deg)", [("median", "normal_median", "#1f77b4"), ("p95 / 10", "normal_p95", "#d62728")], 10),
+              ("band ratios (goal lines 1.05 and 1.2)", [("one-ring", "one_ring", "#2ca02c"), ("smooth skin worst", "skin", "#9467bd"),
+                                                         ("smooth skin rest", "skin_rest", "#ff7f0e")], None)]
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{2 * w}" height="{h}" font-family="sans-serif" font-size="11">',
+             '<rect width="100%" height="100%" fill="white"/>']
+    for k, (title, series, _) in enumerate(panels):
+        x0 = k * w
+        vals = []
+        for label, key, _c in series:
+            for r in rows:
+                v = r[key]
+                if v is not None:
+                    vals.append(v / 10 if label.endswith("/ 10") else v)
+        ymax = max(vals + [1.3 if k else 10]) * 1.1
+        ymin = 0 if k == 0 else min(vals + [0.9]) * 0.95
+        sx = lambda kb: x0 + pad + (w - 1.5 * pad) * kb / xmax
+        sy = lambda v: h - pad + (-(h - 1.6 * pad)) * (v - ymin) / (ymax - ymin)
+        parts.append(f'<text x="{x0 + pad}" y="16">{title}</text>')
+        parts.append(f'<line x1="{sx(0)}" y1="{sy(ymin)}" x2="{sx(xmax)}" y2="{sy(ymin)}" stroke="black"/>')
+        parts.append(f'<line x1="{sx(0)}" y1="{sy(ymin)}" x2="{sx(0)}" y2="{sy(ymax)}" stroke="black"/>')
+        for kb in range(0, int(xmax) + 1, 16):
+            parts.append(f'<text x="{sx(kb) - 6}" y="{h - pad + 14}">{kb}</text>')
+        parts.append(f'<text x="{x0 + w / 2 - 20}" y="{h - 12}">model KB</text>')
+        steps = 5
+        for i in range(steps + 1):
+            v = ymin + (ymax - ymin) * i / steps
+            parts.append(f'<text x="{x0 + 8}" y="{sy(v) + 4}">{v:.2f}</text>')
+        if k == 0:
+            for g, c in ((3, "#1f77b4"), (1.2, "#d62728")):
+                parts.append(f'<line x1="{sx(0)}" y1="{sy(g)}" x2="{sx(xmax)}" y2="{sy(g)}" stroke="{c}" stroke-dasharray="4 3"/>')
+        else:
+            for g in (1.05, 1.2):
+                parts.append(f'<line x1="{sx(0)}" y1="{sy(g)}" x2="{sx(xmax)}" y2="{sy(g)}" stroke="grey" stroke-dasharray="4 3"/>')
+        for n, (label, key, c) in enumerate(series):
+            pts = [(r["bytes"] / 1024, r[key] / 10 if label.endswith("/ 10") else r[key]) for r in rows if r[key] is not None]
+            if pts:
+                parts.append('<polyline fill="none" stroke="%s" points="%s"/>' % (c, " ".join(f"{sx(a):.1f},{sy(b):.1f}" for a, b in pts)))
+                for a, b in pts:
+                    parts.append(f'<circle cx="{sx(a):.1f}" cy="{sy(b):.1f}" r="3" fill="{c}"/>')
+            parts.append(f'<text x="{x0 + w - 130}" y="{34 + 14 * n}" fill="{c}">{label}</text>')
+    parts.append("</svg>")
+    return "\n".join(parts) + "\n"
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pdeface", default=str(ROOT / "build" / "cli" / "pdeface"))
+    ap.add_argument("--work", default=str(ROOT / "build" / "rate-distortion"))
+    ap.add_argument("--only", default="")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--write", action="store_true")
+    args = ap.parse_args()
+    work = pathlib.Path(args.work)
+    chosen = [v for v in VARIANTS if not args.only or v[0] in args.only.split(",")]
+    rows = []
+    with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
+        futures = {pool.submit(run_variant, args.pdeface, work, n, o): (n, w) for n, w, o in chosen}
+        for fut in concurrent.futures.as_completed(futures):
+            n, w = futures[fut]
+            try:
+                _, j = fut.result()
+            except subprocess.CalledProcessError as e:
+                print(f"{n}: failed ({e})", file=sys.stderr)
+                continue
+            rows.append(row(n, w, j))
+            print(f"{n}: done", file=sys.stderr)
+    t = table(rows)
+    print(t)
+    if args.write:
+        readme = ROOT / "models" / "README.md"
+        text = readme.read_text()
+        begin, end = "<!-- rate-distortion table: scripts/rate_distortion.py --write -->", "<!-- end rate-distortion table -->"
+        block = f"{begin}\n{t}\n{end}"
+        if begin in text:
+            text = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda m: block, text, flags=re.S)
+        else:
+            text += "\n" + block + "\n"
+        readme.write_text(text)
+        (ROOT / "models" / "rate-distortion.svg").write_text(svg(rows))
+
+
+if __name__ == "__main__":
+    main()
