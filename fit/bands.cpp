@@ -1,6 +1,8 @@
 #include "fit/bands.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <map>
 
@@ -102,7 +104,8 @@ Expected<Bands> measure_bands(const BandInputs& in) {
     poses.push_back(std::move(p));
   }
 
-  const Resolution served{};
+  Resolution served{};
+  if (const char* e = std::getenv("PDEFACE_BANDS_RES")) std::sscanf(e, "%dx%d", &served.u_per_patch, &served.v_samples);
   PDEFACE_ASSIGN_OR_RETURN(const FaceBasis basis, FaceBasis::create(model, served));
   const double mpu = model.metres_per_unit();
   const Mesh rest = build_mesh(basis.neutral(), mpu, served.u_per_patch);

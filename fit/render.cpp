@@ -86,6 +86,7 @@ Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& li
                                Eigen::AngleAxisd(-view.yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitY()))
                                   .toRotationMatrix();
   const Eigen::Vector3d to_light = light.direction.normalized();
+  const Eigen::Vector3d halfway = (to_light + Eigen::Vector3d::UnitZ()).normalized();
 
   // Screen positions (x right, y down, z toward the viewer) and camera-frame normals.
   const Eigen::Index nv = mesh.positions.rows();
@@ -138,7 +139,9 @@ Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& li
         if (scalar_ok) {
           base = heat_colour((w0 * s0 + w1 * s1 + w2 * s2) / scalar_max);
         }
-        for (int k = 0; k < 3; ++k) colour[3 * p + k] = float(base[k] * shade);
+        const double highlight =
+            light.specular > 0 ? light.specular * std::pow(std::max(0.0, n.dot(halfway)), light.shininess) : 0.0;
+        for (int k = 0; k < 3; ++k) colour[3 * p + k] = float(base[k] * shade + highlight);
       }
     }
   }

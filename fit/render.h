@@ -1,6 +1,6 @@
 // A small software renderer for the report's pictures: z-buffered triangles, per-vertex
 // normals interpolated across each triangle (Gouraud normals, per-pixel Lambert shading), one
-// directional light plus ambient, an orthographic camera, optional per-vertex scalar colours
+// directional light plus ambient and an optional specular highlight, an orthographic camera, optional per-vertex scalar colours
 // (heat map), PNG out (libpng). The same View and Light draw the scan and the PDE face, so
 // the two pictures of a pair have one scale, one place and one light.
 //
@@ -59,6 +59,9 @@ struct View {
 struct Light {
   Eigen::Vector3d direction = Eigen::Vector3d(-0.35, 0.45, 1.0);  // toward the light, camera frame (x right, y up, z to the viewer)
   double ambient = 0.22, diffuse = 0.78;
+  // Blinn-Phong highlight (white, added to the shaded colour): specular * max(0, n.h)^shininess,
+  // h halfway between the light and the viewer (+z). 0: none (matte).
+  double specular = 0, shininess = 32;
   // Surface and background colours, 0..1; neutral greys, so a picture without a heat map is
   // grey and encode_png writes it at a third of the size.
   Eigen::Vector3d base = Eigen::Vector3d::Constant(0.84);

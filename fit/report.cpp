@@ -183,6 +183,16 @@ ordered_json point_mm(const Eigen::Vector3d& p) {
   return {round_to(1e3 * p.x(), 1), round_to(1e3 * p.y(), 1), round_to(1e3 * p.z(), 1)};
 }
 
+// The pictures' light: the renderer's default with a highlight like the web page's skin
+// material, so bands and ripples catch the light as a viewer sees them.
+Light report_light() {
+  Light l;
+  l.specular = 0.18;
+  l.shininess = 24;
+  return l;
+}
+const Light kReportLight = report_light();
+
 // Renders the scan (left) and the PDE face (right) in each of `views` (one row per view, top
 // to bottom) with one light, and writes the PNG into out_dir.
 Status write_pair_png(const std::string& out_dir, const std::string& file, const ScanPose& scan, const Mesh& pde,
@@ -194,9 +204,9 @@ Status write_pair_png(const std::string& out_dir, const std::string& file, const
   const RenderMesh right = render_mesh(pde);
   Image all;
   for (size_t i = 0; i < views.size(); ++i) {
-    Expected<Image> a = render(left, views[i]);
+    Expected<Image> a = render(left, views[i], kReportLight);
     if (!a) return a.status();
-    Expected<Image> b = render(right, views[i]);
+    Expected<Image> b = render(right, views[i], kReportLight);
     if (!b) return b.status();
     Expected<Image> row = side_by_side(*a, *b);
     if (!row) return row.status();
@@ -403,7 +413,7 @@ std::string viewer_markdown(const ordered_json& j) {
     }
     md += "\n";
   }
-  md += "### Renders\n\nScan (left) and PDE face (right), one orthographic camera and one light for every "
+  md += "### Renders\n\nScan (left) and PDE face (right), one orthographic camera and one light (diffuse with a specular highlight) for every "
         "picture; front view above, three-quarter (32 deg yaw) below.\n\n";
   for (const auto& r : j["renders"]) {
     md += "- " + r["subject"].get<std::string>() + ": ![" + r["subject"].get<std::string>() + "](" +

@@ -49,6 +49,16 @@ VARIANTS = [
      {"curves.count": 61, "modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1,
       "descriptor_threshold_mm": 0.2}),
 ]
+N24 = {"modes": 24, "curves.samples": 121}
+# One change at a time from N 24 (the second table): what the bands answer to.
+STEPS = [
+    ("n24smooth", "N 24: descriptor rounding smooth", {**N24, "descriptor_rounding": "smooth"}),
+    ("n24q1smooth", "N 24: steps 0.1 mm, rows > 0.2 mm, rounding smooth",
+     {**N24, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2, "descriptor_rounding": "smooth"}),
+    ("n24nq", "N 24: neutral unrounded (quantum_mm 0)", {**N24, "quantum_mm": 0}),
+    ("n24f1e6", "N 24: fairness 1e-6", {**N24, "surface_fairness_weight": 1e-6}),
+    ("n24f3e6", "N 24: fairness 3e-6", {**N24, "surface_fairness_weight": 3e-6}),
+]
 
 
 def variant_config(overrides):
@@ -191,7 +201,9 @@ def main():
     ap.add_argument("--write", action="store_true")
     args = ap.parse_args()
     work = pathlib.Path(args.work)
-    chosen = [v for v in VARIANTS if not args.only or v[0] in args.only.split(",")]
+    group = {n: "budget" for n, _, _ in VARIANTS}
+    group.update({n: "step" for n, _, _ in STEPS})
+    chosen = [v for v in VARIANTS + STEPS if not args.only or v[0] in args.only.split(",")]
     rows = []
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         futures = {pool.submit(run_variant, args.pdeface, work, n, o): (n, w) for n, w, o in chosen}
@@ -204,7 +216,9 @@ def main():
                 continue
             rows.append(row(n, w, j))
             print(f"{n}: done", file=sys.stderr)
-    t = table(rows)
+    budgets = [r for r in rows if group[r["name"]] == "budget"]
+    steps = [r for r in rows if group[r["name"]] == "step"]
+    t = table(budgets) + "\n\nOne change at a time from N 24, 121 samples:\n\n" + table(steps)
     print(t)
     if args.write:
         readme = ROOT / "models" / "README.md"
@@ -216,7 +230,7 @@ def main():
         else:
             text += "\n" + block + "\n"
         readme.write_text(text)
-        (ROOT / "models" / "rate-distortion.svg").write_text(svg(rows))
+        (ROOT / "models" / "rate-distortion.svg").write_text(svg(budgets))
 
 
 if __name__ == "__main__":

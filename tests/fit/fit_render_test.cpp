@@ -66,6 +66,22 @@ TEST(Render, LitSphereIsBrightestInTheCentreAndLeavesTheBackground) {
   }
 }
 
+TEST(Render, ASpecularHighlightBrightensOnlyWhereTheSurfaceMirrorsTheLight) {
+  View view;
+  view.width = view.height = 128;
+  view.half_height_m = 1.25;
+  Light matte;
+  matte.direction = Eigen::Vector3d(0, 0, 1);
+  Light shiny = matte;
+  shiny.specular = 0.3;
+  shiny.shininess = 32;
+  Expected<Image> a = render(sphere(), view, matte), b = render(sphere(), view, shiny);
+  ASSERT_TRUE(a && b);
+  // The centre mirrors the light (n = h): 0.3 brighter, clamped at white; the limb barely changes.
+  EXPECT_GT(brightness(*b, 64, 64), brightness(*a, 64, 64) + 3 * 30);
+  EXPECT_LE(std::abs(brightness(*b, 64 + 48, 64) - brightness(*a, 64 + 48, 64)), 3);
+}
+
 TEST(Render, TheNearerSurfaceHidesTheFartherOne) {
   // A red-hot sphere (scalars at the maximum) in front of a blue-cold one, seen from the front.
   RenderMesh a = sphere(16, 32, Eigen::Vector3d(0, 0, 0.5)), b = sphere(16, 32, Eigen::Vector3d(0, 0, -2));
