@@ -11,9 +11,10 @@ max (mm), the blink gap when the report measures one, and the worst folded-trian
 
 usage: scripts/rate_distortion.py [--pdeface build/cli/pdeface] [--work build/rate-distortion]
                                   [--only NAME,...] [--jobs 1] [--write]
-  --write: replaces the table between the markers in models/README.md and writes the plot
-  models/rate-distortion.svg. A variant whose report.json exists for the same config is not
-  refitted (delete --work to start over).
+  --write: replaces the tables between the markers in models/README.md and writes the plot
+  models/rate-distortion.svg. A variant whose report.json exists for the same fit settings
+  is not refitted (delete --work to start over). Every variant starts from DEFAULTS (the
+  settings of ict-hifi before this sweep) on models/ict-hifi.config.json.
 """
 import argparse
 import concurrent.futures
@@ -29,9 +30,11 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 BASE = ROOT / "models" / "ict-hifi.config.json"
 
-# name -> (what, overrides of the config: dotted keys). Openings sit on the curve nearest the
-# same height when the curve count changes.
+# name -> (what, overrides of the config: dotted keys). Openings sit on the shared curve
+# (a multiple of 3) nearest the same height when the curve count changes.
 VARIANTS = [
+    ("n6", "46 curves, N 6, 31 samples, steps 0.4 mm, rows > 0.8 mm",
+     {"modes": 6, "curves.samples": 31, "descriptor_quantum_mm": 0.4, "descriptor_threshold_mm": 0.8}),
     ("n8", "46 curves, N 8, 41 samples, steps 0.3 mm, rows > 0.6 mm",
      {"modes": 8, "curves.samples": 41, "descriptor_quantum_mm": 0.3}),
     ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi before)", {}),
@@ -39,7 +42,7 @@ VARIANTS = [
      {"modes": 16, "curves.samples": 81, "descriptor_threshold_mm": 0.3}),
     ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm",
      {"modes": 24, "curves.samples": 121}),
-    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm",
+    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (ict-hifi)",
      {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
     ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm",
      {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
@@ -58,10 +61,27 @@ STEPS = [
     ("n24nq", "N 24: neutral unrounded (quantum_mm 0)", {**N24, "quantum_mm": 0}),
     ("n24f1e6", "N 24: fairness 1e-6", {**N24, "surface_fairness_weight": 1e-6}),
     ("n24f3e6", "N 24: fairness 3e-6", {**N24, "surface_fairness_weight": 3e-6}),
+    ("n24q1cw", "N 24: steps 0.1 mm, rows > 0.2 mm, curve weight 0.01",
+     {**N24, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2, "surface_curve_weight": 0.01}),
+    ("n24q1f1e6", "N 24: steps 0.1 mm, rows > 0.2 mm, fairness 1e-6",
+     {**N24, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2, "surface_fairness_weight": 1e-6}),
 ]
 
 
+# The settings every variant starts from (ict-hifi before the sweep), so that a variant's fit
+# does not change when models/ict-hifi.config.json does.
+DEFAULTS = {"modes": 12, "curves.samples": 61, "descriptor_quantum_mm": 0.2, "descriptor_threshold_mm": 0.6,
+            "surface_fairness_weight": 3e-7, "curves.count": 46}
+
+
+def fit_digest(config):
+    """The digest of what the fit and the measured figures depend on (not the name, goals, notes)."""
+    c = {k: v for k, v in config.items() if k not in ("name", "report")}
+    return hashlib.sha256(json.dumps(c, sort_keys=True).encode()).hexdigest()
+
+
 def variant_config(overrides):
+    overrides = {**DEFAULTS, **overrides}
     c = json.loads(BASE.read_text())
     c["data_dir"] = str((BASE.parent / c["data_dir"]).resolve())
     old_count = c["curves"]["count"]
@@ -74,7 +94,7 @@ def variant_config(overrides):
     new_count = c["curves"]["count"]
     if new_count != old_count:
         for o in c["curves"]["openings"]:
-            o["curve"] = round(o["curve"] * (new_count - 1) / (old_count - 1))
+            o["curve"] = 3 * round(o["curve"] * (new_count - 1) / (old_count - 1) / 3)  # a shared curve
     return c
 
 
@@ -83,7 +103,7 @@ def run_variant(pdeface, work, name, overrides):
     out.mkdir(parents=True, exist_ok=True)
     config = variant_config(overrides)
     text = json.dumps(config, indent=2) + "\n"
-    digest = hashlib.sha256(text.encode()).hexdigest()
+    digest = fit_digest(config)
     report = out / "report" / "report.json"
     stamp = out / "config.sha256"
     if report.exists() and stamp.exists() and stamp.read_text().strip() == digest:
