@@ -386,57 +386,6 @@ std::vector<Descriptor> sparse_descriptors(const FitConfig& config, const Source
   return out;
 }
 
-// Rounds x (values in steps) to an integer within one step, floor or ceiling, choosing along
-// the sequence so that the rounding errors e_i have the smallest sum of squared second
-// differences (e_{i-1} - 2 e_i + e_{i+1})^2 plus a small pull (1/16) to the nearest value: the
-// error then bends smoothly along the sequence instead of jumping between neighbours. Dynamic
-// programming over the last two choices (4 states).
-std::vector<double> smooth_round(const std::vector<double>& x) {
-  const size_t n = x.size();
-  std::vector<double> out(n);
-  if (n < 3) {
-    for (size_t i = 0; i < n; ++i) out[i] = std::round(x[i]);
-    return out;
-  }
-  auto err = [&](size_t i, int c) { return std::floor(x[i]) + c - x[i]; };
-  auto pull = [&](size_t i, int c) { return err(i, c) * err(i, c) / 16.0; };
-  // cost[s]: state s = (choice at i-1) * 2 + (choice at i); back[i][s]: choice at i-2.
-  std::vector<std::array<double, 4>> cost(n);
-  std::vector<std::array<int, 4>> back(n);
-  for (int a = 0; a < 2; ++a) {
-    for (int b = 0; b < 2; ++b) cost[1][a * 2 + b] = pull(0, a) + pull(1, b);
-  }
-  for (size_t i = 2; i < n; ++i) {
-    for (int b = 0; b < 2; ++b) {
-      for (int c = 0; c < 2; ++c) {
-        double best = 1e300;
-        int arg = 0;
-        for (int a = 0; a < 2; ++a) {
-          const double d2 = err(i - 2, a) - 2 * err(i - 1, b) + err(i, c);
-          const double total = cost[i - 1][a * 2 + b] + d2 * d2;
-          if (total < best) best = total, arg = a;
-        }
-        cost[i][b * 2 + c] = best + pull(i, c);
-        back[i][b * 2 + c] = arg;
-      }
-    }
-  }
-  int s = 0;
-  for (int k = 1; k < 4; ++k) {
-    if (cost[n - 1][k] < cost[n - 1][s]) s = k;
-  }
-  int b = s / 2, c = s % 2;
-  for (size_t i = n - 1; i >= 2; --i) {
-    out[i] = std::floor(x[i]) + c;
-    const int a = back[i][b * 2 + c];
-    c = b;
-    b = a;
-  }
-  out[1] = std::floor(x[1]) + c;
-  out[0] = std::floor(x[0]) + b;
-  return out;
-}
-
 // A descriptor's deltas rounded to `step` (m) with smooth_round along every run of
 // neighbouring patch curves (rows r, r + 1, ... up to the last patch curve), per coefficient;
 // the margin rows of the openings (after the patch curves) round to the nearest step.
@@ -488,6 +437,54 @@ void apply_size_options(const FitConfig& config, FaceModel& model) {
 }
 
 }  // namespace
+
+// Dynamic programming over the last two choices (4 states); the cost of a sequence is
+// sum (e_{i-1} - 2 e_i + e_{i+1})^2 + sum e_i^2 / 16, e_i the rounding errors.
+std::vector<double> smooth_round(const std::vector<double>& x) {
+  const size_t n = x.size();
+  std::vector<double> out(n);
+  if (n < 3) {
+    for (size_t i = 0; i < n; ++i) out[i] = std::round(x[i]);
+    return out;
+  }
+  auto err = [&](size_t i, int c) { return std::floor(x[i]) + c - x[i]; };
+  auto pull = [&](size_t i, int c) { return err(i, c) * err(i, c) / 16.0; };
+  // cost[s]: state s = (choice at i-1) * 2 + (choice at i); back[i][s]: choice at i-2.
+  std::vector<std::array<double, 4>> cost(n);
+  std::vector<std::array<int, 4>> back(n);
+  for (int a = 0; a < 2; ++a) {
+    for (int b = 0; b < 2; ++b) cost[1][a * 2 + b] = pull(0, a) + pull(1, b);
+  }
+  for (size_t i = 2; i < n; ++i) {
+    for (int b = 0; b < 2; ++b) {
+      for (int c = 0; c < 2; ++c) {
+        double best = 1e300;
+        int arg = 0;
+        for (int a = 0; a < 2; ++a) {
+          const double d2 = err(i - 2, a) - 2 * err(i - 1, b) + err(i, c);
+          const double total = cost[i - 1][a * 2 + b] + d2 * d2;
+          if (total < best) best = total, arg = a;
+        }
+        cost[i][b * 2 + c] = best + pull(i, c);
+        back[i][b * 2 + c] = arg;
+      }
+    }
+  }
+  int s = 0;
+  for (int k = 1; k < 4; ++k) {
+    if (cost[n - 1][k] < cost[n - 1][s]) s = k;
+  }
+  int b = s / 2, c = s % 2;
+  for (size_t i = n - 1; i >= 2; --i) {
+    out[i] = std::floor(x[i]) + c;
+    const int a = back[i][b * 2 + c];
+    c = b;
+    b = a;
+  }
+  out[1] = std::floor(x[1]) + c;
+  out[0] = std::floor(x[0]) + b;
+  return out;
+}
 
 Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& src, FitDiagnostics* diagnostics,
                                    const ProgressFn& progress) {

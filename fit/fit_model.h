@@ -60,6 +60,12 @@ struct FitDiagnostics {
   std::vector<Trial> smoothing_trials;
 };
 
+// The rounding of descriptor_rounding "smooth": each of x (values in steps, along a run of
+// neighbouring curves) to the integer below or above it, chosen so that the rounding errors
+// have the smallest sum of squared second differences (plus a small pull toward the nearest
+// integer): errors within one step that bend smoothly from value to value.
+std::vector<double> smooth_round(const std::vector<double>& x);
+
 // Fits the model from loaded source data.
 Expected<FaceModel> fit_face_model(const FitConfig& config, const SourceData& source, FitDiagnostics* diagnostics = nullptr,
                                    const ProgressFn& progress = {});

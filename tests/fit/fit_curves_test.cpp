@@ -249,5 +249,32 @@ TEST(FitCurves, ClosestPointFindsNearestSurfacePoint) {
   EXPECT_NEAR(r.distance, 1.0, 1e-15);
 }
 
+// descriptor_rounding "smooth": a slowly rising run of values (a descriptor coefficient over
+// neighbouring curves, in steps) rounds within one step of each value, and its errors bend
+// far less from value to value than nearest rounding's, which jump by up to a step.
+TEST(SmoothRound, ErrorsStayWithinAStepAndBendLessThanNearestRounding) {
+  std::vector<double> x;
+  for (int i = 0; i < 40; ++i) x.push_back(0.23 * i + 0.1 * std::sin(0.3 * i));
+  const std::vector<double> q = smooth_round(x);
+  ASSERT_EQ(q.size(), x.size());
+  auto bend = [&](const std::vector<double>& r) {
+    double sum = 0;
+    for (size_t i = 1; i + 1 < x.size(); ++i) {
+      const double d2 = (r[i - 1] - x[i - 1]) - 2 * (r[i] - x[i]) + (r[i + 1] - x[i + 1]);
+      sum += d2 * d2;
+    }
+    return sum;
+  };
+  std::vector<double> nearest;
+  for (double v : x) nearest.push_back(std::round(v));
+  for (size_t i = 0; i < x.size(); ++i) {
+    EXPECT_EQ(q[i], std::round(q[i]));
+    EXPECT_LT(std::abs(q[i] - x[i]), 1.0);
+  }
+  EXPECT_LT(bend(q), 0.5 * bend(nearest)) << bend(q) << " against " << bend(nearest);
+  // Values already on the steps stay there.
+  EXPECT_EQ(smooth_round({1, 2, 3, 5, 8}), (std::vector<double>{1, 2, 3, 5, 8}));
+}
+
 }  // namespace
 }  // namespace pdeface::fit
