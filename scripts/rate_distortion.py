@@ -14,7 +14,7 @@ usage: scripts/rate_distortion.py [--pdeface build/cli/pdeface] [--work build/ra
   --write: replaces the tables between the markers in models/README.md and writes the plot
   models/rate-distortion.svg. A variant whose report.json exists for the same fit settings
   is not refitted (delete --work to start over). Every variant starts from DEFAULTS (the
-  settings of ict-hifi before this sweep) on models/ict-hifi.config.json.
+  settings of the bundled ict-hifi) on models/ict-hifi.config.json.
 """
 import argparse
 import concurrent.futures
@@ -37,12 +37,12 @@ VARIANTS = [
      {"modes": 6, "curves.samples": 31, "descriptor_quantum_mm": 0.4, "descriptor_threshold_mm": 0.8}),
     ("n8", "46 curves, N 8, 41 samples, steps 0.3 mm, rows > 0.6 mm",
      {"modes": 8, "curves.samples": 41, "descriptor_quantum_mm": 0.3}),
-    ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi before)", {}),
+    ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi)", {}),
     ("n16", "46 curves, N 16, 81 samples, steps 0.2 mm, rows > 0.3 mm",
      {"modes": 16, "curves.samples": 81, "descriptor_threshold_mm": 0.3}),
     ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm",
      {"modes": 24, "curves.samples": 121}),
-    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (ict-hifi)",
+    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (the choice)",
      {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
     ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm",
      {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
@@ -68,7 +68,7 @@ STEPS = [
 ]
 
 
-# The settings every variant starts from (ict-hifi before the sweep), so that a variant's fit
+# The settings every variant starts from (the bundled ict-hifi's), so that a variant's fit
 # does not change when models/ict-hifi.config.json does.
 DEFAULTS = {"modes": 12, "curves.samples": 61, "descriptor_quantum_mm": 0.2, "descriptor_threshold_mm": 0.6,
             "surface_fairness_weight": 3e-7, "curves.count": 46}
