@@ -79,7 +79,7 @@ int run_report(const ReportArgs& a) {
 }
 
 // Front and three-quarter renders of the avatar (parts coloured by material through the
-// heat map: skin grey, eyes blue, irises cyan, teeth yellow, mouth interior red).
+// heat map: skin grey, eyes blue, irises cyan, pupils green, teeth yellow, mouth interior red).
 Status render_avatar(const FaceModel& model, const AvatarModel& avatar, const std::string& expression,
                      const std::vector<std::pair<std::string, double>>& aus, const std::string& path) {
   FaceRequest req;
@@ -99,7 +99,7 @@ Status render_avatar(const FaceModel& model, const AvatarModel& avatar, const st
   rm.scalars.assign(nv, 0.0);
   size_t v0 = 0, t0 = 0;
   for (const AvatarMeshPart& p : parts) {
-    const double colour[] = {std::nan(""), 0.0, 0.72, 0.95, 0.3};
+    const double colour[] = {std::nan(""), 0.0, 0.72, 0.95, 0.3, 0.5};
     for (size_t i = 0; i < p.mesh.vertex_count(); ++i) {
       for (int c = 0; c < 3; ++c) {
         rm.positions(Eigen::Index(v0 + i), c) = p.mesh.positions[3 * i + size_t(c)];

@@ -146,6 +146,7 @@ const char* avatar_material_name(AvatarMaterial m) {
     case AvatarMaterial::kTeeth: return "teeth";
     case AvatarMaterial::kMouth: return "mouth";
     case AvatarMaterial::kIris: return "iris";
+    case AvatarMaterial::kPupil: return "pupil";
   }
   return "skin";
 }

@@ -20,10 +20,11 @@
 
 namespace pdeface {
 
-// kEye is the sclera, kIris the iris and pupil, kMouth the mouth interior (socket, gums, tongue).
-enum class AvatarMaterial : uint8_t { kSkin = 0, kEye = 1, kTeeth = 2, kMouth = 3, kIris = 4 };
-inline constexpr int kAvatarMaterialCount = 5;
-const char* avatar_material_name(AvatarMaterial m);  // "skin", "eye", "teeth", "mouth", "iris"
+// kEye is the sclera (the eyeball with its cornea), kIris the iris and kPupil the pupil (caps
+// laid just in front of the cornea), kMouth the mouth interior (socket, gums, tongue).
+enum class AvatarMaterial : uint8_t { kSkin = 0, kEye = 1, kTeeth = 2, kMouth = 3, kIris = 4, kPupil = 5 };
+inline constexpr int kAvatarMaterialCount = 6;
+const char* avatar_material_name(AvatarMaterial m);  // "skin", "eye", "teeth", "mouth", "iris", "pupil"
 
 // One rigid-topology part at rest (the neutral), in the model's frame, metres.
 struct AvatarPart {

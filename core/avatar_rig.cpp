@@ -39,7 +39,8 @@ std::vector<SceneMaterial> avatar_materials() {
   materials[1] = {"eye", {0.9f, 0.88f, 0.85f, 1.0f}, 0.0f, 0.15f, false};
   materials[2] = {"teeth", {0.85f, 0.82f, 0.72f, 1.0f}, 0.0f, 0.3f, false};
   materials[3] = {"mouth", {0.45f, 0.12f, 0.12f, 1.0f}, 0.0f, 0.5f, true};
-  materials[4] = {"iris", {0.12f, 0.18f, 0.25f, 1.0f}, 0.0f, 0.15f, false};
+  materials[4] = {"iris", {0.16f, 0.24f, 0.34f, 1.0f}, 0.0f, 0.15f, false};
+  materials[5] = {"pupil", {0.01f, 0.01f, 0.012f, 1.0f}, 0.0f, 0.1f, false};
   return materials;
 }
 

@@ -194,7 +194,7 @@ Expected<RigTargetSolver> RigTargetSolver::create(const FaceModel& model, const 
     s.delta_model_.uv.resize(0, 0);
     s.delta_model_.descriptors.clear();
   }
-  s.neutral_mesh_ = build_mesh(s.neutral_, model.metres_per_unit(), resolution.u_per_patch);
+  s.neutral_mesh_ = build_mesh(s.neutral_, model.metres_per_unit(), resolution.u_per_patch, &s.neutral_closure_);
   return s;
 }
 
@@ -207,10 +207,11 @@ Expected<MorphTarget> RigTargetSolver::solve(const std::string& name, const Desc
   target.name = name;
   SurfaceSamples moved;
   Eigen::MatrixX3d delta;
+  const bool has_splits = !neutral_.splits.empty();
   if (basis_) {
     delta = Eigen::MatrixX3d::Zero(Eigen::Index(grid), 3);
     for (const auto& [index, w] : recipe) delta += w * basis_->position_delta(index);
-    if (normals_) moved = basis_->evaluate(recipe);
+    if (normals_ || has_splits) moved = basis_->evaluate(recipe);
   } else {
     Eigen::MatrixXd coeffs = Eigen::MatrixXd::Zero(model.neutral.rows(), model.neutral.cols());
     for (const auto& [index, w] : recipe) {
@@ -220,7 +221,7 @@ Expected<MorphTarget> RigTargetSolver::solve(const std::string& name, const Desc
     auto field = solve_surface(delta_model_, coeffs, resolution_);
     if (!field) return field.status();
     delta = field->position;
-    if (normals_) {
+    if (normals_ || has_splits) {
       moved = neutral_;
       add_scaled(moved, 1.0, *field);
     }
@@ -231,8 +232,15 @@ Expected<MorphTarget> RigTargetSolver::solve(const std::string& name, const Desc
   for (size_t i = 0; i < vertices; ++i) {
     for (int d = 0; d < 3; ++d) target.positions[i * 3 + size_t(d)] = float(delta(Eigen::Index(i), d) * mpu);
   }
+  Mesh moved_mesh;
+  if (normals_ || has_splits) {
+    std::vector<float> closure;
+    moved_mesh = build_mesh(moved, mpu, upp, &closure);
+    for (size_t i = 0; i < closure.size() && i < target.positions.size(); ++i) {
+      if (closure[i] != neutral_closure_[i]) target.positions[i] += closure[i] - neutral_closure_[i];
+    }
+  }
   if (normals_) {
-    const Mesh moved_mesh = build_mesh(moved, mpu, upp);
     // build_mesh orients each surface on its own; keep the neutral's orientation.
     const float sign = moved_mesh.indices[1] == neutral_mesh_.indices[1] ? 1.0f : -1.0f;
     target.normals.resize(vertices * 3);

@@ -103,7 +103,10 @@ class RigTargetSolver {
   static Expected<RigTargetSolver> create(const FaceModel& model, const Resolution& resolution, bool normals,
                                           const FaceBasis* basis = nullptr);
   const Mesh& neutral() const { return neutral_mesh_; }
-  // The target of `recipe` (descriptor indices of the model, checked by the caller).
+  // The target of `recipe` (descriptor indices of the model, checked by the caller): the
+  // linear delta plus what meeting margins (build_mesh) move at weight 1 less at the neutral,
+  // so a target at weight 1 is the served mesh (a blink closes); between 0 and 1 that part is
+  // a chord.
   Expected<MorphTarget> solve(const std::string& name, const DescriptorWeights& recipe) const;
 
  private:
@@ -115,6 +118,7 @@ class RigTargetSolver {
   const FaceBasis* basis_ = nullptr;
   SurfaceSamples neutral_;
   Mesh neutral_mesh_;
+  std::vector<float> neutral_closure_;  // what meeting margins moved in the neutral (build_mesh)
 };
 
 // How a rig is written. Draco cannot carry morph targets, so the choice is plain float32

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 
@@ -104,6 +105,36 @@ Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Reso
       }
     }
     s.splits_.push_back(std::move(sp));
+  }
+  // The openings at rest, from the model's neutral.
+  if (!s.splits_.empty() && model.neutral.rows() == s.curves_ && model.neutral.cols() == 3 * s.k_) {
+    PDEFACE_ASSIGN_OR_RETURN(const SurfaceSamples rest, s.solve(model.neutral));
+    const Eigen::Vector3d up = -rest.tangent_u.colwise().sum().transpose().normalized();
+    const double closed = kClosedAtRestMm * 1e-3 / model.metres_per_unit();
+    for (SurfaceSamples::Split& sp : s.splits_) {
+      sp.rest_height.assign(size_t(cols), 0.0);
+      sp.rest_gap = Eigen::MatrixX3d::Zero(cols, 3);
+      const size_t top = size_t(sp.upper_row) * size_t(cols);
+      for (int c0 = 0; c0 < cols;) {
+        if (!sp.parted[size_t(c0)]) {
+          ++c0;
+          continue;
+        }
+        int c1 = c0;
+        double h = 0;
+        for (; c1 < cols && sp.parted[size_t(c1)]; ++c1) {
+          const Eigen::Vector3d gap = rest.position.row(Eigen::Index(top + size_t(cols) + size_t(c1))) -
+                                      rest.position.row(Eigen::Index(top + size_t(c1)));
+          h = std::max(h, -gap.dot(up));
+          sp.rest_gap.row(c1) = gap.transpose();
+        }
+        for (int c = c0; c < c1; ++c) {
+          sp.rest_height[size_t(c)] = h;
+          if (h >= closed) sp.rest_gap.row(c).setZero();
+        }
+        c0 = c1;
+      }
+    }
   }
   return s;
 }
@@ -272,7 +303,107 @@ std::vector<double> weld_crease_degrees(const SurfaceSamples& s, int edge_cols) 
   return out;
 }
 
-Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch) {
+namespace {
+
+// Margins that meet (tessellate.h, build_mesh): per opening, its closure from its widest
+// separation along "up"; each column's margins toward their midpoint, the rows behind them
+// following; then the normals of every vertex on a moved triangle, area-weighted.
+void meet_margins(const SurfaceSamples& s, double metres_per_unit, int u_per_patch, Mesh& m,
+                  std::vector<float>* closure) {
+  const size_t cols = size_t(s.cols), nv = m.vertex_count();
+  if (closure) closure->assign(3 * nv, 0.0f);
+  if (s.splits.empty()) return;
+  const Eigen::Vector3d up = -s.tangent_u.colwise().sum().transpose().normalized();
+  auto pos = [&](size_t g) {
+    const size_t v = m.grid_vertex[g];
+    return Eigen::Vector3d(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
+  };
+  const int reach = std::max(1, u_per_patch / 3);
+  std::vector<double> off(3 * nv, 0.0);
+  std::vector<char> moved(nv, 0);
+  auto push = [&](size_t g, const Eigen::Vector3d& d) {
+    const size_t v = m.grid_vertex[g];
+    for (int k = 0; k < 3; ++k) off[3 * v + size_t(k)] += d(k);
+    moved[v] = 1;
+  };
+  for (const SurfaceSamples::Split& sp : s.splits) {
+    const size_t top = size_t(sp.upper_row);
+    const bool has_rest = sp.rest_height.size() == cols && size_t(sp.rest_gap.rows()) == cols;
+    for (size_t c0 = 0; c0 < cols;) {
+      if (!sp.parted[c0]) {
+        ++c0;
+        continue;
+      }
+      size_t c1 = c0;
+      while (c1 < cols && sp.parted[c1]) ++c1;
+      // Per column: the upper margin's offset (the lower's is its opposite).
+      std::vector<Eigen::Vector3d> half(c1 - c0, Eigen::Vector3d::Zero());
+      const double rest_h = has_rest ? sp.rest_height[c0] * metres_per_unit : 0.0;
+      const bool closed_at_rest = has_rest && rest_h < kClosedAtRestMm * 1e-3;
+      double h = -std::numeric_limits<double>::infinity();
+      for (size_t c = c0; c < c1; ++c) {
+        if (closed_at_rest) half[c - c0] = 0.5 * metres_per_unit * sp.rest_gap.row(Eigen::Index(c)).transpose();
+        h = std::max(h, (pos(top * cols + c) - pos((top + 1) * cols + c) + 2 * half[c - c0]).dot(up));
+      }
+      double shut = 0;
+      if (!closed_at_rest && rest_h > 0) {
+        const double x = std::clamp((h / rest_h - kShutRatio) / (kOpenRatio - kShutRatio), 0.0, 1.0);
+        shut = 1.0 - x * x * (3.0 - 2.0 * x);
+      }
+      bool any = closed_at_rest;
+      for (size_t c = c0; c < c1; ++c) {
+        const Eigen::Vector3d a = pos(top * cols + c) + half[c - c0], b = pos((top + 1) * cols + c) - half[c - c0];
+        const double w = (a - b).dot(up) < 0 ? 1.0 : shut;
+        if (w > 0) half[c - c0] += 0.5 * w * (b - a), any = true;
+      }
+      if (any) {
+        for (size_t c = c0; c < c1; ++c) {
+          for (int k = 0; k < reach; ++k) {
+            const double f = (1.0 - double(k) / reach) * (1.0 - double(k) / reach);
+            if (top >= size_t(k)) push((top - size_t(k)) * cols + c, f * half[c - c0]);
+            if (top + 1 + size_t(k) < size_t(s.rows)) push((top + 1 + size_t(k)) * cols + c, -f * half[c - c0]);
+          }
+        }
+      }
+      c0 = c1;
+    }
+  }
+  size_t count = 0;
+  for (size_t v = 0; v < nv; ++v) {
+    if (!moved[v]) continue;
+    ++count;
+    for (int k = 0; k < 3; ++k) m.positions[3 * v + size_t(k)] = float(m.positions[3 * v + size_t(k)] + off[3 * v + size_t(k)]);
+  }
+  if (count == 0) return;
+  if (closure) {
+    for (size_t i = 0; i < 3 * nv; ++i) (*closure)[i] = float(off[i]);
+  }
+  std::vector<char> renormal(nv, 0);
+  const std::vector<uint32_t>& ix = m.indices;
+  for (size_t t = 0; t + 2 < ix.size(); t += 3) {
+    if (moved[ix[t]] || moved[ix[t + 1]] || moved[ix[t + 2]]) renormal[ix[t]] = renormal[ix[t + 1]] = renormal[ix[t + 2]] = 1;
+  }
+  std::vector<double> acc(3 * nv, 0.0);
+  auto p3 = [&](uint32_t v) { return Eigen::Vector3d(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]); };
+  for (size_t t = 0; t + 2 < ix.size(); t += 3) {
+    if (!renormal[ix[t]] && !renormal[ix[t + 1]] && !renormal[ix[t + 2]]) continue;
+    const Eigen::Vector3d a = p3(ix[t]), f = (p3(ix[t + 1]) - a).cross(p3(ix[t + 2]) - a);
+    for (int j = 0; j < 3; ++j) {
+      for (int k = 0; k < 3; ++k) acc[3 * ix[t + size_t(j)] + size_t(k)] += f(k);
+    }
+  }
+  for (size_t v = 0; v < nv; ++v) {
+    if (!renormal[v]) continue;
+    const Eigen::Vector3d n(acc[3 * v], acc[3 * v + 1], acc[3 * v + 2]);
+    const double l = n.norm();
+    if (!(l > 0)) continue;
+    for (int k = 0; k < 3; ++k) m.normals[3 * v + size_t(k)] = float(n(k) / l);
+  }
+}
+
+}  // namespace
+
+Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch, std::vector<float>* closure) {
   Mesh m;
   m.rows = s.rows;
   m.cols = s.cols;
@@ -380,25 +511,6 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
     m.uvs[2 * v] = float(tu);
     m.uvs[2 * v + 1] = float(tt);
   }
-  // Parted margins that cross: the upper below the lower, along the surface's "up" (the mean
-  // of -X_u over the grid: u runs down the face). Both go to their midpoint.
-  if (!s.splits.empty()) {
-    const Eigen::Vector3d up_dir = -s.tangent_u.colwise().sum().transpose().normalized();
-    for (const SurfaceSamples::Split& sp : s.splits) {
-      for (size_t c = 0; c < cols; ++c) {
-        if (!sp.parted[c]) continue;
-        const size_t up = size_t(sp.upper_row) * cols + c, lo = up + cols;
-        const double gap = (px[up] - px[lo]) * up_dir.x() + (py[up] - py[lo]) * up_dir.y() + (pz[up] - pz[lo]) * up_dir.z();
-        if (gap >= 0) continue;
-        const uint32_t a = m.grid_vertex[up], b = m.grid_vertex[lo];
-        for (int d = 0; d < 3; ++d) {
-          const float mid = 0.5f * (m.positions[3 * a + size_t(d)] + m.positions[3 * b + size_t(d)]);
-          m.positions[3 * a + size_t(d)] = mid;
-          m.positions[3 * b + size_t(d)] = mid;
-        }
-      }
-    }
-  }
   const bool flip = z_sum < 0;
   if (flip) {
     for (float& x : m.normals) x = -x;
@@ -427,6 +539,7 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
       out += 6;
     }
   }
+  meet_margins(s, metres_per_unit, u_per_patch, m, closure);
   return m;
 }
 
@@ -447,6 +560,29 @@ std::vector<MeshOpening> mesh_openings(const FaceModel& model, const SurfaceSamp
       }
       out.push_back(std::move(m));
     }
+  }
+  return out;
+}
+
+std::vector<OpeningGap> opening_gaps(const std::vector<MeshOpening>& openings, const Mesh& mesh) {
+  std::vector<OpeningGap> out;
+  const size_t cols = size_t(mesh.cols), n = mesh.grid_vertex.size();
+  for (const MeshOpening& o : openings) {
+    OpeningGap g;
+    g.name = o.name;
+    for (int c = o.first_column; c <= o.last_column; ++c) {
+      const size_t a = size_t(o.upper_row) * cols + size_t(c), b = a + cols;
+      if (b >= n) break;
+      const uint32_t va = mesh.grid_vertex[a], vb = mesh.grid_vertex[b];
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double d = double(mesh.positions[3 * size_t(va) + size_t(k)]) - mesh.positions[3 * size_t(vb) + size_t(k)];
+        d2 += d * d;
+      }
+      const double mm = 1e3 * std::sqrt(d2);
+      if (g.column < 0 || mm > g.widest_mm) g.widest_mm = mm, g.column = c;
+    }
+    out.push_back(std::move(g));
   }
   return out;
 }

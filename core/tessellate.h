@@ -59,6 +59,13 @@ struct SurfaceSamples {
   struct Split {
     int upper_row = 0;
     std::vector<uint8_t> parted;
+    // Per column, from the model's neutral (SurfaceSolver::create): the rest height of the
+    // column's opening (its widest separation along "up", model units; 0 where welded) and,
+    // for an opening closed at rest (rest height under kClosedAtRestMm: lips together, which
+    // the fitted sheet leaves a little apart), its rest gap, lower margin - upper (cols x 3,
+    // model units; zero elsewhere).
+    std::vector<double> rest_height;
+    Eigen::MatrixX3d rest_gap;
   };
   std::vector<Split> splits;
 };
@@ -146,9 +153,28 @@ std::vector<double> weld_crease_degrees(const SurfaceSamples& samples, int edge_
 // Turns samples into a mesh: metres, unit normals (averaged across seams and welds), indices,
 // UVs (the model's uv curves when present, else parametric: s = v / range, t = row / (rows-1)).
 // Split margins are welded outside their openings (one vertex at the mean of the two samples);
-// inside, where the upper margin would pass below the lower one (lids or lips pressed beyond
-// closed), both take their midpoint, so a closing opening meets and never folds through.
-Mesh build_mesh(const SurfaceSamples& samples, double metres_per_unit, int u_per_patch);
+// inside, margins meet. Per opening (a run of parted columns of a split), with h its widest
+// separation along the surface's "up" (the mean of -X_u: u runs down the face) and h0 its rest
+// height (SurfaceSamples::Split):
+//   - an opening closed at rest (h0 under kClosedAtRestMm: the lips) has its rest gap taken
+//     out: each column's upper margin moves by half the rest gap toward the lower, the lower
+//     by half toward the upper, in every pose (a constant, so the motion is the descriptors'
+//     own and rigs stay linear): the lips meet at rest and part as the descriptors part them;
+//   - an opening open at rest (the eyes) closes with c = 1 - smoothstep((h / h0 - r1) /
+//     (r2 - r1)), r1 = kShutRatio, r2 = kOpenRatio: 1 for a lid within r1 of the rest height
+//     from the lower one seen from the front (a blink at its end), 0 beyond r2; each column's
+//     margins move toward their midpoint by c / 2 of their 3D distance, so an opening closed
+//     from the front is closed in depth too;
+//   - where an upper margin has passed below the lower one, both take their midpoint.
+// The rows of the patch above (below) within a third of a patch follow the upper (lower)
+// margin with weight (1 - k / K)^2 at k of K rows, and the normals of what moved are taken
+// from the moved triangles (area-weighted).
+// `closure` (may be null) receives what meeting moved, 3 per vertex (m; zero elsewhere): the
+// part of the mesh that is not the coefficients' linear image, for the rigs' targets.
+inline constexpr double kClosedAtRestMm = 3.0;
+inline constexpr double kShutRatio = 0.2, kOpenRatio = 0.3;
+Mesh build_mesh(const SurfaceSamples& samples, double metres_per_unit, int u_per_patch,
+                std::vector<float>* closure = nullptr);
 
 // The openings of a tessellated model, for clients that rebuild the grid from a mesh (the web
 // page's patch and curve views): per opening, its split curve, the grid row of its upper
@@ -160,6 +186,17 @@ struct MeshOpening {
   int curve = 0, upper_row = 0, first_column = 0, last_column = -1;
 };
 std::vector<MeshOpening> mesh_openings(const FaceModel& model, const SurfaceSamples& samples);
+
+// How far an opening's margins stand apart in a mesh: per column of the opening, the 3D
+// distance (mm) between the upper margin's vertex and the lower margin's at that column; the
+// widest of them. 0 where lips or lids meet everywhere. `mesh` is build_mesh's (or a copy of
+// it whose positions were moved, as an assembled avatar's face) for the grid of `openings`.
+struct OpeningGap {
+  std::string name;
+  double widest_mm = 0;
+  int column = -1;  // where it is widest; -1 when the opening has no column
+};
+std::vector<OpeningGap> opening_gaps(const std::vector<MeshOpening>& openings, const Mesh& mesh);
 
 // A per-grid-sample field (rows*cols x 3, e.g. a descriptor's position delta) as a per-vertex
 // field of `mesh` (vertex_count x 3): welded samples take the mean of their two, as

@@ -24,7 +24,9 @@ Expected<AvatarMaterial> parse_material(const std::string& s, const std::string&
   if (s == "teeth") return AvatarMaterial::kTeeth;
   if (s == "mouth") return AvatarMaterial::kMouth;
   if (s == "iris") return AvatarMaterial::kIris;
-  return invalid_argument("unknown material '" + s.substr(0, 64) + "' (expected skin, eye, iris, teeth or mouth)", field);
+  if (s == "pupil") return AvatarMaterial::kPupil;
+  return invalid_argument("unknown material '" + s.substr(0, 64) + "' (expected skin, eye, iris, pupil, teeth or mouth)",
+                          field);
 }
 
 // Even-odd test of p in the closed polygon `poly` (2-D).
@@ -50,6 +52,48 @@ Eigen::Vector3d sphere_centre(const std::vector<Eigen::Vector3d>& pts) {
   }
   const Eigen::Vector4d x = a.colPivHouseholderQr().solve(b);
   return x.head<3>();
+}
+
+// Where the ray from `c` along unit `d` leaves the triangles (the farthest hit, m); -1 for none
+// (Moller-Trumbore, both facings).
+double ray_exit(const std::vector<float>& p, const std::vector<uint32_t>& ix, const Eigen::Vector3d& c,
+                const Eigen::Vector3d& d) {
+  double best = -1;
+  auto at = [&](uint32_t v) { return Eigen::Vector3d(p[3 * v], p[3 * v + 1], p[3 * v + 2]); };
+  for (size_t t = 0; t + 2 < ix.size(); t += 3) {
+    const Eigen::Vector3d v0 = at(ix[t]), e1 = at(ix[t + 1]) - v0, e2 = at(ix[t + 2]) - v0;
+    const Eigen::Vector3d h = d.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-18) continue;
+    const Eigen::Vector3d s = c - v0;
+    const double u = s.dot(h) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = d.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    best = std::max(best, e2.dot(q) / det);
+  }
+  return best;
+}
+
+// An eye's sclera for its caps: the part, its centre and its axis (toward the cornea's apex).
+struct Sclera {
+  const AvatarPart* part = nullptr;
+  Eigen::Vector3d centre, axis;
+};
+
+// The triangles of `tris` (source triangles) whose centroid lies within the cap's angles.
+std::vector<int> cap_triangles(const TriangleMesh& mesh, const std::vector<int>& tris, const Sclera& eye,
+                               const AvatarPartSpec& spec) {
+  std::vector<int> out;
+  const double lo = std::cos(spec.cap_from_deg * M_PI / 180), hi = std::cos(spec.cap_to_deg * M_PI / 180);
+  for (int t : tris) {
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    for (int c = 0; c < 3; ++c) g += mesh.vertices.row(mesh.triangles(t, c)).transpose() / 3.0;
+    const double cosine = (g - eye.centre).normalized().dot(eye.axis);
+    if (cosine <= lo && cosine > hi) out.push_back(t);
+  }
+  return out;
 }
 
 }  // namespace
@@ -85,6 +129,16 @@ Expected<AvatarConfig> load_avatar_config(const std::string& path) {
     s.beyond_face = p.value("beyond_face", -1);
     s.eye_group = p.value("eye", "");
     s.eye = !s.eye_group.empty();
+    if (p.contains("cap_deg")) {
+      const json& cap = p["cap_deg"];
+      if (!cap.is_array() || cap.size() != 2 || !cap[0].is_number() || !cap[1].is_number() || !s.eye ||
+          !(cap[0].get<double>() >= 0 && cap[0].get<double>() < cap[1].get<double>() && cap[1].get<double>() <= 90)) {
+        return invalid_argument(path + ": cap_deg is [from, to] in 0..90 degrees, from < to, on an eye part",
+                                field + ".cap_deg");
+      }
+      s.cap_from_deg = cap[0].get<double>();
+      s.cap_to_deg = cap[1].get<double>();
+    }
     seams += s.seam;
     c.parts.push_back(s);
   }
@@ -120,6 +174,7 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
   AvatarModel a;
   a.model_id = model.id;
   std::vector<std::vector<int>> part_source;  // per part: source vertex of each part vertex
+  std::map<std::string, std::pair<size_t, Sclera>> scleras;  // eye group: the sclera part's index and axes
   for (size_t pi = 0; pi < ac.parts.size(); ++pi) {
     const AvatarPartSpec& spec = ac.parts[pi];
     if (spec.last >= mesh.vertex_count()) return invalid_argument("vertex range beyond the mesh", spec.name);
@@ -168,6 +223,14 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
         if (spec.beyond_face < 0 || roots.count(find(mesh.triangles(t, 0)))) tris.push_back(t);
       }
     }
+    Sclera* cap_of = nullptr;
+    if (spec.cap_to_deg > 0) {
+      auto it = scleras.find(spec.eye_group);
+      if (it == scleras.end()) return invalid_argument("an eye cap needs its eye's sclera listed before it", spec.name);
+      cap_of = &it->second.second;
+      cap_of->part = &a.parts[it->second.first];
+      tris = cap_triangles(mesh, tris, *cap_of, spec);
+    }
     if (tris.empty()) return invalid_argument("part has no triangles", spec.name);
     // Part vertices: one per (vertex, texcoord) corner pair.
     AvatarPart part;
@@ -186,6 +249,17 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
           part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 1)) : 0.0f);
         }
         part.indices.push_back(it->second);
+      }
+    }
+    if (cap_of) {
+      // On the sclera, just in front of it.
+      for (size_t v = 0; v < part.vertex_count(); ++v) {
+        const Eigen::Vector3d q(part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]);
+        const Eigen::Vector3d d = (q - cap_of->centre).normalized();
+        const double r = ray_exit(cap_of->part->positions, cap_of->part->indices, cap_of->centre, d);
+        if (!(r > 0)) continue;
+        const Eigen::Vector3d on = cap_of->centre + (r + kCapLiftM) * d;
+        for (int c = 0; c < 3; ++c) part.positions[3 * v + size_t(c)] = float(on(c));
       }
     }
     if (spec.seam) {
@@ -331,6 +405,14 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
       eye.part = int(pi);
       for (int d = 0; d < 3; ++d) eye.centre[d] = float(c(d));
       a.eyes.push_back(eye);
+      Sclera sc;
+      sc.centre = c;
+      double far = -1;
+      for (size_t v = 0; v < part.vertex_count(); ++v) {
+        const Eigen::Vector3d q(part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]);
+        if ((q - c).norm() > far) far = (q - c).norm(), sc.axis = (q - c).normalized();
+      }
+      scleras[spec.eye_group] = {pi, sc};
     }
     part_source.push_back(std::move(src));
     a.parts.push_back(std::move(part));

@@ -9,6 +9,7 @@
 // The seam part's triangles on a face vertex inside the PDE sheet's outer boundary (seen in
 // the fit's projection) are left out, and of the rest only what is connected to the part's
 // vertices beyond the face (`beyond_face`, the first vertex of the head and neck) is kept.
+// An eye part with "cap_deg": [from, to] is a cap of that eye (AvatarPartSpec).
 #pragma once
 
 #include <string>
@@ -30,7 +31,15 @@ struct AvatarPartSpec {
   int beyond_face = -1;      // seam part: first vertex not of the scan's face (keep what connects to it)
   bool eye = false;          // an eyeball part (sclera or iris): gets a centre
   std::string eye_group;     // parts of one eye share the sclera's centre ("left", "right")
+  // An eye cap (iris or pupil; cap_deg [from, to], degrees): of the part's triangles, those
+  // whose centroid lies between `from` and `to` degrees off the eye's axis (its centre to the
+  // cornea's apex, the sclera vertex farthest from the centre), each vertex laid on the
+  // sclera (where the ray from the centre through it leaves the sclera's triangles) plus
+  // kCapLiftM, so the cap shows in front of the opaque eyeball and under the closed lids
+  // (seated 0.3 mm off it, core/avatar.h). Needs the eye's sclera part listed before it.
+  double cap_from_deg = -1, cap_to_deg = -1;
 };
+inline constexpr double kCapLiftM = 0.0001;
 
 struct AvatarConfig {
   std::vector<AvatarPartSpec> parts;

@@ -144,4 +144,37 @@ Expected<int> folded_triangles(const Mesh& neutral, const Mesh& posed) {
   return folded;
 }
 
+namespace {
+
+// The widest gap over the openings whose name begins with `prefix`, at `weights`; -1 for none.
+double widest_gap(const FaceModel& model, const FaceBasis& basis, const DescriptorWeights& weights,
+                  const std::string& prefix) {
+  const SurfaceSamples s = basis.evaluate(weights);
+  const Mesh mesh = build_mesh(s, model.metres_per_unit(), basis.resolution().u_per_patch);
+  double widest = -1;
+  for (const OpeningGap& g : opening_gaps(mesh_openings(model, s), mesh)) {
+    if (g.name.rfind(prefix, 0) == 0 && g.column >= 0) widest = std::max(widest, g.widest_mm);
+  }
+  return widest;
+}
+
+}  // namespace
+
+Expected<double> blink_gap_mm(const FaceModel& model, const Resolution& resolution) {
+  PDEFACE_ASSIGN_OR_RETURN(const FaceBasis basis, FaceBasis::create(model, resolution));
+  const int both = model.descriptor_index("AU45"), left = model.descriptor_index("L45"),
+            right = model.descriptor_index("R45");
+  double widest = -1;
+  if (both >= 0) widest = std::max(widest, widest_gap(model, basis, {{both, 1.0}}, "eye"));
+  if (left >= 0) widest = std::max(widest, widest_gap(model, basis, {{left, 1.0}}, "eye_left"));
+  if (right >= 0) widest = std::max(widest, widest_gap(model, basis, {{right, 1.0}}, "eye_right"));
+  if (left >= 0 && right >= 0) widest = std::max(widest, widest_gap(model, basis, {{left, 1.0}, {right, 1.0}}, "eye"));
+  return widest;
+}
+
+Expected<double> lip_gap_mm(const FaceModel& model, const Resolution& resolution) {
+  PDEFACE_ASSIGN_OR_RETURN(const FaceBasis basis, FaceBasis::create(model, resolution));
+  return widest_gap(model, basis, {}, "mouth");
+}
+
 }  // namespace pdeface::fit

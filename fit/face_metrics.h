@@ -83,4 +83,14 @@ PdeToScan pde_to_scan(const Eigen::MatrixX3d& pde_vertices, const MeshBvh& scan_
 // either are not counted. Invalid argument when the index buffers differ.
 Expected<int> folded_triangles(const Mesh& neutral, const Mesh& posed);
 
+// The openings' gaps on the mesh the service serves (build_mesh of FaceBasis::evaluate at
+// `resolution`): the widest 3D distance (mm) between an opening's upper and lower margins at
+// one column (core opening_gaps).
+// Blink gap: the largest over AU45 at weight 1 (both eye openings: names beginning "eye"),
+// L45 at 1 (eye_left), R45 at 1 (eye_right) and L45 + R45 at 1 (both), as far as the model
+// has those descriptors; -1 when it has none of them or no eye opening.
+Expected<double> blink_gap_mm(const FaceModel& model, const Resolution& resolution = {});
+// Lip gap: the widest gap of the openings named "mouth" at rest; -1 when there is none.
+Expected<double> lip_gap_mm(const FaceModel& model, const Resolution& resolution = {});
+
 }  // namespace pdeface::fit

@@ -433,6 +433,7 @@ struct ReportFigures {
   double crease_p95 = 0, crease_max = 0;
   int folded_worst = 0;
   std::string folded_worst_name;
+  double blink_gap = -1, lip_gap = -1;  // mm on the served mesh (face_metrics.h); -1: no such opening
 };
 
 // report.json's goals: each of config.goals against its figure.
@@ -468,6 +469,12 @@ ordered_json goals_json(const FitConfig& config, const ReportFigures& f) {
   goal("crease_max_deg", "crease max (deg) <=", f.crease_max, true);
   goal("folded_triangles", "folded triangles, worst AU at 0.25 / 0.5 / 1, expression or preset <=", double(f.folded_worst), true,
        f.folded_worst_name);
+  // The openings on the served mesh: the widest 3D gap across the margins.
+  if (f.blink_gap >= 0) {
+    goal("blink_gap_mm", "blink gap at AU45 (widest 3D gap across an eye, AU45, L45, R45, L45 + R45 at 1; mm) <=",
+         f.blink_gap, true);
+  }
+  if (f.lip_gap >= 0) goal("lip_gap_mm", "lip gap at rest (widest 3D gap across the mouth; mm) <=", f.lip_gap, true);
   return goals;
 }
 
@@ -1526,6 +1533,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   figures.crease_max = crease_max;
   figures.folded_worst = folded_worst;
   figures.folded_worst_name = folded_worst_name;
+  PDEFACE_ASSIGN_OR_RETURN(figures.blink_gap, blink_gap_mm(model));
+  PDEFACE_ASSIGN_OR_RETURN(figures.lip_gap, lip_gap_mm(model));
   j["goals"] = goals_json(config, figures);
 
   PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / "report.json").string(), j.dump(2) + "\n"));

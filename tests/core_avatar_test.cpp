@@ -227,6 +227,95 @@ TEST(Avatar, LidsRestOnTheEyeballsAndNeverPassThrough) {
   }
 }
 
+// The blink on the assembled avatar: AU45, L45, R45 and both at weight 1 leave the lids of
+// the eyes they close at most 0.3 mm apart (the widest 3D gap across the opening, after the
+// lids are seated on the eyeballs); the irises and pupils lie in front of their eyeballs.
+TEST(Avatar, TheLidsMeetWhenTheEyesCloseAndTheIrisesShow) {
+  const Loaded& l = bundled();
+  const Resolution res;
+  const std::vector<std::pair<std::string, std::vector<std::string>>> blinks = {
+      {"AU45", {"eye_left", "eye_right"}}, {"L45", {"eye_left"}}, {"R45", {"eye_right"}}, {"L45+R45", {"eye_left", "eye_right"}}};
+  for (const auto& [name, eyes] : blinks) {
+    FaceRequest req;
+    if (name == "L45+R45") {
+      req.aus = {{"L45", 1.0}, {"R45", 1.0}};
+    } else {
+      req.aus = {{name, 1.0}};
+    }
+    auto r = resolve_face(l.model, req);
+    ASSERT_TRUE(r.has_value()) << name;
+    auto samples = solve_face(l.model, r->weights, res);
+    ASSERT_TRUE(samples.has_value());
+    const std::vector<AvatarMeshPart> parts = assemble(l, req);
+    const std::vector<OpeningGap> gaps = opening_gaps(mesh_openings(l.model, *samples), parts[0].mesh);
+    for (const OpeningGap& g : gaps) {
+      if (std::find(eyes.begin(), eyes.end(), g.name) == eyes.end()) continue;
+      std::printf("%s at 1: %s lids %.3f mm apart at the widest\n", name.c_str(), g.name.c_str(), g.widest_mm);
+      EXPECT_LE(g.widest_mm, 0.3) << name << " " << g.name;
+    }
+  }
+  const std::vector<AvatarMeshPart> parts = assemble(l, {});
+  auto part = [&](const std::string& n) -> const Mesh& {
+    for (const AvatarMeshPart& p : parts) {
+      if (p.name == n) return p.mesh;
+    }
+    ADD_FAILURE() << "no part " << n;
+    return parts[0].mesh;
+  };
+  for (const char* side : {"left", "right"}) {
+    const Mesh& ball = part(std::string("eyeball_") + side);
+    const Mesh& iris = part(std::string("iris_") + side);
+    const Mesh& pupil = part(std::string("pupil_") + side);
+    float ball_front = -1e9f, pupil_front = -1e9f;
+    for (size_t v = 0; v < ball.vertex_count(); ++v) ball_front = std::max(ball_front, ball.positions[3 * v + 2]);
+    for (size_t v = 0; v < pupil.vertex_count(); ++v) pupil_front = std::max(pupil_front, pupil.positions[3 * v + 2]);
+    // Each iris vertex stands off the eyeball: farther from the eye's centre than where the ray
+    // from the centre through it leaves the eyeball's triangles.
+    const AvatarEye* eye = nullptr;
+    for (const AvatarEye& e : l.avatar.eyes) {
+      if ((e.centre[0] >= 0) == (std::string(side) == "left")) eye = &e;
+    }
+    ASSERT_NE(eye, nullptr);
+    auto sub = [](const float* a, const float* b, double* o) { for (int c = 0; c < 3; ++c) o[c] = double(a[c]) - b[c]; };
+    auto crs = [](const double* a, const double* b, double* o) {
+      o[0] = a[1] * b[2] - a[2] * b[1], o[1] = a[2] * b[0] - a[0] * b[2], o[2] = a[0] * b[1] - a[1] * b[0];
+    };
+    auto dt = [](const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+    double worst = 1e9;
+    for (size_t v = 0; v < iris.vertex_count(); ++v) {
+      double d[3];
+      sub(&iris.positions[3 * v], eye->centre, d);
+      const double rp = std::sqrt(dt(d, d));
+      for (double& x : d) x /= rp;
+      double exit = -1;
+      for (size_t t = 0; t + 2 < ball.indices.size(); t += 3) {
+        const float* v0 = &ball.positions[3 * ball.indices[t]];
+        double e1[3], e2[3], h[3], sv[3], q[3];
+        sub(&ball.positions[3 * ball.indices[t + 1]], v0, e1);
+        sub(&ball.positions[3 * ball.indices[t + 2]], v0, e2);
+        crs(d, e2, h);
+        const double det = dt(e1, h);
+        if (std::abs(det) < 1e-18) continue;
+        sub(eye->centre, v0, sv);
+        const double u = dt(sv, h) / det;
+        if (u < 0 || u > 1) continue;
+        crs(sv, e1, q);
+        const double w = dt(d, q) / det;
+        if (w < 0 || u + w > 1) continue;
+        exit = std::max(exit, dt(e2, q) / det);
+      }
+      if (exit > 0) worst = std::min(worst, 1e3 * (rp - exit));
+    }
+    std::printf("%s eye: pupil front %.2f mm before the cornea's apex; iris at least %.3f mm off the eyeball, "
+                "%zu iris and %zu pupil vertices\n",
+                side, 1e3 * (pupil_front - ball_front), worst, iris.vertex_count(), pupil.vertex_count());
+    EXPECT_GT(pupil_front, ball_front) << side;
+    EXPECT_GT(worst, 0.05) << side;
+    EXPECT_GT(iris.vertex_count(), 50u);
+    EXPECT_GT(pupil.vertex_count(), 10u);
+  }
+}
+
 TEST(Avatar, JawOpenMovesTheLowerTeethAndTheAvatarEncodes) {
   const Loaded& l = bundled();
   FaceRequest open;

@@ -6,9 +6,11 @@ add_executable(pdeface_fit_tests
   fit_face_metrics_test.cpp
   fit_render_test.cpp
   fit_closed_mesh_test.cpp
+  fit_opening_gaps_test.cpp
 )
 target_compile_options(pdeface_fit_tests PRIVATE ${PDEFACE_WARNINGS})
 target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data"
+                           PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models"
                            PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 target_link_libraries(pdeface_fit_tests PRIVATE pdeface_fit GTest::gtest_main)
 gtest_discover_tests(pdeface_fit_tests DISCOVERY_TIMEOUT 60)

@@ -83,7 +83,7 @@ export class AvatarPart {
     this.face = face;
     this.index = index;
     this.name = name;          // "face", "head", "teeth", "eyeball_left", ...
-    this.material = material;  // "skin", "eye", "iris", "teeth", "mouth"
+    this.material = material;  // "skin", "eye", "iris", "pupil", "teeth", "mouth"
   }
 
   get vertexCount() {

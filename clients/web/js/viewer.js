@@ -1,7 +1,7 @@
 // The three.js view: a lit, orbitable face, and the method's views of it (wireframe, the ten
 // patches in distinct colours as in the thesis's figure 4-8a, the 31 boundary curves as lines).
 // An avatar (part=avatar: the face joined to the head, eyes, teeth and mouth interior) is the
-// face plus one mesh per further part, each drawn with its material (skin, eye, iris, teeth,
+// face plus one mesh per further part, each drawn with its material (skin, eye, iris, pupil, teeth,
 // mouth); the method's views apply to the face, the rest stays shaded (wireframe: all parts).
 // Renders on demand (camera moves, new mesh, animation frames) rather than in a constant loop,
 // so an idle page costs nothing.
@@ -31,7 +31,8 @@ export const AVATAR_MATERIALS = {
   eye: { color: new THREE.Color().setRGB(0.9, 0.88, 0.85), roughness: 0.15, doubleSided: false },
   teeth: { color: new THREE.Color().setRGB(0.85, 0.82, 0.72), roughness: 0.3, doubleSided: false },
   mouth: { color: new THREE.Color().setRGB(0.45, 0.12, 0.12), roughness: 0.5, doubleSided: true },
-  iris: { color: new THREE.Color().setRGB(0.12, 0.18, 0.25), roughness: 0.15, doubleSided: false },
+  iris: { color: new THREE.Color().setRGB(0.16, 0.24, 0.34), roughness: 0.15, doubleSided: false },
+  pupil: { color: new THREE.Color().setRGB(0.01, 0.01, 0.012), roughness: 0.1, doubleSided: false },
 };
 
 export class Viewer {
