@@ -79,21 +79,64 @@ double ray_exit(const std::vector<float>& p, const std::vector<uint32_t>& ix, co
 // An eye's sclera for its caps: the part, its centre and its axis (toward the cornea's apex).
 struct Sclera {
   const AvatarPart* part = nullptr;
-  Eigen::Vector3d centre, axis;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
 };
 
-// The triangles of `tris` (source triangles) whose centroid lies within the cap's angles.
-std::vector<int> cap_triangles(const TriangleMesh& mesh, const std::vector<int>& tris, const Sclera& eye,
-                               const AvatarPartSpec& spec) {
-  std::vector<int> out;
-  const double lo = std::cos(spec.cap_from_deg * M_PI / 180), hi = std::cos(spec.cap_to_deg * M_PI / 180);
-  for (int t : tris) {
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (int c = 0; c < 3; ++c) g += mesh.vertices.row(mesh.triangles(t, c)).transpose() / 3.0;
-    const double cosine = (g - eye.centre).normalized().dot(eye.axis);
-    if (cosine <= lo && cosine > hi) out.push_back(t);
+// An eye cap as its own mesh: rings from `from` to `to` degrees off the eye's axis (a centre
+// vertex when `from` is 0), kCapSegments around, each vertex where the ray from the eye's
+// centre leaves the sclera, plus kCapLiftM; wound counter-clockwise seen from outside; UVs
+// polar (s = around / 1, t = the ring's angle / `to`). `src` gets, per vertex, the source
+// vertex of the sclera nearest it (its deltas under the scan's shapes).
+constexpr int kCapSegments = 48, kCapRings = 6;
+AvatarPart cap_part(const AvatarPartSpec& spec, const Sclera& eye, const std::vector<int>& sclera_source,
+                    const Eigen::MatrixX3d& nv, std::vector<int>& src) {
+  AvatarPart part;
+  part.name = spec.name;
+  part.material = spec.material;
+  const Eigen::Vector3d a = eye.axis;
+  const Eigen::Vector3d e1 = (std::abs(a.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).cross(a).normalized();
+  const Eigen::Vector3d e2 = a.cross(e1);
+  auto add = [&](double theta_deg, double phi) {
+    const double t = theta_deg * M_PI / 180;
+    const Eigen::Vector3d d = std::cos(t) * a + std::sin(t) * (std::cos(phi) * e1 + std::sin(phi) * e2);
+    double r = ray_exit(eye.part->positions, eye.part->indices, eye.centre, d);
+    // A ray through a vertex of the sclera (the apex, on the axis) may slip between its
+    // triangles: a step aside finds them.
+    for (int k = 1; !(r > 0) && k <= 4; ++k) {
+      r = ray_exit(eye.part->positions, eye.part->indices, eye.centre, (d + 1e-4 * k * (e1 + e2)).normalized());
+    }
+    if (!(r > 0)) r = 0.012;  // an eyeball's radius, should no ray find the sclera
+    const Eigen::Vector3d p = eye.centre + (r + kCapLiftM) * d;
+    for (int c = 0; c < 3; ++c) part.positions.push_back(float(p(c)));
+    part.uvs.push_back(float(phi / (2 * M_PI)));
+    part.uvs.push_back(float(theta_deg / spec.cap_to_deg));
+    int best = sclera_source.front();
+    double bd = 1e18;
+    for (int v : sclera_source) {
+      const double dd = (nv.row(v).transpose() - p).squaredNorm();
+      if (dd < bd) bd = dd, best = v;
+    }
+    src.push_back(best);
+  };
+  const bool disc = spec.cap_from_deg <= 0;
+  const int first_ring = disc ? 1 : 0;
+  if (disc) add(0, 0);
+  for (int i = first_ring; i <= kCapRings; ++i) {
+    const double theta = spec.cap_from_deg + (spec.cap_to_deg - spec.cap_from_deg) * i / kCapRings;
+    for (int j = 0; j < kCapSegments; ++j) add(theta, 2 * M_PI * j / kCapSegments);
   }
-  return out;
+  auto ring = [&](int i, int j) {
+    return uint32_t((disc ? 1 : 0) + (i - first_ring) * kCapSegments + (j % kCapSegments));
+  };
+  // Seen from outside (along -axis), phi runs counter-clockwise: e1 -> e2 with a = e1 x e2.
+  for (int j = 0; j < kCapSegments && disc; ++j) part.indices.insert(part.indices.end(), {0u, ring(1, j), ring(1, j + 1)});
+  for (int i = first_ring; i < kCapRings; ++i) {
+    for (int j = 0; j < kCapSegments; ++j) {
+      part.indices.insert(part.indices.end(), {ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+      part.indices.insert(part.indices.end(), {ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+    }
+  }
+  return part;
 }
 
 }  // namespace
@@ -223,13 +266,16 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
         if (spec.beyond_face < 0 || roots.count(find(mesh.triangles(t, 0)))) tris.push_back(t);
       }
     }
-    Sclera* cap_of = nullptr;
     if (spec.cap_to_deg > 0) {
       auto it = scleras.find(spec.eye_group);
       if (it == scleras.end()) return invalid_argument("an eye cap needs its eye's sclera listed before it", spec.name);
-      cap_of = &it->second.second;
-      cap_of->part = &a.parts[it->second.first];
-      tris = cap_triangles(mesh, tris, *cap_of, spec);
+      Sclera& eye = it->second.second;
+      eye.part = &a.parts[it->second.first];
+      std::vector<int> src;
+      AvatarPart part = cap_part(spec, eye, part_source[it->second.first], nv, src);
+      part_source.push_back(std::move(src));
+      a.parts.push_back(std::move(part));
+      continue;
     }
     if (tris.empty()) return invalid_argument("part has no triangles", spec.name);
     // Part vertices: one per (vertex, texcoord) corner pair.
@@ -249,17 +295,6 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
           part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 1)) : 0.0f);
         }
         part.indices.push_back(it->second);
-      }
-    }
-    if (cap_of) {
-      // On the sclera, just in front of it.
-      for (size_t v = 0; v < part.vertex_count(); ++v) {
-        const Eigen::Vector3d q(part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]);
-        const Eigen::Vector3d d = (q - cap_of->centre).normalized();
-        const double r = ray_exit(cap_of->part->positions, cap_of->part->indices, cap_of->centre, d);
-        if (!(r > 0)) continue;
-        const Eigen::Vector3d on = cap_of->centre + (r + kCapLiftM) * d;
-        for (int c = 0; c < 3; ++c) part.positions[3 * v + size_t(c)] = float(on(c));
       }
     }
     if (spec.seam) {

@@ -31,12 +31,14 @@ struct AvatarPartSpec {
   int beyond_face = -1;      // seam part: first vertex not of the scan's face (keep what connects to it)
   bool eye = false;          // an eyeball part (sclera or iris): gets a centre
   std::string eye_group;     // parts of one eye share the sclera's centre ("left", "right")
-  // An eye cap (iris or pupil; cap_deg [from, to], degrees): of the part's triangles, those
-  // whose centroid lies between `from` and `to` degrees off the eye's axis (its centre to the
-  // cornea's apex, the sclera vertex farthest from the centre), each vertex laid on the
-  // sclera (where the ray from the centre through it leaves the sclera's triangles) plus
-  // kCapLiftM, so the cap shows in front of the opaque eyeball and under the closed lids
-  // (seated 0.3 mm off it, core/avatar.h). Needs the eye's sclera part listed before it.
+  // An eye cap (iris or pupil; "cap_deg": [from, to], degrees): a mesh of its own, the band
+  // (a disc when `from` is 0) between `from` and `to` degrees off the eye's axis (its centre
+  // toward the cornea's apex, the sclera vertex farthest from the centre), laid on the sclera
+  // (where the ray from the centre leaves the sclera's triangles) plus kCapLiftM, so it shows
+  // in front of the opaque eyeball and stays under the closed lids (seated 0.3 mm off it,
+  // core/avatar.h). ICT's own iris is an inner ball under a cornea its renderer makes clear;
+  // drawn opaque it is hidden. Needs the eye's sclera part listed before it; its vertex range
+  // names the scan vertices whose deltas it takes (each cap vertex the nearest one's).
   double cap_from_deg = -1, cap_to_deg = -1;
 };
 inline constexpr double kCapLiftM = 0.0001;
