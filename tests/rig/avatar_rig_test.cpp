@@ -159,9 +159,12 @@ TEST(AvatarRig, PlayedAtAnyMixItIsTheAssembledAvatarOnEveryPart) {
         double d = 0;
         for (size_t i = 0; i < played[p].size(); ++i) d = std::max(d, double(std::abs(played[p][i] - truth[p].mesh.positions[i])));
         if (p == 0) {
-          // The face: its PDE deltas are linear, seating its lids on the eyeballs
-          // (assemble_avatar's seat_lids_on_eyes) is not: the rig blends the seated lids.
-          EXPECT_LT(d * 1e3, 0.5) << "face off the assembled avatar";
+          // The face: its PDE deltas are linear; seating its lids on the eyeballs
+          // (assemble_avatar's seat_lids_on_eyes) and margins that meet (build_mesh) are not:
+          // each target carries them at weight 1, and a mix of a target whose lips press
+          // together (L12: they meet at their midpoint) with one that parts them (AU27) plays
+          // the first one's meeting where the mix parts the lips.
+          EXPECT_LT(d * 1e3, 2.5) << "face off the assembled avatar";
           worst_face_mm = std::max(worst_face_mm, d * 1e3);
         } else {
           EXPECT_LT(d * 1e3, 1e-3) << rig[p].name << " off the assembled avatar";
@@ -170,7 +173,7 @@ TEST(AvatarRig, PlayedAtAnyMixItIsTheAssembledAvatarOnEveryPart) {
       }
     }
     std::printf("avatar rig (%s) played at 4 random mixes of 3-4 AUs: largest distance to assemble_avatar %.7f mm "
-                "on the parts but the face, %.4f mm on the face (its lids' seating)\n",
+                "on the parts but the face, %.4f mm on the face (its lids' seating, its margins' meeting)\n",
                 meshopt ? "meshopt" : "plain", worst_mm, worst_face_mm);
   }
 }

@@ -47,7 +47,7 @@ n = struct.unpack_from("<I", b, 12)[0]
 print(" ".join(m["name"] for m in json.loads(b[20:20 + n])["meshes"]))' "$1"; }
 names=$(meshes "$out/avatar-draco-glb.server")
 echo "avatar meshes: $names"
-for part in face head teeth gums_tongue mouth_socket eyeball_left eyeball_right iris_left iris_right; do
+for part in face head teeth gums_tongue mouth_socket eyeball_left eyeball_right iris_left iris_right pupil_left pupil_right; do
   check "the avatar has $part" grep -qw "$part" <<< "$names"
 done
 check "the face alone is one mesh" test "$(meshes "$out/face-default.server")" = pdeface
@@ -125,10 +125,10 @@ def doc(path):
     return json.loads(b[20:20 + n])
 rig = doc(sys.argv[1])
 names = {m["name"]: m.get("extras", {}).get("targetNames", []) for m in rig["meshes"]}
-assert len(rig["meshes"]) == 11, list(names)
+assert len(rig["meshes"]) == 13, list(names)
 assert len(names["face"]) >= 58 and names["face"][0] == "AU1", names["face"][:3]  # gaze too where the lids follow the eyes
 assert names["teeth"] == ["AU26", "AU27", "AU29", "L30", "R30"], names["teeth"]
-for eye in ("eyeball_left", "iris_left", "eyeball_right", "iris_right"):
+for eye in ("eyeball_left", "iris_left", "pupil_left", "eyeball_right", "iris_right", "pupil_right"):
     assert names[eye] == ["AU61", "AU62", "AU63", "AU64"], (eye, names[eye])
 assert "AU27" in names["head"] and "AU61" not in names["head"], names["head"]
 assert rig["meshes"][0]["extras"]["pdeface"]["part"] == "avatar"
@@ -144,9 +144,10 @@ assert sorted(c["target"]["node"] for c in chans) == with_targets, (chans, with_
 anames = {m["name"]: m.get("extras", {}).get("targetNames", []) for m in anim["meshes"]}
 assert anames["iris_left"] == ["AU61", "L64"], anames["iris_left"]
 assert anames["iris_right"] == ["AU61"], anames["iris_right"]
+assert anames["pupil_left"] == ["AU61", "L64"], anames["pupil_left"]
 face = doc(sys.argv[3])
 assert len(face["meshes"]) == 1 and face["meshes"][0]["extras"]["targetNames"] == ["AU27", "L12"]
-print(f"ok: avatar rig: 11 meshes, {sparse} sparse accessors, teeth {names['teeth']}, eyes gaze only; "
+print(f"ok: avatar rig: 13 meshes, {sparse} sparse accessors, teeth {names['teeth']}, eyes gaze only; "
       f"animation: {len(chans)} channels")
 PY
 code=$(curl -sS -o "$out/error.json" -w '%{http_code}' "$base/v1/rig?part=avatar&model=ict-thesis")
