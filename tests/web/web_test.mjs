@@ -5,7 +5,7 @@
 //   - the page loads from the server and shows a face (a mesh request, a rendering), with
 //     three.js and the Draco decoder served by the server itself (no CDN);
 //   - the default view is the avatar (issue 15): the request asks for part avatar, the scene
-//     holds the head, teeth and eyeball meshes, the eye openings show the eyeballs instead of
+//     holds the head, teeth and eyeball meshes, the eye openings show the irises and pupils instead of
 //     the background, and seen from the side the head fills what the face alone leaves empty;
 //     "Face only" shows the face alone (the same pixels are then the background), and back;
 //     the same in local mode (the wasm engine assembling the avatar from the companion file);
@@ -203,6 +203,25 @@ async function sidePixels(page, points, file) {
 
 const isDark = (rgb) => Math.max(...rgb) < 40; // the background, #0c0e11; lit surfaces are brighter
 
+// What the camera sees first through each eye opening's centre (the openings above the nose
+// tip): the name of the nearest mesh a ray from the camera through it meets, or '' for none.
+async function openingHits(page) {
+  const centres = (await openingPixels(page)).filter((o) => o.centre[1] > 0.01).map((o) => o.centre);
+  return page.evaluate(async (points) => {
+    const THREE = await import('three');
+    const v = window.pdeface.viewer;
+    const meshes = [v.mesh, ...v.parts];
+    for (const m of meshes) m.updateMatrixWorld();
+    return points.map((c) => {
+      const ndc = new THREE.Vector3(...c).applyMatrix4(v.mesh.matrixWorld).project(v.camera);
+      const ray = new THREE.Raycaster();
+      ray.setFromCamera(new THREE.Vector2(ndc.x, ndc.y), v.camera);
+      const hit = ray.intersectObjects(meshes, false)[0];
+      return hit ? hit.object.name : '';
+    });
+  }, centres);
+}
+
 // The avatar's checks, and with `faceOnly` their opposites (which shows that they can fail):
 // the part meshes, the eye openings' pixels, the head behind the face from the side.
 async function checkAvatarShown(page, label, points, faceOnly = false) {
@@ -212,14 +231,17 @@ async function checkAvatarShown(page, label, points, faceOnly = false) {
   if (!faceOnly) {
     check(`${label}: the avatar is shown, with head, teeth and eyeballs`, shown.part === 'avatar' && shown.request.part === 'avatar' &&
       ['face', 'head', 'teeth', 'eyeball_left', 'eyeball_right'].every((n) => shown.meshes.includes(n)), shown.meshes.join(', '));
-    check(`${label}: the eye openings show the eyeballs, not the background`, eyes.length >= 2 && eyes.every((o) => !isDark(o.rgb)),
-      JSON.stringify(eyes.map((o) => o.rgb)));
+    const hits = await openingHits(page);
+    check(`${label}: the eye openings show the irises and pupils, not the background`,
+      hits.length >= 2 && hits.every((n) => /^(iris|pupil)_/.test(n)) && eyes.every((o) => !isDark(o.rgb) || /^pupil_/.test(hits[eyes.indexOf(o)])),
+      `${hits.join(', ')}; ${JSON.stringify(eyes.map((o) => o.rgb))}`);
     check(`${label}: from the side, the head fills the space behind the face`, side.every((c) => !isDark(c)), JSON.stringify(side));
   } else {
     check(`${label}: face only: one mesh, no part in the request`, shown.part === 'face' && !('part' in shown.request) &&
       shown.meshes.length === 1, shown.meshes.join(', '));
-    check(`${label}: face only: the background shows through the eye openings`, eyes.length >= 2 && eyes.every((o) => isDark(o.rgb)),
-      JSON.stringify(eyes.map((o) => o.rgb)));
+    const hits = await openingHits(page);
+    check(`${label}: face only: the background shows through the eye openings`,
+      eyes.length >= 2 && eyes.every((o) => isDark(o.rgb)) && hits.every((n) => n === ''), `${hits.join(', ')}; ${JSON.stringify(eyes.map((o) => o.rgb))}`);
     check(`${label}: face only: from the side, the background behind the face`, side.every((c) => isDark(c)), JSON.stringify(side));
   }
 }
