@@ -48,7 +48,7 @@ const char* mesh_part_name(MeshPart p);  // "face", "avatar"
 Expected<MeshPart> parse_mesh_part(std::string_view name, const std::string& field);
 
 // The file bytes of an avatar: assemble_avatar(model, avatar, mesh, weights), one glTF node
-// per part with the skin (double-sided), eye, iris, teeth and mouth-interior materials;
+// per part with the skin (double-sided), eye, iris, pupil, teeth and mouth-interior materials;
 // mesh.extras.pdeface on the face as encode_face writes it, plus "part": "avatar". glb or
 // gltf only (OBJ is an invalid_argument naming "part"). `gaze` (may be null) turns the eyes
 // (extras.pdeface.gaze lists its weights per eye when it is not zero). `encoding.draco_bitstream` is
