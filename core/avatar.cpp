@@ -434,8 +434,25 @@ Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, co
     Mesh& mm = out[pi].mesh;
     mm.normals = vertex_normals(mm.positions, mm.indices);
   }
-  // The join's copies shade as the face does, so the seam does not show in the lighting.
+  // The join's copies shade as the face does, so the seam does not show in the lighting; so
+  // do the ring's vertices (the face's normal at the nearest boundary point), and the head's
+  // vertices near the seam turn toward it by their blend weight cubed: under the chin, where
+  // the sheet meets the neck at a steep angle, the light then turns over the neck's first
+  // millimetres instead of across the narrow strip.
   for (size_t k = 0; k < m; ++k) put(head.normals, base + k, at(face.normals, boundary.vertices[k]));
+  auto face_normal_at = [&](double t) {
+    const size_t hi = size_t(std::lower_bound(boundary.t.begin(), boundary.t.end(), t) - boundary.t.begin());
+    const size_t a = (hi + m - 1) % m, b = hi % m;
+    auto gap = [&](size_t q) { return std::min(std::abs(boundary.t[q] - t), 4.0 - std::abs(boundary.t[q] - t)); };
+    return at(face.normals, boundary.vertices[gap(a) <= gap(b) ? a : b]);
+  };
+  for (size_t k = 0; k < seam.blend_vertices.size(); ++k) {
+    const double w = std::pow(double(seam.blend_weight[k]), 3);
+    const V3 nb = (1 - w) * at(head.normals, seam.blend_vertices[k]) + w * face_normal_at(seam.ring_t[seam.blend_ring[k]]);
+    const double l = norm(nb);
+    if (l > 0) put(head.normals, seam.blend_vertices[k], (1.0 / l) * nb);
+  }
+  for (size_t k = 0; k < seam.ring.size(); ++k) put(head.normals, seam.ring[k], face_normal_at(seam.ring_t[k]));
   return out;
 }
 
