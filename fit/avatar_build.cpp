@@ -24,7 +24,9 @@ Expected<AvatarMaterial> parse_material(const std::string& s, const std::string&
   if (s == "teeth") return AvatarMaterial::kTeeth;
   if (s == "mouth") return AvatarMaterial::kMouth;
   if (s == "iris") return AvatarMaterial::kIris;
-  return invalid_argument("unknown material '" + s.substr(0, 64) + "' (expected skin, eye, iris, teeth or mouth)", field);
+  if (s == "pupil") return AvatarMaterial::kPupil;
+  return invalid_argument("unknown material '" + s.substr(0, 64) + "' (expected skin, eye, iris, pupil, teeth or mouth)",
+                          field);
 }
 
 // Even-odd test of p in the closed polygon `poly` (2-D).
@@ -50,6 +52,91 @@ Eigen::Vector3d sphere_centre(const std::vector<Eigen::Vector3d>& pts) {
   }
   const Eigen::Vector4d x = a.colPivHouseholderQr().solve(b);
   return x.head<3>();
+}
+
+// Where the ray from `c` along unit `d` leaves the triangles (the farthest hit, m); -1 for none
+// (Moller-Trumbore, both facings).
+double ray_exit(const std::vector<float>& p, const std::vector<uint32_t>& ix, const Eigen::Vector3d& c,
+                const Eigen::Vector3d& d) {
+  double best = -1;
+  auto at = [&](uint32_t v) { return Eigen::Vector3d(p[3 * v], p[3 * v + 1], p[3 * v + 2]); };
+  for (size_t t = 0; t + 2 < ix.size(); t += 3) {
+    const Eigen::Vector3d v0 = at(ix[t]), e1 = at(ix[t + 1]) - v0, e2 = at(ix[t + 2]) - v0;
+    const Eigen::Vector3d h = d.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-18) continue;
+    const Eigen::Vector3d s = c - v0;
+    const double u = s.dot(h) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = d.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    best = std::max(best, e2.dot(q) / det);
+  }
+  return best;
+}
+
+// An eye's sclera for its caps: the part, its centre and its axis (toward the cornea's apex).
+struct Sclera {
+  const AvatarPart* part = nullptr;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
+};
+
+// An eye cap as its own mesh: rings from `from` to `to` degrees off the eye's axis (a centre
+// vertex when `from` is 0), kCapSegments around, each vertex where the ray from the eye's
+// centre leaves the sclera, plus kCapLiftM; wound counter-clockwise seen from outside; UVs
+// polar (s = around / 1, t = the ring's angle / `to`). `src` gets, per vertex, the source
+// vertex of the sclera nearest it (its deltas under the scan's shapes).
+constexpr int kCapSegments = 48, kCapRings = 6;
+AvatarPart cap_part(const AvatarPartSpec& spec, const Sclera& eye, const std::vector<int>& sclera_source,
+                    const Eigen::MatrixX3d& nv, std::vector<int>& src) {
+  AvatarPart part;
+  part.name = spec.name;
+  part.material = spec.material;
+  const Eigen::Vector3d a = eye.axis;
+  const Eigen::Vector3d e1 = (std::abs(a.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).cross(a).normalized();
+  const Eigen::Vector3d e2 = a.cross(e1);
+  auto add = [&](double theta_deg, double phi) {
+    const double t = theta_deg * M_PI / 180;
+    const Eigen::Vector3d d = std::cos(t) * a + std::sin(t) * (std::cos(phi) * e1 + std::sin(phi) * e2);
+    double r = ray_exit(eye.part->positions, eye.part->indices, eye.centre, d);
+    // A ray through a vertex of the sclera (the apex, on the axis) may slip between its
+    // triangles: a step aside finds them.
+    for (int k = 1; !(r > 0) && k <= 4; ++k) {
+      r = ray_exit(eye.part->positions, eye.part->indices, eye.centre, (d + 1e-4 * k * (e1 + e2)).normalized());
+    }
+    if (!(r > 0)) r = 0.012;  // an eyeball's radius, should no ray find the sclera
+    const Eigen::Vector3d p = eye.centre + (r + kCapLiftM) * d;
+    for (int c = 0; c < 3; ++c) part.positions.push_back(float(p(c)));
+    part.uvs.push_back(float(phi / (2 * M_PI)));
+    part.uvs.push_back(float(theta_deg / spec.cap_to_deg));
+    int best = sclera_source.front();
+    double bd = 1e18;
+    for (int v : sclera_source) {
+      const double dd = (nv.row(v).transpose() - p).squaredNorm();
+      if (dd < bd) bd = dd, best = v;
+    }
+    src.push_back(best);
+  };
+  const bool disc = spec.cap_from_deg <= 0;
+  const int first_ring = disc ? 1 : 0;
+  if (disc) add(0, 0);
+  for (int i = first_ring; i <= kCapRings; ++i) {
+    const double theta = spec.cap_from_deg + (spec.cap_to_deg - spec.cap_from_deg) * i / kCapRings;
+    for (int j = 0; j < kCapSegments; ++j) add(theta, 2 * M_PI * j / kCapSegments);
+  }
+  auto ring = [&](int i, int j) {
+    return uint32_t((disc ? 1 : 0) + (i - first_ring) * kCapSegments + (j % kCapSegments));
+  };
+  // Seen from outside (along -axis), phi runs counter-clockwise: e1 -> e2 with a = e1 x e2.
+  for (int j = 0; j < kCapSegments && disc; ++j) part.indices.insert(part.indices.end(), {0u, ring(1, j), ring(1, j + 1)});
+  for (int i = first_ring; i < kCapRings; ++i) {
+    for (int j = 0; j < kCapSegments; ++j) {
+      part.indices.insert(part.indices.end(), {ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+      part.indices.insert(part.indices.end(), {ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+    }
+  }
+  return part;
 }
 
 }  // namespace
@@ -85,6 +172,16 @@ Expected<AvatarConfig> load_avatar_config(const std::string& path) {
     s.beyond_face = p.value("beyond_face", -1);
     s.eye_group = p.value("eye", "");
     s.eye = !s.eye_group.empty();
+    if (p.contains("cap_deg")) {
+      const json& cap = p["cap_deg"];
+      if (!cap.is_array() || cap.size() != 2 || !cap[0].is_number() || !cap[1].is_number() || !s.eye ||
+          !(cap[0].get<double>() >= 0 && cap[0].get<double>() < cap[1].get<double>() && cap[1].get<double>() <= 90)) {
+        return invalid_argument(path + ": cap_deg is [from, to] in 0..90 degrees, from < to, on an eye part",
+                                field + ".cap_deg");
+      }
+      s.cap_from_deg = cap[0].get<double>();
+      s.cap_to_deg = cap[1].get<double>();
+    }
     seams += s.seam;
     c.parts.push_back(s);
   }
@@ -120,6 +217,7 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
   AvatarModel a;
   a.model_id = model.id;
   std::vector<std::vector<int>> part_source;  // per part: source vertex of each part vertex
+  std::map<std::string, std::pair<size_t, Sclera>> scleras;  // eye group: the sclera part's index and axes
   for (size_t pi = 0; pi < ac.parts.size(); ++pi) {
     const AvatarPartSpec& spec = ac.parts[pi];
     if (spec.last >= mesh.vertex_count()) return invalid_argument("vertex range beyond the mesh", spec.name);
@@ -167,6 +265,17 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
       for (int t : kept) {
         if (spec.beyond_face < 0 || roots.count(find(mesh.triangles(t, 0)))) tris.push_back(t);
       }
+    }
+    if (spec.cap_to_deg > 0) {
+      auto it = scleras.find(spec.eye_group);
+      if (it == scleras.end()) return invalid_argument("an eye cap needs its eye's sclera listed before it", spec.name);
+      Sclera& eye = it->second.second;
+      eye.part = &a.parts[it->second.first];
+      std::vector<int> src;
+      AvatarPart part = cap_part(spec, eye, part_source[it->second.first], nv, src);
+      part_source.push_back(std::move(src));
+      a.parts.push_back(std::move(part));
+      continue;
     }
     if (tris.empty()) return invalid_argument("part has no triangles", spec.name);
     // Part vertices: one per (vertex, texcoord) corner pair.
@@ -331,6 +440,14 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
       eye.part = int(pi);
       for (int d = 0; d < 3; ++d) eye.centre[d] = float(c(d));
       a.eyes.push_back(eye);
+      Sclera sc;
+      sc.centre = c;
+      double far = -1;
+      for (size_t v = 0; v < part.vertex_count(); ++v) {
+        const Eigen::Vector3d q(part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]);
+        if ((q - c).norm() > far) far = (q - c).norm(), sc.axis = (q - c).normalized();
+      }
+      scleras[spec.eye_group] = {pi, sc};
     }
     part_source.push_back(std::move(src));
     a.parts.push_back(std::move(part));

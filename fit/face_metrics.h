@@ -124,4 +124,14 @@ SmoothSkin smooth_skin_roughness(const Eigen::MatrixX3d& scan_points, const Eige
                                  const std::vector<int>& candidates, const Mesh& pde, const MeshBvh& pde_bvh,
                                  double radius_m = 3e-3);
 
+// The openings' gaps on the mesh the service serves (build_mesh of FaceBasis::evaluate at
+// `resolution`): the widest 3D distance (mm) between an opening's upper and lower margins at
+// one column (core opening_gaps).
+// Blink gap: the largest over AU45 at weight 1 (both eye openings: names beginning "eye"),
+// L45 at 1 (eye_left), R45 at 1 (eye_right) and L45 + R45 at 1 (both), as far as the model
+// has those descriptors; -1 when it has none of them or no eye opening.
+Expected<double> blink_gap_mm(const FaceModel& model, const Resolution& resolution = {});
+// Lip gap: the widest gap of the openings named "mouth" at rest; -1 when there is none.
+Expected<double> lip_gap_mm(const FaceModel& model, const Resolution& resolution = {});
+
 }  // namespace pdeface::fit

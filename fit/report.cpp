@@ -447,6 +447,7 @@ struct ReportFigures {
   double normal_away_median = 0, normal_away_p95 = 0, weld_p95 = 0;  // NaN when not measured
   double one_ring_worst = 0, smooth_skin_worst = 0;                  // fit/bands.h
   std::string one_ring_worst_name, smooth_skin_worst_name;
+  double blink_gap = -1, lip_gap = -1;  // mm on the served mesh (face_metrics.h); -1: no such opening
 };
 
 // report.json's goals: each of config.goals against its figure.
@@ -491,6 +492,12 @@ ordered_json goals_json(const FitConfig& config, const ReportFigures& f) {
        f.one_ring_worst_name);
   goal("smooth_skin_ratio", "smooth-skin roughness PDE / scan, neutral, worst descriptor at 1 or preset <=",
        f.smooth_skin_worst, true, f.smooth_skin_worst_name);
+  // The openings on the served mesh: the widest 3D gap across the margins.
+  if (f.blink_gap >= 0) {
+    goal("blink_gap_mm", "blink gap at AU45 (widest 3D gap across an eye, AU45, L45, R45, L45 + R45 at 1; mm) <=",
+         f.blink_gap, true);
+  }
+  if (f.lip_gap >= 0) goal("lip_gap_mm", "lip gap at rest (widest 3D gap across the mouth; mm) <=", f.lip_gap, true);
   return goals;
 }
 
@@ -1564,6 +1571,8 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
   figures.one_ring_worst_name = bands.worst_one_ring_name;
   figures.smooth_skin_worst = bands.worst_smooth;
   figures.smooth_skin_worst_name = bands.worst_smooth_name;
+  PDEFACE_ASSIGN_OR_RETURN(figures.blink_gap, blink_gap_mm(model));
+  PDEFACE_ASSIGN_OR_RETURN(figures.lip_gap, lip_gap_mm(model));
   j["goals"] = goals_json(config, figures);
 
   PDEFACE_RETURN_IF_ERROR(write_file_atomic((std::filesystem::path(out_dir) / "report.json").string(), j.dump(2) + "\n"));
