@@ -10,6 +10,7 @@
 #include "cli/cli_util.h"
 #include "core/animation.h"
 #include "core/avatar_io.h"
+#include "core/avatar_profile.h"
 #include "core/avatar_rig.h"
 #include "core/face_mesh.h"
 #include "core/model_io.h"
@@ -23,6 +24,8 @@ namespace {
 struct RigArgs {
   std::string model, out, format = "glb", names = "facs", compression = "none", part = "face", avatar;
   std::vector<std::string> aus;
+  std::string profile;  // rig only: talkinghead, vrm or arkit (an avatar with the front-end's skeleton and names)
+  bool morph_normals = false;  // with --profile: NORMAL morphs too (GET /v1/avatar's normals=true)
   bool no_normals = false;
   Resolution resolution;
   // animate only
@@ -62,8 +65,9 @@ Expected<AvatarModel> load_avatar_for(const RigArgs& a, const FaceModel& model) 
 // names, resolution, then the caller's.
 nlohmann::ordered_json rig_info(const RigArgs& a, const FaceModel& model) {
   nlohmann::ordered_json info = {{"model", model.id}};
-  if (a.part == "avatar") info["part"] = "avatar";
-  info["names"] = a.names;
+  if (a.part == "avatar" || !a.profile.empty()) info["part"] = "avatar";
+  if (!a.profile.empty()) info["profile"] = a.profile;
+  info["names"] = a.profile.empty() ? a.names : "arkit";
   info["resolution"] = {{"u_per_patch", a.resolution.u_per_patch}, {"v_samples", a.resolution.v_samples}};
   return info;
 }
@@ -80,7 +84,7 @@ Status check_common(const RigArgs& a, TargetNaming* naming) {
 }
 
 int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, const WeightsAnimation* animation,
-              nlohmann::ordered_json extras) {
+              nlohmann::ordered_json extras, const AvatarProfilePlan* profile = nullptr) {
   // At the default grid the server takes the targets from its basis (a sum of descriptor
   // fields), elsewhere it solves each target: so does the CLI, for the same floats.
   std::optional<FaceBasis> basis;
@@ -90,7 +94,7 @@ int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, con
     basis.emplace(std::move(b).value());
   }
   const FaceBasis* basis_ptr = basis ? &*basis : nullptr;
-  if (a.part == "avatar") {
+  if (a.part == "avatar" || profile) {
     auto avatar = load_avatar_for(a, model);
     if (!avatar) return fail(avatar.status());
     AvatarRigWriteOptions o;
@@ -98,6 +102,7 @@ int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, con
     o.meshopt = a.compression == "meshopt";
     o.normals = !a.no_normals;
     o.extras = std::move(extras);
+    if (profile) set_profile_hooks(model, *avatar, *profile, o);
     AvatarRigCounts counts;
     auto bytes = write_avatar_rig(model, *avatar, a.resolution, plan, o, animation, basis_ptr, &counts);
     if (!bytes) return fail(bytes.status());
@@ -133,6 +138,19 @@ int run_rig(const RigArgs& a) {
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
   PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
+  if (!a.profile.empty()) {
+    if (!a.aus.empty()) return fail(invalid_argument("a profile has its own targets", "--au"));
+    RigArgs p = a;
+    p.no_normals = !a.morph_normals;  // as GET /v1/avatar, which leaves them out unless asked
+    auto kind = parse_avatar_profile(a.profile, "--profile");
+    if (!kind) return fail(kind.status());
+    auto profile = plan_avatar_profile(*model, *kind);
+    if (!profile) return fail(profile.status());
+    note_skipped(profile->skipped);
+    nlohmann::ordered_json info = rig_info(p, *model);
+    info["skipped"] = profile->skipped;
+    return write_rig(p, *model, profile->rig, nullptr, {{"pdeface", std::move(info)}}, &*profile);
+  }
   auto plan = a.part == "avatar" ? plan_avatar_rig(*model, a.aus, naming) : plan_rig(*model, a.aus, naming);
   if (!plan) return fail(plan.status());
   note_skipped(plan->skipped);
@@ -182,6 +200,10 @@ void add_rig_commands(CLI::App& app) {
   g_rig_cmd = app.add_subcommand("rig", "Write a glTF blendshape rig: the neutral face and one morph target per AU");
   add_common(g_rig_cmd, g_rig);
   g_rig_cmd->add_option("--au", g_rig.aus, "Target (AU12, L12, mouthSmileLeft, ...; repeatable; default: all)");
+  g_rig_cmd->add_option("--profile", g_rig.profile,
+                        "talkinghead, vrm or arkit: the avatar as that front-end loads it (skeleton, target names; "
+                        "proto/avatar-profiles.md)");
+  g_rig_cmd->add_flag("--morph-normals", g_rig.morph_normals, "With --profile: NORMAL morph targets too (left out by default)");
 
   g_animate_cmd = app.add_subcommand("animate", "Write a glTF rig with an animation of its morph-target weights");
   add_common(g_animate_cmd, g_animate);

@@ -5,6 +5,7 @@ add_library(pdeface_core STATIC
   arkit.cpp
   avatar.cpp
   avatar_rig.cpp
+  avatar_profile.cpp
   avatar_io.cpp
   face_mesh.cpp
   face_model.cpp
@@ -12,6 +13,7 @@ add_library(pdeface_core STATIC
   fourier_curve.cpp
   gaze.cpp
   gltf_writer.cpp
+  lip_sync.cpp
   model_io.cpp
   model_facts.cpp
   obj_writer.cpp

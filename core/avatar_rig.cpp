@@ -214,13 +214,17 @@ Expected<std::string> write_avatar_rig(const FaceModel& model, const AvatarModel
   SceneMorphs morphs;
   for (const RigTargetPlan& t : plan.targets) morphs.names.push_back(t.name);
   morphs.normals = options.normals;
-  morphs.source = [&](size_t t, std::vector<SparseMorphTarget>& out) { return builder.target(plan.targets[t], out); };
+  morphs.source = [&](size_t t, std::vector<SparseMorphTarget>& out) {
+    PDEFACE_RETURN_IF_ERROR(builder.target(plan.targets[t], out));
+    return options.edit_target ? options.edit_target(t, out) : Status::ok();
+  };
   morphs.animation = animation;
   morphs.reserve_bytes = options.reserve_bytes;
   SceneOptions o;
   o.binary = options.binary;
   o.draco = false;
   o.meshopt = options.meshopt;
+  o.edit_document = options.edit_document;
   std::vector<size_t> per_part;
   auto bytes = write_gltf_scene(scene, avatar_materials(), o, &morphs, &per_part);
   if (!bytes) return bytes.status();

@@ -16,6 +16,7 @@
 // Deltas are written as sparse accessors where few vertices move (gltf_writer.h).
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -93,6 +94,11 @@ struct AvatarRigWriteOptions {
   bool normals = true;
   nlohmann::ordered_json extras;  // the face mesh's extras (an object or null); targetNames is added
   size_t reserve_bytes = 0;       // a hint: the plain buffer's expected size
+  // Optional: changes target t's deltas (out as AvatarRigBuilder::target made them, the plan's
+  // order) before they are written; and the scene writer's last edit of the document
+  // (SceneOptions::edit_document). Both null for a plain avatar rig.
+  std::function<Status(size_t t, std::vector<SparseMorphTarget>& out)> edit_target;
+  std::function<Status(nlohmann::ordered_json& document)> edit_document;
 };
 
 struct AvatarRigCounts {

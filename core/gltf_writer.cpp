@@ -736,6 +736,7 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     mats.push_back(j);
   }
   gltf["materials"] = std::move(mats);
+  if (options.edit_document) PDEFACE_RETURN_IF_ERROR(options.edit_document(gltf));
   add_data(gltf, std::move(animations), std::move(accessors), vb, options.binary, options.meshopt);
   if (!options.binary) return gltf.dump();
   return pack_glb(gltf, std::move(vb.bin()));

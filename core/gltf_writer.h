@@ -112,6 +112,9 @@ struct SceneOptions {
   bool draco = true;
   DracoOptions draco_options;
   bool meshopt = false;  // EXT_meshopt_compression on every view (exclusive with draco)
+  // A last edit of the document before its accessors and buffers are added (nodes, scenes,
+  // extensions, asset): node i is part i's, nodes appended after them are free. Null: none.
+  std::function<Status(nlohmann::ordered_json& document)> edit_document;
 };
 
 // A morph target of one mesh of a scene, listing only the vertices it moves. Written as a glTF

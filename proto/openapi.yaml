@@ -613,6 +613,173 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+  /v1/avatar:
+    get:
+      operationId: getAvatarProfile
+      summary: "The avatar as a web front-end loads it unmodified (proto/avatar-profiles.md, core/avatar_profile.h): the avatar rig (GET /v1/rig?part=avatar) under a root node Armature holding a Mixamo-named humanoid skeleton (Hips, Spine, Spine1, Spine2, Neck, Head, HeadTop_End, LeftEye, RightEye, the arms, hands, fingers and legs; the body and limbs empty joints, the neck, head and eyes placed from the scan), the head's parts under Head and each eye's under LeftEye / RightEye, and morph targets named as the profile asks: talkinghead (TalkingHead 1.7's showAvatar) and vrm: Apple's 52 ARKit shapes, the 15 Oculus visemes (viseme_sil ... viseme_U) and TalkingHead's mouthOpen, mouthSmile, eyesClosed, eyesLookUp, eyesLookDown (72); arkit: the 52. Targets the data has no shape for are built from recipes (asset.extras.pdeface.derived lists each with its recipe and source). vrm adds the VRMC_vrm 1.0 extension: humanoid bones, the expression presets bound to the targets, lookAt (expression type, the eyeLook targets), meta with the data's licence. Uncompressed without NORMAL morphs by default (TalkingHead's loader has no meshopt decoder and Draco cannot carry morph targets; with NORMAL morphs the profile needs more than the default work budget). Headers, caching, gzip and Range as GET /v1/rig."
+      parameters:
+        - name: profile
+          in: query
+          required: true
+          schema:
+            type: string
+            enum: [talkinghead, vrm, arkit]
+        - name: model
+          in: query
+          required: false
+          schema:
+            type: string
+        - name: format
+          in: query
+          required: false
+          schema:
+            type: string
+            enum: [glb, gltf]
+        - name: compression
+          in: query
+          required: false
+          description: "none (default; TalkingHead reads it) or meshopt (EXT_meshopt_compression: a loader with a meshopt decoder, as three-vrm's examples set)"
+          schema:
+            type: string
+            enum: [none, meshopt]
+        - name: normals
+          in: query
+          required: false
+          description: "false (default): POSITION morphs only; true: NORMAL morphs too (about twice the bytes; over the default --work-mb at the default grid)"
+          schema:
+            type: string
+        - name: u_per_patch
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: v_samples
+          in: query
+          required: false
+          schema:
+            type: integer
+        - name: If-None-Match
+          in: header
+          required: false
+          schema:
+            type: string
+      responses:
+        '200':
+          description: "the profile's glb (or glTF); headers as GET /v1/rig's"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
+            Cache-Control:
+              $ref: '#/components/headers/MeshCacheControl'
+            Vary:
+              $ref: '#/components/headers/VaryAcceptEncoding'
+            Content-Length:
+              $ref: '#/components/headers/RigContentLength'
+            Content-Disposition:
+              $ref: '#/components/headers/MeshContentDisposition'
+            X-Vertex-Count:
+              $ref: '#/components/headers/Count'
+            X-Triangle-Count:
+              $ref: '#/components/headers/Count'
+            X-Model:
+              $ref: '#/components/headers/XModel'
+            X-Cache:
+              $ref: '#/components/headers/XCache'
+            X-Skipped-Aus:
+              $ref: '#/components/headers/XSkippedAus'
+            Server-Timing:
+              $ref: '#/components/headers/ServerTiming'
+            X-Morph-Targets:
+              $ref: '#/components/headers/Count'
+            Content-Encoding:
+              $ref: '#/components/headers/RigContentEncoding'
+          content:
+            model/gltf-binary:
+              schema:
+                type: string
+                format: binary
+            model/gltf+json:
+              schema:
+                type: string
+        '206':
+          description: "a Range of one range: that slice, with Content-Range (several ranges: the whole 200); one past the end: 416 in the Error shape"
+        '304':
+          description: "If-None-Match named the reply's ETag; no body"
+          headers:
+            ETag:
+              $ref: '#/components/headers/ETag'
+        '400':
+          description: "no or an unknown profile (field profile), an unknown parameter or value, a resolution over the cap, or a profile over the work budget (field aus)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '404':
+          description: "unknown model, or a model without an avatar (field part)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /v1/speak:
+    post:
+      operationId: speak
+      summary: "Text to speech and its lip-sync: eSpeak NG (run as a subprocess, never through a shell, killed after 10 s) speaks the text and reports each word and phoneme with its time; each phoneme becomes an Oculus viseme (proto/avatar-profiles.md), and the visemes a weight curve each with coarticulation (Cohen and Massaro's dominance blend: a viseme fades into the next, the weights sum to 1), sampled at 30 keys a second, with blinks and small gaze moves (eyeLook* up to 0.12) seeded by the text. One JSON reply: the WAV (base64, mono 16-bit PCM), TalkingHead's speakAudio timings (words, wtimes, wdurations, visemes, vtimes, vdurations; ms) and the animation as a glTF LINEAR sampler over the profile's targets it moves (times in s, values key-major), to play on GET /v1/avatar's targets of the same profile. Text: at most 500 bytes (about 30 s of speech; the audio is capped at 60 s)."
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [text]
+              properties:
+                text:
+                  type: string
+                  description: "1..500 bytes of UTF-8 with something to say; no control characters but tab and newline"
+                  example: "Hello, I am a face made of boundary curves."
+                voice:
+                  type: string
+                  description: "an eSpeak NG voice (espeak-ng --voices): [A-Za-z0-9_+-], 1..40 bytes; default en-us"
+                  example: en-us
+                rate:
+                  type: number
+                  description: "words a minute, 80..450; default 165"
+                  example: 165
+                model:
+                  type: string
+                profile:
+                  type: string
+                  enum: [talkinghead, vrm, arkit]
+      responses:
+        '200':
+          description: "the speech"
+          headers:
+            X-Speech-Duration:
+              description: "the audio's length, seconds"
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Speech'
+        '400':
+          description: "no, empty or too long text, control characters or bad UTF-8 (field text), a voice name of other characters (field voice), a rate outside 80..450 (field rate), an unknown key (named), a body that is not a JSON object (field body)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '404':
+          description: "unknown model, or a voice eSpeak NG does not have (field voice)"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '500':
+          description: "the speech helper failed or timed out"
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/animate:
     post:
       operationId: animate
@@ -871,6 +1038,77 @@ components:
         type: string
         enum: ['public, no-cache']
   schemas:
+    Speech:
+      type: object
+      required: [model, profile, voice, rate, duration_s, audio, words, wtimes, wdurations, visemes, vtimes, vdurations, animation]
+      properties:
+        model:
+          type: string
+        profile:
+          type: string
+        voice:
+          type: string
+        rate:
+          type: integer
+        duration_s:
+          type: number
+        audio:
+          type: object
+          required: [content_type, sample_rate, base64]
+          properties:
+            content_type:
+              type: string
+              const: audio/wav
+            sample_rate:
+              type: integer
+            base64:
+              type: string
+        words:
+          type: array
+          items:
+            type: string
+        wtimes:
+          type: array
+          items:
+            type: number
+        wdurations:
+          type: array
+          items:
+            type: number
+        visemes:
+          type: array
+          items:
+            type: string
+            enum: [sil, PP, FF, TH, DD, kk, CH, SS, nn, RR, aa, E, I, O, U]
+        vtimes:
+          type: array
+          items:
+            type: number
+        vdurations:
+          type: array
+          items:
+            type: number
+        animation:
+          type: object
+          required: [name, interpolation, targets, times, values]
+          properties:
+            name:
+              type: string
+            interpolation:
+              type: string
+              const: LINEAR
+            targets:
+              type: array
+              items:
+                type: string
+            times:
+              type: array
+              items:
+                type: number
+            values:
+              type: array
+              items:
+                type: number
     Error:
       type: object
       required: [error]
@@ -1347,6 +1585,19 @@ components:
                         type: integer
                       triangles:
                         type: integer
+                      profiles:
+                        description: "GET /v1/avatar per profile (talkinghead, vrm, arkit) with its defaults: the targets, the glb's bytes at most and the memory building it needs at most (the bounds the route holds in the work budget, --work-mb)"
+                        type: object
+                        additionalProperties:
+                          type: object
+                          required: [targets, glb_bytes_at_most, build_bytes_at_most]
+                          properties:
+                            targets:
+                              type: integer
+                            glb_bytes_at_most:
+                              type: integer
+                            build_bytes_at_most:
+                              type: integer
         thesis:
           type: object
           required: [neutral_bytes, mesh_bytes_min, mesh_bytes_max, note]

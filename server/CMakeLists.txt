@@ -18,6 +18,8 @@ add_library(pdeface_server_lib STATIC
   rig_routes.cpp
   rig_service.cpp
   routes.cpp
+  speak_routes.cpp
+  speech.cpp
   sha256.cpp
   storage_report.cpp
   synthesis_request.cpp
@@ -37,3 +39,11 @@ target_compile_definitions(pdeface_server_lib PUBLIC
 add_executable(pdeface-server main.cpp)
 target_compile_options(pdeface-server PRIVATE ${PDEFACE_WARNINGS})
 target_link_libraries(pdeface-server PRIVATE pdeface_server_lib CLI11::CLI11)
+
+# The speech helper POST /v1/speak runs (server/speech.h): eSpeak NG's library, which reports
+# phonemes with their times; installed beside pdeface-server.
+pkg_check_modules(ESPEAK_NG REQUIRED IMPORTED_TARGET espeak-ng)
+add_executable(pdeface-espeak espeak_main.cpp)
+target_compile_options(pdeface-espeak PRIVATE ${PDEFACE_WARNINGS})
+target_link_libraries(pdeface-espeak PRIVATE PkgConfig::ESPEAK_NG)
+add_dependencies(pdeface-server pdeface-espeak)

@@ -387,8 +387,28 @@ ojson FaceService::storage_json() {
       return EncodedFaceSize{r->body.size(), r->vertex_count, r->triangle_count};
     };
     storage_ = storage_report(registry_, basis_bytes, encode);
+    add_profile_sizes(storage_);
   });
   return storage_;
+}
+
+void FaceService::add_profile_sizes(ojson& report) const {
+  // What GET /v1/avatar?profile= needs, from the bounds its route holds (not built here: each
+  // is seconds of solving and about 11 MB); README gives the bytes measured.
+  for (ojson& m : report["models"]) {
+    if (m["avatar"].is_null()) continue;
+    ojson profiles = ojson::object();
+    for (AvatarProfile kind : {AvatarProfile::kTalkingHead, AvatarProfile::kVrm, AvatarProfile::kArkit}) {
+      auto request = parse_avatar_query({{"profile", avatar_profile_name(kind)}, {"model", m["model"].get<std::string>()}});
+      if (!request) continue;
+      auto p = prepare_rig(*request);
+      if (!p) continue;
+      profiles[avatar_profile_name(kind)] = {{"targets", p->plan.targets.size()},
+                                             {"glb_bytes_at_most", rig_body_bound(*p)},
+                                             {"build_bytes_at_most", rig_build_bound(*p)}};
+    }
+    m["avatar"]["profiles"] = std::move(profiles);
+  }
 }
 
 std::shared_ptr<const std::string> FaceService::document(const std::string& key,

@@ -99,6 +99,8 @@ struct PreparedRig {
   // exact lists (the default resolution, measured at start-up) or not.
   size_t avatar_buffer_bytes = 0;
   bool avatar_sizes_exact = false;
+  // options.profile: the profile's targets (plan is its rig), shared with the writer's hooks.
+  std::shared_ptr<const AvatarProfilePlan> profile;
 };
 
 // Upper bounds, in bytes, of the memory a request needs while it is built (samples, mesh,
@@ -193,6 +195,8 @@ class FaceService {
   Expected<std::shared_ptr<const FaceBasis>> basis_for(const LoadedModel& model, const Resolution& resolution);
   Expected<std::shared_ptr<const MeshReply>> build(const PreparedRequest& request);
   Expected<std::shared_ptr<const MeshReply>> build_rig_reply(const PreparedRig& request) const;
+  // Adds avatar.profiles (GET /v1/avatar's targets and byte bounds) to a storage report.
+  void add_profile_sizes(nlohmann::ordered_json& report) const;
   // Sets p.avatar_buffer_bytes and p.avatar_sizes_exact for an avatar rig (nothing for a face's).
   void size_avatar_rig(PreparedRig& p) const;
 

@@ -96,6 +96,33 @@ Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::strin
   return r;
 }
 
+Expected<RigRequest> parse_avatar_query(const std::multimap<std::string, std::string>& params) {
+  std::multimap<std::string, std::string> rest;
+  std::optional<AvatarProfile> profile;
+  for (const auto& [key, v] : params) {
+    if (params.count(key) > 1) return invalid_argument("given more than once", clip_name(key));
+    if (key == "profile") {
+      PDEFACE_ASSIGN_OR_RETURN(profile, parse_avatar_profile(v, "profile"));
+    } else if (key == "model" || key == "format" || key == "compression" || key == "normals" || key == "u_per_patch" ||
+               key == "v_samples") {
+      rest.emplace(key, v);
+    } else {
+      return invalid_argument("unknown query parameter '" + clip_name(key) +
+                                  "' (expected profile, model, format, compression, normals, u_per_patch, v_samples)",
+                              clip_name(key));
+    }
+  }
+  if (!profile) return invalid_argument("required: talkinghead, vrm or arkit", "profile");
+  // Without NORMAL morphs by default: with them the talkinghead profile is 20.3 MB and needs
+  // about 30.5 MiB to build, over the default work budget (README, "Front-end profiles").
+  if (!rest.count("normals")) rest.emplace("normals", "false");
+  PDEFACE_ASSIGN_OR_RETURN(RigRequest r, parse_rig_query(rest));
+  r.profile = profile;
+  r.part = MeshPart::kAvatar;
+  r.naming = TargetNaming::kArkit;
+  return r;
+}
+
 Expected<AnimateRequest> parse_animate_json(std::string_view body) {
   const json j = json::parse(body.begin(), body.end(), nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return invalid_argument("the body is not valid JSON", "body");

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/animation.h"
+#include "core/avatar_profile.h"
 #include "core/face_mesh.h"
 #include "core/rig.h"
 #include "core/status.h"
@@ -31,6 +32,9 @@ struct RigRequest {
   // face (default): the PDE face's rig; avatar: one mesh per part, each with the targets that
   // move it (core/avatar_rig.h), gaze targets on the eyes.
   MeshPart part = MeshPart::kFace;
+  // GET /v1/avatar: the avatar as a front-end loads it (core/avatar_profile.h); then part is
+  // avatar, names arkit and aus empty.
+  std::optional<AvatarProfile> profile;
 };
 
 struct AnimateRequest {
@@ -41,6 +45,10 @@ struct AnimateRequest {
 // GET /v1/rig: model= aus=AU1,L12,mouthSmileLeft names=facs|arkit u_per_patch= v_samples=
 // format=glb|gltf compression=none|meshopt normals=true|false part=face|avatar. Each at most once.
 Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::string>& params);
+
+// GET /v1/avatar: profile=talkinghead|vrm|arkit (required) model= format= compression= normals=
+// u_per_patch= v_samples= (as GET /v1/rig; normals defaults to false here). Each at most once.
+Expected<RigRequest> parse_avatar_query(const std::multimap<std::string, std::string>& params);
 
 // POST /v1/animate: the body of core/animation.h parse_animation_json plus "model", "names",
 // "format", "compression", "normals", "part" and "resolution": {"u_per_patch", "v_samples"}.

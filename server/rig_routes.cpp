@@ -99,6 +99,12 @@ void get_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Resp
   send_rig(ctx, req, res, ctx.service->prepare_rig(*request), "rig");
 }
 
+void get_avatar(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto request = parse_avatar_query(req.params);
+  if (!request) return send_error(res, request.status());
+  send_rig(ctx, req, res, ctx.service->prepare_rig(*request), "avatar");
+}
+
 void post_animate(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   // The body's parse tree (as for /v1/synthesize), held in the work budget while it lives.
   if (!hold_reply_bytes(ctx.replies, 65536 + 48 * req.body.size(), ctx.work_wait)) {

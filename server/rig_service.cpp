@@ -37,6 +37,11 @@ std::string rig_canonical(const PreparedRig& p) {
   }
   // Face rigs keep the canonical form (and ETags) they had before parts existed.
   if (p.options.part == MeshPart::kAvatar) c += " part=avatar avatar_sha256=" + p.model->avatar_checksum;
+  if (p.profile) {
+    // The skeleton, tongue and VRM document follow from the profile and the avatar's bytes.
+    c += std::string(" profile=") + avatar_profile_name(p.profile->profile) + " tongue=";
+    for (double w : p.profile->tongue) c += format_weight(w) + ",";
+  }
   // Skipped names reach the bytes (extras.pdeface.skipped).
   c += " unavailable=" + std::to_string(p.plan.unavailable.size()) + " skipped=";
   for (const std::string& s : p.plan.skipped) c += s + ",";
@@ -69,6 +74,14 @@ void FaceService::size_avatar_rig(PreparedRig& p) const {
   p.avatar_buffer_bytes = avatar_rig_buffer_bound(p.model->model, *p.model->avatar, sizes, p.resolution, p.plan,
                                                   p.options.normals, &p.avatar_sizes_exact);
   if (p.animation) p.avatar_buffer_bytes += 4 * (p.animation->times.size() + 2 * p.animation->values.size());
+  if (p.profile) {
+    // A target that moves the tongue lists at most its whole part (indices and deltas).
+    const TongueVertices tongue = find_tongue(*p.model->avatar);
+    if (tongue.part >= 0) {
+      const size_t n = p.model->avatar->parts[size_t(tongue.part)].vertex_count();
+      for (double w : p.profile->tongue) p.avatar_buffer_bytes += w != 0 ? n * 28 : 0;
+    }
+  }
 }
 
 Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
@@ -78,7 +91,12 @@ Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
   p.resolution = req.resolution.value_or(Resolution{});
   PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
   PDEFACE_RETURN_IF_ERROR(check_avatar(*p.model, req.part));
-  if (req.part == MeshPart::kAvatar) {
+  if (req.profile) {
+    PDEFACE_ASSIGN_OR_RETURN(AvatarProfilePlan profile, plan_avatar_profile(p.model->model, *req.profile));
+    p.plan = profile.rig;
+    p.plan.skipped = profile.skipped;
+    p.profile = std::make_shared<const AvatarProfilePlan>(std::move(profile));
+  } else if (req.part == MeshPart::kAvatar) {
     PDEFACE_ASSIGN_OR_RETURN(p.plan, plan_avatar_rig(p.model->model, req.aus, req.naming));
   } else {
     PDEFACE_ASSIGN_OR_RETURN(p.plan, plan_rig(p.model->model, req.aus, req.naming));
@@ -136,11 +154,12 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   const auto started = SteadyClock::now();
   ojson info = {{"model", model.id}};
   if (p.options.part == MeshPart::kAvatar) info["part"] = "avatar";
+  if (p.profile) info["profile"] = avatar_profile_name(p.profile->profile);
   info["names"] = naming_name(p.options.naming);
   info["resolution"] = {{"u_per_patch", p.resolution.u_per_patch}, {"v_samples", p.resolution.v_samples}};
   if (p.animation) {
     info["interpolation"] = p.animation->cubic_spline ? "CUBICSPLINE" : "LINEAR";
-  } else {
+  } else if (!p.profile) {
     info["unavailable"] = p.plan.unavailable;
   }
   info["skipped"] = p.skipped;
@@ -152,6 +171,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
     ao.extras = {{"pdeface", std::move(info)}};
     // One allocation: the buffer, the JSON in front of it (a .glb is put together in place).
     ao.reserve_bytes = p.avatar_buffer_bytes + avatar_json_bound(p);
+    if (p.profile) set_profile_hooks(model, *p.model->avatar, *p.profile, ao);
     AvatarRigCounts counts;
     auto bytes = write_avatar_rig(model, *p.model->avatar, p.resolution, p.plan, ao, p.animation ? &*p.animation : nullptr,
                                   basis, &counts);
@@ -197,7 +217,8 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
 // and name; measured 0.2 MB for the default 62-target rig of ict-hifi.
 size_t avatar_json_bound(const PreparedRig& p) {
   const size_t parts = p.model->avatar ? p.model->avatar->parts.size() + 1 : 1;
-  return 65536 + parts * p.plan.targets.size() * 832;
+  // A profile's skeleton and VRM document: 96 KiB more at most.
+  return 65536 + (p.profile ? 98304 : 0) + parts * p.plan.targets.size() * 832;
 }
 
 // Every target's morph data exists whole once (the writer frees each as it copies it into

@@ -78,7 +78,9 @@ std::vector<Route> default_routes() {
       {"GET", "/v1/expressions", "/v1/expressions", true, get_expressions},
       {"GET", "/v1/storage", "/v1/storage", true, get_storage, true},
       {"GET", "/v1/rig", "/v1/rig", true, get_rig, true},
+      {"GET", "/v1/avatar", "/v1/avatar", true, get_avatar, true},
       {"POST", "/v1/animate", "/v1/animate", true, post_animate, true},
+      {"POST", "/v1/speak", "/v1/speak", true, post_speak, true},
       {"GET", "/metrics", "/metrics", false, get_metrics, true},
   };
 }
@@ -207,7 +209,7 @@ void get_index(const RouteContext&, const httplib::Request&, httplib::Response& 
                   {"openapi", "/openapi.yaml"},
                   {"routes",
                    {"/healthz", "/readyz", "/v1/models", "/v1/models/{id}", "/v1/models/{id}/file", "/v1/models/{id}/avatar", "/v1/aus", "/v1/expressions",
-                    "/v1/synthesize", "/v1/face", "/v1/storage", "/v1/rig", "/v1/animate", "/metrics"}}});
+                    "/v1/synthesize", "/v1/face", "/v1/storage", "/v1/rig", "/v1/avatar", "/v1/animate", "/v1/speak", "/metrics"}}});
 }
 
 void get_openapi(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {

@@ -97,6 +97,9 @@ void get_face(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_storage(const RouteContext&, const httplib::Request&, httplib::Response&);
 // Blendshape rigs and their animations (server/rig_routes.cpp).
 void get_rig(const RouteContext&, const httplib::Request&, httplib::Response&);
+void get_avatar(const RouteContext&, const httplib::Request&, httplib::Response&);
+// Text to speech and its lip-sync (server/speak_routes.cpp).
+void post_speak(const RouteContext&, const httplib::Request&, httplib::Response&);
 void post_animate(const RouteContext&, const httplib::Request&, httplib::Response&);
 void get_metrics(const RouteContext&, const httplib::Request&, httplib::Response&);
 

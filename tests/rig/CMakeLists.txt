@@ -1,6 +1,7 @@
 # Rigs, animations, ARKit names (core/rig.h, core/animation.h, core/arkit.h).
 add_executable(pdeface_rig_tests
   animation_test.cpp
+  avatar_profile_test.cpp
   avatar_rig_test.cpp
   arkit_test.cpp
   rig_test.cpp

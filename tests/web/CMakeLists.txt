@@ -21,4 +21,7 @@ else()
   # The engine in the page (core/wasm/, built into clients/web/wasm/ by build-wasm/): its
   # positions against the server's for both bundled models, and the page's local mode.
   pdeface_web_test(web.wasm wasm_test.mjs wasm)
+  # The avatar profiles in TalkingHead and three-vrm from npm, POST /v1/speak in TalkingHead
+  # and in the page (GET /v1/avatar, core/avatar_profile.h).
+  pdeface_web_test(web.frontends frontends_test.mjs frontends)
 endif()

@@ -53,13 +53,14 @@ export async function startServer(serverBin, webRoot, artifacts, waitMs = 90_000
   throw new Error('pdeface-server did not become ready (see server.log)');
 }
 
-export function launchChromium(chromium, executablePath = '/usr/bin/chromium') {
+export function launchChromium(chromium, executablePath = '/usr/bin/chromium', extraArgs = []) {
   return chromium.launch({
     executablePath,
     headless: true,
     args: [
       '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
       '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+      ...extraArgs,
     ],
   });
 }

@@ -16,6 +16,7 @@ import { Viewer, patchColour } from './viewer.js';
 import { groupAus, renderAuControls, recipeOf, describeRecipe } from './controls.js';
 import { renderStorage, renderLastReply, renderTermList } from './storage.js';
 import { AnimationPanel } from './animation.js';
+import { SpeechPanel } from './speech.js';
 import { engineAvailable, loadEngine, EngineError } from './local_engine.js';
 
 const $ = (id) => document.getElementById(id);
@@ -196,6 +197,7 @@ function requestMesh(delayMs) {
     return;
   }
   if (state.mode === 'animation') animation.leave();
+  if (state.mode === 'speech') speech.leave();
   if (state.engine === 'local') {
     latest.cancel();
     scheduleLocalSolve();
@@ -339,6 +341,8 @@ const animation = new AnimationPanel({
   },
   afterShow: () => updateViewNote(),
 });
+
+const speech = new SpeechPanel({ viewer, $, state, showError, setStatus, afterShow: () => updateViewNote() });
 
 function wire() {
   for (const input of document.querySelectorAll('input[name=view]')) input.addEventListener('change', onViewChange);
