@@ -1,6 +1,7 @@
 #include "core/avatar_profile.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -468,6 +469,57 @@ ojson vrm_extension(const FaceModel& model, const std::vector<ProfileJoint>& joi
           {"expressions", vrm_expressions(doc, mesh_nodes)}};
 }
 
+// TalkingHead's poses (Ready Player Me's Mixamo rig) turn each UpLeg half a turn about z, its
+// bones pointing down their +y: the legs' joints take that rest rotation and their children's
+// offsets in its frame. TalkingHead also keeps the lowest point of the armature's meshes on the
+// floor ("hip-feet balance", talkinghead.mjs 2661-2669), which would sink a head-only avatar to
+// the ground: under each ToeBase hangs a marker mesh, the smallest part's triangles in a fully
+// transparent material, centred on the toe.
+void add_talkinghead_feet(ojson& doc, const std::vector<ProfileJoint>& joints, size_t first) {
+  ojson& nodes = doc["nodes"];
+  auto ends_with = [](const std::string& s, const char* t) {
+    const std::string_view v(t);
+    return s.size() >= v.size() && s.compare(s.size() - v.size(), v.size(), v) == 0;
+  };
+  // The part with the fewest targets (an eye socket): any part's triangles would do.
+  size_t smallest = 0, best = SIZE_MAX;
+  for (size_t m = 0; m < doc["meshes"].size(); ++m) {
+    const auto& prim = doc["meshes"][m]["primitives"][0];
+    const size_t count = prim.contains("targets") ? prim["targets"].size() : 0;
+    if (count < best) {
+      best = count;
+      smallest = m;
+    }
+  }
+  doc["materials"].push_back({{"name", "floor_marker"},
+                              {"pbrMetallicRoughness", {{"baseColorFactor", {0.0, 0.0, 0.0, 0.0}}}},
+                              {"alphaMode", "BLEND"}});
+  const size_t material = doc["materials"].size() - 1;
+  const auto& src = doc["meshes"][smallest]["primitives"][0];
+  doc["meshes"].push_back({{"name", "floor_marker"},
+                           {"primitives",
+                            {{{"attributes", {{"POSITION", src["attributes"]["POSITION"]}}},
+                              {"indices", src["indices"]},
+                              {"material", material},
+                              {"mode", 4}}}}});
+  const size_t mesh = doc["meshes"].size() - 1;
+  for (size_t j = 0; j < joints.size(); ++j) {
+    ojson& n = nodes[first + j];
+    const std::string& name = joints[j].name;
+    if (ends_with(name, "UpLeg")) n["rotation"] = {0.0, 0.0, 1.0, 0.0};
+    if ((ends_with(name, "Leg") && !ends_with(name, "UpLeg")) || ends_with(name, "Foot") || ends_with(name, "ToeBase")) {
+      n["translation"][0] = -n["translation"][0].get<double>();
+      n["translation"][1] = -n["translation"][1].get<double>();
+    }
+    if (ends_with(name, "ToeBase")) {
+      ojson marker{{"name", name + "_floor_marker"}, {"mesh", mesh}};
+      if (!n.contains("children")) n["children"] = ojson::array();
+      n["children"].push_back(nodes.size());
+      nodes.push_back(std::move(marker));
+    }
+  }
+}
+
 Status edit_profile_document(const FaceModel& model, const AvatarModel& avatar, const AvatarProfilePlan& plan,
                              ojson& doc) {
   ojson& nodes = doc["nodes"];
@@ -502,6 +554,7 @@ Status edit_profile_document(const FaceModel& model, const AvatarModel& avatar, 
     if (!children[j].empty()) n["children"] = children[j];
     nodes.push_back(std::move(n));
   }
+  if (plan.profile == AvatarProfile::kTalkingHead) add_talkinghead_feet(doc, joints, first);
   doc["scenes"][0]["nodes"] = ojson::array({armature});
   doc["asset"]["extras"] = {{"pdeface",
                              {{"profile", avatar_profile_name(plan.profile)},

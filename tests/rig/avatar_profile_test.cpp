@@ -117,8 +117,15 @@ TEST(AvatarProfile, ArmatureHasTalkingHeadsNodesAndKeepsPartsInPlace) {
   const auto& lift = f.json["asset"]["extras"]["pdeface"]["lift_m"];
   EXPECT_NEAR(nodes[by_name["Hips"]]["translation"][1].get<double>(), 1.0, 1e-9);
   EXPECT_GT(lift[1].get<double>(), 1.0);  // the scan's Hips are below its origin
+  size_t markers = 0;
   for (size_t i = 0; i < nodes.size(); ++i) {
     if (!nodes[i].contains("mesh")) continue;
+    if (nodes[i]["name"].get<std::string>().find("floor_marker") != std::string::npos) {
+      // TalkingHead keeps the armature's lowest mesh on the floor: a marker under each foot.
+      EXPECT_NE(nodes[size_t(parent[i])]["name"].get<std::string>().find("ToeBase"), std::string::npos);
+      ++markers;
+      continue;
+    }
     double w[3] = {0, 0, 0};
     for (int n = int(i); n >= 0; n = parent[size_t(n)]) {
       if (nodes[size_t(n)].contains("translation")) {
@@ -136,6 +143,7 @@ TEST(AvatarProfile, ArmatureHasTalkingHeadsNodesAndKeepsPartsInPlace) {
       EXPECT_EQ(joint, "Head") << name;
     }
   }
+  EXPECT_EQ(markers, 2u);
   EXPECT_EQ(f.json["asset"]["extras"]["pdeface"]["derived"].size(), 24u);
 }
 
