@@ -620,7 +620,9 @@ paths:
       parameters:
         - name: profile
           in: query
-          required: true
+          required: false
+          description: "talkinghead (default), vrm or arkit"
+          example: vrm
           schema:
             type: string
             enum: [talkinghead, vrm, arkit]
@@ -709,7 +711,7 @@ paths:
             ETag:
               $ref: '#/components/headers/ETag'
         '400':
-          description: "no or an unknown profile (field profile), an unknown parameter or value, a resolution over the cap, or a profile over the work budget (field aus)"
+          description: "an unknown profile (field profile), an unknown parameter or value, a resolution over the cap, or a profile over the work budget (field aus)"
           content:
             application/json:
               schema:
@@ -728,6 +730,7 @@ paths:
         required: true
         content:
           application/json:
+            example: {"text": "Hello, I am a face made of boundary curves.", "voice": "en-us", "rate": 165}
             schema:
               type: object
               additionalProperties: false
@@ -985,7 +988,7 @@ components:
       required: true
       schema:
         type: string
-        pattern: '^inline; filename="[A-Za-z0-9._-]+-(face|rig|animation)\.(glb|gltf|obj)"$'
+        pattern: '^inline; filename="[A-Za-z0-9._-]+-(face|rig|animation|talkinghead|vrm|arkit)\.(glb|gltf|obj)"$'
     Count:
       required: true
       schema:

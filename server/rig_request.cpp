@@ -98,7 +98,7 @@ Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::strin
 
 Expected<RigRequest> parse_avatar_query(const std::multimap<std::string, std::string>& params) {
   std::multimap<std::string, std::string> rest;
-  std::optional<AvatarProfile> profile;
+  std::optional<AvatarProfile> profile = AvatarProfile::kTalkingHead;
   for (const auto& [key, v] : params) {
     if (params.count(key) > 1) return invalid_argument("given more than once", clip_name(key));
     if (key == "profile") {
@@ -112,7 +112,6 @@ Expected<RigRequest> parse_avatar_query(const std::multimap<std::string, std::st
                               clip_name(key));
     }
   }
-  if (!profile) return invalid_argument("required: talkinghead, vrm or arkit", "profile");
   // Without NORMAL morphs by default: with them the talkinghead profile is 20.3 MB and needs
   // about 30.5 MiB to build, over the default work budget (README, "Front-end profiles").
   if (!rest.count("normals")) rest.emplace("normals", "false");

@@ -46,7 +46,7 @@ struct AnimateRequest {
 // format=glb|gltf compression=none|meshopt normals=true|false part=face|avatar. Each at most once.
 Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::string>& params);
 
-// GET /v1/avatar: profile=talkinghead|vrm|arkit (required) model= format= compression= normals=
+// GET /v1/avatar: profile=talkinghead (default)|vrm|arkit model= format= compression= normals=
 // u_per_patch= v_samples= (as GET /v1/rig; normals defaults to false here). Each at most once.
 Expected<RigRequest> parse_avatar_query(const std::multimap<std::string, std::string>& params);
 

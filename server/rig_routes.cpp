@@ -102,7 +102,8 @@ void get_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Resp
 void get_avatar(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {
   auto request = parse_avatar_query(req.params);
   if (!request) return send_error(res, request.status());
-  send_rig(ctx, req, res, ctx.service->prepare_rig(*request), "avatar");
+  // Named for the profile: ict-hifi-talkinghead.glb.
+  send_rig(ctx, req, res, ctx.service->prepare_rig(*request), avatar_profile_name(*request->profile));
 }
 
 void post_animate(const RouteContext& ctx, const httplib::Request& req, httplib::Response& res) {

@@ -225,6 +225,7 @@ async function pageSpeaks(browser, base) {
   await p.fill('#speak-text', 'My mouth follows the words.');
   await p.click('#speak-go');
   await p.waitForFunction(() => /Speaking/.test(document.getElementById('speak-message').textContent), null, { timeout: WAIT });
+  await p.screenshot({ path: path.join(artifacts, 'page-speaks.png') });
   const seen = await p.evaluate(async () => {
     let max = 0;
     for (let i = 0; i < 60; i++) {
@@ -233,7 +234,6 @@ async function pageSpeaks(browser, base) {
     }
     return max;
   });
-  await p.screenshot({ path: path.join(artifacts, 'page-speaks.png') });
   check('the page speaks: its viseme weights move while the audio plays', seen > 0.2, `largest viseme weight ${seen.toFixed(2)}`);
   await p.close();
 }
