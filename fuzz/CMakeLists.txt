@@ -13,11 +13,11 @@ foreach(lib pdeface_core pdeface_fit pdeface_server_lib)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link ${PDEFACE_FUZZ_SANITIZERS})
 endforeach()
 
-add_library(pdeface_fuzz_targets STATIC model_targets.cpp avatar_targets.cpp obj_targets.cpp request_targets.cpp)
+add_library(pdeface_fuzz_targets STATIC model_targets.cpp avatar_targets.cpp obj_targets.cpp request_targets.cpp speech_targets.cpp)
 target_link_libraries(pdeface_fuzz_targets PUBLIC pdeface_core pdeface_fit pdeface_server_lib ZLIB::ZLIB)
 target_compile_options(pdeface_fuzz_targets PRIVATE ${PDEFACE_WARNINGS} -fsanitize=fuzzer-no-link ${PDEFACE_FUZZ_SANITIZERS})
 
-set(PDEFACE_FUZZERS model_pdef model_json avatar obj request)
+set(PDEFACE_FUZZERS model_pdef model_json avatar obj request speech)
 foreach(entry ${PDEFACE_FUZZERS})
   add_executable(fuzz_${entry} fuzz_main.cpp)
   target_compile_definitions(fuzz_${entry} PRIVATE PDEFACE_FUZZ_ENTRY=${entry})

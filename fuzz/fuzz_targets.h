@@ -38,4 +38,9 @@ int obj(const uint8_t* data, size_t size);
 // within the caps, and (when small) renders to a non-empty mesh of the promised size.
 int request(const uint8_t* data, size_t size);
 
+// server/speech.h: a POST /v1/speak body. One that parses has 1..500 bytes of text without
+// control characters but tab and newline, a voice name of [A-Za-z0-9_+-] (no path) and a
+// rate within 80..450; an error names its field.
+int speech(const uint8_t* data, size_t size);
+
 }  // namespace pdeface::fuzz

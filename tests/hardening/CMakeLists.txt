@@ -9,6 +9,7 @@ set(PDEFACE_HARDENING_SOURCES
   ${PDEFACE_SOURCE_DIR}/fuzz/avatar_targets.cpp
   ${PDEFACE_SOURCE_DIR}/fuzz/obj_targets.cpp
   ${PDEFACE_SOURCE_DIR}/fuzz/request_targets.cpp
+  ${PDEFACE_SOURCE_DIR}/fuzz/speech_targets.cpp
 )
 add_executable(pdeface_hardening_tests ${PDEFACE_HARDENING_SOURCES})
 target_compile_options(pdeface_hardening_tests PRIVATE ${PDEFACE_WARNINGS})

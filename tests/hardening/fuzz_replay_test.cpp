@@ -44,5 +44,6 @@ TEST(FuzzReplay, ModelJsonCorpusAndCrashes) { EXPECT_GT(replay("model_json", pde
 TEST(FuzzReplay, AvatarCorpusAndCrashes) { EXPECT_GT(replay("avatar", pdeface::fuzz::avatar), 0); }
 TEST(FuzzReplay, ObjCorpusAndCrashes) { EXPECT_GT(replay("obj", pdeface::fuzz::obj), 0); }
 TEST(FuzzReplay, RequestCorpusAndCrashes) { EXPECT_GT(replay("request", pdeface::fuzz::request), 0); }
+TEST(FuzzReplay, SpeechCorpusAndCrashes) { EXPECT_GT(replay("speech", pdeface::fuzz::speech), 0); }
 
 }  // namespace

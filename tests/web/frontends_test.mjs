@@ -169,6 +169,24 @@ async function validate(base) {
     check(`${profile}: Khronos glTF-Validator`, v.issues.numErrors === 0,
       `${v.issues.numErrors} errors, ${v.issues.numWarnings} warnings, ${bytes.length} bytes ${errors.join('; ')}`);
   }
+  // POST /v1/speak refuses bad input with a 4xx naming the field.
+  const speak = (body) => fetch(`${base}/v1/speak`, { method: 'POST', headers: { 'content-type': 'application/json' },
+    body: typeof body === 'string' ? body : JSON.stringify(body) });
+  for (const [name, body, status, field] of [
+    ['empty text', { text: '' }, 400, 'text'],
+    ['no text', {}, 400, 'text'],
+    ['600 bytes of text', { text: 'a'.repeat(600) }, 400, 'text'],
+    ['100 KB of text', { text: 'a'.repeat(100_000) }, 413, 'body'],
+    ['a control character', { text: 'a\u0007b' }, 400, 'text'],
+    ['an unknown voice', { text: 'hi', voice: 'xx-nope' }, 404, 'voice'],
+    ['a path as voice', { text: 'hi', voice: '../etc' }, 400, 'voice'],
+    ['a rate of 5', { text: 'hi', rate: 5 }, 400, 'rate'],
+  ]) {
+    const r = await speak(body);
+    const e = await r.json();
+    check(`/v1/speak with ${name}: ${status} naming ${field}`, r.status === status && e.error.field === field,
+      `${r.status} ${JSON.stringify(e.error)}`);
+  }
   const bad = await fetch(`${base}/v1/avatar?profile=unreal`);
   const body = await bad.json();
   check('an unknown profile is a 400 naming profile', bad.status === 400 && body.error.field === 'profile', JSON.stringify(body));
