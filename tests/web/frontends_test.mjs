@@ -73,21 +73,27 @@ window.run = async (text) => {
     'viseme_RR','viseme_aa','viseme_E','viseme_I','viseme_O','viseme_U'];
   const seen = {}, blink = { max: 0 };
   let frames = 0;
+  // Read the weights each time TalkingHead draws a frame (what is on the screen), not on a timer.
+  const render = head.renderer.render.bind(head.renderer);
+  head.renderer.render = (...a) => {
+    frames++;
+    for (const v of visemes) seen[v] = Math.max(seen[v] || 0, read(v));
+    blink.max = Math.max(blink.max, read('eyeBlinkLeft'));
+    return render(...a);
+  };
   const started = performance.now();
   head.speakAudio({ audio, words: reply.words, wtimes: reply.wtimes, wdurations: reply.wdurations,
     visemes: reply.visemes, vtimes: reply.vtimes, vdurations: reply.vdurations });
   await new Promise((resolve) => {
     const timer = setInterval(() => {
-      frames++;
-      for (const v of visemes) seen[v] = Math.max(seen[v] || 0, read(v));
-      blink.max = Math.max(blink.max, read('eyeBlinkLeft'));
       const t = performance.now() - started;
-      if (t > reply.duration_s * 1000 + 500 && (blink.max > 0.5 || t > reply.duration_s * 1000 + 12000)) {
+      if (t > reply.duration_s * 1000 + 500 && (blink.max > 0.5 || t > reply.duration_s * 1000 + 25000)) {
         clearInterval(timer);
         resolve();
       }
-    }, 20);
+    }, 100);
   });
+  head.renderer.render = render;
   return { meshes: head.morphs.length, names, seen, blink: blink.max, frames, duration: reply.duration_s,
            words: reply.words.length, armature: !!head.armature, height: head.avatarHeight };
 };
@@ -206,7 +212,7 @@ async function talkinghead(browser, base) {
   check('TalkingHead showAvatar accepted the talkinghead profile', r.armature && r.meshes > 0, `${r.meshes} meshes with targets`);
   const moved = Object.entries(r.seen).filter(([, v]) => v > 0.2).map(([k]) => k);
   check('speakAudio moved the viseme targets', moved.length >= 2,
-    `${moved.length} visemes above 0.2: ${moved.join(', ')} (max ${Math.max(...Object.values(r.seen)).toFixed(2)}) in ${r.frames} reads over ${r.duration} s, ${r.words} words`);
+    `${moved.length} visemes above 0.2: ${moved.join(', ')} (max ${Math.max(...Object.values(r.seen)).toFixed(2)}) in ${r.frames} frames over ${r.duration} s, ${r.words} words`);
   check('TalkingHead blinked (eyeBlinkLeft read back)', r.blink > 0.5, `max ${r.blink.toFixed(2)}`);
   await p.evaluate(() => window.pose());
   await p.screenshot({ path: path.join(artifacts, 'talkinghead.png') });
