@@ -240,16 +240,16 @@ async function vrm(browser, base) {
   return r;
 }
 
-async function pageSpeaks(browser, base) {
+async function pageSpeaks(browser, base, engine) {
   const p = await browser.newPage({ viewport: { width: 1280, height: 900 } });
   p.on('pageerror', (e) => log('page error:', e.message));
-  await p.goto(`${base}/?engine=server`);
+  await p.goto(`${base}/?engine=${engine}`);
   await p.waitForFunction(() => document.getElementById('status').textContent.includes('Ready') ||
     document.querySelector('#view') && window.performance.now() > 5000, null, { timeout: WAIT });
   await p.fill('#speak-text', 'My mouth follows the words.');
   await p.click('#speak-go');
   await p.waitForFunction(() => /Speaking/.test(document.getElementById('speak-message').textContent), null, { timeout: WAIT });
-  await p.screenshot({ path: path.join(artifacts, 'page-speaks.png') });
+  await p.screenshot({ path: path.join(artifacts, `page-speaks-${engine}.png`) });
   const seen = await p.evaluate(async () => {
     let max = 0;
     for (let i = 0; i < 60; i++) {
@@ -258,7 +258,9 @@ async function pageSpeaks(browser, base) {
     }
     return max;
   });
-  check('the page speaks: its viseme weights move while the audio plays', seen > 0.2, `largest viseme weight ${seen.toFixed(2)}`);
+  const mode = await p.evaluate(() => document.querySelector('input[name=engine]:checked').value);
+  check(`the page speaks (solve mode ${mode}, asked ${engine}): its viseme weights move while the audio plays`, seen > 0.2,
+    `largest viseme weight ${seen.toFixed(2)}`);
   await p.close();
 }
 
@@ -272,7 +274,9 @@ async function main() {
     browser = await launchChromium(chromium, args.chromium || '/usr/bin/chromium', ['--autoplay-policy=no-user-gesture-required']);
     report.talkinghead = await talkinghead(browser, base);
     report.vrm = await vrm(browser, base);
-    await pageSpeaks(browser, base);
+    await pageSpeaks(browser, base, 'server');
+    // The page's own engine (WebAssembly) solves the face; speech still comes from the server.
+    await pageSpeaks(browser, base, 'local');
   } finally {
     if (browser) await browser.close();
     child.kill('SIGTERM');
