@@ -35,15 +35,16 @@ RUN --mount=type=cache,id=pdeface-apt,target=/var/cache/apt,sharing=locked \
     --mount=type=cache,id=pdeface-npm,target=/root/.npm \
     --mount=type=cache,id=pdeface-ccache,target=/root/.cache/ccache \
     scripts/setup.sh --image
-# The Debian packages that own the shared libraries of the two binaries: the runtime stage
+# The Debian packages that own the shared libraries of the binaries (pdeface-espeak, the speech
+# helper of POST /v1/speak, brings libespeak-ng1 and its voices, espeak-ng-data): the runtime stage
 # installs these. (ldd may print /lib paths that dpkg registered under /usr/lib, or a symlink:
 # try each.)
-RUN for f in $(ldd build/server/pdeface-server build/cli/pdeface | awk '/=> \//{print $3}'); do \
+RUN for f in $(ldd build/server/pdeface-server build/server/pdeface-espeak build/cli/pdeface | awk '/=> \//{print $3}'); do \
       dpkg -S "$f" 2>/dev/null || dpkg -S "/usr$f" 2>/dev/null || dpkg -S "$(readlink -f "$f")"; \
     done | cut -d: -f1 | sort -u > /runtime-packages.txt \
  && mkdir -p /out/bin /out/share/pdeface/proto /out/share/pdeface/clients \
- && cp build/server/pdeface-server build/cli/pdeface /out/bin/ \
- && strip --strip-unneeded /out/bin/pdeface-server /out/bin/pdeface \
+ && cp build/server/pdeface-server build/server/pdeface-espeak build/cli/pdeface /out/bin/ \
+ && strip --strip-unneeded /out/bin/pdeface-server /out/bin/pdeface-espeak /out/bin/pdeface \
  && cp -r models /out/share/pdeface/models \
  && cp proto/openapi.yaml /out/share/pdeface/proto/ \
  && cp -r clients/web /out/share/pdeface/clients/web \
