@@ -35,7 +35,7 @@ std::string header_or_dash(const httplib::Request& req, const char* name) {
 }  // namespace
 
 std::string combined_log_line(const httplib::Request& req, const httplib::Response& res,
-                              std::chrono::system_clock::time_point when) {
+                              std::chrono::system_clock::time_point when, const char* aborted, size_t sent) {
   // The date is formatted once per second and thread (gmtime_r + strftime per line showed
   // in profiles of the cached path).
   thread_local std::time_t last = -1;
@@ -48,7 +48,7 @@ std::string combined_log_line(const httplib::Request& req, const httplib::Respon
     last = t;
   }
   const std::string& target = req.target.empty() ? req.path : req.target;
-  const size_t body_bytes = reply_body_bytes(res);
+  const size_t body_bytes = aborted ? sent : reply_body_bytes(res);
   std::string line;
   line.reserve(128 + target.size());
   line += req.remote_addr.empty() ? std::string_view("-") : std::string_view(req.remote_addr);
@@ -69,6 +69,11 @@ std::string combined_log_line(const httplib::Request& req, const httplib::Respon
   line += "\" \"";
   line += header_or_dash(req, "User-Agent");
   line += '"';
+  if (aborted) {
+    line += " \"aborted:";
+    line += aborted;
+    line += '"';
+  }
   return line;
 }
 

@@ -14,8 +14,11 @@
 
 namespace pdeface::server {
 
+// `aborted`: the reply was cut short (the reason, logged after the line as "aborted:<reason>")
+// and `sent` body bytes reached the client (the bytes field says those, not the full size).
 std::string combined_log_line(const httplib::Request& req, const httplib::Response& res,
-                              std::chrono::system_clock::time_point when);
+                              std::chrono::system_clock::time_point when, const char* aborted = nullptr,
+                              size_t sent = 0);
 
 // Body bytes of a reply, whether held in `res.body` or sent by a content provider.
 size_t reply_body_bytes(const httplib::Response& res);

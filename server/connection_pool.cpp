@@ -181,10 +181,125 @@ bool resize_reply_bytes(size_t bytes, std::chrono::milliseconds timeout) {
 
 size_t held_reply_bytes() { return t_reply_budget ? t_reply_bytes : 0; }
 
+void forget_reply_bytes() {
+  t_reply_budget = nullptr;
+  t_reply_bytes = 0;
+}
+
 void release_reply_bytes() {
   if (t_reply_budget) t_reply_budget->release(t_reply_bytes);
   t_reply_budget = nullptr;
   t_reply_bytes = 0;
+}
+
+bool SendBudget::acquire(const void* key, size_t shared, size_t own, size_t held_work, std::chrono::milliseconds timeout) {
+  if (shared + own > per_connection_) {
+    if (held_work) work_.release(held_work);
+    return false;
+  }
+  size_t need = 0;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    auto needed = [&] {
+      if (!key) return own;
+      auto it = shared_.find(key);
+      return own + (it == shared_.end() ? shared : 0);
+    };
+    if (!freed_.wait_for(lock, timeout, [&] { return in_use_ + needed() <= total_; })) {
+      lock.unlock();
+      if (held_work) work_.release(held_work);
+      return false;
+    }
+    need = needed();
+    in_use_ += need;
+    if (key) {
+      Shared& s = shared_[key];
+      if (s.refs++ == 0) s.bytes = shared;
+    }
+  }
+  // The work budget holds exactly what is counted here: the caller's reservation is cut or
+  // topped up to it.
+  if (held_work > need) {
+    work_.release(held_work - need);
+  } else if (need > held_work && !work_.acquire(need - held_work, timeout)) {
+    if (held_work) work_.release(held_work);
+    std::lock_guard<std::mutex> lock(mutex_);
+    in_use_ -= need;
+    if (key && --shared_[key].refs == 0) shared_.erase(key);
+    freed_.notify_all();
+    return false;
+  }
+  return true;
+}
+
+void SendBudget::release(const void* key, size_t own) {
+  size_t back = own;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (key) {
+      auto it = shared_.find(key);
+      if (it != shared_.end() && --it->second.refs == 0) {
+        back += it->second.bytes;
+        shared_.erase(it);
+      }
+    }
+    back = std::min(back, in_use_);
+    in_use_ -= back;
+  }
+  if (back) work_.release(back);
+  freed_.notify_all();
+}
+
+size_t SendBudget::in_use() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return in_use_;
+}
+
+namespace {
+thread_local const void* t_send_key = nullptr;  // the shared body of the next reply
+thread_local size_t t_send_shared = 0, t_send_extra = 0;
+thread_local SendBudget* t_send_budget = nullptr;
+thread_local const void* t_send_held_key = nullptr;
+thread_local size_t t_send_own = 0;
+}  // namespace
+
+void set_send_body(const void* key, size_t bytes, size_t own_extra) {
+  t_send_key = key;
+  t_send_shared = bytes;
+  t_send_extra = own_extra;
+}
+
+void clear_send_body() { set_send_body(nullptr, 0, 0); }
+
+size_t pending_send_bytes() { return t_send_shared + t_send_extra; }
+
+bool hold_send_bytes(SendBudget* budget, size_t own, std::chrono::milliseconds timeout) {
+  release_send_bytes();
+  const void* key = t_send_key;
+  const size_t shared = t_send_shared;
+  own += t_send_extra;
+  clear_send_body();
+  if (!budget || (!key && own == 0)) {
+    release_reply_bytes();
+    return true;
+  }
+  // The work reservation is handed over whole (hold_reply_bytes' budget must be this one's).
+  const size_t held = held_reply_bytes();
+  forget_reply_bytes();
+  if (!budget->acquire(key, shared, own, held, timeout)) return false;
+  t_send_budget = budget;
+  t_send_held_key = key;
+  t_send_own = own;
+  return true;
+}
+
+size_t held_send_bytes() { return t_send_budget ? t_send_own + (t_send_held_key ? 1 : 0) : 0; }
+
+void release_send_bytes() {
+  if (t_send_budget) t_send_budget->release(t_send_held_key, t_send_own);
+  t_send_budget = nullptr;
+  t_send_held_key = nullptr;
+  t_send_own = 0;
 }
 
 }  // namespace pdeface::server

@@ -15,6 +15,7 @@
 #include <deque>
 #include <functional>
 #include <list>
+#include <map>
 #include <mutex>
 #include <semaphore>
 #include <thread>
@@ -98,6 +99,52 @@ class ByteBudget {
   size_t in_use_ = 0;
 };
 
+// The part of the work budget that encoded replies being written to their clients may hold
+// (ServerOptions::send_budget_bytes). A reply's bytes stay in the work budget (the one
+// memory ledger) from its build until its last byte is written, but once encoded they count
+// here instead of against builds: however many slow clients read, builds keep the rest of
+// the work budget. Replies sent from one shared body (the cached bytes) count that body once
+// however many connections send it; each connection's own bytes (a copy, a compressed body,
+// zlib's state) count for it. One connection's reply may hold at most `per_connection`
+// bytes, all together at most `total`; a reply waits for room (the caller answers 503 when it
+// did not come in time, or never can).
+class SendBudget {
+ public:
+  SendBudget(ByteBudget& work, size_t total, size_t per_connection)
+      : work_(work), total_(total < 1 ? 1 : total),
+        per_connection_(std::min(per_connection < 1 ? 1 : per_connection, total_)) {}
+  // `shared`: bytes of the body at `key` (nullptr: none); `own`: this reply's alone;
+  // `held_work`: the caller's reservation in the work budget, handed over (given back on
+  // failure too). False when the bytes did not fit in `timeout`, or never can.
+  bool acquire(const void* key, size_t shared, size_t own, size_t held_work, std::chrono::milliseconds timeout);
+  void release(const void* key, size_t own);
+  size_t capacity() const { return total_; }
+  size_t per_connection() const { return per_connection_; }
+  size_t in_use() const;
+
+ private:
+  ByteBudget& work_;
+  const size_t total_, per_connection_;
+  mutable std::mutex mutex_;
+  std::condition_variable freed_;
+  size_t in_use_ = 0;
+  struct Shared {
+    size_t refs = 0, bytes = 0;
+  };
+  std::map<const void*, Shared> shared_;
+};
+
+// This thread's send reservation (the reply being written): the server's post-routing
+// handler takes it, the logger (after the write) gives it back. The body a route sends from
+// shared bytes names them with set_send_body() first.
+void set_send_body(const void* key, size_t bytes, size_t own_extra);
+// Takes this thread's work reservation over (hold_reply_bytes) with the reply's bytes.
+bool hold_send_bytes(SendBudget* budget, size_t own, std::chrono::milliseconds timeout);
+size_t held_send_bytes();
+void release_send_bytes();
+void clear_send_body();
+size_t pending_send_bytes();  // the bytes set_send_body() named, not yet held
+
 // This thread's reply reservation: hold_reply_bytes() takes it (one per request), and
 // release_reply_bytes() (the logger, after the write) gives it back.
 // Hands back to the system the pages of this thread's stack below the caller's frame (less
@@ -112,5 +159,6 @@ bool hold_reply_bytes(ByteBudget* budget, size_t bytes, std::chrono::millisecond
 bool resize_reply_bytes(size_t bytes, std::chrono::milliseconds timeout);
 size_t held_reply_bytes();  // this thread's reservation, 0 without one
 void release_reply_bytes();
+void forget_reply_bytes();  // the reservation now belongs to someone else (SendBudget)
 
 }  // namespace pdeface::server

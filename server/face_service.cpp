@@ -44,11 +44,35 @@ ojson resolution_json(const Resolution& r) { return {{"u_per_patch", r.u_per_pat
 
 }  // namespace
 
+namespace {
+std::shared_ptr<ServiceShared> shared_or_own(const ServiceOptions& o) {
+  return o.shared ? o.shared : std::make_shared<ServiceShared>(o.reply_cache_bytes, o.basis_cache_bytes);
+}
+}  // namespace
+
 FaceService::FaceService(ModelRegistry registry, ServiceOptions options)
     : registry_(std::move(registry)),
       options_(options),
-      bases_(options.basis_cache_bytes),
-      replies_(options.reply_cache_bytes) {}
+      shared_(shared_or_own(options)),
+      bases_(shared_->bases),
+      building_mutex_(shared_->building_mutex),
+      building_done_(shared_->building_done),
+      building_(shared_->building),
+      replies_(shared_->replies),
+      hits_(shared_->hits),
+      misses_(shared_->misses),
+      trimmer_(shared_->trimmer) {
+  options_.shared.reset();  // held once, in shared_
+}
+
+size_t FaceService::generation_bytes() const {
+  size_t bytes = 0;
+  for (const auto& m : registry_.models()) {
+    bytes += in_memory_bytes(m->model) + m->pdef.capacity() + (m->avatar ? m->avatar->held_bytes() : 0);
+  }
+  for (const auto& [_, b] : default_bases_) bytes += b->bytes();
+  return bytes;
+}
 
 Expected<std::unique_ptr<FaceService>> FaceService::create(ModelRegistry registry, ServiceOptions options) {
   if (registry.empty()) return invalid_argument("no models to serve", "--model");

@@ -30,6 +30,8 @@
 
 namespace pdeface::server {
 
+struct ServiceShared;
+
 struct ServiceOptions {
   // --cache-mb (default 16 MiB: about 270 Draco faces at the default resolution; part of the
   // server's memory bound, main.cpp memory_bound_bytes); 0 disables
@@ -39,6 +41,8 @@ struct ServiceOptions {
   // the default resolution). A resolution whose basis would need more than half of it is
   // solved directly instead (same bytes: the choice only saves time).
   size_t basis_cache_bytes = 4u << 20;
+  // The server's caches and trimmer; null: the service makes its own from the sizes above.
+  std::shared_ptr<ServiceShared> shared;
 };
 
 
@@ -67,6 +71,23 @@ struct MeshReply {
     for (const std::string& s : skipped) n += sizeof(s) + s.capacity();
     return n;
   }
+};
+
+// What every generation of models shares, owned by the server and not by a FaceService: the
+// reply cache, the on-demand bases (their keys name the model's checksum, so a reloaded model
+// finds its own entries and a replaced one's age out), the builders' single-flight table, the
+// hit counters and the allocator trimmer. A reload adds a generation's models and default
+// bases, never a second cache.
+struct ServiceShared {
+  ServiceShared(size_t reply_cache_bytes, size_t basis_cache_bytes)
+      : bases(basis_cache_bytes), replies(reply_cache_bytes) {}
+  LruCache<FaceBasis> bases;
+  std::mutex building_mutex;
+  std::condition_variable building_done;
+  std::map<std::string, bool> building;  // basis keys being built now (one builder per key)
+  LruCache<MeshReply> replies;
+  std::atomic<uint64_t> hits{0}, misses{0};
+  MemoryTrimmer trimmer;
 };
 
 // A request resolved against its model: what the reply will be, before building it.
@@ -186,6 +207,10 @@ class FaceService {
   std::shared_ptr<const std::string> document(const std::string& key, const std::function<nlohmann::ordered_json()>& make);
   // Wakes the allocator trimmer (after a large reply was written, not only after builds).
   void note_released() { trimmer_.note_released(); }
+  // This generation's own memory: its models (coefficients, kept .pdef bytes, avatars) and
+  // default bases; what a reload reserves for the next one (server/model_reload.h).
+  size_t generation_bytes() const;
+  const std::shared_ptr<ServiceShared>& shared() const { return shared_; }
 
  private:
   FaceService(ModelRegistry registry, ServiceOptions options);
@@ -201,16 +226,18 @@ class FaceService {
   std::map<std::string, std::shared_ptr<const FaceBasis>> default_bases_;  // by model id, immutable after create
   // Models with avatars: their rigs' lists at the default resolution (for bounds), by model id.
   std::map<std::string, AvatarRigSizes> avatar_rig_sizes_;
-  LruCache<FaceBasis> bases_;
-  std::mutex building_mutex_;
-  std::condition_variable building_done_;
-  std::map<std::string, bool> building_;  // basis keys being built now (one builder per key)
-  LruCache<MeshReply> replies_;
-  std::atomic<uint64_t> hits_{0}, misses_{0};
+  // The server's (ServiceShared), named as the members they were.
+  std::shared_ptr<ServiceShared> shared_;
+  LruCache<FaceBasis>& bases_;
+  std::mutex& building_mutex_;
+  std::condition_variable& building_done_;
+  std::map<std::string, bool>& building_;
+  LruCache<MeshReply>& replies_;
+  std::atomic<uint64_t>&hits_, &misses_;
   // After each build the trimmer looks at the resident set and hands the allocator's free
   // pages back once it has grown past a slack; no request waits for it.
   void after_build() { trimmer_.note_released(); }
-  MemoryTrimmer trimmer_;
+  MemoryTrimmer& trimmer_;
   std::mutex documents_mutex_;
   std::map<std::string, std::shared_ptr<const std::string>> documents_;
   std::once_flag storage_once_;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "server/connection_pool.h"
+#include "server/content_coding.h"
 #include "server/http_errors.h"
 
 namespace pdeface::server {
@@ -53,6 +54,7 @@ const char* reason(int status) {
     case 408: return "Request Timeout";
     case 411: return "Length Required";
     case 413: return "Payload Too Large";
+    case 405: return "Method Not Allowed";
     case 414: return "URI Too Long";
     case 415: return "Unsupported Media Type";
     case 431: return "Request Header Fields Too Large";
@@ -72,6 +74,8 @@ int remaining_ms(Clock::time_point deadline) {
 thread_local bool t_body_over = false;
 thread_local bool t_timed_out = false;
 thread_local bool t_buffers_full = false;
+thread_local size_t t_body_sent = 0;
+thread_local const char* t_abort = nullptr;
 
 // Connections above which an idle keep-alive connection's thread hands its unused stack
 // pages back (a few microseconds a request; below it they cost little in all).
@@ -230,13 +234,38 @@ class FrontStream final : public httplib::Stream {
     return ssize_t(n);
   }
 
+  // Starts the reply of the next request: the head's end is looked for again and the rate
+  // is measured from its first write.
+  void begin_reply() {
+    writing_ = false;
+    head_match_ = 0;
+    t_body_sent = 0;
+    t_abort = nullptr;
+  }
+
   ssize_t write(const char* ptr, size_t size) override {
-    if (!poll_one(POLLOUT, int(limits_.write_timeout.count()))) return -1;
-    for (;;) {
-      const ssize_t n = ::send(sock_, ptr, size, MSG_NOSIGNAL);
-      if (n < 0 && errno == EINTR) continue;
+    if (t_abort) return -1;
+    if (!writing_) {
+      writing_ = true;
+      window_start_ = Clock::now();
+      window_bytes_ = 0;
+    }
+    if (!wait_writable()) return -1;
+    ssize_t n;
+    do {
+      n = ::send(sock_, ptr, size, MSG_NOSIGNAL);
+    } while (n < 0 && errno == EINTR);
+    if (n <= 0) {
+      t_abort = "client_closed";
       return n;
     }
+    count_sent(ptr, size_t(n));
+    window_bytes_ += size_t(n);
+    if (!rate_ok(Clock::now())) {
+      t_abort = "slow_reader";
+      return -1;
+    }
+    return n;
   }
 
   void get_remote_ip_and_port(std::string& ip, int& port) const override { address(true, ip, port); }
@@ -271,6 +300,45 @@ class FrontStream final : public httplib::Stream {
   }
 
  private:
+  // Waits until the socket takes more bytes: false (t_abort says why) after write_timeout
+  // without room, or when the reply has fallen under the minimum rate.
+  bool wait_writable() {
+    const auto give_up = Clock::now() + limits_.write_timeout;
+    for (;;) {
+      auto until = give_up;
+      if (limits_.min_send_rate > 0) until = std::min(until, window_start_ + limits_.min_rate_window);
+      if (poll_one(POLLOUT, std::max(remaining_ms(until), 1))) return true;
+      const auto now = Clock::now();
+      if (now >= give_up) {
+        t_abort = "write_timeout";
+        return false;
+      }
+      if (!rate_ok(now)) {
+        t_abort = "slow_reader";
+        return false;
+      }
+    }
+  }
+  // At the end of each window, the bytes sent in it must be the minimum rate's.
+  bool rate_ok(Clock::time_point now) {
+    if (limits_.min_send_rate == 0 || now < window_start_ + limits_.min_rate_window) return true;
+    const double seconds = std::chrono::duration<double>(now - window_start_).count();
+    if (double(window_bytes_) < double(limits_.min_send_rate) * seconds) return false;
+    window_start_ = now;
+    window_bytes_ = 0;
+    return true;
+  }
+  // Counts the body bytes written (those after the reply head's empty line).
+  void count_sent(const char* p, size_t n) {
+    static constexpr char kEnd[] = "\r\n\r\n";
+    size_t i = 0;
+    while (head_match_ < 4 && i < n) {
+      head_match_ = p[i] == kEnd[head_match_] ? head_match_ + 1 : (p[i] == '\r' ? 1 : 0);
+      ++i;
+    }
+    t_body_sent += n - i;
+  }
+
   // The owner marks the connection waiting on its client around each poll for input; a
   // shedding thread can take it only then. False: it was shed.
   bool begin_wait() {
@@ -351,7 +419,41 @@ class FrontStream final : public httplib::Stream {
   size_t head_len_ = 0;  // the current request's head, at the buffer's start
   size_t body_cap_ = 0;
   Clock::time_point deadline_ = Clock::now();
+  bool writing_ = false;             // the current reply's first byte was written
+  size_t head_match_ = 0;            // bytes of the reply head's final CRLF CRLF seen
+  Clock::time_point window_start_;   // the rate's current window
+  size_t window_bytes_ = 0;          // bytes sent in it
 };
+
+// True when the comma-separated `list` holds `token` (case-insensitive).
+bool has_token(std::string_view list, std::string_view token) {
+  while (!list.empty()) {
+    const size_t comma = list.find(',');
+    if (iequals(trim(list.substr(0, comma)), token)) return true;
+    if (comma == std::string_view::npos) break;
+    list.remove_prefix(comma + 1);
+  }
+  return false;
+}
+
+// "http://host:port/p?q" -> "/p?q" (and "/" for "http://host"); false for any other form.
+bool absolute_form_path(std::string_view target, std::string_view& path) {
+  size_t scheme = 0;
+  if (target.size() >= 7 && iequals(target.substr(0, 7), "http://")) scheme = 7;
+  if (target.size() >= 8 && iequals(target.substr(0, 8), "https://")) scheme = 8;
+  if (scheme == 0) return false;
+  const size_t slash = target.find_first_of("/?", scheme);
+  if (slash == std::string_view::npos) {
+    path = "/";
+  } else if (target[slash] == '?') {
+    static thread_local std::string rooted;
+    rooted = "/" + std::string(target.substr(slash));
+    path = rooted;
+  } else {
+    path = target.substr(slash);
+  }
+  return true;
+}
 
 // Reads and drops what the client still sends (up to a bound) before closing, so the kernel
 // does not answer unread bytes with a reset that can destroy the reply in flight.
@@ -412,6 +514,19 @@ HeadVerdict check_request_head(std::string& head, const FrontLimits& limits) {
   for (const char c : target) {
     if (static_cast<unsigned char>(c) <= 0x20 || c == 0x7f) return refuse(400, "bad_request", "control character in the target", "path");
   }
+  // An absolute-form target (RFC 9112 3.2.2): served as its path and query.
+  std::string_view path_target = target;
+  const bool absolute = absolute_form_path(target, path_target);
+  const bool known_method = method == "GET" || method == "HEAD" || method == "POST" || method == "PUT" ||
+                            method == "DELETE" || method == "OPTIONS" || method == "PATCH";
+  if (method == "TRACE" || method == "CONNECT") {
+    HeadVerdict v = refuse(405, "method_not_allowed", std::string(method) + " is not served here", "method");
+    v.path = std::string(path_target.substr(0, path_target.find('?')));
+    return v;
+  }
+  if (!known_method) {
+    return refuse(501, "not_implemented", "the method " + std::string(method.substr(0, 16)) + " is not implemented", "method");
+  }
   for (size_t i = 0; i + 2 < target.size(); ++i) {
     // A percent-encoded NUL would cut the path short where it meets the file system.
     if (target[i] == '%' && target[i + 1] == '0' && target[i + 2] == '0') {
@@ -422,6 +537,13 @@ HeadVerdict check_request_head(std::string& head, const FrontLimits& limits) {
   size_t host_count = 0, length_count = 0, te_count = 0;
   std::string_view content_length, transfer_encoding, content_encoding;
   size_t range_line = 0, range_count = 0;
+  std::string accept_encoding, if_none_match, connection;
+  size_t accept_count = 0, inm_count = 0, connection_count = 0;
+  auto append_list = [](std::string& list, std::string_view value) {
+    if (value.empty()) return;
+    if (!list.empty()) list += ", ";
+    list.append(value);
+  };
   for (size_t i = 1; i < lines.size(); ++i) {
     const std::string_view line = lines[i];
     if (line.size() > limits.max_header_line) {
@@ -455,6 +577,15 @@ HeadVerdict check_request_head(std::string& head, const FrontLimits& limits) {
     } else if (iequals(name, "Range")) {
       range_line = i;
       ++range_count;
+    } else if (iequals(name, "Accept-Encoding")) {
+      ++accept_count;
+      append_list(accept_encoding, value);
+    } else if (iequals(name, "If-None-Match")) {
+      ++inm_count;
+      append_list(if_none_match, value);
+    } else if (iequals(name, "Connection")) {
+      ++connection_count;
+      append_list(connection, value);
     }
   }
   if (version == "HTTP/1.1" && host_count == 0) return refuse(400, "bad_request", "HTTP/1.1 request without Host", "Host");
@@ -502,25 +633,48 @@ HeadVerdict check_request_head(std::string& head, const FrontLimits& limits) {
   const bool drop_range =
       range_count > 1 || (range_count == 1 && lines[range_line].find(',') != std::string_view::npos);
   const bool add_length = body_method && !length_count && !te_count;
+  // The codings the server would apply, in its order: httplib picks the first it finds.
+  std::string codings;
+  if (accept_count) {
+    if (accepts_coding(accept_encoding, "br")) codings = "br";
+    if (accepts_coding(accept_encoding, "gzip")) codings += codings.empty() ? "gzip" : ", gzip";
+  }
+  const bool fix_accept = accept_count > 1 || (accept_count == 1 && codings != accept_encoding);
+  const bool fix_inm = inm_count > 1;
+  // Connection: HTTP/1.0 closes unless the client asked to keep alive; httplib keeps a 1.0
+  // connection only for exactly "Keep-Alive".
+  const bool keep_alive_token = has_token(connection, "keep-alive");
+  ok.close = has_token(connection, "close") || (version == "HTTP/1.0" && !keep_alive_token);
+  const bool fix_connection = version == "HTTP/1.0" && keep_alive_token && !ok.close && connection != "Keep-Alive";
   // httplib ends a head only at CRLF CRLF (a bare LF line is skipped, and it would read on into
   // the body): bare LF line ends are rewritten as CRLF.
   bool bare_lf = false;
   for (size_t i = 0; i < head.size(); ++i) {
     if (head[i] == '\n' && (i == 0 || head[i - 1] != '\r')) bare_lf = true;
   }
-  if (drop_range || add_length || bare_lf) {
+  if (drop_range || add_length || bare_lf || absolute || fix_accept || fix_inm || fix_connection) {
     std::string out;
     out.reserve(head.size() + 24);
     for (size_t i = 0; i < lines.size(); ++i) {
-      if (drop_range && i > 0) {
+      if (i == 0 && absolute) {
+        out.append(method).append(" ").append(path_target).append(" ").append(version).append("\r\n");
+        continue;
+      }
+      if (i > 0) {
         const std::string_view line = lines[i];
-        const size_t colon = line.find(':');
-        if (iequals(line.substr(0, colon), "Range")) continue;
+        const std::string_view name = line.substr(0, line.find(':'));
+        if (drop_range && iequals(name, "Range")) continue;
+        if (fix_accept && iequals(name, "Accept-Encoding")) continue;
+        if (fix_inm && iequals(name, "If-None-Match")) continue;
+        if (fix_connection && iequals(name, "Connection")) continue;
       }
       out.append(lines[i]);
       out.append("\r\n");
     }
     if (add_length) out.append("Content-Length: 0\r\n");
+    if (fix_accept && !codings.empty()) out.append("Accept-Encoding: ").append(codings).append("\r\n");
+    if (fix_inm) out.append("If-None-Match: ").append(if_none_match).append("\r\n");
+    if (fix_connection) out.append("Connection: Keep-Alive\r\n");
     out.append("\r\n");
     head.swap(out);
   }
@@ -540,6 +694,8 @@ FrontServer::~FrontServer() {
 bool FrontServer::body_over_limit() { return t_body_over; }
 bool FrontServer::request_timed_out() { return t_timed_out; }
 bool FrontServer::buffers_full() { return t_buffers_full; }
+size_t FrontServer::reply_body_sent() { return t_body_sent; }
+const char* FrontServer::reply_abort_reason() { return t_abort; }
 
 bool FrontServer::take_buffer(size_t bytes) {
   size_t used = buffered_.load();
@@ -655,11 +811,14 @@ bool FrontServer::serve_connection(int sock, Connection& conn) {
     if (v.status == 0 && !strm.begin_request(original, head, body_cap)) {
       v = refuse(503, "busy", "the server's request buffers are full; retry", "");
     }
+    strm.begin_reply();
     if (v.status != 0) {
+      if (v.status == 405) v.allow = allow_ ? allow_(v.path) : "GET, HEAD, OPTIONS";
       const std::string body = error_body(v.code, v.message, v.field);
       std::string reply = "HTTP/1.1 " + std::to_string(v.status) + " " + reason(v.status) +
                           "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
-                          (v.status == 503 ? "\r\nRetry-After: 1" : "") + "\r\nConnection: close\r\n\r\n" + body;
+                          (v.status == 503 ? "\r\nRetry-After: 1" : "") + (v.allow.empty() ? "" : "\r\nAllow: " + v.allow) +
+                          "\r\nConnection: close\r\n\r\n" + body;
       size_t off = 0;
       while (off < reply.size()) {
         const ssize_t n = strm.write(reply.data() + off, reply.size() - off);
@@ -677,10 +836,12 @@ bool FrontServer::serve_connection(int sock, Connection& conn) {
       break;
     }
     // After a chunked body the connection closes: whether httplib read all of it is not known.
-    const bool close_connection = count + 1 == limits_.keep_alive_max_requests || draining_ || v.chunked;
+    const bool close_connection = count + 1 == limits_.keep_alive_max_requests || draining_ || v.chunked || v.close;
     bool connection_closed = false;
     ret = process_request(strm, close_connection, connection_closed, nullptr);
+    release_send_bytes();  // the logger gave them back already, unless httplib skipped it
     strm.end_request();
+    if (t_abort) break;  // a reply cut short: the connection cannot go on
     if (!ret || connection_closed || close_connection) {
       linger = t_body_over;
       break;

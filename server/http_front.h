@@ -47,6 +47,11 @@ struct FrontLimits {
   std::chrono::milliseconds request_timeout{10000};  // whole head + body
   std::chrono::milliseconds keep_alive_timeout{5000};
   std::chrono::milliseconds write_timeout{10000};
+  // A reply being written must reach its client at min_send_rate bytes a second or more,
+  // measured over each min_rate_window: a slower reader is dropped (its reply cut, logged as
+  // aborted "slow_reader"), so slow readers cannot hold replies' bytes indefinitely. 0: off.
+  size_t min_send_rate = 16u << 10;
+  std::chrono::milliseconds min_rate_window{10000};
   size_t keep_alive_max_requests = 1000;
   // Bytes every connection may buffer without asking the budget (a request of a few KiB).
   size_t connection_allowance = 2u << 10;
@@ -61,13 +66,22 @@ struct HeadVerdict {
   std::string code, message, field;
   bool chunked = false;         // body framed by Transfer-Encoding: chunked
   size_t content_length = 0;    // body bytes (when not chunked)
+  bool close = false;           // the client asked to close (or HTTP/1.0 without keep-alive)
+  std::string path;             // the target's path (for the Allow of a 405)
+  std::string allow;            // a 405's Allow header
 };
 
 // Checks a complete request head (request line + headers + the empty line, CRLF or LF line
 // ends) against `limits`. May rewrite `head`: a POST/PUT/PATCH with neither Content-Length
 // nor Transfer-Encoding gets "Content-Length: 0" (RFC 9112 6.3: its body is empty; httplib
 // would read until the client closes); a Range of more than one range is dropped (the whole
-// representation is sent: one reply, never a multiplied one). Pure: tested and fuzzed alone.
+// representation is sent: one reply, never a multiplied one); an absolute-form target
+// ("GET http://host/healthz") becomes its path (RFC 9112 3.2.2); several If-None-Match lines
+// become one list (RFC 9110 5.3); Accept-Encoding becomes the codings the server may apply,
+// in its order of preference ("br, gzip", "gzip", ...: a coding with q=0 is dropped, so
+// httplib's choice by substring is the server's one choice); an HTTP/1.0 keep-alive request
+// says "Connection: Keep-Alive" as httplib expects. TRACE and CONNECT get 405 (the caller
+// adds Allow), a method the server does not know 501. Pure: tested and fuzzed alone.
 HeadVerdict check_request_head(std::string& head, const FrontLimits& limits);
 
 // A refusal the front answered itself (no httplib Request exists): for the access log and metrics.
@@ -90,6 +104,10 @@ class FrontServer : public httplib::Server {
   static bool body_over_limit();
   static bool request_timed_out();
   static bool buffers_full();  // a body read stopped: the buffer budget was spent
+  // The reply this thread wrote last: its body bytes that reached the socket, and why it was
+  // cut short ("slow_reader", "write_timeout", "client_closed"), nullptr when it was not.
+  static size_t reply_body_sent();
+  static const char* reply_abort_reason();
 
   // Closes up to `n` connections waiting on their client (idle keep-alive ones first, then
   // those whose head or body has been arriving longest), less those closed already and not
@@ -99,6 +117,8 @@ class FrontServer : public httplib::Server {
   // Connections waiting for a thread (the pool's queue): an idle keep-alive connection
   // closes instead of idling while there are any.
   void set_backlog_probe(std::function<size_t()> probe) { backlog_ = std::move(probe); }
+  // The Allow header of a path (for the 405 the front answers to TRACE and CONNECT).
+  void set_allow_probe(std::function<std::string(const std::string&)> probe) { allow_ = std::move(probe); }
   size_t buffered_bytes() const { return buffered_.load(); }
   size_t connection_count() const { return connection_count_.load(std::memory_order_relaxed); }
   size_t shed_total() const { return shed_total_.load(); }
@@ -117,6 +137,7 @@ class FrontServer : public httplib::Server {
   std::atomic<bool> draining_{false};
   int wake_[2] = {-1, -1};  // a pipe: readable once drain() ran, wakes idle connections
   std::function<size_t()> backlog_;
+  std::function<std::string(const std::string&)> allow_;
   std::atomic<size_t> buffered_{0};  // of limits_.buffer_budget_bytes
   std::mutex connections_mutex_;
   std::list<Connection*> connections_;

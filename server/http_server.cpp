@@ -120,7 +120,8 @@ bool HttpServer::static_validators(const httplib::Request& req, httplib::Respons
 HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> access_log,
                        std::shared_ptr<spdlog::logger> log, std::vector<Route> extra_routes)
     : options_(std::move(options)), access_log_(std::move(access_log)), log_(std::move(log)),
-      compute_(std::max(1, options_.threads)), replies_(options_.work_budget_bytes) {
+      compute_(std::max(1, options_.threads)), replies_(options_.work_budget_bytes),
+      sends_(replies_, std::min(options_.send_budget_bytes, options_.work_budget_bytes), options_.send_connection_bytes) {
   // A thread per connection (idle keep-alive ones must not starve new clients), a few kept
   // warm; the CPU-heavy routes are bounded by compute_ instead.
   const size_t max_connections = size_t(std::max(1, options_.max_connections));
@@ -149,7 +150,10 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   limits.write_timeout = std::chrono::seconds(std::max<time_t>(1, options_.write_timeout_s));
   limits.keep_alive_max_requests = std::max<size_t>(1, options_.keep_alive_max_requests);
   limits.buffer_budget_bytes = options_.request_buffer_bytes;
+  limits.min_send_rate = options_.min_send_rate;
+  limits.min_rate_window = std::chrono::seconds(std::max<time_t>(1, options_.min_rate_window_s));
   http_.set_front_limits(limits);
+  http_.set_allow_probe([this](const std::string& path) { return allowed_methods(path); });
   // A request the front refused before httplib parsed it: counted and logged like the rest.
   http_.set_refusal_hook([this](const std::string& request_line, const std::string& remote, int status, size_t bytes) {
     metrics_.record("refused", status, 0, bytes);
@@ -180,6 +184,7 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
 
   http_.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     t_route = kUnmatched;
+    clear_send_body();
     t_start = std::chrono::steady_clock::now();
     t_started = true;
     // No route has a long path, and httplib matches each route's std::regex against it
@@ -364,19 +369,30 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
 
   // After httplib applied ranges and its defaults, before the head is written.
   http_.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    // Every reply body over the allowance is held in the reply budget until written (mesh
-    // replies and static files took theirs before they were built or read).
+    // The reply is encoded (httplib compressed what it compresses): its bytes move from the
+    // work budget to the send budget, where they stay until written. A body the route sends
+    // from shared bytes named them (set_send_body); a body of its own counts its capacity.
     const size_t bytes = res.body.size();
-    if (bytes > options_.reply_allowance_bytes && held_reply_bytes() == 0 && req.method != "HEAD" &&
-        !hold_reply_bytes(&replies_, bytes, std::chrono::milliseconds(options_.compute_wait_ms))) {
+    const size_t own = bytes > options_.reply_allowance_bytes ? res.body.capacity() : 0;
+    if (req.method == "HEAD") clear_send_body();
+    const size_t wanted = own + pending_send_bytes();
+    if (wanted > 0 && !hold_send_bytes(&sends_, own, std::chrono::milliseconds(options_.compute_wait_ms))) {
       res.status = 503;
       res.headers.clear();
+      res.content_provider_ = nullptr;
+      res.content_length_ = 0;
+      res.is_chunked_content_provider_ = false;
       res.set_header("Retry-After", "1");
-      res.body = error_body("busy", "too many large replies are being sent; retry", "");
+      res.body = wanted > sends_.per_connection()
+                     ? error_body("busy", "the reply is over the per-connection send budget (--send-connection-mb)", "")
+                     : error_body("busy", "the send budget is taken by replies other clients are reading; retry", "");
       res.set_header("Content-Type", "application/json");
       res.set_header("Content-Length", std::to_string(res.body.size()));
       return;
     }
+    if (wanted == 0) release_reply_bytes();  // a small reply: its work bytes go back now
+    // HTTP/1.0 keeps a connection only when both sides say so (httplib says only Keep-Alive).
+    if (req.version == "HTTP/1.0" && !res.has_header("Connection")) res.set_header("Connection", "keep-alive");
     // httplib compresses these types for clients that accept it (its can_compress_content_type):
     // whether this client did or not, caches must key on Accept-Encoding.
     if (compressible_by_httplib(res.get_header_value("Content-Type")) || res.has_header("Content-Encoding")) {
@@ -417,14 +433,18 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     if (t_started) seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     std::string route = t_route ? t_route : kUnmatched;
     if (route == kUnmatched && res.status < 400 && req.method == "GET") route = "static";
-    metrics_.record(route, res.status, seconds, reply_body_bytes(res));
+    const char* aborted = FrontServer::reply_abort_reason();
+    metrics_.record(route, res.status, seconds, aborted ? FrontServer::reply_body_sent() : reply_body_bytes(res));
     t_route = nullptr;
     t_started = false;
-    if (held_reply_bytes() > 0) {
-      release_reply_bytes();  // the reply has been written
+    const bool held = held_reply_bytes() > 0 || held_send_bytes() > 0;
+    release_reply_bytes();
+    release_send_bytes();  // the reply has been written (or cut short)
+    if (held) {
       if (auto service = context().service) service->note_released();
     }
-    access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now()));
+    if (aborted) metrics_.record_abort(aborted);
+    access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now(), aborted, FrontServer::reply_body_sent()));
   });
 }
 

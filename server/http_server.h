@@ -55,6 +55,17 @@ struct ServerOptions {
   // request whose bound exceeds the whole budget is refused before it is built (400).
   size_t work_budget_bytes = 24u << 20;
   size_t reply_allowance_bytes = 1u << 10;  // smaller replies take no budget
+  // The send budget (--send-mb, --send-connection-mb): the part of the work budget encoded
+  // replies being written to clients may hold, from the moment a reply is encoded until its
+  // last byte is written or the client is dropped (server/connection_pool.h SendBudget: one
+  // shared body counts once), so readers cannot take the budget builds need. A reply waits
+  // up to compute_wait_ms for room.
+  size_t send_budget_bytes = 20u << 20;
+  size_t send_connection_bytes = 20u << 20;
+  // The minimum rate a reply must reach its client at, over each window (bytes a second,
+  // seconds; 0: off). A slower client is dropped and its reply logged as aborted.
+  size_t min_send_rate = 16u << 10;
+  time_t min_rate_window_s = 10;
   // Bytes beyond a small allowance per connection that all connections may buffer for
   // request heads and bodies (server/http_front.h FrontLimits::buffer_budget_bytes): --buffer-mb.
   size_t request_buffer_bytes = 2u << 20;
@@ -91,6 +102,9 @@ class HttpServer {
   bool is_running() const { return http_.is_running(); }
 
   Metrics& metrics() { return metrics_; }
+  // The work budget (a reload reserves its new models' memory in it: server/model_reload.h).
+  ByteBudget& work_budget() { return replies_; }
+  const SendBudget& send_budget() const { return sends_; }
 
  private:
   RouteContext context() const;
@@ -111,6 +125,7 @@ class HttpServer {
   std::string web_root_canonical_;  // for the symlink check of static files
   ComputeGate compute_;
   ByteBudget replies_;
+  SendBudget sends_;
   Metrics metrics_;
   // Every route's pattern and method, for the 405 of a known path asked with another method.
   std::vector<std::pair<std::regex, std::string>> route_methods_;

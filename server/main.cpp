@@ -83,6 +83,9 @@ void tune_malloc() {
 // thread's resident stack, TLS and malloc cache, 20 KiB measured with 1,024 idle keep-alive
 // connections, and the unbudgeted allowances of its head, body and reply)
 // and the 4 MiB of free heap the trimmer lets grow before handing it back.
+// Replies being sent hold their bytes inside the work budget (its send part), and a reload's
+// second generation of models is reserved inside it too (server/model_reload.h): neither
+// adds to the bound.
 size_t memory_bound_bytes(size_t cache, size_t bases, size_t work, size_t buffers, size_t connections) {
   return (size_t(14) << 20) + (size_t(1) << 20) + cache + bases + work + buffers + connections * (24u << 10) +
          (size_t(4) << 20);
@@ -98,6 +101,9 @@ struct Args {
   int cache_mb = int(ServiceOptions{}.reply_cache_bytes >> 20);
   int work_mb = int(ServerOptions{}.work_budget_bytes >> 20);
   int buffer_mb = int(ServerOptions{}.request_buffer_bytes >> 20);
+  int send_mb = int(ServerOptions{}.send_budget_bytes >> 20);
+  int send_connection_mb = int(ServerOptions{}.send_connection_bytes >> 20);
+  int min_send_kib = int(ServerOptions{}.min_send_rate >> 10);
 };
 
 // Parses argv into `a`; a value when main must exit now with it (help, a bad option).
@@ -132,6 +138,21 @@ std::optional<int> parse_args(int argc, char** argv, Args& a) {
   app.add_option("--buffer-mb", a.buffer_mb, "Request heads and bodies buffered by all connections, MiB (more: 503)")
       ->capture_default_str()
       ->check(CLI::Range(1, 65536));
+  app.add_option("--send-mb", a.send_mb,
+                 "Part of the work budget, MiB, that encoded replies being written to clients may hold (a body shared by several counts once)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 65536));
+  app.add_option("--send-connection-mb", a.send_connection_mb,
+                 "Most of the send budget one connection's reply may hold, MiB (a larger reply: 503)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 65536));
+  app.add_option("--min-send-kib", a.min_send_kib,
+                 "Minimum rate a reply must reach its client at, KiB/s over each --min-rate-window-s (slower: dropped; 0: off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 20));
+  app.add_option("--min-rate-window-s", options.min_rate_window_s, "Window of the minimum send rate, seconds")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 3600));
   app.add_option("--cors-origin", options.cors_origins, "Origin allowed to call the API from a browser, repeatable ('*': any)");
   app.add_option("--web-root", a.web_root, "Directory served at / (default: clients/web of the source tree, if it exists; '' for none)");
   try {
@@ -141,6 +162,9 @@ std::optional<int> parse_args(int argc, char** argv, Args& a) {
   }
   options.work_budget_bytes = size_t(a.work_mb) << 20;
   options.request_buffer_bytes = size_t(a.buffer_mb) << 20;
+  options.send_budget_bytes = size_t(a.send_mb) << 20;
+  options.send_connection_bytes = size_t(std::min(a.send_connection_mb, a.send_mb)) << 20;
+  options.min_send_rate = size_t(a.min_send_kib) << 10;
   a.service.reply_cache_bytes = size_t(a.cache_mb) << 20;
   return std::nullopt;
 }
@@ -221,10 +245,11 @@ void log_service(const Args& a, const FaceService& service, spdlog::logger& log)
   const size_t bound = memory_bound_bytes(a.service.reply_cache_bytes, a.service.basis_cache_bytes,
                                           o.work_budget_bytes, o.request_buffer_bytes, size_t(o.max_connections)) +
                        avatar_bytes;
-  log.info("memory bound {:.1f} MiB ({:.1f} MB): 15 + cache {} + bases {} + work {} + buffers {} MiB + {} connections "
-           "x 24 KiB + 4 + avatars {:.1f}",
+  log.info("memory bound {:.1f} MiB ({:.1f} MB): 15 + cache {} + bases {} + work {} (of which sends {}) + buffers {} "
+           "MiB + {} connections x 24 KiB + 4 + avatars {:.1f}; a reload reserves {:.1f} MiB of the work budget",
            double(bound) / double(1 << 20), double(bound) / 1e6, a.cache_mb, a.service.basis_cache_bytes >> 20,
-           a.work_mb, a.buffer_mb, o.max_connections, double(avatar_bytes) / double(1 << 20));
+           a.work_mb, std::min(a.send_mb, a.work_mb), a.buffer_mb, o.max_connections, double(avatar_bytes) / double(1 << 20),
+           double(service.generation_bytes() * 5 / 4) / double(1 << 20));
   log.info("ready: {} threads, reply cache {} MiB, body limit {} bytes", o.threads, a.cache_mb, o.max_body_bytes);
 }
 
@@ -236,8 +261,11 @@ int serve_signals(const sigset_t& signals, ModelReloader& reloader, HttpServer& 
     sigwait(&signals, &sig);
     if (listen_failed) return 0;
     if (sig != SIGHUP) return sig;
-    auto ids = reloader.reload([&server](std::shared_ptr<FaceService> s) { server.set_service(std::move(s)); });
-    if (!ids) {
+    bool busy = false;
+    auto ids = reloader.reload([&server](std::shared_ptr<FaceService> s) { server.set_service(std::move(s)); }, &busy);
+    if (!ids && busy) {
+      log.warn("SIGHUP: {}", ids.status().message());
+    } else if (!ids) {
       log.error("SIGHUP: reload failed, still serving the previous models: {}", ids.status().to_string());
     } else {
       std::string list;
@@ -266,8 +294,11 @@ int main(int argc, char** argv) {
   fit_descriptor_limit(args.options, log);
   find_files(args, log);
 
+  // One reply cache, basis cache and trimmer for every generation of models.
+  args.service.shared = std::make_shared<ServiceShared>(args.service.reply_cache_bytes, args.service.basis_cache_bytes);
   ModelReloader reloader(args.model_files, args.service);
   HttpServer server(args.options, loggers.access, loggers.log, admin_routes(args.admin_token, &reloader));
+  reloader.set_budget(&server.work_budget(), std::chrono::milliseconds(args.options.compute_wait_ms));
   auto port = server.bind();
   if (!port) {
     log.error("{}", port.status().to_string());
@@ -293,7 +324,7 @@ int main(int argc, char** argv) {
   };
 
   // Models load after the port is open: /healthz answers at once, /readyz once they are in.
-  auto service = load_service(args.model_files, args.service);
+  auto service = reloader.load_first();
   if (!service) {
     log.error("cannot load model: {}", service.status().to_string());
     return shutdown(2);

@@ -1,6 +1,7 @@
 #include "server/memory_trimmer.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 
 #include <fcntl.h>
@@ -62,13 +63,31 @@ void MemoryTrimmer::run() {
   // the free pages go back only when the resident set has grown kTrimSlack past the lowest it
   // has been since the last trim: the working set stays warm and the free-but-resident part
   // stays under the slack.
+  // Once the notes stop (the load ended) for kIdle, the free pages go back whatever the
+  // slack: an idle server's resident set returns near its start-up figure (after reloads and
+  // storms the heap keeps tens of MB of free pages otherwise).
   constexpr size_t kTrimSlack = size_t(4) << 20;
+  constexpr auto kIdle = std::chrono::seconds(2);
   size_t floor = resident_bytes();
+  bool active = false;  // notes came since the last idle trim
   std::unique_lock<std::mutex> lock(mutex_);
   for (;;) {
-    wake_.wait(lock, [&] { return due_ || stop_; });
+    if (active) {
+      if (!wake_.wait_for(lock, kIdle, [&] { return due_ || stop_; })) {
+        lock.unlock();
+        release_free_memory();
+        floor = resident_bytes();
+        trims_.fetch_add(1, std::memory_order_relaxed);
+        lock.lock();
+        active = false;
+        continue;
+      }
+    } else {
+      wake_.wait(lock, [&] { return due_ || stop_; });
+    }
     if (stop_) return;
     due_ = false;
+    active = true;
     lock.unlock();
     const size_t now = resident_bytes();
     if (now == 0 || now > floor + kTrimSlack) {  // 0: no /proc, trim every time

@@ -16,6 +16,11 @@ void Metrics::record(const std::string& route, int status, double seconds, uint6
   bytes_[route] += body_bytes;
 }
 
+void Metrics::record_abort(const std::string& reason) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++aborted_[reason];
+}
+
 std::string Metrics::prometheus_text() const {
   std::lock_guard<std::mutex> lock(mutex_);
   std::string out;
@@ -49,6 +54,14 @@ std::string Metrics::prometheus_text() const {
   for (const auto& [route, n] : bytes_) {
     std::snprintf(buf, sizeof buf, "pdeface_http_response_body_bytes_total{route=\"%s\"} %llu\n", route.c_str(),
                   static_cast<unsigned long long>(n));
+    out += buf;
+  }
+  out += "# HELP pdeface_http_replies_aborted_total Replies cut short before their last byte, by reason.\n";
+  out += "# TYPE pdeface_http_replies_aborted_total counter\n";
+  for (const char* reason : {"slow_reader", "write_timeout", "client_closed"}) {
+    const auto it = aborted_.find(reason);
+    std::snprintf(buf, sizeof buf, "pdeface_http_replies_aborted_total{reason=\"%s\"} %llu\n", reason,
+                  static_cast<unsigned long long>(it == aborted_.end() ? 0 : it->second));
     out += buf;
   }
   return out;

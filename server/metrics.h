@@ -20,6 +20,8 @@ class Metrics {
 
   // `route` is the route pattern ("/v1/models/{id}"), never the raw path (bounded labels).
   void record(const std::string& route, int status, double seconds, uint64_t body_bytes);
+  // A reply cut short before its last byte ("slow_reader", "write_timeout", "client_closed").
+  void record_abort(const std::string& reason);
 
   // The pdeface_http_* families.
   std::string prometheus_text() const;
@@ -34,6 +36,7 @@ class Metrics {
   std::map<std::pair<std::string, int>, uint64_t> requests_;
   std::map<std::string, Histogram> latency_;
   std::map<std::string, uint64_t> bytes_;
+  std::map<std::string, uint64_t> aborted_;
 };
 
 }  // namespace pdeface::server

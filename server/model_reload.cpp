@@ -1,5 +1,8 @@
 #include "server/model_reload.h"
 
+#include <algorithm>
+#include <cstdio>
+
 #include "core/synthetic_models.h"
 #include "server/model_registry.h"
 
@@ -14,12 +17,75 @@ Expected<std::shared_ptr<FaceService>> load_service(const std::vector<std::strin
   return std::shared_ptr<FaceService>(std::move(service));
 }
 
-Expected<std::vector<std::string>> ModelReloader::reload(const Install& install) {
+// A generation's ticket: what was reserved for its successor, given back when it is freed.
+struct ModelReloader::Ticket {
+  ByteBudget* budget = nullptr;
+  std::atomic<size_t> held{0};
+};
+
+namespace {
+// The installed service: the FaceService and its ticket, freed together.
+struct Generation {
+  std::shared_ptr<FaceService> service;
+  std::shared_ptr<void> ticket_owner;
+  std::atomic<size_t>* held = nullptr;
+  ByteBudget* budget = nullptr;
+  ~Generation() {
+    std::shared_ptr<ServiceShared> shared = service->shared();
+    service.reset();
+    const size_t n = held ? held->exchange(0) : 0;
+    if (n && budget) budget->release(n);
+    shared->trimmer.note_released();  // the old models' pages are free now
+  }
+};
+}  // namespace
+
+std::shared_ptr<FaceService> ModelReloader::wrap(std::shared_ptr<FaceService> service) {
+  auto ticket = std::make_shared<Ticket>();
+  ticket->budget = budget_;
+  auto gen = std::make_shared<Generation>();
+  gen->service = std::move(service);
+  gen->held = &ticket->held;
+  gen->budget = budget_;
+  gen->ticket_owner = ticket;
+  current_ = ticket;
+  generation_bytes_ = gen->service->generation_bytes();
+  FaceService* raw = gen->service.get();
+  return std::shared_ptr<FaceService>(std::move(gen), raw);
+}
+
+Expected<std::shared_ptr<FaceService>> ModelReloader::load_first() {
   std::lock_guard<std::mutex> lock(mutex_);
   PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<FaceService> service, load_service(files_, options_));
+  return wrap(std::move(service));
+}
+
+Expected<std::vector<std::string>> ModelReloader::reload(const Install& install, bool* busy) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  size_t reserve = 0;
+  if (budget_ && current_) {
+    reserve = std::min(generation_bytes_ + generation_bytes_ / 4, budget_->capacity());
+    if (!budget_->acquire(reserve, wait_)) {
+      if (busy) *busy = true;
+      char text[256];
+      std::snprintf(text, sizeof text,
+                    "reload refused: the new models' %.1f MiB did not fit the work budget within %lld ms (the previous "
+                    "models are still in use, or requests hold the budget); still serving the previous models, retry",
+                    double(reserve) / double(1 << 20), static_cast<long long>(wait_.count()));
+      return Status(StatusCode::kOutOfRange, text, "model");
+    }
+  }
+  auto loaded = load_service(files_, options_);
+  if (!loaded) {
+    if (reserve) budget_->release(reserve);
+    return loaded.status();
+  }
   std::vector<std::string> ids;
-  for (const auto& m : service->registry().models()) ids.push_back(m->model.id);
-  install(std::move(service));
+  for (const auto& m : (*loaded)->registry().models()) ids.push_back(m->model.id);
+  // The reservation goes back when the generation being replaced is freed.
+  std::shared_ptr<Ticket> previous = current_;
+  if (previous) previous->held += reserve;
+  install(wrap(std::move(loaded).value()));
   return ids;
 }
 
@@ -41,7 +107,13 @@ std::vector<Route> admin_routes(const std::string& token, ModelReloader* reloade
       return send_error(res, 401, "unauthorized", "admin routes need Authorization: Bearer <admin token>",
                         "Authorization");
     }
-    auto ids = reloader->reload(ctx.install_service);
+    bool busy = false;
+    auto ids = reloader->reload(ctx.install_service, &busy);
+    if (!ids && busy) {
+      if (ctx.log) ctx.log->warn("{}", ids.status().message());
+      res.set_header("Retry-After", "1");
+      return send_error(res, 503, "reload_busy", ids.status().message(), "");
+    }
     if (!ids) {
       if (ctx.log) ctx.log->error("reload failed, still serving the previous models: {}", ids.status().to_string());
       return send_error(res, 500, "reload_failed",

@@ -28,6 +28,8 @@ void send_gzip_streamed(httplib::Response& res, const std::shared_ptr<const Mesh
   };
   auto stream = std::make_shared<Stream>();
   stream->reply = reply;
+  // The plain body is shared; zlib's state and one piece's output are this reply's own.
+  set_send_body(reply.get(), reply->body.size(), kGzipStateBytes + (size_t(256) << 10));
   const std::string content_type = reply->content_type;
   res.headers.erase("Content-Type");
   res.set_chunked_content_provider(content_type, [stream](size_t, httplib::DataSink& sink) {
@@ -54,8 +56,13 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
   // default --work-mb) the plain body is compressed as it is sent, a piece at a time, with
   // chunked transfer coding and no Content-Length, in zlib's 320 KiB beside the body. As for
   // OBJ, the gzipped form has a weak validator and caches vary on Accept-Encoding.
-  const bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip");
-  const bool gzip_kept = gzip && (!ctx.replies || rig_gzip_bound(*prepared) <= ctx.replies->capacity());
+  // HTTP/1.0 has no chunked transfer coding (RFC 9112 6.1): a 1.0 client gets the gzip copy
+  // when it fits the budget (sent with its Content-Length), else the identity bytes.
+  const bool http10 = req.version == "HTTP/1.0";
+  const bool gzip_fits = !ctx.replies || rig_gzip_bound(*prepared) <= ctx.replies->capacity();
+  const bool gzip = req.ranges.empty() && accepts_coding(req.get_header_value("Accept-Encoding"), "gzip") &&
+                    (gzip_fits || !http10);
+  const bool gzip_kept = gzip && gzip_fits;
   const size_t work = gzip_kept ? rig_gzip_bound(*prepared) : rig_build_bound(*prepared) + (gzip ? kGzipStateBytes : 0);
   if (ctx.replies && work > ctx.replies->capacity()) {
     char text[320];
@@ -81,12 +88,13 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
     return send_error(res, reply.status());
   }
   // A rig that did not compress within kRigGzipRatio comes back plain: it is streamed too.
-  const bool gzip_streamed = gzip && std::string_view((*reply)->encode_name) != "gzip";
+  const bool gzip_plain = gzip && std::string_view((*reply)->encode_name) != "gzip";
+  const bool gzip_streamed = gzip_plain && !http10;
   resize_reply_bytes((*reply)->body.size() + (gzip_streamed ? kGzipStateBytes : 0), ctx.work_wait);
   std::vector<std::pair<std::string, std::string>> extra = {
       {"X-Morph-Targets", std::to_string(prepared->plan.targets.size())},
       {"Content-Disposition", mesh_disposition(prepared->model->model.id, kind, prepared->options.binary ? "glb" : "gltf")}};
-  if (gzip) extra.emplace_back("Content-Encoding", "gzip");
+  if (gzip && !(gzip_plain && http10)) extra.emplace_back("Content-Encoding", "gzip");
   send_mesh_reply(req, res, *reply, hit, false, extra);
   if (gzip_streamed) send_gzip_streamed(res, *reply);
 }

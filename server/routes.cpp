@@ -194,6 +194,7 @@ void send_mesh_reply(const httplib::Request& req, httplib::Response& res, const 
   if (compressible || !req.ranges.empty() || r.body.empty()) {
     return res.set_content(r.body, r.content_type);
   }
+  set_send_body(reply.get(), r.body.size(), 0);  // shared with every connection sending it
   res.set_content_provider(
       r.body.size(), r.content_type.c_str(),
       [held = reply](size_t offset, size_t length, httplib::DataSink& sink) {
@@ -238,7 +239,8 @@ void send_document(const httplib::Request& req, httplib::Response& res, std::sha
   res.status = 200;
   // A Range gets the copy httplib cuts; a client that takes gzip gets the copy httplib
   // compresses (documents are a few KB, and compressed JSON is what clients expect).
-  if (!req.ranges.empty() || accepts_coding(req.get_header_value("Accept-Encoding"), "gzip")) {
+  const std::string accept = req.get_header_value("Accept-Encoding");  // the front's list of codings
+  if (!req.ranges.empty() || accepts_coding(accept, "gzip") || accepts_coding(accept, "br")) {
     return res.set_content(*text, "application/json");
   }
   const size_t size = text->size();

@@ -11,10 +11,12 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
@@ -794,6 +796,249 @@ TEST_P(Hostile, JsonRoutesRefuseOtherContentTypes) {
   std::string charset = post_request("/v1/synthesize", body);
   charset.replace(charset.find("application/json"), 16, "Application/JSON; charset=utf-8");
   EXPECT_EQ(raw_request(port, charset).status, 200);
+  expect_healthy(port);
+}
+
+// ---- HTTP to the letter: HTTP/1.0, content codings, methods, If-None-Match, absolute form -----
+
+// Everything the peer sends until it closes (or `wait` passes), split into the head's fields
+// (names lower-cased; repeated ones joined with ", ") and the body.
+struct WholeReply {
+  int status = 0;
+  bool closed = false;
+  std::map<std::string, std::string> headers;
+  std::string body;
+  bool has(const std::string& name) const { return headers.count(name) != 0; }
+  std::string get(const std::string& name) const { return has(name) ? headers.at(name) : ""; }
+};
+
+WholeReply split_reply(const std::string& got) {
+  WholeReply r;
+  const size_t end = got.find("\r\n\r\n");
+  if (end == std::string::npos) return r;
+  std::sscanf(got.c_str(), "HTTP/1.%*d %d", &r.status);
+  size_t at = got.find("\r\n") + 2;
+  while (at < end) {
+    const size_t eol = got.find("\r\n", at);
+    const std::string line = got.substr(at, eol - at);
+    at = eol + 2;
+    const size_t colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    std::string name = line.substr(0, colon);
+    for (char& c : name) c = char(std::tolower(static_cast<unsigned char>(c)));
+    std::string value = line.substr(colon + 1);
+    while (!value.empty() && value.front() == ' ') value.erase(0, 1);
+    r.headers[name] = r.headers.count(name) ? r.headers[name] + ", " + value : value;
+  }
+  r.body = got.substr(end + 4);
+  return r;
+}
+
+WholeReply read_until_close(int fd, std::chrono::milliseconds wait) {
+  std::string got;
+  const auto until = std::chrono::steady_clock::now() + wait;
+  char buf[65536];
+  bool closed = false;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+    pollfd p{fd, POLLIN, 0};
+    if (left.count() <= 0 || ::poll(&p, 1, int(left.count())) <= 0) break;
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) {
+      closed = true;
+      break;
+    }
+    got.append(buf, size_t(n));
+  }
+  WholeReply r = split_reply(got);
+  r.closed = closed;
+  return r;
+}
+
+WholeReply whole_exchange(int port, const std::string& request, std::chrono::milliseconds wait = 30s) {
+  const int fd = connect_loopback(port);
+  if (fd < 0 || !send_all(fd, request)) return {};
+  WholeReply r = read_until_close(fd, wait);
+  ::close(fd);
+  return r;
+}
+
+TEST_P(Hostile, Http10GetsContentLengthNeverChunkedAndCloseWithoutKeepAlive) {
+  START(TestServer::Config{});
+  // The default rig with gzip: an HTTP/1.1 client may get it streamed (chunked); a 1.0 client
+  // must get a Content-Length body (the gzip copy when it fits the budget, else identity).
+  for (const char* encoding : {"gzip", "identity"}) {
+    const WholeReply r = whole_exchange(port, std::string("GET /v1/rig HTTP/1.0\r\nAccept-Encoding: ") + encoding + "\r\n\r\n");
+    ASSERT_EQ(r.status, 200) << encoding;
+    EXPECT_TRUE(r.closed) << encoding;
+    EXPECT_FALSE(r.has("transfer-encoding")) << encoding << ": " << r.get("transfer-encoding");
+    ASSERT_TRUE(r.has("content-length")) << encoding;
+    EXPECT_EQ(r.get("content-length"), std::to_string(r.body.size())) << encoding;
+    EXPECT_FALSE(r.has("keep-alive")) << encoding << ": Keep-Alive sent while closing";
+    EXPECT_EQ(r.get("connection"), "close") << encoding;
+    if (r.get("content-encoding") == "gzip") {
+      EXPECT_EQ(r.body.substr(0, 2), "\x1f\x8b") << encoding;
+    } else {
+      EXPECT_EQ(r.body.substr(0, 4), "glTF") << encoding;
+    }
+  }
+  // A 1.0 client that asks to keep the connection gets it kept, and says so.
+  const int fd = connect_loopback(port);
+  ASSERT_TRUE(send_all(fd, "GET /healthz HTTP/1.0\r\nConnection: keep-alive\r\n\r\n"));
+  const std::vector<RawReply> first = read_replies(fd, 1, 20s);
+  EXPECT_EQ(first[0].status, 200);
+  ASSERT_TRUE(send_all(fd, "GET /healthz HTTP/1.0\r\nConnection: keep-alive\r\n\r\n"));
+  EXPECT_EQ(read_replies(fd, 1, 20s)[0].status, 200) << "a 1.0 keep-alive connection was closed after one reply";
+  ::close(fd);
+  const WholeReply kept = whole_exchange(port, "GET /healthz HTTP/1.0\r\nConnection: keep-alive\r\n\r\n", 2s);
+  EXPECT_EQ(kept.status, 200);
+  EXPECT_EQ(kept.get("connection"), "keep-alive");
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, AcceptEncodingWithQZeroIsHonouredOnApiReplies) {
+  START(TestServer::Config{});
+  auto coding = [&](const std::string& target, const std::string& accept) {
+    const WholeReply r = whole_exchange(port, get_request(target, "Accept-Encoding: " + accept + "\r\nConnection: close\r\n"));
+    EXPECT_EQ(r.status, 200) << target << " " << accept;
+    EXPECT_FALSE(r.has("transfer-encoding") && r.get("content-encoding").empty()) << target;
+    return r.get("content-encoding");
+  };
+  EXPECT_EQ(coding("/v1/models", "gzip;q=0"), "");
+  EXPECT_EQ(coding("/v1/models", "br;q=0, gzip"), "gzip");
+  EXPECT_EQ(coding("/v1/models", "gzip;q=0, br;q=0, *;q=0.1"), "");
+  EXPECT_EQ(coding("/v1/models", "GZIP"), "gzip");
+  EXPECT_EQ(coding("/v1/rig?aus=AU12,AU4", "gzip;q=0"), "");
+  EXPECT_EQ(coding("/v1/rig?aus=AU12,AU4", "gzip;q=1.0"), "gzip");
+  EXPECT_EQ(coding("/v1/face?aus=AU12:0.5&format=obj", "gzip;q=0, br;q=0"), "");
+  // Two Accept-Encoding lines are one list.
+  EXPECT_EQ(coding("/v1/models", "br;q=0\r\nAccept-Encoding: gzip"), "gzip");
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, MethodsOutsideTheRoutesAre405WithAllowOr501InTheErrorShape) {
+  START(TestServer::Config{});
+  for (const char* method : {"TRACE", "DELETE", "PUT"}) {
+    const WholeReply r = whole_exchange(port, std::string(method) + " /v1/face HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    RawReply raw{r.status, r.headers, r.body};
+    expect_error(raw, 405, "method_not_allowed", method);
+    EXPECT_NE(r.get("allow").find("GET"), std::string::npos) << method << ": Allow " << r.get("allow");
+  }
+  for (const char* method : {"FOO", "PROPFIND"}) {
+    const WholeReply r = whole_exchange(port, std::string(method) + " /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    RawReply raw{r.status, r.headers, r.body};
+    expect_error(raw, 501, "not_implemented", method);
+  }
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, IfNoneMatchOnSeveralLinesIsOneList) {
+  START(TestServer::Config{});
+  const RawReply first = raw_request(port, get_request("/v1/face?aus=AU12:0.45"));
+  ASSERT_EQ(first.status, 200);
+  const std::string etag = first.headers.at("etag");
+  const RawReply again =
+      raw_request(port, get_request("/v1/face?aus=AU12:0.45", "If-None-Match: \"other\"\r\nIf-None-Match: " + etag + "\r\n"));
+  EXPECT_EQ(again.status, 304) << "the matching tag on the second If-None-Match line was not seen";
+  const RawReply neither =
+      raw_request(port, get_request("/v1/face?aus=AU12:0.45", "If-None-Match: \"a\"\r\nIf-None-Match: \"b\"\r\n"));
+  EXPECT_EQ(neither.status, 200);
+  expect_healthy(port);
+}
+
+TEST_P(Hostile, AbsoluteFormTargetsAreServedAsTheirPath) {
+  START(TestServer::Config{});
+  EXPECT_EQ(raw_request(port, "GET http://127.0.0.1/healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").status, 200);
+  EXPECT_EQ(raw_request(port, "GET HTTP://example.test:8080/v1/face?aus=AU12:0.5 HTTP/1.1\r\nHost: x\r\n\r\n").status, 200);
+  const RawReply root = raw_request(port, "GET http://x HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(root.status, 200) << root.body.substr(0, 200);
+  expect_healthy(port);
+}
+
+// ---- Slow readers: the replies they read hold the send part of the budget, once a body ------
+
+// Eight clients ask for the default rig (about 7 MB, cached after the first) and read nothing;
+// an uncached face must still be built and served (not 503 after compute_wait_ms): a cached
+// body counts once however many connections send it, and builds keep the budget beyond the
+// send part. (With the bytes held per connection, three such readers filled the 24 MiB.)
+TEST_P(Hostile, SlowReadersOfALargeRigLeaveTheBudgetForOthers) {
+  TestServer::Config config;
+  config.http.compute_wait_ms = 2000;
+  config.http.min_send_rate = 0;  // the readers stay; only the budget is tested
+  config.http.write_timeout_s = 60;
+  START(config);
+  const RawReply warm = raw_request(port, get_request("/v1/rig"), 30s);
+  ASSERT_EQ(warm.status, 200);
+  ASSERT_GT(warm.body.size(), size_t(6) << 20);
+  std::vector<int> readers;
+  for (int i = 0; i < 8; ++i) {
+    const int fd = connect_slow_reader(port);
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(send_all(fd, get_request("/v1/rig")));
+    pollfd p{fd, POLLIN, 0};
+    ASSERT_GT(::poll(&p, 1, 20000), 0) << "reader " << i << " got no reply head";
+    readers.push_back(fd);
+  }
+  const RawReply face = raw_request(port, get_request("/v1/face?aus=AU12:0.37,AU6:0.21"), 30s);
+  EXPECT_EQ(face.status, 200) << "an uncached face beside 8 slow readers: " << face.body.substr(0, 200);
+  for (int fd : readers) ::close(fd);
+  expect_healthy(port);
+}
+
+// A reader slower than the minimum rate (64 KiB/s over 1 s here; 16 KiB/s over 10 s by
+// default) is dropped with its reply cut short, and the access log says how many body bytes
+// it got and why.
+TEST(SlowReaders, AReaderUnderTheMinimumRateIsDroppedAndLoggedWithTheBytesSent) {
+  TestServer::Config config;
+  config.http.min_send_rate = 64u << 10;
+  config.http.min_rate_window_s = 1;
+  config.http.write_timeout_s = 60;
+  TestServer server(config);
+  const int port = server.port();
+  const int fd = connect_slow_reader(port);
+  ASSERT_GE(fd, 0);
+  ASSERT_TRUE(send_all(fd, get_request("/v1/rig")));
+  pollfd p{fd, POLLIN, 0};
+  ASSERT_GT(::poll(&p, 1, 20000), 0);
+  // Read 1 KB a 100 ms (10 KB/s) until the server gives up.
+  std::string got;
+  bool closed = false;
+  char buf[1024];
+  for (int i = 0; i < 300 && !closed; ++i) {
+    std::this_thread::sleep_for(100ms);
+    const ssize_t n = ::recv(fd, buf, sizeof buf, MSG_DONTWAIT);
+    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK)) closed = true;
+    if (n > 0) got.append(buf, size_t(n));
+  }
+  ::close(fd);
+  EXPECT_TRUE(closed) << "a reader at 10 KB/s was not dropped within 30 s";
+  std::this_thread::sleep_for(200ms);
+  bool logged = false;
+  for (const std::string& line : server.access_lines()) {
+    if (line.find("GET /v1/rig ") == std::string::npos || line.find("aborted:slow_reader") == std::string::npos) continue;
+    logged = true;
+    unsigned long long bytes = 0;
+    ASSERT_EQ(std::sscanf(line.c_str() + line.find("\" 200 ") + 6, "%llu", &bytes), 1) << line;
+    EXPECT_LT(bytes, 6000000ull) << "the full size logged for a cut reply: " << line;
+  }
+  EXPECT_TRUE(logged) << "no access line says the reply was aborted";
+  EXPECT_EQ(raw_request(port, get_request("/v1/rig"), 30s).status, 200) << "a normal reader afterwards";
+  expect_healthy(port);
+}
+
+TEST_P(WebRoot, StaticRepliesHonourQZeroAndIfNoneMatchOnSeveralLines) {
+  const int port = server_->port();
+  const WholeReply plain = whole_exchange(port, get_request("/index.html", "Accept-Encoding: gzip;q=0\r\nConnection: close\r\n"));
+  EXPECT_EQ(plain.status, 200);
+  EXPECT_EQ(plain.get("content-encoding"), "");
+  EXPECT_EQ(plain.body, "<h1>pdeface</h1>");
+  const WholeReply gz = whole_exchange(port, get_request("/index.html", "Accept-Encoding: br;q=0, gzip\r\nConnection: close\r\n"));
+  EXPECT_EQ(gz.get("content-encoding"), "gzip");
+  const RawReply first = raw_request(port, get_request("/file.txt"));
+  ASSERT_EQ(first.status, 200);
+  const std::string etag = first.headers.at("etag");
+  const RawReply again = raw_request(port, get_request("/file.txt", "If-None-Match: \"x\"\r\nIf-None-Match: " + etag + "\r\n"));
+  EXPECT_EQ(again.status, 304);
   expect_healthy(port);
 }
 

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <regex>
 #include <string>
 #include <thread>
@@ -179,6 +180,109 @@ TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
   ASSERT_EQ(server.signal(SIGTERM), 0);
   EXPECT_EQ(server.wait_exit(), 0) << server.log();
 }
+
+
+// Reloads under load: three clients fetch rigs (plain and gzip, the default and the avatar's)
+// and uncached faces while the models are reloaded every 0.4 s, by POST /admin/reload and
+// SIGHUP in turn. The peak resident set stays within the stated bound (a reload reserves its
+// models in the work budget, and the reply cache, bases and trimmer are the server's, not a
+// generation's), and once the load ends the free heap goes back: within 10 s the resident set
+// is back near its start-up figure plus what the reply cache holds. Through the edge the
+// clients go through nginx (which refuses /admin/: reloads go to the server itself).
+class ReloadStorm : public ::testing::TestWithParam<std::string> {};
+
+size_t metric_value(const std::string& text, const std::string& name) {
+  const size_t at = text.find("\n" + name + " ");
+  return at == std::string::npos ? 0 : size_t(std::strtoull(text.c_str() + at + name.size() + 2, nullptr, 10));
+}
+
+TEST_P(ReloadStorm, TheBoundHoldsThroughReloadsAndIdleMemoryReturns) {
+#if defined(PDEFACE_TEST_UNDER_ASAN)
+  GTEST_SKIP() << "resident memory under ASan says nothing of the release build's";
+#endif
+  std::filesystem::create_directories(PDEFACE_TEST_TMP);
+  ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--web-root", "", "--admin-token", "storm-token"});
+  const int port = server.port();
+  ASSERT_GT(port, 0) << server.log();
+  ASSERT_TRUE(server.wait_for_log("ready:")) << server.log();
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(server.log(), m, std::regex(R"(memory bound ([0-9.]+) MiB)"))) << server.log();
+  const size_t bound = size_t(std::stod(m[1]) * double(1 << 20));
+  std::unique_ptr<EdgeProxy> edge;
+  if (GetParam() == "edge") {
+    edge = std::make_unique<EdgeProxy>(port, std::string(PDEFACE_TEST_TMP) + "/edge-reload-storm");
+    if (!edge->available()) GTEST_SKIP() << edge->error();
+  }
+  const int load_port = edge ? edge->port() : port;
+  ASSERT_EQ(raw_request(load_port, get_request("/healthz"), 20s).status, 200);
+  std::this_thread::sleep_for(500ms);
+  const size_t start_rss = proc_status_bytes(server.pid(), "VmRSS");
+
+  std::atomic<bool> done{false};
+  std::atomic<int> ok{0}, answered{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 3; ++c) {
+    clients.emplace_back([&, c] {
+      for (int i = 0; !done; ++i) {
+        std::string request;
+        switch ((c + i) % 4) {
+          case 0: request = get_request("/v1/rig", "Accept-Encoding: gzip\r\n"); break;
+          case 1: request = get_request("/v1/rig?part=avatar", i % 2 ? "Accept-Encoding: gzip\r\n" : ""); break;
+          case 2: request = get_request("/v1/rig"); break;
+          default: request = get_request("/v1/face?aus=AU12:0." + std::to_string(10 + (c * 31 + i) % 89)); break;
+        }
+        const RawReply r = raw_request(load_port, request, 60s);
+        if (r.status != 0) ++answered;
+        if (r.status == 200) ++ok;
+      }
+    });
+  }
+  int reloaded = 0, refused = 0;
+  const auto until = std::chrono::steady_clock::now() + 8s;
+  for (int i = 0; std::chrono::steady_clock::now() < until; ++i) {
+    if (i % 2 == 0) {
+      const RawReply r = raw_request(port,
+                                     "POST /admin/reload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer storm-token\r\n"
+                                     "Content-Type: application/json\r\nContent-Length: 0\r\n\r\n",
+                                     60s);
+      if (r.status == 200) ++reloaded;
+      if (r.status == 503) ++refused;
+    } else {
+      server.signal(SIGHUP);
+    }
+    std::this_thread::sleep_for(400ms);
+  }
+  done = true;
+  for (std::thread& t : clients) t.join();
+  const size_t peak = proc_status_bytes(server.pid(), "VmHWM");
+  const auto ended = std::chrono::steady_clock::now();
+  // Idle: the resident set comes back (polled for up to 10 s).
+  size_t cache_bytes = 0, trims = 0, idle_rss = 0;
+  while (std::chrono::steady_clock::now() < ended + 10s) {
+    std::this_thread::sleep_for(500ms);
+    const RawReply metrics = raw_request(port, get_request("/metrics"), 20s);
+    cache_bytes = metric_value(metrics.body, "pdeface_cache_bytes");
+    trims = metric_value(metrics.body, "pdeface_allocator_trims_total");
+    idle_rss = proc_status_bytes(server.pid(), "VmRSS");
+    if (idle_rss <= start_rss + cache_bytes + (size_t(8) << 20)) break;
+  }
+  std::printf("reload storm (%s): bound %.1f MiB, VmHWM %.1f MiB; start %.1f MiB, idle %.1f MiB (cache %.1f MiB), "
+              "%d POST reloads (%d refused), %d replies (%d with 200), %zu trims\n",
+              GetParam().c_str(), double(bound) / double(1 << 20), double(peak) / double(1 << 20),
+              double(start_rss) / double(1 << 20), double(idle_rss) / double(1 << 20),
+              double(cache_bytes) / double(1 << 20), reloaded, refused, answered.load(), ok.load(), trims);
+  EXPECT_LE(peak, bound) << "peak resident memory over the stated bound with reloads";
+  EXPECT_GT(reloaded, 0) << "no reload went through";
+  EXPECT_GE(ok.load(), answered.load() / 2) << "the clients' requests were not served";
+  EXPECT_LE(idle_rss, start_rss + cache_bytes + (size_t(8) << 20)) << "idle memory did not come back within 10 s";
+  EXPECT_GT(trims, 0u);
+  EXPECT_EQ(raw_request(port, get_request("/healthz"), 20s).status, 200);
+  ASSERT_EQ(server.signal(SIGTERM), 0);
+  EXPECT_EQ(server.wait_exit(), 0) << server.log();
+}
+
+INSTANTIATE_TEST_SUITE_P(Topologies, ReloadStorm, ::testing::Values("bare", "edge"),
+                         [](const ::testing::TestParamInfo<std::string>& p) { return p.param; });
 
 }  // namespace
 }  // namespace pdeface::hardening
