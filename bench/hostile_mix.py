@@ -8,7 +8,15 @@ issue 13 (multi-range headers, bodies over the cap chunked and not, gzip bodies,
 floods, long request lines, trickled heads, pipelined and smuggled requests, repeated AUs)
 -- then prints VmRSS / VmHWM of the server from /proc and the status counts.
 
+With --slow-readers N, N more clients keep asking for --slow-target (the default rig, 19 MB)
+and read it at --slow-rate bytes a second (reconnecting when the server drops them), and an
+uncached face is timed idle before the mix and again while they read (the ratio is printed).
+With --reload-every S (and --admin-token) the models are reloaded by POST /admin/reload every
+S seconds, with --sighup-every S by SIGHUP. After the load the resident set is sampled for
+10 s (idle RSS against the start-up figure).
+
   bench/hostile_mix.py [--requests N] [--clients C] [--large-fraction F] [--server PATH] [--seed S]
+                       [--slow-readers N] [--reload-every S] [--sighup-every S] [--admin-token T]
                        [-- server args]
 """
 import argparse
@@ -16,6 +24,7 @@ import collections
 import os
 import random
 import re
+import signal
 import socket
 import sys
 import threading
@@ -129,6 +138,84 @@ def exchange(port, data, how, counts, lock):
         counts[key] += 1
 
 
+def slow_reader(port, target, rate, stop, counts, lock):
+    """Asks for `target` and reads it at `rate` bytes a second until `stop`, again and again."""
+    while not stop.is_set():
+        try:
+            s = socket.socket()
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+            s.connect(("127.0.0.1", port))
+            s.settimeout(30)
+            s.sendall(get(target))
+            got = 0
+            while not stop.is_set():
+                d = s.recv(max(1, rate // 10))
+                if not d:
+                    break
+                got += len(d)
+                time.sleep(0.1)
+            key = "slow:closed" if not stop.is_set() else "slow:kept"
+        except OSError as e:
+            key = "slow:" + type(e).__name__
+        finally:
+            s.close()
+        with lock:
+            counts[key] += 1
+
+
+def timed_face(port, seq):
+    """Seconds to an uncached face's whole reply (weights not asked before) and its status."""
+    t = time.time()
+    s = socket.create_connection(("127.0.0.1", port), timeout=120)
+    s.sendall(get("/v1/face?aus=AU12:0.%04d,AU6:0.5" % seq, "Connection: close\r\n"))
+    got = b""
+    while True:
+        d = s.recv(1 << 16)
+        if not d:
+            break
+        got += d
+    s.close()
+    m = re.match(rb"HTTP/1\.1 (\d{3})", got)
+    return time.time() - t, (m.group(1).decode() if m else "none")
+
+
+def median_face(port, first, n=5):
+    times, statuses = [], collections.Counter()
+    for i in range(n):
+        dt, st = timed_face(port, first + i)
+        times.append(dt)
+        statuses[st] += 1
+    return sorted(times)[n // 2], dict(statuses)
+
+
+def reloads(proc, port, every, sighup_every, token, stop, counts, lock):
+    """POST /admin/reload every `every` s (with `token`) and SIGHUP every `sighup_every` s."""
+    next_post = time.time() + every if every else None
+    next_hup = time.time() + sighup_every if sighup_every else None
+    while not stop.is_set():
+        now = time.time()
+        if next_post and now >= next_post:
+            next_post += every
+            try:
+                s = socket.create_connection(("127.0.0.1", port), timeout=60)
+                s.sendall(("POST /admin/reload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer %s\r\n"
+                           "Content-Type: application/json\r\nContent-Length: 0\r\nConnection: close\r\n\r\n" % token).encode())
+                got = s.recv(200)
+                s.close()
+                m = re.match(rb"HTTP/1\.1 (\d{3})", got)
+                key = "reload:" + (m.group(1).decode() if m else "none")
+            except OSError as e:
+                key = "reload:" + type(e).__name__
+            with lock:
+                counts[key] += 1
+        if next_hup and now >= next_hup:
+            next_hup += sighup_every
+            proc.send_signal(signal.SIGHUP)
+            with lock:
+                counts["sighup"] += 1
+        time.sleep(0.05)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--requests", type=int, default=20000)
@@ -138,17 +225,43 @@ def main():
                     help="share of faces at a random grid and of rigs of every target (the rest: default grid, few targets)")
     ap.add_argument("--server", default="build/server/pdeface-server")
     ap.add_argument("--seed", type=int, default=13)
+    ap.add_argument("--slow-readers", type=int, default=0)
+    ap.add_argument("--slow-target", default="/v1/rig")
+    ap.add_argument("--slow-rate", type=int, default=1024, help="bytes a second each slow reader takes")
+    ap.add_argument("--reload-every", type=float, default=0)
+    ap.add_argument("--sighup-every", type=float, default=0)
+    ap.add_argument("--admin-token", default="")
     ap.add_argument("server_args", nargs="*")
     a = ap.parse_args()
+    if a.admin_token:
+        a.server_args = ["--admin-token", a.admin_token] + a.server_args
     def show_bound(line):
         if "memory bound" in line:
             print(line.strip().split("] ", 2)[-1], flush=True)
 
     proc, port = start_server(a.server, a.server_args, on_line=show_bound)
     threading.Thread(target=lambda: [None for _ in proc.stderr], daemon=True).start()
-    print("ready: VmRSS %.1f MiB" % mem(proc.pid)["VmRSS"], flush=True)
+    start_rss = mem(proc.pid)["VmRSS"]
+    print("ready: VmRSS %.1f MiB" % start_rss, flush=True)
     counts = collections.Counter()
     lock = threading.Lock()
+    stop = threading.Event()
+    idle_face = None
+    if a.slow_readers:
+        idle_face = median_face(port, 1)
+        print("uncached face, idle: %.3f s (median of 5) %s" % idle_face, flush=True)
+    side = [threading.Thread(target=slow_reader, args=(port, a.slow_target, a.slow_rate, stop, counts, lock), daemon=True)
+            for _ in range(a.slow_readers)]
+    if a.reload_every or a.sighup_every:
+        side.append(threading.Thread(target=reloads, args=(proc, port, a.reload_every, a.sighup_every, a.admin_token,
+                                                            stop, counts, lock), daemon=True))
+    for t in side:
+        t.start()
+    if a.slow_readers:
+        time.sleep(3)  # the readers have their replies
+        busy_face = median_face(port, 101)
+        print("uncached face, beside %d slow readers: %.3f s (median of 5) %s: %.2fx idle" %
+              (a.slow_readers, busy_face[0], busy_face[1], busy_face[0] / idle_face[0]), flush=True)
     left = [a.requests]
     peak = [0.0]
 
@@ -179,11 +292,23 @@ def main():
         t.start()
     for t in threads:
         t.join()
+    if a.slow_readers:
+        busy_face = median_face(port, 201)
+        print("uncached face, after the mix beside %d slow readers: %.3f s %s: %.2fx idle" %
+              (a.slow_readers, busy_face[0], busy_face[1], busy_face[0] / idle_face[0]), flush=True)
+    stop.set()
+    for t in side:
+        t.join(timeout=40)
     took = time.time() - t0
-    time.sleep(2)
+    ended = time.time()
+    idle = []
+    while time.time() < ended + 10:
+        time.sleep(1)
+        idle.append(mem(proc.pid)["VmRSS"])
     m = mem(proc.pid)
-    print("after %d requests from %d clients in %.0f s: VmRSS %.1f MiB at idle, VmHWM (peak) %.1f MiB" %
-          (a.requests, a.clients, took, m["VmRSS"], m["VmHWM"]))
+    print("after %d requests from %d clients in %.0f s: VmHWM (peak) %.1f MiB; VmRSS at start-up %.1f MiB, "
+          "1 s after the load %.1f MiB, 10 s after %.1f MiB" %
+          (a.requests, a.clients, took, m["VmHWM"], start_rss, idle[0], idle[-1]))
     print("statuses:", dict(sorted(counts.items())))
     try:
         s = socket.create_connection(("127.0.0.1", port), timeout=10)

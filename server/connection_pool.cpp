@@ -284,7 +284,9 @@ bool hold_send_bytes(SendBudget* budget, size_t own, std::chrono::milliseconds t
     return true;
   }
   // The work reservation is handed over whole (hold_reply_bytes' budget must be this one's).
-  const size_t held = held_reply_bytes();
+  // What the work budget really holds for this thread (ByteBudget counts at least 1 byte and
+  // at most its capacity).
+  const size_t held = t_reply_budget ? std::min(std::max<size_t>(t_reply_bytes, 1), t_reply_budget->capacity()) : 0;
   forget_reply_bytes();
   if (!budget->acquire(key, shared, own, held, timeout)) return false;
   t_send_budget = budget;

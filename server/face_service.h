@@ -87,6 +87,10 @@ struct ServiceShared {
   std::map<std::string, bool> building;  // basis keys being built now (one builder per key)
   LruCache<MeshReply> replies;
   std::atomic<uint64_t> hits{0}, misses{0};
+  // Replies being sent now that the cache does not hold (too large for it, or evicted),
+  // by cache key: a request for the same bytes takes them instead of building a copy.
+  std::mutex inflight_mutex;
+  std::map<std::string, std::weak_ptr<const MeshReply>> inflight;
   MemoryTrimmer trimmer;
 };
 
@@ -178,6 +182,9 @@ class FaceService {
   // The same reply gzip-compressed (body and nothing else changed), kept in the reply cache
   // beside the plain one: rigs are float arrays that gzip about halves (README).
   Expected<std::shared_ptr<const MeshReply>> render_rig_gzip(const PreparedRig& request, bool* cache_hit = nullptr);
+  // The rig's reply when it exists already (in the cache, or being sent to another client),
+  // without building anything: the route then reserves no build memory for it.
+  std::shared_ptr<const MeshReply> ready_rig(const PreparedRig& request, bool gzip);
 
   // The model's avatar companion file (GET /v1/models/{id}/avatar, the page's local avatar):
   // core's save_avatar of the avatar the server poses, which is the file's own bytes for the
@@ -220,6 +227,8 @@ class FaceService {
   Expected<std::shared_ptr<const MeshReply>> build_rig_reply(const PreparedRig& request) const;
   // Sets p.avatar_buffer_bytes and p.avatar_sizes_exact for an avatar rig (nothing for a face's).
   void size_avatar_rig(PreparedRig& p) const;
+  std::shared_ptr<const MeshReply> ready_reply(const std::string& key);
+  void remember(const std::string& key, const std::shared_ptr<const MeshReply>& reply);
 
   ModelRegistry registry_;
   ServiceOptions options_;

@@ -250,11 +250,15 @@ class FrontStream final : public httplib::Stream {
       window_start_ = Clock::now();
       window_bytes_ = 0;
     }
-    if (!wait_writable()) return -1;
+    // Never blocking in send(): a blocking send of a large body waits until all of it is
+    // queued, however slowly the client reads, and the rate would never be looked at.
     ssize_t n;
-    do {
-      n = ::send(sock_, ptr, size, MSG_NOSIGNAL);
-    } while (n < 0 && errno == EINTR);
+    for (;;) {
+      if (!wait_writable()) return -1;
+      n = ::send(sock_, ptr, size, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n < 0 && (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK)) continue;
+      break;
+    }
     if (n <= 0) {
       t_abort = "client_closed";
       return n;
@@ -841,7 +845,13 @@ bool FrontServer::serve_connection(int sock, Connection& conn) {
     ret = process_request(strm, close_connection, connection_closed, nullptr);
     release_send_bytes();  // the logger gave them back already, unless httplib skipped it
     strm.end_request();
-    if (t_abort) break;  // a reply cut short: the connection cannot go on
+    if (t_abort) {
+      // A reply cut short: the connection cannot go on, and what the kernel still holds for
+      // a client too slow to take it is dropped with a reset, not sent after the close.
+      const struct ::linger reset{1, 0};
+      ::setsockopt(sock, SOL_SOCKET, SO_LINGER, &reset, sizeof reset);
+      break;
+    }
     if (!ret || connection_closed || close_connection) {
       linger = t_body_over;
       break;

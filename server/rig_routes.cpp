@@ -77,9 +77,13 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
                   double(work) / double(1 << 20), double(ctx.replies->capacity()) / double(1 << 20));
     return send_error(res, 400, "out_of_range", text, "aus");
   }
-  if (answer_conditional_or_hold(ctx, req, res, prepared->etag, gzip, kRigCacheControl, work)) return;
-  bool hit = false;
-  auto reply = gzip_kept ? ctx.service->render_rig_gzip(*prepared, &hit) : ctx.service->render_rig(*prepared, &hit);
+  // A reply that exists already (cached, or being sent to another client) is sent from those
+  // bytes: nothing is reserved for a build, and the send budget counts the body once.
+  std::shared_ptr<const MeshReply> ready = ctx.service->ready_rig(*prepared, gzip_kept);
+  if (answer_conditional_or_hold(ctx, req, res, prepared->etag, gzip, kRigCacheControl, ready ? 0 : work)) return;
+  bool hit = ready != nullptr;
+  auto reply = ready ? Expected<std::shared_ptr<const MeshReply>>(ready)
+                     : gzip_kept ? ctx.service->render_rig_gzip(*prepared, &hit) : ctx.service->render_rig(*prepared, &hit);
   if (!reply) {
     release_reply_bytes();
     if (reply.status().code() == StatusCode::kInternal) {
@@ -90,7 +94,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
   // A rig that did not compress within kRigGzipRatio comes back plain: it is streamed too.
   const bool gzip_plain = gzip && std::string_view((*reply)->encode_name) != "gzip";
   const bool gzip_streamed = gzip_plain && !http10;
-  resize_reply_bytes((*reply)->body.size() + (gzip_streamed ? kGzipStateBytes : 0), ctx.work_wait);
+  if (!ready) resize_reply_bytes((*reply)->body.size() + (gzip_streamed ? kGzipStateBytes : 0), ctx.work_wait);
   std::vector<std::pair<std::string, std::string>> extra = {
       {"X-Morph-Targets", std::to_string(prepared->plan.targets.size())},
       {"Content-Disposition", mesh_disposition(prepared->model->model.id, kind, prepared->options.binary ? "glb" : "gltf")}};

@@ -238,7 +238,7 @@ size_t rig_gzip_bound(const PreparedRig& p) {
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const PreparedRig& p, bool* cache_hit) {
-  if (auto hit = replies_.get(p.canonical)) {
+  if (auto hit = ready_reply(p.canonical)) {
     ++hits_;
     if (cache_hit) *cache_hit = true;
     return hit;
@@ -249,12 +249,36 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const Prepare
   after_build();
   PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<const MeshReply> reply, std::move(built));
   replies_.put(p.canonical, reply, reply->held_bytes() + p.canonical.capacity());
+  remember(p.canonical, reply);
   return reply;
+}
+
+std::shared_ptr<const MeshReply> FaceService::ready_reply(const std::string& key) {
+  if (auto hit = replies_.get(key)) return hit;
+  std::lock_guard<std::mutex> lock(shared_->inflight_mutex);
+  auto it = shared_->inflight.find(key);
+  if (it == shared_->inflight.end()) return nullptr;
+  return it->second.lock();
+}
+
+void FaceService::remember(const std::string& key, const std::shared_ptr<const MeshReply>& reply) {
+  std::lock_guard<std::mutex> lock(shared_->inflight_mutex);
+  auto& map = shared_->inflight;
+  if (map.size() >= 64) {
+    for (auto it = map.begin(); it != map.end();) it = it->second.expired() ? map.erase(it) : std::next(it);
+  }
+  map[key] = reply;
+}
+
+std::shared_ptr<const MeshReply> FaceService::ready_rig(const PreparedRig& p, bool gzip) {
+  auto ready = ready_reply(gzip ? p.canonical + " content-encoding=gzip" : p.canonical);
+  if (ready) ++hits_;
+  return ready;
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig_gzip(const PreparedRig& p, bool* cache_hit) {
   const std::string key = p.canonical + " content-encoding=gzip";
-  if (auto hit = replies_.get(key)) {
+  if (auto hit = ready_reply(key)) {
     ++hits_;
     if (cache_hit) *cache_hit = true;
     return hit;
@@ -285,6 +309,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig_gzip(const Pr
   reply->build_ms = r.build_ms + reply->encode_ms;
   std::shared_ptr<const MeshReply> held = std::move(reply);
   replies_.put(key, held, held->held_bytes() + key.capacity());
+  remember(key, held);
   return held;
 }
 

@@ -939,10 +939,15 @@ TEST_P(Hostile, IfNoneMatchOnSeveralLinesIsOneList) {
   const std::string etag = first.headers.at("etag");
   const RawReply again =
       raw_request(port, get_request("/v1/face?aus=AU12:0.45", "If-None-Match: \"other\"\r\nIf-None-Match: " + etag + "\r\n"));
-  EXPECT_EQ(again.status, 304) << "the matching tag on the second If-None-Match line was not seen";
-  const RawReply neither =
-      raw_request(port, get_request("/v1/face?aus=AU12:0.45", "If-None-Match: \"a\"\r\nIf-None-Match: \"b\"\r\n"));
-  EXPECT_EQ(neither.status, 200);
+  if (edge()) {
+    // nginx 1.22 refuses a repeated If-None-Match itself (400, in the error shape).
+    expect_error(again, 400, "bad_request", "two If-None-Match lines through nginx");
+  } else {
+    EXPECT_EQ(again.status, 304) << "the matching tag on the second If-None-Match line was not seen";
+    const RawReply neither =
+        raw_request(port, get_request("/v1/face?aus=AU12:0.45", "If-None-Match: \"a\"\r\nIf-None-Match: \"b\"\r\n"));
+    EXPECT_EQ(neither.status, 200);
+  }
   expect_healthy(port);
 }
 
@@ -957,6 +962,10 @@ TEST_P(Hostile, AbsoluteFormTargetsAreServedAsTheirPath) {
 
 // ---- Slow readers: the replies they read hold the send part of the budget, once a body ------
 
+// The analytic head's rig of every target on a finer grid: about 7 MB of glb, more than the
+// kernel's socket buffers take, so a client that reads slowly holds it.
+constexpr const char* kLargeRig = "/v1/rig?u_per_patch=24&v_samples=146";
+
 // Eight clients ask for the default rig (about 7 MB, cached after the first) and read nothing;
 // an uncached face must still be built and served (not 503 after compute_wait_ms): a cached
 // body counts once however many connections send it, and builds keep the budget beyond the
@@ -967,14 +976,14 @@ TEST_P(Hostile, SlowReadersOfALargeRigLeaveTheBudgetForOthers) {
   config.http.min_send_rate = 0;  // the readers stay; only the budget is tested
   config.http.write_timeout_s = 60;
   START(config);
-  const RawReply warm = raw_request(port, get_request("/v1/rig"), 30s);
-  ASSERT_EQ(warm.status, 200);
+  const RawReply warm = raw_request(port, get_request(kLargeRig), 30s);
+  ASSERT_EQ(warm.status, 200) << warm.body.substr(0, 300);
   ASSERT_GT(warm.body.size(), size_t(6) << 20);
   std::vector<int> readers;
   for (int i = 0; i < 8; ++i) {
     const int fd = connect_slow_reader(port);
     ASSERT_GE(fd, 0);
-    ASSERT_TRUE(send_all(fd, get_request("/v1/rig")));
+    ASSERT_TRUE(send_all(fd, get_request(kLargeRig)));
     pollfd p{fd, POLLIN, 0};
     ASSERT_GT(::poll(&p, 1, 20000), 0) << "reader " << i << " got no reply head";
     readers.push_back(fd);
@@ -997,7 +1006,7 @@ TEST(SlowReaders, AReaderUnderTheMinimumRateIsDroppedAndLoggedWithTheBytesSent) 
   const int port = server.port();
   const int fd = connect_slow_reader(port);
   ASSERT_GE(fd, 0);
-  ASSERT_TRUE(send_all(fd, get_request("/v1/rig")));
+  ASSERT_TRUE(send_all(fd, get_request(kLargeRig)));
   pollfd p{fd, POLLIN, 0};
   ASSERT_GT(::poll(&p, 1, 20000), 0);
   // Read 1 KB a 100 ms (10 KB/s) until the server gives up.
@@ -1015,14 +1024,16 @@ TEST(SlowReaders, AReaderUnderTheMinimumRateIsDroppedAndLoggedWithTheBytesSent) 
   std::this_thread::sleep_for(200ms);
   bool logged = false;
   for (const std::string& line : server.access_lines()) {
-    if (line.find("GET /v1/rig ") == std::string::npos || line.find("aborted:slow_reader") == std::string::npos) continue;
+    if (line.find("GET " + std::string(kLargeRig)) == std::string::npos || line.find("aborted:slow_reader") == std::string::npos) continue;
     logged = true;
     unsigned long long bytes = 0;
     ASSERT_EQ(std::sscanf(line.c_str() + line.find("\" 200 ") + 6, "%llu", &bytes), 1) << line;
     EXPECT_LT(bytes, 6000000ull) << "the full size logged for a cut reply: " << line;
   }
-  EXPECT_TRUE(logged) << "no access line says the reply was aborted";
-  EXPECT_EQ(raw_request(port, get_request("/v1/rig"), 30s).status, 200) << "a normal reader afterwards";
+  std::string lines;
+  for (const std::string& line : server.access_lines()) lines += line + "\n";
+  EXPECT_TRUE(logged) << "no access line says the reply was aborted:\n" << lines << "got " << got.size();
+  EXPECT_EQ(raw_request(port, get_request(kLargeRig), 30s).status, 200) << "a normal reader afterwards";
   expect_healthy(port);
 }
 
@@ -1038,7 +1049,7 @@ TEST_P(WebRoot, StaticRepliesHonourQZeroAndIfNoneMatchOnSeveralLines) {
   ASSERT_EQ(first.status, 200);
   const std::string etag = first.headers.at("etag");
   const RawReply again = raw_request(port, get_request("/file.txt", "If-None-Match: \"x\"\r\nIf-None-Match: " + etag + "\r\n"));
-  EXPECT_EQ(again.status, 304);
+  EXPECT_EQ(again.status, GetParam() == "edge" ? 400 : 304) << "(nginx 1.22 refuses a repeated If-None-Match)";
   expect_healthy(port);
 }
 
