@@ -864,16 +864,28 @@ WholeReply whole_exchange(int port, const std::string& request, std::chrono::mil
 }
 
 TEST_P(Hostile, Http10GetsContentLengthNeverChunkedAndCloseWithoutKeepAlive) {
-  START(TestServer::Config{});
-  // The default rig with gzip: an HTTP/1.1 client may get it streamed (chunked); a 1.0 client
-  // must get a Content-Length body (the gzip copy when it fits the budget, else identity).
+  // A work budget too small for the default rig's gzip copy beside its plain body: an HTTP/1.1
+  // client gets its gzip streamed (chunked); a 1.0 client must get a Content-Length body
+  // (the gzip copy when it fits the budget, else identity).
+  TestServer::Config config;
+  config.http.work_budget_bytes = size_t(6) << 20;
+  START(config);
+  if (!edge()) {
+    const WholeReply chunked = whole_exchange(port, get_request("/v1/rig", "Accept-Encoding: gzip\r\nConnection: close\r\n"));
+    ASSERT_EQ(chunked.status, 200) << chunked.body.substr(0, 300);
+    ASSERT_EQ(chunked.get("transfer-encoding"), "chunked") << "the case needs the streamed gzip";
+  }
   for (const char* encoding : {"gzip", "identity"}) {
     const WholeReply r = whole_exchange(port, std::string("GET /v1/rig HTTP/1.0\r\nAccept-Encoding: ") + encoding + "\r\n\r\n");
     ASSERT_EQ(r.status, 200) << encoding;
     EXPECT_TRUE(r.closed) << encoding;
     EXPECT_FALSE(r.has("transfer-encoding")) << encoding << ": " << r.get("transfer-encoding");
-    ASSERT_TRUE(r.has("content-length")) << encoding;
-    EXPECT_EQ(r.get("content-length"), std::to_string(r.body.size())) << encoding;
+    // nginx (the edge) takes the server's streamed gzip over HTTP/1.1 and ends the 1.0 reply
+    // by closing instead (RFC 9112 6.3 item 8); the bare server sends a Content-Length.
+    if (!edge() || r.has("content-length")) {
+      ASSERT_TRUE(r.has("content-length")) << encoding;
+      EXPECT_EQ(r.get("content-length"), std::to_string(r.body.size())) << encoding;
+    }
     EXPECT_FALSE(r.has("keep-alive")) << encoding << ": Keep-Alive sent while closing";
     EXPECT_EQ(r.get("connection"), "close") << encoding;
     if (r.get("content-encoding") == "gzip") {
