@@ -2,6 +2,7 @@
 // larger than the whole budget is not stored. Capacity 0 disables the cache.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <list>
 #include <memory>
@@ -36,16 +37,25 @@ class LruCache {
       order_.erase(it->second);
       map_.erase(it);
     }
-    if (cost > capacity_) return;
-    while (used_ + cost > capacity_ && !order_.empty()) {
-      used_ -= order_.back().bytes;
-      map_.erase(order_.back().key);
-      order_.pop_back();
-      ++evictions_;
-    }
+    if (cost > capacity_ - reserved_) return;
+    evict_to(capacity_ - reserved_ - cost);
     order_.push_front(Entry{key, std::move(value), cost});
     map_[key] = order_.begin();
     used_ += cost;
+  }
+
+  // Sets `bytes` of the budget aside for something else (a reload's second generation of
+  // models), evicting entries to make room; false when the budget is smaller than that.
+  bool reserve(size_t bytes) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (bytes > capacity_ - reserved_) return false;
+    reserved_ += bytes;
+    evict_to(capacity_ - reserved_);
+    return true;
+  }
+  void unreserve(size_t bytes) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    reserved_ -= std::min(bytes, reserved_);
   }
 
   size_t capacity_bytes() const { return capacity_; }
@@ -68,7 +78,18 @@ class LruCache {
     std::shared_ptr<const V> value;
     size_t bytes;
   };
+  // Evicts least recently used entries until at most `target` bytes are used (under the lock).
+  void evict_to(size_t target) {
+    while (used_ > target && !order_.empty()) {
+      used_ -= order_.back().bytes;
+      map_.erase(order_.back().key);
+      order_.pop_back();
+      ++evictions_;
+    }
+  }
+
   const size_t capacity_;
+  size_t reserved_ = 0;
   mutable std::mutex mutex_;
   std::list<Entry> order_;  // most recently used first
   std::unordered_map<std::string, typename std::list<Entry>::iterator> map_;

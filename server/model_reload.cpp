@@ -20,7 +20,8 @@ Expected<std::shared_ptr<FaceService>> load_service(const std::vector<std::strin
 // A generation's ticket: what was reserved for its successor, given back when it is freed.
 struct ModelReloader::Ticket {
   ByteBudget* budget = nullptr;
-  std::atomic<size_t> held{0};
+  std::atomic<size_t> held{0};        // of the work budget
+  std::atomic<size_t> held_cache{0};  // of the reply cache's budget
 };
 
 namespace {
@@ -29,12 +30,15 @@ struct Generation {
   std::shared_ptr<FaceService> service;
   std::shared_ptr<void> ticket_owner;
   std::atomic<size_t>* held = nullptr;
+  std::atomic<size_t>* held_cache = nullptr;
   ByteBudget* budget = nullptr;
   ~Generation() {
     std::shared_ptr<ServiceShared> shared = service->shared();
     service.reset();
     const size_t n = held ? held->exchange(0) : 0;
     if (n && budget) budget->release(n);
+    const size_t c = held_cache ? held_cache->exchange(0) : 0;
+    if (c) shared->replies.unreserve(c);
     shared->trimmer.note_released();  // the old models' pages are free now
   }
 };
@@ -46,6 +50,7 @@ std::shared_ptr<FaceService> ModelReloader::wrap(std::shared_ptr<FaceService> se
   auto gen = std::make_shared<Generation>();
   gen->service = std::move(service);
   gen->held = &ticket->held;
+  gen->held_cache = &ticket->held_cache;
   gen->budget = budget_;
   gen->ticket_owner = ticket;
   current_ = ticket;
@@ -62,9 +67,13 @@ Expected<std::shared_ptr<FaceService>> ModelReloader::load_first() {
 
 Expected<std::vector<std::string>> ModelReloader::reload(const Install& install, bool* busy) {
   std::lock_guard<std::mutex> lock(mutex_);
-  size_t reserve = 0;
-  if (budget_ && current_) {
-    reserve = std::min(generation_bytes_ + generation_bytes_ / 4, budget_->capacity());
+  size_t reserve = 0, reserve_cache = 0;
+  // From the reply cache's budget first (evicting replies, which only costs rebuilds: no
+  // request waits on it), else from the work budget (requests in flight may hold it).
+  const size_t want = generation_bytes_ + generation_bytes_ / 4;
+  if (current_ && options_.shared && options_.shared->replies.reserve(want)) reserve_cache = want;
+  if (budget_ && current_ && !reserve_cache) {
+    reserve = std::min(want, budget_->capacity());
     if (!budget_->acquire(reserve, wait_)) {
       if (busy) *busy = true;
       char text[256];
@@ -78,13 +87,17 @@ Expected<std::vector<std::string>> ModelReloader::reload(const Install& install,
   auto loaded = load_service(files_, options_);
   if (!loaded) {
     if (reserve) budget_->release(reserve);
+    if (reserve_cache) options_.shared->replies.unreserve(reserve_cache);
     return loaded.status();
   }
   std::vector<std::string> ids;
   for (const auto& m : (*loaded)->registry().models()) ids.push_back(m->model.id);
   // The reservation goes back when the generation being replaced is freed.
   std::shared_ptr<Ticket> previous = current_;
-  if (previous) previous->held += reserve;
+  if (previous) {
+    previous->held += reserve;
+    previous->held_cache += reserve_cache;
+  }
   install(wrap(std::move(loaded).value()));
   return ids;
 }

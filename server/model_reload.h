@@ -28,11 +28,13 @@ Expected<std::shared_ptr<FaceService>> load_service(const std::vector<std::strin
                                                     const ServiceOptions& options);
 
 // A reload holds two generations of models for a moment (requests in flight finish on the old
-// one), so the new generation's memory is reserved in the work budget before it is loaded
-// (the old generation's own figure, FaceService::generation_bytes, and a quarter more for the
-// load's temporaries) and given back when the old generation is freed: the stated memory
-// bound holds however often models are reloaded. A reservation that does not come within
-// the wait refuses the reload (503 for POST /admin/reload) and keeps the models served.
+// one), so the new generation's memory is reserved before it is loaded (the old generation's
+// own figure, FaceService::generation_bytes, and a quarter more for the load's temporaries)
+// and given back when the old generation is freed: the stated memory bound holds however
+// often models are reloaded. The reservation comes from the reply cache's budget (replies
+// are evicted for it; no request waits on it, so requests of the old generation that wait
+// for work budget cannot hold the reload up), else from the work budget; one that does not
+// come within the wait refuses the reload (503 for POST /admin/reload) and keeps the models.
 class ModelReloader {
  public:
   using Install = std::function<void(std::shared_ptr<FaceService>)>;
