@@ -246,7 +246,7 @@ void log_service(const Args& a, const FaceService& service, spdlog::logger& log)
                                           o.work_budget_bytes, o.request_buffer_bytes, size_t(o.max_connections)) +
                        avatar_bytes;
   log.info("memory bound {:.1f} MiB ({:.1f} MB): 15 + cache {} + bases {} + work {} (of which sends {}) + buffers {} "
-           "MiB + {} connections x 24 KiB + 4 + avatars {:.1f}; a reload reserves {:.1f} MiB of the work budget",
+           "MiB + {} connections x 24 KiB + 4 + avatars {:.1f}; a reload reserves {:.1f} MiB (of the reply cache's budget, else of the work budget)",
            double(bound) / double(1 << 20), double(bound) / 1e6, a.cache_mb, a.service.basis_cache_bytes >> 20,
            a.work_mb, std::min(a.send_mb, a.work_mb), a.buffer_mb, o.max_connections, double(avatar_bytes) / double(1 << 20),
            double(service.generation_bytes() * 5 / 4) / double(1 << 20));
