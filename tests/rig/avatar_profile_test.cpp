@@ -135,7 +135,8 @@ TEST(AvatarProfile, ArmatureHasTalkingHeadsNodesAndKeepsPartsInPlace) {
     for (int d = 0; d < 3; ++d) EXPECT_NEAR(w[d], lift[size_t(d)].get<double>(), 1e-6) << nodes[i]["name"];
     const std::string name = nodes[i]["name"].get<std::string>();
     const std::string joint = nodes[size_t(parent[i])]["name"].get<std::string>();
-    if (name.find("eyeball_left") != std::string::npos || name.find("iris_left") != std::string::npos) {
+    if (name.find("eyeball_left") != std::string::npos || name.find("iris_left") != std::string::npos ||
+        name.find("pupil_left") != std::string::npos) {
       EXPECT_EQ(joint, "LeftEye");
     } else if (name.find("_right") != std::string::npos && name.find("socket") == std::string::npos) {
       EXPECT_EQ(joint, "RightEye");
