@@ -191,8 +191,9 @@ Expected<SpeechRequest> parse_speech_json(std::string_view body) {
       if (!(rate >= 80 && rate <= 450)) return out_of_range("must be within 80..450 words a minute", "rate");
       r.rate = int(rate);
     } else {
+      // An empty key names the body: an error always names a field.
       return invalid_argument("unknown key '" + clip_name(key) + "' (expected text, voice, rate, model, profile)",
-                              clip_name(key));
+                              key.empty() ? "body" : clip_name(key));
     }
   }
   if (!has_text) return invalid_argument("required", "text");
