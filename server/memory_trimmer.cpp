@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <optional>
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -37,6 +38,16 @@ size_t resident_bytes() {
   return size_t(resident) * size_t(::sysconf(_SC_PAGESIZE));
 }
 
+AllocatorFigures allocator_figures() {
+  AllocatorFigures f;
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || __GLIBC_MINOR__ >= 33)
+  const struct mallinfo2 mi = mallinfo2();
+  f.in_use = mi.uordblks + mi.hblkhd;
+  f.free = mi.fordblks;
+#endif
+  return f;
+}
+
 MemoryTrimmer::MemoryTrimmer() : thread_([this] { run(); }) {}
 
 MemoryTrimmer::~MemoryTrimmer() {
@@ -63,37 +74,41 @@ void MemoryTrimmer::run() {
   // the free pages go back only when the resident set has grown kTrimSlack past the lowest it
   // has been since the last trim: the working set stays warm and the free-but-resident part
   // stays under the slack.
-  // Once the notes stop (the load ended) for kIdle, the free pages go back whatever the
-  // slack: an idle server's resident set returns near its start-up figure (after reloads and
-  // storms the heap keeps tens of MB of free pages otherwise).
+  // And at most kIdle after the first note since the last trim, the free pages go back
+  // whatever the slack: a server that goes idle, or goes on serving only light requests
+  // (health checks, metrics scrapes: each notes, so waiting for the notes to stop would wait
+  // for ever), returns near its start-up figure within kIdle. Under load that is one trim
+  // every kIdle, not one per build.
   constexpr size_t kTrimSlack = size_t(4) << 20;
   constexpr auto kIdle = std::chrono::seconds(2);
   size_t floor = resident_bytes();
-  bool active = false;  // notes came since the last idle trim
+  std::optional<std::chrono::steady_clock::time_point> deadline;  // of the next trim
+  auto trim = [&] {
+    release_free_memory();
+    floor = resident_bytes();
+    trims_.fetch_add(1, std::memory_order_relaxed);
+  };
   std::unique_lock<std::mutex> lock(mutex_);
   for (;;) {
-    if (active) {
-      if (!wake_.wait_for(lock, kIdle, [&] { return due_ || stop_; })) {
+    const auto pending = [&] { return due_ || stop_; };
+    if (deadline) {
+      if (!wake_.wait_until(lock, *deadline, pending)) {
+        deadline.reset();
         lock.unlock();
-        release_free_memory();
-        floor = resident_bytes();
-        trims_.fetch_add(1, std::memory_order_relaxed);
+        trim();
         lock.lock();
-        active = false;
         continue;
       }
     } else {
-      wake_.wait(lock, [&] { return due_ || stop_; });
+      wake_.wait(lock, pending);
     }
     if (stop_) return;
     due_ = false;
-    active = true;
+    if (!deadline) deadline = std::chrono::steady_clock::now() + kIdle;
     lock.unlock();
     const size_t now = resident_bytes();
     if (now == 0 || now > floor + kTrimSlack) {  // 0: no /proc, trim every time
-      release_free_memory();
-      floor = resident_bytes();
-      trims_.fetch_add(1, std::memory_order_relaxed);
+      trim();
     } else {
       floor = std::min(floor, now);  // memory given back meanwhile (evictions, a reload) lowers it
     }

@@ -17,6 +17,13 @@ namespace pdeface::server {
 // This process's resident set in bytes (/proc/self/statm), 0 where that cannot be read.
 size_t resident_bytes();
 
+// The allocator's own figures (glibc mallinfo2; zeros elsewhere): bytes handed out to the
+// program (heap and mmapped chunks) and free bytes it keeps in its heaps.
+struct AllocatorFigures {
+  size_t in_use = 0, free = 0;
+};
+AllocatorFigures allocator_figures();
+
 class MemoryTrimmer {
  public:
   MemoryTrimmer();   // starts the thread

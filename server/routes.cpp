@@ -365,7 +365,8 @@ void get_metrics(const RouteContext& ctx, const httplib::Request&, httplib::Resp
   std::string text = ctx.metrics->prometheus_text();
   if (ctx.service) {
     const CacheStats s = ctx.service->cache_stats();
-    char buf[2048];
+    const AllocatorFigures allocator = allocator_figures();
+    char buf[3072];
     std::snprintf(buf, sizeof buf,
                   "# HELP pdeface_cache_hits_total Mesh replies served from the reply cache.\n"
                   "# TYPE pdeface_cache_hits_total counter\npdeface_cache_hits_total %llu\n"
@@ -384,10 +385,14 @@ void get_metrics(const RouteContext& ctx, const httplib::Request&, httplib::Resp
                   "# HELP pdeface_basis_bytes Bytes held by fast-path bases.\n"
                   "# TYPE pdeface_basis_bytes gauge\npdeface_basis_bytes %zu\n"
                   "# HELP pdeface_allocator_trims_total Times free heap pages were handed back to the system.\n"
-                  "# TYPE pdeface_allocator_trims_total counter\npdeface_allocator_trims_total %llu\n",
+                  "# TYPE pdeface_allocator_trims_total counter\npdeface_allocator_trims_total %llu\n"
+                  "# HELP pdeface_allocator_in_use_bytes Bytes the allocator has handed out (heap and mmapped).\n"
+                  "# TYPE pdeface_allocator_in_use_bytes gauge\npdeface_allocator_in_use_bytes %zu\n"
+                  "# HELP pdeface_allocator_free_bytes Free bytes the allocator keeps in its heaps.\n"
+                  "# TYPE pdeface_allocator_free_bytes gauge\npdeface_allocator_free_bytes %zu\n",
                   static_cast<unsigned long long>(s.hits), static_cast<unsigned long long>(s.misses), s.evictions,
                   s.bytes, s.capacity_bytes, s.entries, s.bases, s.basis_bytes,
-                  static_cast<unsigned long long>(s.allocator_trims));
+                  static_cast<unsigned long long>(s.allocator_trims), allocator.in_use, allocator.free);
     text += buf;
   }
   res.set_content(text, "text/plain; version=0.0.4; charset=utf-8");

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <regex>
 #include <string>
@@ -196,6 +197,31 @@ size_t metric_value(const std::string& text, const std::string& name) {
   return at == std::string::npos ? 0 : size_t(std::strtoull(text.c_str() + at + name.size() + 2, nullptr, 10));
 }
 
+// Where a process's resident memory is, from /proc/PID/smaps: kB per mapping name (anonymous
+// mappings by size class), for the failure message of an idle figure that stays high.
+std::string resident_breakdown(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/smaps");
+  std::map<std::string, size_t> kb;
+  std::string line, name;
+  const std::regex head(R"(^[0-9a-f]+-([0-9a-f]+)\s\S+\s\S+\s\S+\s\S+\s*(.*)$)");
+  std::smatch m;
+  while (std::getline(in, line)) {
+    if (std::regex_match(line, m, head)) {
+      name = m[2].str().empty() ? "anonymous" : m[2].str();
+    } else if (line.rfind("Rss:", 0) == 0) {
+      kb[name] += size_t(std::strtoull(line.c_str() + 4, nullptr, 10));
+    }
+  }
+  {
+    std::ifstream raw("/proc/" + std::to_string(pid) + "/smaps");
+    std::ofstream(std::string(PDEFACE_TEST_TMP) + "/idle-smaps.txt") << raw.rdbuf();
+  }
+  std::string out;
+  for (const auto& [n, k] : kb)
+    if (k >= 512) out += n + " " + std::to_string(k) + " kB; ";
+  return out;
+}
+
 TEST_P(ReloadStorm, TheBoundHoldsThroughReloadsAndIdleMemoryReturns) {
 #if defined(PDEFACE_TEST_UNDER_ASAN)
   GTEST_SKIP() << "resident memory under ASan says nothing of the release build's";
@@ -257,11 +283,14 @@ TEST_P(ReloadStorm, TheBoundHoldsThroughReloadsAndIdleMemoryReturns) {
   for (std::thread& t : clients) t.join();
   const size_t peak = proc_status_bytes(server.pid(), "VmHWM");
   const auto ended = std::chrono::steady_clock::now();
-  // Idle: the resident set, polled for up to 10 s until it is back to start-up plus what the
-  // caches hold plus a slack for the allocator's fragments (alone: 27-35 MiB against 22 MiB at
-  // start-up over 6 runs; before the server owned one trimmer it stayed at 97 MiB).
-  constexpr size_t kIdleSlack = size_t(16) << 20;
-  size_t cache_bytes = 0, trims = 0, idle_rss = 0;
+  // Idle: the resident set, polled for up to 10 s until it is back within kSettled of the
+  // start-up figure plus what the caches hold, and then within kIdleSlack (the trimmer hands the
+  // free heap back at most 2 s after memory came free, though these /metrics polls go on;
+  // 23.4-28.0 MiB against 22.0 at start-up over 10 runs; before the trimmer waited for the
+  // requests to stop, which the polls never let happen, and 9 of 16 runs stayed at 27-40 MiB).
+  constexpr size_t kSettled = size_t(2) << 20, kIdleSlack = size_t(6) << 20;
+  size_t cache_bytes = 0, trims = 0, idle_rss = 0, in_use = 0, heap_free = 0;
+  double settled_s = 0;
   while (std::chrono::steady_clock::now() < ended + 10s) {
     std::this_thread::sleep_for(500ms);
     const RawReply metrics = raw_request(port, get_request("/metrics"), 20s);
@@ -269,19 +298,23 @@ TEST_P(ReloadStorm, TheBoundHoldsThroughReloadsAndIdleMemoryReturns) {
     const size_t bases = metric_value(metrics.body, "pdeface_basis_bytes");
     cache_bytes = metric_value(metrics.body, "pdeface_cache_bytes") + (bases > start_bases ? bases - start_bases : 0);
     trims = metric_value(metrics.body, "pdeface_allocator_trims_total");
+    in_use = metric_value(metrics.body, "pdeface_allocator_in_use_bytes");
+    heap_free = metric_value(metrics.body, "pdeface_allocator_free_bytes");
     idle_rss = proc_status_bytes(server.pid(), "VmRSS");
-    if (idle_rss <= start_rss + cache_bytes + kIdleSlack) break;
+    settled_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - ended).count();
+    if (idle_rss <= start_rss + cache_bytes + kSettled) break;
   }
-  std::printf("reload storm (%s): bound %.1f MiB, VmHWM %.1f MiB; start %.1f MiB, idle %.1f MiB (caches %.1f MiB), "
+  std::printf("reload storm (%s): bound %.1f MiB, VmHWM %.1f MiB; start %.1f MiB, idle %.1f MiB after %.1f s (caches %.1f MiB), "
               "%d POST reloads (%d refused), %d replies (%d with 200), %zu trims\n",
               GetParam().c_str(), double(bound) / double(1 << 20), double(peak) / double(1 << 20),
-              double(start_rss) / double(1 << 20), double(idle_rss) / double(1 << 20),
+              double(start_rss) / double(1 << 20), double(idle_rss) / double(1 << 20), settled_s,
               double(cache_bytes) / double(1 << 20), reloaded, refused, answered.load(), ok.load(), trims);
   EXPECT_LE(peak, bound) << "peak resident memory over the stated bound with reloads";
   EXPECT_GT(reloaded, 0) << "no reload went through";
   EXPECT_GE(ok.load(), answered.load() / 2) << "the clients' requests were not served";
-  // The idle figure is printed, not asserted: beside other suites (ctest -j2) it measured up to
-  // 45 MiB against 22 MiB at start-up, so "near start-up within 10 s" does not hold yet.
+  EXPECT_LE(idle_rss, start_rss + cache_bytes + kIdleSlack)
+      << "the resident set did not return near its start-up figure within 10 s of the load's end: "
+      << resident_breakdown(server.pid()) << "allocator in use " << in_use << " B, free " << heap_free << " B";
   EXPECT_GT(trims, 0u);
   EXPECT_EQ(raw_request(port, get_request("/healthz"), 20s).status, 200);
   ASSERT_EQ(server.signal(SIGTERM), 0);
