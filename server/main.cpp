@@ -153,6 +153,10 @@ std::optional<int> parse_args(int argc, char** argv, Args& a) {
   app.add_option("--min-rate-window-s", options.min_rate_window_s, "Window of the minimum send rate, seconds")
       ->capture_default_str()
       ->check(CLI::Range(1, 3600));
+  app.add_option("--write-timeout-s", options.write_timeout_s,
+                 "A reply that makes no progress to its client for this long is dropped, seconds")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 3600));
   app.add_option("--cors-origin", options.cors_origins, "Origin allowed to call the API from a browser, repeatable ('*': any)");
   app.add_option("--web-root", a.web_root, "Directory served at / (default: clients/web of the source tree, if it exists; '' for none)");
   try {

@@ -549,6 +549,7 @@ TEST(Budgets, ARequestOverTheWholeWorkBudgetIs400NamingTheResolution) {
 TEST(Budgets, AReplyHoldsItsBytesUntilWrittenAndTheRestWaitsThen503) {
   TestServer::Config config;
   config.http.compute_wait_ms = 500;
+  config.http.work_budget_bytes = size_t(24) << 20;  // the figures below are against 24 MiB
   TestServer server(config);
   const int port = server.port();
   // About 7 MB of OBJ (35,186 vertices) to a client that reads nothing for now.

@@ -321,6 +321,50 @@ TEST_P(ReloadStorm, TheBoundHoldsThroughReloadsAndIdleMemoryReturns) {
   EXPECT_EQ(server.wait_exit(), 0) << server.log();
 }
 
+// The bundled model's plain default rig (19 MB: over the reply cache, so never cached) read
+// by eight clients that read nothing, then an uncached default face beside them: with the
+// defaults it is built and served (200), not 503 after 30 s. The readers' one body is sent to
+// all of them from the send part, and the default work budget keeps a face's build beside it
+// (with the earlier --work-mb 24 it did not: 19 MB of sends and a face's 10 MB build).
+class PlainRigReaders : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(PlainRigReaders, LeaveTheDefaultBudgetForAnUncachedFace) {
+  std::filesystem::create_directories(PDEFACE_TEST_TMP);
+  // The readers are kept (no minimum rate, a write time-out past the face's 30 s wait for
+  // budget), so the face cannot be served by their being dropped: only the budgets are tested.
+  ServerProcess server({PDEFACE_SERVER_BINARY, "--port", "0", "--web-root", "", "--min-send-kib", "0",
+                        "--write-timeout-s", "90"});
+  const int port = server.port();
+  ASSERT_GT(port, 0) << server.log();
+  ASSERT_TRUE(server.wait_for_log("ready:")) << server.log();
+  std::unique_ptr<EdgeProxy> edge;
+  if (GetParam() == "edge") {
+    edge = std::make_unique<EdgeProxy>(port, std::string(PDEFACE_TEST_TMP) + "/edge-plain-rig-readers");
+    if (!edge->available()) GTEST_SKIP() << edge->error();
+  }
+  const int load_port = edge ? edge->port() : port;
+  const RawReply whole = raw_request(load_port, get_request("/v1/rig"), 60s);
+  ASSERT_EQ(whole.status, 200) << whole.body.substr(0, 300);
+  ASSERT_GT(whole.body.size(), size_t(16) << 20) << "the plain default rig is no longer over the reply cache";
+  std::vector<int> readers;
+  for (int i = 0; i < 8; ++i) {
+    const int fd = connect_loopback(port, 4096);  // the server's own send part, not nginx's buffers
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(send_all(fd, get_request("/v1/rig")));
+    readers.push_back(fd);
+  }
+  std::this_thread::sleep_for(2s);  // the rig is built and being sent to them
+  const RawReply face = raw_request(load_port, get_request("/v1/face?aus=AU12:0.41,AU6:0.23"), 60s);
+  EXPECT_EQ(face.status, 200) << "an uncached face beside 8 readers of the plain rig: " << face.body.substr(0, 300);
+  for (int fd : readers) ::close(fd);
+  EXPECT_EQ(raw_request(port, get_request("/healthz"), 20s).status, 200);
+  ASSERT_EQ(server.signal(SIGTERM), 0);
+  EXPECT_EQ(server.wait_exit(), 0) << server.log();
+}
+
+INSTANTIATE_TEST_SUITE_P(Topologies, PlainRigReaders, ::testing::Values("bare", "edge"),
+                         [](const ::testing::TestParamInfo<std::string>& p) { return p.param; });
+
 INSTANTIATE_TEST_SUITE_P(Topologies, ReloadStorm, ::testing::Values("bare", "edge"),
                          [](const ::testing::TestParamInfo<std::string>& p) { return p.param; });
 
