@@ -2,6 +2,9 @@
 #include "cli/fit_commands.h"
 
 #include <chrono>
+#include <zlib.h>
+#include <filesystem>
+#include <fstream>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -16,6 +19,8 @@
 #include "fit/fit_config.h"
 #include "fit/render.h"
 #include "fit/fit_model.h"
+#include "fit/obj_reader.h"
+#include "fit/people.h"
 #include "fit/report.h"
 
 namespace pdeface::cli {
@@ -35,7 +40,16 @@ struct AvatarArgs {
   bool quiet = false;
 };
 
+struct PeopleArgs {
+  std::string base, modifiers, out, shapes;
+  std::uint64_t seed = 1;
+  int count = 14;
+  double min_weight = 0.3, max_weight = 1.0;
+};
+
 FitArgs g_fit;
+PeopleArgs g_people;
+CLI::App* g_people_cmd = nullptr;
 AvatarArgs g_avatar;
 CLI::App* g_avatar_cmd = nullptr;
 ReportArgs g_report;
@@ -153,9 +167,53 @@ int run_avatar(const AvatarArgs& a) {
   return 0;
 }
 
+
+// Writes one person: OUT/base.obj.gz (gzip), OUT/person.json (the recipe), and links to every
+// entry of --shapes (the FACSHuman folders) so a config's shape_dirs resolve in OUT.
+int run_people(const PeopleArgs& a) {
+  namespace fs = std::filesystem;
+  if (!(a.min_weight <= a.max_weight)) return fail(invalid_argument("must not exceed --max-weight", "--min-weight"));
+  if (a.count < 1 || a.count > 200) return fail(out_of_range("must be in 1..200", "--count"));
+  Expected<std::vector<std::string>> names = fit::modifier_names(a.modifiers);
+  if (!names) return fail(names.status());
+  const fit::PersonRecipe recipe = fit::random_person(*names, a.seed, a.count, a.min_weight, a.max_weight);
+  Expected<std::string> base = fit::read_maybe_gzip(a.base, size_t(512) << 20);
+  if (!base) return fail(base.status());
+  Expected<std::string> text = fit::make_person(*base, a.base, a.modifiers, recipe);
+  if (!text) return fail(text.status());
+  std::error_code ec;
+  fs::create_directories(a.out, ec);
+  if (ec) return fail(io_error("cannot create the folder: " + ec.message(), a.out));
+  const std::string obj = a.out + "/base.obj.gz";
+  gzFile gz = gzopen(obj.c_str(), "wb6");
+  if (!gz) return fail(io_error("cannot write", obj));
+  const bool wrote = gzwrite(gz, text->data(), unsigned(text->size())) == int(text->size());
+  if (gzclose(gz) != Z_OK || !wrote) return fail(io_error("cannot write", obj));
+  std::string json = "{\n  \"seed\": " + std::to_string(a.seed) + ",\n  \"modifiers\": {";
+  for (size_t i = 0; i < recipe.modifiers.size(); ++i) {
+    char w[32];
+    std::snprintf(w, sizeof w, "%.4f", recipe.modifiers[i].second);
+    json += std::string(i ? "," : "") + "\n    \"" + recipe.modifiers[i].first + "\": " + w;
+  }
+  json += "\n  }\n}\n";
+  std::ofstream(a.out + "/person.json") << json;
+  if (!a.shapes.empty()) {
+    for (const auto& e : fs::directory_iterator(a.shapes, ec)) {
+      const fs::path link = fs::path(a.out) / e.path().filename();
+      if (e.path().filename() == "base.obj.gz" || fs::exists(fs::symlink_status(link))) continue;
+      fs::create_symlink(fs::absolute(e.path()), link, ec);
+      if (ec) return fail(io_error("cannot link: " + ec.message(), link.string()));
+    }
+    if (ec) return fail(not_found("cannot list the folder: " + ec.message(), a.shapes));
+  }
+  std::printf("%s", json.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void add_avatar_command(CLI::App& app);
+void add_people_command(CLI::App& app);
 
 void add_fit_commands(CLI::App& app) {
   g_fit_cmd = app.add_subcommand("fit", "Fit a PDE face model from a neutral mesh and action-unit meshes");
@@ -171,6 +229,19 @@ void add_fit_commands(CLI::App& app) {
   g_report_cmd->add_option("--data-dir", g_report.data_dir, "Folder of the meshes (overrides the config's data_dir)");
   g_report_cmd->add_flag("--quiet", g_report.quiet, "No progress on stderr");
   add_avatar_command(app);
+  add_people_command(app);
+}
+
+void add_people_command(CLI::App& app) {
+  g_people_cmd = app.add_subcommand("people", "Make a new person of a base mesh's topology from weighted modifier targets");
+  g_people_cmd->add_option("--base", g_people.base, "Base mesh (OBJ, plain or gzip)")->required();
+  g_people_cmd->add_option("--modifiers", g_people.modifiers, "Folder of modifier .target files")->required();
+  g_people_cmd->add_option("--seed", g_people.seed, "Seed: picks the modifiers and their weights");
+  g_people_cmd->add_option("--count", g_people.count, "Modifiers a person takes (at most one of each opposing pair)");
+  g_people_cmd->add_option("--min-weight", g_people.min_weight, "Smallest weight");
+  g_people_cmd->add_option("--max-weight", g_people.max_weight, "Largest weight");
+  g_people_cmd->add_option("--shapes", g_people.shapes, "Folder whose entries (e.g. FACSHuman/) are linked beside the person");
+  g_people_cmd->add_option("--out", g_people.out, "Folder to write base.obj.gz and person.json")->required();
 }
 
 void add_avatar_command(CLI::App& app) {
@@ -188,6 +259,7 @@ void add_avatar_command(CLI::App& app) {
 int run_fit_commands(CLI::App& /*app*/) {
   if (g_avatar_cmd && g_avatar_cmd->parsed()) return run_avatar(g_avatar);
   if (g_fit_cmd && g_fit_cmd->parsed()) return run_fit(g_fit);
+  if (g_people_cmd && g_people_cmd->parsed()) return run_people(g_people);
   if (g_report_cmd && g_report_cmd->parsed()) return run_report(g_report);
   return -1;
 }

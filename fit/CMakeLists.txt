@@ -7,9 +7,11 @@ add_library(pdeface_fit STATIC
   curve_extraction.cpp
   face_metrics.cpp
   fit_config.cpp
+  fit_config_layout.cpp
   fit_model.cpp
   mesh_bvh.cpp
   obj_reader.cpp
+  people.cpp
   preprocess.cpp
   render.cpp
   report.cpp

@@ -11,6 +11,7 @@
 
 #include "core/model_io.h"
 #include "core/tessellate.h"
+#include "fit/curve_extraction.h"
 
 namespace pdeface::fit {
 
@@ -139,6 +140,43 @@ AvatarPart cap_part(const AvatarPartSpec& spec, const Sclera& eye, const std::ve
   return part;
 }
 
+
+// The triangles of a part: every corner in its vertex range, and its group, box and cut rules.
+Expected<std::vector<int>> part_triangles(const FitConfig& config, const SourceData& source, const AvatarPartSpec& spec,
+                                          const std::function<bool(int)>& in_range) {
+  const TriangleMesh& mesh = source.neutral;
+  int group = -1;
+  if (!spec.group.empty()) {
+    for (size_t g = 0; g < mesh.group_names.size(); ++g) {
+      if (mesh.group_names[g] == spec.group) group = int(g);
+    }
+    if (group < 0) return invalid_argument("the neutral mesh has no group '" + spec.group + "'", spec.name);
+  }
+  std::vector<char> selected;
+  if (spec.cut) {
+    PDEFACE_ASSIGN_OR_RETURN(const std::vector<int> sel, select_surface(mesh, config.surface));
+    selected.assign(size_t(mesh.triangle_count()), 0);
+    for (int t : sel) selected[size_t(t)] = 1;
+    for (int t : source.surface_ids) selected[size_t(t)] = 0;
+  }
+  const std::array<double, 3>& s = config.layout.scale;
+  std::vector<int> tris;
+  for (int t = 0; t < mesh.triangle_count(); ++t) {
+    bool keep = true;
+    for (int c = 0; c < 3 && keep; ++c) {
+      const int v = mesh.triangles(t, c);
+      keep = in_range(v);
+      for (int k = 0; k < 3 && keep && spec.has_box; ++k) {
+        keep = mesh.vertices(v, k) >= spec.box_min[size_t(k)] * s[size_t(k)] &&
+               mesh.vertices(v, k) <= spec.box_max[size_t(k)] * s[size_t(k)];
+      }
+    }
+    if (keep && group >= 0) keep = size_t(t) < mesh.triangle_group.size() && mesh.triangle_group[size_t(t)] == group;
+    if (keep && spec.cut) keep = selected[size_t(t)] != 0;
+    if (keep) tris.push_back(t);
+  }
+  return tris;
+}
 }  // namespace
 
 Expected<AvatarConfig> load_avatar_config(const std::string& path) {
@@ -182,6 +220,21 @@ Expected<AvatarConfig> load_avatar_config(const std::string& path) {
       s.cap_from_deg = cap[0].get<double>();
       s.cap_to_deg = cap[1].get<double>();
     }
+    s.group = p.value("group", "");
+    s.cut = p.value("cut", false);
+    if (p.contains("box")) {
+      const json& b = p["box"];
+      for (const char* key : {"min", "max"}) {
+        if (!b.is_object() || !b.contains(key) || !b[key].is_array() || b[key].size() != 3) {
+          return invalid_argument(path + ": box is {\"min\": [x, y, z], \"max\": [x, y, z]} in metres", field + ".box");
+        }
+        for (int k = 0; k < 3; ++k) {
+          if (!b[key][size_t(k)].is_number()) return invalid_argument(path + ": box holds numbers", field + ".box");
+          (key[1] == 'i' ? s.box_min : s.box_max)[size_t(k)] = b[key][size_t(k)].get<double>();
+        }
+      }
+      s.has_box = true;
+    }
     seams += s.seam;
     c.parts.push_back(s);
   }
@@ -222,10 +275,7 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
     const AvatarPartSpec& spec = ac.parts[pi];
     if (spec.last >= mesh.vertex_count()) return invalid_argument("vertex range beyond the mesh", spec.name);
     auto in_range = [&](int v) { return v >= spec.first && v <= spec.last; };
-    std::vector<int> tris;
-    for (int t = 0; t < mesh.triangle_count(); ++t) {
-      if (in_range(mesh.triangles(t, 0)) && in_range(mesh.triangles(t, 1)) && in_range(mesh.triangles(t, 2))) tris.push_back(t);
-    }
+    PDEFACE_ASSIGN_OR_RETURN(std::vector<int> tris, part_triangles(config, source, spec, in_range));
     if (spec.seam) {
       // Leave out what the PDE sheet covers: triangles on a face vertex inside its outline.
       std::vector<char> covered(size_t(mesh.vertex_count()), 0);

@@ -9,9 +9,11 @@
 // The seam part's triangles on a face vertex inside the PDE sheet's outer boundary (seen in
 // the fit's projection) are left out, and of the rest only what is connected to the part's
 // vertices beyond the face (`beyond_face`, the first vertex of the head and neck) is kept.
-// An eye part with "cap_deg": [from, to] is a cap of that eye (AvatarPartSpec).
+// An eye part with "cap_deg": [from, to] is a cap of that eye (AvatarPartSpec). A part may
+// also name "group", "box": {"min", "max"} and "cut": true (AvatarPartSpec; models/makehuman.avatar.json).
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -40,6 +42,15 @@ struct AvatarPartSpec {
   // drawn opaque it is hidden. Needs the eye's sclera part listed before it; its vertex range
   // names the scan vertices whose deltas it takes (each cap vertex the nearest one's).
   double cap_from_deg = -1, cap_to_deg = -1;
+  // Closed meshes (MakeHuman's body holds the head, the mouth cavity and the eye sockets in one
+  // group): `group` keeps only triangles of that OBJ `g` group; `box` (model frame, m, the
+  // nose tip at 0, scaled by the fit config's layout) only triangles with every corner inside;
+  // `cut` only the triangles the face selection holds but the openings' cuts removed (the
+  // mouth cavity and the socket pits behind the lids).
+  std::string group;
+  bool has_box = false;
+  std::array<double, 3> box_min = {0, 0, 0}, box_max = {0, 0, 0};
+  bool cut = false;
 };
 inline constexpr double kCapLiftM = 0.0001;
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numbers>
 #include <set>
@@ -676,6 +677,40 @@ class MarginPoints {
   int n_;
 };
 
+// The error of curve i (0-based) that no ray meets: which curve, where its height came from,
+// and the height range the face surface covers.
+Status missed_curve(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config, int i, double y) {
+  const int n = config.curves;
+  double y_lo = 1e30, y_hi = -1e30;
+  for (size_t k = 0; k < ids.size(); ++k) {
+    for (int c = 0; c < 3; ++c) {
+      const double v = bvh.vertices()(bvh.triangles()(Eigen::Index(k), c), 1);
+      y_lo = std::min(y_lo, v);
+      y_hi = std::max(y_hi, v);
+    }
+  }
+  char b[160];
+  std::snprintf(b, sizeof b, " at y %.1f mm does not cross the face surface, which spans y %.1f to %.1f mm", y * 1000,
+                y_lo * 1000, y_hi * 1000);
+  std::string which = "curve " + std::to_string(i + 1);
+  std::string field = "curves";
+  if (i == 0) {
+    which += " (the first, " + config.top_origin + ")";
+    field = "curves.top";
+  } else if (i == n - 1) {
+    which += " (the last, " + config.bottom_origin + ")";
+    field = "curves.bottom";
+  }
+  std::string why = " (after surface_groups, surface_box and the openings' cuts)";
+  if (y > y_hi || y < y_lo) {
+    why += (y > y_hi ? ": move the top down or raise surface_box.max[1]" : ": move the bottom up or lower surface_box.min[1]");
+    why += ", or give the level by a landmark ({\"vertex\", \"offset\"})";
+  } else {
+    why += ": at that height no ray toward the face meets a kept triangle (a gap in the selection)";
+  }
+  return invalid_argument(which + std::string(b) + why, field);
+}
+
 // Step 5, the extents: the outermost hits of a dense scan along each patch curve, capped,
 // smoothed, trimmed; a lower margin takes its split curve's. Sets cs.s_left, cs.s_right.
 Status curve_extents(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config, const RowHeights& rows_fn,
@@ -697,11 +732,7 @@ Status curve_extents(const MeshBvh& bvh, const std::vector<int>& ids, const FitC
         hi = std::max(hi, s);
       }
     }
-    if (!(lo < hi)) {
-      return invalid_argument("curve " + std::to_string(i + 1) + " at height " + std::to_string(fn[size_t(i)].at(0)) +
-                                  " m does not cross the face surface",
-                              "curves");
-    }
+    if (!(lo < hi)) return missed_curve(bvh, ids, config, i, fn[size_t(i)].at(0));
     raw_left[size_t(i)] = std::max(lo, -config.half_width_max);
     raw_right[size_t(i)] = std::min(hi, config.half_width_max);
   }

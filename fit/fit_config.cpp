@@ -66,6 +66,66 @@ Status get_index_list(const json& j, const char* key, const std::string& field, 
   return Status::ok();
 }
 
+// A length: a number (metres from the nose tip) or {"vertex": V, "offset": metres}, a landmark
+// length recorded in `layout` (out is set by resolve_layout). `field` is the full key.
+Status get_length(const json& j, const char* key, const std::string& field, int axis, double& out, double lo, double hi,
+                  Layout& layout) {
+  if (!j.contains(key)) return Status::ok();
+  const json& v = j.at(key);
+  if (!v.is_object()) return get_number(j, key, field.substr(0, field.size() - std::string(key).size()), out, lo, hi);
+  LandmarkLength l;
+  l.field = field;
+  l.axis = axis;
+  if (!v.contains("vertex")) return invalid_argument("needs \"vertex\": a vertex index of the neutral", field);
+  PDEFACE_RETURN_IF_ERROR(get_int(v, "vertex", field + ".", l.vertex, 0, kMaxVertexIndex));
+  PDEFACE_RETURN_IF_ERROR(get_number(v, "offset", field + ".", l.offset, -10, 10));
+  for (const auto& [k, e] : v.items()) {
+    if (k != "vertex" && k != "offset") return invalid_argument("unknown key " + k + " (vertex, offset)", field);
+  }
+  layout.lengths.push_back(l);
+  out = 0;
+  return Status::ok();
+}
+
+bool is_landmark_length(const Layout& layout, const std::string& field) {
+  for (const LandmarkLength& l : layout.lengths) {
+    if (l.field == field) return true;
+  }
+  return false;
+}
+
+Status parse_layout(const json& j, FitConfig& c) {
+  if (!j.contains("layout")) return Status::ok();
+  const json& l = j.at("layout");
+  if (!l.is_object()) return invalid_argument("must be an object", "layout");
+  Layout& layout = c.layout;
+  for (const auto& [k, e] : l.items()) {
+    if (k != "width" && k != "height" && k != "reference") {
+      return invalid_argument("unknown key " + k + " (width, height, reference)", "layout");
+    }
+  }
+  for (const char* key : {"width", "height"}) {
+    const std::string field = std::string("layout.") + key;
+    if (!l.contains(key)) return invalid_argument("needs two vertex indices", field);
+    std::vector<int> ids;
+    PDEFACE_RETURN_IF_ERROR(get_index_list(l, key, "layout.", ids));
+    if (ids.size() != 2 || ids[0] == ids[1]) return invalid_argument("needs two different vertex indices", field);
+    (key[0] == 'w' ? layout.width : layout.height) = {ids[0], ids[1]};
+  }
+  const json* r = l.contains("reference") ? &l.at("reference") : nullptr;
+  if (!r || !r->is_array() || r->size() != 2 || !(*r)[0].is_number() || !(*r)[1].is_number()) {
+    return invalid_argument("needs [width, height] in metres: the two distances on the face the config was written for",
+                            "layout.reference");
+  }
+  layout.reference_width = (*r)[0].get<double>();
+  layout.reference_height = (*r)[1].get<double>();
+  for (double x : {layout.reference_width, layout.reference_height}) {
+    if (!std::isfinite(x) || x < 1e-4 || x > 100) return out_of_range("must be in [0.0001, 100] m", "layout.reference");
+  }
+  layout.scaled = true;
+  return Status::ok();
+}
+
 Status parse_axis(const std::string& s, const std::string& field, int& axis, double& sign) {
   if (s.size() != 2 || (s[0] != '+' && s[0] != '-') || s[1] < 'x' || s[1] > 'z') {
     return invalid_argument("axis must be one of +x -x +y -y +z -z", field);
@@ -194,7 +254,7 @@ Status parse_frame(const json& j, FitConfig& c) {
 }
 
 // The face surface: vertex ranges ([first, last] or a list of them), groups, exclusions, box.
-Expected<SurfaceSelection> parse_surface(const json& j) {
+Expected<SurfaceSelection> parse_surface(const json& j, Layout& layout) {
   SurfaceSelection sel;
   auto ranges = [&j](const char* key, std::vector<std::array<int, 2>>& out) -> Status {
     if (!j.contains(key)) return Status::ok();
@@ -235,13 +295,24 @@ Expected<SurfaceSelection> parse_surface(const json& j) {
       const json& p = b.at(key);
       if (!p.is_array() || p.size() != 3) return invalid_argument("must be [x, y, z]", std::string("surface_box.") + key);
       for (int k = 0; k < 3; ++k) {
-        if (!p[size_t(k)].is_number() || !std::isfinite(p[size_t(k)].get<double>())) {
-          return invalid_argument("must hold finite numbers", std::string("surface_box.") + key);
+        const std::string field = std::string("surface_box.") + key + "[" + std::to_string(k) + "]";
+        double& out = (key[1] == 'i' ? sel.box_min : sel.box_max)[size_t(k)];
+        if (p[size_t(k)].is_object()) {
+          const json wrap = {{"v", p[size_t(k)]}};
+          PDEFACE_RETURN_IF_ERROR(get_length(wrap, "v", field, k, out, -100, 100, layout));
+          continue;
         }
-        (key[1] == 'i' ? sel.box_min : sel.box_max)[size_t(k)] = p[size_t(k)].get<double>();
+        if (!p[size_t(k)].is_number() || !std::isfinite(p[size_t(k)].get<double>())) {
+          return invalid_argument("must hold finite numbers or {\"vertex\", \"offset\"}", std::string("surface_box.") + key);
+        }
+        out = p[size_t(k)].get<double>();
       }
     }
     for (int k = 0; k < 3; ++k) {
+      const std::string suffix = "[" + std::to_string(k) + "]";
+      if (is_landmark_length(layout, "surface_box.min" + suffix) || is_landmark_length(layout, "surface_box.max" + suffix)) {
+        continue;  // checked by resolve_layout
+      }
       if (!(sel.box_min[size_t(k)] < sel.box_max[size_t(k)])) {
         return invalid_argument("min must be below max on every axis", "surface_box");
       }
@@ -344,9 +415,10 @@ Status parse_curves(const json& j, FitConfig& c) {
   const std::string f = "curves.";
   PDEFACE_RETURN_IF_ERROR(get_int(cv, "count", f, c.curves, 4, 301));
   if ((c.curves - 1) % 3 != 0) return invalid_argument("must be 3 * patches + 1", "curves.count");
-  PDEFACE_RETURN_IF_ERROR(get_number(cv, "top", f, c.top, -10, 10));
-  PDEFACE_RETURN_IF_ERROR(get_number(cv, "bottom", f, c.bottom, -10, 10));
-  if (!(c.top > c.bottom)) return invalid_argument("top must be above bottom", "curves.top");
+  PDEFACE_RETURN_IF_ERROR(get_length(cv, "top", f + "top", 1, c.top, -10, 10, c.layout));
+  PDEFACE_RETURN_IF_ERROR(get_length(cv, "bottom", f + "bottom", 1, c.bottom, -10, 10, c.layout));
+  const bool landmark_levels = is_landmark_length(c.layout, "curves.top") || is_landmark_length(c.layout, "curves.bottom");
+  if (!landmark_levels && !(c.top > c.bottom)) return invalid_argument("top must be above bottom", "curves.top");
   PDEFACE_RETURN_IF_ERROR(get_enum(cv, "vertical_spacing", f, c.vertical_spacing,
                                    {{"uniform", VerticalSpacing::kUniform}, {"arclength", VerticalSpacing::kArclength}}));
   PDEFACE_RETURN_IF_ERROR(get_enum(cv, "projection", f, c.projection,
@@ -528,7 +600,8 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
   FitConfig c;
   PDEFACE_RETURN_IF_ERROR(parse_files(j, config_path, data_dir_override, c));
   PDEFACE_RETURN_IF_ERROR(parse_frame(j, c));
-  PDEFACE_ASSIGN_OR_RETURN(c.surface, parse_surface(j));
+  PDEFACE_RETURN_IF_ERROR(parse_layout(j, c));
+  PDEFACE_ASSIGN_OR_RETURN(c.surface, parse_surface(j, c.layout));
   PDEFACE_RETURN_IF_ERROR(parse_shape_sources(j, c));
   PDEFACE_ASSIGN_OR_RETURN(c.aus, parse_aus(j));
   PDEFACE_RETURN_IF_ERROR(parse_arkit_names(j, c));
@@ -541,7 +614,10 @@ Expected<FitConfig> parse_fit_config(const std::string& text, const std::string&
 Expected<FitConfig> load_fit_config(const std::string& path, const std::string& data_dir_override) {
   Expected<std::string> text = read_maybe_gzip(path, size_t(4) << 20);
   if (!text) return text.status();
-  return parse_fit_config(*text, path, data_dir_override);
+  Expected<FitConfig> config = parse_fit_config(*text, path, data_dir_override);
+  if (!config) return config.status();
+  PDEFACE_RETURN_IF_ERROR(resolve_layout(*config));
+  return config;
 }
 
 }  // namespace pdeface::fit

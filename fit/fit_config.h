@@ -75,6 +75,32 @@ struct SurfaceSelection {
   std::array<double, 3> box_min = {0, 0, 0}, box_max = {0, 0, 0};
 };
 
+// A length of the layout given by a landmark instead of metres from the nose tip
+// ({"vertex": 251, "offset": -0.0001}): the vertex's coordinate on `axis` in the model frame
+// plus `offset` (metres on the reference face) times the face's scale on that axis.
+struct LandmarkLength {
+  std::string field;  // the config key it sets: "curves.top", "surface_box.min[1]"
+  int axis = 1;       // 0 x, 1 y, 2 z
+  int vertex = -1;
+  double offset = 0;
+};
+
+// "layout": the config's lengths follow the person. `width` and `height` name two vertices each
+// whose x and y distances are the face's width and height; `reference` [width, height] (m) are
+// those distances on the face the config's metres were written for. Every length in metres from
+// the nose tip (curves.top / bottom, surface_box, axis_depth, a planar half width, the report's
+// cut planes) is then scaled by the face's size: x by width / reference width, y by height /
+// reference height, z by their mean. Lengths given by landmarks (LandmarkLength) follow their
+// vertex. resolve_layout() turns all of them into metres for one neutral mesh.
+struct Layout {
+  bool scaled = false;                                     // "layout" given
+  std::array<int, 2> width = {-1, -1}, height = {-1, -1};
+  double reference_width = 0, reference_height = 0;
+  std::vector<LandmarkLength> lengths;
+  std::array<double, 3> scale = {1, 1, 1};                 // set by resolve_layout
+  bool resolved = false;
+};
+
 // Which faces a curve's ray may stop on: kBoth = the first hit either way (open scans);
 // kFront = the first triangle facing the ray (closed meshes: the ray that passes an opening
 // goes on through the back faces inside the head and misses, so the hole is bridged).
@@ -118,6 +144,10 @@ struct FitConfig {
   double spacing_smoothing = 0;               // Gaussian width (curves) sharing sample spacing; 0 = per curve
   std::vector<OpeningSpec> openings;          // "curves.openings": none = a closed sheet (v1 models)
   RayFaces ray_faces = RayFaces::kBoth;       // "curves.ray_faces": "both" or "front"
+
+  // Where top and bottom come from, for messages ("curves.bottom: 1.8 mm below vertex 5296").
+  std::string top_origin = "curves.top", bottom_origin = "curves.bottom";
+  Layout layout;                              // "layout" and landmark lengths (resolve_layout)
 
   int modes = 5;
   Closure closure = Closure::kReflect;
@@ -170,6 +200,12 @@ struct FitConfig {
 Expected<FitConfig> parse_fit_config(const std::string& text, const std::string& config_path,
                                      const std::string& data_dir_override = {});
 Expected<FitConfig> load_fit_config(const std::string& path, const std::string& data_dir_override = {});
+
+// Resolves config.layout on the neutral mesh (read from config.neutral): the scales from the
+// width and height landmarks, each landmark length from its vertex; then checks top > bottom
+// and the box. Does nothing for a config without layout or landmark lengths (its metres stay
+// as written, bit for bit). load_fit_config calls it; errors name the field and the landmark.
+Status resolve_layout(FitConfig& config);
 
 // Path of a shape's mesh file.
 std::string shape_path(const FitConfig& config, const std::string& shape);

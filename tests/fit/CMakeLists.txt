@@ -35,3 +35,12 @@ add_test(NAME fit.makehuman
           bash ${CMAKE_CURRENT_SOURCE_DIR}/makehuman_fit_test.sh ${PDEFACE_SOURCE_DIR}
           ${PDEFACE_SOURCE_DIR}/../shared/data/makehuman-facshuman ${CMAKE_CURRENT_BINARY_DIR}/makehuman)
 set_tests_properties(fit.makehuman PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# Three generated people (pdeface people, MakeHuman's face modifiers) fitted by the bundled
+# MakeHuman config at a small resolution: skipped (77) where the data is absent.
+add_test(NAME fit.people
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/people_fit_test.sh ${PDEFACE_SOURCE_DIR}
+          ${PDEFACE_SOURCE_DIR}/../shared/data/makehuman-facshuman ${PDEFACE_SOURCE_DIR}/../shared/data/makehuman-modifiers
+          ${CMAKE_CURRENT_BINARY_DIR}/people)
+set_tests_properties(fit.people PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

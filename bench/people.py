@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""Per person and spread of the report figures bench/people.sh fits (one report.json each).
+
+usage: people.py WORK FIRST_SEED N
+Columns (mm unless stated): neutral RMS source->PDE over the whole inner face (every inner-face
+vertex, occluded too) and PDE->source; normal error median / p95 (deg); AU26 at weight 1,
+the PDE->source max against the goal (3 mm); folded triangles (worst subject); model bytes.
+A person whose fit failed is listed with the error's last line.
+"""
+import json
+import os
+import statistics
+import sys
+
+work, first, n = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+cols = ["inner_s2p", "inner_p2s", "nerr_med", "nerr_p95", "au26_max", "folds", "bytes"]
+goal = {"inner_s2p": 0.5, "au26_max": 3.0, "folds": 0}
+rows, failed = [], []
+for seed in range(first, first + n):
+    d = os.path.join(work, "seed-%d" % seed)
+    path = os.path.join(d, "report", "report.json")
+    if not os.path.exists(path):
+        err = ""
+        for name in ("fit.err", "report.err"):
+            p = os.path.join(d, name)
+            if os.path.exists(p) and open(p).read().strip():
+                err = open(p).read().strip().splitlines()[-1]
+        failed.append((seed, err))
+        continue
+    j = json.load(open(path))
+    au26 = [a for a in j["action_units"] if a["name"] == "AU26"][0]
+    mods = json.load(open(os.path.join(d, "person.json")))["modifiers"]
+    rows.append({
+        "seed": seed,
+        "inner_s2p": j["inner_face"]["source_to_pde_all"]["rms_mm"],
+        "inner_p2s": j["inner_face"]["pde_to_source_all"]["rms_mm"],
+        "nerr_med": j["normal_error"]["median"],
+        "nerr_p95": j["normal_error"]["p95"],
+        "au26_max": au26["pde_to_source_all"]["max_mm"],
+        "folds": j["folded_triangles"]["worst"],
+        "folds_at": j["folded_triangles"]["worst_subject"],
+        "bytes": j["model"]["file_bytes"],
+        "mods": len(mods),
+    })
+print("people fitted: %d of %d (seeds %d-%d)" % (len(rows), n, first, first + n - 1))
+print("%6s %9s %9s %8s %8s %8s %6s %6s  %s" % ("seed", "inner s2p", "inner p2s", "nerr med", "nerr p95", "AU26 max",
+                                             "folds", "bytes", "worst fold"))
+for r in rows:
+    print("%6d %9.3f %9.3f %8.2f %8.2f %8.2f %6d %6d  %s" % (r["seed"], r["inner_s2p"], r["inner_p2s"], r["nerr_med"],
+                                                           r["nerr_p95"], r["au26_max"], r["folds"], r["bytes"], r["folds_at"]))
+for seed, err in failed:
+    print("%6d failed: %s" % (seed, err))
+if rows:
+    print("spread   min / median / max")
+    for c in cols:
+        v = [r[c] for r in rows]
+        print("  %-10s %9.3f %9.3f %9.3f" % (c, min(v), statistics.median(v), max(v)))
+    print("goals (every person): inner-face RMS <= 0.5 mm, AU26 PDE->source max <= 3 mm, zero folds")
+    for c, g in goal.items():
+        met = sum(1 for r in rows if r[c] <= g)
+        worst = max(r[c] for r in rows)
+        print("  %-10s met by %d of %d; worst %.3f (goal %g, missed by %.3f)" % (c, met, len(rows), worst, g, max(0, worst - g)))

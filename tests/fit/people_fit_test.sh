@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# Generated people fitted by the bundled MakeHuman config: three people of `pdeface people`
+# (seeds 7, 8, 9; 14 face modifiers each at weights 0.3-1.0) fitted with
+# models/makehuman-facs.config.json at a small resolution (37 samples a curve, AU26 and AU45,
+# report mesh 8 x 65), only the data folder changed. Checks per person: the person differs from
+# the base mesh (max vertex offset >= 2 mm), the same seed makes the same mesh, the fit
+# succeeds (the layout follows the landmarks), inner-face RMS <= 0.6 mm, coverage >= 0.95,
+# 46 curves + 2 margins. And a config whose bottom landmark offset puts the last curve below
+# the chin fails naming curves.bottom and the landmark.
+# usage: people_fit_test.sh SOURCE_DIR DATA_DIR MODIFIER_DIR WORK_DIR (PDEFACE = the binary).
+# Exits 77 (skipped) when the data is absent.
+set -euo pipefail
+src=$1
+data=$2
+mods=$3
+work=$4
+[ -f "$data/base.obj.gz" ] && [ -f "$data/facshuman-targets.tar.gz" ] && [ -f "$mods/modifiers.tar.gz" ] ||
+  { echo "no MakeHuman data at $data and $mods: skipped"; exit 77; }
+rm -rf "$work" && mkdir -p "$work/facs" "$work/modifiers"
+tar -xzf "$data/facshuman-targets.tar.gz" -C "$work/facs"
+tar -xzf "$mods/modifiers.tar.gz" -C "$work/modifiers"
+python3 - "$src/models/makehuman-facs.config.json" "$work/ci.config.json" "$work/low.config.json" <<'PY'
+import json, sys
+c = json.load(open(sys.argv[1]))
+c["id"] = "people-ci"
+c["aus"] = {k: c["aus"][k] for k in ["AU26", "AU45"]}
+names = {s: {d: w for d, w in t.items() if d in c["aus"]} for s, t in c["arkit_names"].items()}
+c["arkit_names"] = {s: t for s, t in names.items() if t}
+c["curves"]["samples"] = 37
+c["smoothing"] = 0.1
+r = c["report"]
+r["u_per_patch"], r["v_samples"] = 8, 65
+r["expressions"] = {}
+r["expression_truth"] = {}
+r["cut_plane_subjects"] = ["neutral"]
+r.pop("goals", None)
+r.pop("miss_notes", None)
+json.dump(c, open(sys.argv[2], "w"), indent=1)
+c["curves"]["bottom"]["offset"] = -0.04  # 40 mm below the chin landmark: off the face
+json.dump(c, open(sys.argv[3], "w"), indent=1)
+PY
+for seed in 7 8 9; do
+  d=$work/seed-$seed
+  "$PDEFACE" people --base "$data/base.obj.gz" --modifiers "$work/modifiers/targets" --seed $seed --shapes "$work/facs" --out "$d" > /dev/null
+  "$PDEFACE" fit --quiet --config "$work/ci.config.json" --data-dir "$d" --out "$d/ci.pdef"
+  "$PDEFACE" report --quiet --config "$work/ci.config.json" --data-dir "$d" --model "$d/ci.pdef" --out "$d/report"
+  "$PDEFACE" inspect "$d/ci.pdef" > "$d/inspect.txt"
+done
+"$PDEFACE" people --base "$data/base.obj.gz" --modifiers "$work/modifiers/targets" --seed 7 --out "$work/again" > /dev/null
+if "$PDEFACE" fit --quiet --config "$work/low.config.json" --data-dir "$work/seed-7" --out "$work/low.pdef" 2> "$work/low.err"; then
+  echo "FAIL: a bottom curve 40 mm below the chin fitted"; exit 1
+fi
+python3 - "$work" "$data/base.obj.gz" <<'PY'
+import gzip, json, os, sys
+work = sys.argv[1]
+def verts(path):
+    return [tuple(map(float, l.split()[1:4])) for l in gzip.open(path, "rt") if l.startswith("v ")]
+base = verts(sys.argv[2])
+fails = []
+err = open(os.path.join(work, "low.err")).read().strip()
+print("bottom 40 mm below the chin: %s" % err)
+if "curves.bottom" not in err or "vertex 5296" not in err: fails.append("the error names neither curves.bottom nor its landmark")
+if gzip.open(os.path.join(work, "seed-7/base.obj.gz")).read() != gzip.open(os.path.join(work, "again/base.obj.gz")).read():
+    fails.append("seed 7 made two different meshes")
+for seed in (7, 8, 9):
+    d = os.path.join(work, "seed-%d" % seed)
+    v = verts(os.path.join(d, "base.obj.gz"))
+    moved = max(max(abs(a - b) for a, b in zip(p, q)) for p, q in zip(v, base)) * 100  # dm -> mm
+    j = json.load(open(os.path.join(d, "report/report.json")))
+    rms = j["inner_face"]["source_to_pde_all"]["rms_mm"]
+    cov = j["coverage"]["share_visible"]
+    rows = json.load(open(os.path.join(d, "inspect.txt")))["curves"]
+    print("seed %d: %d modifiers, max offset %.1f mm; inner-face RMS %.3f mm (bound 0.6), coverage %.4f, rows %d" %
+          (seed, len(json.load(open(os.path.join(d, "person.json")))["modifiers"]), moved, rms, cov, rows))
+    if not moved >= 2: fails.append("seed %d: the person is the base mesh (%.2f mm)" % (seed, moved))
+    if not rms <= 0.6: fails.append("seed %d: inner-face RMS %.3f mm > 0.6" % (seed, rms))
+    if not cov >= 0.95: fails.append("seed %d: coverage %.4f < 0.95" % (seed, cov))
+    if rows != 48: fails.append("seed %d: %d curve rows, not 46 + 2 margins" % (seed, rows))
+if fails:
+    print("FAIL: " + "; ".join(fails)); sys.exit(1)
+print("ok")
+PY
