@@ -69,6 +69,12 @@ int run_fit(const FitArgs& a) {
   Expected<fit::FitConfig> config = fit::load_fit_config(a.config, a.data_dir);
   if (!config) return fail(config.status());
   const fit::ProgressFn say = progress(a.quiet);
+  if (say && config->layout.resolved) {
+    char b[256];
+    std::snprintf(b, sizeof b, "layout: face scale x %.3f, y %.3f, z %.3f; curves from y %.1f to %.1f mm", config->layout.scale[0],
+                  config->layout.scale[1], config->layout.scale[2], config->top * 1000, config->bottom * 1000);
+    say(b);
+  }
   Expected<fit::SourceData> source = fit::load_source(*config, say);
   if (!source) return fail(source.status());
   Expected<FaceModel> model = fit::fit_face_model(*config, *source, nullptr, say);
@@ -160,9 +166,11 @@ int run_avatar(const AvatarArgs& a) {
   }
   if (!a.renders.empty()) {
     PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "", {}, a.renders + "/avatar-neutral.png"));
-    PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "", {{"AU27", 1.0}}, a.renders + "/avatar-AU27.png"));
+    // The jaw drop: FACS AU27 (mouth stretch, ICT) or AU26 (jaw drop, FACSHuman).
+    const std::string jaw = model->find_descriptor("AU27") || !model->find_descriptor("AU26") ? "AU27" : "AU26";
+    PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "", {{jaw, 1.0}}, a.renders + "/avatar-" + jaw + ".png"));
     PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "happy", {}, a.renders + "/avatar-happy.png"));
-    if (say) say("wrote " + a.renders + "/avatar-{neutral,AU27,happy}.png");
+    if (say) say("wrote " + a.renders + "/avatar-{neutral," + jaw + ",happy}.png");
   }
   return 0;
 }
@@ -252,7 +260,7 @@ void add_avatar_command(CLI::App& app) {
   g_avatar_cmd->add_option("--model", g_avatar.model, "The fitted model (.pdef)")->required();
   g_avatar_cmd->add_option("--out", g_avatar.out, "Avatar file to write (.avatar)")->required();
   g_avatar_cmd->add_option("--data-dir", g_avatar.data_dir, "Folder of the meshes (overrides the config's data_dir)");
-  g_avatar_cmd->add_option("--renders", g_avatar.renders, "Folder for avatar-{neutral,AU27,happy}.png (front, three-quarter)");
+  g_avatar_cmd->add_option("--renders", g_avatar.renders, "Folder for avatar-{neutral,AU27 or AU26,happy}.png (front, three-quarter)");
   g_avatar_cmd->add_flag("--quiet", g_avatar.quiet, "No progress on stderr");
 }
 

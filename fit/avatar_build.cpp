@@ -153,7 +153,7 @@ Expected<std::vector<int>> part_triangles(const FitConfig& config, const SourceD
     if (group < 0) return invalid_argument("the neutral mesh has no group '" + spec.group + "'", spec.name);
   }
   std::vector<char> selected;
-  if (spec.cut) {
+  if (spec.cut || spec.uncut) {
     PDEFACE_ASSIGN_OR_RETURN(const std::vector<int> sel, select_surface(mesh, config.surface));
     selected.assign(size_t(mesh.triangle_count()), 0);
     for (int t : sel) selected[size_t(t)] = 1;
@@ -173,6 +173,7 @@ Expected<std::vector<int>> part_triangles(const FitConfig& config, const SourceD
     }
     if (keep && group >= 0) keep = size_t(t) < mesh.triangle_group.size() && mesh.triangle_group[size_t(t)] == group;
     if (keep && spec.cut) keep = selected[size_t(t)] != 0;
+    if (keep && spec.uncut) keep = selected[size_t(t)] == 0;
     if (keep) tris.push_back(t);
   }
   return tris;
@@ -222,6 +223,7 @@ Expected<AvatarConfig> load_avatar_config(const std::string& path) {
     }
     s.group = p.value("group", "");
     s.cut = p.value("cut", false);
+    s.uncut = p.value("uncut", false);
     if (p.contains("box")) {
       const json& b = p["box"];
       for (const char* key : {"min", "max"}) {

@@ -46,11 +46,11 @@ struct AvatarPartSpec {
   // group): `group` keeps only triangles of that OBJ `g` group; `box` (model frame, m, the
   // nose tip at 0, scaled by the fit config's layout) only triangles with every corner inside;
   // `cut` only the triangles the face selection holds but the openings' cuts removed (the
-  // mouth cavity and the socket pits behind the lids).
+  // mouth cavity and the socket pits behind the lids); `uncut` all but those.
   std::string group;
   bool has_box = false;
   std::array<double, 3> box_min = {0, 0, 0}, box_max = {0, 0, 0};
-  bool cut = false;
+  bool cut = false, uncut = false;
 };
 inline constexpr double kCapLiftM = 0.0001;
 

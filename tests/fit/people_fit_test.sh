@@ -59,7 +59,7 @@ base = verts(sys.argv[2])
 fails = []
 err = open(os.path.join(work, "low.err")).read().strip()
 print("bottom 40 mm below the chin: %s" % err)
-if "curves.bottom" not in err or "vertex 5296" not in err: fails.append("the error names neither curves.bottom nor its landmark")
+if "curves.bottom" not in err or "vertex 747" not in err: fails.append("the error names neither curves.bottom nor its landmark")
 if gzip.open(os.path.join(work, "seed-7/base.obj.gz")).read() != gzip.open(os.path.join(work, "again/base.obj.gz")).read():
     fails.append("seed 7 made two different meshes")
 for seed in (7, 8, 9):
