@@ -2,10 +2,12 @@
 # Rebuilds the bundled models and their reports, byte for byte:
 #   models/ict-thesis.pdef, models/ict-hifi.pdef (ICT-FaceKit), models/makehuman-facs.pdef
 #   (MakeHuman hm08 + FACSHuman), models/<id>.report/{report.json,report.md,*.svg,*.png},
-#   and ict-hifi's avatar companion models/ict-hifi.avatar (head, eyes, teeth, mouth interior
+#   and the avatar companions models/ict-hifi.avatar (head, eyes, teeth, mouth interior
 #   from models/ict.avatar.json) with its renders report/avatar-*.png. ict-thesis has none: a
 #   second bundled avatar (2.5 MB held) would put the server's default memory bound past 96 MB.
-#   makehuman-facs has no avatar: its helper meshes (eyes, teeth, tongue) are not read yet.
+#   makehuman-facs.avatar is built from base.obj's helper groups (eyes, teeth, tongue) and its
+#   body's head (models/makehuman.avatar.json); the server loads it only when that model is
+#   served (it is not among the defaults).
 # usage: scripts/build-models.sh [ICT_DATA_DIR [MAKEHUMAN_DATA_DIR]]
 #   defaults: ../shared/data/ict-facekit and ../shared/data/makehuman-facshuman beside the repo.
 # FACSHuman's targets come as one archive: it is unpacked (with a link to the base mesh) into
@@ -31,16 +33,17 @@ build_one() {  # id data_dir
   rm -rf "$root/models/$1.report"
   "$PDEFACE" report --config "$config" --data-dir "$2" --model "$root/models/$1.pdef" --out "$root/models/$1.report"
 }
-build_avatar() {  # id data_dir
-  "$PDEFACE" avatar --config "$root/models/$1.config.json" --avatar-config "$root/models/ict.avatar.json" \
+build_avatar() {  # id data_dir avatar_config
+  "$PDEFACE" avatar --config "$root/models/$1.config.json" --avatar-config "$root/models/$3" \
     --data-dir "$2" --model "$root/models/$1.pdef" --out "$root/models/$1.avatar" --renders "$root/models/$1.report"
 }
 for id in ict-thesis ict-hifi; do build_one "$id" "$data"; done
-build_avatar ict-hifi "$data"
+build_avatar ict-hifi "$data" ict.avatar.json
 unpacked=$root/build/data/makehuman-facshuman
 rm -rf "$unpacked"
 mkdir -p "$unpacked"
 ln -s "$mh/base.obj.gz" "$unpacked/base.obj.gz"
 tar -xzf "$mh/facshuman-targets.tar.gz" -C "$unpacked"
 build_one makehuman-facs "$unpacked"
+build_avatar makehuman-facs "$unpacked" makehuman.avatar.json
 ls -l "$root"/models/*.pdef "$root"/models/*.avatar
