@@ -3,8 +3,11 @@
 
 usage: people.py WORK FIRST_SEED N
 Columns (mm unless stated): neutral RMS source->PDE over the whole inner face (every inner-face
-vertex, occluded too) and PDE->source; normal error median / p95 (deg); AU26 at weight 1,
-the PDE->source max against the goal (3 mm); folded triangles (worst subject); model bytes.
+vertex, occluded too), split into the vertices a front ray sees and the occluded ones (nostril
+interiors, the lips' inner surface: a sheet seen from the front cannot reach them), and
+PDE->source; normal error median / p95 (deg); AU26 at weight 1,
+the PDE->source max against the goal (3 mm) and where it is (model frame: x right, y up
+from the nose tip); folded triangles (worst subject); model bytes.
 A person whose fit failed is listed with the error's last line.
 """
 import json
@@ -13,7 +16,7 @@ import statistics
 import sys
 
 work, first, n = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-cols = ["inner_s2p", "inner_p2s", "nerr_med", "nerr_p95", "au26_max", "folds", "bytes"]
+cols = ["inner_s2p", "visible", "occluded", "inner_p2s", "nerr_med", "nerr_p95", "au26_max", "folds", "bytes"]
 goal = {"inner_s2p": 0.5, "au26_max": 3.0, "folds": 0}
 rows, failed = [], []
 for seed in range(first, first + n):
@@ -33,7 +36,11 @@ for seed in range(first, first + n):
     rows.append({
         "seed": seed,
         "inner_s2p": j["inner_face"]["source_to_pde_all"]["rms_mm"],
+        "visible": j["inner_face"]["source_to_pde_visible"]["rms_mm"],
+        "occluded": j["inner_face"]["source_to_pde_occluded"]["rms_mm"],
+        "occluded_n": j["inner_face"]["occluded"],
         "inner_p2s": j["inner_face"]["pde_to_source_all"]["rms_mm"],
+        "au26_at": au26["pde_to_source_all"]["max_at_mm"],
         "nerr_med": j["normal_error"]["median"],
         "nerr_p95": j["normal_error"]["p95"],
         "au26_max": au26["pde_to_source_all"]["max_mm"],
@@ -43,11 +50,14 @@ for seed in range(first, first + n):
         "mods": len(mods),
     })
 print("people fitted: %d of %d (seeds %d-%d)" % (len(rows), n, first, first + n - 1))
-print("%6s %9s %9s %8s %8s %8s %6s %6s  %s" % ("seed", "inner s2p", "inner p2s", "nerr med", "nerr p95", "AU26 max",
-                                             "folds", "bytes", "worst fold"))
+print("%6s %9s %7s %13s %9s %8s %8s %8s %-20s %5s %6s  %s" % (
+    "seed", "inner s2p", "visible", "occluded (n)", "inner p2s", "nerr med", "nerr p95", "AU26 max", "AU26 max at (mm)",
+    "folds", "bytes", "worst fold"))
 for r in rows:
-    print("%6d %9.3f %9.3f %8.2f %8.2f %8.2f %6d %6d  %s" % (r["seed"], r["inner_s2p"], r["inner_p2s"], r["nerr_med"],
-                                                           r["nerr_p95"], r["au26_max"], r["folds"], r["bytes"], r["folds_at"]))
+    at = "(%.0f, %.0f, %.0f)" % tuple(r["au26_at"])
+    print("%6d %9.3f %7.3f %7.3f (%3d) %9.3f %8.2f %8.2f %8.2f %-20s %5d %6d  %s" % (
+        r["seed"], r["inner_s2p"], r["visible"], r["occluded"], r["occluded_n"], r["inner_p2s"], r["nerr_med"],
+        r["nerr_p95"], r["au26_max"], at, r["folds"], r["bytes"], r["folds_at"]))
 for seed, err in failed:
     print("%6d failed: %s" % (seed, err))
 if rows:

@@ -679,7 +679,8 @@ class MarginPoints {
 
 // The error of curve i (0-based) that no ray meets: which curve, where its height came from,
 // and the height range the face surface covers.
-Status missed_curve(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config, int i, double y) {
+Status missed_curve(const MeshBvh& bvh, const std::vector<int>& ids, const FitConfig& config,
+                    const std::vector<int>& split_curves, int i, double y) {
   const int n = config.curves;
   double y_lo = 1e30, y_hi = -1e30;
   for (size_t k = 0; k < ids.size(); ++k) {
@@ -699,6 +700,13 @@ Status missed_curve(const MeshBvh& bvh, const std::vector<int>& ids, const FitCo
     field = "curves.top";
   } else if (i == n - 1) {
     which += " (the last, " + config.bottom_origin + ")";
+    field = "curves.bottom";
+  } else if (split_curves.empty() || i < split_curves.front()) {
+    // Between the top and the first opening's curve (or the bottom): the blend holds the top.
+    which += " (below the first, " + config.top_origin + ")";
+    field = "curves.top";
+  } else if (i > split_curves.back()) {
+    which += " (between the last opening's split curve and the last curve, " + config.bottom_origin + ")";
     field = "curves.bottom";
   }
   std::string why = " (after surface_groups, surface_box and the openings' cuts)";
@@ -732,7 +740,7 @@ Status curve_extents(const MeshBvh& bvh, const std::vector<int>& ids, const FitC
         hi = std::max(hi, s);
       }
     }
-    if (!(lo < hi)) return missed_curve(bvh, ids, config, i, fn[size_t(i)].at(0));
+    if (!(lo < hi)) return missed_curve(bvh, ids, config, split_curves, i, fn[size_t(i)].at(0));
     raw_left[size_t(i)] = std::max(lo, -config.half_width_max);
     raw_right[size_t(i)] = std::min(hi, config.half_width_max);
   }
