@@ -50,6 +50,15 @@ for seed in range(first, first + n):
         "mods": len(mods),
     })
 print("people fitted: %d of %d (seeds %d-%d)" % (len(rows), n, first, first + n - 1))
+frozen = []
+for seed in range(first, first + n):
+    p = os.path.join(work, "seed-%d" % seed, "frozen.err")
+    if os.path.exists(p) and open(p).read().strip():
+        frozen.append((seed, open(p).read().strip().splitlines()[-1]))
+if os.path.exists(os.path.join(work, "frozen.config.json")):
+    print("the same config with its layout frozen in the base mesh's metres: %d of %d fit" % (n - len(frozen), n))
+    for seed, err in frozen:
+        print("  %d: %s" % (seed, err[:160]))
 print("%6s %9s %7s %13s %9s %8s %8s %8s %-20s %5s %6s  %s" % (
     "seed", "inner s2p", "visible", "occluded (n)", "inner p2s", "nerr med", "nerr p95", "AU26 max", "AU26 max at (mm)",
     "folds", "bytes", "worst fold"))

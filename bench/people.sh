@@ -26,11 +26,29 @@ modifiers=$root/build/data/makehuman-modifiers
 [ -d "$modifiers/targets" ] || { mkdir -p "$modifiers" && tar -xzf "$mods/modifiers.tar.gz" -C "$modifiers"; }
 config=${CONFIG:-$root/models/makehuman-facs.config.json}
 mkdir -p "$work"
+# Side by side: the same config with its layout frozen in metres (every landmark length at its
+# value on the base mesh, no scaling), the way the config was written before it had a layout.
+frozen=$work/frozen.config.json
+python3 - "$config" "$mh/base.obj.gz" "$frozen" <<'PY'
+import gzip, json, sys
+c = json.load(open(sys.argv[1]))
+v = [tuple(float(x) * c["units"] for x in l.split()[1:4]) for l in gzip.open(sys.argv[2], "rt") if l.startswith("v ")]
+tip = v[c["landmarks"]["nose_tip"]]
+def freeze(x, axis):
+    return v[x["vertex"]][axis] - tip[axis] + x["offset"] if isinstance(x, dict) else x
+for key in ("top", "bottom"):
+    c["curves"][key] = freeze(c["curves"][key], 1)
+for key in ("min", "max"):
+    c["surface_box"][key] = [freeze(x, k) for k, x in enumerate(c["surface_box"][key])]
+c.pop("layout", None)
+json.dump(c, open(sys.argv[3], "w"), indent=1)
+PY
 for ((seed = first; seed < first + n; ++seed)); do
   d=$work/seed-$seed
   rm -rf "$d"
   "$PDEFACE" people --base "$mh/base.obj.gz" --modifiers "$modifiers/targets" --seed "$seed" --count "$count" \
     --shapes "$facs" --out "$d" > /dev/null
+  "$PDEFACE" fit --quiet --config "$frozen" --data-dir "$d" --out "$d/frozen.pdef" 2> "$d/frozen.err" || true
   start=$(date +%s.%N)
   if "$PDEFACE" fit --quiet --config "$config" --data-dir "$d" --out "$d/model.pdef" 2> "$d/fit.err" &&
      "$PDEFACE" report --quiet --config "$config" --data-dir "$d" --model "$d/model.pdef" --out "$d/report" 2> "$d/report.err"; then
