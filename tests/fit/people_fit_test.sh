@@ -48,6 +48,15 @@ for seed in 7 8 9; do
   "$PDEFACE" inspect "$d/ci.pdef" > "$d/inspect.txt"
 done
 "$PDEFACE" people --base "$data/base.obj.gz" --modifiers "$work/modifiers/targets" --seed 7 --out "$work/again" > /dev/null
+# Bad input: a clear error naming the culprit, exit status 2.
+if "$PDEFACE" people --base "$data/base.obj.gz" --modifiers "$work/none" --out "$work/bad" 2> "$work/bad.err"; then
+  echo "FAIL: people made a person from a missing modifier folder"; exit 1
+fi
+grep -q "$work/none" "$work/bad.err" || { echo "FAIL: the error does not name the folder: $(cat "$work/bad.err")"; exit 1; }
+if "$PDEFACE" people --base "$data/base.obj.gz" --modifiers "$work/modifiers/targets" --count 0 --out "$work/bad" 2> "$work/bad.err"; then
+  echo "FAIL: people accepted --count 0"; exit 1
+fi
+grep -q -- "--count" "$work/bad.err" || { echo "FAIL: the error does not name --count: $(cat "$work/bad.err")"; exit 1; }
 if "$PDEFACE" fit --quiet --config "$work/low.config.json" --data-dir "$work/seed-7" --out "$work/low.pdef" 2> "$work/low.err"; then
   echo "FAIL: a bottom curve 40 mm below the chin fitted"; exit 1
 fi

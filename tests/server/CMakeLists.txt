@@ -59,7 +59,7 @@ add_test(NAME server.avatar
           bash ${CMAKE_CURRENT_SOURCE_DIR}/avatar_test.sh ${CMAKE_CURRENT_BINARY_DIR}/avatar)
 set_tests_properties(server.avatar PROPERTIES TIMEOUT 180)
 
-# The bundled makehuman-facs avatar (issue 26): part=avatar from the server and the CLI, the
+# The bundled makehuman-facs avatar: part=avatar from the server and the CLI, the
 # same bytes, its parts and rig targets, the Khronos validator.
 add_test(NAME server.makehuman_avatar
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE_SERVER=$<TARGET_FILE:pdeface-server> PDEFACE=$<TARGET_FILE:pdeface>
