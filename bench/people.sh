@@ -5,7 +5,8 @@
 # at weights 0.3-1.0, picked by its seed (`pdeface people`); FACSHuman's targets apply to it.
 # usage: bench/people.sh [N [FIRST_SEED [COUNT]]]   (defaults 20, 1001, 14)
 #   PDEFACE = the binary (default build/cli/pdeface); WORK = output folder (default build/people);
-#   CONFIG = another fit config to compare (default the bundled one).
+#   CONFIG = another fit config to compare (default the bundled one); FIT_ONLY=1 fits without
+#   reports and prints, per person, whether it fitted and its bytes (seconds a person).
 # Each person takes one fit and one report (minutes on one core): run it under nice.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -49,6 +50,14 @@ for ((seed = first; seed < first + n; ++seed)); do
   "$PDEFACE" people --base "$mh/base.obj.gz" --modifiers "$modifiers/targets" --seed "$seed" --count "$count" \
     --shapes "$facs" --out "$d" > /dev/null
   "$PDEFACE" fit --quiet --config "$frozen" --data-dir "$d" --out "$d/frozen.pdef" 2> "$d/frozen.err" || true
+  if [ -n "${FIT_ONLY:-}" ]; then
+    if "$PDEFACE" fit --quiet --config "$config" --data-dir "$d" --out "$d/model.pdef" 2> "$d/fit.err"; then
+      echo "seed $seed: fitted, $(wc -c < "$d/model.pdef") B; frozen metres: $([ -s "$d/frozen.err" ] && echo stopped || echo fitted)"
+    else
+      echo "seed $seed: failed: $(tail -1 "$d/fit.err")"
+    fi
+    continue
+  fi
   start=$(date +%s.%N)
   if "$PDEFACE" fit --quiet --config "$config" --data-dir "$d" --out "$d/model.pdef" 2> "$d/fit.err" &&
      "$PDEFACE" report --quiet --config "$config" --data-dir "$d" --model "$d/model.pdef" --out "$d/report" 2> "$d/report.err"; then
@@ -57,4 +66,4 @@ for ((seed = first; seed < first + n; ++seed)); do
     echo "seed $seed: failed: $(cat "$d/fit.err" "$d/report.err" 2> /dev/null | tail -1)" >&2
   fi
 done
-python3 "$root/bench/people.py" "$work" "$first" "$n"
+[ -n "${FIT_ONLY:-}" ] || python3 "$root/bench/people.py" "$work" "$first" "$n"
