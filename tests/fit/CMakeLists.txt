@@ -7,6 +7,7 @@ add_executable(pdeface_fit_tests
   fit_render_test.cpp
   fit_closed_mesh_test.cpp
   fit_opening_gaps_test.cpp
+  fit_layout_test.cpp
 )
 target_compile_options(pdeface_fit_tests PRIVATE ${PDEFACE_WARNINGS})
 target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data"
@@ -35,3 +36,12 @@ add_test(NAME fit.makehuman
           bash ${CMAKE_CURRENT_SOURCE_DIR}/makehuman_fit_test.sh ${PDEFACE_SOURCE_DIR}
           ${PDEFACE_SOURCE_DIR}/../shared/data/makehuman-facshuman ${CMAKE_CURRENT_BINARY_DIR}/makehuman)
 set_tests_properties(fit.makehuman PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# Three generated people (pdeface people, MakeHuman's face modifiers) fitted by the bundled
+# MakeHuman config at a small resolution: skipped (77) where the data is absent.
+add_test(NAME fit.people
+  COMMAND ${CMAKE_COMMAND} -E env PDEFACE=$<TARGET_FILE:pdeface>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/people_fit_test.sh ${PDEFACE_SOURCE_DIR}
+          ${PDEFACE_SOURCE_DIR}/../shared/data/makehuman-facshuman ${PDEFACE_SOURCE_DIR}/../shared/data/makehuman-modifiers
+          ${CMAKE_CURRENT_BINARY_DIR}/people)
+set_tests_properties(fit.people PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
