@@ -8,7 +8,12 @@
 //   ours_glb_us, ours_glb_bytes              write_gltf with Draco, median
 //   ref_encode_us, ref_drc_bytes             Google's Draco encoder on the mesh read back from
 //                                            the OBJ by draco's own reader (what draco_encoder
-//                                            does), same quantization and speed, median
+//                                            does), same quantization and speed, median; timed
+//                                            in turn with ours_encode_us (the OBJ's text rounds
+//                                            the floats: the same size, other bytes)
+//   ref_same_mesh_encode_us, same_bytes      Google's encoder alone on a draco::Mesh it filled
+//                                            from our very floats (set-up not timed), in the same
+//                                            rounds; same_bytes 1: its bitstream is ours
 //   plain_glb_bytes, obj_bytes
 //
 //   pdeface_encode_probe [--model FILE] [--au NAME=W]... [--speed S] [--qp B] [--qn B] [--qt B]
@@ -20,7 +25,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>  // draco/io headers need it first
@@ -51,6 +59,48 @@ double median_us(int repeat, F&& f) {
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
+}
+
+// Medians of the functions timed in turn (one of each per round): a fair comparison on a
+// machine whose load changes while it runs.
+std::vector<double> median_rounds_us(int repeat, const std::vector<std::function<void()>>& fs) {
+  std::vector<std::vector<double>> t(fs.size());
+  for (const auto& f : fs) f();  // warm-up
+  for (int i = 0; i < repeat; ++i) {
+    for (size_t k = 0; k < fs.size(); ++k) {
+      const auto a = Clock::now();
+      fs[k]();
+      t[k].push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+    }
+  }
+  std::vector<double> out;
+  for (auto& v : t) {
+    std::sort(v.begin(), v.end());
+    out.push_back(v[v.size() / 2]);
+  }
+  return out;
+}
+
+// Google's own way of filling a draco::Mesh (what its readers do: one SetAttributeValue per
+// point), from our mesh's floats: the reference for the encoder alone on the very same numbers.
+std::unique_ptr<draco::Mesh> reference_mesh(const pdeface::Mesh& m) {
+  auto dm = std::make_unique<draco::Mesh>();
+  const uint32_t n = uint32_t(m.vertex_count());
+  dm->set_num_points(n);
+  auto add = [&](draco::GeometryAttribute::Type type, const std::vector<float>& data, int dims) {
+    draco::GeometryAttribute ga;
+    ga.Init(type, nullptr, uint8_t(dims), draco::DT_FLOAT32, false, sizeof(float) * size_t(dims), 0);
+    draco::PointAttribute* pa = dm->attribute(dm->AddAttribute(ga, true, n));
+    for (uint32_t p = 0; p < n; ++p) pa->SetAttributeValue(draco::AttributeValueIndex(p), &data[size_t(dims) * p]);
+  };
+  add(draco::GeometryAttribute::POSITION, m.positions, 3);
+  add(draco::GeometryAttribute::NORMAL, m.normals, 3);
+  add(draco::GeometryAttribute::TEX_COORD, m.uvs, 2);
+  for (size_t t = 0; t < m.triangle_count(); ++t) {
+    dm->AddFace({draco::PointIndex(m.indices[3 * t]), draco::PointIndex(m.indices[3 * t + 1]),
+                 draco::PointIndex(m.indices[3 * t + 2])});
+  }
+  return dm;
 }
 
 [[noreturn]] void die(const std::string& msg) {
@@ -115,7 +165,7 @@ int main(int argc, char** argv) {
   });
 
   std::string drc, glb;
-  const double enc_us = median_us(repeat, [&] { drc = pdeface::encode_draco(mesh, draco).value(); });
+  drc = pdeface::encode_draco(mesh, draco).value();
   // What a client pays: draco::Decoder on our bitstream (the wasm decoder in a browser is slower).
   const double dec_us = median_us(repeat, [&] {
     draco::DecoderBuffer in;
@@ -152,11 +202,21 @@ int main(int argc, char** argv) {
                                        ? draco::MESH_PREDICTION_GEOMETRIC_NORMAL
                                        : draco::PREDICTION_DIFFERENCE);
   size_t ref_bytes = 0;
-  const double ref_us = median_us(repeat, [&] {
-    draco::EncoderBuffer buffer;
-    if (!enc.EncodeMeshToBuffer(*ref_mesh.value(), &buffer).ok()) die("reference encode failed");
-    ref_bytes = buffer.size();
-  });
+  std::string same_mesh_drc;
+  const std::unique_ptr<draco::Mesh> same_mesh = reference_mesh(mesh);
+  const std::vector<double> us = median_rounds_us(
+      repeat, {[&] { drc = pdeface::encode_draco(mesh, draco).value(); },
+               [&] {
+                 draco::EncoderBuffer buffer;
+                 if (!enc.EncodeMeshToBuffer(*ref_mesh.value(), &buffer).ok()) die("reference encode failed");
+                 ref_bytes = buffer.size();
+               },
+               [&] {
+                 draco::EncoderBuffer buffer;
+                 if (!enc.EncodeMeshToBuffer(*same_mesh, &buffer).ok()) die("reference encode failed");
+                 same_mesh_drc.assign(buffer.data(), buffer.size());
+               }});
+  const double enc_us = us[0], ref_us = us[1], same_us = us[2];
 
   std::printf("model %s\n", model.id.c_str());
   std::printf("mesh_vertices %zu\nmesh_triangles %zu\n", mesh.vertex_count(), mesh.triangle_count());
@@ -168,6 +228,7 @@ int main(int argc, char** argv) {
   std::printf("ours_decode_us %.1f\n", dec_us);
   std::printf("ours_glb_us %.1f\nours_glb_bytes %zu\n", glb_us, glb.size());
   std::printf("ref_encode_us %.1f\nref_drc_bytes %zu\n", ref_us, ref_bytes);
+  std::printf("ref_same_mesh_encode_us %.1f\nsame_bytes %d\n", same_us, int(drc == same_mesh_drc));
   std::printf("plain_glb_bytes %zu\nobj_bytes %zu\n", plain.size(), obj.size());
   return 0;
 }
