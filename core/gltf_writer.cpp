@@ -16,7 +16,7 @@ using ojson = nlohmann::ordered_json;
 
 namespace {
 
-constexpr int kFloat = 5126, kUint16 = 5123, kUint32 = 5125;
+constexpr int kFloat = 5126, kUint16 = 5123, kUint32 = 5125, kInt8 = 5120, kInt16 = 5122;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 
 void pad_to_4(std::string& s, char fill) {
@@ -132,8 +132,9 @@ class ViewBuilder {
 
   // `bytes` of elements `stride` bytes each; `target` 0 for none; `vertex_stride` puts
   // byteStride on the parent view (vertex attributes only).
+  // `filter` (meshopt only): the extension's filter the data were encoded with, or null.
   Expected<int> add(const void* data, size_t bytes, size_t stride, int target, MeshoptMode mode,
-                    bool vertex_stride) {
+                    bool vertex_stride, const char* filter = nullptr) {
     if (!meshopt_) {
       ojson v{{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", bytes}};
       if (target) v["target"] = target;
@@ -169,6 +170,7 @@ class ViewBuilder {
               {"byteStride", stride},
               {"mode", mode == MeshoptMode::kAttributes ? "ATTRIBUTES" : "TRIANGLES"},
               {"count", count}};
+    if (filter) ext["filter"] = filter;
     bin_ += encoded;
     pad_to_4(bin_, '\0');
     ojson v{{"buffer", 1}, {"byteOffset", fallback_bytes_}, {"byteLength", bytes}};
@@ -363,6 +365,166 @@ Expected<ojson> add_morph_targets(size_t n, const GltfOptions& options, ViewBuil
   return targets;
 }
 
+// KHR_mesh_quantization's grid of positions and position deltas (GltfOptions::quantize):
+// value = offset + step * q for the base, step * q for a delta, q a 16-bit integer.
+struct PositionGrid {
+  double offset[3] = {0, 0, 0};
+  double step = 0;  // metres; 0: no grid fits (positions stay float)
+};
+
+// The step is 1/8191 (14 bits) of the larger of the base's half extent and the largest delta
+// component, refined to 15 and 16 bits while half of it exceeds kQuantizedPositionErrorM.
+PositionGrid position_grid(const std::vector<float>& positions, const std::vector<MorphTarget>& targets) {
+  PositionGrid g;
+  double lo[3], hi[3];
+  for (int d = 0; d < 3; ++d) lo[d] = hi[d] = positions[size_t(d)];
+  for (size_t i = 0; i < positions.size(); ++i) {
+    lo[i % 3] = std::min(lo[i % 3], double(positions[i]));
+    hi[i % 3] = std::max(hi[i % 3], double(positions[i]));
+  }
+  double range = 0;
+  for (int d = 0; d < 3; ++d) {
+    g.offset[d] = 0.5 * (lo[d] + hi[d]);
+    range = std::max(range, 0.5 * (hi[d] - lo[d]));
+  }
+  for (const MorphTarget& t : targets) {
+    for (float v : t.positions) range = std::max(range, double(std::abs(v)));
+  }
+  range = std::max(range, 1e-6);
+  for (int bits = 14; bits <= 16; ++bits) {
+    g.step = range / double((1 << (bits - 1)) - 1);
+    if (g.step / 2 <= kQuantizedPositionErrorM) return g;
+  }
+  g.step = 0;
+  return g;
+}
+
+// 3 floats per element as 16-bit grid integers, 4 per element (the fourth 0: glTF strides are
+// multiples of 4); `offset` false for deltas. Writes min and max (integers) into `acc`.
+std::vector<int16_t> grid_values(const std::vector<float>& data, const PositionGrid& g, bool offset, ojson& acc) {
+  const size_t n = data.size() / 3;
+  std::vector<int16_t> q(4 * n, 0);
+  int lo[3] = {32767, 32767, 32767}, hi[3] = {-32767, -32767, -32767};
+  for (size_t v = 0; v < n; ++v) {
+    for (int d = 0; d < 3; ++d) {
+      const double x = (double(data[3 * v + size_t(d)]) - (offset ? g.offset[d] : 0.0)) / g.step;
+      const int i = int(std::clamp(std::lround(x), -32767L, 32767L));
+      q[4 * v + size_t(d)] = int16_t(i);
+      lo[d] = std::min(lo[d], i);
+      hi[d] = std::max(hi[d], i);
+    }
+  }
+  if (n == 0) lo[0] = lo[1] = lo[2] = hi[0] = hi[1] = hi[2] = 0;
+  acc["min"] = {lo[0], lo[1], lo[2]};
+  acc["max"] = {hi[0], hi[1], hi[2]};
+  return q;
+}
+
+// 3 floats per element as 8-bit normalized integers (clamped to [-1, 1]), 4 per element.
+std::vector<int8_t> snorm8_values(const std::vector<float>& data) {
+  const size_t n = data.size() / 3;
+  std::vector<int8_t> q(4 * n, 0);
+  for (size_t v = 0; v < n; ++v) {
+    for (int d = 0; d < 3; ++d) {
+      q[4 * v + size_t(d)] = int8_t(std::lround(std::clamp(double(data[3 * v + size_t(d)]), -1.0, 1.0) * 127.0));
+    }
+  }
+  return q;
+}
+
+// The base mesh quantized (accessors 0-3); returns the primitive.
+Expected<ojson> add_quantized_base(const Mesh& mesh, const PositionGrid& g, ViewBuilder& vb, ojson& accessors) {
+  const size_t n = mesh.vertex_count();
+  const auto attr = MeshoptMode::kAttributes;
+  ojson pos;
+  if (g.step > 0) {
+    pos = accessor(kInt16, n, "VEC3");
+    const std::vector<int16_t> q = grid_values(mesh.positions, g, true, pos);
+    PDEFACE_ASSIGN_OR_RETURN(const int view, vb.add(q.data(), q.size() * 2, 8, kArrayBuffer, attr, true));
+    pos["bufferView"] = view;
+  } else {
+    pos = accessor(kFloat, n, "VEC3");
+    pos["min"] = min_max(mesh.positions, 3, false);
+    pos["max"] = min_max(mesh.positions, 3, true);
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, pos, mesh.positions.data(), mesh.positions.size() * 4, 12, kArrayBuffer, attr));
+  }
+  ojson nrm = accessor(kInt8, n, "VEC3");
+  nrm["normalized"] = true;
+  {
+    std::vector<float> four(4 * n, 0.0f);
+    for (size_t v = 0; v < n; ++v) std::copy_n(&mesh.normals[3 * v], 3, &four[4 * v]);
+    std::vector<int8_t> q(4 * n);
+    meshopt_encodeFilterOct(q.data(), n, 4, 8, four.data());
+    PDEFACE_ASSIGN_OR_RETURN(const int view, vb.add(q.data(), q.size(), 4, kArrayBuffer, attr, true, "OCTAHEDRAL"));
+    nrm["bufferView"] = view;
+  }
+  ojson tex;
+  if (std::all_of(mesh.uvs.begin(), mesh.uvs.end(), [](float u) { return u >= 0.0f && u <= 1.0f; })) {
+    tex = accessor(kUint16, n, "VEC2");
+    tex["normalized"] = true;
+    std::vector<uint16_t> q(2 * n);
+    for (size_t i = 0; i < 2 * n; ++i) {
+      const unsigned u = unsigned(std::lround(double(mesh.uvs[i]) * 4095.0));  // 12 bits, replicated to 16
+      q[i] = uint16_t(u << 4 | u >> 8);
+    }
+    PDEFACE_ASSIGN_OR_RETURN(const int view, vb.add(q.data(), q.size() * 2, 4, kArrayBuffer, attr, true));
+    tex["bufferView"] = view;
+  } else {
+    tex = accessor(kFloat, n, "VEC2");
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, tex, mesh.uvs.data(), mesh.uvs.size() * 4, 8, kArrayBuffer, attr));
+  }
+  const bool small_indices = n <= 65535;
+  ojson idx = accessor(small_indices ? kUint16 : kUint32, mesh.indices.size(), "SCALAR");
+  if (small_indices) {
+    std::vector<uint16_t> i16(mesh.indices.begin(), mesh.indices.end());
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, idx, i16.data(), i16.size() * 2, 2, kElementArrayBuffer, MeshoptMode::kTriangles));
+  } else {
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, idx, mesh.indices.data(), mesh.indices.size() * 4, 4, kElementArrayBuffer,
+                                     MeshoptMode::kTriangles));
+  }
+  for (ojson* a : {&pos, &nrm, &tex, &idx}) accessors.push_back(std::move(*a));
+  return ojson{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}, {"indices", 3}, {"material", 0}, {"mode", 4}};
+}
+
+// Morph targets quantized (dense); returns primitive.targets. `consumed` as add_morph_targets.
+Expected<ojson> add_quantized_targets(size_t n, const GltfOptions& options, const PositionGrid& g, ViewBuilder& vb,
+                                      ojson& accessors, std::vector<MorphTarget>* consumed) {
+  ojson targets = ojson::array();
+  for (size_t ti = 0; ti < options.targets.size(); ++ti) {
+    const MorphTarget& t = options.targets[ti];
+    ojson tp;
+    if (g.step > 0) {
+      tp = accessor(kInt16, n, "VEC3");
+      const std::vector<int16_t> q = grid_values(t.positions, g, false, tp);
+      PDEFACE_ASSIGN_OR_RETURN(const int view, vb.add(q.data(), q.size() * 2, 8, kArrayBuffer, MeshoptMode::kAttributes, true));
+      tp["bufferView"] = view;
+    } else {
+      tp = accessor(kFloat, n, "VEC3");
+      tp["min"] = min_max(t.positions, 3, false);
+      tp["max"] = min_max(t.positions, 3, true);
+      PDEFACE_RETURN_IF_ERROR(
+          add_view(vb, tp, t.positions.data(), t.positions.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+    }
+    ojson entry{{"POSITION", accessors.size()}};
+    accessors.push_back(tp);
+    if (!t.normals.empty()) {
+      ojson tn = accessor(kInt8, n, "VEC3");
+      tn["normalized"] = true;
+      const std::vector<int8_t> q = snorm8_values(t.normals);
+      PDEFACE_ASSIGN_OR_RETURN(const int view, vb.add(q.data(), q.size(), 4, kArrayBuffer, MeshoptMode::kAttributes, true));
+      tn["bufferView"] = view;
+      entry["NORMAL"] = accessors.size();
+      accessors.push_back(tn);
+    }
+    targets.push_back(entry);
+    if (consumed) {
+      std::vector<float>().swap((*consumed)[ti].positions);
+      std::vector<float>().swap((*consumed)[ti].normals);
+    }
+  }
+  return targets;
+}
+
 // The animation's key times as an accessor (with the min and max glTF requires of a sampler's
 // input); returns its index.
 Expected<size_t> add_key_times(const WeightsAnimation& a, ViewBuilder& vb, ojson& accessors) {
@@ -411,12 +573,17 @@ void add_data(ojson& gltf, ojson animations, ojson accessors, ViewBuilder& vb, b
 
 // The glTF document around the primitive: asset, extensions, scene, node, mesh (weights and
 // extras), material, animations, accessors, views and buffers.
-ojson gltf_document(const GltfOptions& options, ojson prim, ojson animations, ojson accessors, ViewBuilder& vb) {
+// `grid` (may be null): the quantized positions' grid, put on the node.
+ojson gltf_document(const GltfOptions& options, ojson prim, ojson animations, ojson accessors, ViewBuilder& vb,
+                    const PositionGrid* grid) {
   ojson gltf;
   gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
   if (options.draco) {
     gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
     gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  } else if (options.meshopt && options.quantize) {
+    gltf["extensionsUsed"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+    gltf["extensionsRequired"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
   } else if (options.meshopt) {
     // No uncompressed copy is stored, so loaders must support the extension.
     gltf["extensionsUsed"] = {"EXT_meshopt_compression"};
@@ -425,6 +592,10 @@ ojson gltf_document(const GltfOptions& options, ojson prim, ojson animations, oj
   gltf["scene"] = 0;
   gltf["scenes"] = {{{"nodes", {0}}}};
   gltf["nodes"] = {{{"mesh", 0}, {"name", options.mesh_name}}};
+  if (grid && grid->step > 0) {
+    gltf["nodes"][0]["translation"] = {grid->offset[0], grid->offset[1], grid->offset[2]};
+    gltf["nodes"][0]["scale"] = {grid->step, grid->step, grid->step};
+  }
   ojson m{{"name", options.mesh_name}, {"primitives", {std::move(prim)}}};
   if (!options.targets.empty()) {
     ojson weights = ojson::array();
@@ -481,15 +652,30 @@ Expected<std::string> write_gltf_impl(const Mesh& mesh, const GltfOptions& optio
   ViewBuilder vb(options.meshopt);
   reserve_plain_buffer(vb, mesh, options);
   ojson accessors = ojson::array();
-  PDEFACE_ASSIGN_OR_RETURN(ojson prim, add_base_mesh(mesh, options, vb, accessors));
+  if (options.quantize && (!options.meshopt || options.draco)) {
+    return invalid_argument("quantization is written with meshopt compression only", "compression");
+  }
+  std::optional<PositionGrid> grid;
+  if (options.quantize) grid = position_grid(mesh.positions, options.targets);
+  ojson prim;
+  if (grid) {
+    PDEFACE_ASSIGN_OR_RETURN(prim, add_quantized_base(mesh, *grid, vb, accessors));
+  } else {
+    PDEFACE_ASSIGN_OR_RETURN(prim, add_base_mesh(mesh, options, vb, accessors));
+  }
   if (!options.targets.empty()) {
-    PDEFACE_ASSIGN_OR_RETURN(prim["targets"], add_morph_targets(n, options, vb, accessors, consumed));
+    if (grid) {
+      PDEFACE_ASSIGN_OR_RETURN(prim["targets"], add_quantized_targets(n, options, *grid, vb, accessors, consumed));
+    } else {
+      PDEFACE_ASSIGN_OR_RETURN(prim["targets"], add_morph_targets(n, options, vb, accessors, consumed));
+    }
   }
   ojson animations;
   if (options.animation) {
     PDEFACE_ASSIGN_OR_RETURN(animations, add_animation(*options.animation, vb, accessors));
   }
-  const ojson gltf = gltf_document(options, std::move(prim), std::move(animations), std::move(accessors), vb);
+  const ojson gltf = gltf_document(options, std::move(prim), std::move(animations), std::move(accessors), vb,
+                                   grid ? &*grid : nullptr);
   if (!options.binary) return gltf.dump();
   return pack_glb(gltf, std::move(vb.bin()));
 }

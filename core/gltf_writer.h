@@ -39,6 +39,10 @@ enum class NormalPrediction {
 // 59.8 KB) and 6 % smaller than speed 3 (53.9 KB), for about 1.5 x the encode time of speed 7
 // and less than speed 3's. Speeds 5..7 give the same bytes; 8..10 switch positions to a weaker
 // predictor and grow the output by half (bench/core_bench.cpp BM_DracoEncode).
+// The largest error quantize (GltfOptions, SceneOptions) gives a position or a position delta:
+// half the grid step at most, metres.
+inline constexpr double kQuantizedPositionErrorM = 1e-5;
+
 struct DracoOptions {
   int position_bits = 14;  // 1..kMaxDracoBits
   int normal_bits = 10;    // 2..kMaxDracoBits
@@ -78,6 +82,16 @@ struct GltfOptions {
   // EXT_meshopt_compression on every buffer view (lossless: the float data decode bit-exact),
   // required, no uncompressed fallback. Exclusive with draco.
   bool meshopt = false;
+  // With meshopt and no Draco: KHR_mesh_quantization (then required too), the attributes as
+  // glTF-Transform's `meshopt` (level high) stores them. Positions and position deltas: 16-bit
+  // integers on one grid (the node's translation and scale put them back in metres) whose
+  // step s is 1/8191 of the larger of the base's half extent and the largest delta component,
+  // refined (15, 16 bits) while s/2 > 0.01 mm: each position and each delta is within
+  // kQuantizedPositionErrorM (0.01 mm) of its float, a mesh at one target's weight 1 within
+  // 0.02 mm. Normals: octahedral, 8 bits (meshopt's OCTAHEDRAL filter); normal deltas 8-bit
+  // normalized (clamped to [-1, 1]); texture coordinates 12 bits in 16-bit normalized
+  // integers (float when outside [0, 1]); targets written dense.
+  bool quantize = false;
   std::string mesh_name = "pdeface";
   // Put in mesh.extras (for example {"pdeface": {"model": ..., "aus": {...}}}); null for none.
   // With morph targets it must be null or an object; "targetNames" is added to it.

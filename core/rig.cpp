@@ -276,6 +276,7 @@ GltfOptions rig_gltf_options(const RigWriteOptions& options, const WeightsAnimat
   o.binary = options.binary;
   o.draco = false;
   o.meshopt = options.meshopt;
+  o.quantize = options.quantize;
   o.mesh_name = options.mesh_name;
   o.extras = options.extras;
   if (animation) o.animation = *animation;

@@ -122,10 +122,13 @@ class RigTargetSolver {
 };
 
 // How a rig is written. Draco cannot carry morph targets, so the choice is plain float32
-// buffers or EXT_meshopt_compression (lossless here; then a required extension).
+// buffers or EXT_meshopt_compression (a required extension), lossless or quantized.
 struct RigWriteOptions {
   bool binary = true;    // .glb; false: .gltf with an embedded buffer
   bool meshopt = false;  // EXT_meshopt_compression
+  // With meshopt: KHR_mesh_quantization (GltfOptions::quantize: positions and deltas within
+  // 0.01 mm each); without it meshopt is lossless.
+  bool quantize = false;
   std::string mesh_name = "pdeface";
   nlohmann::ordered_json extras;  // mesh.extras (an object or null); targetNames is added
 };

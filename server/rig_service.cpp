@@ -24,7 +24,8 @@ std::string rig_canonical(const PreparedRig& p) {
   std::string c = "model=" + m.id + " sha256=" + p.model->checksum + " resolution=" +
                   std::to_string(p.resolution.u_per_patch) + "x" + std::to_string(p.resolution.v_samples) +
                   " format=" + (p.options.binary ? "glb" : "gltf") +
-                  " compression=" + (p.options.meshopt ? "meshopt" : "none") +
+                  // Face rigs' meshopt is quantized (KHR_mesh_quantization), avatar rigs' lossless.
+                  " compression=" + (p.options.meshopt ? (p.options.part == MeshPart::kAvatar ? "meshopt" : "meshopt-quantized") : "none") +
                   " normals=" + (p.options.normals ? "1" : "0") + " names=" + naming_name(p.options.naming) +
                   " targets=";
   for (const RigTargetPlan& t : p.plan.targets) {
@@ -195,6 +196,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
   RigWriteOptions o;
   o.binary = p.options.binary;
   o.meshopt = p.options.meshopt;
+  o.quantize = p.options.meshopt;
   o.extras = {{"pdeface", std::move(info)}};
   const size_t vertex_count = rig.neutral.vertex_count(), triangle_count = rig.neutral.triangle_count();
   auto bytes = write_rig_gltf(std::move(rig), o, p.animation ? &*p.animation : nullptr);

@@ -1,7 +1,9 @@
 // Rigs: targets are exact PDE blendshapes, read back from the written glTF (plain and
 // EXT_meshopt_compression) they reproduce the direct solve at any weights, and the writer
 // refuses what glTF cannot carry.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <Eigen/Geometry>
@@ -280,6 +282,75 @@ TEST(Rig, MeshoptDecodesEveryViewToThePlainBytes) {
   bool refused = false;
   for (size_t v = 0; v < cut.json["bufferViews"].size(); ++v) refused = refused || !cut.view_bytes(int(v)).has_value();
   EXPECT_TRUE(refused);
+}
+
+// Quantized meshopt (KHR_mesh_quantization), decoded by meshoptimizer's decoders and
+// dequantized as glTF says (normalized integers, the node's translation and scale), against
+// the plain rig's floats: positions and position deltas within kQuantizedPositionErrorM
+// (0.01 mm) each, normals within 8-bit octahedral steps, normal deltas within half an 8-bit
+// step, texture coordinates within half a 12-bit step, the same triangles.
+TEST(Rig, QuantizedMeshoptStaysWithinTheStatedErrorOfThePlainRig) {
+  const FaceModel& m = head();
+  auto rig = build_rig(m, {5, 31}, *plan_rig(m, {}, TargetNaming::kFacs), true);
+  ASSERT_TRUE(rig.has_value());
+  RigWriteOptions plain, packed;
+  packed.meshopt = true;
+  packed.quantize = true;
+  const std::string plain_bytes = *write_rig_gltf(*rig, plain), packed_bytes = *write_rig_gltf(*rig, packed);
+  auto a = read_gltf(plain_bytes);
+  auto b = read_gltf(packed_bytes);
+  ASSERT_TRUE(a.has_value() && b.has_value());
+  EXPECT_EQ(b->json["extensionsRequired"], nlohmann::json::array({"EXT_meshopt_compression", "KHR_mesh_quantization"}));
+  const nlohmann::json& node = b->json["nodes"][0];
+  ASSERT_TRUE(node.contains("scale") && node.contains("translation"));
+  const double step = node["scale"][0].get<double>();
+  EXPECT_LE(step / 2, kQuantizedPositionErrorM);
+  const nlohmann::json& prim = b->json["meshes"][0]["primitives"][0];
+  auto worst = [](const std::vector<double>& x, const std::vector<float>& y, const double* offset) {
+    double w = 0;
+    for (size_t i = 0; i < y.size(); ++i) w = std::max(w, std::abs(x[i] + (offset ? offset[i % 3] : 0.0) - double(y[i])));
+    return w;
+  };
+  const double t[3] = {node["translation"][0].get<double>(), node["translation"][1].get<double>(),
+                       node["translation"][2].get<double>()};
+  auto scaled = [&](int accessor) {
+    std::vector<double> v = *b->accessor<double>(accessor);
+    for (double& x : v) x *= step;
+    return v;
+  };
+  const double float_slack = 1e-7;  // the plain rig's floats round a 0.1 m coordinate by ~4e-9 m
+  EXPECT_LE(worst(scaled(prim["attributes"]["POSITION"].get<int>()), rig->neutral.positions, t),
+            kQuantizedPositionErrorM + float_slack);
+  // Base normals: 8-bit octahedral, unit length after decoding, within 1 degree.
+  const std::vector<double> nq = *b->accessor<double>(prim["attributes"]["NORMAL"].get<int>());
+  double worst_cos = 1;
+  for (size_t v = 0; v < rig->neutral.vertex_count(); ++v) {
+    double dot = 0, len = 0;
+    for (int d = 0; d < 3; ++d) {
+      dot += nq[3 * v + size_t(d)] * double(rig->neutral.normals[3 * v + size_t(d)]);
+      len += nq[3 * v + size_t(d)] * nq[3 * v + size_t(d)];
+    }
+    worst_cos = std::min(worst_cos, dot / std::sqrt(len));
+  }
+  EXPECT_GT(worst_cos, std::cos(1.0 * M_PI / 180));
+  EXPECT_LE(worst(*b->accessor<double>(prim["attributes"]["TEXCOORD_0"].get<int>()), rig->neutral.uvs, nullptr),
+            0.5 / 4095 + 1.0 / 65535);
+  EXPECT_EQ(*b->accessor<uint32_t>(prim["indices"].get<int>()), rig->neutral.indices);
+  ASSERT_EQ(prim["targets"].size(), rig->targets.size());
+  double worst_delta = 0, worst_normal_delta = 0;
+  for (size_t k = 0; k < rig->targets.size(); ++k) {
+    const MorphTarget& target = rig->targets[k];
+    worst_delta = std::max(worst_delta, worst(scaled(prim["targets"][k]["POSITION"].get<int>()), target.positions, nullptr));
+    std::vector<float> clamped = target.normals;
+    for (float& x : clamped) x = std::clamp(x, -1.0f, 1.0f);
+    worst_normal_delta =
+        std::max(worst_normal_delta, worst(*b->accessor<double>(prim["targets"][k]["NORMAL"].get<int>()), clamped, nullptr));
+  }
+  EXPECT_LE(worst_delta, kQuantizedPositionErrorM + float_slack);
+  EXPECT_LE(worst_normal_delta, 0.5 / 127 + 1e-6);
+  EXPECT_LT(packed_bytes.size() * 4, plain_bytes.size()) << "quantized meshopt should be under a quarter of plain";
+  std::printf("quantized rig: %zu B (plain %zu B), worst position delta error %.2f um (step %.2f um)\n",
+              packed_bytes.size(), plain_bytes.size(), 1e6 * worst_delta, 1e6 * step);
 }
 
 TEST(Rig, NamesWeightsAndDeterminism) {

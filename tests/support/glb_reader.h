@@ -5,6 +5,7 @@
 // writer's code paths.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -41,6 +42,16 @@ struct GltfFile {
         rc = meshopt_decodeIndexBuffer(out.data(), count, stride, src, clen);
       }
       if (rc != 0) return data_loss("meshopt decoder refused view " + std::to_string(view));
+      const std::string filter = e.value("filter", std::string("NONE"));
+      if (filter == "OCTAHEDRAL") {
+        meshopt_decodeFilterOct(out.data(), count, stride);
+      } else if (filter == "QUATERNION") {
+        meshopt_decodeFilterQuat(out.data(), count, stride);
+      } else if (filter == "EXPONENTIAL") {
+        meshopt_decodeFilterExp(out.data(), count, stride);
+      } else if (filter != "NONE") {
+        return data_loss("unknown meshopt filter " + filter);
+      }
       return out;
     }
     if (v.at("buffer").get<int>() != 0) return data_loss("plain view not in buffer 0");
@@ -49,7 +60,9 @@ struct GltfFile {
     return bin.substr(offset, length);
   }
 
-  // Accessor `index` as floats (FLOAT) or widened indices (UNSIGNED_SHORT / UNSIGNED_INT).
+  // Accessor `index` as floats (FLOAT) or widened indices (UNSIGNED_SHORT / UNSIGNED_INT), or
+  // KHR_mesh_quantization's integers (BYTE, UNSIGNED_BYTE, SHORT, UNSIGNED_SHORT; as glTF maps
+  // them to [-1, 1] / [0, 1] when normalized), elements byteStride apart when the view says.
   // An accessor without a bufferView is zeros; accessor.sparse replaces the listed elements.
   template <typename T>
   Expected<std::vector<T>> accessor(int index) const {
@@ -62,7 +75,20 @@ struct GltfFile {
     if (a.contains("bufferView")) {
       auto bytes = view_bytes(a.at("bufferView").get<int>());
       if (!bytes) return bytes.status();
-      decode(*bytes, type, n, out.data());
+      const nlohmann::json& v = json.at("bufferViews").at(a.at("bufferView").get<size_t>());
+      const size_t size = component_size(type);
+      const size_t stride = v.value("byteStride", comps * size);
+      const bool normalized = a.value("normalized", false);
+      if (stride == comps * size && !normalized && (type == 5126 || type == 5123 || type == 5125)) {
+        if (bytes->size() < n * size) return data_loss("short view");
+        decode(*bytes, type, n, out.data());
+      } else {
+        const size_t count = n / comps;
+        if (count && bytes->size() < (count - 1) * stride + comps * size) return data_loss("short view");
+        for (size_t e = 0; e < count; ++e) {
+          for (size_t c = 0; c < comps; ++c) out[e * comps + c] = T(component(bytes->data() + e * stride + c * size, type, normalized));
+        }
+      }
     }
     if (a.contains("sparse")) {
       const nlohmann::json& sp = a["sparse"];
@@ -83,6 +109,18 @@ struct GltfFile {
       }
     }
     return out;
+  }
+
+  static size_t component_size(int type) { return type == 5120 || type == 5121 ? 1 : type == 5122 || type == 5123 ? 2 : 4; }
+  static double component(const char* p, int type, bool normalized) {
+    switch (type) {
+      case 5120: { int8_t x; std::memcpy(&x, p, 1); return normalized ? std::max(x / 127.0, -1.0) : x; }
+      case 5121: { uint8_t x; std::memcpy(&x, p, 1); return normalized ? x / 255.0 : x; }
+      case 5122: { int16_t x; std::memcpy(&x, p, 2); return normalized ? std::max(x / 32767.0, -1.0) : x; }
+      case 5123: { uint16_t x; std::memcpy(&x, p, 2); return normalized ? x / 65535.0 : x; }
+      case 5125: { uint32_t x; std::memcpy(&x, p, 4); return x; }
+      default: { float x; std::memcpy(&x, p, 4); return x; }
+    }
   }
 
   template <typename T>
