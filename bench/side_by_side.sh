@@ -10,11 +10,19 @@
 #       OBJ, draco_transcoder on the plain glb, at the same quantization) and gltfpack (-cc,
 #       -vp 14: meshopt compression, not Draco) on the same mesh;
 #   (4) the storage claims (pdeface-loadtest against /v1/storage) and the server's resident
-#       memory after the cache has been filled, with the default cache.
-# Needs: wrk, nginx, draco_encoder/draco_transcoder, gltfpack, hyperfine (scripts/packages.d/bench.txt).
+#       memory after the cache has been filled, with the default cache;
+#   (5) uncached throughput with 2 clients against 1 (bench/uncached_stages.py, every request
+#       unique);
+#   (6) rigs (face, ARKit names; avatar) with compression=meshopt against glTF-Transform's
+#       `gltf-transform meshopt` (npm @gltf-transform/cli) on the same plain rig, bytes, both
+#       checked by the Khronos validator;
+#   (7) how cost grows: solve, encode, build, reply time and bytes at 5 resolutions (2k to 300k
+#       vertices; a server of its own with --work-mb 256), the avatar and the face rig.
+# Needs: wrk, nginx, draco_encoder/draco_transcoder, gltfpack, hyperfine (scripts/packages.d/bench.txt),
+# node_modules (npm ci: gltf-transform, gltf-validator) for (6).
 #   bench/side_by_side.sh [BUILD_DIR]     env: DURATION=10 CONNECTIONS=16 WRK_THREADS=2 ROUNDS=3
 #                                              SERVER_ARGS="..." (extra pdeface-server flags)
-#                                              PARTS=1234 (the parts to run: PARTS=1 for (1) alone)
+#                                              PARTS=1234567 (the parts to run: PARTS=1 for (1) alone)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # shellcheck source=bench/server_lib.sh
@@ -28,8 +36,8 @@ duration=${DURATION:-10}
 conns=${CONNECTIONS:-16}
 wrk_threads=${WRK_THREADS:-2}
 rounds=${ROUNDS:-3}
-parts=${PARTS:-1234}
-[[ $parts =~ ^[1-4]+$ ]] || { echo "side_by_side: PARTS is a string of part numbers 1-4, e.g. PARTS=1 or PARTS=24"; exit 2; }
+parts=${PARTS:-1234567}
+[[ $parts =~ ^[1-7]+$ ]] || { echo "side_by_side: PARTS is a string of part numbers 1-7, e.g. PARTS=1 or PARTS=24"; exit 2; }
 part() { [[ $parts == *$1* ]]; }
 # The sample face: two AUs, the shape of the unique requests of pdeface-loadtest.
 aus_query="AU6:0.5,AU12:0.5"
@@ -40,6 +48,7 @@ part 1 && tools+=(wrk nginx)
 part 2 && bins+=("$loadtest" "$probe")
 part 3 && tools+=(draco_encoder gltfpack hyperfine) && bins+=("$probe" "$cli")
 part 4 && bins+=("$loadtest")
+part 6 && { [ -x node_modules/.bin/gltf-transform ] || { echo "side_by_side: npm ci first (node_modules/.bin/gltf-transform)"; exit 2; }; }
 for t in "${tools[@]}"; do
   command -v "$t" > /dev/null || [ -x "/usr/sbin/$t" ] || { echo "side_by_side: $t is missing (scripts/packages.d/bench.txt)"; exit 2; }
 done
@@ -161,14 +170,16 @@ echo "== (2) uncached: one client, every request unique (300 requests), against 
 "$probe" "${probe_aus[@]}" --out-dir "$work/probe2" > "$work/probe2.txt"
 encode_ms=$(python3 -c "import sys; print((float(sys.argv[1]) + float(sys.argv[2])) / 2000)" "$(get ours_encode_us "$work/probe1.txt")" "$(get ours_encode_us "$work/probe2.txt")")
 fast_ms=$(python3 -c "import sys; print((float(sys.argv[1]) + float(sys.argv[2])) / 2000)" "$(get fast_path_us "$work/probe1.txt")" "$(get fast_path_us "$work/probe2.txt")")
+ref_ms=$(python3 -c "import sys; print((float(sys.argv[1]) + float(sys.argv[2])) / 2000)" "$(get ref_same_mesh_encode_us "$work/probe1.txt")" "$(get ref_same_mesh_encode_us "$work/probe2.txt")")
 uncached_p50=$(get "result unique_p50_ms" "$work/uncached.txt")
+goal_ratio=$(python3 -c "import sys; a, b, c = map(float, sys.argv[1:]); print(f'{a / (1.1 * (b + c)):.3f}')" "$uncached_p50" "$ref_ms" "$fast_ms")
 uncached_ratio=$(ratio "$uncached_p50" "$encode_ms")
 grep -E '^(load|latency)' "$work/uncached.txt" | sed 's/^/   /'
 overhead_ms=$(python3 -c "import sys; print(f'{float(sys.argv[1]) - float(sys.argv[2]):.3f}')" "$uncached_p50" "$encode_ms")
 # The same requests against the server's own Draco encode of each reply (Server-Timing), taken
 # at the same moment as the latency: immune to the load changing between probe and loadtest.
 built_ratio=$(get "result built_p50_over_encode" "$work/uncached.txt" || true)
-echo "   encode_draco alone: $encode_ms ms (median, mean of before/after); fast path + build_mesh $fast_ms ms"
+echo "   encode_draco alone: $encode_ms ms (median, mean of before/after); Google's Encoder alone on the same floats $ref_ms ms; fast path + build_mesh $fast_ms ms"
 echo "   overhead (uncached p50 - encode): $overhead_ms ms"
 fi
 
@@ -227,13 +238,75 @@ cache_line=$(curl -s "http://127.0.0.1:$port/metrics" | grep -E '^pdeface_cache_
 echo "   server VmRSS $((rss_kb / 1024)) MiB, peak VmHWM $((hwm_kb / 1024)) MiB; $cache_line"
 fi
 
+
+# --- (5) uncached throughput, 2 clients against 1 ---------------------------------------------------
+if part 5; then
+echo "== (5) uncached throughput: bench/uncached_stages.py, 150 unique requests per client, 1 then 2 clients"
+python3 bench/uncached_stages.py --port "$port" --requests 150 --clients 1 --seed 11 > "$work/one.txt"
+python3 bench/uncached_stages.py --port "$port" --requests 150 --clients 2 --seed 12 > "$work/two.txt"
+one_rps=$(get replies_per_s "$work/one.txt")
+two_rps=$(get replies_per_s "$work/two.txt")
+two_ratio=$(ratio "$two_rps" "$one_rps")
+echo "   1 client $one_rps replies/s (p50 $(get latency_ms "$work/one.txt") ms), 2 clients $two_rps replies/s (p50 $(get latency_ms "$work/two.txt") ms)"
+fi
+
+# --- (6) rigs against gltf-transform meshopt ---------------------------------------------------------
+if part 6; then
+echo "== (6) rigs, compression=meshopt against gltf-transform meshopt (glTF-Transform $(node_modules/.bin/gltf-transform --version 2> /dev/null | tail -n 1)) on the same plain rig"
+rig_ratios=()
+for kind in face avatar; do
+  q="names=arkit"
+  [ "$kind" = avatar ] && q="$q&part=avatar"
+  curl -s -o "$work/rig-$kind-none.glb" "http://127.0.0.1:$port/v1/rig?$q&compression=none"
+  curl -s -o "$work/rig-$kind-ours.glb" "http://127.0.0.1:$port/v1/rig?$q&compression=meshopt"
+  node_modules/.bin/gltf-transform meshopt "$work/rig-$kind-none.glb" "$work/rig-$kind-gt.glb" > "$work/gt-$kind.txt" 2>&1
+  plain=$(stat -c %s "$work/rig-$kind-none.glb") ours_b=$(stat -c %s "$work/rig-$kind-ours.glb") gt=$(stat -c %s "$work/rig-$kind-gt.glb")
+  rig_ratios+=("$(ratio "$ours_b" "$gt")")
+  echo "   $kind rig: plain $plain B, ours (meshopt) $ours_b B, gltf-transform meshopt $gt B: ours / theirs ${rig_ratios[-1]}"
+done
+node tests/js/validate_gltf.mjs "$work"/rig-*-ours.glb "$work"/rig-*-gt.glb 2>&1 | sed 's/^/   validator: /'
+face_rig_ratio=${rig_ratios[0]}
+avatar_rig_ratio=${rig_ratios[1]}
+fi
+
+# --- (7) how cost grows ------------------------------------------------------------------------------
+if part 7; then
+echo "== (7) cost growth: one client, 15 unique requests per row (medians), a server with --work-mb 256"
+: > "$work/server7.log"
+"$server_bin" --bind 127.0.0.1 --port 0 --work-mb 256 > /dev/null 2> "$work/server7.log" &
+pids+=("$!")
+port7=$(ready_port "$work/server7.log") || exit 1
+printf '   %-22s %9s %9s %9s %9s %9s %10s %12s\n' "mesh" vertices solve_ms encode_ms build_ms reply_ms bytes "build_us/vtx"
+for res in 2x61 6x73 12x73 24x146 40x512 avatar; do
+  if [ "$res" = avatar ]; then q="&part=avatar" label="avatar (default grid)"; else q="&u_per_patch=${res%x*}&v_samples=${res#*x}" label="face $res"; fi
+  python3 bench/uncached_stages.py --port "$port7" --requests 15 --seed 21 --query "$q" > "$work/grow-$res.txt"
+  v=$(get vertices "$work/grow-$res.txt")
+  printf '   %-22s %9s %9s %9s %9s %9s %10s %12s\n' "$label" "$v" "$(get solve_ms "$work/grow-$res.txt")" "$(get encode_ms "$work/grow-$res.txt")" \
+    "$(get build_ms "$work/grow-$res.txt")" "$(get latency_ms "$work/grow-$res.txt")" "$(get bytes "$work/grow-$res.txt")" \
+    "$(python3 -c "import sys; print(f'{1000 * float(sys.argv[1]) / float(sys.argv[2]):.3f}')" "$(get build_ms "$work/grow-$res.txt")" "$v")"
+done
+for kind in face avatar; do
+  q="names=arkit&compression=meshopt"
+  [ "$kind" = avatar ] && q="$q&part=avatar"
+  t=$(curl -s -o "$work/grow-rig-$kind.glb" -D "$work/grow-rig-$kind.h" -w '%{time_total}' "http://127.0.0.1:$port7/v1/rig?$q")
+  build=$(sed -n 's/.*build;dur=\([0-9.]*\).*/\1/p' "$work/grow-rig-$kind.h")
+  v=$(sed -n 's/^X-Vertex-Count: *\([0-9]*\).*/\1/ip' "$work/grow-rig-$kind.h" | tr -d '\r')
+  printf '   %-22s %9s %9s %9s %9s %9s %10s %12s\n' "$kind rig (52 ARKit)" "$v" "-" "-" "$build" "$(python3 -c "print(f'{1000 * $t:.1f}')")" \
+    "$(stat -c %s "$work/grow-rig-$kind.glb")" "$(python3 -c "import sys; print(f'{1000 * float(sys.argv[1]) / float(sys.argv[2]):.3f}')" "$build" "$v")"
+done
+fi
+
 # --- summary ---------------------------------------------------------------------------------------
 row() { printf '   %-62s %-10s %-10s %s\n' "$1" "$2 $3" "$4" "$(verdict "$4" "$2" "$3")"; }
 echo
 echo "== summary (target, reached, verdict)"
-part 1 && row "cached throughput / nginx static" '>=' 0.5 "$cached_ratio"
+part 1 && row "cached throughput / nginx static" '>=' 1.0 "$cached_ratio"
+part 2 && row "uncached p50 / 1.1 x (Google's encode + our solve)" '<=' 1.0 "$goal_ratio"
 part 2 && row "uncached p50 / Draco encode of the same mesh (probe)" '<=' 1.25 "$uncached_ratio"
 part 2 && [ -n "$built_ratio" ] && row "uncached p50 / server's own encode (Server-Timing)" '<=' 1.25 "$built_ratio"
+part 5 && row "uncached throughput, 2 clients / 1 client" '>=' 1.8 "$two_ratio"
+part 6 && row "face rig bytes / gltf-transform meshopt's" '<=' 1.05 "$face_rig_ratio"
+part 6 && row "avatar rig bytes / gltf-transform meshopt's" '<=' 1.05 "$avatar_rig_ratio"
 if part 3; then
   row "Draco bytes / Google's Encoder's (same settings, in-process)" '<=' 1.05 "$(ratio "$ours_drc" "$ref_inproc")"
   row "Draco bytes / draco_encoder's default -cl 7" '<=' 1.05 "$(ratio "$ours_drc" "$ref_drc7")"

@@ -33,7 +33,7 @@ def run_client(port, weights, extra, out):
         timing = dict(re.findall(r"(\w+);dur=([0-9.]+)", r.getheader("Server-Timing", "")))
         if r.status != 200 or r.getheader("X-Cache") != "miss" or "build" not in timing:
             raise SystemExit("uncached_stages: %s gave %d, X-Cache %s" % (path, r.status, r.getheader("X-Cache")))
-        out.append((latency, {k: float(v) for k, v in timing.items()}, len(body)))
+        out.append((latency, {k: float(v) for k, v in timing.items()}, len(body), int(r.getheader("X-Vertex-Count", "0"))))
     conn.close()
 
 
@@ -66,7 +66,7 @@ def main():
     def med(f):
         return statistics.median(f(r) for r in rows)
 
-    print("requests %d\nclients %d\nbytes %d" % (len(rows), a.clients, rows[0][2]))
+    print("requests %d\nclients %d\nbytes %d\nvertices %d" % (len(rows), a.clients, rows[0][2], rows[0][3]))
     print("solve_ms %.3f" % med(lambda r: r[1]["solve"]))
     print("encode_ms %.3f" % med(lambda r: r[1].get("draco", 0.0)))
     print("write_ms %.3f" % med(lambda r: r[1]["build"] - r[1]["solve"] - r[1].get("draco", 0.0)))

@@ -225,6 +225,7 @@ Expected<std::string> write_avatar_rig(const FaceModel& model, const AvatarModel
   o.binary = options.binary;
   o.draco = false;
   o.meshopt = options.meshopt;
+  o.quantize = options.quantize;
   o.edit_document = options.edit_document;
   std::vector<size_t> per_part;
   auto bytes = write_gltf_scene(scene, avatar_materials(), o, &morphs, &per_part);

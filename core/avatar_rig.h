@@ -91,6 +91,7 @@ size_t avatar_rig_buffer_bound(const FaceModel& model, const AvatarModel& avatar
 struct AvatarRigWriteOptions {
   bool binary = true;
   bool meshopt = false;
+  bool quantize = false;  // with meshopt: KHR_mesh_quantization (SceneOptions::quantize)
   bool normals = true;
   nlohmann::ordered_json extras;  // the face mesh's extras (an object or null); targetNames is added
   size_t reserve_bytes = 0;       // a hint: the plain buffer's expected size

@@ -432,9 +432,9 @@ std::vector<int8_t> snorm8_values(const std::vector<float>& data) {
   return q;
 }
 
-// The base mesh quantized (accessors 0-3); returns the primitive.
+// The base mesh quantized (four accessors appended); returns the primitive (material 0).
 Expected<ojson> add_quantized_base(const Mesh& mesh, const PositionGrid& g, ViewBuilder& vb, ojson& accessors) {
-  const size_t n = mesh.vertex_count();
+  const size_t n = mesh.vertex_count(), first = accessors.size();
   const auto attr = MeshoptMode::kAttributes;
   ojson pos;
   if (g.step > 0) {
@@ -483,7 +483,10 @@ Expected<ojson> add_quantized_base(const Mesh& mesh, const PositionGrid& g, View
                                      MeshoptMode::kTriangles));
   }
   for (ojson* a : {&pos, &nrm, &tex, &idx}) accessors.push_back(std::move(*a));
-  return ojson{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}}, {"indices", 3}, {"material", 0}, {"mode", 4}};
+  return ojson{{"attributes", {{"POSITION", first}, {"NORMAL", first + 1}, {"TEXCOORD_0", first + 2}}},
+               {"indices", first + 3},
+               {"material", 0},
+               {"mode", 4}};
 }
 
 // Morph targets quantized (dense); returns primitive.targets. `consumed` as add_morph_targets.
@@ -718,6 +721,49 @@ ojson sparse_min_max(const SparseMorphTarget& t, size_t n, bool want_max) {
   return out;
 }
 
+// One part's target quantized on the part's grid (dense, or no bufferView when it lists no
+// vertex); returns the targets entry.
+Expected<ojson> add_quantized_scene_target(const SparseMorphTarget& t, size_t n, const PositionGrid& g, ViewBuilder& vb,
+                                           ojson& accessors) {
+  const size_t k = t.vertices.size();
+  const bool normals = !t.normals.empty();
+  if (t.positions.size() != 3 * k || (normals && t.normals.size() != 3 * k)) {
+    return invalid_argument("3 numbers per listed vertex", "targets");
+  }
+  for (size_t i = 0; i < k; ++i) {
+    if (t.vertices[i] >= n || (i && t.vertices[i] <= t.vertices[i - 1])) {
+      return invalid_argument("listed vertices must ascend and be in range", "targets");
+    }
+  }
+  if (!all_finite(t.positions) || !all_finite(t.normals)) return invalid_argument("non-finite delta", "targets");
+  ojson tp = accessor(kInt16, n, "VEC3"), tn = accessor(kInt8, n, "VEC3");
+  tn["normalized"] = true;
+  if (k > 0) {
+    std::vector<float> dense(3 * n, 0.0f);
+    for (size_t i = 0; i < k; ++i) std::copy_n(&t.positions[3 * i], 3, &dense[3 * size_t(t.vertices[i])]);
+    const std::vector<int16_t> qp = grid_values(dense, g, false, tp);
+    PDEFACE_ASSIGN_OR_RETURN(const int pv, vb.add(qp.data(), qp.size() * 2, 8, kArrayBuffer, MeshoptMode::kAttributes, true));
+    tp["bufferView"] = pv;
+    if (normals) {
+      std::fill(dense.begin(), dense.end(), 0.0f);
+      for (size_t i = 0; i < k; ++i) std::copy_n(&t.normals[3 * i], 3, &dense[3 * size_t(t.vertices[i])]);
+      const std::vector<int8_t> qn = snorm8_values(dense);
+      PDEFACE_ASSIGN_OR_RETURN(const int nv, vb.add(qn.data(), qn.size(), 4, kArrayBuffer, MeshoptMode::kAttributes, true));
+      tn["bufferView"] = nv;
+    }
+  } else {
+    tp["min"] = {0, 0, 0};
+    tp["max"] = {0, 0, 0};
+  }
+  ojson entry{{"POSITION", accessors.size()}};
+  accessors.push_back(tp);
+  if (normals) {
+    entry["NORMAL"] = accessors.size();
+    accessors.push_back(tn);
+  }
+  return entry;
+}
+
 // One part's target: POSITION (and NORMAL) accessors, sparse or dense; returns the targets entry.
 Expected<ojson> add_scene_target(const SparseMorphTarget& t, size_t n, bool meshopt, ViewBuilder& vb,
                                  ojson& accessors) {
@@ -791,7 +837,11 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
                             "compression");
   }
   if (options.draco) PDEFACE_RETURN_IF_ERROR(validate_draco_options(options.draco_options));
+  if (options.quantize && !options.meshopt) {
+    return invalid_argument("quantization is written with meshopt compression only", "compression");
+  }
   ViewBuilder vb(options.meshopt);
+  std::vector<PositionGrid> grids(parts.size());
   // One reservation (pages the writer does not reach are never touched): no copy while it grows.
   if (morphs && morphs->reserve_bytes) vb.reserve(morphs->reserve_bytes);
   ojson accessors = ojson::array(), meshes = ojson::array(), nodes = ojson::array(), root = ojson::array();
@@ -810,6 +860,14 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     }
     if (part.material < 0 || size_t(part.material) >= materials.size()) return invalid_argument("no such material", field);
     if (morphs && !part.extras.is_null() && !part.extras.is_object()) return invalid_argument("extras must be an object", field);
+    if (options.quantize) {
+      // The part's extent sets its grid (its targets come later, one at a time).
+      grids[pi] = position_grid(mesh.positions, {});
+      PDEFACE_ASSIGN_OR_RETURN(ojson prim, add_quantized_base(mesh, grids[pi], vb, accessors));
+      prim["material"] = part.material;
+      prims.push_back(std::move(prim));
+      continue;
+    }
     const size_t first = accessors.size();
     ojson prim{{"attributes", {{"POSITION", first}, {"NORMAL", first + 1}, {"TEXCOORD_0", first + 2}}},
                {"indices", first + 3},
@@ -833,8 +891,13 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
         if (d.normals.empty() == morphs->normals && !d.vertices.empty()) {
           return invalid_argument("every target has normals or none has", "targets");
         }
-        PDEFACE_ASSIGN_OR_RETURN(ojson entry,
-                                 add_scene_target(d, parts[pi].mesh->vertex_count(), options.meshopt, vb, accessors));
+        const size_t n = parts[pi].mesh->vertex_count();
+        ojson entry;
+        if (options.quantize && grids[pi].step > 0) {
+          PDEFACE_ASSIGN_OR_RETURN(entry, add_quantized_scene_target(d, n, grids[pi], vb, accessors));
+        } else {
+          PDEFACE_ASSIGN_OR_RETURN(entry, add_scene_target(d, n, options.meshopt, vb, accessors));
+        }
         part_targets[pi].push_back(std::move(entry));
         part_target_index[pi].push_back(t);
         d = SparseMorphTarget();  // written: free it before the next part's
@@ -895,6 +958,10 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     }
     meshes.push_back(m);
     nodes.push_back({{"mesh", pi}, {"name", part.name}});
+    if (grids[pi].step > 0) {
+      nodes.back()["translation"] = {grids[pi].offset[0], grids[pi].offset[1], grids[pi].offset[2]};
+      nodes.back()["scale"] = {grids[pi].step, grids[pi].step, grids[pi].step};
+    }
     root.push_back(pi);
     if (targets_per_part) targets_per_part->push_back(part_target_index[pi].size());
   }
@@ -903,6 +970,9 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
   if (options.draco) {
     gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
     gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  } else if (options.meshopt && options.quantize) {
+    gltf["extensionsUsed"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+    gltf["extensionsRequired"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
   } else if (options.meshopt) {
     gltf["extensionsUsed"] = {"EXT_meshopt_compression"};
     gltf["extensionsRequired"] = {"EXT_meshopt_compression"};

@@ -126,6 +126,10 @@ struct SceneOptions {
   bool draco = true;
   DracoOptions draco_options;
   bool meshopt = false;  // EXT_meshopt_compression on every view (exclusive with draco)
+  // With meshopt: KHR_mesh_quantization as GltfOptions::quantize, each part on a grid of its
+  // own extent (its node's translation and scale), targets dense. The edit must then leave
+  // the parts' nodes' transforms alone.
+  bool quantize = false;
   // A last edit of the document before its accessors and buffers are added (nodes, scenes,
   // extensions, asset): node i is part i's, nodes appended after them are free. Null: none.
   std::function<Status(nlohmann::ordered_json& document)> edit_document;

@@ -24,8 +24,8 @@ std::string rig_canonical(const PreparedRig& p) {
   std::string c = "model=" + m.id + " sha256=" + p.model->checksum + " resolution=" +
                   std::to_string(p.resolution.u_per_patch) + "x" + std::to_string(p.resolution.v_samples) +
                   " format=" + (p.options.binary ? "glb" : "gltf") +
-                  // Face rigs' meshopt is quantized (KHR_mesh_quantization), avatar rigs' lossless.
-                  " compression=" + (p.options.meshopt ? (p.options.part == MeshPart::kAvatar ? "meshopt" : "meshopt-quantized") : "none") +
+                  // meshopt is quantized (KHR_mesh_quantization) but for avatar profiles.
+                  " compression=" + (p.options.meshopt ? (p.profile ? "meshopt" : "meshopt-quantized") : "none") +
                   " normals=" + (p.options.normals ? "1" : "0") + " names=" + naming_name(p.options.naming) +
                   " targets=";
   for (const RigTargetPlan& t : p.plan.targets) {
@@ -168,6 +168,8 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build_rig_reply(const Pr
     AvatarRigWriteOptions ao;
     ao.binary = p.options.binary;
     ao.meshopt = p.options.meshopt;
+    // Quantized but for the profiles, whose skeletons hold the parts' nodes.
+    ao.quantize = p.options.meshopt && !p.profile;
     ao.normals = p.options.normals;
     ao.extras = {{"pdeface", std::move(info)}};
     // One allocation: the buffer, the JSON in front of it (a .glb is put together in place).
