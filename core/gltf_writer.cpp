@@ -367,6 +367,9 @@ Expected<ojson> add_morph_targets(size_t n, const GltfOptions& options, ViewBuil
 
 // KHR_mesh_quantization's grid of positions and position deltas (GltfOptions::quantize):
 // value = offset + step * q for the base, step * q for a delta, q a 16-bit integer.
+// Half range of an avatar part's grid at least, metres (SceneOptions::quantize).
+constexpr double kMinPartGridRangeM = 0.05;
+
 struct PositionGrid {
   double offset[3] = {0, 0, 0};
   double step = 0;  // metres; 0: no grid fits (positions stay float)
@@ -374,7 +377,9 @@ struct PositionGrid {
 
 // The step is 1/8191 (14 bits) of the larger of the base's half extent and the largest delta
 // component, refined to 15 and 16 bits while half of it exceeds kQuantizedPositionErrorM.
-PositionGrid position_grid(const std::vector<float>& positions, const std::vector<MorphTarget>& targets) {
+// `min_range`: the least half range (metres) the grid covers.
+PositionGrid position_grid(const std::vector<float>& positions, const std::vector<MorphTarget>& targets,
+                           double min_range = 1e-6) {
   PositionGrid g;
   double lo[3], hi[3];
   for (int d = 0; d < 3; ++d) lo[d] = hi[d] = positions[size_t(d)];
@@ -390,7 +395,7 @@ PositionGrid position_grid(const std::vector<float>& positions, const std::vecto
   for (const MorphTarget& t : targets) {
     for (float v : t.positions) range = std::max(range, double(std::abs(v)));
   }
-  range = std::max(range, 1e-6);
+  range = std::max(range, min_range);
   for (int bits = 14; bits <= 16; ++bits) {
     g.step = range / double((1 << (bits - 1)) - 1);
     if (g.step / 2 <= kQuantizedPositionErrorM) return g;
@@ -721,6 +726,8 @@ ojson sparse_min_max(const SparseMorphTarget& t, size_t n, bool want_max) {
   return out;
 }
 
+Expected<ojson> add_scene_target(const SparseMorphTarget& t, size_t n, bool meshopt, ViewBuilder& vb, ojson& accessors);
+
 // One part's target quantized on the part's grid (dense, or no bufferView when it lists no
 // vertex); returns the targets entry.
 Expected<ojson> add_quantized_scene_target(const SparseMorphTarget& t, size_t n, const PositionGrid& g, ViewBuilder& vb,
@@ -736,6 +743,10 @@ Expected<ojson> add_quantized_scene_target(const SparseMorphTarget& t, size_t n,
     }
   }
   if (!all_finite(t.positions) || !all_finite(t.normals)) return invalid_argument("non-finite delta", "targets");
+  const double reach = 32767.0 * g.step;
+  if (std::any_of(t.positions.begin(), t.positions.end(), [&](float d) { return std::abs(double(d)) > reach; })) {
+    return add_scene_target(t, n, true, vb, accessors);
+  }
   ojson tp = accessor(kInt16, n, "VEC3"), tn = accessor(kInt8, n, "VEC3");
   tn["normalized"] = true;
   if (k > 0) {
@@ -861,8 +872,10 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     if (part.material < 0 || size_t(part.material) >= materials.size()) return invalid_argument("no such material", field);
     if (morphs && !part.extras.is_null() && !part.extras.is_object()) return invalid_argument("extras must be an object", field);
     if (options.quantize) {
-      // The part's extent sets its grid (its targets come later, one at a time).
-      grids[pi] = position_grid(mesh.positions, {});
+      // The part's extent sets its grid (its targets come later, one at a time), covering
+      // kMinPartGridRangeM at least: a small part (a tooth row, an iris) moves further than
+      // its size. A target that still leaves the grid is written in floats.
+      grids[pi] = position_grid(mesh.positions, {}, kMinPartGridRangeM);
       PDEFACE_ASSIGN_OR_RETURN(ojson prim, add_quantized_base(mesh, grids[pi], vb, accessors));
       prim["material"] = part.material;
       prims.push_back(std::move(prim));

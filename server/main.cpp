@@ -64,24 +64,16 @@ namespace {
 
 // glibc malloc for a server whose builds allocate and free tens of MB on many threads
 // (docs/BENCHMARKS.md section (5)): at most 2 arenas (the default, 8 per core, keeps each
-// thread's freed build buffers in its own arena), and fixed thresholds (the default mmap
-// threshold rises after each large free up to 32 MiB, after which a build's large buffers
-// come from the heap and stay resident). Mapping at 1 MiB: a default face's Draco encode
-// allocates a few MB in buffers of 100-600 KB, which then come from the heap and are warm
-// for the next build; mapped fresh and unmapped each time (64 KiB) they cost about 1,000 page
-// faults and a TLB shoot-down per munmap, which doubled an uncached reply on a 2-core virtual
-// machine (bench/profile_uncached.sh, docs/BENCHMARKS.md "Where an uncached reply's time goes").
-// Trimming the heap's top at 4 MiB (the free heap the bound counts): free() keeps most of that
-// working set; the memory trimmer hands it back once the resident set grows past its slack,
-// and larger buffers (big grids, rigs' output) are still mapped and go back when freed. Faults
-// per uncached default face: 1,000 at 64 KiB / 1 MiB, about 100 at 1 MiB / 4 MiB; the
-// hostile mix of tests/hardening peaked at 76.9 MiB (83.2 before) of its 91.4 MiB bound.
-// An environment setting (MALLOC_ARENA_MAX, MALLOC_MMAP_THRESHOLD_, MALLOC_TRIM_THRESHOLD_)
-// wins, for measurements.
+// thread's freed build buffers in its own arena), and a fixed mmap threshold of 64 KiB
+// (the default one rises after each large free up to 32 MiB, after which a build's large
+// buffers come from the heap and stay resident; at 64 KiB a rig's per-target arrays, about
+// 150 KB each, go back to the system as soon as they are written out). An environment
+// setting (MALLOC_ARENA_MAX, MALLOC_MMAP_THRESHOLD_, MALLOC_TRIM_THRESHOLD_) wins, for
+// measurements.
 void tune_malloc() {
   if (!std::getenv("MALLOC_ARENA_MAX")) mallopt(M_ARENA_MAX, 2);
-  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 1024 * 1024);
-  if (!std::getenv("MALLOC_TRIM_THRESHOLD_")) mallopt(M_TRIM_THRESHOLD, 4 * 1024 * 1024);
+  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+  if (!std::getenv("MALLOC_TRIM_THRESHOLD_")) mallopt(M_TRIM_THRESHOLD, 1024 * 1024);
 }
 
 // The resident-memory bound the budgets give (docs/BENCHMARKS.md (5), tested by

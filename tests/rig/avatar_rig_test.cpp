@@ -178,6 +178,55 @@ TEST(AvatarRig, PlayedAtAnyMixItIsTheAssembledAvatarOnEveryPart) {
   }
 }
 
+// Quantized meshopt (KHR_mesh_quantization, a grid per part), decoded by meshoptimizer and
+// put back in metres with each part's node transform, against the plain rig: every base
+// position and every target's delta on every part within kQuantizedPositionErrorM (0.01 mm).
+TEST(AvatarRig, QuantizedMeshoptStaysWithinTheStatedErrorOfThePlainRig) {
+  const Loaded& l = bundled();
+  const Resolution res{6, 37};
+  auto plan = plan_avatar_rig(l.model, {"AU27", "L12", "AU4", "AU6", "AU61"}, TargetNaming::kFacs);
+  ASSERT_TRUE(plan.has_value()) << plan.status().to_string();
+  AvatarRigWriteOptions o;
+  auto plain_glb = write_avatar_rig(l.model, l.avatar, res, *plan, o);
+  o.meshopt = true;
+  o.quantize = true;
+  auto packed_glb = write_avatar_rig(l.model, l.avatar, res, *plan, o);
+  ASSERT_TRUE(plain_glb.has_value() && packed_glb.has_value()) << packed_glb.status().to_string();
+  const GltfFile plain = *read_gltf(*plain_glb), packed = *read_gltf(*packed_glb);
+  EXPECT_EQ(packed.json["extensionsRequired"], nlohmann::json::array({"EXT_meshopt_compression", "KHR_mesh_quantization"}));
+  const std::vector<RigMesh> truth = read_rig(plain);
+  ASSERT_EQ(packed.json["meshes"].size(), truth.size());
+  double worst_base = 0, worst_delta = 0;
+  for (size_t p = 0; p < truth.size(); ++p) {
+    const nlohmann::json& node = packed.json["nodes"][p];
+    ASSERT_EQ(node["mesh"], p);
+    ASSERT_TRUE(node.contains("scale")) << truth[p].name;
+    const double step = node["scale"][0].get<double>();
+    EXPECT_LE(step / 2, kQuantizedPositionErrorM) << truth[p].name;
+    const nlohmann::json& prim = packed.json["meshes"][p]["primitives"][0];
+    const std::vector<double> q = *packed.accessor<double>(prim["attributes"]["POSITION"].get<int>());
+    ASSERT_EQ(q.size(), truth[p].positions.size());
+    for (size_t i = 0; i < q.size(); ++i) {
+      const double x = node["translation"][i % 3].get<double>() + step * q[i];
+      worst_base = std::max(worst_base, std::abs(x - double(truth[p].positions[i])));
+    }
+    ASSERT_EQ(prim.contains("targets") ? prim["targets"].size() : 0u, truth[p].targets.size()) << truth[p].name;
+    for (size_t t = 0; t < truth[p].targets.size(); ++t) {
+      const std::vector<double> d = *packed.accessor<double>(prim["targets"][t]["POSITION"].get<int>());
+      for (size_t i = 0; i < d.size(); ++i) {
+        worst_delta = std::max(worst_delta, std::abs(step * d[i] - double(truth[p].targets[t][i])));
+      }
+    }
+    EXPECT_EQ(rotated(*packed.accessor<uint32_t>(prim["indices"].get<int>())), rotated(truth[p].indices)) << truth[p].name;
+  }
+  const double float_slack = 1e-7;
+  EXPECT_LE(worst_base, kQuantizedPositionErrorM + float_slack);
+  EXPECT_LE(worst_delta, kQuantizedPositionErrorM + float_slack);
+  EXPECT_LT(packed_glb->size() * 3, plain_glb->size());
+  std::printf("quantized avatar rig: %zu B (plain %zu B); worst base position error %.2f um, delta error %.2f um\n",
+              packed_glb->size(), plain_glb->size(), 1e6 * worst_base, 1e6 * worst_delta);
+}
+
 TEST(AvatarRig, TheStripMovesWithTheFaceAtAnyWeights) {
   const Loaded& l = bundled();
   const Resolution res{6, 37};
