@@ -40,7 +40,7 @@ CLI::App* g_animate_cmd = nullptr;
 void add_common(CLI::App* c, RigArgs& a) {
   c->add_option("--model", a.model, "Model file (.pdef or JSON)")->required();
   c->add_option("--names", a.names, "Target names: facs (AU12, L12) or arkit (mouthSmileLeft)")->capture_default_str();
-  c->add_option("--compression", a.compression, "none or meshopt (EXT_meshopt_compression)")->capture_default_str();
+  c->add_option("--compression", a.compression, "none or meshopt (EXT_meshopt_compression with KHR_mesh_quantization: positions and deltas within 0.01 mm)")->capture_default_str();
   c->add_option("--format", a.format, "glb or gltf")->capture_default_str();
   c->add_flag("--no-normals", a.no_normals, "Leave out the morph targets' NORMAL deltas");
   c->add_option("--u-per-patch", a.resolution.u_per_patch, "Grid rows per patch (1..64)")->capture_default_str();
@@ -100,6 +100,7 @@ int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, con
     AvatarRigWriteOptions o;
     o.binary = a.format == "glb";
     o.meshopt = a.compression == "meshopt";
+    o.quantize = o.meshopt && !profile;  // as the server: the profiles' skeletons hold the parts' nodes
     o.normals = !a.no_normals;
     o.extras = std::move(extras);
     if (profile) set_profile_hooks(model, *avatar, *profile, o);
@@ -116,6 +117,7 @@ int write_rig(const RigArgs& a, const FaceModel& model, const RigPlan& plan, con
   RigWriteOptions o;
   o.binary = a.format == "glb";
   o.meshopt = a.compression == "meshopt";
+  o.quantize = o.meshopt;
   o.extras = std::move(extras);
   auto bytes = write_rig_gltf(*rig, o, animation);
   if (!bytes) return fail(bytes.status());

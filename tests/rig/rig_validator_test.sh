@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every rig and animation variant `pdeface rig` / `pdeface animate` writes (plain and
-# EXT_meshopt_compression, glb and gltf, FACS and ARKit names, LINEAR, CUBICSPLINE and
+# EXT_meshopt_compression with KHR_mesh_quantization, glb and gltf, FACS and ARKit names, LINEAR, CUBICSPLINE and
 # sampled tracks) passes the Khronos glTF-Validator with 0 errors; bad arguments exit 2.
 set -euo pipefail
 out=$1
@@ -36,7 +36,7 @@ j = json.loads(b[20:20 + n])
 s = j['animations'][0]['samplers'][0]
 assert s['interpolation'] == 'CUBICSPLINE', s
 assert j['animations'][0]['channels'][0]['target']['path'] == 'weights'
-assert j['extensionsRequired'] == ['EXT_meshopt_compression']
+assert j['extensionsRequired'] == ['EXT_meshopt_compression', 'KHR_mesh_quantization'], j['extensionsRequired']
 assert j['meshes'][0]['extras']['targetNames'] == ['AU6', 'AU12', 'AU17', 'AU9'], j['meshes'][0]['extras']  # order of first use
 PY
 

@@ -93,12 +93,27 @@ TEST(ServerRig, MeshoptArkitNamesEtagsAndCache) {
   EXPECT_EQ(a.json["meshes"][0]["extras"]["targetNames"],
             json::array({"mouthSmileLeft", "mouthSmileRight", "mouthShrugLower", "browInnerUp", "AU2", "AU4", "AU6",
                          "AU9", "AU12", "AU15"}));
-  EXPECT_EQ(b.json["extensionsRequired"], json::array({"EXT_meshopt_compression"}));
-  for (size_t v = 0; v < a.json["bufferViews"].size(); ++v) {
-    auto x = a.view_bytes(int(v)), y = b.view_bytes(int(v));
-    ASSERT_TRUE(x && y);
-    EXPECT_EQ(*x, *y) << "view " << v;
+  // meshopt is quantized (KHR_mesh_quantization): every position and every target's delta,
+  // decoded and put back in metres by the node's transform, within 0.01 mm of the plain rig's.
+  EXPECT_EQ(b.json["extensionsRequired"], json::array({"EXT_meshopt_compression", "KHR_mesh_quantization"}));
+  const json& node = b.json["nodes"][0];
+  const double step = node["scale"][0].get<double>();
+  const json &pa = a.json["meshes"][0]["primitives"][0], &pb = b.json["meshes"][0]["primitives"][0];
+  auto worst = [&](int ia, int ib, bool offset) {
+    const std::vector<double> x = *a.accessor<double>(ia), y = *b.accessor<double>(ib);
+    double w = 0;
+    for (size_t i = 0; i < x.size(); ++i) {
+      w = std::max(w, std::abs((offset ? node["translation"][i % 3].get<double>() : 0.0) + step * y[i] - x[i]));
+    }
+    return w;
+  };
+  EXPECT_LE(worst(pa["attributes"]["POSITION"].get<int>(), pb["attributes"]["POSITION"].get<int>(), true), 1.01e-5);
+  ASSERT_EQ(pa["targets"].size(), pb["targets"].size());
+  for (size_t t = 0; t < pa["targets"].size(); ++t) {
+    EXPECT_LE(worst(pa["targets"][t]["POSITION"].get<int>(), pb["targets"][t]["POSITION"].get<int>(), false), 1.01e-5)
+        << "target " << t;
   }
+  EXPECT_EQ(*a.accessor<uint32_t>(pa["indices"].get<int>()), *b.accessor<uint32_t>(pb["indices"].get<int>()));
   // ETag names the bytes: a second request is a cache hit with the same bytes; If-None-Match 304.
   const std::string etag = plain->get_header_value("ETag");
   EXPECT_NE(etag, packed->get_header_value("ETag"));
