@@ -838,6 +838,46 @@ Expected<ojson> add_scene_target(const SparseMorphTarget& t, size_t n, bool mesh
 
 }  // namespace
 
+namespace {
+
+// The scene's weights animation (morphs.animation, not null): one channel per part with
+// targets (`part_target_index`: each part's targets), each its own sampler over its columns.
+Expected<ojson> add_scene_animation(const SceneMorphs& morphs, const std::vector<std::vector<size_t>>& part_target_index,
+                                    ViewBuilder& vb, ojson& accessors) {
+  const WeightsAnimation& a = *morphs.animation;
+  const size_t count = morphs.names.size(), blocks = a.cubic_spline ? 3 : 1;
+  if (a.times.empty() || a.values.size() != a.times.size() * blocks * count || !all_finite(a.values)) {
+    return invalid_argument("values must hold one number per key, target (and tangent)", "animation.values");
+  }
+  for (size_t i = 0; i < a.times.size(); ++i) {
+    if (!std::isfinite(a.times[i]) || a.times[i] < 0 || (i > 0 && !(a.times[i] > a.times[i - 1]))) {
+      return invalid_argument("times must be finite, >= 0 and strictly increasing", "animation.times");
+    }
+  }
+  PDEFACE_ASSIGN_OR_RETURN(const size_t in_index, add_key_times(a, vb, accessors));
+  ojson channels = ojson::array(), samplers = ojson::array();
+  for (size_t pi = 0; pi < part_target_index.size(); ++pi) {
+    const std::vector<size_t>& cols = part_target_index[pi];
+    if (cols.empty()) continue;
+    std::vector<float> values;
+    values.reserve(a.times.size() * blocks * cols.size());
+    for (size_t key = 0; key < a.times.size(); ++key) {
+      for (size_t b = 0; b < blocks; ++b) {
+        for (size_t c : cols) values.push_back(a.values[(key * blocks + b) * count + c]);
+      }
+    }
+    ojson out = accessor(kFloat, values.size(), "SCALAR");
+    PDEFACE_RETURN_IF_ERROR(add_view(vb, out, values.data(), values.size() * 4, 4, 0, MeshoptMode::kAttributes));
+    channels.push_back({{"sampler", samplers.size()}, {"target", {{"node", pi}, {"path", "weights"}}}});
+    samplers.push_back(
+        {{"input", in_index}, {"output", accessors.size()}, {"interpolation", a.cubic_spline ? "CUBICSPLINE" : "LINEAR"}});
+    accessors.push_back(out);
+  }
+  return ojson::array({ojson{{"name", a.name}, {"channels", channels}, {"samplers", samplers}}});
+}
+
+}  // namespace
+
 Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, const std::vector<SceneMaterial>& materials,
                                        const SceneOptions& options, const SceneMorphs* morphs,
                                        std::vector<size_t>* targets_per_part) {
@@ -919,36 +959,7 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
   }
   ojson animations;
   if (morphs && morphs->animation) {
-    const WeightsAnimation& a = *morphs->animation;
-    const size_t count = morphs->names.size(), blocks = a.cubic_spline ? 3 : 1;
-    if (a.times.empty() || a.values.size() != a.times.size() * blocks * count || !all_finite(a.values)) {
-      return invalid_argument("values must hold one number per key, target (and tangent)", "animation.values");
-    }
-    for (size_t i = 0; i < a.times.size(); ++i) {
-      if (!std::isfinite(a.times[i]) || a.times[i] < 0 || (i > 0 && !(a.times[i] > a.times[i - 1]))) {
-        return invalid_argument("times must be finite, >= 0 and strictly increasing", "animation.times");
-      }
-    }
-    PDEFACE_ASSIGN_OR_RETURN(const size_t in_index, add_key_times(a, vb, accessors));
-    ojson channels = ojson::array(), samplers = ojson::array();
-    for (size_t pi = 0; pi < parts.size(); ++pi) {
-      const std::vector<size_t>& cols = part_target_index[pi];
-      if (cols.empty()) continue;
-      std::vector<float> values;
-      values.reserve(a.times.size() * blocks * cols.size());
-      for (size_t key = 0; key < a.times.size(); ++key) {
-        for (size_t b = 0; b < blocks; ++b) {
-          for (size_t c : cols) values.push_back(a.values[(key * blocks + b) * count + c]);
-        }
-      }
-      ojson out = accessor(kFloat, values.size(), "SCALAR");
-      PDEFACE_RETURN_IF_ERROR(add_view(vb, out, values.data(), values.size() * 4, 4, 0, MeshoptMode::kAttributes));
-      channels.push_back({{"sampler", samplers.size()}, {"target", {{"node", pi}, {"path", "weights"}}}});
-      samplers.push_back(
-          {{"input", in_index}, {"output", accessors.size()}, {"interpolation", a.cubic_spline ? "CUBICSPLINE" : "LINEAR"}});
-      accessors.push_back(out);
-    }
-    animations = ojson::array({ojson{{"name", a.name}, {"channels", channels}, {"samplers", samplers}}});
+    PDEFACE_ASSIGN_OR_RETURN(animations, add_scene_animation(*morphs, part_target_index, vb, accessors));
   }
   for (size_t pi = 0; pi < parts.size(); ++pi) {
     const ScenePart& part = parts[pi];
