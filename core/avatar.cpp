@@ -322,6 +322,28 @@ void boundary_point(const FaceBoundary& b, const Mesh& face, double t, float out
   out[2] = float(r.z);
 }
 
+namespace {
+
+// True when the face's triangles run more of its boundary's edges from vertex k + 1 to k than
+// from k to k + 1 (the boundary's order). Depends on the index buffer only, not on the pose.
+bool face_runs_boundary_backward(const Mesh& face, const FaceBoundary& boundary) {
+  const size_t m = boundary.vertices.size();
+  std::vector<int64_t> at_k(face.vertex_count(), -1);
+  for (size_t k = 0; k < m; ++k) at_k[boundary.vertices[k]] = int64_t(k);
+  long forward = 0, backward = 0;
+  for (size_t t = 0; t + 2 < face.indices.size(); t += 3) {
+    for (int e = 0; e < 3; ++e) {
+      const int64_t a = at_k[face.indices[t + size_t(e)]], b = at_k[face.indices[t + size_t((e + 1) % 3)]];
+      if (a < 0 || b < 0) continue;
+      if (size_t(b) == (size_t(a) + 1) % m) ++forward;
+      if (size_t(a) == (size_t(b) + 1) % m) ++backward;
+    }
+  }
+  return backward > forward;
+}
+
+}  // namespace
+
 Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, const AvatarModel& avatar,
                                                       const Mesh& face, const DescriptorWeights& weights,
                                                       const Gaze* gaze) {
@@ -416,14 +438,11 @@ Expected<std::vector<AvatarMeshPart>> assemble_avatar(const FaceModel& model, co
       ++j;
     }
   }
-  // Wind the strip as the face is wound: its triangles face the way the face's normals do.
-  double facing = 0;
-  for (size_t t = 0; t < strip.size(); t += 3) {
-    const V3 a = at(head.positions, strip[t]), b = at(head.positions, strip[t + 1]), c = at(head.positions, strip[t + 2]);
-    const uint32_t fv = boundary.vertices[(std::max({strip[t], strip[t + 1], strip[t + 2]}) - base) % m];
-    facing += dot(cross(b - a, c - a), at(face.normals, fv));
-  }
-  if (facing < 0) {
+  // Wind the strip as the face is wound, by topology, so that no pose turns it over: a strip
+  // triangle (b_j+1, b_j) runs the boundary edge against the face triangle beside it, as two
+  // triangles sharing an edge of one consistently wound sheet do. The strip as built runs each
+  // copy edge from j + 1 to j, so it is turned when the face runs its boundary that way too.
+  if (face_runs_boundary_backward(face, boundary)) {
     for (size_t t = 0; t < strip.size(); t += 3) std::swap(strip[t + 1], strip[t + 2]);
   }
   head.indices.insert(head.indices.end(), strip.begin(), strip.end());
