@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <optional>
 
 #include "core/fourier_curve.h"
 #include "fit/obj_reader.h"
@@ -303,13 +304,28 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
         params[i] = parameter_from_surface(s, eval.u_per_patch, v_range(m.closure), points.row(Eigen::Index(i)).transpose());
       }
     } else if (aus_out) {
+      // The AUs: whole, with the neutral's terms, or (a descriptor fairness given) as changes
+      // from the fitted neutral with their own fairness.
+      const bool change = config.surface_descriptor_fairness_weight >= 0;
+      const double au_fairness = change ? config.surface_descriptor_fairness_weight : config.surface_fairness_weight;
+      std::optional<SurfaceFitter> change_fitter;
+      if (change) {
+        PDEFACE_ASSIGN_OR_RETURN(change_fitter,
+                                 SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
+                                                       config.surface_regularization, config.surface_seam_weight,
+                                                       src.curves.heights, config.surface_weld_weight, au_fairness));
+      }
+      auto fit_au = [&](const SurfaceFitter& f, const Eigen::MatrixX3d& targets, size_t a) {
+        return change ? f.solve_change(targets, fits.au_samples[a], fits.aus[a], m.neutral)
+                      : f.solve(targets, fits.au_samples[a], fits.aus[a]);
+      };
       for (size_t a = 0; a < src.aus.size(); ++a) {
         if (!src.aus[a].same_topology) continue;  // no vertex correspondence: keep the curve fit
         Eigen::MatrixX3d targets(Eigen::Index(covered.ids.size()), 3);
         for (size_t i = 0; i < covered.ids.size(); ++i) {
           targets.row(Eigen::Index(i)) = src.aus[a].mesh.vertices.row(covered.ids[i]);
         }
-        (*aus_out)[a] = fitter->solve(targets, fits.au_samples[a], fits.aus[a]);
+        (*aus_out)[a] = fit_au(change ? *change_fitter : *fitter, targets, a);
         for (int extra = 0; extra < config.surface_au_iterations; ++extra) {
           PDEFACE_ASSIGN_OR_RETURN(PdeSurface s, make_pde_surface(m, (*aus_out)[a], eval));
           std::vector<SurfaceParameter> au_params(covered.ids.size());
@@ -321,10 +337,9 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                                     config.surface_curve_weight,
                                                                     config.surface_regularization,
                                                                     config.surface_seam_weight, src.curves.heights,
-                                                                    config.surface_weld_weight,
-                                                                    config.surface_fairness_weight);
+                                                                    config.surface_weld_weight, au_fairness);
           if (!au_fitter) return au_fitter.status();
-          (*aus_out)[a] = au_fitter->solve(targets, fits.au_samples[a], fits.aus[a]);
+          (*aus_out)[a] = fit_au(*au_fitter, targets, a);
         }
       }
     }

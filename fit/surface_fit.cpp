@@ -287,4 +287,31 @@ Eigen::MatrixXd SurfaceFitter::solve(const Eigen::MatrixX3d& points, const std::
   return out;
 }
 
+Eigen::MatrixXd SurfaceFitter::solve_change(const Eigen::MatrixX3d& points,
+                                            const std::vector<Eigen::MatrixXd>& curve_samples,
+                                            const Eigen::MatrixXd& initial, const Eigen::MatrixXd& base) const {
+  // base's points at the data's parameters and its curves at the curve samples, by the design's
+  // own rows.
+  Eigen::MatrixX3d rest = points;
+  std::vector<Eigen::MatrixXd> rest_samples = curve_samples;
+  for (int d = 0; d < 3; ++d) {
+    for (size_t i = 0; i < cols_.size(); ++i) {
+      double x = 0;
+      for (size_t a = 0; a < cols_[i].size(); ++a) x += vals_[i][a] * base(cols_[i][a] / k_, (cols_[i][a] % k_) * 3 + d);
+      rest(Eigen::Index(i), d) = points(Eigen::Index(i), d) - x;
+    }
+    size_t r = 0;
+    for (int c = 0; c < curves_; ++c) {
+      for (int s = 0; s < samples_; ++s, ++r) {
+        double x = 0;
+        for (size_t a = 0; a < curve_cols_[r].size(); ++a) {
+          x += curve_vals_[r][a] * base(curve_cols_[r][a] / k_, (curve_cols_[r][a] % k_) * 3 + d);
+        }
+        rest_samples[size_t(c)](s, d) = curve_samples[size_t(c)](s, d) - x;
+      }
+    }
+  }
+  return base + solve(rest, rest_samples, initial - base);
+}
+
 }  // namespace pdeface::fit

@@ -59,6 +59,12 @@ class SurfaceFitter {
   // the ridge). Returns curves x 3K.
   Eigen::MatrixXd solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
                         const Eigen::MatrixXd& initial) const;
+  // The same fit for coefficients base + D, the terms of the data, the curves and the ridge
+  // taken against base's own points and curve samples, and the seam, weld and fairness terms on
+  // D alone: a change from `base` (an AU from the neutral) as smooth as this fitter's fairness
+  // asks, whatever base's own bending. Returns base + D.
+  Eigen::MatrixXd solve_change(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
+                               const Eigen::MatrixXd& initial, const Eigen::MatrixXd& base) const;
 
  private:
   SurfaceFitter() = default;

@@ -32,28 +32,26 @@ BASE = ROOT / "models" / "ict-hifi.config.json"
 
 # name -> (what, overrides of the config: dotted keys). Openings sit on the shared curve
 # (a multiple of 3) nearest the same height when the curve count changes.
+def at(modes, samples, quantum, threshold, **more):
+    """A budget: N, samples per curve, descriptor step and row threshold (mm), and further keys."""
+    return {"modes": modes, "curves.samples": samples, "descriptor_quantum_mm": quantum,
+            "descriptor_threshold_mm": threshold, **{k.replace("__", "."): v for k, v in more.items()}}
+
+
 VARIANTS = [
-    ("n6", "46 curves, N 6, 31 samples, steps 0.4 mm, rows > 0.8 mm",
-     {"modes": 6, "curves.samples": 31, "descriptor_quantum_mm": 0.4, "descriptor_threshold_mm": 0.8}),
-    ("n8", "46 curves, N 8, 41 samples, steps 0.3 mm, rows > 0.6 mm",
-     {"modes": 8, "curves.samples": 41, "descriptor_quantum_mm": 0.3}),
-    ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi)", {}),
-    ("n16", "46 curves, N 16, 81 samples, steps 0.2 mm, rows > 0.3 mm",
-     {"modes": 16, "curves.samples": 81, "descriptor_threshold_mm": 0.3}),
-    ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm",
-     {"modes": 24, "curves.samples": 121}),
-    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (the choice)",
-     {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
-    ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm",
-     {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
-    ("n32q05", "46 curves, N 32, 161 samples, steps 0.05 mm, rows > 0.1 mm",
-     {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.05, "descriptor_threshold_mm": 0.1}),
-    ("c61n24", "61 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm",
-     {"curves.count": 61, "modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1,
-      "descriptor_threshold_mm": 0.2}),
+    ("n6", "46 curves, N 6, 31 samples, steps 0.4 mm, rows > 0.8 mm", at(6, 31, 0.4, 0.8)),
+    ("n8", "46 curves, N 8, 41 samples, steps 0.3 mm, rows > 0.6 mm", at(8, 41, 0.3, 0.6)),
+    ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi before)", at(12, 61, 0.2, 0.6)),
+    ("n16", "46 curves, N 16, 81 samples, steps 0.2 mm, rows > 0.3 mm", at(16, 81, 0.2, 0.3)),
+    ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm", at(24, 121, 0.2, 0.6)),
+    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (ict-hifi)", {}),
+    ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm", at(32, 161, 0.1, 0.2)),
+    ("n32q05", "46 curves, N 32, 161 samples, steps 0.05 mm, rows > 0.1 mm", at(32, 161, 0.05, 0.1)),
+    ("c61n24", "61 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm", at(24, 121, 0.1, 0.2, curves__count=61)),
 ]
-N24 = {"modes": 24, "curves.samples": 121}
-# One change at a time from N 24 (the second table): what the bands answer to.
+N24 = at(24, 121, 0.2, 0.6)
+# One change at a time from N 24 at 0.2 mm steps, rows > 0.6 mm (the second table): what the
+# bands answer to.
 STEPS = [
     ("n24smooth", "N 24: descriptor rounding smooth", {**N24, "descriptor_rounding": "smooth"}),
     ("n24q1smooth", "N 24: steps 0.1 mm, rows > 0.2 mm, rounding smooth",
@@ -66,12 +64,20 @@ STEPS = [
     ("n24q1f1e6", "N 24: steps 0.1 mm, rows > 0.2 mm, fairness 1e-6",
      {**N24, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2, "surface_fairness_weight": 1e-6}),
 ]
+# One change at a time from the bundled ict-hifi (the third table): the bands' remedies.
+BUNDLED = [
+    ("b_seam01", "bundled: seam weight 0.1 (0.01)", {"surface_seam_weight": 0.1}),
+    ("b_seam1", "bundled: seam weight 1", {"surface_seam_weight": 1.0}),
+    ("b_smooth", "bundled: rounding smooth, rows > 0.05 mm", {"descriptor_rounding": "smooth", "descriptor_threshold_mm": 0.05}),
+    ("b_weld10", "bundled: weld weight 10 (1)", {"surface_weld_weight": 10.0}),
+    ("b_f1e6", "bundled: fairness 1e-6", {"surface_fairness_weight": 1e-6}),
+]
 
 
 # The settings every variant starts from (the bundled ict-hifi's), so that a variant's fit
 # does not change when models/ict-hifi.config.json does.
-DEFAULTS = {"modes": 12, "curves.samples": 61, "descriptor_quantum_mm": 0.2, "descriptor_threshold_mm": 0.6,
-            "surface_fairness_weight": 3e-7, "curves.count": 46}
+DEFAULTS = {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2,
+            "surface_fairness_weight": 3e-7, "curves.count": 46, "surface_seam_weight": 0.01, "surface_weld_weight": 1.0}
 
 
 def fit_digest(config):
@@ -223,7 +229,8 @@ def main():
     work = pathlib.Path(args.work)
     group = {n: "budget" for n, _, _ in VARIANTS}
     group.update({n: "step" for n, _, _ in STEPS})
-    chosen = [v for v in VARIANTS + STEPS if not args.only or v[0] in args.only.split(",")]
+    group.update({n: "bundled" for n, _, _ in BUNDLED})
+    chosen = [v for v in VARIANTS + STEPS + BUNDLED if not args.only or v[0] in args.only.split(",")]
     rows = []
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         futures = {pool.submit(run_variant, args.pdeface, work, n, o): (n, w) for n, w, o in chosen}
@@ -238,7 +245,9 @@ def main():
             print(f"{n}: done", file=sys.stderr)
     budgets = [r for r in rows if group[r["name"]] == "budget"]
     steps = [r for r in rows if group[r["name"]] == "step"]
-    t = table(budgets) + "\n\nOne change at a time from N 24, 121 samples:\n\n" + table(steps)
+    bundled = [r for r in rows if group[r["name"]] == "bundled"]
+    t = (table(budgets) + "\n\nOne change at a time from N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm:\n\n" + table(steps) +
+         "\n\nOne change at a time from the bundled ict-hifi (N 24, steps 0.1 mm, rows > 0.2 mm):\n\n" + table(bundled))
     print(t)
     if args.write:
         readme = ROOT / "models" / "README.md"

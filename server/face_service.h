@@ -33,9 +33,9 @@ namespace pdeface::server {
 struct ServiceShared;
 
 struct ServiceOptions {
-  // --cache-mb (default 16 MiB: about 270 Draco faces at the default resolution; part of the
+  // --cache-mb (default 12 MiB: about 200 Draco faces at the default resolution; part of the
   // server's memory bound, main.cpp memory_bound_bytes); 0 disables
-  size_t reply_cache_bytes = 16u << 20;
+  size_t reply_cache_bytes = 12u << 20;
   // Budget of the on-demand bases (other resolutions than the default; each is the solver's
   // tables, the model's coefficients and the grid's texture coordinates: well under 1 MB at
   // the default resolution). A resolution whose basis would need more than half of it is

@@ -53,7 +53,7 @@ struct ServerOptions {
   // being sent at once (server/connection_pool.h ByteBudget): mesh replies, rigs, JSON
   // bodies' parse trees, static files and every other reply over reply_allowance_bytes. A
   // request whose bound exceeds the whole budget is refused before it is built (400).
-  size_t work_budget_bytes = 24u << 20;
+  size_t work_budget_bytes = 28u << 20;
   size_t reply_allowance_bytes = 1u << 10;  // smaller replies take no budget
   // The send budget (--send-mb, --send-connection-mb): the part of the work budget encoded
   // replies being written to clients may hold, from the moment a reply is encoded until its
