@@ -79,9 +79,11 @@ int run_report(const ReportArgs& a) {
 }
 
 // Front and three-quarter renders of the avatar (parts coloured by material through the
-// heat map: skin grey, eyes blue, irises cyan, pupils green, teeth yellow, mouth interior red).
+// heat map: skin grey, eyes blue, irises cyan, pupils green, teeth yellow, mouth interior red),
+// framing the whole head or, zoomed, the face part alone.
 Status render_avatar(const FaceModel& model, const AvatarModel& avatar, const std::string& expression,
-                     const std::vector<std::pair<std::string, double>>& aus, const std::string& path) {
+                     const std::vector<std::pair<std::string, double>>& aus, const std::string& path,
+                     bool zoomed = false) {
   FaceRequest req;
   req.expression = expression;
   req.aus = aus;
@@ -113,7 +115,8 @@ Status render_avatar(const FaceModel& model, const AvatarModel& avatar, const st
     v0 += p.mesh.vertex_count();
     t0 += p.mesh.triangle_count();
   }
-  const Eigen::Vector3d lo = rm.positions.colwise().minCoeff().transpose(), hi = rm.positions.colwise().maxCoeff().transpose();
+  const auto framed = rm.positions.topRows(zoomed ? Eigen::Index(parts[0].mesh.vertex_count()) : rm.positions.rows());
+  const Eigen::Vector3d lo = framed.colwise().minCoeff().transpose(), hi = framed.colwise().maxCoeff().transpose();
   PDEFACE_ASSIGN_OR_RETURN(const fit::Image front, fit::render(rm, fit::framing_view(lo, hi, 0), {}, 1.0));
   PDEFACE_ASSIGN_OR_RETURN(const fit::Image three, fit::render(rm, fit::framing_view(lo, hi, 35), {}, 1.0));
   PDEFACE_ASSIGN_OR_RETURN(const fit::Image both, fit::side_by_side(front, three));
@@ -148,7 +151,12 @@ int run_avatar(const AvatarArgs& a) {
     PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "", {}, a.renders + "/avatar-neutral.png"));
     PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "", {{"AU27", 1.0}}, a.renders + "/avatar-AU27.png"));
     PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "happy", {}, a.renders + "/avatar-happy.png"));
-    if (say) say("wrote " + a.renders + "/avatar-{neutral,AU27,happy}.png");
+    for (const char* e : {"", "happy", "surprise"}) {
+      const std::string name = *e ? e : "neutral";
+      PDEFACE_CLI_TRY(render_avatar(*model, *loaded, e, {}, a.renders + "/avatar-face-" + name + ".png", true));
+    }
+    PDEFACE_CLI_TRY(render_avatar(*model, *loaded, "", {{"AU45", 1.0}}, a.renders + "/avatar-face-AU45.png", true));
+    if (say) say("wrote " + a.renders + "/avatar-{neutral,AU27,happy}.png, avatar-face-{neutral,happy,surprise,AU45}.png");
   }
   return 0;
 }
@@ -181,7 +189,7 @@ void add_avatar_command(CLI::App& app) {
   g_avatar_cmd->add_option("--model", g_avatar.model, "The fitted model (.pdef)")->required();
   g_avatar_cmd->add_option("--out", g_avatar.out, "Avatar file to write (.avatar)")->required();
   g_avatar_cmd->add_option("--data-dir", g_avatar.data_dir, "Folder of the meshes (overrides the config's data_dir)");
-  g_avatar_cmd->add_option("--renders", g_avatar.renders, "Folder for avatar-{neutral,AU27,happy}.png (front, three-quarter)");
+  g_avatar_cmd->add_option("--renders", g_avatar.renders, "Folder for avatar-{neutral,AU27,happy}.png and, zoomed on the face, avatar-face-{neutral,happy,surprise,AU45}.png (front, three-quarter)");
   g_avatar_cmd->add_flag("--quiet", g_avatar.quiet, "No progress on stderr");
 }
 

@@ -71,6 +71,10 @@ BUNDLED = [
     ("b_smooth", "bundled: rounding smooth, rows > 0.05 mm", {"descriptor_rounding": "smooth", "descriptor_threshold_mm": 0.05}),
     ("b_weld10", "bundled: weld weight 10 (1)", {"surface_weld_weight": 10.0}),
     ("b_f1e6", "bundled: fairness 1e-6", {"surface_fairness_weight": 1e-6}),
+    ("b_a05", "bundled: smoothing a 0.05 (0.1, the smallest candidate)", {"smoothing": 0.05}),
+    ("b_df3e6", "bundled: AUs fitted as changes, their fairness 3e-6", {"surface_descriptor_fairness_weight": 3e-6}),
+    ("b_df1e5", "bundled: AUs fitted as changes, their fairness 1e-5", {"surface_descriptor_fairness_weight": 1e-5}),
+    ("b_df0", "bundled: AUs fitted as changes, their fairness 3e-7 (the neutral's)", {"surface_descriptor_fairness_weight": 3e-7}),
 ]
 
 
