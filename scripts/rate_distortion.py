@@ -11,8 +11,9 @@ max (mm), the blink gap when the report measures one, and the worst folded-trian
 
 usage: scripts/rate_distortion.py [--pdeface build/cli/pdeface] [--work build/rate-distortion]
                                   [--only NAME,...] [--jobs 1] [--write]
-  --write: replaces the tables between the markers in models/README.md and writes the plot
-  models/rate-distortion.svg. A variant whose report.json exists for the same fit settings
+  --write: replaces the tables between the markers in models/README.md (rows this run did not
+  measure are kept as they stand there) and writes the plot models/rate-distortion.svg (of the
+  budgets this run measured). A variant whose report.json exists for the same fit settings
   is not refitted (delete --work to start over). Every variant starts from DEFAULTS (the
   settings of the bundled ict-hifi) on models/ict-hifi.config.json.
 """
@@ -70,8 +71,12 @@ BUNDLED = [
     ("b_seam1", "bundled: seam weight 1", {"surface_seam_weight": 1.0}),
     ("b_smooth", "bundled: rounding smooth, rows > 0.05 mm", {"descriptor_rounding": "smooth", "descriptor_threshold_mm": 0.05}),
     ("b_weld10", "bundled: weld weight 10 (1)", {"surface_weld_weight": 10.0}),
+    ("b_weld100", "bundled: weld weight 100", {"surface_weld_weight": 100.0}),
     ("b_f1e6", "bundled: fairness 1e-6", {"surface_fairness_weight": 1e-6}),
     ("b_a05", "bundled: smoothing a 0.05 (0.1, the smallest candidate)", {"smoothing": 0.05}),
+    ("b_dm16", "bundled: descriptors' modes 0-16 (the neutral's 0-24)", {"descriptor_modes": 16}),
+    ("b_dm12", "bundled: descriptors' modes 0-12", {"descriptor_modes": 12}),
+    ("b_dm16w10", "bundled: descriptors' modes 0-16, weld weight 10", {"descriptor_modes": 16, "surface_weld_weight": 10.0}),
     ("b_df3e6", "bundled: AUs fitted as changes, their fairness 3e-6", {"surface_descriptor_fairness_weight": 3e-6}),
     ("b_df1e5", "bundled: AUs fitted as changes, their fairness 1e-5", {"surface_descriptor_fairness_weight": 1e-5}),
     ("b_df0", "bundled: AUs fitted as changes, their fairness 3e-7 (the neutral's)", {"surface_descriptor_fairness_weight": 3e-7}),
@@ -139,7 +144,7 @@ def goal(j, key):
 def row(name, what, j):
     away = j["normal_error"]["away_from_rims"]
     bands = j.get("bands", {})
-    blink = j.get("blink_gap", {}).get("widest_mm") if isinstance(j.get("blink_gap"), dict) else None
+    blink = goal(j, "blink_gap_mm")
     return {
         "name": name, "what": what, "bytes": j["model"]["file_bytes"],
         "normal_median": away["median"], "normal_p95": away["p95"],
@@ -160,16 +165,18 @@ def f(x, d=2):
     return "-" if x is None else f"{x:.{d}f}"
 
 
-def table(rows):
+def table(rows, kept=()):
     out = ["| budget | bytes | normal error med / p95 (deg) | RMS both ways (mm) | PDE -> scan max neutral / worst AU (mm) "
            "| one-ring ratio (worst pose) | smooth skin rest / worst (pose) | weld p95 (deg) | motion | blink gap (mm) "
            "| folds |",
            "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in sorted(rows, key=lambda r: r["bytes"]):
-        out.append(f"| {r['what']} | {r['bytes']:,} | {f(r['normal_median'])} / {f(r['normal_p95'])} | "
-                   f"{f(r['rms_s2p'], 3)} / {f(r['rms_p2s'], 3)} | {f(r['pde_max'])} / {f(r['au_max'])} | "
-                   f"{f(r['one_ring'])} ({r['one_ring_pose']}) | {f(r['skin_rest'])} / {f(r['skin'])} ({r['skin_pose']}) | "
-                   f"{f(r['weld_p95'])} | {f(r['motion'], 3)} | {f(r['blink'])} | {r['folds']} |")
+    lines = list(kept)
+    for r in rows:
+        lines.append((r["bytes"], f"| {r['what']} | {r['bytes']:,} | {f(r['normal_median'])} / {f(r['normal_p95'])} | "
+                      f"{f(r['rms_s2p'], 3)} / {f(r['rms_p2s'], 3)} | {f(r['pde_max'])} / {f(r['au_max'])} | "
+                      f"{f(r['one_ring'])} ({r['one_ring_pose']}) | {f(r['skin_rest'])} / {f(r['skin'])} ({r['skin_pose']}) | "
+                      f"{f(r['weld_p95'])} | {f(r['motion'], 3)} | {f(r['blink'])} | {r['folds']} |"))
+    out += [line for _, line in sorted(lines, key=lambda x: x[0])]
     return "\n".join(out)
 
 
@@ -247,23 +254,56 @@ def main():
                 continue
             rows.append(row(n, w, j))
             print(f"{n}: done", file=sys.stderr)
-    budgets = [r for r in rows if group[r["name"]] == "budget"]
-    steps = [r for r in rows if group[r["name"]] == "step"]
-    bundled = [r for r in rows if group[r["name"]] == "bundled"]
-    t = (table(budgets) + "\n\nOne change at a time from N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm:\n\n" + table(steps) +
-         "\n\nOne change at a time from the bundled ict-hifi (N 24, steps 0.1 mm, rows > 0.2 mm):\n\n" + table(bundled))
+    readme = ROOT / "models" / "README.md"
+    text = readme.read_text()
+    begin, end = "<!-- rate-distortion table: scripts/rate_distortion.py --write -->", "<!-- end rate-distortion table -->"
+    old = re.search(re.escape(begin) + "(.*?)" + re.escape(end), text, flags=re.S)
+    kept = kept_rows(old.group(1) if old else "", rows)
+    by_group = {g: [r for r in rows if group[r["name"]] == g] for g in ("budget", "step", "bundled")}
+    t = (table(by_group["budget"], kept[0]) +
+         "\n\nOne change at a time from N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm:\n\n" +
+         table(by_group["step"], kept[1]) +
+         "\n\nOne change at a time from the bundled ict-hifi (N 24, steps 0.1 mm, rows > 0.2 mm):\n\n" +
+         table(by_group["bundled"], kept[2]))
     print(t)
     if args.write:
-        readme = ROOT / "models" / "README.md"
-        text = readme.read_text()
-        begin, end = "<!-- rate-distortion table: scripts/rate_distortion.py --write -->", "<!-- end rate-distortion table -->"
         block = f"{begin}\n{t}\n{end}"
-        if begin in text:
-            text = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda m: block, text, flags=re.S)
+        if old:
+            text = text[:old.start()] + block + text[old.end():]
         else:
             text += "\n" + block + "\n"
         readme.write_text(text)
-        (ROOT / "models" / "rate-distortion.svg").write_text(svg(budgets))
+        (ROOT / "models" / "rate-distortion.svg").write_text(svg(by_group["budget"] + [parsed(line) for _, line in kept[0]]))
+
+
+def parsed(line):
+    """The plotted figures of a README table row."""
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    num = lambda t: None if t.strip() in ("-", "") else float(t.split("(")[0])
+    med, p95 = cells[2].split("/")
+    rest, worst = cells[6].split("/")
+    return {"bytes": int(cells[1].replace(",", "")), "normal_median": num(med), "normal_p95": num(p95),
+            "one_ring": num(cells[5]), "skin_rest": num(rest), "skin": num(worst)}
+
+
+def kept_rows(block, rows):
+    """The rows of README's tables (per table, as text with their bytes) that this run did not
+    measure (by their first cell), so that --only refreshes some rows and keeps the others."""
+    measured = {r["what"] for r in rows}
+    tables, current = [], None
+    for line in block.splitlines():
+        if line.startswith("| budget |"):
+            current = []
+            tables.append(current)
+        elif line.startswith("|---") or not line.startswith("| ") or current is None:
+            continue
+        else:
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if cells[0] not in measured:
+                current.append((int(cells[1].replace(",", "")), line))
+    while len(tables) < 3:
+        tables.append([])
+    return tables
 
 
 if __name__ == "__main__":
