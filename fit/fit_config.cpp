@@ -408,6 +408,7 @@ Status parse_fit_options(const json& j, FitConfig& c) {
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_seam_weight", "", c.surface_seam_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_weld_weight", "", c.surface_weld_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_fairness_weight", "", c.surface_fairness_weight, 0, 1e9));
+  PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_across_fairness_weight", "", c.surface_across_fairness_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_descriptor_fairness_weight", "", c.surface_descriptor_fairness_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "quantum_mm", "", c.quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_quantum_mm", "", c.descriptor_quantum_mm, 0, 10));

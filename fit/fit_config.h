@@ -139,6 +139,7 @@ struct FitConfig {
   double surface_curve_weight = 1;            // kSurface: weight of the curve samples against the vertices
   double surface_seam_weight = 0;             // kSurface: weight of slope continuity across patch seams
   double surface_fairness_weight = 0;         // kSurface: weight of the bending energy down the face (surface_fit.h)
+  double surface_across_fairness_weight = 0;  // kSurface: weight of the curves' bending along v (surface_fit.h)
   double surface_descriptor_fairness_weight = -1;  // kSurface: the same for the AUs' changes from the neutral (< 0: fit whole AUs)
   double surface_weld_weight = 1;             // kSurface: weight of the two margins' agreement outside openings
   int surface_iterations = 2;

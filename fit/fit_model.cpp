@@ -295,7 +295,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
     Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                            config.surface_regularization, config.surface_seam_weight,
                                                            src.curves.heights, config.surface_weld_weight,
-                                                           config.surface_fairness_weight);
+                                                           config.surface_fairness_weight,
+                                                           config.surface_across_fairness_weight);
     if (!fitter) return fitter.status();
     m.neutral = fitter->solve(points, fits.neutral_samples, fits.neutral);
     if (it + 1 < config.surface_iterations) {
@@ -313,7 +314,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
         PDEFACE_ASSIGN_OR_RETURN(change_fitter,
                                  SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                        config.surface_regularization, config.surface_seam_weight,
-                                                       src.curves.heights, config.surface_weld_weight, au_fairness));
+                                                       src.curves.heights, config.surface_weld_weight, au_fairness,
+                                                       config.surface_across_fairness_weight));
       }
       auto fit_au = [&](const SurfaceFitter& f, const Eigen::MatrixX3d& targets, size_t a) {
         return change ? f.solve_change(targets, fits.au_samples[a], fits.aus[a], m.neutral)
@@ -337,7 +339,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                                     config.surface_curve_weight,
                                                                     config.surface_regularization,
                                                                     config.surface_seam_weight, src.curves.heights,
-                                                                    config.surface_weld_weight, au_fairness);
+                                                                    config.surface_weld_weight, au_fairness,
+                                                                    config.surface_across_fairness_weight);
           if (!au_fitter) return au_fitter.status();
           (*aus_out)[a] = fit_au(*au_fitter, targets, a);
         }

@@ -94,7 +94,7 @@ void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std:
 Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                               int samples_per_curve, double mu, double ridge, double seam,
                                               const std::vector<double>& heights, double weld,
-                                              double fairness) {
+                                              double fairness, double across) {
   Expected<PatchSolver> solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
   if (!solver) return solver.status();
   SurfaceFitter f;
@@ -255,6 +255,17 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
     }
   }
   ata.diagonal().array() += ridge;
+  // Fairness across the face: each curve's bending along v, sum_k n_k^4 c_k^2 (the integral of
+  // |d2C/dv2|^2 over the cosine series, up to a constant), so the high modes ring less between
+  // the features the low ones cannot hold.
+  if (across > 0) {
+    for (int c = 0; c < f.curves_; ++c) {
+      for (int k = 0; k < f.k_; ++k) {
+        const double n = mode_of_coefficient(f.closure_, k);
+        ata(c * f.k_ + k, c * f.k_ + k) += across * n * n * n * n;
+      }
+    }
+  }
   f.factor_.compute(ata);
   if (f.factor_.info() != Eigen::Success) return internal_error("surface least-squares system is singular", "fit");
   return f;

@@ -50,11 +50,13 @@ class SurfaceFitter {
   // u = i / 8 (i = 0..8) of every patch p (y the height down the face, m; h_p the patch's
   // height): a bending energy down the face. Without it each patch bends where its four curves
   // make it, and the fit's freedom between curves shows as horizontal ripples (bands) the scan
-  // does not have; the term trades them against fit error.
+  // does not have; the term trades them against fit error. across > 0 adds
+  // across * sum_k n_k^4 |M[c, k]|^2 for every curve c (n_k the coefficient's mode): the curves'
+  // bending along v, which damps the high modes' ringing beside features they cannot hold.
   static Expected<SurfaceFitter> create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                         int samples_per_curve, double mu, double ridge, double seam = 0,
                                         const std::vector<double>& heights = {}, double weld = 0,
-                                        double fairness = 0);
+                                        double fairness = 0, double across = 0);
   // points: params.size() x 3 targets; curve_samples: per curve S x 3; initial: curves x 3K (for
   // the ridge). Returns curves x 3K.
   Eigen::MatrixXd solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
