@@ -7,6 +7,7 @@ add_executable(pdeface_fit_tests
   fit_render_test.cpp
   fit_closed_mesh_test.cpp
   fit_opening_gaps_test.cpp
+  fit_surface_test.cpp
 )
 target_compile_options(pdeface_fit_tests PRIVATE ${PDEFACE_WARNINGS})
 target_compile_definitions(pdeface_fit_tests PRIVATE PDEFACE_TEST_DATA_DIR="${PDEFACE_SOURCE_DIR}/tests/data"
