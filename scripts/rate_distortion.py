@@ -45,7 +45,7 @@ VARIANTS = [
     ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi before)", at(12, 61, 0.2, 0.6)),
     ("n16", "46 curves, N 16, 81 samples, steps 0.2 mm, rows > 0.3 mm", at(16, 81, 0.2, 0.3)),
     ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm", at(24, 121, 0.2, 0.6)),
-    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (ict-hifi)", {}),
+    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (the sweep's choice)", {}),
     ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm", at(32, 161, 0.1, 0.2)),
     ("n32q05", "46 curves, N 32, 161 samples, steps 0.05 mm, rows > 0.1 mm", at(32, 161, 0.05, 0.1)),
     ("c61n24", "61 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm", at(24, 121, 0.1, 0.2, curves__count=61)),
@@ -65,36 +65,39 @@ STEPS = [
     ("n24q1f1e6", "N 24: steps 0.1 mm, rows > 0.2 mm, fairness 1e-6",
      {**N24, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2, "surface_fairness_weight": 1e-6}),
 ]
-# One change at a time from the bundled ict-hifi (the third table): the bands' remedies.
+# One change at a time from the sweep's choice, N 24 at 0.1 mm steps, rows > 0.2 mm (the third
+# table): the bands' remedies; the bundled ict-hifi is the last combination.
 BUNDLED = [
-    ("b_seam01", "bundled: seam weight 0.1 (0.01)", {"surface_seam_weight": 0.1}),
-    ("b_seam1", "bundled: seam weight 1", {"surface_seam_weight": 1.0}),
-    ("b_smooth", "bundled: rounding smooth, rows > 0.05 mm", {"descriptor_rounding": "smooth", "descriptor_threshold_mm": 0.05}),
-    ("b_weld10", "bundled: weld weight 10 (1)", {"surface_weld_weight": 10.0}),
-    ("b_weld100", "bundled: weld weight 100", {"surface_weld_weight": 100.0}),
-    ("b_f1e6", "bundled: fairness 1e-6", {"surface_fairness_weight": 1e-6}),
-    ("b_a05", "bundled: smoothing a 0.05 (0.1, the smallest candidate)", {"smoothing": 0.05}),
-    ("b_dm16", "bundled: descriptors' modes 0-16 (the neutral's 0-24)", {"descriptor_modes": 16}),
-    ("b_dm12", "bundled: descriptors' modes 0-12", {"descriptor_modes": 12}),
-    ("b_dm16w10", "bundled: descriptors' modes 0-16, weld weight 10", {"descriptor_modes": 16, "surface_weld_weight": 10.0}),
-    ("b_ac1e5", "bundled: fairness across 1e-5", {"surface_across_fairness_weight": 1e-5}),
-    ("b_ac1e4", "bundled: fairness across 1e-4", {"surface_across_fairness_weight": 1e-4}),
-    ("b_dm16w10ac1e5", "bundled: descriptors' modes 0-16, weld weight 10, fairness across 1e-5",
+    ("b_seam01", "+ seam weight 0.1 (0.01)", {"surface_seam_weight": 0.1}),
+    ("b_seam1", "+ seam weight 1", {"surface_seam_weight": 1.0}),
+    ("b_smooth", "+ rounding smooth, rows > 0.05 mm", {"descriptor_rounding": "smooth", "descriptor_threshold_mm": 0.05}),
+    ("b_weld10", "+ weld weight 10 (1)", {"surface_weld_weight": 10.0}),
+    ("b_weld100", "+ weld weight 100", {"surface_weld_weight": 100.0}),
+    ("b_f1e6", "+ fairness 1e-6", {"surface_fairness_weight": 1e-6}),
+    ("b_a05", "+ smoothing a 0.05 (0.1, the smallest candidate)", {"smoothing": 0.05}),
+    ("b_dm16", "+ descriptors' modes 0-16 (the neutral's 0-24)", {"descriptor_modes": 16}),
+    ("b_dm12", "+ descriptors' modes 0-12", {"descriptor_modes": 12}),
+    ("b_dm16w10", "+ descriptors' modes 0-16, weld weight 10", {"descriptor_modes": 16, "surface_weld_weight": 10.0}),
+    ("b_ac1e5", "+ fairness across 1e-5", {"surface_across_fairness_weight": 1e-5}),
+    ("b_ac1e4", "+ fairness across 1e-4", {"surface_across_fairness_weight": 1e-4}),
+    ("b_dm16w10ac1e5", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-5 (ict-hifi)",
      {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-5}),
-    ("b_dm16w10ac1e4", "bundled: descriptors' modes 0-16, weld weight 10, fairness across 1e-4",
+    ("b_dm16w10ac1e4", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-4",
      {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-4}),
-    ("b_dm16w10ac1e3", "bundled: descriptors' modes 0-16, weld weight 10, fairness across 1e-3",
+    ("b_dm16w10ac1e3", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-3",
      {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-3}),
-    ("b_df3e6", "bundled: AUs fitted as changes, their fairness 3e-6", {"surface_descriptor_fairness_weight": 3e-6}),
-    ("b_df1e5", "bundled: AUs fitted as changes, their fairness 1e-5", {"surface_descriptor_fairness_weight": 1e-5}),
-    ("b_df0", "bundled: AUs fitted as changes, their fairness 3e-7 (the neutral's)", {"surface_descriptor_fairness_weight": 3e-7}),
+    ("b_df3e6", "+ AUs fitted as changes, their fairness 3e-6", {"surface_descriptor_fairness_weight": 3e-6}),
+    ("b_df1e5", "+ AUs fitted as changes, their fairness 1e-5", {"surface_descriptor_fairness_weight": 1e-5}),
+    ("b_df0", "+ AUs fitted as changes, their fairness 3e-7 (the neutral's)", {"surface_descriptor_fairness_weight": 3e-7}),
 ]
 
 
-# The settings every variant starts from (the bundled ict-hifi's), so that a variant's fit
-# does not change when models/ict-hifi.config.json does.
+# The settings every variant starts from (the sweep's choice; ict-hifi adds descriptor modes
+# 0-16, weld weight 10 and fairness across 1e-5), so that a variant's fit does not change when
+# models/ict-hifi.config.json does.
 DEFAULTS = {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2,
-            "surface_fairness_weight": 3e-7, "curves.count": 46, "surface_seam_weight": 0.01, "surface_weld_weight": 1.0}
+            "surface_fairness_weight": 3e-7, "curves.count": 46, "surface_seam_weight": 0.01, "surface_weld_weight": 1.0,
+            "descriptor_modes": None, "surface_across_fairness_weight": None}  # None: the key left out
 
 
 def fit_digest(config):
@@ -113,7 +116,10 @@ def variant_config(overrides):
         parts = key.split(".")
         for p in parts[:-1]:
             node = node[p]
-        node[parts[-1]] = value
+        if value is None:
+            node.pop(parts[-1], None)
+        else:
+            node[parts[-1]] = value
     new_count = c["curves"]["count"]
     if new_count != old_count:
         for o in c["curves"]["openings"]:
@@ -271,7 +277,7 @@ def main():
     t = (table(by_group["budget"], kept[0]) +
          "\n\nOne change at a time from N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm:\n\n" +
          table(by_group["step"], kept[1]) +
-         "\n\nOne change at a time from the bundled ict-hifi (N 24, steps 0.1 mm, rows > 0.2 mm):\n\n" +
+         "\n\nOne change at a time from the sweep's choice (N 24, steps 0.1 mm, rows > 0.2 mm), and the bundled combination:\n\n" +
          table(by_group["bundled"], kept[2]))
     print(t)
     if args.write:
