@@ -94,7 +94,7 @@ void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std:
 Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                               int samples_per_curve, double mu, double ridge, double seam,
                                               const std::vector<double>& heights, double weld,
-                                              double fairness) {
+                                              double fairness, double across) {
   Expected<PatchSolver> solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
   if (!solver) return solver.status();
   SurfaceFitter f;
@@ -255,6 +255,17 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
     }
   }
   ata.diagonal().array() += ridge;
+  // Fairness across the face: each curve's bending along v, sum_k n_k^4 c_k^2 (the integral of
+  // |d2C/dv2|^2 over the cosine series, up to a constant), so the high modes ring less between
+  // the features the low ones cannot hold.
+  if (across > 0) {
+    for (int c = 0; c < f.curves_; ++c) {
+      for (int k = 0; k < f.k_; ++k) {
+        const double n = mode_of_coefficient(f.closure_, k);
+        ata(c * f.k_ + k, c * f.k_ + k) += across * n * n * n * n;
+      }
+    }
+  }
   f.factor_.compute(ata);
   if (f.factor_.info() != Eigen::Success) return internal_error("surface least-squares system is singular", "fit");
   return f;
@@ -285,6 +296,33 @@ Eigen::MatrixXd SurfaceFitter::solve(const Eigen::MatrixX3d& points, const std::
     }
   }
   return out;
+}
+
+Eigen::MatrixXd SurfaceFitter::solve_change(const Eigen::MatrixX3d& points,
+                                            const std::vector<Eigen::MatrixXd>& curve_samples,
+                                            const Eigen::MatrixXd& initial, const Eigen::MatrixXd& base) const {
+  // base's points at the data's parameters and its curves at the curve samples, by the design's
+  // own rows.
+  Eigen::MatrixX3d rest = points;
+  std::vector<Eigen::MatrixXd> rest_samples = curve_samples;
+  for (int d = 0; d < 3; ++d) {
+    for (size_t i = 0; i < cols_.size(); ++i) {
+      double x = 0;
+      for (size_t a = 0; a < cols_[i].size(); ++a) x += vals_[i][a] * base(cols_[i][a] / k_, (cols_[i][a] % k_) * 3 + d);
+      rest(Eigen::Index(i), d) = points(Eigen::Index(i), d) - x;
+    }
+    size_t r = 0;
+    for (int c = 0; c < curves_; ++c) {
+      for (int s = 0; s < samples_; ++s, ++r) {
+        double x = 0;
+        for (size_t a = 0; a < curve_cols_[r].size(); ++a) {
+          x += curve_vals_[r][a] * base(curve_cols_[r][a] / k_, (curve_cols_[r][a] % k_) * 3 + d);
+        }
+        rest_samples[size_t(c)](s, d) = curve_samples[size_t(c)](s, d) - x;
+      }
+    }
+  }
+  return base + solve(rest, rest_samples, initial - base);
 }
 
 }  // namespace pdeface::fit

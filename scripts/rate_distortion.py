@@ -11,8 +11,9 @@ max (mm), the blink gap when the report measures one, and the worst folded-trian
 
 usage: scripts/rate_distortion.py [--pdeface build/cli/pdeface] [--work build/rate-distortion]
                                   [--only NAME,...] [--jobs 1] [--write]
-  --write: replaces the tables between the markers in models/README.md and writes the plot
-  models/rate-distortion.svg. A variant whose report.json exists for the same fit settings
+  --write: replaces the tables between the markers in models/README.md (rows this run did not
+  measure are kept as they stand there) and writes the plot models/rate-distortion.svg (of the
+  budgets this run measured). A variant whose report.json exists for the same fit settings
   is not refitted (delete --work to start over). Every variant starts from DEFAULTS (the
   settings of the bundled ict-hifi) on models/ict-hifi.config.json.
 """
@@ -32,28 +33,26 @@ BASE = ROOT / "models" / "ict-hifi.config.json"
 
 # name -> (what, overrides of the config: dotted keys). Openings sit on the shared curve
 # (a multiple of 3) nearest the same height when the curve count changes.
+def at(modes, samples, quantum, threshold, **more):
+    """A budget: N, samples per curve, descriptor step and row threshold (mm), and further keys."""
+    return {"modes": modes, "curves.samples": samples, "descriptor_quantum_mm": quantum,
+            "descriptor_threshold_mm": threshold, **{k.replace("__", "."): v for k, v in more.items()}}
+
+
 VARIANTS = [
-    ("n6", "46 curves, N 6, 31 samples, steps 0.4 mm, rows > 0.8 mm",
-     {"modes": 6, "curves.samples": 31, "descriptor_quantum_mm": 0.4, "descriptor_threshold_mm": 0.8}),
-    ("n8", "46 curves, N 8, 41 samples, steps 0.3 mm, rows > 0.6 mm",
-     {"modes": 8, "curves.samples": 41, "descriptor_quantum_mm": 0.3}),
-    ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi)", {}),
-    ("n16", "46 curves, N 16, 81 samples, steps 0.2 mm, rows > 0.3 mm",
-     {"modes": 16, "curves.samples": 81, "descriptor_threshold_mm": 0.3}),
-    ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm",
-     {"modes": 24, "curves.samples": 121}),
-    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (the choice)",
-     {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
-    ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm",
-     {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2}),
-    ("n32q05", "46 curves, N 32, 161 samples, steps 0.05 mm, rows > 0.1 mm",
-     {"modes": 32, "curves.samples": 161, "descriptor_quantum_mm": 0.05, "descriptor_threshold_mm": 0.1}),
-    ("c61n24", "61 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm",
-     {"curves.count": 61, "modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1,
-      "descriptor_threshold_mm": 0.2}),
+    ("n6", "46 curves, N 6, 31 samples, steps 0.4 mm, rows > 0.8 mm", at(6, 31, 0.4, 0.8)),
+    ("n8", "46 curves, N 8, 41 samples, steps 0.3 mm, rows > 0.6 mm", at(8, 41, 0.3, 0.6)),
+    ("n12", "46 curves, N 12, 61 samples, steps 0.2 mm, rows > 0.6 mm (ict-hifi before)", at(12, 61, 0.2, 0.6)),
+    ("n16", "46 curves, N 16, 81 samples, steps 0.2 mm, rows > 0.3 mm", at(16, 81, 0.2, 0.3)),
+    ("n24", "46 curves, N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm", at(24, 121, 0.2, 0.6)),
+    ("n24q1", "46 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm (the sweep's choice)", {}),
+    ("n32q1", "46 curves, N 32, 161 samples, steps 0.1 mm, rows > 0.2 mm", at(32, 161, 0.1, 0.2)),
+    ("n32q05", "46 curves, N 32, 161 samples, steps 0.05 mm, rows > 0.1 mm", at(32, 161, 0.05, 0.1)),
+    ("c61n24", "61 curves, N 24, 121 samples, steps 0.1 mm, rows > 0.2 mm", at(24, 121, 0.1, 0.2, curves__count=61)),
 ]
-N24 = {"modes": 24, "curves.samples": 121}
-# One change at a time from N 24 (the second table): what the bands answer to.
+N24 = at(24, 121, 0.2, 0.6)
+# One change at a time from N 24 at 0.2 mm steps, rows > 0.6 mm (the second table): what the
+# bands answer to.
 STEPS = [
     ("n24smooth", "N 24: descriptor rounding smooth", {**N24, "descriptor_rounding": "smooth"}),
     ("n24q1smooth", "N 24: steps 0.1 mm, rows > 0.2 mm, rounding smooth",
@@ -66,12 +65,50 @@ STEPS = [
     ("n24q1f1e6", "N 24: steps 0.1 mm, rows > 0.2 mm, fairness 1e-6",
      {**N24, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2, "surface_fairness_weight": 1e-6}),
 ]
+# One change at a time from the sweep's choice, N 24 at 0.1 mm steps, rows > 0.2 mm (the third
+# table): the bands' remedies; the bundled ict-hifi is the last combination.
+BUNDLED = [
+    ("b_seam01", "+ seam weight 0.1 (0.01)", {"surface_seam_weight": 0.1}),
+    ("b_seam1", "+ seam weight 1", {"surface_seam_weight": 1.0}),
+    ("b_smooth", "+ rounding smooth, rows > 0.05 mm", {"descriptor_rounding": "smooth", "descriptor_threshold_mm": 0.05}),
+    ("b_weld10", "+ weld weight 10 (1)", {"surface_weld_weight": 10.0}),
+    ("b_weld100", "+ weld weight 100", {"surface_weld_weight": 100.0}),
+    ("b_f1e6", "+ fairness 1e-6", {"surface_fairness_weight": 1e-6}),
+    ("b_a05", "+ smoothing a 0.05 (0.1, the smallest candidate)", {"smoothing": 0.05}),
+    ("b_dm16", "+ descriptors' modes 0-16 (the neutral's 0-24)", {"descriptor_modes": 16}),
+    ("b_dm12", "+ descriptors' modes 0-12", {"descriptor_modes": 12}),
+    ("b_dm16w10", "+ descriptors' modes 0-16, weld weight 10", {"descriptor_modes": 16, "surface_weld_weight": 10.0}),
+    ("b_ac1e5", "+ fairness across 1e-5", {"surface_across_fairness_weight": 1e-5}),
+    ("b_ac1e4", "+ fairness across 1e-4", {"surface_across_fairness_weight": 1e-4}),
+    ("b_dm16w10ac1e5", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-5 (ict-hifi)",
+     {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-5}),
+    ("b_dm16w10ac1e4", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-4",
+     {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-4}),
+    ("b_dm16w10ac1e3", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-3",
+     {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-3}),
+    ("b_bf1e6", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-5, fairness down 1e-6",
+     {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-5,
+      "surface_fairness_weight": 1e-6}),
+    ("b_bw30", "+ descriptors' modes 0-16, weld weight 30, fairness across 1e-5",
+     {"descriptor_modes": 16, "surface_weld_weight": 30.0, "surface_across_fairness_weight": 1e-5}),
+    ("b_bf5e7", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-5, fairness down 5e-7",
+     {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-5,
+      "surface_fairness_weight": 5e-7}),
+    ("b_bf1e6dm12", "+ descriptors' modes 0-12, weld weight 10, fairness across 1e-5, fairness down 1e-6",
+     {"descriptor_modes": 12, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-5,
+      "surface_fairness_weight": 1e-6}),
+    ("b_df3e6", "+ AUs fitted as changes, their fairness 3e-6", {"surface_descriptor_fairness_weight": 3e-6}),
+    ("b_df1e5", "+ AUs fitted as changes, their fairness 1e-5", {"surface_descriptor_fairness_weight": 1e-5}),
+    ("b_df0", "+ AUs fitted as changes, their fairness 3e-7 (the neutral's)", {"surface_descriptor_fairness_weight": 3e-7}),
+]
 
 
-# The settings every variant starts from (the bundled ict-hifi's), so that a variant's fit
-# does not change when models/ict-hifi.config.json does.
-DEFAULTS = {"modes": 12, "curves.samples": 61, "descriptor_quantum_mm": 0.2, "descriptor_threshold_mm": 0.6,
-            "surface_fairness_weight": 3e-7, "curves.count": 46}
+# The settings every variant starts from (the sweep's choice; ict-hifi adds descriptor modes
+# 0-16, weld weight 10 and fairness across 1e-5), so that a variant's fit does not change when
+# models/ict-hifi.config.json does.
+DEFAULTS = {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2,
+            "surface_fairness_weight": 3e-7, "curves.count": 46, "surface_seam_weight": 0.01, "surface_weld_weight": 1.0,
+            "descriptor_modes": None, "surface_across_fairness_weight": None}  # None: the key left out
 
 
 def fit_digest(config):
@@ -90,7 +127,10 @@ def variant_config(overrides):
         parts = key.split(".")
         for p in parts[:-1]:
             node = node[p]
-        node[parts[-1]] = value
+        if value is None:
+            node.pop(parts[-1], None)
+        else:
+            node[parts[-1]] = value
     new_count = c["curves"]["count"]
     if new_count != old_count:
         for o in c["curves"]["openings"]:
@@ -129,7 +169,7 @@ def goal(j, key):
 def row(name, what, j):
     away = j["normal_error"]["away_from_rims"]
     bands = j.get("bands", {})
-    blink = j.get("blink_gap", {}).get("widest_mm") if isinstance(j.get("blink_gap"), dict) else None
+    blink = goal(j, "blink_gap_mm")
     return {
         "name": name, "what": what, "bytes": j["model"]["file_bytes"],
         "normal_median": away["median"], "normal_p95": away["p95"],
@@ -150,16 +190,18 @@ def f(x, d=2):
     return "-" if x is None else f"{x:.{d}f}"
 
 
-def table(rows):
+def table(rows, kept=()):
     out = ["| budget | bytes | normal error med / p95 (deg) | RMS both ways (mm) | PDE -> scan max neutral / worst AU (mm) "
            "| one-ring ratio (worst pose) | smooth skin rest / worst (pose) | weld p95 (deg) | motion | blink gap (mm) "
            "| folds |",
            "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in sorted(rows, key=lambda r: r["bytes"]):
-        out.append(f"| {r['what']} | {r['bytes']:,} | {f(r['normal_median'])} / {f(r['normal_p95'])} | "
-                   f"{f(r['rms_s2p'], 3)} / {f(r['rms_p2s'], 3)} | {f(r['pde_max'])} / {f(r['au_max'])} | "
-                   f"{f(r['one_ring'])} ({r['one_ring_pose']}) | {f(r['skin_rest'])} / {f(r['skin'])} ({r['skin_pose']}) | "
-                   f"{f(r['weld_p95'])} | {f(r['motion'], 3)} | {f(r['blink'])} | {r['folds']} |")
+    lines = list(kept)
+    for r in rows:
+        lines.append((r["bytes"], f"| {r['what']} | {r['bytes']:,} | {f(r['normal_median'])} / {f(r['normal_p95'])} | "
+                      f"{f(r['rms_s2p'], 3)} / {f(r['rms_p2s'], 3)} | {f(r['pde_max'])} / {f(r['au_max'])} | "
+                      f"{f(r['one_ring'])} ({r['one_ring_pose']}) | {f(r['skin_rest'])} / {f(r['skin'])} ({r['skin_pose']}) | "
+                      f"{f(r['weld_p95'])} | {f(r['motion'], 3)} | {f(r['blink'])} | {r['folds']} |"))
+    out += [line for _, line in sorted(lines, key=lambda x: x[0])]
     return "\n".join(out)
 
 
@@ -223,7 +265,8 @@ def main():
     work = pathlib.Path(args.work)
     group = {n: "budget" for n, _, _ in VARIANTS}
     group.update({n: "step" for n, _, _ in STEPS})
-    chosen = [v for v in VARIANTS + STEPS if not args.only or v[0] in args.only.split(",")]
+    group.update({n: "bundled" for n, _, _ in BUNDLED})
+    chosen = [v for v in VARIANTS + STEPS + BUNDLED if not args.only or v[0] in args.only.split(",")]
     rows = []
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         futures = {pool.submit(run_variant, args.pdeface, work, n, o): (n, w) for n, w, o in chosen}
@@ -236,21 +279,56 @@ def main():
                 continue
             rows.append(row(n, w, j))
             print(f"{n}: done", file=sys.stderr)
-    budgets = [r for r in rows if group[r["name"]] == "budget"]
-    steps = [r for r in rows if group[r["name"]] == "step"]
-    t = table(budgets) + "\n\nOne change at a time from N 24, 121 samples:\n\n" + table(steps)
+    readme = ROOT / "models" / "README.md"
+    text = readme.read_text()
+    begin, end = "<!-- rate-distortion table: scripts/rate_distortion.py --write -->", "<!-- end rate-distortion table -->"
+    old = re.search(re.escape(begin) + "(.*?)" + re.escape(end), text, flags=re.S)
+    kept = kept_rows(old.group(1) if old else "", rows)
+    by_group = {g: [r for r in rows if group[r["name"]] == g] for g in ("budget", "step", "bundled")}
+    t = (table(by_group["budget"], kept[0]) +
+         "\n\nOne change at a time from N 24, 121 samples, steps 0.2 mm, rows > 0.6 mm:\n\n" +
+         table(by_group["step"], kept[1]) +
+         "\n\nOne change at a time from the sweep's choice (N 24, steps 0.1 mm, rows > 0.2 mm), and the bundled combination:\n\n" +
+         table(by_group["bundled"], kept[2]))
     print(t)
     if args.write:
-        readme = ROOT / "models" / "README.md"
-        text = readme.read_text()
-        begin, end = "<!-- rate-distortion table: scripts/rate_distortion.py --write -->", "<!-- end rate-distortion table -->"
         block = f"{begin}\n{t}\n{end}"
-        if begin in text:
-            text = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda m: block, text, flags=re.S)
+        if old:
+            text = text[:old.start()] + block + text[old.end():]
         else:
             text += "\n" + block + "\n"
         readme.write_text(text)
-        (ROOT / "models" / "rate-distortion.svg").write_text(svg(budgets))
+        (ROOT / "models" / "rate-distortion.svg").write_text(svg(by_group["budget"] + [parsed(line) for _, line in kept[0]]))
+
+
+def parsed(line):
+    """The plotted figures of a README table row."""
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    num = lambda t: None if t.strip() in ("-", "") else float(t.split("(")[0])
+    med, p95 = cells[2].split("/")
+    rest, worst = cells[6].split("/")
+    return {"bytes": int(cells[1].replace(",", "")), "normal_median": num(med), "normal_p95": num(p95),
+            "one_ring": num(cells[5]), "skin_rest": num(rest), "skin": num(worst)}
+
+
+def kept_rows(block, rows):
+    """The rows of README's tables (per table, as text with their bytes) that this run did not
+    measure (by their first cell), so that --only refreshes some rows and keeps the others."""
+    measured = {r["what"] for r in rows}
+    tables, current = [], None
+    for line in block.splitlines():
+        if line.startswith("| budget |"):
+            current = []
+            tables.append(current)
+        elif line.startswith("|---") or not line.startswith("| ") or current is None:
+            continue
+        else:
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if cells[0] not in measured:
+                current.append((int(cells[1].replace(",", "")), line))
+    while len(tables) < 3:
+        tables.append([])
+    return tables
 
 
 if __name__ == "__main__":
