@@ -726,15 +726,11 @@ ojson sparse_min_max(const SparseMorphTarget& t, size_t n, bool want_max) {
   return out;
 }
 
-Expected<ojson> add_scene_target(const SparseMorphTarget& t, size_t n, bool meshopt, ViewBuilder& vb, ojson& accessors);
-
-// One part's target quantized on the part's grid (dense, or no bufferView when it lists no
-// vertex); returns the targets entry.
-Expected<ojson> add_quantized_scene_target(const SparseMorphTarget& t, size_t n, const PositionGrid& g, ViewBuilder& vb,
-                                           ojson& accessors) {
+// A part's sparse target is well formed for a part of n vertices: 3 numbers per listed vertex,
+// listed vertices ascending and in range, finite deltas.
+Status check_scene_target(const SparseMorphTarget& t, size_t n) {
   const size_t k = t.vertices.size();
-  const bool normals = !t.normals.empty();
-  if (t.positions.size() != 3 * k || (normals && t.normals.size() != 3 * k)) {
+  if (t.positions.size() != 3 * k || (!t.normals.empty() && t.normals.size() != 3 * k)) {
     return invalid_argument("3 numbers per listed vertex", "targets");
   }
   for (size_t i = 0; i < k; ++i) {
@@ -743,6 +739,18 @@ Expected<ojson> add_quantized_scene_target(const SparseMorphTarget& t, size_t n,
     }
   }
   if (!all_finite(t.positions) || !all_finite(t.normals)) return invalid_argument("non-finite delta", "targets");
+  return Status::ok();
+}
+
+Expected<ojson> add_scene_target(const SparseMorphTarget& t, size_t n, bool meshopt, ViewBuilder& vb, ojson& accessors);
+
+// One part's target quantized on the part's grid (dense, or no bufferView when it lists no
+// vertex); returns the targets entry.
+Expected<ojson> add_quantized_scene_target(const SparseMorphTarget& t, size_t n, const PositionGrid& g, ViewBuilder& vb,
+                                           ojson& accessors) {
+  PDEFACE_RETURN_IF_ERROR(check_scene_target(t, n));
+  const size_t k = t.vertices.size();
+  const bool normals = !t.normals.empty();
   const double reach = 32767.0 * g.step;
   if (std::any_of(t.positions.begin(), t.positions.end(), [&](float d) { return std::abs(double(d)) > reach; })) {
     return add_scene_target(t, n, true, vb, accessors);
@@ -778,17 +786,9 @@ Expected<ojson> add_quantized_scene_target(const SparseMorphTarget& t, size_t n,
 // One part's target: POSITION (and NORMAL) accessors, sparse or dense; returns the targets entry.
 Expected<ojson> add_scene_target(const SparseMorphTarget& t, size_t n, bool meshopt, ViewBuilder& vb,
                                  ojson& accessors) {
+  PDEFACE_RETURN_IF_ERROR(check_scene_target(t, n));
   const size_t k = t.vertices.size();
   const bool normals = !t.normals.empty();
-  if (t.positions.size() != 3 * k || (normals && t.normals.size() != 3 * k)) {
-    return invalid_argument("3 numbers per listed vertex", "targets");
-  }
-  for (size_t i = 0; i < k; ++i) {
-    if (t.vertices[i] >= n || (i && t.vertices[i] <= t.vertices[i - 1])) {
-      return invalid_argument("listed vertices must ascend and be in range", "targets");
-    }
-  }
-  if (!all_finite(t.positions) || !all_finite(t.normals)) return invalid_argument("non-finite delta", "targets");
   // Meshopt's attribute codec takes strides that are multiples of 4: 32-bit indices there.
   const bool small = !meshopt && n <= 65535;
   const size_t index_bytes = small ? 2 : 4;

@@ -16,44 +16,22 @@
 #include "core/face_mesh.h"
 #include "core/face_request.h"
 #include "core/model_io.h"
+#include "tests/support/bundled_avatar.h"
 
 namespace pdeface {
 namespace {
 
 const std::string kModel = std::string(PDEFACE_MODELS_DIR) + "/ict-hifi.pdef";
 
-struct Loaded {
-  FaceModel model;
-  AvatarModel avatar;
-  std::string bytes;
-};
+using Loaded = test::ModelWithAvatar;
 
 const Loaded& bundled() {
-  static const Loaded l = [] {
-    Loaded x;
-    auto m = load_model_file(kModel);
-    EXPECT_TRUE(m.has_value()) << m.status().to_string();
-    x.model = *m;
-    auto b = read_file(avatar_path_for(kModel), kMaxAvatarFileBytes);
-    EXPECT_TRUE(b.has_value()) << b.status().to_string();
-    x.bytes = *b;
-    auto a = load_avatar(x.bytes);
-    EXPECT_TRUE(a.has_value()) << a.status().to_string();
-    x.avatar = *a;
-    return x;
-  }();
+  static const Loaded l = test::load_model_with_avatar(kModel);
   return l;
 }
 
 std::vector<AvatarMeshPart> assemble(const Loaded& l, const FaceRequest& req, const Resolution& res = {}) {
-  auto r = resolve_face(l.model, req);
-  EXPECT_TRUE(r.has_value()) << r.status().to_string();
-  auto samples = solve_face(l.model, r->weights, res);
-  EXPECT_TRUE(samples.has_value());
-  const Mesh face = build_mesh(*samples, l.model.metres_per_unit(), res.u_per_patch);
-  auto parts = assemble_avatar(l.model, l.avatar, face, r->weights);
-  EXPECT_TRUE(parts.has_value()) << parts.status().to_string();
-  return *parts;
+  return test::assemble_for(l, req, res);
 }
 
 TEST(Avatar, CompanionFileLoadsAndSavesToTheSameBytes) {
@@ -62,10 +40,10 @@ TEST(Avatar, CompanionFileLoadsAndSavesToTheSameBytes) {
   EXPECT_TRUE(check_avatar_matches(l.avatar, l.model).is_ok());
   auto again = save_avatar(l.avatar);
   ASSERT_TRUE(again.has_value()) << again.status().to_string();
-  EXPECT_EQ(*again, l.bytes) << "save(load(file)) must be the file";
+  EXPECT_EQ(*again, l.avatar_bytes) << "save(load(file)) must be the file";
   std::printf("ict-hifi.avatar: %zu bytes, %zu parts, %zu vertices, %zu triangles, %zu shapes, %zu descriptors, "
               "%zu bytes in memory\n",
-              l.bytes.size(), l.avatar.parts.size(), l.avatar.vertex_count(), l.avatar.triangle_count(),
+              l.avatar_bytes.size(), l.avatar.parts.size(), l.avatar.vertex_count(), l.avatar.triangle_count(),
               l.avatar.shapes.size(), l.avatar.descriptors.size(), l.avatar.held_bytes());
   // The jaw carries the lower teeth: AU27's deltas move the teeth part.
   bool teeth_move = false;
@@ -81,7 +59,7 @@ TEST(Avatar, CompanionFileLoadsAndSavesToTheSameBytes) {
 }
 
 TEST(Avatar, DamagedFilesAreRefusedWhole) {
-  const std::string& bytes = bundled().bytes;
+  const std::string& bytes = bundled().avatar_bytes;
   // Every prefix up to the header and beyond, and a spread of longer ones.
   for (size_t n = 0; n < bytes.size(); n += (n < 64 ? 1 : bytes.size() / 97 + 1)) {
     auto a = load_avatar(std::string_view(bytes).substr(0, n));

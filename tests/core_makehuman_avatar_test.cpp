@@ -17,28 +17,18 @@
 #include "core/face_mesh.h"
 #include "core/face_request.h"
 #include "core/model_io.h"
+#include "tests/support/bundled_avatar.h"
 
 namespace pdeface {
 namespace {
 
 const std::string kModel = std::string(PDEFACE_MODELS_DIR) + "/makehuman-facs.pdef";
 
-struct Loaded {
-  FaceModel model;
-  AvatarModel avatar;
-};
+using Loaded = test::ModelWithAvatar;
 
 const Loaded& bundled() {
   static const Loaded l = [] {
-    Loaded x;
-    auto m = load_model_file(kModel);
-    EXPECT_TRUE(m.has_value()) << m.status().to_string();
-    x.model = *m;
-    auto b = read_file(avatar_path_for(kModel), kMaxAvatarFileBytes);
-    EXPECT_TRUE(b.has_value()) << b.status().to_string();
-    auto a = load_avatar(*b);
-    EXPECT_TRUE(a.has_value()) << a.status().to_string();
-    x.avatar = *a;
+    Loaded x = test::load_model_with_avatar(kModel);
     EXPECT_TRUE(check_avatar_matches(x.avatar, x.model).is_ok());
     return x;
   }();
@@ -46,14 +36,7 @@ const Loaded& bundled() {
 }
 
 std::vector<AvatarMeshPart> assemble(const Loaded& l, const FaceRequest& req, const Resolution& res = {}) {
-  auto r = resolve_face(l.model, req);
-  EXPECT_TRUE(r.has_value()) << r.status().to_string();
-  auto samples = solve_face(l.model, r->weights, res);
-  EXPECT_TRUE(samples.has_value());
-  const Mesh face = build_mesh(*samples, l.model.metres_per_unit(), res.u_per_patch);
-  auto parts = assemble_avatar(l.model, l.avatar, face, r->weights);
-  EXPECT_TRUE(parts.has_value()) << parts.status().to_string();
-  return *parts;
+  return test::assemble_for(l, req, res);
 }
 
 FaceRequest aus(const std::string& name, double w) {

@@ -19,6 +19,7 @@
 #include "core/face_mesh.h"
 #include "core/face_request.h"
 #include "core/model_io.h"
+#include "tests/support/bundled_avatar.h"
 #include "tests/support/glb_reader.h"
 
 namespace pdeface {
@@ -29,24 +30,10 @@ using test::read_gltf;
 
 const std::string kModel = std::string(PDEFACE_TEST_MODELS_DIR) + "/ict-hifi.pdef";
 
-struct Loaded {
-  FaceModel model;
-  AvatarModel avatar;
-};
+using Loaded = test::ModelWithAvatar;
 
 const Loaded& bundled() {
-  static const Loaded l = [] {
-    Loaded x;
-    auto m = load_model_file(kModel);
-    EXPECT_TRUE(m.has_value()) << m.status().to_string();
-    x.model = *m;
-    auto b = read_file(avatar_path_for(kModel), kMaxAvatarFileBytes);
-    EXPECT_TRUE(b.has_value()) << b.status().to_string();
-    auto a = load_avatar(*b);
-    EXPECT_TRUE(a.has_value()) << a.status().to_string();
-    x.avatar = *a;
-    return x;
-  }();
+  static const Loaded l = test::load_model_with_avatar(kModel);
   return l;
 }
 
