@@ -18,7 +18,7 @@ option(PDEFACE_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 if(EMSCRIPTEN)
   set(PDEFACE_WARNINGS -Wall -Wextra -Wshadow)
   set(PDEFACE_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
-  add_subdirectory(core/wasm)
+  add_subdirectory(clients/web/engine)
   return()
 endif()
 

@@ -5,8 +5,8 @@
 #include <cstring>
 #include <filesystem>
 
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
 
 namespace pdeface::bench {
 

@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "core/face_model.h"
+#include "core/model/face_model.h"
 
 namespace pdeface::bench {
 

@@ -8,9 +8,9 @@
 #include <string>
 
 #include "bench/bench_model.h"
-#include "core/gltf_writer.h"
-#include "core/obj_writer.h"
-#include "core/tessellate.h"
+#include "core/export/gltf_writer.h"
+#include "core/export/obj_writer.h"
+#include "core/surface/tessellate.h"
 
 namespace pdeface {
 namespace {

@@ -36,12 +36,12 @@
 #include <draco/compression/encode.h>
 #include <draco/io/mesh_io.h>
 
-#include "core/face_request.h"
-#include "core/gltf_writer.h"
-#include "core/model_io.h"
-#include "core/obj_writer.h"
-#include "core/synthetic_models.h"
-#include "core/tessellate.h"
+#include "core/request/face_request.h"
+#include "core/export/gltf_writer.h"
+#include "core/formats/model_io.h"
+#include "core/export/obj_writer.h"
+#include "core/model/synthetic_models.h"
+#include "core/surface/tessellate.h"
 
 namespace {
 

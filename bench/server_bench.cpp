@@ -20,8 +20,8 @@
 #include <spdlog/spdlog.h>
 
 #include "bench/bench_model.h"
-#include "core/gltf_writer.h"
-#include "core/tessellate.h"
+#include "core/export/gltf_writer.h"
+#include "core/surface/tessellate.h"
 #include "server/face_service.h"
 #include "server/http.h"  // httplib, after Eigen (resolv.h's _res macro breaks Eigen otherwise)
 #include "server/http_server.h"

@@ -1,11 +1,11 @@
 // Shared helpers of the pdeface subcommands: one-line errors with exit status 2 (values are
-// parsed by core/wire_values.h, as the server parses them).
+// parsed by core/request/wire_values.h, as the server parses them).
 #pragma once
 
 #include <cstdio>
 #include <string>
 
-#include "core/status.h"
+#include "core/base/status.h"
 
 namespace pdeface::cli {
 

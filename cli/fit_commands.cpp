@@ -11,10 +11,10 @@
 #include <string_view>
 
 #include "cli/cli_util.h"
-#include "core/model_io.h"
-#include "core/avatar_io.h"
-#include "core/face_mesh.h"
-#include "core/face_request.h"
+#include "core/formats/model_io.h"
+#include "core/formats/avatar_io.h"
+#include "core/request/face_mesh.h"
+#include "core/request/face_request.h"
 #include "fit/avatar_build.h"
 #include "fit/fit_config.h"
 #include "fit/render.h"

@@ -13,16 +13,16 @@
 #include "cli/cli_util.h"
 #include "cli/fit_commands.h"
 #include "cli/rig_commands.h"
-#include "core/action_units.h"
-#include "core/avatar_io.h"
-#include "core/face_request.h"
-#include "core/face_mesh.h"
-#include "core/gltf_writer.h"
-#include "core/model_facts.h"
-#include "core/model_io.h"
-#include "core/obj_writer.h"
-#include "core/tessellate.h"
-#include "core/wire_values.h"
+#include "core/model/action_units.h"
+#include "core/formats/avatar_io.h"
+#include "core/request/face_request.h"
+#include "core/request/face_mesh.h"
+#include "core/export/gltf_writer.h"
+#include "core/model/model_facts.h"
+#include "core/formats/model_io.h"
+#include "core/export/obj_writer.h"
+#include "core/surface/tessellate.h"
+#include "core/request/wire_values.h"
 
 namespace pdeface::cli {
 
@@ -40,7 +40,7 @@ int run_synth(const SynthArgs& a) {
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
   FaceRequest req;
-  // The weights' grammar is the server's (core/wire_values.h): NAME=W here, NAME:W in a query.
+  // The weights' grammar is the server's (core/request/wire_values.h): NAME=W here, NAME:W in a query.
   for (const std::string& spec : a.aus) {
     auto entry = parse_weighted_name(spec, '=', "--au ");
     if (!entry) return fail(entry.status());
@@ -55,7 +55,7 @@ int run_synth(const SynthArgs& a) {
       req.expression_weight = *w;
     }
   }
-  // The server's steps (core/face_mesh.h): resolve, solve, mesh, encode; the same bytes.
+  // The server's steps (core/request/face_mesh.h): resolve, solve, mesh, encode; the same bytes.
   // An avatar takes its gaze (AU61-AU64, eyeLook*) out first: the eyes turn, the face does not.
   Gaze gaze;
   if (a.part == "avatar") {
@@ -83,7 +83,7 @@ int run_synth(const SynthArgs& a) {
   }
   AvatarModel avatar;
   if (*part == MeshPart::kAvatar) {
-    // The model's companion file (core/avatar_io.h), or --avatar.
+    // The model's companion file (core/formats/avatar_io.h), or --avatar.
     const std::string path = a.avatar.empty() ? avatar_path_for(a.model) : a.avatar;
     auto bytes = read_file(path, kMaxAvatarFileBytes);
     if (!bytes) return fail(bytes.status());

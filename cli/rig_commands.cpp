@@ -8,14 +8,14 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/cli_util.h"
-#include "core/animation.h"
-#include "core/avatar_io.h"
-#include "core/avatar_profile.h"
-#include "core/avatar_rig.h"
-#include "core/face_mesh.h"
-#include "core/model_io.h"
-#include "core/rig.h"
-#include "core/tessellate.h"
+#include "core/rig/animation.h"
+#include "core/formats/avatar_io.h"
+#include "core/rig/avatar_profile.h"
+#include "core/rig/avatar_rig.h"
+#include "core/request/face_mesh.h"
+#include "core/formats/model_io.h"
+#include "core/rig/rig.h"
+#include "core/surface/tessellate.h"
 
 namespace pdeface::cli {
 

@@ -1,28 +1,30 @@
 # pdeface_core: the pure engine (numbers in, meshes and bytes out). No sockets, no logging.
 add_library(pdeface_core STATIC
-  action_units.cpp
-  animation.cpp
-  arkit.cpp
-  avatar.cpp
-  avatar_rig.cpp
-  avatar_profile.cpp
-  avatar_io.cpp
-  face_mesh.cpp
-  face_model.cpp
-  face_request.cpp
-  fourier_curve.cpp
-  gaze.cpp
-  gltf_writer.cpp
-  lip_sync.cpp
-  model_io.cpp
-  model_facts.cpp
-  obj_writer.cpp
-  pde_patch.cpp
-  rig.cpp
-  status.cpp
-  synthetic_models.cpp
-  tessellate.cpp
-  wire_values.cpp
+  avatar/avatar.cpp
+  base/status.cpp
+  export/avatar_scene.cpp
+  export/gltf_writer.cpp
+  export/obj_writer.cpp
+  formats/avatar_io.cpp
+  formats/model_io.cpp
+  math/fourier_curve.cpp
+  math/pde_patch.cpp
+  model/action_units.cpp
+  model/arkit.cpp
+  model/face_model.cpp
+  model/gaze.cpp
+  model/model_facts.cpp
+  model/model_names.cpp
+  model/synthetic_models.cpp
+  request/face_mesh.cpp
+  request/face_request.cpp
+  request/wire_values.cpp
+  rig/animation.cpp
+  rig/avatar_profile.cpp
+  rig/avatar_rig.cpp
+  rig/lip_sync.cpp
+  rig/rig.cpp
+  surface/tessellate.cpp
 )
 target_include_directories(pdeface_core PUBLIC ${PDEFACE_SOURCE_DIR})
 target_compile_options(pdeface_core PRIVATE ${PDEFACE_WARNINGS})

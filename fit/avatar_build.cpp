@@ -9,8 +9,8 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
-#include "core/model_io.h"
-#include "core/tessellate.h"
+#include "core/formats/model_io.h"
+#include "core/surface/tessellate.h"
 #include "fit/curve_extraction.h"
 
 namespace pdeface::fit {

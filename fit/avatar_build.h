@@ -1,4 +1,4 @@
-// Builds a model's avatar companion (core/avatar.h) from the fit's source data: the scan's
+// Builds a model's avatar companion (core/avatar/avatar.h) from the fit's source data: the scan's
 // parts named by an avatar config (vertex ranges of the neutral mesh, a material each), their
 // UVs and triangles, per descriptor the deltas the same shapes give them, the seam where the
 // head meets the PDE face, and the eyeball centres. `pdeface avatar` writes it.
@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "core/avatar.h"
-#include "core/face_model.h"
-#include "core/status.h"
+#include "core/avatar/avatar.h"
+#include "core/model/face_model.h"
+#include "core/base/status.h"
 #include "fit/fit_config.h"
 #include "fit/fit_model.h"
 
@@ -38,7 +38,7 @@ struct AvatarPartSpec {
   // toward the cornea's apex, the sclera vertex farthest from the centre), laid on the sclera
   // (where the ray from the centre leaves the sclera's triangles) plus kCapLiftM, so it shows
   // in front of the opaque eyeball and stays under the closed lids (seated 0.3 mm off it,
-  // core/avatar.h). ICT's own iris is an inner ball under a cornea its renderer makes clear;
+  // core/avatar/avatar.h). ICT's own iris is an inner ball under a cornea its renderer makes clear;
   // drawn opaque it is hidden. Needs the eye's sclera part listed before it; its vertex range
   // names the scan vertices whose deltas it takes (each cap vertex the nearest one's).
   double cap_from_deg = -1, cap_to_deg = -1;

@@ -6,9 +6,9 @@
 #include <limits>
 #include <map>
 
-#include "core/action_units.h"
-#include "core/face_request.h"
-#include "core/tessellate.h"
+#include "core/model/action_units.h"
+#include "core/request/face_request.h"
+#include "core/surface/tessellate.h"
 #include "fit/face_metrics.h"
 #include "fit/mesh_bvh.h"
 

@@ -11,8 +11,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "core/face_model.h"
-#include "core/status.h"
+#include "core/model/face_model.h"
+#include "core/base/status.h"
 #include "fit/fit_model.h"
 
 namespace pdeface::fit {

@@ -14,8 +14,8 @@
 
 #include <Eigen/Core>
 
-#include "core/face_model.h"
-#include "core/status.h"
+#include "core/model/face_model.h"
+#include "core/base/status.h"
 #include "fit/fit_config.h"
 #include "fit/mesh_bvh.h"
 #include "fit/triangle_mesh.h"

@@ -12,8 +12,8 @@
 
 #include <Eigen/Core>
 
-#include "core/status.h"
-#include "core/tessellate.h"
+#include "core/base/status.h"
+#include "core/surface/tessellate.h"
 #include "fit/mesh_bvh.h"
 #include "fit/surface_distance.h"
 

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/model_io.h"
+#include "core/formats/model_io.h"
 #include "fit/obj_reader.h"
 
 namespace pdeface::fit {

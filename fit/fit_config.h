@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "core/arkit.h"
-#include "core/fourier_curve.h"
-#include "core/status.h"
+#include "core/model/arkit.h"
+#include "core/math/fourier_curve.h"
+#include "core/base/status.h"
 
 namespace pdeface::fit {
 
@@ -116,7 +116,7 @@ struct FitConfig {
   std::vector<std::string> shape_dirs;    // folders of data_dir searched in order for shapes (none: data_dir)
   std::vector<AuSpec> aus;
   // "arkit_names": the model's ARKit and ICT names, shape -> {descriptor: weight}, ascending by
-  // shape (core/model_io.h parse_name_table). Absent: ICT's table (core/arkit.h). A table equal
+  // shape (core/formats/model_io.h parse_name_table). Absent: ICT's table (core/model/arkit.h). A table equal
   // to ICT's is stored as none, so ICT's models stay version 1 and 2 files.
   std::vector<ArkitShape> arkit_names;
 
@@ -130,7 +130,7 @@ struct FitConfig {
   std::vector<int> inner_face;                // vertices whose front-view hull is the "inner face"
   Correspondence correspondence = Correspondence::kBarycentric;
 
-  // Curves (method.md section 2).
+  // Curves (docs/method.md section 2).
   int curves = 31;
   double top = 0.1, bottom = -0.1;            // heights of the first and last curve (m)
   VerticalSpacing vertical_spacing = VerticalSpacing::kUniform;

@@ -7,7 +7,7 @@
 #include <numbers>
 #include <optional>
 
-#include "core/fourier_curve.h"
+#include "core/math/fourier_curve.h"
 #include "fit/obj_reader.h"
 #include "fit/preprocess.h"
 #include "fit/surface_distance.h"

@@ -1,4 +1,4 @@
-// The fit: neutral mesh and action-unit meshes in, a FaceModel out (method.md sections 2-3).
+// The fit: neutral mesh and action-unit meshes in, a FaceModel out (docs/method.md sections 2-3).
 //
 //   1. read and validate the meshes; pre-process into the model frame (metres, +z, nose tip at 0);
 //   2. extract the curves on the neutral (fit/curve_extraction.h);
@@ -18,8 +18,8 @@
 #include <string_view>
 #include <vector>
 
-#include "core/face_model.h"
-#include "core/status.h"
+#include "core/model/face_model.h"
+#include "core/base/status.h"
 #include "fit/curve_extraction.h"
 #include "fit/fit_config.h"
 #include "fit/mesh_bvh.h"

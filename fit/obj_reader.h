@@ -12,7 +12,7 @@
 #include <string>
 #include <string_view>
 
-#include "core/status.h"
+#include "core/base/status.h"
 #include "fit/triangle_mesh.h"
 
 namespace pdeface::fit {

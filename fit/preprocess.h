@@ -4,7 +4,7 @@
 
 #include <Eigen/Core>
 
-#include "core/status.h"
+#include "core/base/status.h"
 #include "fit/fit_config.h"
 #include "fit/triangle_mesh.h"
 

@@ -15,8 +15,8 @@
 
 #include <Eigen/Core>
 
-#include "core/status.h"
-#include "core/tessellate.h"
+#include "core/base/status.h"
+#include "core/surface/tessellate.h"
 #include "fit/triangle_mesh.h"
 
 namespace pdeface::fit {

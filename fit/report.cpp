@@ -11,10 +11,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/action_units.h"
-#include "core/face_request.h"
-#include "core/model_io.h"
-#include "core/tessellate.h"
+#include "core/model/action_units.h"
+#include "core/request/face_request.h"
+#include "core/formats/model_io.h"
+#include "core/surface/tessellate.h"
 #include "fit/bands.h"
 #include "fit/face_metrics.h"
 #include "fit/obj_reader.h"
@@ -64,7 +64,7 @@ std::string ranges(const std::vector<int>& one_based) {
   return out.empty() ? "none" : out;
 }
 
-// Thesis Table 5-5 (method.md section 5): the AUs expected on each of the 31 curves.
+// Thesis Table 5-5 (docs/method.md section 5): the AUs expected on each of the 31 curves.
 const std::vector<std::pair<std::pair<int, int>, std::vector<int>>>& table_5_5() {
   static const std::vector<std::pair<std::pair<int, int>, std::vector<int>>> t = {
       {{1, 3}, {1, 2}},          {{4, 6}, {1, 2, 4, 5}},        {{7, 7}, {4, 5}},
@@ -1122,7 +1122,7 @@ std::vector<Subject> report_subjects(const FitConfig& config, const FaceModel& m
   return subjects;
 }
 
-  // Presets (core/action_units.h, what the service offers): pictures against the scan made of
+  // Presets (core/model/action_units.h, what the service offers): pictures against the scan made of
   // the same AU shapes at the same weights, and the same both-way figures.
 struct Presets {
   ordered_json json = ordered_json::array();
@@ -1497,7 +1497,7 @@ Status write_report(const FitConfig& config, const std::string& model_path, cons
                            expression_truth_json(config, model, src, measured, face_tris, res, progress));
   if (!truths.empty()) j["expression_truth"] = truths;
 
-  // Presets (core/action_units.h, what the service offers): pictures against the scan made of
+  // Presets (core/model/action_units.h, what the service offers): pictures against the scan made of
   // the same AU shapes at the same weights, and the same both-way figures.
   PDEFACE_ASSIGN_OR_RETURN(Presets presets,
                            measure_presets(model, src, au_by_name, measured, face_tris, views, res, out_dir, progress));

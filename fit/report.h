@@ -10,7 +10,7 @@
 //     displacement at the vertex's closest neutral surface point against the true displacement,
 //     |d_pde - d_true| / |d_true| (median per AU);
 //   - texture: distance between the PDE's UV and the source UV at the same points;
-//   - curves each descriptor touches beside the thesis's Table 5-5 (method.md section 5);
+//   - curves each descriptor touches beside the thesis's Table 5-5 (docs/method.md section 5);
 //   - bytes of the model, the neutral, the UV curves and each descriptor, and of the sources;
 //   - cut-plane comparisons (thesis figure 4-11): 20 points along a front-view line.
 //   - as a viewer sees it (fit/face_metrics.h), over every inner-face vertex: normal error
@@ -24,7 +24,7 @@
 
 #include <string>
 
-#include "core/status.h"
+#include "core/base/status.h"
 #include "fit/fit_config.h"
 #include "fit/fit_model.h"
 

@@ -6,9 +6,9 @@
 
 #include <Eigen/Core>
 
-#include "core/face_model.h"
-#include "core/status.h"
-#include "core/tessellate.h"
+#include "core/model/face_model.h"
+#include "core/base/status.h"
+#include "core/surface/tessellate.h"
 #include "fit/curve_extraction.h"
 #include "fit/mesh_bvh.h"
 #include "fit/triangle_mesh.h"

@@ -1,7 +1,7 @@
 // Least-squares refinement of all curves at once so that the PDE surface, not only its
 // boundary curves, fits the source (FitMethod::kSurface).
 //
-// The surface is linear in the coefficients (method.md section 1): a point at patch p, local u,
+// The surface is linear in the coefficients (docs/method.md section 1): a point at patch p, local u,
 // parameter v is X = sum_{j=0..3} sum_k w_j(n_k, u) phi_k(v) M[3p + j, k]. With parameters
 // assigned to the source vertices, the coefficients minimise
 //   sum_vertices |X(u_i, v_i) - p_i|^2 + mu * sum_curve_samples |C(v_s) - q_s|^2 + ridge |M - M0|^2,
@@ -13,9 +13,9 @@
 #include <Eigen/Core>
 #include <Eigen/Cholesky>
 
-#include "core/face_model.h"
-#include "core/pde_patch.h"
-#include "core/status.h"
+#include "core/model/face_model.h"
+#include "core/math/pde_patch.h"
+#include "core/base/status.h"
 #include "fit/curve_extraction.h"
 #include "fit/surface_distance.h"
 

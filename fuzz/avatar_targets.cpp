@@ -1,4 +1,4 @@
-// Fuzz entry point for the avatar companion-file loader (core/avatar_io.h).
+// Fuzz entry point for the avatar companion-file loader (core/formats/avatar_io.h).
 #include <zlib.h>
 
 #include <algorithm>
@@ -6,8 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "core/avatar_io.h"
-#include "core/byte_io.h"
+#include "core/formats/avatar_io.h"
+#include "core/base/byte_io.h"
 #include "fuzz/fuzz_check.h"
 #include "fuzz/fuzz_targets.h"
 

@@ -9,17 +9,17 @@
 
 namespace pdeface::fuzz {
 
-// core/model_io.h load_pdef. Input starting with "PDEF" is a whole file; anything else is
+// core/formats/model_io.h load_pdef. Input starting with "PDEF" is a whole file; anything else is
 // taken as an uncompressed payload and wrapped in a valid header and checksum first, so that
 // mutations reach the payload parser instead of dying at the CRC check. A model that loads
 // must re-save (float64, exact) and load back equal, and its neutral surface must be finite.
 int model_pdef(const uint8_t* data, size_t size);
 
-// core/model_io.h load_model_json. A model that loads must round-trip through save_model_json
+// core/formats/model_io.h load_model_json. A model that loads must round-trip through save_model_json
 // exactly and solve to a finite surface.
 int model_json(const uint8_t* data, size_t size);
 
-// core/avatar_io.h load_avatar (the .avatar companion file). Input starting with "PDAV" is a
+// core/formats/avatar_io.h load_avatar (the .avatar companion file). Input starting with "PDAV" is a
 // whole file; anything else is taken as the inflated payload and wrapped in a valid header,
 // deflate stream and checksum first. An avatar that loads is valid (validate_avatar), re-saves,
 // and loads back with the same structure (names, counts, indices, seam, eyes and deltas

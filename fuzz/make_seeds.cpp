@@ -1,5 +1,5 @@
 // Writes the seed corpora for the model-loader fuzzers from the synthetic models
-// (core/synthetic_models.h): make_seeds OUT_DIR writes OUT_DIR/model_pdef/*,
+// (core/model/synthetic_models.h): make_seeds OUT_DIR writes OUT_DIR/model_pdef/*,
 // OUT_DIR/model_json/* and OUT_DIR/avatar/* (a small avatar of three parts, whole and as its
 // bare payload). The committed fuzz/corpus/ was made with it; small models keep the
 // fuzzer fast (a mutation of a 300-curve model costs as much as a hundred small ones).
@@ -8,9 +8,9 @@
 #include <cstdio>
 #include <string>
 
-#include "core/avatar_io.h"
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
+#include "core/formats/avatar_io.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
 
 namespace {
 

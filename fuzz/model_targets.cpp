@@ -1,4 +1,4 @@
-// Fuzz entry points for the model-file loaders (core/model_io.h).
+// Fuzz entry points for the model-file loaders (core/formats/model_io.h).
 #include <zlib.h>
 
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "core/model_io.h"
-#include "core/tessellate.h"
+#include "core/formats/model_io.h"
+#include "core/surface/tessellate.h"
 #include "fuzz/fuzz_check.h"
 #include "fuzz/fuzz_targets.h"
 

@@ -6,8 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "core/synthetic_models.h"
-#include "core/tessellate.h"
+#include "core/model/synthetic_models.h"
+#include "core/surface/tessellate.h"
 #include "fuzz/fuzz_check.h"
 #include "fuzz/fuzz_targets.h"
 #include "server/face_service.h"

@@ -10,7 +10,7 @@
 #            scripts/sanitize.sh (the test executables) and scripts/fuzz.sh (the fuzzers); the
 #            two names configure the same directory the same way.
 #        scripts/cmake_configure.sh wasm [cmake args...]      build-wasm/: Debian's emscripten,
-#            core's solver as WebAssembly for the web page (core/wasm/), written to
+#            core's solver as WebAssembly for the web page (clients/web/engine/), written to
 #            clients/web/wasm/. Emscripten's own libraries (libc, libc++) are built once into
 #            PDEFACE_EM_CACHE (default ~/.cache/pdeface-emscripten-VERSION: Debian's cache
 #            under /usr/share is frozen and empty); scripts/wasm_env.sh sets that up.

@@ -65,7 +65,7 @@ if [ "$build" = 1 ]; then
   if [ "$image" = 0 ]; then
     scripts/cmake_configure.sh release -DPDEFACE_BUILD_TESTS=ON
     cmake --build build -j "$(nproc)"
-    # The engine for the web page (core/wasm/ -> clients/web/wasm/): about 100 s of compiling
+    # The engine for the web page (clients/web/engine/ -> clients/web/wasm/): about 100 s of compiling
     # on 2 cores, plus emscripten's own libc and libc++ once per machine (built into its cache,
     # scripts/wasm_env.sh; about 19 min on a loaded 2-core machine the first time).
     scripts/cmake_configure.sh wasm

@@ -5,11 +5,11 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "core/action_units.h"
-#include "core/avatar_io.h"
-#include "core/face_mesh.h"
-#include "core/model_facts.h"
-#include "core/wire_values.h"
+#include "core/model/action_units.h"
+#include "core/formats/avatar_io.h"
+#include "core/request/face_mesh.h"
+#include "core/model/model_facts.h"
+#include "core/request/wire_values.h"
 #include "server/sha256.h"
 #include "server/storage_report.h"
 #include "server/stopwatch.h"

@@ -19,9 +19,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/avatar_rig.h"
-#include "core/status.h"
-#include "core/tessellate.h"
+#include "core/rig/avatar_rig.h"
+#include "core/base/status.h"
+#include "core/surface/tessellate.h"
 #include "server/lru_cache.h"
 #include "server/memory_trimmer.h"
 #include "server/model_registry.h"
@@ -103,7 +103,7 @@ struct PreparedRequest {
   bool draco = true;
   DracoOptions draco_options;
   MeshPart part = MeshPart::kFace;  // kAvatar: the model has an avatar (checked by prepare)
-  Gaze gaze;                        // kAvatar: AU61-AU64 / eyeLook* of the request (core/gaze.h)
+  Gaze gaze;                        // kAvatar: AU61-AU64 / eyeLook* of the request (core/model/gaze.h)
   // Canonical form: model id and checksum, resolution, format, compression (and Draco
   // options when compressed), resolved weights sorted by descriptor name. The cache key.
   std::string canonical;

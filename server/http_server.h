@@ -16,7 +16,7 @@
 #include "server/http.h"
 #include <spdlog/logger.h>
 
-#include "core/status.h"
+#include "core/base/status.h"
 #include "server/connection_pool.h"
 #include "server/face_service.h"
 #include "server/http_front.h"

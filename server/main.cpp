@@ -21,8 +21,8 @@
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
 #include "server/access_log.h"
 #include "server/face_service.h"
 #include "server/http_server.h"

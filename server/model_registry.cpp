@@ -2,8 +2,8 @@
 
 #include <filesystem>
 
-#include "core/avatar_io.h"
-#include "core/model_io.h"
+#include "core/formats/avatar_io.h"
+#include "core/formats/model_io.h"
 #include "server/sha256.h"
 
 namespace pdeface::server {

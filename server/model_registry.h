@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "core/avatar.h"
-#include "core/face_model.h"
-#include "core/status.h"
+#include "core/avatar/avatar.h"
+#include "core/model/face_model.h"
+#include "core/base/status.h"
 
 namespace pdeface::server {
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 
-#include "core/synthetic_models.h"
+#include "core/model/synthetic_models.h"
 #include "server/model_registry.h"
 
 namespace pdeface::server {

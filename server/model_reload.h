@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/status.h"
+#include "core/base/status.h"
 #include "server/connection_pool.h"
 #include "server/face_service.h"
 #include "server/routes.h"
@@ -23,7 +23,7 @@
 namespace pdeface::server {
 
 // A service for `files` (the first is the default model); with no files, the synthetic
-// analytic head (core/synthetic_models.h).
+// analytic head (core/model/synthetic_models.h).
 Expected<std::shared_ptr<FaceService>> load_service(const std::vector<std::string>& files,
                                                     const ServiceOptions& options);
 

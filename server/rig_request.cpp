@@ -2,7 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/wire_values.h"
+#include "core/request/wire_values.h"
 #include "server/synthesis_request.h"
 
 namespace pdeface::server {

@@ -10,12 +10,12 @@
 #include <string_view>
 #include <vector>
 
-#include "core/animation.h"
-#include "core/avatar_profile.h"
-#include "core/face_mesh.h"
-#include "core/rig.h"
-#include "core/status.h"
-#include "core/tessellate.h"
+#include "core/rig/animation.h"
+#include "core/rig/avatar_profile.h"
+#include "core/request/face_mesh.h"
+#include "core/rig/rig.h"
+#include "core/base/status.h"
+#include "core/surface/tessellate.h"
 
 namespace pdeface::server {
 
@@ -30,9 +30,9 @@ struct RigRequest {
   bool meshopt = false;
   bool normals = true;   // NORMAL morph targets
   // face (default): the PDE face's rig; avatar: one mesh per part, each with the targets that
-  // move it (core/avatar_rig.h), gaze targets on the eyes.
+  // move it (core/rig/avatar_rig.h), gaze targets on the eyes.
   MeshPart part = MeshPart::kFace;
-  // GET /v1/avatar: the avatar as a front-end loads it (core/avatar_profile.h); then part is
+  // GET /v1/avatar: the avatar as a front-end loads it (core/rig/avatar_profile.h); then part is
   // avatar, names arkit and aus empty.
   std::optional<AvatarProfile> profile;
 };
@@ -50,7 +50,7 @@ Expected<RigRequest> parse_rig_query(const std::multimap<std::string, std::strin
 // u_per_patch= v_samples= (as GET /v1/rig; normals defaults to false here). Each at most once.
 Expected<RigRequest> parse_avatar_query(const std::multimap<std::string, std::string>& params);
 
-// POST /v1/animate: the body of core/animation.h parse_animation_json plus "model", "names",
+// POST /v1/animate: the body of core/rig/animation.h parse_animation_json plus "model", "names",
 // "format", "compression", "normals", "part" and "resolution": {"u_per_patch", "v_samples"}.
 Expected<AnimateRequest> parse_animate_json(std::string_view body);
 

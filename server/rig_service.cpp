@@ -1,10 +1,10 @@
 // FaceService's rigs and animations (declared in face_service.h): the same resolve, canonical
-// key, ETag and reply cache as meshes, around core/rig.h and core/animation.h.
+// key, ETag and reply cache as meshes, around core/rig/rig.h and core/rig/animation.h.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 
-#include "core/wire_values.h"
+#include "core/request/wire_values.h"
 #include "server/content_coding.h"
 #include "server/face_service.h"
 #include "server/sha256.h"

@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/logger.h>
 
-#include "core/status.h"
+#include "core/base/status.h"
 #include "server/connection_pool.h"
 #include "server/face_service.h"
 #include "server/lru_cache.h"

@@ -1,11 +1,11 @@
 // POST /v1/speak (declared in routes.h): text to speech with eSpeak NG (server/speech.h), and
-// the lip-sync of the avatar profile's targets timed to it (core/lip_sync.h). One JSON reply:
+// the lip-sync of the avatar profile's targets timed to it (core/rig/lip_sync.h). One JSON reply:
 // the WAV as base64, TalkingHead's speakAudio timings (words, visemes; ms) and the animation as
 // a glTF sampler over the targets it moves (LINEAR keys, key-major values).
 #include <cmath>
 #include <cstdio>
 
-#include "core/gltf_writer.h"
+#include "core/export/gltf_writer.h"
 #include "server/routes.h"
 #include "server/sha256.h"
 #include "server/speech.h"

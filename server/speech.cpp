@@ -16,7 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/wire_values.h"
+#include "core/request/wire_values.h"
 
 extern char** environ;
 

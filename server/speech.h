@@ -9,9 +9,9 @@
 #include <string_view>
 #include <vector>
 
-#include "core/avatar_profile.h"
-#include "core/lip_sync.h"
-#include "core/status.h"
+#include "core/rig/avatar_profile.h"
+#include "core/rig/lip_sync.h"
+#include "core/base/status.h"
 
 namespace pdeface::server {
 

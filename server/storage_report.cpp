@@ -1,6 +1,6 @@
 #include "server/storage_report.h"
 
-#include "core/thesis_figures.h"
+#include "core/model/thesis_figures.h"
 
 namespace pdeface::server {
 

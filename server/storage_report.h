@@ -2,7 +2,7 @@
 // bytes it holds in memory and in its .pdef file, one face (happy at the default resolution)
 // encoded as OBJ, plain glb and Draco glb, their ratios; the avatar companion's bytes beside
 // the .pdef's (file, in memory, the happy avatar as plain and Draco glb; null without one); and the thesis's figures beside them
-// (core/thesis_figures.h).
+// (core/model/thesis_figures.h).
 #pragma once
 
 #include <cstddef>
@@ -11,8 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/face_mesh.h"
-#include "core/status.h"
+#include "core/request/face_mesh.h"
+#include "core/base/status.h"
 #include "server/model_registry.h"
 
 namespace pdeface::server {

@@ -2,8 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/action_units.h"
-#include "core/wire_values.h"
+#include "core/model/action_units.h"
+#include "core/request/wire_values.h"
 
 namespace pdeface::server {
 

@@ -1,7 +1,7 @@
 // A mesh request in service terms (no HTTP), and its parsing from the two wire forms: the
 // POST /v1/synthesize JSON body and the GET /v1/face query string. Parsing is strict: an
 // unknown key, a wrong type, a non-finite number or an unknown format is an error naming
-// the field; weights and numbers follow core/wire_values.h (one grammar with the CLI);
+// the field; weights and numbers follow core/request/wire_values.h (one grammar with the CLI);
 // names and ranges of AUs, expressions and resolutions are checked by core.
 #pragma once
 
@@ -10,15 +10,15 @@
 #include <string>
 #include <string_view>
 
-#include "core/face_mesh.h"
-#include "core/face_request.h"
-#include "core/gltf_writer.h"
-#include "core/status.h"
-#include "core/tessellate.h"
+#include "core/request/face_mesh.h"
+#include "core/request/face_request.h"
+#include "core/export/gltf_writer.h"
+#include "core/base/status.h"
+#include "core/surface/tessellate.h"
 
 namespace pdeface::server {
 
-// MeshFormat, mesh_format_name: core/face_mesh.h (the CLI's formats too).
+// MeshFormat, mesh_format_name: core/request/face_mesh.h (the CLI's formats too).
 
 // Limits of the wire forms (documented in proto/openapi.yaml).
 inline constexpr size_t kMaxRequestAus = 128;       // entries in "aus"
@@ -30,7 +30,7 @@ struct SynthesisRequest {
   std::optional<Resolution> resolution;  // absent: the default (12 x 73)
   MeshFormat format = MeshFormat::kGlb;
   bool draco = true;                     // KHR_draco_mesh_compression (glb / gltf only)
-  DracoOptions draco_options;            // defaults of core/gltf_writer.h
+  DracoOptions draco_options;            // defaults of core/export/gltf_writer.h
   MeshPart part = MeshPart::kFace;       // "part": face (default) or avatar (glb / gltf only)
 };
 

@@ -42,4 +42,6 @@ add_subdirectory(loadtest)
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME docker.image_checks_units COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docker/image_checks_test.py)
+  # core/'s folders include only their own and those below (scripts/check_layers.py).
+  add_test(NAME layers.core COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh)
 endif()

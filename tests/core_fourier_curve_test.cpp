@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/fourier_curve.h"
+#include "core/math/fourier_curve.h"
 
 namespace pdeface {
 namespace {

@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/face_request.h"
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
+#include "core/request/face_request.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
 
 namespace pdeface {
 namespace {

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/pde_patch.h"
+#include "core/math/pde_patch.h"
 
 namespace pdeface {
 namespace {

@@ -7,8 +7,8 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
-#include "core/synthetic_models.h"
-#include "core/tessellate.h"
+#include "core/model/synthetic_models.h"
+#include "core/surface/tessellate.h"
 
 namespace pdeface {
 namespace {

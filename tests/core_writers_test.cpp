@@ -16,9 +16,9 @@
 #define TINYGLTF_ENABLE_DRACO  // tinygltf decodes KHR_draco_mesh_compression with Draco itself
 #include <tiny_gltf.h>
 
-#include "core/gltf_writer.h"
-#include "core/obj_writer.h"
-#include "core/synthetic_models.h"
+#include "core/export/gltf_writer.h"
+#include "core/export/obj_writer.h"
+#include "core/model/synthetic_models.h"
 
 namespace pdeface {
 namespace {

@@ -1,9 +1,9 @@
-// Writes the synthetic analytic-head model (core/synthetic_models.h) to a file, for tests
+// Writes the synthetic analytic-head model (core/model/synthetic_models.h) to a file, for tests
 // that need a model file without fitted data: make_test_model OUT.pdef [OUT.json]
 #include <cstdio>
 
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
 
 int main(int argc, char** argv) {
   if (argc < 2) {

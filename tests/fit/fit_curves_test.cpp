@@ -10,8 +10,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/fourier_curve.h"
-#include "core/tessellate.h"
+#include "core/math/fourier_curve.h"
+#include "core/surface/tessellate.h"
 #include "fit/surface_distance.h"
 #include "fit/curve_extraction.h"
 #include "fit/fit_model.h"

@@ -8,8 +8,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/model_io.h"
-#include "core/tessellate.h"
+#include "core/formats/model_io.h"
+#include "core/surface/tessellate.h"
 #include "fit/face_metrics.h"
 
 namespace pdeface::fit {

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/model_io.h"
+#include "core/formats/model_io.h"
 #include "fit/fit_config.h"
 #include "fit/fit_model.h"
 #include "fit/surface_distance.h"

@@ -111,7 +111,7 @@ TEST(FitInputs, ArkitNamesNameTheConfigsAus) {
   EXPECT_EQ(c.status().field(), "arkit_names.jawOpened");
 }
 
-// ICT's configs write ICT's table out in full: exactly the built-in one (core/arkit.h), so
+// ICT's configs write ICT's table out in full: exactly the built-in one (core/model/arkit.h), so
 // the fit stores none and ICT's models stay the files they were.
 TEST(FitInputs, IctConfigsHoldIctsTable) {
   for (const char* id : {"ict", "ict-hifi", "ict-thesis"}) {

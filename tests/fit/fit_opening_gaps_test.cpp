@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/model_io.h"
+#include "core/formats/model_io.h"
 #include "fit/face_metrics.h"
 
 namespace pdeface::fit {

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/fourier_curve.h"
-#include "core/model_io.h"
+#include "core/math/fourier_curve.h"
+#include "core/formats/model_io.h"
 #include "fit/surface_fit.h"
 
 namespace pdeface::fit {

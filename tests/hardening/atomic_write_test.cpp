@@ -1,4 +1,4 @@
-// write_file_atomic (core/model_io.h), which the CLI and the fit tool write models with:
+// write_file_atomic (core/formats/model_io.h), which the CLI and the fit tool write models with:
 // a reader sees the old file or the new one, never a mix, and a failed write leaves the old
 // file and no temporary behind.
 #include <atomic>
@@ -12,7 +12,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/model_io.h"
+#include "core/formats/model_io.h"
 
 namespace pdeface {
 namespace {

@@ -8,11 +8,11 @@
 #include <iterator>
 #include <string>
 
-#include "core/avatar_io.h"
-#include "core/gltf_writer.h"
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
-#include "core/tessellate.h"
+#include "core/formats/avatar_io.h"
+#include "core/export/gltf_writer.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
+#include "core/surface/tessellate.h"
 
 namespace pdeface {
 namespace {

@@ -12,8 +12,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
 #include "net_util.h"
 #include "server/http.h"
 #include "server/model_reload.h"

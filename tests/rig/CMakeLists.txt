@@ -1,4 +1,4 @@
-# Rigs, animations, ARKit names (core/rig.h, core/animation.h, core/arkit.h).
+# Rigs, animations, ARKit names (core/rig/rig.h, core/rig/animation.h, core/model/arkit.h).
 add_executable(pdeface_rig_tests
   animation_test.cpp
   avatar_profile_test.cpp

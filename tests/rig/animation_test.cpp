@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/animation.h"
-#include "core/synthetic_models.h"
+#include "core/rig/animation.h"
+#include "core/model/synthetic_models.h"
 
 namespace pdeface {
 namespace {

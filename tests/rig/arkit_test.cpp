@@ -4,9 +4,9 @@
 
 #include <gtest/gtest.h>
 
-#include "core/arkit.h"
-#include "core/face_request.h"
-#include "core/synthetic_models.h"
+#include "core/model/arkit.h"
+#include "core/request/face_request.h"
+#include "core/model/synthetic_models.h"
 
 namespace pdeface {
 namespace {

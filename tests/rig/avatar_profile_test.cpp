@@ -1,5 +1,5 @@
-// Front-end profiles (core/avatar_profile.h) of the bundled ict-hifi avatar, read back from the
-// written glb, and the lip-sync (core/lip_sync.h): the names each front-end asks for, the parts
+// Front-end profiles (core/rig/avatar_profile.h) of the bundled ict-hifi avatar, read back from the
+// written glb, and the lip-sync (core/rig/lip_sync.h): the names each front-end asks for, the parts
 // kept where the scan has them under their joints, the derived targets listed and moving what
 // their recipes say (tongueOut the tongue), VRM's binds pointing at the targets they name;
 // visemes that blend (weights summing to 1, no step between keys), blinks that close the eyes.
@@ -9,11 +9,11 @@
 
 #include <gtest/gtest.h>
 
-#include "core/arkit.h"
-#include "core/avatar_io.h"
-#include "core/avatar_profile.h"
-#include "core/lip_sync.h"
-#include "core/model_io.h"
+#include "core/model/arkit.h"
+#include "core/formats/avatar_io.h"
+#include "core/rig/avatar_profile.h"
+#include "core/rig/lip_sync.h"
+#include "core/formats/model_io.h"
 #include "tests/support/bundled_avatar.h"
 #include "tests/support/glb_reader.h"
 

@@ -1,4 +1,4 @@
-// Avatar rigs (core/avatar_rig.h) and gaze (core/gaze.h) on the bundled ict-hifi model and its
+// Avatar rigs (core/rig/avatar_rig.h) and gaze (core/model/gaze.h) on the bundled ict-hifi model and its
 // companion file: read back from the written glb (plain and meshopt), neutral + sum w_i
 // target_i is assemble_avatar at weights w on every part but the face (the join is linear; the
 // face's lid seating is not, and is measured); the strip's
@@ -14,11 +14,11 @@
 
 #include <gtest/gtest.h>
 
-#include "core/avatar_io.h"
-#include "core/avatar_rig.h"
-#include "core/face_mesh.h"
-#include "core/face_request.h"
-#include "core/model_io.h"
+#include "core/formats/avatar_io.h"
+#include "core/rig/avatar_rig.h"
+#include "core/request/face_mesh.h"
+#include "core/request/face_request.h"
+#include "core/formats/model_io.h"
 #include "tests/support/bundled_avatar.h"
 #include "tests/support/glb_reader.h"
 
@@ -320,7 +320,7 @@ TEST(Gaze, EachAuTurnsTheIrisesItsWayAndTheEyeballStaysRigid) {
     }
     return size_t(0);
   };
-  // +x is the subject's left, +y up (core/arkit.h); AU61 turns the eyes to the subject's left.
+  // +x is the subject's left, +y up (core/model/arkit.h); AU61 turns the eyes to the subject's left.
   const struct {
     const char* au;
     int axis;

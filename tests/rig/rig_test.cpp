@@ -11,10 +11,10 @@
 
 #include <set>
 
-#include "core/face_request.h"
-#include "core/model_io.h"
-#include "core/rig.h"
-#include "core/synthetic_models.h"
+#include "core/request/face_request.h"
+#include "core/formats/model_io.h"
+#include "core/rig/rig.h"
+#include "core/model/synthetic_models.h"
 #include "tests/support/glb_reader.h"
 
 namespace pdeface {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One render path: `pdeface synth` and the real pdeface-server (GET /v1/face) serving the same
-# model file give the same bytes for the same face, in every format (core/face_mesh.h). The
+# model file give the same bytes for the same face, in every format (core/request/face_mesh.h). The
 # weights both take and refuse: tests/weight_cases.txt, run by tests/cli_test.sh and
 # ServerErrors.WeightGrammarSharedWithTheCli.
 set -euo pipefail

@@ -11,10 +11,10 @@
 #include <draco/compression/decode.h>
 #include <gtest/gtest.h>
 
-#include "core/face_request.h"
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
-#include "core/tessellate.h"
+#include "core/request/face_request.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
+#include "core/surface/tessellate.h"
 #include "server_test_support.h"
 
 namespace pdeface::server::testing {

@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/model_io.h"
+#include "core/formats/model_io.h"
 #include "server/sha256.h"
 #include "server_test_support.h"
 

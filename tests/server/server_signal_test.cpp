@@ -11,8 +11,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/model_io.h"
-#include "core/synthetic_models.h"
+#include "core/formats/model_io.h"
+#include "core/model/synthetic_models.h"
 #include "server_process.h"
 
 namespace pdeface::server::testing {

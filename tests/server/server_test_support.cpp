@@ -16,7 +16,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "core/synthetic_models.h"
+#include "core/model/synthetic_models.h"
 
 extern char** environ;
 

@@ -9,7 +9,7 @@
 #include "server/access_log.h"
 #include "server/lru_cache.h"
 #include "server/routes.h"
-#include "core/wire_values.h"
+#include "core/request/wire_values.h"
 #include "server/synthesis_request.h"
 #include "server_test_support.h"
 

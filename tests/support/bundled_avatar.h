@@ -7,11 +7,11 @@
 
 #include <gtest/gtest.h>
 
-#include "core/avatar.h"
-#include "core/avatar_io.h"
-#include "core/face_mesh.h"
-#include "core/face_request.h"
-#include "core/model_io.h"
+#include "core/avatar/avatar.h"
+#include "core/formats/avatar_io.h"
+#include "core/request/face_mesh.h"
+#include "core/request/face_request.h"
+#include "core/formats/model_io.h"
 
 namespace pdeface::test {
 

@@ -1,4 +1,4 @@
-// The one reader of the glTF files core/gltf_writer.cpp writes (.glb, or .gltf with its
+// The one reader of the glTF files core/export/gltf_writer.cpp writes (.glb, or .gltf with its
 // buffer in a data: URI), for the tests and the load test (clients/loadtest): the JSON, and
 // the bytes of any buffer view, decoded with meshoptimizer's own decoders when the view uses
 // EXT_meshopt_compression. Checks the GLB header and chunk types strictly. Independent of the
@@ -14,7 +14,7 @@
 #include <meshoptimizer.h>
 #include <nlohmann/json.hpp>
 
-#include "core/status.h"
+#include "core/base/status.h"
 
 namespace pdeface::test {
 

@@ -18,10 +18,10 @@ else()
     set_tests_properties(${name} PROPERTIES TIMEOUT 600 PROCESSORS 1 COST 10000)
   endfunction()
   pdeface_web_test(web.browser web_test.mjs web)
-  # The engine in the page (core/wasm/, built into clients/web/wasm/ by build-wasm/): its
+  # The engine in the page (clients/web/engine/, built into clients/web/wasm/ by build-wasm/): its
   # positions against the server's for both bundled models, and the page's local mode.
   pdeface_web_test(web.wasm wasm_test.mjs wasm)
   # The avatar profiles in TalkingHead and three-vrm from npm, POST /v1/speak in TalkingHead
-  # and in the page (GET /v1/avatar, core/avatar_profile.h).
+  # and in the page (GET /v1/avatar, core/rig/avatar_profile.h).
   pdeface_web_test(web.frontends frontends_test.mjs frontends)
 endif()

@@ -1,4 +1,4 @@
-// Browser check of the engine in the page (core/wasm/, clients/web/js/local_engine.js) against
+// Browser check of the engine in the page (clients/web/engine/, clients/web/js/local_engine.js) against
 // the real pdeface-server, in Debian's chromium (playwright-core, headless):
 //   - the module is served with its content types (application/wasm, JavaScript) and the
 //     model file by GET /v1/models/{id}/file with ETag, Cache-Control and a 304 on revalidation;

@@ -1,5 +1,5 @@
 // The engine in the page: core/'s own C++ (loader, request resolution, fast-path solver and
-// build_mesh), compiled to WebAssembly (core/wasm/, written to ../wasm/ by the wasm build), fed
+// build_mesh), compiled to WebAssembly (clients/web/engine/, written to ../wasm/ by the wasm build), fed
 // a model file (GET /v1/models/{id}/file, about 15 KB). A solve is the server's solve, so
 // the positions equal the server's mesh for the same weights and resolution (float32).
 //
@@ -45,7 +45,7 @@ export async function loadEngine(dir = WASM_DIR) {
   const glue = new URL('pdeface_wasm.js', dir).href;
   const { default: create } = await import(glue);
   const module = await create({
-    // core/wasm/zlib_shim.cpp inflates the model's payload with this (Debian has no wasm zlib).
+    // clients/web/engine/zlib_shim.cpp inflates the model's payload with this (Debian has no wasm zlib).
     inflate: (bytes) => inflate(bytes),
     locateFile: (file) => new URL(file, dir).href,
   });

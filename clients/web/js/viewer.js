@@ -24,7 +24,7 @@ const WIRE = new THREE.Color('#a8d4ff');
 const CURVE_COLOUR = new THREE.Color('#ffffff');
 const SHARED_CURVE_COLOUR = new THREE.Color('#ffd166');
 const TOUCHED_CURVE_COLOUR = new THREE.Color('#ff3b3b');
-// The avatar's materials (core/face_mesh.cpp encode_avatar's, linear RGB, and whether both
+// The avatar's materials (core/request/face_mesh.cpp encode_avatar's, linear RGB, and whether both
 // sides show); skin is the face's own colour so that head and face match.
 export const AVATAR_MATERIALS = {
   skin: { color: SKIN, roughness: 0.6, doubleSided: true },
@@ -504,7 +504,7 @@ function gridOf(mesh) {
   const rows = (count + welded) / cols;
   if ((rows - 1 - parted.size) % uPerPatch !== 0) return null;
   const patches = (rows - 1 - parted.size) / uPerPatch;
-  // Grid rows as core/tessellate.h lays them out: patch and step of each row.
+  // Grid rows as core/surface/tessellate.h lays them out: patch and step of each row.
   const rowPatch = [], rowStep = [];
   for (let p = 0; p < patches; p++) {
     for (let i = 0; i < uPerPatch; i++) { rowPatch.push(p); rowStep.push(i); }
