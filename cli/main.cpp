@@ -70,7 +70,7 @@ int run_synth(const SynthArgs& a) {
   }
   auto format = parse_mesh_format(a.format, "--format");
   if (!format) return fail(format.status());
-  PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
+  PDEFACE_CLI_TRY(validate_resolution(a.resolution, *model));
   FaceEncoding encoding;
   encoding.format = *format;
   encoding.draco = !a.no_draco && *format != MeshFormat::kObj;
@@ -97,9 +97,9 @@ int run_synth(const SynthArgs& a) {
   const Mesh mesh = build_mesh(*samples, model->metres_per_unit(), a.resolution.u_per_patch);
   size_t vertices = mesh.vertex_count(), triangles = mesh.triangle_count();
   auto encoded = *part == MeshPart::kAvatar
-                     ? encode_avatar(*model, avatar, *samples, mesh, resolved->weights, resolved->named, a.resolution,
-                                     encoding, &vertices, &triangles, &gaze)
-                     : encode_face(*model, *samples, mesh, resolved->named, a.resolution, encoding);
+                     ? encode_avatar(*model, avatar, mesh, resolved->weights, resolved->named, a.resolution, encoding,
+                                     &vertices, &triangles, &gaze)
+                     : encode_face(*model, mesh, resolved->named, a.resolution, encoding);
   if (!encoded) return fail(encoded.status());
   const std::string& bytes = *encoded;
   PDEFACE_CLI_TRY(write_file_atomic(a.out, bytes));

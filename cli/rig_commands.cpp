@@ -139,7 +139,7 @@ int run_rig(const RigArgs& a) {
   PDEFACE_CLI_TRY(check_common(a, &naming));
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
-  PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
+  PDEFACE_CLI_TRY(validate_resolution(a.resolution, *model));
   if (!a.profile.empty()) {
     if (!a.aus.empty()) return fail(invalid_argument("a profile has its own targets", "--au"));
     RigArgs p = a;
@@ -183,7 +183,7 @@ int run_animate(const RigArgs& a) {
   if (!request) return fail(request.status());
   auto model = load_model_file(a.model);
   if (!model) return fail(model.status());
-  PDEFACE_CLI_TRY(validate_resolution(a.resolution, model->patch_count()));
+  PDEFACE_CLI_TRY(validate_resolution(a.resolution, *model));
   auto resolved = resolve_animation(*model, *request, naming, a.part == "avatar");
   if (!resolved) return fail(resolved.status());
   note_skipped(resolved->skipped);

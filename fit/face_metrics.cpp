@@ -321,7 +321,7 @@ double widest_gap(const FaceModel& model, const FaceBasis& basis, const Descript
   const SurfaceSamples s = basis.evaluate(weights);
   const Mesh mesh = build_mesh(s, model.metres_per_unit(), basis.resolution().u_per_patch);
   double widest = -1;
-  for (const OpeningGap& g : opening_gaps(mesh_openings(model, s), mesh)) {
+  for (const OpeningGap& g : opening_gaps(s.openings, mesh)) {
     if (g.name.rfind(prefix, 0) == 0 && g.column >= 0) widest = std::max(widest, g.widest_mm);
   }
   return widest;

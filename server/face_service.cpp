@@ -32,7 +32,7 @@ bool is_default(const Resolution& r) {
 // Upper bound of FaceBasis::bytes(): the solver's tables, the model's coefficients and the
 // neutral's texture coordinates on the grid.
 size_t basis_bytes_bound(const FaceModel& m, const Resolution& r) {
-  const size_t rows = size_t(m.patch_count()) * size_t(r.u_per_patch) + 1 + m.splits.size();
+  const size_t rows = grid_size(m, r).rows;
   const size_t k = size_t(m.coefficient_count());
   const size_t tables = (2 * (size_t(r.u_per_patch) + 1) * (size_t(m.modes) + 1) * 4 + 3 * size_t(r.v_samples) * k) *
                         sizeof(double);
@@ -114,7 +114,7 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
     PDEFACE_ASSIGN_OR_RETURN(p.resolved, resolve_face(model, req.face));
   }
   p.resolution = req.resolution.value_or(Resolution{});
-  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, model.patch_count()));
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, model));
   p.format = req.format;
   p.draco = req.draco && req.format != MeshFormat::kObj;
   p.draco_options = req.draco_options;
@@ -139,15 +139,10 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   if (p.part == MeshPart::kAvatar) c += " part=avatar avatar_sha256=" + p.model->avatar_checksum;
   if (!p.gaze.zero()) c += " gaze=" + gaze_key(p.gaze);
   c += " weights=";
-  for (const auto& [name, w] : p.resolved.named) c += name + ":" + format_weight(w) + ";";
+  c += weights_text(p.resolved.named, "", ':', ";");
   p.canonical = std::move(c);
   p.etag = "\"" + sha256_hex(p.canonical).substr(0, 32) + "\"";
   return p;
-}
-
-size_t grid_vertex_count(const FaceModel& model, const Resolution& r) {
-  return size_t(std::max(1, model.patch_count() * r.u_per_patch + 1 + int(model.splits.size()))) *
-         size_t(std::max(1, r.v_samples));
 }
 
 // Measured on the bundled ict-hifi (13,213 vertices at the default grid, 52,706 at 24 x 146):
@@ -155,12 +150,12 @@ size_t grid_vertex_count(const FaceModel& model, const Resolution& r) {
 // An avatar adds its parts (the face's boundary copies are under 4 x the grid's side).
 size_t avatar_vertex_count(const PreparedRequest& p) {
   if (p.part != MeshPart::kAvatar || !p.model->avatar) return 0;
-  return p.model->avatar->vertex_count() + 2 * size_t(p.resolution.v_samples) +
-         2 * size_t(p.model->model.patch_count() * p.resolution.u_per_patch + 1 + int(p.model->model.splits.size()));
+  const GridSize grid = grid_size(p.model->model, p.resolution);
+  return p.model->avatar->vertex_count() + 2 * grid.cols + 2 * grid.rows;
 }
 
 size_t mesh_build_bound(const PreparedRequest& p) {
-  const size_t v = grid_vertex_count(p.model->model, p.resolution) + avatar_vertex_count(p);
+  const size_t v = grid_size(p.model->model, p.resolution).vertices() + avatar_vertex_count(p);
   size_t per_vertex = 400;                                       // Draco: the encoder's buffers
   if (p.format == MeshFormat::kObj) per_vertex = 380;           // text, reserved once
   else if (p.format == MeshFormat::kGltf) per_vertex = p.draco ? 420 : 320;  // base64 as well
@@ -169,29 +164,20 @@ size_t mesh_build_bound(const PreparedRequest& p) {
 }
 
 size_t mesh_reply_bound(const PreparedRequest& p) {
-  const size_t v = grid_vertex_count(p.model->model, p.resolution) + avatar_vertex_count(p);
+  const size_t v = grid_size(p.model->model, p.resolution).vertices() + avatar_vertex_count(p);
   if (p.format == MeshFormat::kObj) return 4096 + v * 230;
   if (p.draco) return 65536 + v * 16;
   return 65536 + v * (p.format == MeshFormat::kGltf ? 66 : 48);
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedRequest& p, bool* cache_hit) {
-  if (auto hit = replies_.get(p.canonical)) {
-    ++hits_;
-    if (cache_hit) *cache_hit = true;
-    if (hit->skipped == p.resolved.skipped) return hit;
-    // Same bytes, another note on skipped expression AUs.
-    auto copy = std::make_shared<MeshReply>(*hit);
-    copy->skipped = p.resolved.skipped;
-    return std::shared_ptr<const MeshReply>(std::move(copy));
-  }
-  ++misses_;
-  if (cache_hit) *cache_hit = false;
-  Expected<std::shared_ptr<const MeshReply>> built = build(p);
-  after_build();
-  PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<const MeshReply> reply, std::move(built));
-  replies_.put(p.canonical, reply, reply->held_bytes() + p.canonical.capacity());
-  return reply;
+  PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<const MeshReply> reply,
+                           cached_or_built(p.canonical, false, cache_hit, [&] { return build(p); }));
+  if (reply->skipped == p.resolved.skipped) return reply;
+  // Same bytes, another note on skipped expression AUs.
+  auto copy = std::make_shared<MeshReply>(*reply);
+  copy->skipped = p.resolved.skipped;
+  return std::shared_ptr<const MeshReply>(std::move(copy));
 }
 
 size_t FaceService::avatar_file_bound(const LoadedModel& m) {
@@ -203,28 +189,20 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::avatar_file(const Loaded
     return not_found("model '" + m.model.id + "' has no avatar (no " + m.model.id + ".avatar beside its file)", "id");
   }
   const std::string key = "avatar-file " + m.model.id + " " + m.avatar_checksum;
-  if (auto hit = replies_.get(key)) {
-    ++hits_;
-    if (cache_hit) *cache_hit = true;
-    return hit;
-  }
-  ++misses_;
-  if (cache_hit) *cache_hit = false;
-  // No Server-Timing (build_ms 0): the encode is once per model, not a solve.
-  auto bytes = save_avatar(*m.avatar);
-  after_build();
-  if (!bytes) return Status(StatusCode::kInternal, "avatar file encoding failed: " + bytes.status().message());
-  auto reply = std::make_shared<MeshReply>();
-  reply->body = std::move(bytes).value();
-  reply->content_type = "application/octet-stream";
-  reply->etag = "\"" + sha256_hex(reply->body) + "\"";
-  reply->vertex_count = m.avatar->vertex_count();
-  reply->triangle_count = m.avatar->triangle_count();
-  reply->model_id = m.model.id;
-  trim_slack(reply->body);
-  std::shared_ptr<const MeshReply> out(std::move(reply));
-  replies_.put(key, out, out->held_bytes() + key.capacity());
-  return out;
+  return cached_or_built(key, false, cache_hit, [&]() -> Expected<std::shared_ptr<const MeshReply>> {
+    // No Server-Timing (build_ms 0): the encode is once per model, not a solve.
+    auto bytes = save_avatar(*m.avatar);
+    if (!bytes) return Status(StatusCode::kInternal, "avatar file encoding failed: " + bytes.status().message());
+    auto reply = std::make_shared<MeshReply>();
+    reply->body = std::move(bytes).value();
+    reply->content_type = "application/octet-stream";
+    reply->etag = "\"" + sha256_hex(reply->body) + "\"";
+    reply->vertex_count = m.avatar->vertex_count();
+    reply->triangle_count = m.avatar->triangle_count();
+    reply->model_id = m.model.id;
+    trim_slack(reply->body);
+    return std::shared_ptr<const MeshReply>(std::move(reply));
+  });
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::synthesize(const SynthesisRequest& request, bool* cache_hit) {
@@ -280,7 +258,7 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
   encoding.draco_options = p.draco_options;
   if (p.part == MeshPart::kAvatar) {
     size_t nv = 0, nt = 0;
-    auto bytes = encode_avatar(model, *p.model->avatar, samples, mesh, p.resolved.weights, p.resolved.named,
+    auto bytes = encode_avatar(model, *p.model->avatar, mesh, p.resolved.weights, p.resolved.named,
                                p.resolution, encoding, &nv, &nt, &p.gaze);
     if (!bytes) return Status(StatusCode::kInternal, "avatar encoding failed: " + bytes.status().message());
     reply->vertex_count = nv;
@@ -291,17 +269,8 @@ Expected<std::shared_ptr<const MeshReply>> FaceService::build(const PreparedRequ
     reply->build_ms = ms_since(started);
     return std::shared_ptr<const MeshReply>(std::move(reply));
   }
-  std::string bitstream;
-  if (p.draco) {
-    // Encoded here rather than inside write_gltf, to time the Draco encode on its own.
-    const auto encode_started = SteadyClock::now();
-    auto encoded = encode_draco(mesh, p.draco_options);
-    if (!encoded) return Status(StatusCode::kInternal, "Draco encoding failed: " + encoded.status().message());
-    reply->encode_ms = ms_since(encode_started);
-    bitstream = std::move(encoded).value();
-    encoding.draco_bitstream = &bitstream;
-  }
-  auto bytes = encode_face(model, samples, mesh, p.resolved.named, p.resolution, encoding);
+  encoding.draco_ms = &reply->encode_ms;
+  auto bytes = encode_face(model, mesh, p.resolved.named, p.resolution, encoding);
   if (!bytes) return Status(StatusCode::kInternal, "glTF encoding failed: " + bytes.status().message());
   reply->body = std::move(bytes).value();
   reply->content_type = mesh_content_type(p.format);

@@ -152,7 +152,6 @@ size_t avatar_json_bound(const PreparedRig& p);
 // HTTP layer streams the gzip (no copy) when this would not fit the whole budget.
 inline constexpr double kRigGzipRatio = 0.7;
 size_t rig_gzip_bound(const PreparedRig& p);
-size_t grid_vertex_count(const FaceModel& model, const Resolution& r);
 
 struct CacheStats {
   uint64_t hits = 0, misses = 0;
@@ -233,6 +232,13 @@ class FaceService {
   void size_avatar_rig(PreparedRig& p) const;
   std::shared_ptr<const MeshReply> ready_reply(const std::string& key);
   void remember(const std::string& key, const std::shared_ptr<const MeshReply>& reply);
+  // The one cache-or-build of every reply: the reply under `key` when the cache holds it
+  // (with `inflight`, also one being sent now that the cache does not hold), else build()'s,
+  // put in the cache (and, with `inflight`, remembered while it is sent). Counts the hit or
+  // miss and tells *cache_hit.
+  template <typename Build>
+  Expected<std::shared_ptr<const MeshReply>> cached_or_built(const std::string& key, bool inflight, bool* cache_hit,
+                                                             Build&& build);
 
   ModelRegistry registry_;
   ServiceOptions options_;
@@ -256,5 +262,23 @@ class FaceService {
   std::once_flag storage_once_;
   nlohmann::ordered_json storage_;
 };
+
+template <typename Build>
+Expected<std::shared_ptr<const MeshReply>> FaceService::cached_or_built(const std::string& key, bool inflight,
+                                                                        bool* cache_hit, Build&& build) {
+  if (auto hit = inflight ? ready_reply(key) : replies_.get(key)) {
+    ++hits_;
+    if (cache_hit) *cache_hit = true;
+    return hit;
+  }
+  ++misses_;
+  if (cache_hit) *cache_hit = false;
+  Expected<std::shared_ptr<const MeshReply>> built = build();
+  after_build();
+  PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<const MeshReply> reply, std::move(built));
+  replies_.put(key, reply, reply->held_bytes() + key.capacity());
+  if (inflight) remember(key, reply);
+  return reply;
+}
 
 }  // namespace pdeface::server

@@ -36,10 +36,9 @@ std::vector<std::string> find_bundled_models(const std::vector<std::string>& dir
 
 Status ModelRegistry::add_file(const std::string& path) {
   PDEFACE_ASSIGN_OR_RETURN(std::string bytes, read_file(path));
-  const bool is_pdef = bytes.size() >= 4 && bytes.compare(0, 4, "PDEF") == 0;
-  auto model = is_pdef ? load_pdef(bytes) : load_model_json(bytes);
+  const bool is_pdef = is_pdef_bytes(bytes);
+  auto model = load_model(bytes);
   if (!model) return Status(model.status().code(), path + ": " + model.status().message(), model.status().field());
-  PDEFACE_RETURN_IF_ERROR(validate_model(*model));
   LoadedModel m;
   m.model = std::move(model).value();
   m.origin = path;

@@ -70,7 +70,7 @@ void send_rig(const RouteContext& ctx, const httplib::Request& req, httplib::Res
                   "a rig of %zu targets at %zu vertices needs about %.1f MiB to build and send, over the server's work "
                   "budget of %.1f MiB (--work-mb); ask for fewer targets, format=glb or a coarser grid",
                   prepared->plan.targets.size(),
-                  grid_vertex_count(prepared->model->model, prepared->resolution) +
+                  grid_size(prepared->model->model, prepared->resolution).vertices() +
                       (prepared->options.part == MeshPart::kAvatar && prepared->model->avatar
                            ? prepared->model->avatar->vertex_count()
                            : 0),

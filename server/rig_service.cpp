@@ -90,7 +90,7 @@ Expected<PreparedRig> FaceService::prepare_rig(const RigRequest& req) const {
   PDEFACE_ASSIGN_OR_RETURN(p.model, registry_.find(req.model));
   p.options = req;
   p.resolution = req.resolution.value_or(Resolution{});
-  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model));
   PDEFACE_RETURN_IF_ERROR(check_avatar(*p.model, req.part));
   if (req.profile) {
     PDEFACE_ASSIGN_OR_RETURN(AvatarProfilePlan profile, plan_avatar_profile(p.model->model, *req.profile));
@@ -119,7 +119,7 @@ Expected<PreparedRig> FaceService::prepare_animation(const AnimateRequest& req) 
   PDEFACE_ASSIGN_OR_RETURN(p.model, registry_.find(req.rig.model));
   p.options = req.rig;
   p.resolution = req.rig.resolution.value_or(Resolution{});
-  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model.patch_count()));
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(p.resolution, p.model->model));
   PDEFACE_RETURN_IF_ERROR(check_avatar(*p.model, req.rig.part));
   PDEFACE_ASSIGN_OR_RETURN(const ResolvedAnimation resolved,
                            resolve_animation(p.model->model, req.animation, req.rig.naming,
@@ -229,7 +229,7 @@ size_t avatar_json_bound(const PreparedRig& p) {
 // the buffer): measured 22.3 MiB for ict-hifi's 58 targets with normals at the default grid
 // (a 19.1 MB glb), plain or meshopt. glTF JSON adds the base64 text and its dump.
 size_t rig_build_bound(const PreparedRig& p) {
-  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  const size_t v = grid_size(p.model->model, p.resolution).vertices();
   if (p.options.part == MeshPart::kAvatar) {
     // The body (written into one reservation of at most this, never copied), and while each
     // target is made: the face's solve, its delta and mesh at weight 1, the posed avatar and one
@@ -247,7 +247,7 @@ size_t rig_build_bound(const PreparedRig& p) {
 // 19.1 MB measured for the default rig (ict-hifi, 58 targets with normals, 13,252 vertices):
 // 1,441 B a vertex, against 64 + 58 x 24 = 1,456 here, plus 1 MiB for the JSON and animations.
 size_t rig_body_bound(const PreparedRig& p) {
-  const size_t v = grid_vertex_count(p.model->model, p.resolution);
+  const size_t v = grid_size(p.model->model, p.resolution).vertices();
   if (p.options.part == MeshPart::kAvatar) {
     const size_t json = avatar_json_bound(p);
     return p.options.binary ? p.avatar_buffer_bytes + json : p.avatar_buffer_bytes / 3 * 4 + 4 + json;
@@ -263,19 +263,7 @@ size_t rig_gzip_bound(const PreparedRig& p) {
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render_rig(const PreparedRig& p, bool* cache_hit) {
-  if (auto hit = ready_reply(p.canonical)) {
-    ++hits_;
-    if (cache_hit) *cache_hit = true;
-    return hit;
-  }
-  ++misses_;
-  if (cache_hit) *cache_hit = false;
-  Expected<std::shared_ptr<const MeshReply>> built = build_rig_reply(p);
-  after_build();
-  PDEFACE_ASSIGN_OR_RETURN(std::shared_ptr<const MeshReply> reply, std::move(built));
-  replies_.put(p.canonical, reply, reply->held_bytes() + p.canonical.capacity());
-  remember(p.canonical, reply);
-  return reply;
+  return cached_or_built(p.canonical, true, cache_hit, [&] { return build_rig_reply(p); });
 }
 
 std::shared_ptr<const MeshReply> FaceService::ready_reply(const std::string& key) {

@@ -140,7 +140,7 @@ void send_prepared(const RouteContext& ctx, const httplib::Request& req, httplib
   const size_t reply_factor = may_compress ? 3 : 1;
   const size_t work = std::max(mesh_build_bound(prepared), mesh_reply_bound(prepared) * reply_factor);
   if (ctx.replies && work > ctx.replies->capacity()) {
-    const size_t v = grid_vertex_count(prepared.model->model, prepared.resolution);
+    const size_t v = grid_size(prepared.model->model, prepared.resolution).vertices();
     return send_error(res, over_work_budget(ctx, work,
                                             "a " + std::string(mesh_format_name(prepared.format)) + " mesh of " +
                                                 std::to_string(v) + " vertices",

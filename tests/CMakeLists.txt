@@ -4,6 +4,7 @@ add_executable(pdeface_core_tests
   core_avatar_test.cpp
   core_makehuman_avatar_test.cpp
   core_fourier_curve_test.cpp
+  core_grid_test.cpp
   core_model_io_test.cpp
   core_pde_patch_test.cpp
   core_tessellate_test.cpp

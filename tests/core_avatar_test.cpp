@@ -225,7 +225,7 @@ TEST(Avatar, TheLidsMeetWhenTheEyesCloseAndTheIrisesShow) {
     auto samples = solve_face(l.model, r->weights, res);
     ASSERT_TRUE(samples.has_value());
     const std::vector<AvatarMeshPart> parts = assemble(l, req);
-    const std::vector<OpeningGap> gaps = opening_gaps(mesh_openings(l.model, *samples), parts[0].mesh);
+    const std::vector<OpeningGap> gaps = opening_gaps(samples->openings, parts[0].mesh);
     for (const OpeningGap& g : gaps) {
       if (std::find(eyes.begin(), eyes.end(), g.name) == eyes.end()) continue;
       std::printf("%s at 1: %s lids %.3f mm apart at the widest\n", name.c_str(), g.name.c_str(), g.widest_mm);
@@ -325,12 +325,12 @@ TEST(Avatar, JawOpenMovesTheLowerTeethAndTheAvatarEncodes) {
   const Mesh face = build_mesh(*samples, l.model.metres_per_unit(), res.u_per_patch);
   FaceEncoding enc;
   size_t nv = 0, nt = 0;
-  auto glb = encode_avatar(l.model, l.avatar, *samples, face, r->weights, r->named, res, enc, &nv, &nt);
+  auto glb = encode_avatar(l.model, l.avatar, face, r->weights, r->named, res, enc, &nv, &nt);
   ASSERT_TRUE(glb.has_value()) << glb.status().to_string();
   EXPECT_EQ(glb->substr(0, 4), "glTF");
   EXPECT_GT(nv, face.vertex_count() + l.avatar.vertex_count() - 1);
   enc.format = MeshFormat::kObj;
-  auto obj = encode_avatar(l.model, l.avatar, *samples, face, r->weights, r->named, res, enc);
+  auto obj = encode_avatar(l.model, l.avatar, face, r->weights, r->named, res, enc);
   ASSERT_FALSE(obj.has_value());
   EXPECT_EQ(obj.status().field(), "part");
 }

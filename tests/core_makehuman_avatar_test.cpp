@@ -124,7 +124,7 @@ TEST(MakeHumanAvatar, TheLidsMeetWhenTheEyesClose) {
     auto samples = solve_face(l.model, r->weights, res);
     ASSERT_TRUE(samples.has_value());
     const std::vector<AvatarMeshPart> parts = assemble(l, req);
-    for (const OpeningGap& g : opening_gaps(mesh_openings(l.model, *samples), parts[0].mesh)) {
+    for (const OpeningGap& g : opening_gaps(samples->openings, parts[0].mesh)) {
       if (std::find(eyes.begin(), eyes.end(), g.name) == eyes.end()) continue;
       std::printf("makehuman-facs %s at 1: %s lids %.3f mm apart at the widest\n", name.c_str(), g.name.c_str(), g.widest_mm);
       EXPECT_LE(g.widest_mm, 0.3) << name << " " << g.name;

@@ -173,7 +173,7 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
 Expected<FaceModel> load_pdef(std::string_view bytes) {
   if (bytes.size() < kHeaderBytes + kTrailerBytes) return corrupt("truncated (shorter than the header)");
   if (bytes.size() > kMaxModelFileBytes) return out_of_range("model file is larger than 64 MiB", "model");
-  if (std::memcmp(bytes.data(), kMagic, 4) != 0) return corrupt("not a .pdef file (bad magic)");
+  if (!is_pdef_bytes(bytes)) return corrupt("not a .pdef file (bad magic)");
   ByteReader h(bytes.substr(4, kHeaderBytes - 4));
   const uint16_t version = h.u16();
   const uint16_t flags = h.u16();
@@ -555,10 +555,15 @@ Status write_file_atomic(const std::string& path, std::string_view bytes) {
   return Status::ok();
 }
 
+bool is_pdef_bytes(std::string_view bytes) { return bytes.size() >= 4 && std::memcmp(bytes.data(), kMagic, 4) == 0; }
+
+Expected<FaceModel> load_model(std::string_view bytes) {
+  return is_pdef_bytes(bytes) ? load_pdef(bytes) : load_model_json(bytes);
+}
+
 Expected<FaceModel> load_model_file(const std::string& path) {
   PDEFACE_ASSIGN_OR_RETURN(const std::string bytes, read_file(path));
-  Expected<FaceModel> m = bytes.size() >= 4 && bytes.compare(0, 4, "PDEF") == 0 ? load_pdef(bytes)
-                                                                                : load_model_json(bytes);
+  Expected<FaceModel> m = load_model(bytes);
   if (!m) return Status(m.status().code(), path + ": " + m.status().message(), m.status().field());
   return m;
 }

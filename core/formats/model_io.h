@@ -58,7 +58,15 @@ Expected<std::vector<ArkitShape>> parse_name_table(const nlohmann::json& j, cons
 Expected<std::string> read_file(const std::string& path, size_t max_bytes = kMaxModelFileBytes);
 Status write_file_atomic(const std::string& path, std::string_view bytes);
 
-// Loads .pdef or JSON by content (a .pdef starts with "PDEF"), then validates.
+// True when `bytes` start with the .pdef magic "PDEF" (anything else is read as JSON).
+bool is_pdef_bytes(std::string_view bytes);
+
+// The one loader of a model's bytes: .pdef or JSON by content (is_pdef_bytes), checked and
+// validated once (load_pdef and load_model_json end in validate_model). The server, the CLI,
+// the fitter's report and the page's engine all load through it.
+Expected<FaceModel> load_model(std::string_view bytes);
+
+// read_file, then load_model; errors carry the path.
 Expected<FaceModel> load_model_file(const std::string& path);
 
 }  // namespace pdeface

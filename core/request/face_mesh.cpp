@@ -1,5 +1,7 @@
 #include "core/request/face_mesh.h"
 
+#include <chrono>
+
 #include "core/export/avatar_scene.h"
 #include "core/export/obj_writer.h"
 #include "core/request/wire_values.h"
@@ -17,12 +19,6 @@ ojson openings_json(const std::vector<MeshOpening>& openings) {
                    {"columns", {o.first_column, o.last_column}}});
   }
   return out;
-}
-
-ojson named_json(const std::map<std::string, double>& named) {
-  ojson o = ojson::object();
-  for (const auto& [k, v] : named) o[k] = v;
-  return o;
 }
 
 }  // namespace
@@ -58,13 +54,13 @@ Expected<SurfaceSamples> solve_face(const FaceModel& model, const DescriptorWeig
   return solve_surface(model, compose(model, weights), resolution);
 }
 
-Expected<std::string> encode_face(const FaceModel& model, const SurfaceSamples& samples, const Mesh& mesh,
+Expected<std::string> encode_face(const FaceModel& model, const Mesh& mesh,
                                   const std::map<std::string, double>& named, const Resolution& resolution,
                                   const FaceEncoding& encoding) {
   if (encoding.format == MeshFormat::kObj) {
     std::string header = "pdeface: model " + model.id + ", resolution " + std::to_string(resolution.u_per_patch) +
                          "x" + std::to_string(resolution.v_samples) + ", weights";
-    for (const auto& [name, w] : named) header += " " + name + "=" + format_weight(w);
+    header += weights_text(named, " ", '=', "");
     if (named.empty()) header += " none (neutral)";
     return write_obj(mesh, header);
   }
@@ -72,12 +68,21 @@ Expected<std::string> encode_face(const FaceModel& model, const SurfaceSamples& 
   o.binary = encoding.format == MeshFormat::kGlb;
   o.draco = encoding.draco;
   o.draco_options = encoding.draco_options;
-  o.draco_bitstream = encoding.draco ? encoding.draco_bitstream : nullptr;
+  std::string bitstream;
+  if (encoding.draco) {
+    // Encoded here rather than inside write_gltf, so that its time is measured on its own.
+    const auto started = std::chrono::steady_clock::now();
+    PDEFACE_ASSIGN_OR_RETURN(bitstream, encode_draco(mesh, encoding.draco_options));
+    if (encoding.draco_ms) {
+      *encoding.draco_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+    }
+    o.draco_bitstream = &bitstream;
+  }
   o.extras = {{"pdeface",
                {{"model", model.id},
-                {"aus", named_json(named)},
+                {"aus", weights_json(named)},
                 {"resolution", {{"u_per_patch", resolution.u_per_patch}, {"v_samples", resolution.v_samples}}}}}};
-  if (!model.splits.empty()) o.extras["pdeface"]["openings"] = openings_json(mesh_openings(model, samples));
+  if (!model.splits.empty()) o.extras["pdeface"]["openings"] = openings_json(mesh.openings);
   return write_gltf(mesh, o);
 }
 
@@ -89,8 +94,7 @@ Expected<MeshPart> parse_mesh_part(std::string_view s, const std::string& field)
   return invalid_argument("unknown part '" + clip_name(s) + "' (expected face or avatar)", field);
 }
 
-Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const SurfaceSamples& samples,
-                                    const Mesh& mesh, const DescriptorWeights& weights,
+Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const Mesh& mesh, const DescriptorWeights& weights,
                                     const std::map<std::string, double>& named, const Resolution& resolution,
                                     const FaceEncoding& encoding, size_t* vertices, size_t* triangles,
                                     const Gaze* gaze) {
@@ -101,9 +105,9 @@ Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& a
   std::vector<ScenePart> scene = avatar_scene(parts, &nv, &nt);
   ojson extras = {{"model", model.id},
                   {"part", "avatar"},
-                  {"aus", named_json(named)},
+                  {"aus", weights_json(named)},
                   {"resolution", {{"u_per_patch", resolution.u_per_patch}, {"v_samples", resolution.v_samples}}}};
-  if (!model.splits.empty()) extras["openings"] = openings_json(mesh_openings(model, samples));
+  if (!model.splits.empty()) extras["openings"] = openings_json(mesh.openings);
   if (gaze && !gaze->zero()) {
     ojson eyes = ojson::object();
     const char* side[2] = {"left_eye", "right_eye"};

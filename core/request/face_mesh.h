@@ -29,15 +29,15 @@ struct FaceEncoding {
   MeshFormat format = MeshFormat::kGlb;
   bool draco = true;  // glb / gltf only
   DracoOptions draco_options;
-  // With draco: encode_draco(mesh, draco_options) done by the caller (to time it); may be null.
-  const std::string* draco_bitstream = nullptr;
+  // With draco, when set: how long the Draco encode alone took, milliseconds (Server-Timing).
+  double* draco_ms = nullptr;
 };
 
 // The file bytes of a face's mesh. `named` is the resolved weights by canonical descriptor
 // name (ResolvedRequest::named), written in the OBJ header or in glTF mesh.extras.pdeface
-// with the model id, the resolution and, for models with openings, mesh_openings(samples).
+// with the model id, the resolution and, for models with openings, the mesh's openings.
 // Only what the request determines goes in (the server's ETags name these bytes).
-Expected<std::string> encode_face(const FaceModel& model, const SurfaceSamples& samples, const Mesh& mesh,
+Expected<std::string> encode_face(const FaceModel& model, const Mesh& mesh,
                                   const std::map<std::string, double>& named, const Resolution& resolution,
                                   const FaceEncoding& encoding);
 
@@ -51,10 +51,9 @@ Expected<MeshPart> parse_mesh_part(std::string_view name, const std::string& fie
 // per part with the skin (double-sided), eye, iris, pupil, teeth and mouth-interior materials;
 // mesh.extras.pdeface on the face as encode_face writes it, plus "part": "avatar". glb or
 // gltf only (OBJ is an invalid_argument naming "part"). `gaze` (may be null) turns the eyes
-// (extras.pdeface.gaze lists its weights per eye when it is not zero). `encoding.draco_bitstream` is
-// ignored (each primitive is encoded here). Counts of all parts in *vertices / *triangles.
-Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const SurfaceSamples& samples,
-                                    const Mesh& mesh, const DescriptorWeights& weights,
+// (extras.pdeface.gaze lists its weights per eye when it is not zero). `encoding.draco_ms` is
+// not set (each primitive is encoded by the scene writer). Counts of all parts in *vertices / *triangles.
+Expected<std::string> encode_avatar(const FaceModel& model, const AvatarModel& avatar, const Mesh& mesh, const DescriptorWeights& weights,
                                     const std::map<std::string, double>& named, const Resolution& resolution,
                                     const FaceEncoding& encoding, size_t* vertices = nullptr,
                                     size_t* triangles = nullptr, const Gaze* gaze = nullptr);

@@ -12,6 +12,25 @@ std::string format_weight(double w) {
   return buf;
 }
 
+std::string weights_text(const std::map<std::string, double>& named, std::string_view before, char assign,
+                         std::string_view after) {
+  std::string out;
+  for (const auto& [name, w] : named) {
+    out += before;
+    out += name;
+    out += assign;
+    out += format_weight(w);
+    out += after;
+  }
+  return out;
+}
+
+nlohmann::ordered_json weights_json(const std::map<std::string, double>& named) {
+  nlohmann::ordered_json o = nlohmann::ordered_json::object();
+  for (const auto& [k, v] : named) o[k] = v;
+  return o;
+}
+
 Expected<int> parse_int(std::string_view s, const std::string& field) {
   int v = 0;
   const char* end = s.data() + s.size();

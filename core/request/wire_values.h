@@ -12,10 +12,13 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "core/model/action_units.h"
 #include "core/base/status.h"
@@ -44,6 +47,14 @@ Expected<std::vector<std::string>> split_entries(std::string_view list, const st
 
 // A weight in a canonical key or a file header: "%.17g", which reads back to the same double.
 std::string format_weight(double w);
+
+// The one writer of a request's named weights as text: for each, in name order,
+// `before` NAME `assign` format_weight(W) `after`. The reply cache's key and ETag use
+// ("", ':', ";"), the OBJ header (" ", '=', ""); the glTF extras carry them as JSON numbers
+// (weights_json). Every form reads back to the same doubles.
+std::string weights_text(const std::map<std::string, double>& named, std::string_view before, char assign,
+                         std::string_view after);
+nlohmann::ordered_json weights_json(const std::map<std::string, double>& named);
 
 // JSON values (nlohmann::json or ordered_json: any type with its is_* / get interface).
 template <typename Json>

@@ -263,9 +263,9 @@ size_t avatar_rig_buffer_bound(const FaceModel& model, const AvatarModel& avatar
   if (sizes_exact) *sizes_exact = exact;
   const size_t parts = sizes.part_vertices.size();
   // The parts at `resolution`: the face's grid, the head with its copies (under 2 x (rows + cols)).
-  const size_t rows = size_t(model.patch_count() * resolution.u_per_patch + 1 + int(model.splits.size()));
-  const size_t face_n = rows * size_t(resolution.v_samples);
-  const size_t copies = exact ? sizes.boundary_vertices : 2 * (rows + size_t(resolution.v_samples));
+  const GridSize grid = grid_size(model, resolution);
+  const size_t face_n = grid.vertices();
+  const size_t copies = exact ? sizes.boundary_vertices : 2 * (grid.rows + grid.cols);
   const size_t head = size_t(avatar.seam.part) + 1;
   std::vector<size_t> n(parts);
   for (size_t p = 0; p < parts; ++p) {

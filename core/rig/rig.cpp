@@ -158,8 +158,7 @@ void add_scaled(SurfaceSamples& a, double w, const SurfaceSamples& b) {
 }  // namespace
 
 Status check_rig_size(const FaceModel& model, const Resolution& resolution, size_t targets, bool normals) {
-  const size_t vertices =
-      size_t(model.patch_count() * resolution.u_per_patch + 1 + int(model.splits.size())) * size_t(resolution.v_samples);
+  const size_t vertices = grid_size(model, resolution).vertices();
   const size_t per_target = vertices * 3 * sizeof(float) * (normals ? 2 : 1);
   if (targets > kMaxRigTargets) {
     return out_of_range("at most " + std::to_string(kMaxRigTargets) + " targets per rig", "aus");
@@ -174,7 +173,7 @@ Status check_rig_size(const FaceModel& model, const Resolution& resolution, size
 
 Expected<RigTargetSolver> RigTargetSolver::create(const FaceModel& model, const Resolution& resolution, bool normals,
                                                   const FaceBasis* basis) {
-  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model));
   if (basis && (basis->resolution().u_per_patch != resolution.u_per_patch ||
                 basis->resolution().v_samples != resolution.v_samples)) {
     return invalid_argument("the basis is for another resolution", "resolution");
@@ -252,7 +251,7 @@ Expected<MorphTarget> RigTargetSolver::solve(const std::string& name, const Desc
 
 Expected<Rig> build_rig(const FaceModel& model, const Resolution& resolution, const RigPlan& plan, bool normals,
                         const FaceBasis* basis) {
-  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model));
   PDEFACE_RETURN_IF_ERROR(check_rig_size(model, resolution, plan.targets.size(), normals));
   for (const RigTargetPlan& t : plan.targets) {
     for (const auto& [index, w] : t.recipe) {

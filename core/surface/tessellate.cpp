@@ -10,7 +10,12 @@
 
 namespace pdeface {
 
-Status validate_resolution(const Resolution& r, int patch_count) {
+GridSize grid_size(const FaceModel& model, const Resolution& resolution) {
+  const int rows = model.patch_count() * resolution.u_per_patch + 1 + int(model.splits.size());
+  return {size_t(std::max(rows, 0)), size_t(std::max(resolution.v_samples, 0))};
+}
+
+Status validate_resolution(const Resolution& r, const FaceModel& model) {
   if (r.u_per_patch < 1 || r.u_per_patch > kMaxUPerPatch) {
     return out_of_range("u_per_patch must be an integer in 1.." + std::to_string(kMaxUPerPatch),
                         "resolution.u_per_patch");
@@ -19,8 +24,7 @@ Status validate_resolution(const Resolution& r, int patch_count) {
     return out_of_range("v_samples must be an integer in 3.." + std::to_string(kMaxVSamples),
                         "resolution.v_samples");
   }
-  const int64_t rows = int64_t(patch_count) * r.u_per_patch + 1;
-  if (rows * r.v_samples > kMaxGridVertices) {
+  if (grid_size(model, r).vertices() > size_t(kMaxGridVertices)) {
     return out_of_range("the grid would have more than " + std::to_string(kMaxGridVertices) + " vertices",
                         "resolution");
   }
@@ -55,7 +59,7 @@ GridRows grid_rows(const FaceModel& model, int u_per_patch) {
 }
 
 Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Resolution& resolution) {
-  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model.patch_count()));
+  PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model));
   PDEFACE_ASSIGN_OR_RETURN(const PatchSolver patch, PatchSolver::create(model.smoothing, model.modes, model.closure));
   SurfaceSolver s;
   s.resolution_ = resolution;
@@ -103,6 +107,20 @@ Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Reso
       for (const Opening& o : model.splits[k].openings) {
         if (v > o.v_begin && v < o.v_end) sp.parted[size_t(c)] = 1;
       }
+    }
+    for (const Opening& o : model.splits[k].openings) {
+      MeshOpening m;
+      m.name = o.name;
+      m.curve = model.splits[k].curve;
+      m.upper_row = sp.upper_row;
+      m.first_column = cols;
+      for (int c = 0; c < cols; ++c) {
+        const double v = s.reflect_ ? std::numbers::pi * c / (cols - 1) : 2.0 * std::numbers::pi * c / cols;
+        if (!(v > o.v_begin && v < o.v_end)) continue;
+        m.first_column = std::min(m.first_column, c);
+        m.last_column = std::max(m.last_column, c);
+      }
+      s.openings_.push_back(std::move(m));
     }
     s.splits_.push_back(std::move(sp));
   }
@@ -213,6 +231,7 @@ Expected<SurfaceSamples> SurfaceSolver::solve(const Eigen::MatrixXd& coefficient
     }
   }
   s.splits = splits_;
+  s.openings = openings_;
   s.position.resize(grid_rows * cols, 3);
   s.tangent_u.resize(grid_rows * cols, 3);
   s.tangent_v.resize(grid_rows * cols, 3);
@@ -409,6 +428,7 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
   m.cols = s.cols;
   m.u_per_patch = u_per_patch;
   m.wraps = s.wraps;
+  m.openings = s.openings;
   const size_t cols = size_t(s.cols), n = size_t(s.rows) * cols;
 
   // Vertices: every grid sample but the welded columns of upper margins, which take the lower
@@ -541,27 +561,6 @@ Mesh build_mesh(const SurfaceSamples& s, double metres_per_unit, int u_per_patch
   }
   meet_margins(s, metres_per_unit, u_per_patch, m, closure);
   return m;
-}
-
-std::vector<MeshOpening> mesh_openings(const FaceModel& model, const SurfaceSamples& s) {
-  std::vector<MeshOpening> out;
-  for (size_t k = 0; k < model.splits.size() && k < s.splits.size(); ++k) {
-    for (const Opening& o : model.splits[k].openings) {
-      MeshOpening m;
-      m.name = o.name;
-      m.curve = model.splits[k].curve;
-      m.upper_row = s.splits[k].upper_row;
-      m.first_column = s.cols;
-      for (int c = 0; c < s.cols; ++c) {
-        const double v = s.wraps ? 2.0 * std::numbers::pi * c / s.cols : std::numbers::pi * c / (s.cols - 1);
-        if (!(v > o.v_begin && v < o.v_end)) continue;
-        m.first_column = std::min(m.first_column, c);
-        m.last_column = std::max(m.last_column, c);
-      }
-      out.push_back(std::move(m));
-    }
-  }
-  return out;
 }
 
 std::vector<OpeningGap> opening_gaps(const std::vector<MeshOpening>& openings, const Mesh& mesh) {

@@ -37,7 +37,29 @@ inline constexpr int kMaxVSamples = 512;
 // mesh is at most 641 x 512 = 328,192 vertices (about 26 MB of doubles for the samples).
 inline constexpr int64_t kMaxGridVertices = 641LL * 512LL;
 
-Status validate_resolution(const Resolution& resolution, int patch_count);
+// The grid of `model` at `resolution`: P * u_per_patch + 1 + S rows (P patches, S split
+// curves, whose rows are drawn twice) by v_samples columns. Every buffer of a solved face, every
+// bound of a reply and the cap below are sized by it.
+struct GridSize {
+  size_t rows = 0, cols = 0;
+  size_t vertices() const { return rows * cols; }
+};
+GridSize grid_size(const FaceModel& model, const Resolution& resolution);
+
+// Checks a requested resolution against its caps and the grid it makes on `model` against
+// kMaxGridVertices; the error names the field.
+Status validate_resolution(const Resolution& resolution, const FaceModel& model);
+
+// The openings of a tessellated model, carried by its samples and its mesh (SurfaceSolver
+// computes them once per model and resolution), for the glTF extras and for clients that
+// rebuild the grid from a mesh (the web page's patch and curve views): per opening, its split curve, the grid row of its upper
+// margin, and the first and last grid columns where the margins part (first > last: no
+// column falls inside). A mesh's vertices are the grid samples in row-major order less the
+// welded samples of each split's upper row (those outside every opening of that row).
+struct MeshOpening {
+  std::string name;
+  int curve = 0, upper_row = 0, first_column = 0, last_column = -1;
+};
 
 // Samples of the surface in double precision, model units; every field is linear in the
 // coefficients, which is what makes the fast path exact.
@@ -68,6 +90,7 @@ struct SurfaceSamples {
     Eigen::MatrixX3d rest_gap;
   };
   std::vector<Split> splits;
+  std::vector<MeshOpening> openings;  // one per opening of every split, in split order
 };
 
 // The grid rows of a model at a resolution: patch and step of each row, in grid order.
@@ -89,6 +112,7 @@ struct Mesh {
   // rows*cols: the mesh vertex of each grid sample (welded margins share one); a vertex's first
   // grid sample is vertex_grid[v]. Without splits both are the identity.
   std::vector<uint32_t> grid_vertex, vertex_grid;
+  std::vector<MeshOpening> openings;  // the samples' openings (SurfaceSamples::openings)
   size_t vertex_count() const { return positions.size() / 3; }
   size_t triangle_count() const { return indices.size() / 3; }
 };
@@ -129,6 +153,7 @@ class SurfaceSolver {
   GridRows grid_;
   std::vector<std::array<int, 4>> patch_rows_;  // coefficient rows of each patch's four curves
   std::vector<SurfaceSamples::Split> splits_;   // parted columns per split
+  std::vector<MeshOpening> openings_;            // SurfaceSamples::openings
   int patches_ = 0, curves_ = 0, modes_ = 0, k_ = 0;
   bool reflect_ = false;
   std::vector<int> mode_of_k_;
@@ -176,16 +201,6 @@ inline constexpr double kShutRatio = 0.2, kOpenRatio = 0.3;
 Mesh build_mesh(const SurfaceSamples& samples, double metres_per_unit, int u_per_patch,
                 std::vector<float>* closure = nullptr);
 
-// The openings of a tessellated model, for clients that rebuild the grid from a mesh (the web
-// page's patch and curve views): per opening, its split curve, the grid row of its upper
-// margin, and the first and last grid columns where the margins part (first > last: no
-// column falls inside). A mesh's vertices are the grid samples in row-major order less the
-// welded samples of each split's upper row (those outside every opening of that row).
-struct MeshOpening {
-  std::string name;
-  int curve = 0, upper_row = 0, first_column = 0, last_column = -1;
-};
-std::vector<MeshOpening> mesh_openings(const FaceModel& model, const SurfaceSamples& samples);
 
 // How far an opening's margins stand apart in a mesh: per column of the opening, the 3D
 // distance (mm) between the upper margin's vertex and the lower margin's at that column; the

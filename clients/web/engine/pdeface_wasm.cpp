@@ -103,17 +103,10 @@ extern "C" {
 EMSCRIPTEN_KEEPALIVE Handle* pdeface_open(const uint8_t* bytes, uint32_t size) {
   auto* h = new Handle;
   const std::string_view data(reinterpret_cast<const char*>(bytes), size);
-  if (data.size() < 4 || data.compare(0, 4, "PDEF") != 0) {
-    fail(h, data_loss("not a .pdef file (bad magic)", "model"));
-    return h;
-  }
+  // The page loads .pdef files only; load_pdef checks the magic and validates.
   auto model = load_pdef(data);
   if (!model) {
     fail(h, model.status());
-    return h;
-  }
-  if (Status s = validate_model(*model); !s.is_ok()) {
-    fail(h, s);
     return h;
   }
   h->model = std::move(model).value();
@@ -137,7 +130,7 @@ EMSCRIPTEN_KEEPALIVE const char* pdeface_model_info(Handle* h) { return h->info.
 EMSCRIPTEN_KEEPALIVE int pdeface_set_resolution(Handle* h, int u_per_patch, int v_samples) {
   if (!h->loaded) return fail(h, invalid_argument("no model is loaded", "model"));
   const Resolution r{u_per_patch, v_samples};
-  if (Status s = validate_resolution(r, h->model.patch_count()); !s.is_ok()) return fail(h, s);
+  if (Status s = validate_resolution(r, h->model); !s.is_ok()) return fail(h, s);
   auto basis = FaceBasis::create(h->model, r);
   if (!basis) return fail(h, basis.status());
   h->basis.emplace(std::move(basis).value());
@@ -171,7 +164,7 @@ EMSCRIPTEN_KEEPALIVE int pdeface_solve(Handle* h, const char* names, const doubl
   Mesh mesh = build_mesh(samples, h->model.metres_per_unit(), h->basis->resolution().u_per_patch);
   h->indices_changed = mesh.indices != h->mesh.indices;
   if (h->indices_changed || h->openings.empty()) {
-    h->openings = h->model.splits.empty() ? "[]" : openings_json(mesh_openings(h->model, samples));
+    h->openings = h->model.splits.empty() ? "[]" : openings_json(mesh.openings);
   }
   h->mesh = std::move(mesh);
   h->weights = resolved->weights;
