@@ -1,4 +1,4 @@
-// `pdeface fit` and `pdeface report` (issue 3): thin wrappers over pdeface_fit.
+// `pdeface fit` and `pdeface report`: thin wrappers over pdeface_fit.
 #include "cli/fit_commands.h"
 
 #include <chrono>

@@ -1,10 +1,12 @@
-# pdeface_fit: fitting PDE face models from scans and measuring them (issue 3). Reads files;
+# pdeface_fit: fitting PDE face models from scans and measuring them. Reads files;
 # core stays free of file access beyond its model I/O. libpng writes the report's renders.
 find_package(PNG REQUIRED)
 add_library(pdeface_fit STATIC
   avatar_build.cpp
   bands.cpp
   curve_extraction.cpp
+  curve_openings.cpp
+  curve_selection.cpp
   face_metrics.cpp
   fit_config.cpp
   fit_config_layout.cpp
@@ -15,6 +17,10 @@ add_library(pdeface_fit STATIC
   preprocess.cpp
   render.cpp
   report.cpp
+  report_figures.cpp
+  report_json.cpp
+  report_markdown.cpp
+  report_measures.cpp
   surface_distance.cpp
   surface_fit.cpp
   svg_plot.cpp

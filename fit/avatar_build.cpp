@@ -178,6 +178,294 @@ Expected<std::vector<int>> part_triangles(const FitConfig& config, const SourceD
   }
   return tris;
 }
+
+// The seam part's triangles: what the PDE sheet does not cover (no face vertex inside its
+// outline) and, of that, what connects through kept triangles to the part beyond the face.
+std::vector<int> seam_part_triangles(const TriangleMesh& mesh, const SourceData& source, const AvatarPartSpec& spec,
+                                     const std::set<int>& surface_vertices, const std::vector<Eigen::Vector2d>& outline,
+                                     const std::vector<int>& part_tris) {
+  const Eigen::MatrixX3d& nv = mesh.vertices;
+  auto in_range = [&](int v) { return v >= spec.first && v <= spec.last; };
+  std::vector<int> tris;
+  // Leave out what the PDE sheet covers: triangles on a face vertex inside its outline.
+  std::vector<char> covered(size_t(mesh.vertex_count()), 0);
+  for (int v : surface_vertices) {
+    const Eigen::Vector3d p = nv.row(v).transpose();
+    if (in_range(v) && inside(outline, source.curves.projection.parameters(p))) covered[size_t(v)] = 1;
+  }
+  std::vector<int> kept;
+  for (int t : part_tris) {
+    if (!covered[size_t(mesh.triangles(t, 0))] && !covered[size_t(mesh.triangles(t, 1))] &&
+        !covered[size_t(mesh.triangles(t, 2))]) {
+      kept.push_back(t);
+    }
+  }
+  // Of the rest, what connects (through kept triangles) to the part beyond the face.
+  std::map<int, int> parent;
+  std::function<int(int)> find = [&](int x) {
+    auto it = parent.find(x);
+    if (it == parent.end()) return parent[x] = x;
+    if (it->second == x) return x;
+    return it->second = find(it->second);
+  };
+  for (int t : kept) {
+    const int r0 = find(mesh.triangles(t, 0));
+    for (int c = 1; c < 3; ++c) {
+      const int rc = find(mesh.triangles(t, c));
+      if (rc != r0) parent[rc] = r0;
+    }
+  }
+  std::set<int> roots;
+  for (int t : kept) {
+    for (int c = 0; c < 3; ++c) {
+      if (mesh.triangles(t, c) >= spec.beyond_face && spec.beyond_face >= 0) roots.insert(find(mesh.triangles(t, c)));
+    }
+  }
+  for (int t : kept) {
+    if (spec.beyond_face < 0 || roots.count(find(mesh.triangles(t, 0)))) tris.push_back(t);
+  }
+  return tris;
+}
+
+// A part's mesh: one vertex per (vertex, texcoord) corner pair of its triangles; `src` gets
+// each part vertex's source vertex.
+AvatarPart part_mesh(const TriangleMesh& mesh, const AvatarPartSpec& spec, const std::vector<int>& tris,
+                     std::vector<int>& src) {
+  const Eigen::MatrixX3d& nv = mesh.vertices;
+  AvatarPart part;
+  part.name = spec.name;
+  part.material = spec.material;
+  std::map<std::pair<int, int>, uint32_t> corner;
+  for (int t : tris) {
+    for (int c = 0; c < 3; ++c) {
+      const int v = mesh.triangles(t, c), w = mesh.tex_triangles(t, c);
+      auto [it, added] = corner.emplace(std::make_pair(v, w), uint32_t(src.size()));
+      if (added) {
+        src.push_back(v);
+        for (int d = 0; d < 3; ++d) part.positions.push_back(float(nv(v, d)));
+        part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 0)) : 0.0f);
+        part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 1)) : 0.0f);
+      }
+      part.indices.push_back(it->second);
+    }
+  }
+  return part;
+}
+
+// Boundary loops of `tris` by source vertex (UV seams are not holes), as the triangles wind.
+std::vector<std::vector<int>> source_boundary_loops(const TriangleMesh& mesh, const std::vector<int>& tris) {
+  std::map<std::pair<int, int>, int> edge_count;
+  for (int t : tris) {
+    for (int c = 0; c < 3; ++c) {
+      const int x = mesh.triangles(t, c), y = mesh.triangles(t, (c + 1) % 3);
+      ++edge_count[{std::min(x, y), std::max(x, y)}];
+    }
+  }
+  std::multimap<int, int> next;  // directed boundary half-edges, as the triangles wind
+  for (int t : tris) {
+    for (int c = 0; c < 3; ++c) {
+      const int x = mesh.triangles(t, c), y = mesh.triangles(t, (c + 1) % 3);
+      if (edge_count[{std::min(x, y), std::max(x, y)}] == 1) next.emplace(x, y);
+    }
+  }
+  std::vector<std::vector<int>> loops;
+  while (!next.empty()) {
+    std::vector<int> loop;
+    int start = next.begin()->first, cur = start;
+    for (;;) {
+      auto it = next.find(cur);
+      if (it == next.end()) break;
+      loop.push_back(cur);
+      cur = it->second;
+      next.erase(it);
+      if (cur == start) break;
+    }
+    loops.push_back(loop);
+  }
+  return loops;
+}
+
+// The seam part's ring, the loop of its boundary nearest the sheet, each ring vertex at the
+// nearest point of the face's boundary loop, and the falloff of the vertices near the ring.
+Expected<AvatarSeam> build_seam(const TriangleMesh& mesh, const AvatarPartSpec& spec, int part_index,
+                                const std::vector<int>& tris, const std::vector<int>& src,
+                                const std::vector<Eigen::Vector3d>& bpos, const FaceBoundary& boundary,
+                                double seam_blend_mm) {
+  const Eigen::MatrixX3d& nv = mesh.vertices;
+  std::vector<std::vector<int>> loops = source_boundary_loops(mesh, tris);
+  auto to_outline = [&](int v) {
+    const Eigen::Vector3d p = nv.row(v).transpose();
+    double best = 1e9;
+    for (size_t k = 0; k < bpos.size(); ++k) best = std::min(best, (bpos[k] - p).norm());
+    return best;
+  };
+  size_t best_loop = 0;
+  double best_score = 1e18;
+  for (size_t l = 0; l < loops.size(); ++l) {
+    if (loops[l].size() < 8) continue;
+    double sum = 0;
+    for (int v : loops[l]) sum += to_outline(v);
+    const double score = sum / double(loops[l].size());
+    if (score < best_score) best_score = score, best_loop = l;
+  }
+  if (loops.empty()) return invalid_argument("the seam part has no hole for the face", spec.name);
+  std::vector<int> ring = loops[best_loop];
+  // t of each ring vertex: the nearest point of the face's boundary loop.
+  const size_t m = bpos.size();
+  std::vector<double> t(ring.size());
+  for (size_t k = 0; k < ring.size(); ++k) {
+    const Eigen::Vector3d p = nv.row(ring[k]).transpose();
+    double best = 1e18;
+    for (size_t j = 0; j < m; ++j) {
+      const Eigen::Vector3d a0 = bpos[j], a1 = bpos[(j + 1) % m];
+      const double l2 = (a1 - a0).squaredNorm();
+      const double s = l2 > 0 ? std::clamp((p - a0).dot(a1 - a0) / l2, 0.0, 1.0) : 0.0;
+      const double d = (a0 + s * (a1 - a0) - p).norm();
+      if (d < best) {
+        best = d;
+        const double t0 = boundary.t[j], t1 = j + 1 < m ? boundary.t[j + 1] : boundary.t[0] + 4.0;
+        t[k] = std::fmod(t0 + s * (t1 - t0), 4.0);
+      }
+    }
+  }
+  // Unwrap around the loop; the ring runs the way t grows, or is reversed.
+  auto wrap = [](double d) { return d - 4.0 * std::floor((d + 2.0) / 4.0); };
+  double total = 0;
+  for (size_t k = 0; k < ring.size(); ++k) total += wrap(t[(k + 1) % ring.size()] - t[k]);
+  if (total < 0) {
+    std::reverse(ring.begin(), ring.end());
+    std::reverse(t.begin(), t.end());
+  }
+  size_t start = size_t(std::min_element(t.begin(), t.end()) - t.begin());
+  std::rotate(ring.begin(), ring.begin() + long(start), ring.end());
+  std::rotate(t.begin(), t.begin() + long(start), t.end());
+  // Strictly ascending, within one turn: a running maximum with a minimum step, then
+  // rescaled into [t0, t0 + 4) if the steps pushed it past.
+  const double eps = 3.0 / 65536.0;
+  std::vector<double> u(ring.size());
+  u[0] = t[0];
+  for (size_t k = 1; k < ring.size(); ++k) {
+    double x = t[k];
+    while (x < u[k - 1] - 2.0) x += 4.0;
+    u[k] = std::max(x, u[k - 1] + eps);
+  }
+  const double limit = u[0] + 4.0 - eps;
+  if (u.back() > limit) {
+    for (double& x : u) x = u[0] + (x - u[0]) * (limit - u[0]) / (u.back() - u[0]);
+  }
+  // Into [0, 4) ascending (the ones past 4 come first).
+  std::vector<std::pair<double, int>> order;
+  for (size_t k = 0; k < ring.size(); ++k) order.push_back({std::fmod(u[k], 4.0), ring[k]});
+  std::sort(order.begin(), order.end());
+  // Each ring source vertex: one part vertex in the ring, its UV copies follow it exactly.
+  std::map<int, std::vector<uint32_t>> copies;
+  for (uint32_t pv = 0; pv < src.size(); ++pv) copies[src[pv]].push_back(pv);
+  AvatarSeam seam;
+  seam.part = part_index;
+  std::set<uint32_t> in_ring;
+  std::map<int, uint32_t> ring_index_of_source;
+  for (const auto& [tv, sv] : order) {
+    ring_index_of_source[sv] = uint32_t(seam.ring.size());
+    seam.ring.push_back(copies[sv][0]);
+    seam.ring_t.push_back(float(tv));
+    for (uint32_t pv : copies[sv]) in_ring.insert(pv);
+  }
+  // Falloff: vertices within seam_blend_mm of the ring follow its nearest vertex.
+  const double radius = seam_blend_mm * 1e-3;
+  for (uint32_t pv = 0; pv < src.size(); ++pv) {
+    if (in_ring.count(pv)) {
+      const uint32_t r = ring_index_of_source[src[pv]];
+      if (seam.ring[r] != pv) {
+        seam.blend_vertices.push_back(pv);
+        seam.blend_ring.push_back(r);
+        seam.blend_weight.push_back(1.0f);
+      }
+      continue;
+    }
+    const Eigen::Vector3d p = nv.row(src[pv]).transpose();
+    double best = 1e18;
+    uint32_t best_r = 0;
+    for (uint32_t r = 0; r < seam.ring.size(); ++r) {
+      const double d = (nv.row(src[seam.ring[r]]).transpose() - p).norm();
+      if (d < best) best = d, best_r = r;
+    }
+    if (best >= radius) continue;
+    const double s = best / radius;
+    const double w = 1.0 - s * s * (3.0 - 2.0 * s);
+    if (w * 255.0 < 0.5) continue;
+    seam.blend_vertices.push_back(pv);
+    seam.blend_ring.push_back(best_r);
+    seam.blend_weight.push_back(float(w));
+  }
+  return seam;
+}
+
+// Irises (eye parts other than the sclera) share their eye's centre.
+void share_eye_centres(const AvatarConfig& ac, AvatarModel& a) {
+  for (size_t pi = 0; pi < ac.parts.size(); ++pi) {
+    const AvatarPartSpec& spec = ac.parts[pi];
+    if (!spec.eye || spec.material == AvatarMaterial::kEye) continue;
+    for (size_t e = 0, n = a.eyes.size(); e < n; ++e) {
+      if (ac.parts[size_t(a.eyes[e].part)].eye_group == spec.eye_group) {
+        AvatarEye eye = a.eyes[e];
+        eye.part = int(pi);
+        a.eyes.push_back(eye);
+        break;
+      }
+    }
+  }
+}
+
+// Descriptor deltas from the same shapes the config maps each AU to, each shape stored once:
+// a shape is known from an AU that is that one shape (its delta over its weight); an AU
+// with a shape no such AU has is stored as a shape of its own.
+void add_descriptor_shapes(const FitConfig& config, const SourceData& source, const FaceModel& model,
+                           const AvatarConfig& ac, const std::vector<std::vector<int>>& part_source, AvatarModel& a) {
+  const Eigen::MatrixX3d& nv = source.neutral.vertices;
+  const double threshold = ac.delta_threshold_mm * 1e-3;
+  std::map<std::string, const AuSpec*> spec_of;
+  for (const AuSpec& s : config.aus) spec_of[s.name] = &s;
+  std::map<std::string, uint32_t> shape_index;
+  auto add_shape = [&](const std::string& name, const SourceData::Au& au, double scale) {
+    AvatarShape sh;
+    sh.name = name;
+    for (size_t pi = 0; pi < a.parts.size(); ++pi) {
+      AvatarPartDelta pd;
+      const std::vector<int>& src = part_source[pi];
+      for (uint32_t pv = 0; pv < src.size(); ++pv) {
+        const Eigen::Vector3d delta = scale * (au.mesh.vertices.row(src[pv]) - nv.row(src[pv])).transpose();
+        if (delta.cwiseAbs().maxCoeff() <= threshold) continue;
+        pd.vertices.push_back(pv);
+        for (int c = 0; c < 3; ++c) pd.deltas.push_back(float(delta(c)));
+      }
+      sh.parts.push_back(std::move(pd));
+    }
+    shape_index[name] = uint32_t(a.shapes.size());
+    a.shapes.push_back(std::move(sh));
+  };
+  for (const SourceData::Au& au : source.aus) {
+    auto it = spec_of.find(au.name);
+    if (it == spec_of.end() || !au.same_topology || it->second->terms.size() != 1) continue;
+    const ShapeTerm& t = it->second->terms[0];
+    if (!shape_index.count(t.shape) && t.weight != 0) add_shape(t.shape, au, 1.0 / t.weight);
+  }
+  for (const SourceData::Au& au : source.aus) {
+    auto it = spec_of.find(au.name);
+    if (!model.find_descriptor(au.name) || it == spec_of.end() || !au.same_topology) continue;
+    AvatarDescriptor d;
+    d.name = au.name;
+    bool known = true;
+    for (const ShapeTerm& t : it->second->terms) known = known && shape_index.count(t.shape);
+    if (known) {
+      for (const ShapeTerm& t : it->second->terms) d.terms.push_back({shape_index[t.shape], float(t.weight)});
+    } else {
+      add_shape(au.name, au, 1.0);
+      d.terms.push_back({shape_index[au.name], 1.0f});
+    }
+    a.descriptors.push_back(std::move(d));
+  }
+}
+
 }  // namespace
 
 Expected<AvatarConfig> load_avatar_config(const std::string& path) {
@@ -279,44 +567,7 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
     auto in_range = [&](int v) { return v >= spec.first && v <= spec.last; };
     PDEFACE_ASSIGN_OR_RETURN(std::vector<int> tris, part_triangles(config, source, spec, in_range));
     if (spec.seam) {
-      // Leave out what the PDE sheet covers: triangles on a face vertex inside its outline.
-      std::vector<char> covered(size_t(mesh.vertex_count()), 0);
-      for (int v : surface_vertices) {
-        const Eigen::Vector3d p = nv.row(v).transpose();
-        if (in_range(v) && inside(outline, source.curves.projection.parameters(p))) covered[size_t(v)] = 1;
-      }
-      std::vector<int> kept;
-      for (int t : tris) {
-        if (!covered[size_t(mesh.triangles(t, 0))] && !covered[size_t(mesh.triangles(t, 1))] &&
-            !covered[size_t(mesh.triangles(t, 2))]) {
-          kept.push_back(t);
-        }
-      }
-      // Of the rest, what connects (through kept triangles) to the part beyond the face.
-      std::map<int, int> parent;
-      std::function<int(int)> find = [&](int x) {
-        auto it = parent.find(x);
-        if (it == parent.end()) return parent[x] = x;
-        if (it->second == x) return x;
-        return it->second = find(it->second);
-      };
-      for (int t : kept) {
-        const int r0 = find(mesh.triangles(t, 0));
-        for (int c = 1; c < 3; ++c) {
-          const int rc = find(mesh.triangles(t, c));
-          if (rc != r0) parent[rc] = r0;
-        }
-      }
-      std::set<int> roots;
-      for (int t : kept) {
-        for (int c = 0; c < 3; ++c) {
-          if (mesh.triangles(t, c) >= spec.beyond_face && spec.beyond_face >= 0) roots.insert(find(mesh.triangles(t, c)));
-        }
-      }
-      tris.clear();
-      for (int t : kept) {
-        if (spec.beyond_face < 0 || roots.count(find(mesh.triangles(t, 0)))) tris.push_back(t);
-      }
+      tris = seam_part_triangles(mesh, source, spec, surface_vertices, outline, tris);
     }
     if (spec.cap_to_deg > 0) {
       auto it = scleras.find(spec.eye_group);
@@ -330,159 +581,10 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
       continue;
     }
     if (tris.empty()) return invalid_argument("part has no triangles", spec.name);
-    // Part vertices: one per (vertex, texcoord) corner pair.
-    AvatarPart part;
-    part.name = spec.name;
-    part.material = spec.material;
-    std::map<std::pair<int, int>, uint32_t> corner;
     std::vector<int> src;
-    for (int t : tris) {
-      for (int c = 0; c < 3; ++c) {
-        const int v = mesh.triangles(t, c), w = mesh.tex_triangles(t, c);
-        auto [it, added] = corner.emplace(std::make_pair(v, w), uint32_t(src.size()));
-        if (added) {
-          src.push_back(v);
-          for (int d = 0; d < 3; ++d) part.positions.push_back(float(nv(v, d)));
-          part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 0)) : 0.0f);
-          part.uvs.push_back(w >= 0 ? float(mesh.texcoords(w, 1)) : 0.0f);
-        }
-        part.indices.push_back(it->second);
-      }
-    }
+    AvatarPart part = part_mesh(mesh, spec, tris, src);
     if (spec.seam) {
-      // Boundary edges by source vertex (UV seams are not holes); the loop nearest the sheet.
-      std::map<std::pair<int, int>, int> edge_count;
-      for (int t : tris) {
-        for (int c = 0; c < 3; ++c) {
-          const int x = mesh.triangles(t, c), y = mesh.triangles(t, (c + 1) % 3);
-          ++edge_count[{std::min(x, y), std::max(x, y)}];
-        }
-      }
-      std::multimap<int, int> next;  // directed boundary half-edges, as the triangles wind
-      for (int t : tris) {
-        for (int c = 0; c < 3; ++c) {
-          const int x = mesh.triangles(t, c), y = mesh.triangles(t, (c + 1) % 3);
-          if (edge_count[{std::min(x, y), std::max(x, y)}] == 1) next.emplace(x, y);
-        }
-      }
-      std::vector<std::vector<int>> loops;
-      while (!next.empty()) {
-        std::vector<int> loop;
-        int start = next.begin()->first, cur = start;
-        for (;;) {
-          auto it = next.find(cur);
-          if (it == next.end()) break;
-          loop.push_back(cur);
-          cur = it->second;
-          next.erase(it);
-          if (cur == start) break;
-        }
-        loops.push_back(loop);
-      }
-      auto to_outline = [&](int v) {
-        const Eigen::Vector3d p = nv.row(v).transpose();
-        double best = 1e9;
-        for (size_t k = 0; k < bpos.size(); ++k) best = std::min(best, (bpos[k] - p).norm());
-        return best;
-      };
-      size_t best_loop = 0;
-      double best_score = 1e18;
-      for (size_t l = 0; l < loops.size(); ++l) {
-        if (loops[l].size() < 8) continue;
-        double sum = 0;
-        for (int v : loops[l]) sum += to_outline(v);
-        const double score = sum / double(loops[l].size());
-        if (score < best_score) best_score = score, best_loop = l;
-      }
-      if (loops.empty()) return invalid_argument("the seam part has no hole for the face", spec.name);
-      std::vector<int> ring = loops[best_loop];
-      // t of each ring vertex: the nearest point of the face's boundary loop.
-      const size_t m = bpos.size();
-      std::vector<double> t(ring.size());
-      for (size_t k = 0; k < ring.size(); ++k) {
-        const Eigen::Vector3d p = nv.row(ring[k]).transpose();
-        double best = 1e18;
-        for (size_t j = 0; j < m; ++j) {
-          const Eigen::Vector3d a0 = bpos[j], a1 = bpos[(j + 1) % m];
-          const double l2 = (a1 - a0).squaredNorm();
-          const double s = l2 > 0 ? std::clamp((p - a0).dot(a1 - a0) / l2, 0.0, 1.0) : 0.0;
-          const double d = (a0 + s * (a1 - a0) - p).norm();
-          if (d < best) {
-            best = d;
-            const double t0 = boundary.t[j], t1 = j + 1 < m ? boundary.t[j + 1] : boundary.t[0] + 4.0;
-            t[k] = std::fmod(t0 + s * (t1 - t0), 4.0);
-          }
-        }
-      }
-      // Unwrap around the loop; the ring runs the way t grows, or is reversed.
-      auto wrap = [](double d) { return d - 4.0 * std::floor((d + 2.0) / 4.0); };
-      double total = 0;
-      for (size_t k = 0; k < ring.size(); ++k) total += wrap(t[(k + 1) % ring.size()] - t[k]);
-      if (total < 0) {
-        std::reverse(ring.begin(), ring.end());
-        std::reverse(t.begin(), t.end());
-      }
-      size_t start = size_t(std::min_element(t.begin(), t.end()) - t.begin());
-      std::rotate(ring.begin(), ring.begin() + long(start), ring.end());
-      std::rotate(t.begin(), t.begin() + long(start), t.end());
-      // Strictly ascending, within one turn: a running maximum with a minimum step, then
-      // rescaled into [t0, t0 + 4) if the steps pushed it past.
-      const double eps = 3.0 / 65536.0;
-      std::vector<double> u(ring.size());
-      u[0] = t[0];
-      for (size_t k = 1; k < ring.size(); ++k) {
-        double x = t[k];
-        while (x < u[k - 1] - 2.0) x += 4.0;
-        u[k] = std::max(x, u[k - 1] + eps);
-      }
-      const double limit = u[0] + 4.0 - eps;
-      if (u.back() > limit) {
-        for (double& x : u) x = u[0] + (x - u[0]) * (limit - u[0]) / (u.back() - u[0]);
-      }
-      // Into [0, 4) ascending (the ones past 4 come first).
-      std::vector<std::pair<double, int>> order;
-      for (size_t k = 0; k < ring.size(); ++k) order.push_back({std::fmod(u[k], 4.0), ring[k]});
-      std::sort(order.begin(), order.end());
-      // Each ring source vertex: one part vertex in the ring, its UV copies follow it exactly.
-      std::map<int, std::vector<uint32_t>> copies;
-      for (uint32_t pv = 0; pv < src.size(); ++pv) copies[src[pv]].push_back(pv);
-      AvatarSeam& seam = a.seam;
-      seam.part = int(pi);
-      std::set<uint32_t> in_ring;
-      std::map<int, uint32_t> ring_index_of_source;
-      for (const auto& [tv, sv] : order) {
-        ring_index_of_source[sv] = uint32_t(seam.ring.size());
-        seam.ring.push_back(copies[sv][0]);
-        seam.ring_t.push_back(float(tv));
-        for (uint32_t pv : copies[sv]) in_ring.insert(pv);
-      }
-      // Falloff: vertices within seam_blend_mm of the ring follow its nearest vertex.
-      const double radius = ac.seam_blend_mm * 1e-3;
-      for (uint32_t pv = 0; pv < src.size(); ++pv) {
-        if (in_ring.count(pv)) {
-          const uint32_t r = ring_index_of_source[src[pv]];
-          if (seam.ring[r] != pv) {
-            seam.blend_vertices.push_back(pv);
-            seam.blend_ring.push_back(r);
-            seam.blend_weight.push_back(1.0f);
-          }
-          continue;
-        }
-        const Eigen::Vector3d p = nv.row(src[pv]).transpose();
-        double best = 1e18;
-        uint32_t best_r = 0;
-        for (uint32_t r = 0; r < seam.ring.size(); ++r) {
-          const double d = (nv.row(src[seam.ring[r]]).transpose() - p).norm();
-          if (d < best) best = d, best_r = r;
-        }
-        if (best >= radius) continue;
-        const double s = best / radius;
-        const double w = 1.0 - s * s * (3.0 - 2.0 * s);
-        if (w * 255.0 < 0.5) continue;
-        seam.blend_vertices.push_back(pv);
-        seam.blend_ring.push_back(best_r);
-        seam.blend_weight.push_back(float(w));
-      }
+      PDEFACE_ASSIGN_OR_RETURN(a.seam, build_seam(mesh, spec, int(pi), tris, src, bpos, boundary, ac.seam_blend_mm));
     }
     if (spec.eye && (spec.material == AvatarMaterial::kEye)) {
       std::vector<Eigen::Vector3d> pts;
@@ -504,64 +606,8 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
     part_source.push_back(std::move(src));
     a.parts.push_back(std::move(part));
   }
-  // Irises share their eye's centre.
-  for (size_t pi = 0; pi < ac.parts.size(); ++pi) {
-    const AvatarPartSpec& spec = ac.parts[pi];
-    if (!spec.eye || spec.material == AvatarMaterial::kEye) continue;
-    for (size_t e = 0, n = a.eyes.size(); e < n; ++e) {
-      if (ac.parts[size_t(a.eyes[e].part)].eye_group == spec.eye_group) {
-        AvatarEye eye = a.eyes[e];
-        eye.part = int(pi);
-        a.eyes.push_back(eye);
-        break;
-      }
-    }
-  }
-  // Descriptor deltas from the same shapes the config maps each AU to, each shape stored once:
-  // a shape is known from an AU that is that one shape (its delta over its weight); an AU
-  // with a shape no such AU has is stored as a shape of its own.
-  const double threshold = ac.delta_threshold_mm * 1e-3;
-  std::map<std::string, const AuSpec*> spec_of;
-  for (const AuSpec& s : config.aus) spec_of[s.name] = &s;
-  std::map<std::string, uint32_t> shape_index;
-  auto add_shape = [&](const std::string& name, const SourceData::Au& au, double scale) {
-    AvatarShape sh;
-    sh.name = name;
-    for (size_t pi = 0; pi < a.parts.size(); ++pi) {
-      AvatarPartDelta pd;
-      const std::vector<int>& src = part_source[pi];
-      for (uint32_t pv = 0; pv < src.size(); ++pv) {
-        const Eigen::Vector3d delta = scale * (au.mesh.vertices.row(src[pv]) - nv.row(src[pv])).transpose();
-        if (delta.cwiseAbs().maxCoeff() <= threshold) continue;
-        pd.vertices.push_back(pv);
-        for (int c = 0; c < 3; ++c) pd.deltas.push_back(float(delta(c)));
-      }
-      sh.parts.push_back(std::move(pd));
-    }
-    shape_index[name] = uint32_t(a.shapes.size());
-    a.shapes.push_back(std::move(sh));
-  };
-  for (const SourceData::Au& au : source.aus) {
-    auto it = spec_of.find(au.name);
-    if (it == spec_of.end() || !au.same_topology || it->second->terms.size() != 1) continue;
-    const ShapeTerm& t = it->second->terms[0];
-    if (!shape_index.count(t.shape) && t.weight != 0) add_shape(t.shape, au, 1.0 / t.weight);
-  }
-  for (const SourceData::Au& au : source.aus) {
-    auto it = spec_of.find(au.name);
-    if (!model.find_descriptor(au.name) || it == spec_of.end() || !au.same_topology) continue;
-    AvatarDescriptor d;
-    d.name = au.name;
-    bool known = true;
-    for (const ShapeTerm& t : it->second->terms) known = known && shape_index.count(t.shape);
-    if (known) {
-      for (const ShapeTerm& t : it->second->terms) d.terms.push_back({shape_index[t.shape], float(t.weight)});
-    } else {
-      add_shape(au.name, au, 1.0);
-      d.terms.push_back({shape_index[au.name], 1.0f});
-    }
-    a.descriptors.push_back(std::move(d));
-  }
+  share_eye_centres(ac, a);
+  add_descriptor_shapes(config, source, model, ac, part_source, a);
   (void)config;
   PDEFACE_RETURN_IF_ERROR(validate_avatar(a));
   return a;

@@ -44,7 +44,7 @@ struct ProjectionMap {
 };
 
 // Curves, indexed as the model's coefficient rows: patch curves 0..n-1 (top to bottom), then
-// one lower margin per split. With openings, a curve is no longer a level line: curve i runs
+// one lower margin per split. With openings, a curve is not a level line: curve i runs
 // through (sample_s[i][j], sample_y[i][j]) in the parameter plane. A split curve follows its
 // openings' upper margins (the boundary of the source's hole) and its lower row the lower
 // margins; the two coincide outside the openings. The curves between two such anchors (or the

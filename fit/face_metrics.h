@@ -1,4 +1,4 @@
-// Measures of a PDE face as a viewer sees it (issue 12, point 4): how far its shading departs
+// Measures of a PDE face as a viewer sees it: how far its shading departs
 // from the scan's (normal error), how far apart the two surfaces are in both directions over
 // the whole inner face (a membrane over an eye or the mouth shows in PDE -> scan), and how
 // many triangles an expression turns inside out against the neutral.

@@ -83,6 +83,34 @@ Status read_coordinates(const std::vector<std::string_view>& tokens, bool texcoo
   return Status::ok();
 }
 
+// Calls `record(tokens, line_number)` for each line of `text` that holds tokens once its `#`
+// comment is cut. A line longer than max_line_bytes is an error, and so is one of more than
+// max_tokens tokens (`too_many` ends that message).
+template <typename Record>
+Status for_each_record(std::string_view text, const std::string& name, size_t max_line_bytes, size_t max_tokens,
+                       const std::string& too_many, Record&& record) {
+  std::vector<std::string_view> tokens;
+  size_t line_number = 0, pos = 0;
+  while (pos < text.size()) {
+    size_t eol = text.find('\n', pos);
+    if (eol == std::string_view::npos) eol = text.size();
+    std::string_view line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_number;
+    if (line.size() > max_line_bytes) {
+      return invalid_argument(at_line(name, line_number) + ": line longer than " + std::to_string(max_line_bytes) +
+                                  " bytes",
+                              name);
+    }
+    const size_t hash = line.find('#');
+    if (hash != std::string_view::npos) line = line.substr(0, hash);
+    if (!tokenize(line, tokens, max_tokens)) return invalid_argument(at_line(name, line_number) + too_many, name);
+    if (tokens.empty()) continue;
+    PDEFACE_RETURN_IF_ERROR(record(tokens, line_number));
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name, const ObjLimits& limits) {
@@ -91,33 +119,13 @@ Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name,
   }
   std::vector<double> positions, texcoords;
   std::vector<int> tris, tex_tris;
-  std::vector<std::string_view> tokens;
   std::vector<int> corner_v, corner_t;
   bool any_texcoord_missing = false;
   std::vector<int> tri_group;
   std::vector<std::string> group_names;
   int group = -1;
-  size_t line_number = 0;
-  size_t pos = 0;
-  while (pos < text.size()) {
-    size_t eol = text.find('\n', pos);
-    if (eol == std::string_view::npos) eol = text.size();
-    std::string_view line = text.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_number;
-    if (line.size() > limits.max_line_bytes) {
-      return invalid_argument(at_line(name, line_number) + ": line longer than " +
-                                  std::to_string(limits.max_line_bytes) + " bytes",
-                              name);
-    }
-    const size_t hash = line.find('#');
-    if (hash != std::string_view::npos) line = line.substr(0, hash);
-    if (!tokenize(line, tokens, size_t(limits.max_polygon_corners) + 1)) {
-      return invalid_argument(at_line(name, line_number) + ": more than " +
-                                  std::to_string(limits.max_polygon_corners) + " polygon corners",
-                              name);
-    }
-    if (tokens.empty()) continue;
+  const std::string too_many = ": more than " + std::to_string(limits.max_polygon_corners) + " polygon corners";
+  auto record = [&](const std::vector<std::string_view>& tokens, size_t line_number) -> Status {
     const std::string_view kind = tokens[0];
     if (kind == "v" || kind == "vt") {
       const bool texcoord = kind == "vt";
@@ -194,7 +202,10 @@ Expected<TriangleMesh> parse_obj(std::string_view text, const std::string& name,
         tri_group.push_back(group);
       }
     }
-  }
+    return Status::ok();
+  };
+  PDEFACE_RETURN_IF_ERROR(for_each_record(text, name, limits.max_line_bytes, size_t(limits.max_polygon_corners) + 1,
+                                          too_many, record));
   if (positions.empty()) return invalid_argument("mesh has no vertices", name);
   if (tris.empty()) return invalid_argument("mesh has no faces", name);
 
@@ -267,22 +278,11 @@ Expected<std::string> read_maybe_gzip(const std::string& path, size_t max_bytes)
   return out;
 }
 
-Expected<TriangleMesh> parse_target(std::string_view text, const std::string& name, const TriangleMesh& base) {
+Expected<TriangleMesh> parse_target(std::string_view text, const std::string& name, const TriangleMesh& base,
+                                    const ObjLimits& limits) {
   TriangleMesh mesh = base;
   mesh.name = name;
-  std::vector<std::string_view> tokens;
-  size_t line_number = 0, pos = 0;
-  while (pos < text.size()) {
-    size_t eol = text.find('\n', pos);
-    if (eol == std::string_view::npos) eol = text.size();
-    std::string_view line = text.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_number;
-    if (line.size() > 4096) return invalid_argument(at_line(name, line_number) + ": line longer than 4096 bytes", name);
-    const size_t hash = line.find('#');
-    if (hash != std::string_view::npos) line = line.substr(0, hash);
-    if (!tokenize(line, tokens, 8)) return invalid_argument(at_line(name, line_number) + ": too many values", name);
-    if (tokens.empty()) continue;
+  auto record = [&](const std::vector<std::string_view>& tokens, size_t line_number) -> Status {
     if (tokens.size() != 4) {
       return invalid_argument(at_line(name, line_number) + ": expected 'vertex_index dx dy dz'", name);
     }
@@ -301,14 +301,16 @@ Expected<TriangleMesh> parse_target(std::string_view text, const std::string& na
       }
       mesh.vertices(Eigen::Index(index), d) += x;
     }
-  }
+    return Status::ok();
+  };
+  PDEFACE_RETURN_IF_ERROR(for_each_record(text, name, limits.max_line_bytes, 8, ": too many values", record));
   return mesh;
 }
 
 Expected<TriangleMesh> read_target_file(const std::string& path, const TriangleMesh& base, const ObjLimits& limits) {
   Expected<std::string> text = read_maybe_gzip(path, limits.max_bytes);
   if (!text) return text.status();
-  return parse_target(*text, path, base);
+  return parse_target(*text, path, base, limits);
 }
 
 Expected<TriangleMesh> read_obj_file(const std::string& path, const ObjLimits& limits) {

@@ -33,8 +33,10 @@ Expected<TriangleMesh> read_obj_file(const std::string& path, const ObjLimits& l
 
 // A sparse shape of `base` (MakeHuman / FACSHuman `.target`): lines `vertex_index dx dy dz` in
 // the base's units, 0-based, `#` comments; the result is base + deltas (same triangles). Errors
-// name the file and line; an index beyond the base is an error.
-Expected<TriangleMesh> parse_target(std::string_view text, const std::string& name, const TriangleMesh& base);
+// name the file and line; an index beyond the base is an error. Lines are at most
+// limits.max_line_bytes.
+Expected<TriangleMesh> parse_target(std::string_view text, const std::string& name, const TriangleMesh& base,
+                                    const ObjLimits& limits = {});
 Expected<TriangleMesh> read_target_file(const std::string& path, const TriangleMesh& base, const ObjLimits& limits = {});
 
 // Reads a whole file, inflating gzip content, at most max_bytes after inflation.

@@ -165,26 +165,38 @@ Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& li
   return img;
 }
 
+namespace {
+
+// `first` and `second` joined side by side (`across`) or one above the other, `gap` pixels of
+// `background` between them; their heights (widths) are checked equal by the callers.
+Image join(const Image& first, const Image& second, bool across, int gap, const Eigen::Vector3d& background) {
+  gap = std::max(0, gap);
+  Image out;
+  out.width = across ? first.width + gap + second.width : first.width;
+  out.height = across ? first.height : first.height + gap + second.height;
+  out.rgb.resize(size_t(out.width) * size_t(out.height) * 3);
+  uint8_t fill[3];
+  for (int k = 0; k < 3; ++k) fill[k] = to_byte(background[k]);
+  for (size_t i = 0; i < size_t(out.width) * size_t(out.height); ++i) std::copy_n(fill, 3, &out.rgb[3 * i]);
+  auto place = [&](const Image& im, int x0, int y0) {
+    for (int y = 0; y < im.height; ++y) {
+      std::copy_n(&im.rgb[size_t(y) * size_t(im.width) * 3], size_t(im.width) * 3,
+                  &out.rgb[3 * ((size_t(y0 + y)) * size_t(out.width) + size_t(x0))]);
+    }
+  };
+  place(first, 0, 0);
+  place(second, across ? first.width + gap : 0, across ? 0 : first.height + gap);
+  return out;
+}
+
+}  // namespace
+
 Expected<Image> side_by_side(const Image& left, const Image& right, int gap, const Eigen::Vector3d& background) {
   if (left.height != right.height) {
     return invalid_argument("heights differ: " + std::to_string(left.height) + " and " + std::to_string(right.height),
                             "right");
   }
-  gap = std::max(0, gap);
-  Image out;
-  out.width = left.width + gap + right.width;
-  out.height = left.height;
-  out.rgb.resize(size_t(out.width) * size_t(out.height) * 3);
-  for (int y = 0; y < out.height; ++y) {
-    uint8_t* row = &out.rgb[size_t(y) * size_t(out.width) * 3];
-    std::copy_n(&left.rgb[size_t(y) * size_t(left.width) * 3], size_t(left.width) * 3, row);
-    for (int x = 0; x < gap; ++x) {
-      for (int k = 0; k < 3; ++k) row[3 * size_t(left.width + x) + size_t(k)] = to_byte(background[k]);
-    }
-    std::copy_n(&right.rgb[size_t(y) * size_t(right.width) * 3], size_t(right.width) * 3,
-                row + 3 * size_t(left.width + gap));
-  }
-  return out;
+  return join(left, right, true, gap, background);
 }
 
 Expected<Image> above_below(const Image& top, const Image& bottom, int gap, const Eigen::Vector3d& background) {
@@ -192,17 +204,7 @@ Expected<Image> above_below(const Image& top, const Image& bottom, int gap, cons
     return invalid_argument("widths differ: " + std::to_string(top.width) + " and " + std::to_string(bottom.width),
                             "bottom");
   }
-  gap = std::max(0, gap);
-  Image out;
-  out.width = top.width;
-  out.height = top.height + gap + bottom.height;
-  out.rgb.reserve(size_t(out.width) * size_t(out.height) * 3);
-  out.rgb = top.rgb;
-  for (size_t i = 0; i < size_t(out.width) * size_t(gap); ++i) {
-    for (int k = 0; k < 3; ++k) out.rgb.push_back(to_byte(background[k]));
-  }
-  out.rgb.insert(out.rgb.end(), bottom.rgb.begin(), bottom.rgb.end());
-  return out;
+  return join(top, bottom, false, gap, background);
 }
 
 Image with_colour_bar(const Image& image, int bar_height) {

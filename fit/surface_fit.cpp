@@ -91,6 +91,171 @@ void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std:
   }
 }
 
+namespace {
+
+// The normal equations A^T A of the surface fit, summed row by row: `cols` and `vals` hold the
+// non-zero entries of the row being added.
+struct NormalSystem {
+  Eigen::MatrixXd ata;
+  std::vector<int> cols;
+  std::vector<double> vals;
+  void accumulate(double weight) {
+    for (size_t a = 0; a < cols.size(); ++a) {
+      for (size_t b = 0; b < cols.size(); ++b) ata(cols[a], cols[b]) += weight * vals[a] * vals[b];
+    }
+  }
+};
+
+// What the terms of the system read of the fitter: the unknowns' layout and the patch solver.
+struct FitLayout {
+  int curves = 0, patches = 0, k = 0, modes = 0;
+  Closure closure = Closure::kReflect;
+  const PatchSolver* solver = nullptr;
+  const std::vector<std::array<int, 4>>* patch_rows = nullptr;
+};
+
+// Design entries of sign * C_c(v): curve c's Fourier basis at v.
+void add_curve(const FitLayout& f, int c, double v, double sign, Eigen::VectorXd& phi, NormalSystem& sys) {
+  fourier_basis(f.closure, f.modes, v, 0, phi);
+  for (int k = 0; k < f.k; ++k) {
+    sys.cols.push_back(c * f.k + k);
+    sys.vals.push_back(sign * phi[k]);
+  }
+}
+
+// Seams: slope continuity across each shared curve, mode by mode (the Fourier basis is
+// orthogonal in v, so matching coefficients matches the slopes along the whole curve).
+void add_seams(const FitLayout& f, const FaceModel& model, const std::vector<double>& heights, double seam,
+               NormalSystem& sys) {
+  auto is_split = [&](int curve) {
+    for (const CurveSplit& sp : model.splits) {
+      if (sp.curve == curve) return true;
+    }
+    return false;
+  };
+  const std::vector<std::array<int, 4>>& patch_rows = *f.patch_rows;
+  for (int p = 0; p + 1 < f.patches; ++p) {
+    if (is_split(3 * p + 3)) continue;  // the margins of an opening need not meet smoothly
+    const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
+    const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
+    for (int k = 0; k < f.k; ++k) {
+      const int n = mode_of_coefficient(f.closure, k);
+      const std::array<double, 4> above = f.solver->weights(n, 1.0, 1);
+      const std::array<double, 4> below = f.solver->weights(n, 0.0, 1);
+      sys.cols.clear();
+      sys.vals.clear();
+      for (int j = 0; j < 4; ++j) {
+        sys.cols.push_back(patch_rows[size_t(p)][size_t(j)] * f.k + k);
+        sys.vals.push_back(above[size_t(j)] / h_above);
+      }
+      // Curve 3p + 3 is the last of the patch above and the first of the patch below.
+      sys.vals[3] -= below[0] / h_below;
+      for (int j = 1; j < 4; ++j) {
+        sys.cols.push_back(patch_rows[size_t(p + 1)][size_t(j)] * f.k + k);
+        sys.vals.push_back(-below[size_t(j)] / h_below);
+      }
+      sys.accumulate(seam);
+    }
+  }
+}
+
+// Whether v lies inside one of the split's openings.
+bool inside_opening(const CurveSplit& sp, double v) {
+  bool inside = false;
+  for (const Opening& o : sp.openings) inside = inside || (v > o.v_begin && v < o.v_end);
+  return inside;
+}
+
+// Welds: the two margins of each split agree at the samples outside its openings.
+void add_welds(const FitLayout& f, const FaceModel& model, int samples_per_curve, double weld, NormalSystem& sys) {
+  Eigen::VectorXd phi(f.k);
+  for (size_t k = 0; k < model.splits.size(); ++k) {
+    const CurveSplit& sp = model.splits[k];
+    const int up = sp.curve, lo = model.lower_row(k);
+    for (int s = 0; s < samples_per_curve; ++s) {
+      const double v = std::numbers::pi * s / (samples_per_curve - 1);
+      if (inside_opening(sp, v)) continue;
+      sys.cols.clear();
+      sys.vals.clear();
+      add_curve(f, up, v, 1.0, phi, sys);
+      add_curve(f, lo, v, -1.0, phi, sys);
+      sys.accumulate(weld);
+    }
+  }
+}
+
+// Welded margins also meet smoothly: X_u of the patch above (its last curve the upper margin)
+// equals X_u of the patch below (its first curve the lower margin) at each welded sample.
+// Unlike a plain seam this holds pointwise in v, not mode by mode, since only part of the
+// curve is welded.
+void add_weld_slopes(const FitLayout& f, const FaceModel& model, const std::vector<double>& heights,
+                     int samples_per_curve, double seam, NormalSystem& sys) {
+  const std::vector<std::array<int, 4>>& patch_rows = *f.patch_rows;
+  Eigen::VectorXd basis(f.k);
+  for (const CurveSplit& sp : model.splits) {
+    const int p = sp.curve / 3 - 1;
+    if (p < 0 || p + 1 >= f.patches) continue;
+    const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
+    const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
+    for (int s = 0; s < samples_per_curve; ++s) {
+      const double v = std::numbers::pi * s / (samples_per_curve - 1);
+      if (inside_opening(sp, v)) continue;
+      fourier_basis(f.closure, f.modes, v, 0, basis);
+      sys.cols.clear();
+      sys.vals.clear();
+      for (int k = 0; k < f.k; ++k) {
+        const int n = mode_of_coefficient(f.closure, k);
+        const std::array<double, 4> above = f.solver->weights(n, 1.0, 1);
+        const std::array<double, 4> below = f.solver->weights(n, 0.0, 1);
+        for (int j = 0; j < 4; ++j) {
+          sys.cols.push_back(patch_rows[size_t(p)][size_t(j)] * f.k + k);
+          sys.vals.push_back(basis[k] * above[size_t(j)] / h_above);
+          sys.cols.push_back(patch_rows[size_t(p + 1)][size_t(j)] * f.k + k);
+          sys.vals.push_back(-basis[k] * below[size_t(j)] / h_below);
+        }
+      }
+      sys.accumulate(seam * 2.0 / double(samples_per_curve));  // as heavy as a seam's per-mode rows
+    }
+  }
+}
+
+// Fairness: the bending energy down the face, mode by mode (orthogonal in v like the seams).
+void add_fairness(const FitLayout& f, const std::vector<double>& heights, double fairness, NormalSystem& sys) {
+  constexpr int kFairSamples = 9;
+  for (int p = 0; p < f.patches; ++p) {
+    const std::array<int, 4>& rows = (*f.patch_rows)[size_t(p)];
+    const double h = std::max(1e-9, heights[size_t(rows[0])] - heights[size_t(rows[3])]);
+    const double weight = fairness * h / kFairSamples;
+    for (int i = 0; i < kFairSamples; ++i) {
+      const double u = double(i) / (kFairSamples - 1);
+      for (int k = 0; k < f.k; ++k) {
+        const std::array<double, 4> w2 = f.solver->weights(mode_of_coefficient(f.closure, k), u, 2);
+        sys.cols.clear();
+        sys.vals.clear();
+        for (int j = 0; j < 4; ++j) {
+          sys.cols.push_back(rows[size_t(j)] * f.k + k);
+          sys.vals.push_back(w2[size_t(j)] / (h * h));
+        }
+        sys.accumulate(weight);
+      }
+    }
+  }
+}
+
+// Fairness across the face: each curve's bending along v, sum_k n_k^4 c_k^2 (the integral of
+// |d2C/dv2|^2 over the cosine series, up to a constant), so the high modes ring less between
+// the features the low ones cannot hold.
+void add_across(const FitLayout& f, double across, Eigen::MatrixXd& ata) {
+  for (int c = 0; c < f.curves; ++c) {
+    for (int k = 0; k < f.k; ++k) {
+      const double n = mode_of_coefficient(f.closure, k);
+      ata(c * f.k + k, c * f.k + k) += across * n * n * n * n;
+    }
+  }
+}
+
+}  // namespace
+
 Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                               int samples_per_curve, double mu, double ridge, double seam,
                                               const std::vector<double>& heights, double weld,
@@ -111,162 +276,36 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
     f.patch_rows_.push_back({model.patch_curve(p, 0), model.patch_curve(p, 1), model.patch_curve(p, 2),
                              model.patch_curve(p, 3)});
   }
-  auto is_split = [&](int curve) {
-    for (const CurveSplit& sp : model.splits) {
-      if (sp.curve == curve) return true;
-    }
-    return false;
-  };
+  const FitLayout layout{f.curves_, f.patches_, f.k_, f.modes_, f.closure_, &f.solver_[0], &f.patch_rows_};
   const int unknowns = f.curves_ * f.k_;
-  Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(unknowns, unknowns);
-  std::vector<int> cols;
-  std::vector<double> vals;
-  auto accumulate = [&](double weight) {
-    for (size_t a = 0; a < cols.size(); ++a) {
-      for (size_t b = 0; b < cols.size(); ++b) ata(cols[a], cols[b]) += weight * vals[a] * vals[b];
-    }
-  };
+  NormalSystem sys{Eigen::MatrixXd::Zero(unknowns, unknowns), {}, {}};
   for (const SurfaceParameter& sp : params) {
-    f.row(sp, cols, vals);
-    accumulate(1.0);
-    f.cols_.push_back(cols);
-    f.vals_.push_back(vals);
+    f.row(sp, sys.cols, sys.vals);
+    sys.accumulate(1.0);
+    f.cols_.push_back(sys.cols);
+    f.vals_.push_back(sys.vals);
   }
-  // Design entries of sign * C_c(v): curve c's Fourier basis at v.
-  Eigen::VectorXd phi(f.k_);
-  auto add_curve = [&](int c, double v, double sign) {
-    fourier_basis(f.closure_, f.modes_, v, 0, phi);
-    for (int k = 0; k < f.k_; ++k) {
-      cols.push_back(c * f.k_ + k);
-      vals.push_back(sign * phi[k]);
-    }
-  };
   // Curve samples: a point on curve c is X at U = c / 3 (the last curve closes the last patch).
+  Eigen::VectorXd phi(f.k_);
   for (int c = 0; c < f.curves_; ++c) {
     for (int s = 0; s < samples_per_curve; ++s) {
       const double v = std::numbers::pi * s / (samples_per_curve - 1);
-      cols.clear();
-      vals.clear();
-      add_curve(c, v, 1.0);
-      accumulate(mu);
-      f.curve_cols_.push_back(cols);
-      f.curve_vals_.push_back(vals);
+      sys.cols.clear();
+      sys.vals.clear();
+      add_curve(layout, c, v, 1.0, phi, sys);
+      sys.accumulate(mu);
+      f.curve_cols_.push_back(sys.cols);
+      f.curve_vals_.push_back(sys.vals);
     }
   }
-  // Seams: slope continuity across each shared curve, mode by mode (the Fourier basis is
-  // orthogonal in v, so matching coefficients matches the slopes along the whole curve).
-  if (seam > 0 && int(heights.size()) == f.curves_) {
-    for (int p = 0; p + 1 < f.patches_; ++p) {
-      if (is_split(3 * p + 3)) continue;  // the margins of an opening need not meet smoothly
-      const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
-      const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
-      for (int k = 0; k < f.k_; ++k) {
-        const int n = mode_of_coefficient(f.closure_, k);
-        const std::array<double, 4> above = f.solver_[0].weights(n, 1.0, 1);
-        const std::array<double, 4> below = f.solver_[0].weights(n, 0.0, 1);
-        cols.clear();
-        vals.clear();
-        for (int j = 0; j < 4; ++j) {
-          cols.push_back(f.patch_rows_[size_t(p)][size_t(j)] * f.k_ + k);
-          vals.push_back(above[size_t(j)] / h_above);
-        }
-        // Curve 3p + 3 is the last of the patch above and the first of the patch below.
-        vals[3] -= below[0] / h_below;
-        for (int j = 1; j < 4; ++j) {
-          cols.push_back(f.patch_rows_[size_t(p + 1)][size_t(j)] * f.k_ + k);
-          vals.push_back(-below[size_t(j)] / h_below);
-        }
-        accumulate(seam);
-      }
-    }
-  }
-  // Welds: the two margins of each split agree at the samples outside its openings.
-  if (weld > 0) {
-    for (size_t k = 0; k < model.splits.size(); ++k) {
-      const CurveSplit& sp = model.splits[k];
-      const int up = sp.curve, lo = model.lower_row(k);
-      for (int s = 0; s < samples_per_curve; ++s) {
-        const double v = std::numbers::pi * s / (samples_per_curve - 1);
-        bool inside = false;
-        for (const Opening& o : sp.openings) inside = inside || (v > o.v_begin && v < o.v_end);
-        if (inside) continue;
-        cols.clear();
-        vals.clear();
-        add_curve(up, v, 1.0);
-        add_curve(lo, v, -1.0);
-        accumulate(weld);
-      }
-    }
-  }
-  // Welded margins also meet smoothly: X_u of the patch above (its last curve the upper margin)
-  // equals X_u of the patch below (its first curve the lower margin) at each welded sample.
-  // Unlike a plain seam this holds pointwise in v, not mode by mode, since only part of the
-  // curve is welded.
-  if (seam > 0 && int(heights.size()) == f.curves_) {
-    Eigen::VectorXd basis(f.k_);
-    for (const CurveSplit& sp : model.splits) {
-      const int p = sp.curve / 3 - 1;
-      if (p < 0 || p + 1 >= f.patches_) continue;
-      const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
-      const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
-      for (int s = 0; s < samples_per_curve; ++s) {
-        const double v = std::numbers::pi * s / (samples_per_curve - 1);
-        bool inside = false;
-        for (const Opening& o : sp.openings) inside = inside || (v > o.v_begin && v < o.v_end);
-        if (inside) continue;
-        fourier_basis(f.closure_, f.modes_, v, 0, basis);
-        cols.clear();
-        vals.clear();
-        for (int k = 0; k < f.k_; ++k) {
-          const int n = mode_of_coefficient(f.closure_, k);
-          const std::array<double, 4> above = f.solver_[0].weights(n, 1.0, 1);
-          const std::array<double, 4> below = f.solver_[0].weights(n, 0.0, 1);
-          for (int j = 0; j < 4; ++j) {
-            cols.push_back(f.patch_rows_[size_t(p)][size_t(j)] * f.k_ + k);
-            vals.push_back(basis[k] * above[size_t(j)] / h_above);
-            cols.push_back(f.patch_rows_[size_t(p + 1)][size_t(j)] * f.k_ + k);
-            vals.push_back(-basis[k] * below[size_t(j)] / h_below);
-          }
-        }
-        accumulate(seam * 2.0 / double(samples_per_curve));  // as heavy as a seam's per-mode rows
-      }
-    }
-  }
-  // Fairness: the bending energy down the face, mode by mode (orthogonal in v like the seams).
-  if (fairness > 0 && int(heights.size()) == f.curves_) {
-    constexpr int kFairSamples = 9;
-    for (int p = 0; p < f.patches_; ++p) {
-      const std::array<int, 4>& rows = f.patch_rows_[size_t(p)];
-      const double h = std::max(1e-9, heights[size_t(rows[0])] - heights[size_t(rows[3])]);
-      const double weight = fairness * h / kFairSamples;
-      for (int i = 0; i < kFairSamples; ++i) {
-        const double u = double(i) / (kFairSamples - 1);
-        for (int k = 0; k < f.k_; ++k) {
-          const std::array<double, 4> w2 = f.solver_[0].weights(mode_of_coefficient(f.closure_, k), u, 2);
-          cols.clear();
-          vals.clear();
-          for (int j = 0; j < 4; ++j) {
-            cols.push_back(rows[size_t(j)] * f.k_ + k);
-            vals.push_back(w2[size_t(j)] / (h * h));
-          }
-          accumulate(weight);
-        }
-      }
-    }
-  }
-  ata.diagonal().array() += ridge;
-  // Fairness across the face: each curve's bending along v, sum_k n_k^4 c_k^2 (the integral of
-  // |d2C/dv2|^2 over the cosine series, up to a constant), so the high modes ring less between
-  // the features the low ones cannot hold.
-  if (across > 0) {
-    for (int c = 0; c < f.curves_; ++c) {
-      for (int k = 0; k < f.k_; ++k) {
-        const double n = mode_of_coefficient(f.closure_, k);
-        ata(c * f.k_ + k, c * f.k_ + k) += across * n * n * n * n;
-      }
-    }
-  }
-  f.factor_.compute(ata);
+  const bool have_heights = int(heights.size()) == f.curves_;
+  if (seam > 0 && have_heights) add_seams(layout, model, heights, seam, sys);
+  if (weld > 0) add_welds(layout, model, samples_per_curve, weld, sys);
+  if (seam > 0 && have_heights) add_weld_slopes(layout, model, heights, samples_per_curve, seam, sys);
+  if (fairness > 0 && have_heights) add_fairness(layout, heights, fairness, sys);
+  sys.ata.diagonal().array() += ridge;
+  if (across > 0) add_across(layout, across, sys.ata);
+  f.factor_.compute(sys.ata);
   if (f.factor_.info() != Eigen::Success) return internal_error("surface least-squares system is singular", "fit");
   return f;
 }

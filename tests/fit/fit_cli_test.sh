@@ -12,7 +12,7 @@ for f in report.json report.md cut-neutral-horizontal.svg cut-AU4-horizontal.svg
   test -s "$work/report/$f" || { echo "missing $f"; exit 1; }
 done
 grep -q '"refit_reproduces_model_bytes": true' "$work/report/report.json"
-# The viewer-side measures and the pictures (issue 12): PNG files linked from report.md.
+# The viewer-side measures and the pictures: PNG files linked from report.md.
 for f in render-neutral.png normal-error.png; do
   [ "$(head -c 8 "$work/report/$f" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] || { echo "$f is not a PNG"; exit 1; }
   grep -q "($f)" "$work/report/report.md" || { echo "report.md does not link $f"; exit 1; }

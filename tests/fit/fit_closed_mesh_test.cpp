@@ -1,4 +1,4 @@
-// Closed meshes with interior geometry (issue 14, point 1): OBJ groups, surface selection by
+// Closed meshes with interior geometry: OBJ groups, surface selection by
 // groups / ranges / exclusions / box, front-face rays, and openings cut by landmarks (rim) on a
 // closed synthetic head: a sphere whose "mouth" is a 30 mm pit pushed into it, with a second
 // sphere inside (helper geometry). The curves must lie on the outer surface; the same head

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A fit of the MakeHuman + FACSHuman data (issue 14, point 6): a closed body mesh with helper
+# A fit of the MakeHuman + FACSHuman data: a closed body mesh with helper
 # geometry and no open holes, its face cut out by OBJ group and box, eyes and mouth opened by
 # rim landmarks, shapes read from FACSHuman .target files. Small resolution (37 samples a curve,
 # four AUs, report mesh 8 x 65) so it runs in well under a minute; the bounds it checks:
@@ -15,25 +15,8 @@ work=$3
 rm -rf "$work" && mkdir -p "$work/data"
 ln -s "$(cd "$data" && pwd)/base.obj.gz" "$work/data/base.obj.gz"
 tar -xzf "$data/facshuman-targets.tar.gz" -C "$work/data"
-python3 - "$src/models/makehuman-facs.config.json" "$work/ci.config.json" <<'PY'
-import json, sys
-c = json.load(open(sys.argv[1]))
-c["id"] = "makehuman-ci"
-c["aus"] = {k: c["aus"][k] for k in ["AU12", "L12", "AU26", "AU45"]}
-# The name table keeps the shapes of those AUs (jawOpen is AU26, mouthSmileLeft L12).
-names = {s: {d: w for d, w in t.items() if d in c["aus"]} for s, t in c["arkit_names"].items()}
-c["arkit_names"] = {s: t for s, t in names.items() if t}
-c["curves"]["samples"] = 37
-c["smoothing"] = 0.1
-r = c["report"]
-r["u_per_patch"], r["v_samples"] = 8, 65
-r["expressions"] = {"happy": ["AU12"]}
-r["expression_truth"] = {"happy": "06_Happy"}
-r["cut_plane_subjects"] = ["neutral"]
-r.pop("goals", None)
-r.pop("miss_notes", None)
-json.dump(c, open(sys.argv[2], "w"), indent=1)
-PY
+python3 "$src/tests/fit/ci_config.py" "$src/models/makehuman-facs.config.json" "$work/ci.config.json" makehuman-ci \
+  AU12,L12,AU26,AU45 '{"happy": ["AU12"]}' '{"happy": "06_Happy"}'
 "$PDEFACE" fit --quiet --config "$work/ci.config.json" --data-dir "$work/data" --out "$work/ci.pdef"
 "$PDEFACE" report --quiet --config "$work/ci.config.json" --data-dir "$work/data" --model "$work/ci.pdef" --out "$work/report"
 "$PDEFACE" inspect "$work/ci.pdef" > "$work/inspect.txt"

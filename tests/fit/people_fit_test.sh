@@ -20,26 +20,8 @@ work=$4
 rm -rf "$work" && mkdir -p "$work/facs" "$work/modifiers"
 tar -xzf "$data/facshuman-targets.tar.gz" -C "$work/facs"
 tar -xzf "$mods/modifiers.tar.gz" -C "$work/modifiers"
-python3 - "$src/models/makehuman-facs.config.json" "$work/ci.config.json" "$work/low.config.json" <<'PY'
-import json, sys
-c = json.load(open(sys.argv[1]))
-c["id"] = "people-ci"
-c["aus"] = {k: c["aus"][k] for k in ["AU26", "AU45"]}
-names = {s: {d: w for d, w in t.items() if d in c["aus"]} for s, t in c["arkit_names"].items()}
-c["arkit_names"] = {s: t for s, t in names.items() if t}
-c["curves"]["samples"] = 37
-c["smoothing"] = 0.1
-r = c["report"]
-r["u_per_patch"], r["v_samples"] = 8, 65
-r["expressions"] = {}
-r["expression_truth"] = {}
-r["cut_plane_subjects"] = ["neutral"]
-r.pop("goals", None)
-r.pop("miss_notes", None)
-json.dump(c, open(sys.argv[2], "w"), indent=1)
-c["curves"]["bottom"]["offset"] = -0.04  # 40 mm below the chin landmark: off the face
-json.dump(c, open(sys.argv[3], "w"), indent=1)
-PY
+python3 "$src/tests/fit/ci_config.py" "$src/models/makehuman-facs.config.json" "$work/ci.config.json" people-ci \
+  AU26,AU45 '{}' '{}' "$work/low.config.json"
 for seed in 7 8 9; do
   d=$work/seed-$seed
   "$PDEFACE" people --base "$data/base.obj.gz" --modifiers "$work/modifiers/targets" --seed $seed --shapes "$work/facs" --out "$d" > /dev/null
