@@ -257,6 +257,17 @@ TEST(FitClosedMesh, TargetFilesAreSparseDeltas) {
   ASSERT_FALSE(bad.has_value());
   EXPECT_NE(bad.status().message().find("x.target:1"), std::string::npos) << bad.status().message();
   EXPECT_FALSE(parse_target("1 0 nan 0\n", "x.target", *base).has_value());
+  // The OBJ reader's line and token bounds: a line past limits.max_line_bytes, too many values.
+  const std::string padded = "1 0 0 0" + std::string(4096, ' ') + "\n";
+  Expected<TriangleMesh> long_line = parse_target("2 0 0 0\n" + padded, "x.target", *base);
+  ASSERT_FALSE(long_line.has_value());
+  EXPECT_EQ(long_line.status().message(), "x.target:2: line longer than 4096 bytes");
+  ObjLimits wide;
+  wide.max_line_bytes = 8192;
+  EXPECT_TRUE(parse_target(padded, "x.target", *base, wide).has_value());
+  Expected<TriangleMesh> many = parse_target("1 0 0 0 0 0 0 0 0\n", "x.target", *base);
+  ASSERT_FALSE(many.has_value());
+  EXPECT_EQ(many.status().message(), "x.target:1: too many values");
 }
 
 }  // namespace
