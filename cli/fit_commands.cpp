@@ -226,6 +226,17 @@ int run_people(const PeopleArgs& a) {
   return 0;
 }
 
+// Options the fit, report and avatar commands share, each written once.
+void add_data_dir_option(CLI::App* cmd, std::string& data_dir) {
+  cmd->add_option("--data-dir", data_dir, "Folder of the meshes (overrides the config's data_dir)");
+}
+
+void add_quiet_flag(CLI::App* cmd, bool& quiet) { cmd->add_flag("--quiet", quiet, "No progress on stderr"); }
+
+void add_made_with_config_option(CLI::App* cmd, std::string& config) {
+  cmd->add_option("--config", config, "The fit config the model was made with")->required();
+}
+
 }  // namespace
 
 void add_avatar_command(CLI::App& app);
@@ -235,15 +246,15 @@ void add_fit_commands(CLI::App& app) {
   g_fit_cmd = app.add_subcommand("fit", "Fit a PDE face model from a neutral mesh and action-unit meshes");
   g_fit_cmd->add_option("--config", g_fit.config, "Fit config (JSON)")->required();
   g_fit_cmd->add_option("--out", g_fit.out, "Model file to write (.pdef)")->required();
-  g_fit_cmd->add_option("--data-dir", g_fit.data_dir, "Folder of the meshes (overrides the config's data_dir)");
-  g_fit_cmd->add_flag("--quiet", g_fit.quiet, "No progress on stderr");
+  add_data_dir_option(g_fit_cmd, g_fit.data_dir);
+  add_quiet_flag(g_fit_cmd, g_fit.quiet);
 
   g_report_cmd = app.add_subcommand("report", "Measure a model against its source meshes");
   g_report_cmd->add_option("--model", g_report.model, "Model file (.pdef or JSON)")->required();
-  g_report_cmd->add_option("--config", g_report.config, "The fit config the model was made with")->required();
+  add_made_with_config_option(g_report_cmd, g_report.config);
   g_report_cmd->add_option("--out", g_report.out, "Folder for report.json, report.md and the SVG plots")->required();
-  g_report_cmd->add_option("--data-dir", g_report.data_dir, "Folder of the meshes (overrides the config's data_dir)");
-  g_report_cmd->add_flag("--quiet", g_report.quiet, "No progress on stderr");
+  add_data_dir_option(g_report_cmd, g_report.data_dir);
+  add_quiet_flag(g_report_cmd, g_report.quiet);
   add_avatar_command(app);
   add_people_command(app);
 }
@@ -262,14 +273,14 @@ void add_people_command(CLI::App& app) {
 
 void add_avatar_command(CLI::App& app) {
   g_avatar_cmd = app.add_subcommand("avatar", "Build a model's avatar companion file (head, eyes, teeth, mouth) from its scan");
-  g_avatar_cmd->add_option("--config", g_avatar.config, "The fit config the model was made with")->required();
+  add_made_with_config_option(g_avatar_cmd, g_avatar.config);
   g_avatar_cmd->add_option("--avatar-config", g_avatar.avatar_config, "Avatar parts (JSON, e.g. models/ict.avatar.json)")
       ->required();
   g_avatar_cmd->add_option("--model", g_avatar.model, "The fitted model (.pdef)")->required();
   g_avatar_cmd->add_option("--out", g_avatar.out, "Avatar file to write (.avatar)")->required();
-  g_avatar_cmd->add_option("--data-dir", g_avatar.data_dir, "Folder of the meshes (overrides the config's data_dir)");
+  add_data_dir_option(g_avatar_cmd, g_avatar.data_dir);
   g_avatar_cmd->add_option("--renders", g_avatar.renders, "Folder for avatar-{neutral,AU27 or AU26,happy}.png and, zoomed on the face, avatar-face-{neutral,happy,surprise,AU45}.png (front, three-quarter)");
-  g_avatar_cmd->add_flag("--quiet", g_avatar.quiet, "No progress on stderr");
+  add_quiet_flag(g_avatar_cmd, g_avatar.quiet);
 }
 
 int run_fit_commands(CLI::App& /*app*/) {
