@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Resident memory of many connections (issue 13): starts pdeface-server with its defaults,
+"""Resident memory of many connections: starts pdeface-server with its defaults,
 opens N connections that each send MODE, waits 3 s, prints VmRSS / VmHWM and the thread
 count, closes them and prints VmRSS again.
 

@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""Peak resident memory of pdeface-server under a random request mix (issue 13).
+"""Peak resident memory of pdeface-server under a random request mix.
 
 Starts the server (or takes --port of a running one with --pid), sends N random requests
 from C client threads -- ordinary ones (faces with random AUs, weights, resolutions and
 formats; POST /v1/synthesize; rigs; the JSON routes) mixed with the red-team cases of
-issue 13 (multi-range headers, bodies over the cap chunked and not, gzip bodies, header
+tests/hardening/ (multi-range headers, bodies over the cap chunked and not, gzip bodies, header
 floods, long request lines, trickled heads, pipelined and smuggled requests, repeated AUs)
 -- then prints VmRSS / VmHWM of the server from /proc and the status counts.
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Prints how a server binary answers the HTTP findings of issue 30 (HTTP/1.0 framing, q=0,
+# Prints how a server binary answers a set of HTTP edge cases (HTTP/1.0 framing, q=0,
 # TRACE and an unknown method, If-None-Match on two lines, an absolute-form target), to compare
 # two builds side by side. usage: bench/http_letter_check.sh BINARY PORT
 set -u

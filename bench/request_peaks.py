@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Resident-memory cost of single requests (issue 13): for each request, starts a fresh
+"""Resident-memory cost of single requests: for each request, starts a fresh
 pdeface-server with its defaults, sends /healthz, reads VmRSS, sends the request, reads VmHWM,
 and prints the growth (MiB) beside the reply's status and size. The work-budget bounds in
 server/face_service.cpp and server/rig_service.cpp are calibrated against these figures.

@@ -366,7 +366,7 @@ paths:
         - name: part
           in: query
           required: false
-          description: "face (default): the PDE face alone; avatar: the face joined to the model's head, eyes, teeth and mouth interior (one node per part; glb or gltf only; 404 not_found naming part for a model without an avatar file). With avatar, aus may name gaze: AU61-AU64 (eyes left, right, up, down; both eyes; L61..R64 one eye) and ARKit's eyeLookIn/Out/Up/Down Left/Right, turning the eyeballs, irises and pupils about their centres (30 deg to the side, 25 up, 30 down at weight 1; per eye and direction the weights add up to at most 1); the face alone refuses AU61 as before (404, no such descriptor)"
+          description: "face (default): the PDE face alone; avatar: the face joined to the model's head, eyes, teeth and mouth interior (one node per part; glb or gltf only; 404 not_found naming part for a model without an avatar file). With avatar, aus may name gaze: AU61-AU64 (eyes left, right, up, down; both eyes; L61..R64 one eye) and ARKit's eyeLookIn/Out/Up/Down Left/Right, turning the eyeballs, irises and pupils about their centres (30 deg to the side, 25 up, 30 down at weight 1; per eye and direction the weights add up to at most 1); the face alone refuses AU61 (404, no such descriptor)"
           schema:
             type: string
             enum: [face, avatar]
@@ -498,7 +498,7 @@ paths:
         - name: part
           in: query
           required: false
-          description: "face (default): the PDE face's rig, the same bytes as before parts existed; avatar: one node and mesh per part of the avatar (as GET /v1/face?part=avatar, the same materials), each mesh with the morph targets that move that part and only those, in its own extras.targetNames (three.js morphTargetDictionary is per mesh); the face has every descriptor target, the head's include the seam's motion; gaze targets (AU61-AU64, or eyeLook* per eye under names=arkit) on the eyeball, iris and pupil meshes, in the default list too. Targets that move few vertices are glTF sparse accessors. 404 not_found naming part for a model without an avatar file"
+          description: "face (default): the PDE face's rig, the same bytes as a request without part; avatar: one node and mesh per part of the avatar (as GET /v1/face?part=avatar, the same materials), each mesh with the morph targets that move that part and only those, in its own extras.targetNames (three.js morphTargetDictionary is per mesh); the face has every descriptor target, the head's include the seam's motion; gaze targets (AU61-AU64, or eyeLook* per eye under names=arkit) on the eyeball, iris and pupil meshes, in the default list too. Targets that move few vertices are glTF sparse accessors. 404 not_found naming part for a model without an avatar file"
           schema:
             type: string
             enum: [face, avatar]

@@ -1,4 +1,4 @@
-// The avatar (issue 15) on the bundled ict-hifi model and its companion file: the file
+// The avatar on the bundled ict-hifi model and its companion file: the file
 // round-trips and refuses damaged bytes; the head meets the face without a crack under every
 // expression and every AU at weight 1 (the seam's largest gap, measured); the teeth stay
 // behind the lips at neutral and with the jaw open (AU27 at 1); the lids rest on the eyeballs

@@ -1,4 +1,4 @@
-# What clients rely on (issue 17), against the real binaries: the API contract generated from
+# What clients rely on, against the real binaries: the API contract generated from
 # proto/openapi.yaml, the caching and encoding conventions, names in = names out, redocly's
 # lint of the document, and the README's figures against what the repo's commands measure.
 # Debian's python3 (python3-yaml, python3-jsonschema: scripts/packages.d/contract.txt) when

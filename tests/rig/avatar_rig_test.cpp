@@ -367,7 +367,7 @@ TEST(Gaze, EachAuTurnsTheIrisesItsWayAndTheEyeballStaysRigid) {
       ASSERT_LT(nearest, 0.025) << c.au << ": a face vertex far from the eyes moved";
     }
   }
-  // A face-only request naming AU61 is refused as before (no such descriptor).
+  // A face-only request naming AU61 is refused (no such descriptor).
   FaceRequest face_only;
   face_only.aus = {{"AU61", 0.5}};
   EXPECT_FALSE(resolve_face(l.model, face_only).has_value());

@@ -7,7 +7,7 @@
 //     with AUs, closed lids and parted lips) at the default and two other resolutions, the
 //     positions the page computes equal the server's (POST /v1/synthesize, glb without
 //     compression) within 1e-6 m, the triangles are the same, and the normals agree;
-//   - the avatar (issue 15): GET /v1/models/ict-hifi/avatar is the companion file with ETag and
+//   - the avatar: GET /v1/models/ict-hifi/avatar is the companion file with ETag and
 //     304, a model without one is a 404 naming it; the page's engine assembles from it, for
 //     several AU sets and two resolutions, every part the server's part=avatar glb has, with
 //     the same positions (within 1e-6 m) and triangles; a damaged file is a data_loss error;

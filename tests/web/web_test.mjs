@@ -4,7 +4,7 @@
 // drives Debian's chromium (playwright-core, headless, software WebGL) and checks that:
 //   - the page loads from the server and shows a face (a mesh request, a rendering), with
 //     three.js and the Draco decoder served by the server itself (no CDN);
-//   - the default view is the avatar (issue 15): the request asks for part avatar, the scene
+//   - the default view is the avatar: the request asks for part avatar, the scene
 //     holds the head, teeth and eyeball meshes, the eye openings show the irises and pupils instead of
 //     the background, and seen from the side the head fills what the face alone leaves empty;
 //     "Face only" shows the face alone (the same pixels are then the background), and back;

@@ -9,7 +9,7 @@
 //   face.solve({ aus: { AU12: 0.8, L6: 0.4, jawOpen: 0.2 } });
 //   face.writeGeometry(geometry);                      // a THREE.BufferGeometry, reused frame to frame
 //
-// The avatar (the face joined to the head, eyes, teeth and mouth interior: issue 15) from the
+// The avatar (the face joined to the head, eyes, teeth and mouth interior) from the
 // model's companion file (GET /v1/models/{id}/avatar, about 450 KB, fetched once):
 //   face.openAvatar(new Uint8Array(await (await fetch('/v1/models/ict-hifi/avatar')).arrayBuffer()));
 //   face.solve({ aus: { AU27: 1 } }).assembleAvatar();  // core's assemble_avatar, the server's part=avatar

@@ -90,7 +90,7 @@ export function renderStorage(container, storage, modelId) {
   if (thesis.neutral_bytes) book.push({ label: 'thesis: neutral PDE face', value: thesis.neutral_bytes, kind: 'thesis' });
   if (thesis.mesh_bytes_min) book.push({ label: 'thesis: scanned mesh, from', value: thesis.mesh_bytes_min, kind: 'thesis' });
   if (thesis.mesh_bytes_max) book.push({ label: 'thesis: scanned mesh, to', value: thesis.mesh_bytes_max, kind: 'thesis' });
-  // The avatar (issue 15): its companion file beside the .pdef, and the happy avatar as meshes.
+  // The avatar: its companion file beside the .pdef, and the happy avatar as meshes.
   const avatar = entry.avatar || null;
   const avatarBars = !avatar ? [] : [
     { label: '.avatar companion file', value: avatar.file_bytes, kind: 'model' },
