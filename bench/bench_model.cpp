@@ -5,6 +5,8 @@
 #include <cstring>
 #include <filesystem>
 
+#include <benchmark/benchmark.h>
+
 #include "core/formats/model_io.h"
 #include "core/model/synthetic_models.h"
 
@@ -28,6 +30,13 @@ BenchModel take_bench_model(int* argc, char** argv) {
     std::exit(2);
   }
   return {std::move(m).value(), path};
+}
+
+FaceModel start_bench(int* argc, char** argv, const std::string& what) {
+  BenchModel chosen = take_bench_model(argc, argv);
+  std::fprintf(stderr, "model: %s (%s)%s\n", chosen.model.id.c_str(), chosen.origin.c_str(), what.c_str());
+  benchmark::Initialize(argc, argv);
+  return std::move(chosen.model);
 }
 
 }  // namespace pdeface::bench

@@ -17,4 +17,8 @@ struct BenchModel {
 // Exits with status 2 and the loader's message when the file does not load.
 BenchModel take_bench_model(int* argc, char** argv);
 
+// The start of a benchmark program: takes the model (take_bench_model), prints
+// "model: ID (ORIGIN)WHAT" to stderr, and hands the rest of argv to Google Benchmark.
+FaceModel start_bench(int* argc, char** argv, const std::string& what = {});
+
 }  // namespace pdeface::bench

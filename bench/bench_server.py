@@ -1,6 +1,6 @@
 """Shared by the Python bench programs (connection_memory.py, request_peaks.py, hostile_mix.py):
-a pdeface-server child process started on a free port and waited for, and its memory read
-from /proc."""
+a pdeface-server child process started on a free port and waited for, its memory read from
+/proc, and a reply read off a socket."""
 import re
 import subprocess
 
@@ -37,3 +37,15 @@ def mem(pid, threads=False):
                 k, v = line.split(":")
                 out[k] = int(v.split()[0]) / (1 if k == "Threads" else 1024.0)
     return out
+
+
+def read_reply(s, limit=None, chunk=1 << 16):
+    """What the server sends on socket `s` until it closes the connection (or, with `limit`,
+    once at least `limit` bytes have come)."""
+    got = b""
+    while limit is None or len(got) < limit:
+        d = s.recv(chunk)
+        if not d:
+            break
+        got += d
+    return got

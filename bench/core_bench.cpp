@@ -47,6 +47,20 @@ void BM_BuildMesh(benchmark::State& state) {
 }
 BENCHMARK(BM_BuildMesh)->Unit(benchmark::kMicrosecond);
 
+// Times `write` (mesh -> bytes, an Expected or a string) and reports the size of its output
+// as the "bytes" counter.
+template <typename Write>
+void time_output(benchmark::State& state, Write write) {
+  size_t bytes = 0;
+  for (auto _ : state) {
+    auto out = write();
+    if constexpr (requires { out->size(); }) bytes = out->size();
+    else bytes = out.size();
+    benchmark::DoNotOptimize(out);
+  }
+  state.counters["bytes"] = double(bytes);
+}
+
 Mesh default_mesh() {
   auto basis = FaceBasis::create(g_model, kDefault);
   return build_mesh(basis->evaluate(g_weights), g_model.metres_per_unit(), kDefault.u_per_patch);
@@ -59,13 +73,7 @@ void BM_DracoEncode(benchmark::State& state) {
   o.position_bits = int(state.range(0));
   o.speed = int(state.range(1));
   o.normal_prediction = state.range(2) ? NormalPrediction::kGeometric : NormalPrediction::kDifference;
-  size_t bytes = 0;
-  for (auto _ : state) {
-    auto e = encode_draco(mesh, o);
-    bytes = e->size();
-    benchmark::DoNotOptimize(e);
-  }
-  state.counters["bytes"] = double(bytes);
+  time_output(state, [&] { return encode_draco(mesh, o); });
 }
 BENCHMARK(BM_DracoEncode)
     ->ArgNames({"pos_bits", "speed", "geometric_normals"})
@@ -76,25 +84,13 @@ void BM_WriteGlbPlain(benchmark::State& state) {
   const Mesh mesh = default_mesh();
   GltfOptions o;
   o.draco = false;
-  size_t bytes = 0;
-  for (auto _ : state) {
-    auto g = write_gltf(mesh, o);
-    bytes = g->size();
-    benchmark::DoNotOptimize(g);
-  }
-  state.counters["bytes"] = double(bytes);
+  time_output(state, [&] { return write_gltf(mesh, o); });
 }
 BENCHMARK(BM_WriteGlbPlain)->Unit(benchmark::kMicrosecond);
 
 void BM_WriteObj(benchmark::State& state) {
   const Mesh mesh = default_mesh();
-  size_t bytes = 0;
-  for (auto _ : state) {
-    std::string s = write_obj(mesh);
-    bytes = s.size();
-    benchmark::DoNotOptimize(s);
-  }
-  state.counters["bytes"] = double(bytes);
+  time_output(state, [&] { return write_obj(mesh); });
 }
 BENCHMARK(BM_WriteObj)->Unit(benchmark::kMicrosecond);
 
@@ -102,14 +98,10 @@ BENCHMARK(BM_WriteObj)->Unit(benchmark::kMicrosecond);
 }  // namespace pdeface
 
 int main(int argc, char** argv) {
-  pdeface::bench::BenchModel chosen = pdeface::bench::take_bench_model(&argc, argv);
-  pdeface::g_model = std::move(chosen.model);
-  const std::string path = chosen.origin;
+  pdeface::g_model = pdeface::bench::start_bench(&argc, argv);
   // A representative request: the first three descriptors at 0.7 (happy-like mixes touch
   // two or three AUs).
   for (int i = 0; i < std::min<int>(3, int(pdeface::g_model.descriptors.size())); ++i) pdeface::g_weights.emplace_back(i, 0.7);
-  std::fprintf(stderr, "model: %s (%s)\n", pdeface::g_model.id.c_str(), path.c_str());
-  benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -30,7 +30,7 @@ import sys
 import threading
 import time
 
-from bench_server import mem, start_server
+from bench_server import mem, read_reply, start_server
 
 AUS = ["AU1", "AU2", "AU4", "AU5", "AU6", "AU7", "AU9", "AU10", "AU12", "AU15", "AU17", "AU20", "AU23", "AU25", "AU26",
        "L12", "R12", "L6", "R6"]
@@ -123,12 +123,7 @@ def exchange(port, data, how, counts, lock):
             except OSError:
                 pass
             s.shutdown(socket.SHUT_WR)
-        got = b""
-        while len(got) < 64 << 20:
-            d = s.recv(1 << 16)
-            if not d:
-                break
-            got += d
+        got = read_reply(s, limit=64 << 20)
         s.close()
         statuses = re.findall(rb"HTTP/1\.1 (\d{3}) ", got[:200]) or [b"none"]
         key = statuses[0].decode()
@@ -168,12 +163,7 @@ def timed_face(port, seq):
     t = time.time()
     s = socket.create_connection(("127.0.0.1", port), timeout=120)
     s.sendall(get("/v1/face?aus=AU12:0.%04d,AU6:0.5" % seq, "Connection: close\r\n"))
-    got = b""
-    while True:
-        d = s.recv(1 << 16)
-        if not d:
-            break
-        got += d
+    got = read_reply(s)
     s.close()
     m = re.match(rb"HTTP/1\.1 (\d{3})", got)
     return time.time() - t, (m.group(1).decode() if m else "none")

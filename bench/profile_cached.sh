@@ -14,22 +14,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # shellcheck source=bench/server_lib.sh
 source bench/server_lib.sh
-build=${1:-build}
-server_bin=$build/server/pdeface-server
+server_bin=${1:-build}/server/pdeface-server
 duration=${DURATION:-6}
 conns=${CONNECTIONS:-16}
 wrk_threads=${WRK_THREADS:-2}
-for t in wrk strace perf curl python3; do
-  command -v "$t" > /dev/null || { echo "profile_cached: $t is missing (scripts/packages.d/bench.txt)"; exit 2; }
-done
-[ -x "$server_bin" ] || { echo "profile_cached: build $server_bin first"; exit 2; }
-
-work=$(mktemp -d /tmp/pdeface-prof.XXXXXX)
-server_pid=
-cleanup() { [ -z "$server_pid" ] || { kill -TERM "$server_pid" 2> /dev/null; wait "$server_pid" 2> /dev/null; } || true; }
-trap cleanup EXIT
-
-echo "== machine: $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg); binary $server_bin"
+profile_setup profile_cached "$server_bin" /tmp/pdeface-prof wrk strace perf curl python3
 # shellcheck disable=SC2086
 "$server_bin" --bind 127.0.0.1 --port 0 ${SERVER_ARGS:-} > "$work/access.log" 2> "$work/server.log" &
 server_pid=$!

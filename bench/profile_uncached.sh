@@ -16,21 +16,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # shellcheck source=bench/server_lib.sh
 source bench/server_lib.sh
-build=${1:-build}
-server_bin=$build/server/pdeface-server
+server_bin=${1:-build}/server/pdeface-server
 requests=${REQUESTS:-150}
 query=${QUERY:-}
-for t in perf curl python3; do
-  command -v "$t" > /dev/null || { echo "profile_uncached: $t is missing (scripts/packages.d/bench.txt)"; exit 2; }
-done
-[ -x "$server_bin" ] || { echo "profile_uncached: build $server_bin first"; exit 2; }
-
-work=$(mktemp -d /tmp/pdeface-uprof.XXXXXX)
-server_pid=
-cleanup() { [ -z "$server_pid" ] || { kill -TERM "$server_pid" 2> /dev/null; wait "$server_pid" 2> /dev/null; } || true; }
-trap cleanup EXIT
-
-echo "== machine: $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg); binary $server_bin; commit $(git rev-parse --short HEAD 2> /dev/null || echo '?')"
+profile_setup profile_uncached "$server_bin" /tmp/pdeface-uprof perf curl python3
 # shellcheck disable=SC2086
 env ${SERVER_ENV:-} "$server_bin" --bind 127.0.0.1 --port 0 --web-root '' ${SERVER_ARGS:-} > /dev/null 2> "$work/server.log" &
 server_pid=$!

@@ -12,20 +12,14 @@ import argparse
 import socket
 import time
 
-from bench_server import mem, start_server
+from bench_server import mem, read_reply, start_server
 
 
 def exchange(port, data):
     s = socket.create_connection(("127.0.0.1", port), timeout=120)
     s.sendall(data)
     s.shutdown(socket.SHUT_WR)
-    got = b""
-    while True:
-        d = s.recv(1 << 20)
-        if not d:
-            break
-        got += d
-    return got
+    return read_reply(s, chunk=1 << 20)
 
 
 def main():

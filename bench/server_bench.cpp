@@ -141,12 +141,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
 }  // namespace pdeface
 
 int main(int argc, char** argv) {
-  pdeface::bench::BenchModel chosen = pdeface::bench::take_bench_model(&argc, argv);
-  pdeface::g_model = std::move(chosen.model);
-  const std::string path = chosen.origin;
-  std::fprintf(stderr, "model: %s (%s), request aus=%s, default resolution and Draco options\n", pdeface::g_model.id.c_str(),
-               path.c_str(), pdeface::kAus);
-  benchmark::Initialize(&argc, argv);
+  pdeface::g_model = pdeface::bench::start_bench(
+      &argc, argv, std::string(", request aus=") + pdeface::kAus + ", default resolution and Draco options");
   pdeface::RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();

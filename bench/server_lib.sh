@@ -36,3 +36,20 @@ listen_port() {
   echo "listen_port: no free port below $low" >&2
   return 1
 }
+
+# profile_setup NAME SERVER_BIN WORK_PREFIX TOOL...: what the profiling scripts do before they
+# start a server: fails (exit 2) naming the first TOOL not installed or a SERVER_BIN not built,
+# makes the scratch directory $work (mktemp WORK_PREFIX.XXXXXX), and stops $server_pid, once
+# the caller has set it, when the script exits. Then prints the machine line.
+profile_setup() {
+  local name=$1 bin=$2 prefix=$3 t
+  shift 3
+  for t in "$@"; do
+    command -v "$t" > /dev/null || { echo "$name: $t is missing (scripts/packages.d/bench.txt)"; exit 2; }
+  done
+  [ -x "$bin" ] || { echo "$name: build $bin first"; exit 2; }
+  work=$(mktemp -d "$prefix.XXXXXX")
+  server_pid=
+  trap '[ -z "$server_pid" ] || { kill -TERM "$server_pid" 2> /dev/null; wait "$server_pid" 2> /dev/null; } || true' EXIT
+  echo "== machine: $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg); binary $bin; commit $(git rev-parse --short HEAD 2> /dev/null || echo '?')"
+}

@@ -76,6 +76,18 @@ void check_solves(const FaceModel& m) {
   }
 }
 
+// A model a loader accepted: valid, the same model after `save` then `load`, and it solves.
+template <typename Save, typename Load>
+void check_round_trip(const FaceModel& m, Save save, Load load) {
+  PDEFACE_FUZZ_CHECK(validate_model(m).is_ok());
+  auto saved = save(m);
+  PDEFACE_FUZZ_CHECK(saved.has_value());
+  auto again = load(*saved);
+  PDEFACE_FUZZ_CHECK(again.has_value());
+  PDEFACE_FUZZ_CHECK(same_model(m, *again));
+  check_solves(m);
+}
+
 }  // namespace
 
 int model_pdef(const uint8_t* data, size_t size) {
@@ -96,13 +108,8 @@ int model_pdef(const uint8_t* data, size_t size) {
     PDEFACE_FUZZ_CHECK(!m.status().message().empty());
     return 0;
   }
-  PDEFACE_FUZZ_CHECK(validate_model(*m).is_ok());
-  auto saved = save_pdef(*m, {CoefficientEncoding::kFloat64, /*deflate=*/false});
-  PDEFACE_FUZZ_CHECK(saved.has_value());
-  auto again = load_pdef(*saved);
-  PDEFACE_FUZZ_CHECK(again.has_value());
-  PDEFACE_FUZZ_CHECK(same_model(*m, *again));
-  check_solves(*m);
+  check_round_trip(*m, [](const FaceModel& x) { return save_pdef(x, {CoefficientEncoding::kFloat64, /*deflate=*/false}); },
+                   [](const std::string& s) { return load_pdef(s); });
   return 0;
 }
 
@@ -113,13 +120,8 @@ int model_json(const uint8_t* data, size_t size) {
     PDEFACE_FUZZ_CHECK(!m.status().message().empty());
     return 0;
   }
-  PDEFACE_FUZZ_CHECK(validate_model(*m).is_ok());
-  auto saved = save_model_json(*m);
-  PDEFACE_FUZZ_CHECK(saved.has_value());
-  auto again = load_model_json(*saved);
-  PDEFACE_FUZZ_CHECK(again.has_value());
-  PDEFACE_FUZZ_CHECK(same_model(*m, *again));
-  check_solves(*m);
+  check_round_trip(*m, [](const FaceModel& x) { return save_model_json(x); },
+                   [](const std::string& s) { return load_model_json(s); });
   return 0;
 }
 

@@ -105,28 +105,26 @@ def memory_bound():
     raise RuntimeError("the server logged no memory bound")
 
 
-def rig_build_mib():
-    """Resident growth of one default /v1/rig on a fresh server (bench/request_peaks.py)."""
+def request_growth_mib(target):
+    """Resident growth of one request for TARGET on a fresh server (bench/request_peaks.py)."""
     out = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "request_peaks.py"), "--server", server_binary(),
-                          "/v1/rig"], check=True, capture_output=True, text=True).stdout
+                          target], check=True, capture_output=True, text=True).stdout
     return float(re.search(r"growth +([0-9.]+) MiB", out).group(1))
 
 
-def avatar_rig_build_mib():
-    """Resident growth of one default /v1/rig?part=avatar on a fresh server (bench/request_peaks.py)."""
-    out = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "request_peaks.py"), "--server", server_binary(),
-                          "/v1/rig?part=avatar"], check=True, capture_output=True, text=True).stdout
-    return float(re.search(r"growth +([0-9.]+) MiB", out).group(1))
+def cli_output_bytes(command, name, *args):
+    """Bytes of `pdeface COMMAND --model models/ict-hifi.pdef ARGS --out NAME`."""
+    cli = os.environ.get("PDEFACE", os.path.join(ROOT, "build", "cli", "pdeface"))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, name)
+        subprocess.run([cli, command, "--model", os.path.join(ROOT, "models", "ict-hifi.pdef"), *args, "--out", out],
+                       check=True, capture_output=True)
+        return os.path.getsize(out)
 
 
 def rig_bytes(*args):
     """Bytes of `pdeface rig --model models/ict-hifi.pdef ARGS` (every target, the default grid)."""
-    cli = os.environ.get("PDEFACE", os.path.join(ROOT, "build", "cli", "pdeface"))
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "rig.glb")
-        subprocess.run([cli, "rig", "--model", os.path.join(ROOT, "models", "ict-hifi.pdef"), *args, "--out", out],
-                       check=True, capture_output=True)
-        return os.path.getsize(out)
+    return cli_output_bytes("rig", "rig.glb", *args)
 
 
 def corpus(target):
@@ -156,12 +154,7 @@ def avatar_file(name):
 
 def synth_bytes(*args):
     """Bytes of `pdeface synth --model models/ict-hifi.pdef ARGS` (the CLI writes what the server sends)."""
-    cli = os.environ.get("PDEFACE", os.path.join(ROOT, "build", "cli", "pdeface"))
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "out.glb")
-        subprocess.run([cli, "synth", "--model", os.path.join(ROOT, "models", "ict-hifi.pdef"), *args, "--out", out],
-                       check=True, capture_output=True)
-        return os.path.getsize(out)
+    return cli_output_bytes("synth", "out.glb", *args)
 
 
 # NAME -> (what it measures, the regex of its quoted form, measure -> [(value, kind)], format).
@@ -184,7 +177,7 @@ FIGURES = {
     "memory-bound": ("the server's logged memory bound for its defaults", r"[0-9.]+ MiB \([0-9.]+ MB\)",
                      lambda: [(x, "size") for x in memory_bound()], lambda v: "%.1f MiB (%.1f MB)" % (v[0], v[1])),
     "rig-build-mib": ("a default /v1/rig's resident growth (bench/request_peaks.py)", r"[0-9.]+ MiB",
-                      lambda: [(rig_build_mib(), "size")], lambda v: "%.1f MiB" % v[0]),
+                      lambda: [(request_growth_mib("/v1/rig"), "size")], lambda v: "%.1f MiB" % v[0]),
     "face-rig:ict-hifi": ("ict-hifi's rig of every target, plain glb (pdeface rig)", r"[0-9.]+ MB",
                           lambda: [(rig_bytes() / 1e6, "size")], lambda v: mb(v[0] * 1e6)),
     "avatar-rig:ict-hifi": ("ict-hifi's avatar rig of every target, plain glb (pdeface rig --part avatar)", r"[0-9.]+ MB",
@@ -196,7 +189,7 @@ FIGURES = {
                                lambda: [(rig_bytes("--part", "avatar", "--no-normals") / 1e6, "size")],
                                lambda v: mb(v[0] * 1e6)),
     "avatar-rig-build-mib": ("a default /v1/rig?part=avatar's resident growth (bench/request_peaks.py)", r"[0-9.]+ MiB",
-                             lambda: [(avatar_rig_build_mib(), "size")], lambda v: "%.1f MiB" % v[0]),
+                             lambda: [(request_growth_mib("/v1/rig?part=avatar"), "size")], lambda v: "%.1f MiB" % v[0]),
     "node-modules-mb": ("the root node_modules after npm ci", r"[0-9]+ MB",
                         lambda: [(tree_bytes(os.path.join(ROOT, "node_modules")) / 1e6, "size")],
                         lambda v: "%d MB" % round(v[0])),

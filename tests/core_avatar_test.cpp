@@ -25,10 +25,7 @@ const std::string kModel = std::string(PDEFACE_MODELS_DIR) + "/ict-hifi.pdef";
 
 using Loaded = test::ModelWithAvatar;
 
-const Loaded& bundled() {
-  static const Loaded l = test::load_model_with_avatar(kModel);
-  return l;
-}
+const Loaded& bundled() { return test::bundled_model_with_avatar(kModel); }
 
 std::vector<AvatarMeshPart> assemble(const Loaded& l, const FaceRequest& req, const Resolution& res = {}) {
   return test::assemble_for(l, req, res);
@@ -301,10 +298,7 @@ TEST(Avatar, JawOpenMovesTheLowerTeethAndTheAvatarEncodes) {
   const std::vector<AvatarMeshPart> rest = assemble(l, {}), moved = assemble(l, open);
   ASSERT_EQ(rest.size(), moved.size());
   for (size_t p = 0; p < rest.size(); ++p) {
-    double largest = 0;
-    for (size_t i = 0; i < rest[p].mesh.positions.size(); ++i) {
-      largest = std::max(largest, double(std::abs(rest[p].mesh.positions[i] - moved[p].mesh.positions[i])));
-    }
+    const double largest = test::largest_move(rest[p], moved[p]);
     if (rest[p].name == "teeth" || rest[p].name == "gums_tongue") {
       EXPECT_GT(largest, 0.005) << rest[p].name;
     }

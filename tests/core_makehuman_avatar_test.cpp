@@ -138,10 +138,7 @@ TEST(MakeHumanAvatar, JawDropMovesTheTeethAndTongueNotTheEyes) {
   ASSERT_EQ(rest.size(), moved.size());
   size_t checked = 0;
   for (size_t p = 0; p < rest.size(); ++p) {
-    double largest = 0;
-    for (size_t i = 0; i < rest[p].mesh.positions.size(); ++i) {
-      largest = std::max(largest, double(std::abs(rest[p].mesh.positions[i] - moved[p].mesh.positions[i])));
-    }
+    const double largest = test::largest_move(rest[p], moved[p]);
     if (rest[p].name == "teeth" || rest[p].name == "gums_tongue") {
       EXPECT_GT(largest, 0.005) << rest[p].name;
       ++checked;

@@ -24,10 +24,7 @@ const std::string kModel = std::string(PDEFACE_TEST_MODELS_DIR) + "/ict-hifi.pde
 
 using Loaded = test::ModelWithAvatar;
 
-const Loaded& bundled() {
-  static const Loaded l = test::load_model_with_avatar(kModel);
-  return l;
-}
+const Loaded& bundled() { return test::bundled_model_with_avatar(kModel); }
 
 // A profile at a coarse grid (the avatar's parts are the same at every grid), read back.
 test::GltfFile written(AvatarProfile profile, const AvatarProfilePlan** plan_out = nullptr) {

@@ -32,10 +32,7 @@ const std::string kModel = std::string(PDEFACE_TEST_MODELS_DIR) + "/ict-hifi.pde
 
 using Loaded = test::ModelWithAvatar;
 
-const Loaded& bundled() {
-  static const Loaded l = test::load_model_with_avatar(kModel);
-  return l;
-}
+const Loaded& bundled() { return test::bundled_model_with_avatar(kModel); }
 
 // One mesh of a rig read back: base positions, targets' position deltas, their names.
 struct RigMesh {

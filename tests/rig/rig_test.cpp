@@ -28,6 +28,13 @@ const FaceModel& head() {
   return m;
 }
 
+// The head's rig of every target, FACS names, normals, at a coarse 5 x 31 grid: what the
+// writer tests encode every way.
+Expected<Rig> small_head_rig() {
+  const FaceModel& m = head();
+  return build_rig(m, {5, 31}, *plan_rig(m, {}, TargetNaming::kFacs), true);
+}
+
 std::vector<std::string> names_of(const RigPlan& p) {
   std::vector<std::string> out;
   for (const auto& t : p.targets) out.push_back(t.name);
@@ -249,8 +256,7 @@ TEST(Rig, ReadBackRigEqualsDirectSolveAtAnyWeights) {
 }
 
 TEST(Rig, MeshoptDecodesEveryViewToThePlainBytes) {
-  const FaceModel& m = head();
-  auto rig = build_rig(m, {5, 31}, *plan_rig(m, {}, TargetNaming::kFacs), true);
+  auto rig = small_head_rig();
   ASSERT_TRUE(rig.has_value());
   RigWriteOptions plain, packed;
   packed.meshopt = true;
@@ -290,8 +296,7 @@ TEST(Rig, MeshoptDecodesEveryViewToThePlainBytes) {
 // (0.01 mm) each, normals within 8-bit octahedral steps, normal deltas within half an 8-bit
 // step, texture coordinates within half a 12-bit step, the same triangles.
 TEST(Rig, QuantizedMeshoptStaysWithinTheStatedErrorOfThePlainRig) {
-  const FaceModel& m = head();
-  auto rig = build_rig(m, {5, 31}, *plan_rig(m, {}, TargetNaming::kFacs), true);
+  auto rig = small_head_rig();
   ASSERT_TRUE(rig.has_value());
   RigWriteOptions plain, packed;
   packed.meshopt = true;

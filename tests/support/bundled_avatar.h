@@ -2,6 +2,9 @@
 // assembled for a request: the fixture the avatar, avatar-rig and profile tests share.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -35,6 +38,23 @@ inline ModelWithAvatar load_model_with_avatar(const std::string& pdef) {
   EXPECT_TRUE(a.has_value()) << a.status().to_string();
   if (a) x.avatar = *a;
   return x;
+}
+
+// load_model_with_avatar(pdef), once per test program and path.
+inline const ModelWithAvatar& bundled_model_with_avatar(const std::string& pdef) {
+  static std::map<std::string, ModelWithAvatar> loaded;
+  auto it = loaded.find(pdef);
+  if (it == loaded.end()) it = loaded.emplace(pdef, load_model_with_avatar(pdef)).first;
+  return it->second;
+}
+
+// The largest change of any position coordinate (m) between two poses of one part.
+inline double largest_move(const AvatarMeshPart& a, const AvatarMeshPart& b) {
+  double largest = 0;
+  for (size_t i = 0; i < a.mesh.positions.size(); ++i) {
+    largest = std::max(largest, double(std::abs(a.mesh.positions[i] - b.mesh.positions[i])));
+  }
+  return largest;
 }
 
 // The avatar's parts for `req`, the face solved at `res`.

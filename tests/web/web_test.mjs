@@ -64,6 +64,31 @@ function pixelDiff(a, b) {
   return n;
 }
 
+// Installed in every page before its own scripts (page.addInitScript): pdefaceCanvasCopy()
+// copies the view canvas's last frame (the renderer keeps its drawing buffer) into a 2D canvas
+// and returns its size, all() (the RGBA bytes) and at(ndc) (the canvas pixel of a point in
+// normalized device coordinates, clamped to the canvas, and its colour).
+function canvasHelpers() {
+  window.pdefaceCanvasCopy = () => {
+    const c = document.getElementById('view');
+    const t = document.createElement('canvas');
+    t.width = c.width;
+    t.height = c.height;
+    const g = t.getContext('2d');
+    g.drawImage(c, 0, 0);
+    return {
+      width: t.width,
+      height: t.height,
+      all: () => Array.from(g.getImageData(0, 0, t.width, t.height).data),
+      at: (ndc) => {
+        const x = Math.round((ndc.x + 1) / 2 * t.width), y = Math.round((1 - ndc.y) / 2 * t.height);
+        const d = g.getImageData(Math.min(t.width - 1, Math.max(0, x)), Math.min(t.height - 1, Math.max(0, y)), 1, 1).data;
+        return { x, y, rgb: [d[0], d[1], d[2]] };
+      },
+    };
+  };
+}
+
 // The face's openings as the page draws them: the mesh's boundary loops other than its outer
 // rim (the longest), each with its centroid projected to canvas pixels and the colour read
 // back there. An opening shows the dark background through it; skin is lit.
@@ -105,37 +130,21 @@ async function openingPixels(page) {
       loops.push(loop);
     }
     loops.sort((a, b) => b.length - a.length);
-    const c = document.getElementById('view');
-    const t = document.createElement('canvas');
-    t.width = c.width;
-    t.height = c.height;
-    const g = t.getContext('2d');
-    g.drawImage(c, 0, 0);
+    const frame = window.pdefaceCanvasCopy();
     mesh.updateMatrixWorld();
     return loops.slice(1).map((loop) => {
       const p = viewer.camera.position.clone().set(0, 0, 0);
       for (const v of loop) p.x += pos.getX(v) / loop.length, p.y += pos.getY(v) / loop.length, p.z += pos.getZ(v) / loop.length;
       const world = p.clone().applyMatrix4(mesh.matrixWorld);
-      const ndc = world.clone().project(viewer.camera);
-      const x = Math.round((ndc.x + 1) / 2 * t.width), y = Math.round((1 - ndc.y) / 2 * t.height);
-      const d = g.getImageData(Math.min(t.width - 1, Math.max(0, x)), Math.min(t.height - 1, Math.max(0, y)), 1, 1).data;
-      return { vertices: loop.length, x, y, centre: [p.x, p.y, p.z], rgb: [d[0], d[1], d[2]] };
+      const { x, y, rgb } = frame.at(world.clone().project(viewer.camera));
+      return { vertices: loop.length, x, y, centre: [p.x, p.y, p.z], rgb };
     });
   });
 }
 
 // The canvas's pixels (the renderer keeps its drawing buffer, so this reads the last frame).
 async function capture(page) {
-  const data = await page.evaluate(() => {
-    const c = document.getElementById('view');
-    const t = document.createElement('canvas');
-    t.width = c.width;
-    t.height = c.height;
-    const g = t.getContext('2d');
-    g.drawImage(c, 0, 0);
-    return Array.from(g.getImageData(0, 0, t.width, t.height).data);
-  });
-  return data;
+  return page.evaluate(() => window.pdefaceCanvasCopy().all());
 }
 
 async function shot(page, name, opts = {}) {
@@ -176,19 +185,9 @@ async function sidePixels(page, points, file) {
     const saved = [v.camera.position.clone(), v.controls.target.clone()];
     v.orbit(-Math.PI / 2);
     v.render();
-    const c = document.getElementById('view');
-    const t = document.createElement('canvas');
-    t.width = c.width;
-    t.height = c.height;
-    const g = t.getContext('2d');
-    g.drawImage(c, 0, 0);
+    const frame = window.pdefaceCanvasCopy();
     window.pdefaceSaved = saved;
-    return points.map((p) => {
-      const ndc = v.camera.position.clone().set(p[0], p[1], p[2]).project(v.camera);
-      const x = Math.round((ndc.x + 1) / 2 * t.width), y = Math.round((1 - ndc.y) / 2 * t.height);
-      const d = g.getImageData(Math.min(t.width - 1, Math.max(0, x)), Math.min(t.height - 1, Math.max(0, y)), 1, 1).data;
-      return [d[0], d[1], d[2]];
-    });
+    return points.map((p) => frame.at(v.camera.position.clone().set(p[0], p[1], p[2]).project(v.camera)).rgb);
   }, points);
   if (file) await shot(page, file);
   await page.evaluate(() => {
@@ -328,6 +327,7 @@ async function main() {
   try {
     // ---- 1280 x 720 -------------------------------------------------------------------
     const page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
+    await page.addInitScript(canvasHelpers);
     watch(page, 'wide');
     const synthRequests = [];
     page.on('request', (r) => {
@@ -671,6 +671,7 @@ async function main() {
 
     // ---- 375 x 667 (a phone) -------------------------------------------------------------
     const phone = await browser.newPage({ viewport: { width: 375, height: 667 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+    await phone.addInitScript(canvasHelpers);
     watch(phone, 'phone');
     await phone.goto(base + '/');
     await waitMesh(phone, 0);

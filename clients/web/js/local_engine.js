@@ -78,6 +78,34 @@ export class Engine {
 
 // One part of an assembled avatar: views into the module's memory, valid until the next
 // assembleAvatar (copy what you keep).
+// Writes a solved mesh (`mesh`: vertexCount, positions, normals, indices, and uvs when
+// `withUvs`) into a THREE.BufferGeometry: positions and normals in place when `inPlace` (the
+// geometry holds this mesh's topology: one upload each), new attributes and index otherwise,
+// tagged with geometry.userData[tag] = version. `THREE` is the three.js module (passed in so
+// this file needs no import map entry for it).
+function writeMeshGeometry(geometry, THREE, mesh, inPlace, withUvs, tag, version) {
+  if (inPlace) {
+    const pos = geometry.getAttribute('position');
+    pos.array.set(mesh.positions);
+    pos.needsUpdate = true;
+    const nrm = geometry.getAttribute('normal');
+    nrm.array.set(mesh.normals);
+    nrm.needsUpdate = true;
+  } else {
+    geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(mesh.positions), 3));
+    geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(mesh.normals), 3));
+    if (withUvs) {
+      const uvs = mesh.uvs;
+      if (uvs.length === 2 * mesh.vertexCount) geometry.setAttribute('uv', new THREE.BufferAttribute(new Float32Array(uvs), 2));
+    }
+    geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(mesh.indices), 1));
+    geometry.userData[tag] = version;
+  }
+  geometry.computeBoundingSphere();
+  geometry.computeBoundingBox();
+  return geometry;
+}
+
 export class AvatarPart {
   constructor(face, index, name, material) {
     this.face = face;
@@ -116,23 +144,8 @@ export class AvatarPart {
   // geometry was made from this part at the same assembly version, everything otherwise.
   writeGeometry(geometry, THREE) {
     const pos = geometry.getAttribute('position');
-    if (pos && geometry.userData.pdefaceAvatarVersion === this.face.avatarVersion && pos.count === this.vertexCount) {
-      pos.array.set(this.positions);
-      pos.needsUpdate = true;
-      const nrm = geometry.getAttribute('normal');
-      nrm.array.set(this.normals);
-      nrm.needsUpdate = true;
-    } else {
-      geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(this.positions), 3));
-      geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(this.normals), 3));
-      const uvs = this.uvs;
-      if (uvs.length === 2 * this.vertexCount) geometry.setAttribute('uv', new THREE.BufferAttribute(new Float32Array(uvs), 2));
-      geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(this.indices), 1));
-      geometry.userData.pdefaceAvatarVersion = this.face.avatarVersion;
-    }
-    geometry.computeBoundingSphere();
-    geometry.computeBoundingBox();
-    return geometry;
+    const inPlace = Boolean(pos) && geometry.userData.pdefaceAvatarVersion === this.face.avatarVersion && pos.count === this.vertexCount;
+    return writeMeshGeometry(geometry, THREE, this, inPlace, true, 'pdefaceAvatarVersion', this.face.avatarVersion);
   }
 }
 
@@ -260,26 +273,12 @@ export class LocalFace {
   }
 
   // Writes the last solve into a THREE.BufferGeometry: positions and normals in place when
-  // the vertex count is unchanged (one upload each), new attributes and index otherwise.
-  // `THREE` is the three.js module (passed in so this file needs no import map entry for it).
+  // the vertex count and the index are unchanged, new attributes and index otherwise.
   writeGeometry(geometry, THREE) {
-    const n = this.vertexCount;
     const pos = geometry.getAttribute('position');
-    if (pos && pos.count === n && geometry.index && geometry.userData.pdefaceIndexVersion === this.indexVersion) {
-      pos.array.set(this.positions);
-      pos.needsUpdate = true;
-      const nrm = geometry.getAttribute('normal');
-      nrm.array.set(this.normals);
-      nrm.needsUpdate = true;
-    } else {
-      geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(this.positions), 3));
-      geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(this.normals), 3));
-      geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(this.indices), 1));
-      geometry.userData.pdefaceIndexVersion = this.indexVersion;
-    }
-    geometry.computeBoundingSphere();
-    geometry.computeBoundingBox();
-    return geometry;
+    const inPlace = Boolean(pos) && pos.count === this.vertexCount && Boolean(geometry.index) &&
+      geometry.userData.pdefaceIndexVersion === this.indexVersion;
+    return writeMeshGeometry(geometry, THREE, this, inPlace, false, 'pdefaceIndexVersion', this.indexVersion);
   }
 
   close() {
