@@ -1,4 +1,4 @@
-// The avatar (issue 15) on the bundled ict-hifi model and its companion file: the file
+// The avatar on the bundled ict-hifi model and its companion file: the file
 // round-trips and refuses damaged bytes; the head meets the face without a crack under every
 // expression and every AU at weight 1 (the seam's largest gap, measured); the teeth stay
 // behind the lips at neutral and with the jaw open (AU27 at 1); the lids rest on the eyeballs
@@ -25,10 +25,7 @@ const std::string kModel = std::string(PDEFACE_MODELS_DIR) + "/ict-hifi.pdef";
 
 using Loaded = test::ModelWithAvatar;
 
-const Loaded& bundled() {
-  static const Loaded l = test::load_model_with_avatar(kModel);
-  return l;
-}
+const Loaded& bundled() { return test::bundled_model_with_avatar(kModel); }
 
 std::vector<AvatarMeshPart> assemble(const Loaded& l, const FaceRequest& req, const Resolution& res = {}) {
   return test::assemble_for(l, req, res);
@@ -301,10 +298,7 @@ TEST(Avatar, JawOpenMovesTheLowerTeethAndTheAvatarEncodes) {
   const std::vector<AvatarMeshPart> rest = assemble(l, {}), moved = assemble(l, open);
   ASSERT_EQ(rest.size(), moved.size());
   for (size_t p = 0; p < rest.size(); ++p) {
-    double largest = 0;
-    for (size_t i = 0; i < rest[p].mesh.positions.size(); ++i) {
-      largest = std::max(largest, double(std::abs(rest[p].mesh.positions[i] - moved[p].mesh.positions[i])));
-    }
+    const double largest = test::largest_move(rest[p], moved[p]);
     if (rest[p].name == "teeth" || rest[p].name == "gums_tongue") {
       EXPECT_GT(largest, 0.005) << rest[p].name;
     }

@@ -32,10 +32,7 @@ const std::string kModel = std::string(PDEFACE_TEST_MODELS_DIR) + "/ict-hifi.pde
 
 using Loaded = test::ModelWithAvatar;
 
-const Loaded& bundled() {
-  static const Loaded l = test::load_model_with_avatar(kModel);
-  return l;
-}
+const Loaded& bundled() { return test::bundled_model_with_avatar(kModel); }
 
 // One mesh of a rig read back: base positions, targets' position deltas, their names.
 struct RigMesh {
@@ -367,7 +364,7 @@ TEST(Gaze, EachAuTurnsTheIrisesItsWayAndTheEyeballStaysRigid) {
       ASSERT_LT(nearest, 0.025) << c.au << ": a face vertex far from the eyes moved";
     }
   }
-  // A face-only request naming AU61 is refused as before (no such descriptor).
+  // A face-only request naming AU61 is refused (no such descriptor).
   FaceRequest face_only;
   face_only.aus = {{"AU61", 0.5}};
   EXPECT_FALSE(resolve_face(l.model, face_only).has_value());
