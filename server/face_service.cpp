@@ -107,7 +107,7 @@ Expected<PreparedRequest> FaceService::prepare(const SynthesisRequest& req) cons
   PDEFACE_ASSIGN_OR_RETURN(p.model, registry_.find(req.model));
   const FaceModel& model = p.model->model;
   if (req.part == MeshPart::kAvatar && p.model->avatar) {
-    // Gaze turns the avatar's eyes; a face-only request naming AU61 is refused as before.
+    // Gaze turns the avatar's eyes; a face-only request naming AU61 is refused (not a descriptor).
     PDEFACE_ASSIGN_OR_RETURN(const FaceRequest rest, take_gaze(req.face, &p.gaze));
     PDEFACE_ASSIGN_OR_RETURN(p.resolved, resolve_face(model, rest));
   } else {

@@ -1,4 +1,4 @@
-// An avatar: the PDE face joined to the rest of a head (issue 15). The non-PDE parts of the
+// An avatar: the PDE face joined to the rest of a head. The non-PDE parts of the
 // scan (head and neck with the scan's face outside the PDE sheet, mouth socket, gums and
 // tongue, teeth, eyeballs, eye sockets) come from the model's companion file
 // (core/formats/avatar_io.h, proto/avatar-format.md) with, per descriptor of the model, the sparse

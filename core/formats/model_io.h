@@ -16,7 +16,7 @@
 namespace pdeface {
 
 // Files with split curves (eye and mouth openings) are version 2; models without are still
-// written as version 1, byte for byte as before. A model with a name table of its own
+// written as version 1, the lowest version that holds them. A model with a name table of its own
 // (FaceModel::arkit_names) is version 3: version 2's layout plus the table after the last
 // descriptor. Loaders read all three.
 inline constexpr uint16_t kPdefVersion = 2;

@@ -1,7 +1,7 @@
 // Gaze, FACS AU61-AU64 (eyes turn left, right, up, down), as a rotation of each eye's parts
 // (eyeball and iris) about the eye's centre (AvatarModel::eyes). No scan shape of ICT's data
 // moves the eyes and no model has such descriptors, so gaze is an avatar control, not a PDE
-// descriptor: a face-only request naming AU61 is refused as before (AU61 is not in the
+// descriptor: a face-only request naming AU61 is refused (AU61 is not in the
 // model), an avatar request turns the eyes.
 //
 // Frame: the model's, the face looking down +z with y up, +x the subject's left (core/model/arkit.h).

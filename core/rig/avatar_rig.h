@@ -1,4 +1,4 @@
-// Blendshape rigs of the avatar (issue 15): one glb, one node and mesh per part as the avatar's
+// Blendshape rigs of the avatar: one glb, one node and mesh per part as the avatar's
 // glb has them (core/request/face_mesh.h encode_avatar, the same materials), each mesh with the morph
 // targets that move that part and only those (glTF asks the primitives of one mesh to share
 // targets, not the meshes of a scene: three.js's morphTargetDictionary is per mesh, as in Ready
