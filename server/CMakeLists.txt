@@ -7,6 +7,7 @@ add_library(pdeface_server_lib STATIC
   connection_pool.cpp
   content_coding.cpp
   face_service.cpp
+  front_stream.cpp
   http_errors.cpp
   http_front.cpp
   http_server.cpp
@@ -14,6 +15,7 @@ add_library(pdeface_server_lib STATIC
   metrics.cpp
   model_registry.cpp
   model_reload.cpp
+  request_head.cpp
   rig_request.cpp
   rig_routes.cpp
   rig_service.cpp

@@ -1,19 +1,12 @@
-// The connection loop in front of httplib's request parser (issue 13). Debian's cpp-httplib
-// 0.11.4 is a compiled library: its limits (8 KiB request line, no limit on the number or
-// total size of headers, chunked bodies buffered whole, gzip bodies inflated whole, a new
-// read buffer per request so pipelined bytes are lost, a 10 ms polling loop per idle
-// keep-alive connection, select() on every socket) are fixed in the .so. But its per-
-// connection loop, Server::process_and_close_socket, is virtual and Server::process_request
-// is protected, so this server runs its own loop and its own Stream:
-//   - the whole request head is read first, under one deadline (read_timeout for head and
-//     body together, so a trickled request is dropped, not served after 25 s) and within
-//     limits on the request line, each header line, the header count and the head's size;
-//   - the head is checked (framing, Host, Content-Length vs Transfer-Encoding, body on
-//     GET, Content-Encoding, NUL in the path, a Content-Length over the body cap) and a
+// The connection loop in front of httplib's request parser. Debian's cpp-httplib 0.11.4 is a
+// compiled library: its limits (8 KiB request line, no limit on the number or total size of
+// headers, chunked bodies buffered whole, gzip bodies inflated whole, a new read buffer per
+// request so pipelined bytes are lost, a 10 ms polling loop per idle keep-alive connection,
+// select() on every socket) are fixed in the .so. But its per-connection loop,
+// Server::process_and_close_socket, is virtual and Server::process_request is protected, so
+// this server runs its own loop over its own Stream (server/front_stream.h):
+//   - each request head is checked before httplib sees it (server/request_head.h), and a
 //     refusal is answered at once in the JSON error shape with Connection: close;
-//   - a request body is capped at max_body_bytes however it is framed (chunked included);
-//   - one read buffer per connection, so pipelined requests are all answered in order;
-//   - idle keep-alive connections sleep in poll() (no CPU) and wake on stop();
 //   - stop() drains: no new connection or request, every reply in flight is written whole;
 //   - the bytes all connections buffer (heads, bodies, httplib's copy of them) beyond a small
 //     allowance each come from one budget (buffer_budget_bytes): when it is spent a request
@@ -23,72 +16,25 @@
 //     heads and bodies), so a new client is served however many slow ones there are.
 #pragma once
 
-#include <sys/types.h>
-
 #include <atomic>
-#include <chrono>
 #include <cstddef>
 #include <functional>
 #include <list>
 #include <mutex>
 #include <string>
-#include <string_view>
 
+#include "server/front_limits.h"
+#include "server/front_stream.h"
 #include "server/http.h"
+#include "server/request_head.h"
 
 namespace pdeface::server {
-
-struct FrontLimits {
-  size_t max_request_line = 8192;      // longer: 414
-  size_t max_header_line = 8192;       // one header field line; longer: 431
-  size_t max_header_count = 100;       // more: 431
-  size_t max_head_bytes = 32u << 10;   // request line + headers; more: 431
-  size_t max_body_bytes = 64u << 10;   // Content-Length over it: 413 at once; chunked: 413 when passed
-  std::chrono::milliseconds request_timeout{10000};  // whole head + body
-  std::chrono::milliseconds keep_alive_timeout{5000};
-  std::chrono::milliseconds write_timeout{10000};
-  // A reply being written must reach its client at min_send_rate bytes a second or more,
-  // measured over each min_rate_window: a slower reader is dropped (its reply cut, logged as
-  // aborted "slow_reader"), so slow readers cannot hold replies' bytes indefinitely. 0: off.
-  size_t min_send_rate = 16u << 10;
-  std::chrono::milliseconds min_rate_window{10000};
-  size_t keep_alive_max_requests = 1000;
-  // Bytes every connection may buffer without asking the budget (a request of a few KiB).
-  size_t connection_allowance = 2u << 10;
-  // Bytes beyond the allowances, all connections together: heads, bodies and httplib's copy
-  // of them (reserved as twice the head and twice the body: its strings grow by doubling).
-  size_t buffer_budget_bytes = 2u << 20;
-};
-
-// What the head check decided. status 0: accepted (possibly with `head` rewritten).
-struct HeadVerdict {
-  int status = 0;
-  std::string code, message, field;
-  bool chunked = false;         // body framed by Transfer-Encoding: chunked
-  size_t content_length = 0;    // body bytes (when not chunked)
-  bool close = false;           // the client asked to close (or HTTP/1.0 without keep-alive)
-  std::string path;             // the target's path (for the Allow of a 405)
-  std::string allow;            // a 405's Allow header
-};
-
-// Checks a complete request head (request line + headers + the empty line, CRLF or LF line
-// ends) against `limits`. May rewrite `head`: a POST/PUT/PATCH with neither Content-Length
-// nor Transfer-Encoding gets "Content-Length: 0" (RFC 9112 6.3: its body is empty; httplib
-// would read until the client closes); a Range of more than one range is dropped (the whole
-// representation is sent: one reply, never a multiplied one); an absolute-form target
-// ("GET http://host/healthz") becomes its path (RFC 9112 3.2.2); several If-None-Match lines
-// become one list (RFC 9110 5.3); Accept-Encoding becomes the codings the server may apply,
-// in its order of preference ("br, gzip", "gzip", ...: a coding with q=0 is dropped, so
-// httplib's choice by substring is the server's one choice); an HTTP/1.0 keep-alive request
-// says "Connection: Keep-Alive" as httplib expects. TRACE and CONNECT get 405 (the caller
-// adds Allow), a method the server does not know 501. Pure: tested and fuzzed alone.
-HeadVerdict check_request_head(std::string& head, const FrontLimits& limits);
 
 // A refusal the front answered itself (no httplib Request exists): for the access log and metrics.
 using RefusalHook = std::function<void(const std::string& request_line, const std::string& remote_addr, int status,
                                        size_t body_bytes)>;
 
-class FrontServer : public httplib::Server {
+class FrontServer : public httplib::Server, private BufferBudget {
  public:
   FrontServer();
   ~FrontServer() override;
@@ -119,18 +65,13 @@ class FrontServer : public httplib::Server {
   void set_backlog_probe(std::function<size_t()> probe) { backlog_ = std::move(probe); }
   // The Allow header of a path (for the 405 the front answers to TRACE and CONNECT).
   void set_allow_probe(std::function<std::string(const std::string&)> probe) { allow_ = std::move(probe); }
-  size_t buffered_bytes() const { return buffered_.load(); }
-  size_t connection_count() const { return connection_count_.load(std::memory_order_relaxed); }
-  size_t shed_total() const { return shed_total_.load(); }
-
-  // One connection as shed_waiting() sees it (http_front.cpp).
-  struct Connection;
-  bool take_buffer(size_t bytes);
-  void give_buffer(size_t bytes);
 
  private:
+  // The buffer budget of every connection's stream: buffered_ of limits_.buffer_budget_bytes.
+  bool take(size_t bytes) override;
+  void give(size_t bytes) override;
   bool process_and_close_socket(socket_t sock) override;
-  bool serve_connection(int sock, Connection& conn);
+  bool serve_connection(int sock, FrontConnection& conn);
 
   FrontLimits limits_;
   RefusalHook refused_;
@@ -140,9 +81,8 @@ class FrontServer : public httplib::Server {
   std::function<std::string(const std::string&)> allow_;
   std::atomic<size_t> buffered_{0};  // of limits_.buffer_budget_bytes
   std::mutex connections_mutex_;
-  std::list<Connection*> connections_;
+  std::list<FrontConnection*> connections_;
   size_t shedding_ = 0;  // closed by shed_waiting(), their threads not yet done (under the mutex)
-  std::atomic<size_t> shed_total_{0};
   std::atomic<size_t> connection_count_{0};
 };
 

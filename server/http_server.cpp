@@ -122,6 +122,17 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     : options_(std::move(options)), access_log_(std::move(access_log)), log_(std::move(log)),
       compute_(std::max(1, options_.threads)), replies_(options_.work_budget_bytes),
       sends_(replies_, std::min(options_.send_budget_bytes, options_.work_budget_bytes), options_.send_connection_bytes) {
+  configure_connections();
+  log_refusals();
+  mount_web_root();
+  install_pre_routing();
+  install_routes(std::move(extra_routes));
+  install_error_handler();
+  install_post_routing();
+  install_logs();
+}
+
+void HttpServer::configure_connections() {
   // A thread per connection (idle keep-alive ones must not starve new clients), a few kept
   // warm; the CPU-heavy routes are bounded by compute_ instead.
   const size_t max_connections = size_t(std::max(1, options_.max_connections));
@@ -154,6 +165,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
   limits.min_rate_window = std::chrono::seconds(std::max<time_t>(1, options_.min_rate_window_s));
   http_.set_front_limits(limits);
   http_.set_allow_probe([this](const std::string& path) { return allowed_methods(path); });
+}
+
+void HttpServer::log_refusals() {
   // A request the front refused before httplib parsed it: counted and logged like the rest.
   http_.set_refusal_hook([this](const std::string& request_line, const std::string& remote, int status, size_t bytes) {
     metrics_.record("refused", status, 0, bytes);
@@ -170,7 +184,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     res.body.assign(bytes, ' ');  // only its size is logged
     access_log_->info(combined_log_line(req, res, std::chrono::system_clock::now()));
   });
+}
 
+void HttpServer::mount_web_root() {
   if (!options_.web_root.empty()) {
     std::error_code ec;
     if (std::filesystem::is_directory(options_.web_root, ec)) {
@@ -181,7 +197,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       log_->warn("web root {} is not a directory; not serving static files", options_.web_root);
     }
   }
+}
 
+void HttpServer::install_pre_routing() {
   http_.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     t_route = kUnmatched;
     clear_send_body();
@@ -254,7 +272,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     }
     return httplib::Server::HandlerResponse::Unhandled;
   });
+}
 
+void HttpServer::install_routes(std::vector<Route> extra_routes) {
   std::vector<Route> routes = default_routes();
   for (Route& r : extra_routes) routes.push_back(std::move(r));
   for (const Route& route : routes) {
@@ -321,7 +341,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
     res.set_header("Access-Control-Allow-Headers", "Content-Type, If-None-Match");
     res.set_header("Access-Control-Max-Age", "600");
   });
+}
 
+void HttpServer::install_error_handler() {
   // Every 4xx/5xx that no handler gave a body (unknown route, body over the limit, a request
   // httplib could not parse) gets the same JSON shape.
   http_.set_error_handler(httplib::Server::HandlerWithResponse([this](const httplib::Request& req, httplib::Response& res) {
@@ -366,7 +388,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
                     "application/json");
     return httplib::Server::HandlerResponse::Handled;
   }));
+}
 
+void HttpServer::install_post_routing() {
   // After httplib applied ranges and its defaults, before the head is written.
   http_.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     // The reply is encoded (httplib compressed what it compresses): its bytes move from the
@@ -414,7 +438,9 @@ HttpServer::HttpServer(ServerOptions options, std::shared_ptr<spdlog::logger> ac
       res.set_header("Content-Length", std::to_string(res.body.size()));
     }
   });
+}
 
+void HttpServer::install_logs() {
   http_.set_exception_handler([this](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
     std::string what = "unknown exception";
     try {

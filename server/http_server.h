@@ -107,6 +107,25 @@ class HttpServer {
   const SendBudget& send_budget() const { return sends_; }
 
  private:
+  // The constructor's steps, in this order.
+  // Connection threads, httplib's timeouts and the front's limits (FrontLimits, Allow probe).
+  void configure_connections();
+  // The front's own refusals, counted and logged like the rest.
+  void log_refusals();
+  // The static web root, when options.web_root is a directory.
+  void mount_web_root();
+  // Before any route: long paths, NUL, the Content-Type of JSON posts, static files (their
+  // symlinks, validators and reply budget) and CORS.
+  void install_pre_routing();
+  // The route table (default_routes(), then `extra_routes`) and the CORS preflight.
+  void install_routes(std::vector<Route> extra_routes);
+  // The JSON error shape of every 4xx/5xx without a body (and the front's 408/413/503).
+  void install_error_handler();
+  // After the route: the send budget, Vary, and the 304 and 416 heads.
+  void install_post_routing();
+  // The exception handler (500, logged), and each request's metrics and access log line.
+  void install_logs();
+
   RouteContext context() const;
   // True when `path` is one of the routes' (any method).
   bool is_api_path(const std::string& path) const;

@@ -106,57 +106,42 @@ struct Args {
   int min_send_kib = int(ServerOptions{}.min_send_rate >> 10);
 };
 
+// An option with its default shown in --help and its value checked against [lo, hi].
+template <typename T>
+CLI::Option* add_ranged(CLI::App& app, const std::string& name, T& value, const std::string& help, int lo, int hi) {
+  return app.add_option(name, value, help)->capture_default_str()->check(CLI::Range(lo, hi));
+}
+
 // Parses argv into `a`; a value when main must exit now with it (help, a bad option).
 std::optional<int> parse_args(int argc, char** argv, Args& a) {
   CLI::App app{"pdeface-server: facial expressions as glTF/OBJ over HTTP (API v1, proto/openapi.yaml)"};
   ServerOptions& options = a.options;
   app.add_option("--bind", options.bind, "Address to listen on")->capture_default_str();
-  app.add_option("--port", options.port, "TCP port (0: any free port, printed at start-up)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 65535));
+  add_ranged(app, "--port", options.port, "TCP port (0: any free port, printed at start-up)", 0, 65535);
   app.add_option("--model", a.model_files, "Model file (.pdef or JSON), repeatable; the first is the default. "
                                            "Default: the bundled models/ict-hifi.pdef and models/ict-thesis.pdef, "
                                            "or the synthetic analytic head when they are absent");
-  app.add_option("--threads", options.threads, "Mesh replies computed at once (more wait, then get 503)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 256));
-  app.add_option("--max-connections", options.max_connections,
-                 "Connections served at once, idle keep-alive ones included (a thread each)")
-      ->capture_default_str()
-      ->check(CLI::Range(16, 16384));
+  add_ranged(app, "--threads", options.threads, "Mesh replies computed at once (more wait, then get 503)", 1, 256);
+  add_ranged(app, "--max-connections", options.max_connections,
+             "Connections served at once, idle keep-alive ones included (a thread each)", 16, 16384);
   app.add_option("--admin-token", a.admin_token,
                  "Bearer token that enables POST /admin/reload (prefer the environment variable: "
                  "arguments show in ps); without one, admin routes do not exist")
       ->envname("PDEFACE_ADMIN_TOKEN");
-  app.add_option("--cache-mb", a.cache_mb, "Reply cache budget in MiB (0 disables)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 65536));
-  app.add_option("--work-mb", a.work_mb,
-                 "Work budget in MiB: builds and replies in flight (a request needing more is refused, 400)")
-      ->capture_default_str()
-      ->check(CLI::Range(4, 65536));
-  app.add_option("--buffer-mb", a.buffer_mb, "Request heads and bodies buffered by all connections, MiB (more: 503)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 65536));
-  app.add_option("--send-mb", a.send_mb,
-                 "Part of the work budget, MiB, that encoded replies being written to clients may hold (a body shared by several counts once)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 65536));
-  app.add_option("--send-connection-mb", a.send_connection_mb,
-                 "Most of the send budget one connection's reply may hold, MiB (a larger reply: 503)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 65536));
-  app.add_option("--min-send-kib", a.min_send_kib,
-                 "Minimum rate a reply must reach its client at, KiB/s over each --min-rate-window-s (slower: dropped; 0: off)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 1 << 20));
-  app.add_option("--min-rate-window-s", options.min_rate_window_s, "Window of the minimum send rate, seconds")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 3600));
-  app.add_option("--write-timeout-s", options.write_timeout_s,
-                 "A reply that makes no progress to its client for this long is dropped, seconds")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 3600));
+  add_ranged(app, "--cache-mb", a.cache_mb, "Reply cache budget in MiB (0 disables)", 0, 65536);
+  add_ranged(app, "--work-mb", a.work_mb,
+             "Work budget in MiB: builds and replies in flight (a request needing more is refused, 400)", 4, 65536);
+  add_ranged(app, "--buffer-mb", a.buffer_mb, "Request heads and bodies buffered by all connections, MiB (more: 503)", 1, 65536);
+  add_ranged(app, "--send-mb", a.send_mb,
+             "Part of the work budget, MiB, that encoded replies being written to clients may hold (a body shared by several counts once)", 1, 65536);
+  add_ranged(app, "--send-connection-mb", a.send_connection_mb,
+             "Most of the send budget one connection's reply may hold, MiB (a larger reply: 503)", 1, 65536);
+  add_ranged(app, "--min-send-kib", a.min_send_kib,
+             "Minimum rate a reply must reach its client at, KiB/s over each --min-rate-window-s (slower: dropped; 0: off)",
+             0, 1 << 20);
+  add_ranged(app, "--min-rate-window-s", options.min_rate_window_s, "Window of the minimum send rate, seconds", 1, 3600);
+  add_ranged(app, "--write-timeout-s", options.write_timeout_s,
+             "A reply that makes no progress to its client for this long is dropped, seconds", 1, 3600);
   app.add_option("--cors-origin", options.cors_origins, "Origin allowed to call the API from a browser, repeatable ('*': any)");
   app.add_option("--web-root", a.web_root, "Directory served at / (default: clients/web of the source tree, if it exists; '' for none)");
   try {
@@ -242,7 +227,7 @@ void log_service(const Args& a, const FaceService& service, spdlog::logger& log)
              m.get() == &service.registry().default_model() ? " [default]" : "", m->origin);
   }
   const ServerOptions& o = a.options;
-  // Avatars (issue 15) are held with their models (their arrays, in bytes; /v1/storage's
+  // Avatars are held with their models (their arrays, in bytes; /v1/storage's
   // avatar encodings are made at start-up, before any request, and kept).
   size_t avatar_bytes = 0;
   for (const auto& m : service.registry().models()) avatar_bytes += m->avatar ? m->avatar->held_bytes() : 0;

@@ -1,18 +1,28 @@
 include(GoogleTest)
 
-add_executable(pdeface_core_tests
-  core_avatar_test.cpp
-  core_makehuman_avatar_test.cpp
-  core_fourier_curve_test.cpp
-  core_model_io_test.cpp
-  core_pde_patch_test.cpp
-  core_tessellate_test.cpp
-  core_writers_test.cpp
-)
-target_compile_options(pdeface_core_tests PRIVATE ${PDEFACE_WARNINGS})
-target_link_libraries(pdeface_core_tests PRIVATE pdeface_core GTest::gtest_main)
-target_compile_definitions(pdeface_core_tests PRIVATE PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
-gtest_discover_tests(pdeface_core_tests DISCOVERY_TIMEOUT 60)
+# pdeface_gtest(NAME SOURCES ... LIBRARIES ... [DEFINITIONS ...] [PROPERTIES ...]): a gtest
+# executable with the project's warnings, linked to LIBRARIES and gtest_main, its tests
+# registered one by one (gtest_discover_tests) with the test PROPERTIES (LABELS, TIMEOUT).
+function(pdeface_gtest name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;LIBRARIES;DEFINITIONS;PROPERTIES")
+  add_executable(${name} ${arg_SOURCES})
+  target_compile_options(${name} PRIVATE ${PDEFACE_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${arg_LIBRARIES} GTest::gtest_main)
+  if(arg_DEFINITIONS)
+    target_compile_definitions(${name} PRIVATE ${arg_DEFINITIONS})
+  endif()
+  if(arg_PROPERTIES)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${arg_PROPERTIES})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  endif()
+endfunction()
+
+pdeface_gtest(pdeface_core_tests
+  SOURCES core_avatar_test.cpp core_makehuman_avatar_test.cpp core_fourier_curve_test.cpp core_model_io_test.cpp
+          core_pde_patch_test.cpp core_tessellate_test.cpp core_writers_test.cpp
+  LIBRARIES pdeface_core
+  DEFINITIONS PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 
 # The CLI, run as users' scripts run it.
 add_test(NAME cli.synth_and_inspect

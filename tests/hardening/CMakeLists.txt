@@ -1,4 +1,4 @@
-# Hardening suites (issue 8): replay of the fuzz corpora and of every crash the fuzzers found,
+# Hardening suites: replay of the fuzz corpora and of every crash the fuzzers found,
 # named regression tests for those crashes, and (with the server) fault, connection and
 # security tests against the real server on loopback.
 set(PDEFACE_HARDENING_SOURCES
@@ -11,30 +11,22 @@ set(PDEFACE_HARDENING_SOURCES
   ${PDEFACE_SOURCE_DIR}/fuzz/request_targets.cpp
   ${PDEFACE_SOURCE_DIR}/fuzz/speech_targets.cpp
 )
-add_executable(pdeface_hardening_tests ${PDEFACE_HARDENING_SOURCES})
-target_compile_options(pdeface_hardening_tests PRIVATE ${PDEFACE_WARNINGS})
-target_compile_definitions(pdeface_hardening_tests PRIVATE PDEFACE_FUZZ_DIR="${PDEFACE_SOURCE_DIR}/fuzz")
-target_link_libraries(pdeface_hardening_tests PRIVATE pdeface_core pdeface_fit pdeface_server_lib ZLIB::ZLIB
-                      GTest::gtest_main)
-gtest_discover_tests(pdeface_hardening_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS hardening)
+pdeface_gtest(pdeface_hardening_tests
+  SOURCES ${PDEFACE_HARDENING_SOURCES}
+  LIBRARIES pdeface_core pdeface_fit pdeface_server_lib ZLIB::ZLIB
+  DEFINITIONS PDEFACE_FUZZ_DIR="${PDEFACE_SOURCE_DIR}/fuzz"
+  PROPERTIES LABELS hardening)
 
 # The server's hardening: connections, faults (start-up, reload, signals), security and caps,
 # against the real server in-process (tests/server's TestServer) and the real binary.
-add_executable(pdeface_hardening_server_tests
-  net_util.cpp
-  server_connections_test.cpp
-  server_faults_test.cpp
-  server_security_test.cpp
-  hostile_clients_test.cpp
-  memory_bound_test.cpp
-)
-target_compile_options(pdeface_hardening_server_tests PRIVATE ${PDEFACE_WARNINGS})
-target_link_libraries(pdeface_hardening_server_tests PRIVATE pdeface_server_test_support GTest::gtest_main)
-target_compile_definitions(pdeface_hardening_server_tests PRIVATE
-  PDEFACE_NGINX_CONF="${PDEFACE_SOURCE_DIR}/docker/nginx.conf"
-  PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+pdeface_gtest(pdeface_hardening_server_tests
+  SOURCES net_util.cpp server_connections_test.cpp server_faults_test.cpp server_security_test.cpp
+          hostile_clients_test.cpp memory_bound_test.cpp
+  LIBRARIES pdeface_server_test_support
+  DEFINITIONS PDEFACE_NGINX_CONF="${PDEFACE_SOURCE_DIR}/docker/nginx.conf"
+              PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  PROPERTIES LABELS hardening TIMEOUT 300)
 add_dependencies(pdeface_hardening_server_tests pdeface-server)
-gtest_discover_tests(pdeface_hardening_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS hardening TIMEOUT 300)
 
 # scripts/replicas.sh: 3 real servers behind Debian's nginx, one SIGKILLed under load, no
 # client request may fail. Skipped (77) where nginx or wrk is not installed.

@@ -33,12 +33,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
-using hardening::connect_loopback;
-using hardening::get_request;
-using hardening::raw_request;
-using hardening::RawReply;
-using hardening::read_reply;
-using hardening::send_all;
+
+// The ETag of a GET of `target`; empty (and a test failure) when the reply is not a 200.
+std::string etag_of(int port, const std::string& target) {
+  const RawReply first = raw_request(port, get_request(target));
+  EXPECT_EQ(first.status, 200) << target;
+  return first.status == 200 ? first.headers.at("etag") : "";
+}
 
 // The project's one error shape: {"error": {"code", "message", "field"}}.
 void expect_error(const RawReply& r, int status, const std::string& code, const std::string& what) {
@@ -184,7 +185,7 @@ TEST_P(Hostile, RangeNeverMultipliesOrCutsAMeshReply) {
     EXPECT_EQ(r.headers.count("content-range"), 0u) << range.substr(0, 40);
     EXPECT_EQ(r.body.size(), whole.body.size()) << range.substr(0, 40);
   }
-  // One range: 206 and exactly its bytes (it was a 200 with a partial body).
+  // One range: 206 and exactly its bytes.
   const RawReply part = raw_request(port, get_request(target, "Range: bytes=0-99\r\n"));
   EXPECT_EQ(part.status, 206);
   EXPECT_EQ(part.body, whole.body.substr(0, 100));
@@ -475,7 +476,7 @@ TEST_P(Hostile, MoreIdleConnectionsThanThreadsDoNotBlockANewClient) {
 // its write timeout without progress (set to 2 s here; 10 s by default), nginx after its
 // send_timeout (10 s). Either way the connection is closed with the reply cut short, so
 // reading whatever is left afterwards must end before the whole body: a server that kept
-// waiting would now send it all. The same request read normally is then served whole.
+// waiting would send it all. The same request read normally is then served whole.
 int connect_slow_reader(int port);
 
 TEST_P(Hostile, AClientThatStopsReadingIsDroppedAtTheWriteTimeout) {
@@ -766,9 +767,8 @@ TEST_P(Hostile, RepeatedAusCannotAddUpPastTheWeightRange) {
 
 TEST_P(Hostile, NotModifiedHasNoContentLengthAndAPostWithAMatchingEtagIs412) {
   START(TestServer::Config{});
-  const RawReply first = raw_request(port, get_request("/v1/face?aus=AU12:0.4"));
-  ASSERT_EQ(first.status, 200);
-  const std::string etag = first.headers.at("etag");
+  const std::string etag = etag_of(port, "/v1/face?aus=AU12:0.4");
+  ASSERT_FALSE(etag.empty());
   const RawReply again = raw_request(port, get_request("/v1/face?aus=AU12:0.4", "If-None-Match: " + etag + "\r\n"));
   EXPECT_EQ(again.status, 304);
   EXPECT_EQ(again.headers.count("content-length"), 0u);
@@ -947,9 +947,8 @@ TEST_P(Hostile, MethodsOutsideTheRoutesAre405WithAllowOr501InTheErrorShape) {
 
 TEST_P(Hostile, IfNoneMatchOnSeveralLinesIsOneList) {
   START(TestServer::Config{});
-  const RawReply first = raw_request(port, get_request("/v1/face?aus=AU12:0.45"));
-  ASSERT_EQ(first.status, 200);
-  const std::string etag = first.headers.at("etag");
+  const std::string etag = etag_of(port, "/v1/face?aus=AU12:0.45");
+  ASSERT_FALSE(etag.empty());
   const RawReply again =
       raw_request(port, get_request("/v1/face?aus=AU12:0.45", "If-None-Match: \"other\"\r\nIf-None-Match: " + etag + "\r\n"));
   if (edge()) {

@@ -73,8 +73,8 @@ size_t growth_of(const std::string& request, RawReply* reply) {
 
 // The default rig (58 targets, 19.1 MB) to a client that takes gzip: too large for its
 // compressed copy to fit the work budget beside it, so it is compressed as it is sent, and
-// costs what the plain rig costs plus zlib's state, never a second copy (which was 7 MB, and
-// 19 MB more while deflateBound's buffer was filled with zeros).
+// costs what the plain rig costs plus zlib's state, never a second copy (7 MB, and 19 MB
+// more while deflateBound's buffer is filled with zeros).
 TEST(MemoryBound, GzipOfTheDefaultRigCostsNoSecondCopy) {
 #if defined(PDEFACE_TEST_UNDER_ASAN)
   GTEST_SKIP() << "resident memory under ASan says nothing of the release build's";
@@ -122,7 +122,7 @@ std::string mix_request(int c, int i) {
     }
     case 13: return get_request("/v1/face?aus=AU15:" + w + "&expression=happy:0.5");
     case 14: return post("/v1/animate", "{\"preset\": \"thesis\"}");
-    // The avatar's rig of every target (issue 15), plain and gzipped, and its animation.
+    // The avatar's rig of every target, plain and gzipped, and its animation.
     case 15: return get_request("/v1/rig?part=avatar", i % 2 ? "Accept-Encoding: gzip\r\n" : "");
     case 16: return post("/v1/animate", "{\"preset\": \"thesis\", \"part\": \"avatar\", \"compression\": \"meshopt\"}");
     default: return get_request("/v1/aus");
@@ -143,7 +143,7 @@ TEST(MemoryBound, HostileMixStaysWithinTheStatedBound) {
   ASSERT_TRUE(std::regex_search(server.log(), m, std::regex(R"(memory bound ([0-9.]+) MiB \(([0-9.]+) MB\))")))
       << server.log();
   const double bound_mib = std::stod(m[1]);
-  EXPECT_LE(std::stod(m[2]), 96.0) << "the defaults' bound is over the 96 MB of issue 13";
+  EXPECT_LE(std::stod(m[2]), 96.0) << "the defaults' bound is over 96 MB";
   const size_t bound = size_t(bound_mib * double(1 << 20));
 
   // 1,000 connections that asked once and stay open (each holds a connection thread).
@@ -346,7 +346,7 @@ TEST_P(PlainRigReaders, LeaveTheDefaultBudgetForAnUncachedFace) {
   const int load_port = edge ? edge->port() : port;
   const RawReply whole = raw_request(load_port, get_request("/v1/rig"), 60s);
   ASSERT_EQ(whole.status, 200) << whole.body.substr(0, 300);
-  ASSERT_GT(whole.body.size(), size_t(16) << 20) << "the plain default rig is no longer over the reply cache";
+  ASSERT_GT(whole.body.size(), size_t(16) << 20) << "the plain default rig is not over the reply cache";
   std::vector<int> readers;
   for (int i = 0; i < 8; ++i) {
     const int fd = connect_loopback(port, 4096);  // the server's own send part, not nginx's buffers

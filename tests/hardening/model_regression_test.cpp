@@ -24,7 +24,7 @@ namespace {
 // re-save and load back) showed of the .avatar format before any fuzzing ran: the loader read
 // a stored delta of -32768 steps that the saver then refused (it allowed only |q| <= 32767),
 // and a part could hold coordinates (|x| > 1e6) whose quantized minimum the loader refuses, so
-// save_avatar wrote files load_avatar rejects. The int16 range is now allowed both ways, and
+// save_avatar wrote files load_avatar rejects. The int16 range is allowed both ways, and
 // validate_avatar caps |coordinate| at kMaxAvatarCoordinate.
 AvatarModel small_avatar_seed() {
   std::ifstream in(std::string(PDEFACE_FUZZ_DIR) + "/corpus/avatar/small.avatar", std::ios::binary);
@@ -64,7 +64,7 @@ TEST(AvatarRegression, CoordinatesTheFileCannotHoldAreRefusedBeforeSaving) {
 
 // fuzz/regressions/avatar/step-underflows-to-zero: a part whose x coordinates differ by a few
 // denormals (1e-45 m) loaded, and save_avatar's step, (max - min) / 65535 in float, was 0:
-// 0 / 0 cast to uint16 (UBSan: -nan outside the range of unsigned short). Such an axis is now
+// 0 / 0 cast to uint16 (UBSan: -nan outside the range of unsigned short). Such an axis is
 // stored flat.
 TEST(AvatarRegression, AnExtentOfDenormalsSavesAsFlat) {
   AvatarModel a = small_avatar_seed();
@@ -90,7 +90,7 @@ TEST(ModelJsonRegression, FormatOfAnotherTypeIsAnErrorNotAThrow) {
 
 // fuzz/regressions/model_json/coefficient-overflows-float.json: a finite but huge coefficient
 // (3.4e118) passed validate_model and solved to infinite float positions, a mesh no glTF
-// reader accepts. Models now cap |coefficient| at kMaxCoefficientMagnitude.
+// reader accepts. Models cap |coefficient| at kMaxCoefficientMagnitude.
 TEST(ModelJsonRegression, HugeFiniteCoefficientsAreRejected) {
   FaceModel m = make_cylinder_model();
   m.neutral(2, 5) = 3.39934988878e+118;
@@ -121,8 +121,8 @@ TEST(ModelJsonRegression, ModelAtTheCoefficientCapSolvesToFiniteFloats) {
 
 // fuzz/regressions/request/draco-30-bit-texcoords-oom.json: a request for 30-bit texture
 // coordinates (then within the documented 1..30) made Draco's entropy coder allocate 3.4 GB
-// for a 12-vertex face. Quantization is now capped at kMaxDracoBits, and the cap itself
-// encodes (the replay test runs the reproducer through the request path: now a 400).
+// for a 12-vertex face. Quantization is capped at kMaxDracoBits, and the cap itself
+// encodes (the replay test runs the reproducer through the request path: a 400).
 TEST(DracoRegression, QuantizationOverTheCapIsRefusedAndTheCapEncodes) {
   DracoOptions o;
   o.texcoord_bits = kMaxDracoBits + 1;
@@ -142,7 +142,7 @@ TEST(DracoRegression, QuantizationOverTheCapIsRefusedAndTheCapEncodes) {
 
 // fuzz/regressions/request/draco-1-bit-normals.txt: draco_normal_bits=1 validated and then
 // failed inside Draco ("Failed to encode point attributes"), a 500. It is a 400 naming the
-// field now, and 2 bits encode.
+// field, and 2 bits encode.
 TEST(DracoRegression, OneBitNormalsAreRefusedTwoEncode) {
   DracoOptions o;
   o.normal_bits = 1;

@@ -57,3 +57,11 @@ class EdgeProxy {
 std::string nginx_binary();
 
 }  // namespace pdeface::hardening
+
+// The server suites of this folder live in pdeface::server::testing and call these unqualified.
+namespace pdeface::server::testing {
+using hardening::get_request;
+using hardening::raw_request;
+using hardening::RawReply;
+using hardening::read_reply;
+}  // namespace pdeface::server::testing

@@ -21,10 +21,6 @@ namespace pdeface::server::testing {
 namespace {
 
 using namespace std::chrono_literals;
-using hardening::connect_loopback;
-using hardening::get_request;
-using hardening::read_reply;
-using hardening::send_all;
 
 TEST(Connections, FiveHundredIdleKeepAliveClientsDoNotStarveANewClient) {
   constexpr int kIdle = 500;

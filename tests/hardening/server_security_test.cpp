@@ -21,8 +21,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
-using hardening::get_request;
-using hardening::raw_request;
 
 constexpr const char* kSecret = "TOP-SECRET-6f1d";
 

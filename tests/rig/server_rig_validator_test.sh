@@ -2,21 +2,11 @@
 # The real pdeface-server on a free port: GET /v1/rig and POST /v1/animate replies (plain and
 # meshopt, glb and gltf, FACS and ARKit names, linear / cubic / sampled, a fitted ICT model)
 # and a synthesize reply with ARKit names all pass the Khronos glTF-Validator with 0 errors.
-set -euo pipefail
-# shellcheck source=bench/server_lib.sh
-. "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
-out=$1
-root=$(cd "$(dirname "$0")/../.." && pwd)
-rm -rf "$out"
-mkdir -p "$out"
+. "$(dirname "$0")/../support/server_script.sh"  # out, root, start_server, stop_server, check
 "$PDEFACE_MAKE_MODEL" "$out/head.pdef"
 models=(--model "$out/head.pdef")
 [ -f "$root/models/ict-thesis.pdef" ] && models+=(--model "$root/models/ict-thesis.pdef")
-"$PDEFACE_SERVER" --port 0 --web-root '' "${models[@]}" > "$out/access.log" 2> "$out/server.log" &
-pid=$!
-trap 'kill $pid 2> /dev/null || true' EXIT
-port=$(ready_port "$out/server.log" $pid)
-base="http://127.0.0.1:$port"
+start_server --web-root '' "${models[@]}"
 files=()
 get() {  # name query
   curl -sf -o "$out/$1" "$base$2"
@@ -41,7 +31,5 @@ if [ -f "$root/models/ict-thesis.pdef" ]; then
   post ict-anim.glb '{"model": "ict-thesis", "preset": "thesis", "interpolation": "cubic"}'
 fi
 node "$root/tests/js/validate_gltf.mjs" "${files[@]}"
-kill -TERM $pid
-trap - EXIT
-wait $pid
+stop_server
 echo "server rig validator test: ok"

@@ -20,23 +20,15 @@ target_compile_definitions(pdeface_server_test_support PUBLIC
   PDEFACE_SERVER_BINARY="$<TARGET_FILE:pdeface-server>")
 add_dependencies(pdeface_server_test_support pdeface-server)
 
-add_executable(pdeface_server_tests
-  server_concurrency_test.cpp
-  server_errors_test.cpp
-  server_mesh_test.cpp
-  server_rig_test.cpp
-  server_routes_test.cpp
-  server_signal_test.cpp
-  server_units_test.cpp
-)
-target_compile_options(pdeface_server_tests PRIVATE ${PDEFACE_WARNINGS})
-target_link_libraries(pdeface_server_tests PRIVATE pdeface_server_test_support GTest::gtest_main)
-target_compile_definitions(pdeface_server_tests PRIVATE
-  PDEFACE_WEIGHT_CASES="${PDEFACE_SOURCE_DIR}/tests/weight_cases.txt"
-  PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
-  PDEFACE_TEST_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
+pdeface_gtest(pdeface_server_tests
+  SOURCES server_concurrency_test.cpp server_errors_test.cpp server_mesh_test.cpp server_rig_test.cpp
+          server_routes_test.cpp server_signal_test.cpp server_units_test.cpp
+  LIBRARIES pdeface_server_test_support
+  DEFINITIONS PDEFACE_WEIGHT_CASES="${PDEFACE_SOURCE_DIR}/tests/weight_cases.txt"
+              PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+              PDEFACE_TEST_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models"
+  PROPERTIES TIMEOUT 300)
 add_dependencies(pdeface_server_tests pdeface-server)
-gtest_discover_tests(pdeface_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # clients/curl/pdeface-curl.sh against the real binary, then the Khronos validator on the
 # glb and gltf replies it saved.
@@ -52,7 +44,7 @@ add_test(NAME server.cli_same_bytes
           bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_same_bytes_test.sh ${CMAKE_CURRENT_BINARY_DIR}/cli_same_bytes)
 set_tests_properties(server.cli_same_bytes PROPERTIES TIMEOUT 120)
 
-# The avatar (issue 15): part=avatar from the server and the CLI, the same bytes, its errors,
+# The avatar: part=avatar from the server and the CLI, the same bytes, its errors,
 # /v1/storage and the Khronos validator, on the bundled ict-hifi and its companion file.
 add_test(NAME server.avatar
   COMMAND ${CMAKE_COMMAND} -E env PDEFACE_SERVER=$<TARGET_FILE:pdeface-server> PDEFACE=$<TARGET_FILE:pdeface>

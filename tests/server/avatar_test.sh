@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The avatar (issue 15) through the real pdeface-server and CLI on the bundled ict-hifi model
+# The avatar through the real pdeface-server and CLI on the bundled ict-hifi model
 # and its companion file models/ict-hifi.avatar: `part=avatar` on GET /v1/face and POST
 # /v1/synthesize gives the bytes `pdeface synth --part avatar` writes; bad values are a 400
 # naming "part"; the face stays the default; /v1/storage lists the avatar's bytes beside the
@@ -7,24 +7,9 @@
 # animations (part=avatar on GET /v1/rig, POST /v1/animate, `pdeface rig|animate --part avatar`):
 # the same bytes from both, one mesh per part each with the targets that move it, gaze on the
 # eyes; the face rig stays the default; part=avatar for a model without an avatar is a 404.
-set -euo pipefail
-# shellcheck source=bench/server_lib.sh
-. "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
-root=$(cd "$(dirname "$0")/../.." && pwd)
-out=$1
-rm -rf "$out"
-mkdir -p "$out"
+. "$(dirname "$0")/../support/server_script.sh"  # out, root, start_server, stop_server, check
 model=$root/models/ict-hifi.pdef
-"$PDEFACE_SERVER" --port 0 --model "$model" --model "$root/models/ict-thesis.pdef" > "$out/access.log" 2> "$out/server.log" &
-pid=$!
-trap 'kill $pid 2> /dev/null || true' EXIT
-port=$(ready_port "$out/server.log" $pid)
-base=http://127.0.0.1:$port
-fails=0
-check() {  # description, command...
-  local what=$1; shift
-  if "$@"; then echo "ok: $what"; else echo "FAIL: $what"; fails=$((fails + 1)); fi
-}
+start_server --model "$model" --model "$root/models/ict-thesis.pdef"
 same() {  # name, query, CLI arguments...
   local name=$1 query=$2; shift 2
   curl -sS -f -o "$out/$name.server" "$base/v1/face?$query"
@@ -90,7 +75,7 @@ check "an unknown model's avatar is a 404 naming id" test "$code $(python3 -c 'i
 same avatar-gaze "part=avatar&aus=AU61:0.5,eyeLookUpLeft:0.3,AU12:0.4" --part avatar --au AU61=0.5 \
   --au eyeLookUpLeft=0.3 --au AU12=0.4
 check "gaze changes the avatar" bash -c "! cmp -s '$out/avatar-gaze.server' '$out/avatar-draco-glb.server'"
-check "the face alone refuses AU61 as before (404 aus.AU61)" test "$(status_field 'aus=AU61:0.5')" = "404 aus.AU61"
+check "the face alone refuses AU61 (404 aus.AU61)" test "$(status_field 'aus=AU61:0.5')" = "404 aus.AU61"
 
 # Avatar rigs and animations: the server's bytes are the CLI's.
 rig_same() {  # name, query, CLI arguments...
@@ -160,8 +145,6 @@ check "the server kept serving" curl -sSf -o /dev/null "$base/readyz"
 node "$root/tests/js/validate_gltf.mjs" "$out/avatar-draco-glb.server" "$out/avatar-plain-glb.server" \
   "$out/avatar-gltf.server" "$out/avatar-gaze.server" "$out/avatar-rig.server" "$out/avatar-rig-arkit-meshopt.server" \
   "$out/avatar-rig-gltf.server" "$out/avatar-anim.server" || fails=$((fails + 1))
-kill -TERM $pid
-trap - EXIT
-wait $pid
+stop_server
 [ "$fails" = 0 ] || { echo "$fails check(s) failed"; exit 1; }
 echo "all avatar checks passed"

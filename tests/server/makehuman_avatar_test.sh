@@ -4,24 +4,9 @@
 # /v1/face (with FACSHuman's jaw drop, AU26) and GET /v1/rig give the bytes the CLI writes, hold
 # the head, mouth, tongue, teeth, eyeballs, irises and pupils, and pass the Khronos validator
 # with 0 errors; GET /v1/models/makehuman-facs/avatar is the file byte for byte.
-set -euo pipefail
-# shellcheck source=bench/server_lib.sh
-. "$(dirname "$0")/../../bench/server_lib.sh"  # ready_port
-root=$(cd "$(dirname "$0")/../.." && pwd)
-out=$1
-rm -rf "$out"
-mkdir -p "$out"
+. "$(dirname "$0")/../support/server_script.sh"  # out, root, start_server, stop_server, check
 model=$root/models/makehuman-facs.pdef
-"$PDEFACE_SERVER" --port 0 --model "$model" > "$out/access.log" 2> "$out/server.log" &
-pid=$!
-trap 'kill $pid 2> /dev/null || true' EXIT
-port=$(ready_port "$out/server.log" $pid)
-base=http://127.0.0.1:$port
-fails=0
-check() {  # description, command...
-  local what=$1; shift
-  if "$@"; then echo "ok: $what"; else echo "FAIL: $what"; fails=$((fails + 1)); fi
-}
+start_server --model "$model"
 curl -sS -f -o "$out/jaw.server" "$base/v1/face?part=avatar&aus=AU26:1"
 "$PDEFACE" synth --model "$model" --part avatar --au AU26=1 --out "$out/jaw.cli" 2> /dev/null
 check "part=avatar AU26: the CLI's $(wc -c < "$out/jaw.cli") bytes are the server's" cmp -s "$out/jaw.server" "$out/jaw.cli"

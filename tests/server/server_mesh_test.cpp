@@ -296,7 +296,7 @@ TEST(ServerMesh, RepeatedTargetsAnswerFromTheCurrentService) {
     ASSERT_TRUE(not_modified);
     EXPECT_EQ(not_modified->status, 304);
   }
-  // The six-patch vase alone: it has no AU12, so the same target now skips it (and says so).
+  // The six-patch vase alone: it has no AU12, so the same target skips it (and says so).
   ModelRegistry vase_only;
   ASSERT_TRUE(vase_only.add_model(make_six_patch_model()).is_ok());
   auto vase = FaceService::create(std::move(vase_only));

@@ -38,7 +38,7 @@ void expect_error(const httplib::Result& r, int status, const std::string& field
   EXPECT_TRUE(schema_errors(openapi()["components"]["schemas"]["Error"], body).empty()) << what;
 }
 
-// The acceptance test, end to end through the HTTP API.
+// The rig's acceptance test, end to end through the HTTP API.
 TEST(ServerRig, RigAtWeightsEqualsSynthesizeWithin1e6) {
   TestServer s;
   auto c = s.client();
