@@ -101,7 +101,6 @@ class HttpServer {
   void stop();
   bool is_running() const { return http_.is_running(); }
 
-  Metrics& metrics() { return metrics_; }
   // The work budget (a reload reserves its new models' memory in it: server/model_reload.h).
   ByteBudget& work_budget() { return replies_; }
   const SendBudget& send_budget() const { return sends_; }
