@@ -279,7 +279,6 @@ bool FrontStream::grow_for(size_t size) {
   if (size <= buf_.capacity()) return true;
   if (!cover(std::max(size, 2 * buf_.capacity()))) return false;
   buf_.reserve(size);
-  settle();
   return true;
 }
 

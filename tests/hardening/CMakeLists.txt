@@ -20,8 +20,8 @@ pdeface_gtest(pdeface_hardening_tests
 # The server's hardening: connections, faults (start-up, reload, signals), security and caps,
 # against the real server in-process (tests/server's TestServer) and the real binary.
 pdeface_gtest(pdeface_hardening_server_tests
-  SOURCES net_util.cpp server_connections_test.cpp server_faults_test.cpp server_security_test.cpp
-          hostile_clients_test.cpp memory_bound_test.cpp
+  SOURCES net_util.cpp front_stream_test.cpp server_connections_test.cpp server_faults_test.cpp
+          server_security_test.cpp hostile_clients_test.cpp memory_bound_test.cpp
   LIBRARIES pdeface_server_test_support
   DEFINITIONS PDEFACE_NGINX_CONF="${PDEFACE_SOURCE_DIR}/docker/nginx.conf"
               PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
