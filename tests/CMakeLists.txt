@@ -3,14 +3,13 @@ include(GoogleTest)
 # pdeface_gtest(NAME SOURCES ... LIBRARIES ... [DEFINITIONS ...] [PROPERTIES ...]): a gtest
 # executable with the project's warnings, linked to LIBRARIES and gtest_main, its tests
 # registered one by one (gtest_discover_tests) with the test PROPERTIES (LABELS, TIMEOUT).
+# PDEFACE_TEST_TMP names a scratch directory in the calling folder's build directory.
 function(pdeface_gtest name)
   cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;LIBRARIES;DEFINITIONS;PROPERTIES")
   add_executable(${name} ${arg_SOURCES})
   target_compile_options(${name} PRIVATE ${PDEFACE_WARNINGS})
   target_link_libraries(${name} PRIVATE ${arg_LIBRARIES} GTest::gtest_main)
-  if(arg_DEFINITIONS)
-    target_compile_definitions(${name} PRIVATE ${arg_DEFINITIONS})
-  endif()
+  target_compile_definitions(${name} PRIVATE PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp" ${arg_DEFINITIONS})
   if(arg_PROPERTIES)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${arg_PROPERTIES})
   else()

@@ -24,9 +24,7 @@ pdeface_gtest(pdeface_hardening_server_tests
           server_security_test.cpp hostile_clients_test.cpp memory_bound_test.cpp
   LIBRARIES pdeface_server_test_support
   DEFINITIONS PDEFACE_NGINX_CONF="${PDEFACE_SOURCE_DIR}/docker/nginx.conf"
-              PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   PROPERTIES LABELS hardening TIMEOUT 300)
-add_dependencies(pdeface_hardening_server_tests pdeface-server)
 
 # scripts/replicas.sh: 3 real servers behind Debian's nginx, one SIGKILLed under load, no
 # client request may fail. Skipped (77) where nginx or wrk is not installed.

@@ -25,10 +25,8 @@ pdeface_gtest(pdeface_server_tests
           server_routes_test.cpp server_signal_test.cpp server_units_test.cpp
   LIBRARIES pdeface_server_test_support
   DEFINITIONS PDEFACE_WEIGHT_CASES="${PDEFACE_SOURCE_DIR}/tests/weight_cases.txt"
-              PDEFACE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
               PDEFACE_TEST_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models"
   PROPERTIES TIMEOUT 300)
-add_dependencies(pdeface_server_tests pdeface-server)
 
 # clients/curl/pdeface-curl.sh against the real binary, then the Khronos validator on the
 # glb and gltf replies it saved.
