@@ -110,14 +110,15 @@ long raise_fd_limit() {
   return long(r.rlim_cur);
 }
 
+namespace {
+
+// The nginx binary, or empty.
 std::string nginx_binary() {
   for (const char* p : {"/usr/sbin/nginx", "/usr/bin/nginx", "/usr/local/sbin/nginx"}) {
     if (::access(p, X_OK) == 0) return p;
   }
   return "";
 }
-
-namespace {
 
 // A port that was free a moment ago (bound, then released).
 int free_port() {

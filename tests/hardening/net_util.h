@@ -53,8 +53,6 @@ class EdgeProxy {
   int port_ = 0;
   std::string error_;
 };
-// The nginx binary, or empty.
-std::string nginx_binary();
 
 }  // namespace pdeface::hardening
 
