@@ -156,18 +156,12 @@ size_t avatar_vertex_count(const PreparedRequest& p) {
 
 size_t mesh_build_bound(const PreparedRequest& p) {
   const size_t v = grid_size(p.model->model, p.resolution).vertices() + avatar_vertex_count(p);
-  size_t per_vertex = 400;                                       // Draco: the encoder's buffers
-  if (p.format == MeshFormat::kObj) per_vertex = 380;           // text, reserved once
-  else if (p.format == MeshFormat::kGltf) per_vertex = p.draco ? 420 : 320;  // base64 as well
-  else if (!p.draco) per_vertex = 230;
-  return (size_t(2) << 20) + v * per_vertex;
+  return encode_work_bound(v, p.format, p.draco);
 }
 
 size_t mesh_reply_bound(const PreparedRequest& p) {
   const size_t v = grid_size(p.model->model, p.resolution).vertices() + avatar_vertex_count(p);
-  if (p.format == MeshFormat::kObj) return 4096 + v * 230;
-  if (p.draco) return 65536 + v * 16;
-  return 65536 + v * (p.format == MeshFormat::kGltf ? 66 : 48);
+  return encoded_bytes_bound(v, p.format, p.draco);
 }
 
 Expected<std::shared_ptr<const MeshReply>> FaceService::render(const PreparedRequest& p, bool* cache_hit) {

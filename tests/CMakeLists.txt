@@ -53,4 +53,8 @@ if(Python3_Interpreter_FOUND)
   add_test(NAME docker.image_checks_units COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docker/image_checks_test.py)
   # core/'s folders include only their own and those below (scripts/check_layers.py).
   add_test(NAME layers.core COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh)
+  # No function over 150 lines in the library, the fitter, the server or the CLI.
+  add_test(NAME style.function_length
+    COMMAND ${Python3_EXECUTABLE} ${PDEFACE_SOURCE_DIR}/scripts/check_function_length.py --max 150
+            ${PDEFACE_SOURCE_DIR}/core ${PDEFACE_SOURCE_DIR}/fit ${PDEFACE_SOURCE_DIR}/server ${PDEFACE_SOURCE_DIR}/cli)
 endif()

@@ -23,11 +23,6 @@ void pad_to_4(std::string& s, char fill) {
   while (s.size() % 4 != 0) s.push_back(fill);
 }
 
-template <typename T>
-void append_raw(std::string& s, const T* data, size_t count) {
-  s.append(reinterpret_cast<const char*>(data), count * sizeof(T));
-}
-
 void put_u32(std::string& s, uint32_t v) {
   for (int i = 0; i < 4; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
 }
@@ -334,6 +329,15 @@ Expected<ojson> add_base_mesh(const Mesh& mesh, const GltfOptions& options, View
   return prim;
 }
 
+// A float VEC3 accessor of `values` (n vertices) with its min and max, its view added.
+Expected<ojson> float_vec3_accessor(ViewBuilder& vb, const std::vector<float>& values, size_t n) {
+  ojson a = accessor(kFloat, n, "VEC3");
+  a["min"] = min_max(values, 3, false);
+  a["max"] = min_max(values, 3, true);
+  PDEFACE_RETURN_IF_ERROR(add_view(vb, a, values.data(), values.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+  return a;
+}
+
 // Morph targets: POSITION (with min/max, as glTF requires) and optionally NORMAL deltas;
 // returns primitive.targets. `consumed` (may be null): the same targets, whose arrays are
 // freed once copied into the buffer.
@@ -342,11 +346,7 @@ Expected<ojson> add_morph_targets(size_t n, const GltfOptions& options, ViewBuil
   ojson targets = ojson::array();
   for (size_t ti = 0; ti < options.targets.size(); ++ti) {
     const MorphTarget& t = options.targets[ti];
-    ojson tp = accessor(kFloat, n, "VEC3");
-    tp["min"] = min_max(t.positions, 3, false);
-    tp["max"] = min_max(t.positions, 3, true);
-    PDEFACE_RETURN_IF_ERROR(
-        add_view(vb, tp, t.positions.data(), t.positions.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+    PDEFACE_ASSIGN_OR_RETURN(ojson tp, float_vec3_accessor(vb, t.positions, n));
     ojson entry{{"POSITION", accessors.size()}};
     accessors.push_back(tp);
     if (!t.normals.empty()) {
@@ -507,11 +507,7 @@ Expected<ojson> add_quantized_targets(size_t n, const GltfOptions& options, cons
       PDEFACE_ASSIGN_OR_RETURN(const int view, vb.add(q.data(), q.size() * 2, 8, kArrayBuffer, MeshoptMode::kAttributes, true));
       tp["bufferView"] = view;
     } else {
-      tp = accessor(kFloat, n, "VEC3");
-      tp["min"] = min_max(t.positions, 3, false);
-      tp["max"] = min_max(t.positions, 3, true);
-      PDEFACE_RETURN_IF_ERROR(
-          add_view(vb, tp, t.positions.data(), t.positions.size() * 4, 12, kArrayBuffer, MeshoptMode::kAttributes));
+      PDEFACE_ASSIGN_OR_RETURN(tp, float_vec3_accessor(vb, t.positions, n));
     }
     ojson entry{{"POSITION", accessors.size()}};
     accessors.push_back(tp);
@@ -579,31 +575,41 @@ void add_data(ojson& gltf, ojson animations, ojson accessors, ViewBuilder& vb, b
   gltf["buffers"] = buffers;
 }
 
+// The document's asset and its extensions, used and required (no uncompressed copy is
+// stored, so loaders must support the compression they name).
+ojson document_head(bool draco, bool meshopt, bool quantize) {
+  ojson gltf;
+  gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
+  if (draco) {
+    gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+    gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  } else if (meshopt && quantize) {
+    gltf["extensionsUsed"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+    gltf["extensionsRequired"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+  } else if (meshopt) {
+    gltf["extensionsUsed"] = {"EXT_meshopt_compression"};
+    gltf["extensionsRequired"] = {"EXT_meshopt_compression"};
+  }
+  return gltf;
+}
+
+// A node of quantized positions: the grid's offset and step as its translation and scale.
+void place_on_grid(ojson& node, const PositionGrid& grid) {
+  if (grid.step <= 0) return;
+  node["translation"] = {grid.offset[0], grid.offset[1], grid.offset[2]};
+  node["scale"] = {grid.step, grid.step, grid.step};
+}
+
 // The glTF document around the primitive: asset, extensions, scene, node, mesh (weights and
 // extras), material, animations, accessors, views and buffers.
 // `grid` (may be null): the quantized positions' grid, put on the node.
 ojson gltf_document(const GltfOptions& options, ojson prim, ojson animations, ojson accessors, ViewBuilder& vb,
                     const PositionGrid* grid) {
-  ojson gltf;
-  gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
-  if (options.draco) {
-    gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
-    gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-  } else if (options.meshopt && options.quantize) {
-    gltf["extensionsUsed"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
-    gltf["extensionsRequired"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
-  } else if (options.meshopt) {
-    // No uncompressed copy is stored, so loaders must support the extension.
-    gltf["extensionsUsed"] = {"EXT_meshopt_compression"};
-    gltf["extensionsRequired"] = {"EXT_meshopt_compression"};
-  }
+  ojson gltf = document_head(options.draco, options.meshopt, options.quantize);
   gltf["scene"] = 0;
   gltf["scenes"] = {{{"nodes", {0}}}};
   gltf["nodes"] = {{{"mesh", 0}, {"name", options.mesh_name}}};
-  if (grid && grid->step > 0) {
-    gltf["nodes"][0]["translation"] = {grid->offset[0], grid->offset[1], grid->offset[2]};
-    gltf["nodes"][0]["scale"] = {grid->step, grid->step, grid->step};
-  }
+  if (grid) place_on_grid(gltf["nodes"][0], *grid);
   ojson m{{"name", options.mesh_name}, {"primitives", {std::move(prim)}}};
   if (!options.targets.empty()) {
     ojson weights = ojson::array();
@@ -982,25 +988,11 @@ Expected<std::string> write_gltf_scene(const std::vector<ScenePart>& parts, cons
     }
     meshes.push_back(m);
     nodes.push_back({{"mesh", pi}, {"name", part.name}});
-    if (grids[pi].step > 0) {
-      nodes.back()["translation"] = {grids[pi].offset[0], grids[pi].offset[1], grids[pi].offset[2]};
-      nodes.back()["scale"] = {grids[pi].step, grids[pi].step, grids[pi].step};
-    }
+    place_on_grid(nodes.back(), grids[pi]);
     root.push_back(pi);
     if (targets_per_part) targets_per_part->push_back(part_target_index[pi].size());
   }
-  ojson gltf;
-  gltf["asset"] = {{"version", "2.0"}, {"generator", "pdeface"}};
-  if (options.draco) {
-    gltf["extensionsUsed"] = {"KHR_draco_mesh_compression"};
-    gltf["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-  } else if (options.meshopt && options.quantize) {
-    gltf["extensionsUsed"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
-    gltf["extensionsRequired"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
-  } else if (options.meshopt) {
-    gltf["extensionsUsed"] = {"EXT_meshopt_compression"};
-    gltf["extensionsRequired"] = {"EXT_meshopt_compression"};
-  }
+  ojson gltf = document_head(options.draco, options.meshopt, options.quantize);
   gltf["scene"] = 0;
   gltf["scenes"] = ojson::array({ojson{{"nodes", root}}});
   gltf["nodes"] = std::move(nodes);

@@ -48,6 +48,20 @@ const char* mesh_content_type(MeshFormat f) {
   return "application/octet-stream";
 }
 
+size_t encode_work_bound(size_t vertices, MeshFormat format, bool draco) {
+  size_t per_vertex = 400;                                          // Draco: the encoder's buffers
+  if (format == MeshFormat::kObj) per_vertex = 380;                 // text, reserved once
+  else if (format == MeshFormat::kGltf) per_vertex = draco ? 420 : 320;  // base64 as well
+  else if (!draco) per_vertex = 230;
+  return (size_t(2) << 20) + vertices * per_vertex;
+}
+
+size_t encoded_bytes_bound(size_t vertices, MeshFormat format, bool draco) {
+  if (format == MeshFormat::kObj) return 4096 + vertices * 230;
+  if (draco) return 65536 + vertices * 16;
+  return 65536 + vertices * (format == MeshFormat::kGltf ? 66 : 48);
+}
+
 Expected<SurfaceSamples> solve_face(const FaceModel& model, const DescriptorWeights& weights,
                                     const Resolution& resolution, const FaceBasis* basis) {
   if (basis) return basis->evaluate(weights);

@@ -33,6 +33,14 @@ struct FaceEncoding {
   double* draco_ms = nullptr;
 };
 
+// Upper bounds, in bytes, of what encoding a mesh of `vertices` vertices needs while it runs
+// (the samples, the mesh, the encoder's buffers and the output; Draco's encoder is the largest)
+// and of the file it makes, by format. Calibrated against the resident-set growth of one
+// request on a fresh server (bench/request_peaks.py, docs/BENCHMARKS.md (5)); the server holds
+// them in its work budget before it builds.
+size_t encode_work_bound(size_t vertices, MeshFormat format, bool draco);
+size_t encoded_bytes_bound(size_t vertices, MeshFormat format, bool draco);
+
 // The file bytes of a face's mesh. `named` is the resolved weights by canonical descriptor
 // name (ResolvedRequest::named), written in the OBJ header or in glTF mesh.extras.pdeface
 // with the model id, the resolution and, for models with openings, the mesh's openings.

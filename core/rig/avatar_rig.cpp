@@ -82,15 +82,7 @@ Expected<RigPlan> plan_avatar_rig(const FaceModel& model, const std::vector<std:
       }
       targets = std::move(one.targets);
     }
-    for (RigTargetPlan& t : targets) {
-      if (!seen.insert(t.name).second) {
-        return invalid_argument("target " + t.name + " is listed twice", "aus." + raw.substr(0, 64));
-      }
-      if (plan.targets.size() >= kMaxAvatarRigTargets) {
-        return out_of_range("at most " + std::to_string(kMaxAvatarRigTargets) + " targets per rig", "aus");
-      }
-      plan.targets.push_back(std::move(t));
-    }
+    PDEFACE_RETURN_IF_ERROR(append_targets(plan, targets, seen, raw, kMaxAvatarRigTargets));
   }
   return plan;
 }

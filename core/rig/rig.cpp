@@ -132,17 +132,23 @@ Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string
       }
       continue;
     }
-    for (RigTargetPlan& t : one->targets) {
-      if (!seen.insert(t.name).second) {
-        return invalid_argument("target " + t.name + " is listed twice", "aus." + raw.substr(0, 64));
-      }
-      if (plan.targets.size() >= kMaxRigTargets) {
-        return out_of_range("at most " + std::to_string(kMaxRigTargets) + " targets per rig", "aus");
-      }
-      plan.targets.push_back(std::move(t));
-    }
+    PDEFACE_RETURN_IF_ERROR(append_targets(plan, one->targets, seen, raw, kMaxRigTargets));
   }
   return plan;
+}
+
+Status append_targets(RigPlan& plan, std::vector<RigTargetPlan>& targets, std::set<std::string>& seen,
+                      const std::string& raw, size_t cap) {
+  for (RigTargetPlan& t : targets) {
+    if (!seen.insert(t.name).second) {
+      return invalid_argument("target " + t.name + " is listed twice", "aus." + raw.substr(0, 64));
+    }
+    if (plan.targets.size() >= cap) {
+      return out_of_range("at most " + std::to_string(cap) + " targets per rig", "aus");
+    }
+    plan.targets.push_back(std::move(t));
+  }
+  return Status::ok();
 }
 
 namespace {

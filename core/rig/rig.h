@@ -4,6 +4,7 @@
 // face the direct solve gives for weights w, to float rounding.
 #pragma once
 
+#include <set>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,12 @@ Expected<NamePlan> plan_name(const FaceModel& model, const std::string& raw, Tar
 // skipped and listed, not errors. Errors name the field "aus.<name>": plan_name's, a duplicate
 // target name (invalid_argument), more than kMaxRigTargets (out_of_range, field "aus").
 Expected<RigPlan> plan_rig(const FaceModel& model, const std::vector<std::string>& requested, TargetNaming naming);
+
+// Appends the targets one requested name `raw` plans to `plan`: a name already in `seen` is an
+// invalid_argument naming "aus.<raw>", more than `cap` targets an out_of_range naming "aus".
+// plan_rig's step, shared with the avatar rig's plan (its cap is larger).
+Status append_targets(RigPlan& plan, std::vector<RigTargetPlan>& targets, std::set<std::string>& seen,
+                      const std::string& raw, size_t cap);
 
 struct Rig {
   Mesh neutral;                      // build_mesh of the basis's neutral samples (metres)
