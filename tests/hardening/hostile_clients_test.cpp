@@ -1,4 +1,4 @@
-// Issue 13: hostile clients against the bare server (the real HttpServer in-process on a
+// Hostile clients against the bare server (the real HttpServer in-process on a
 // loopback port). Each case asserts the status, the JSON error shape, that the server still
 // answers /healthz afterwards, and is bounded in time: where "answered at once" matters the
 // server's read timeout is set far longer (60 s) than the wait the test allows (20 s), so a

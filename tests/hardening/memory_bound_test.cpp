@@ -1,4 +1,4 @@
-// Issue 13: the server's resident memory stays within the bound it states at start-up
+// The server's resident memory stays within the bound it states at start-up
 // (server/main.cpp memory_bound_bytes; README, docs/BENCHMARKS.md (5)), for the defaults
 // under 96 MB. The real binary with its defaults (both bundled models, --cache-mb 16,
 // --work-mb 24, --buffer-mb 2, --max-connections 1024) takes a small hostile mix: a crowd of

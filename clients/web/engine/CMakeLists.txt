@@ -3,7 +3,7 @@
 # scripts/cmake_configure.sh wasm (build-wasm/, Debian's emscripten); writes
 # pdeface_wasm.js and pdeface_wasm.wasm into clients/web/wasm/, which pdeface-server serves
 # from its web root. No Draco, glTF writer, meshoptimizer or server code: only these sources
-# (avatar.cpp and avatar_io.cpp: the avatar companion file and assemble_avatar, issue 15).
+# (avatar.cpp and avatar_io.cpp: the avatar companion file and assemble_avatar).
 set(PDEFACE_WASM_CORE_SOURCES
   base/status.cpp math/fourier_curve.cpp math/pde_patch.cpp
   model/action_units.cpp model/arkit.cpp model/face_model.cpp model/gaze.cpp model/model_names.cpp
