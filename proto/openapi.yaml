@@ -146,7 +146,7 @@ paths:
   /v1/models/{id}/avatar:
     get:
       operationId: getModelAvatar
-      summary: "The model's avatar companion file (proto/avatar-format.md: the head, mouth socket, gums and tongue, teeth, eyeballs, irises and pupils, and each scan shape's deltas on them), for clients that assemble the avatar themselves (the web page's local mode: core/wasm's assemble_avatar gives the same parts as part=avatar on /v1/synthesize). The bytes are the companion file's (core's save_avatar of the avatar the server poses, which re-creates the file byte for byte). ETag is the bytes' SHA-256; Cache-Control public, no-cache; If-None-Match gives 304. /v1/models/{id} says whether a model has one (avatar, null without)."
+      summary: "The model's avatar companion file (proto/avatar-format.md: the head, mouth socket, gums and tongue, teeth, eyeballs, irises and pupils, and each scan shape's deltas on them), for clients that assemble the avatar themselves (the web page's local mode: the page engine's (clients/web/engine/) assemble_avatar gives the same parts as part=avatar on /v1/synthesize). The bytes are the companion file's (core's save_avatar of the avatar the server poses, which re-creates the file byte for byte). ETag is the bytes' SHA-256; Cache-Control public, no-cache; If-None-Match gives 304. /v1/models/{id} says whether a model has one (avatar, null without)."
       parameters:
         - name: id
           in: path
