@@ -25,6 +25,7 @@ add_library(pdeface_core STATIC
   rig/lip_sync.cpp
   rig/rig.cpp
   surface/tessellate.cpp
+  surface/surface_stencil.cpp
 )
 target_include_directories(pdeface_core PUBLIC ${PDEFACE_SOURCE_DIR})
 target_compile_options(pdeface_core PRIVATE ${PDEFACE_WARNINGS})

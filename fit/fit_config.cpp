@@ -472,6 +472,8 @@ Status parse_fit_options(const json& j, FitConfig& c) {
   }
   PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_threshold_mm", "", c.descriptor_threshold_mm, 0, 1000));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "coefficient_floor_mm", "", c.coefficient_floor_mm, 0, 1000));
+  PDEFACE_RETURN_IF_ERROR(get_enum(j, "surface_form", "", c.surface_form,
+                                   {{"patches", SurfaceForm::kPatches}, {"spline", SurfaceForm::kSpline}}));
   PDEFACE_RETURN_IF_ERROR(get_enum(j, "fit", "", c.method, {{"curves", FitMethod::kCurves}, {"surface", FitMethod::kSurface}}));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_regularization", "", c.surface_regularization, 0, 1e6));
   PDEFACE_RETURN_IF_ERROR(get_int(j, "surface_iterations", "", c.surface_iterations, 0, 10));
@@ -481,6 +483,7 @@ Status parse_fit_options(const json& j, FitConfig& c) {
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_weld_weight", "", c.surface_weld_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_fairness_weight", "", c.surface_fairness_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_across_fairness_weight", "", c.surface_across_fairness_weight, 0, 1e9));
+  PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_robust_mm", "", c.surface_robust_mm, 0, 1000));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_descriptor_fairness_weight", "", c.surface_descriptor_fairness_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "quantum_mm", "", c.quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_quantum_mm", "", c.descriptor_quantum_mm, 0, 10));

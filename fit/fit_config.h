@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/model/arkit.h"
+#include "core/model/face_model.h"
 #include "core/math/fourier_curve.h"
 #include "core/base/status.h"
 
@@ -151,6 +152,7 @@ struct FitConfig {
 
   int modes = 5;
   Closure closure = Closure::kReflect;
+  SurfaceForm surface_form = SurfaceForm::kPatches;  // "surface_form": "patches" (thesis) or "spline"
   std::optional<double> smoothing;            // fixed a, or chosen from smoothing_candidates
   std::vector<double> smoothing_candidates = {0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0};
   double descriptor_threshold_mm = 0.1;       // a descriptor keeps rows whose max |delta| exceeds this
@@ -169,6 +171,10 @@ struct FitConfig {
   double surface_curve_weight = 1;            // kSurface: weight of the curve samples against the vertices
   double surface_seam_weight = 0;             // kSurface: weight of slope continuity across patch seams
   double surface_fairness_weight = 0;         // kSurface: weight of the bending energy down the face (surface_fit.h)
+  // kSurface: > 0 makes the fit robust (Huber): after the first round, data points farther than
+  // this from the fitted surface weigh surface_robust_mm / distance (nostril interiors, the
+  // lips' inner faces, lid folds: what a sheet seen from the front cannot reach).
+  double surface_robust_mm = 0;
   double surface_across_fairness_weight = 0;  // kSurface: weight of the curves' bending along v (surface_fit.h)
   double surface_descriptor_fairness_weight = -1;  // kSurface: the same for the AUs' changes from the neutral (< 0: fit whole AUs)
   double surface_weld_weight = 1;             // kSurface: weight of the two margins' agreement outside openings

@@ -218,6 +218,7 @@ FaceModel model_header(const FitConfig& config, const SourceData& src) {
   model.modes = config.modes;
   model.closure = config.closure;
   model.smoothing = config.smoothing.value_or(config.smoothing_candidates.front());
+  model.form = config.surface_form;
   model.splits = src.curves.splits;
   model.arkit_names = same_names(config.arkit_names, ict_name_table()) ? std::vector<ArkitShape>{} : config.arkit_names;
   return model;
@@ -291,15 +292,28 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
   for (size_t i = 0; i < covered.ids.size(); ++i) {
     params[i] = parameter_from_projection(src.curves, points.row(Eigen::Index(i)).transpose());
   }
+  std::vector<double> point_weights;  // the robust fit's, from the previous round
   for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
     Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                            config.surface_regularization, config.surface_seam_weight,
                                                            src.curves.heights, config.surface_weld_weight,
                                                            config.surface_fairness_weight,
-                                                           config.surface_across_fairness_weight);
+                                                           config.surface_across_fairness_weight, point_weights);
     if (!fitter) return fitter.status();
     m.neutral = fitter->solve(points, fits.neutral_samples, fits.neutral);
     if (it + 1 < config.surface_iterations) {
+      if (config.surface_robust_mm > 0) {
+        const Eigen::VectorXd r = fitter->residuals(points, m.neutral) * (1e3 * m.metres_per_unit());
+        point_weights.resize(size_t(r.size()));
+        for (Eigen::Index i = 0; i < r.size(); ++i) {
+          // The margins' own rows (within a curve of a split) keep their weight: the lips' and
+          // lids' contact lines are what the margins are fitted to.
+          bool margin = false;
+          for (const CurveSplit& sp : m.splits) margin = margin || std::abs(params[size_t(i)].U - sp.curve / 3.0) < 0.34;
+          point_weights[size_t(i)] =
+              !margin && r(i) > config.surface_robust_mm ? config.surface_robust_mm / r(i) : 1.0;
+        }
+      }
       PDEFACE_ASSIGN_OR_RETURN(PdeSurface s, make_pde_surface(m, m.neutral, eval));
       for (size_t i = 0; i < covered.ids.size(); ++i) {
         params[i] = parameter_from_surface(s, eval.u_per_patch, v_range(m.closure), points.row(Eigen::Index(i)).transpose());
@@ -315,7 +329,7 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                  SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                        config.surface_regularization, config.surface_seam_weight,
                                                        src.curves.heights, config.surface_weld_weight, au_fairness,
-                                                       config.surface_across_fairness_weight));
+                                                       config.surface_across_fairness_weight, point_weights));
       }
       auto fit_au = [&](const SurfaceFitter& f, const Eigen::MatrixX3d& targets, size_t a) {
         return change ? f.solve_change(targets, fits.au_samples[a], fits.aus[a], m.neutral)
@@ -340,7 +354,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                                     config.surface_regularization,
                                                                     config.surface_seam_weight, src.curves.heights,
                                                                     config.surface_weld_weight, au_fairness,
-                                                                    config.surface_across_fairness_weight);
+                                                                    config.surface_across_fairness_weight,
+                                                                    point_weights);
           if (!au_fitter) return au_fitter.status();
           (*aus_out)[a] = fit_au(*au_fitter, targets, a);
         }

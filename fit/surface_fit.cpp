@@ -80,12 +80,14 @@ void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std:
   fourier_basis(closure_, modes_, v, 0, phi);
   cols.clear();
   vals.clear();
+  const SurfaceStencil& stencil = stencil_[0];
   std::vector<std::array<double, 4>> w(static_cast<size_t>(modes_ + 1));
-  for (int n = 0; n <= modes_; ++n) w[size_t(n)] = solver_[0].weights(n, u, 0);
+  for (int n = 0; n <= modes_; ++n) w[size_t(n)] = stencil.weights(p, n, u, 0);
+  const std::array<int, 4> rows = stencil.rows(p, u);
   for (int j = 0; j < 4; ++j) {
     for (int k = 0; k < k_; ++k) {
       const double x = w[size_t(mode_of_coefficient(closure_, k))][size_t(j)] * phi[k];
-      cols.push_back(patch_rows_[size_t(p)][size_t(j)] * k_ + k);
+      cols.push_back(rows[size_t(j)] * k_ + k);
       vals.push_back(x);
     }
   }
@@ -106,13 +108,23 @@ struct NormalSystem {
   }
 };
 
-// What the terms of the system read of the fitter: the unknowns' layout and the patch solver.
+// What the terms of the system read of the fitter: the unknowns' layout and the surface's stencil.
 struct FitLayout {
   int curves = 0, patches = 0, k = 0, modes = 0;
   Closure closure = Closure::kReflect;
-  const PatchSolver* solver = nullptr;
-  const std::vector<std::array<int, 4>>* patch_rows = nullptr;
+  const SurfaceStencil* stencil = nullptr;
 };
+
+// Design entries of scale * the k-th coefficient's u-function (order-th u-derivative) at local
+// u of patch p.
+void add_u_function(const FitLayout& f, int p, double u, int order, int k, double scale, NormalSystem& sys) {
+  const std::array<int, 4> rows = f.stencil->rows(p, u);
+  const std::array<double, 4> w = f.stencil->weights(p, mode_of_coefficient(f.closure, k), u, order);
+  for (int j = 0; j < 4; ++j) {
+    sys.cols.push_back(rows[size_t(j)] * f.k + k);
+    sys.vals.push_back(scale * w[size_t(j)]);
+  }
+}
 
 // Design entries of sign * C_c(v): curve c's Fourier basis at v.
 void add_curve(const FitLayout& f, int c, double v, double sign, Eigen::VectorXd& phi, NormalSystem& sys) {
@@ -133,27 +145,15 @@ void add_seams(const FitLayout& f, const FaceModel& model, const std::vector<dou
     }
     return false;
   };
-  const std::vector<std::array<int, 4>>& patch_rows = *f.patch_rows;
   for (int p = 0; p + 1 < f.patches; ++p) {
     if (is_split(3 * p + 3)) continue;  // the margins of an opening need not meet smoothly
     const double h_above = std::max(1e-9, heights[size_t(3 * p)] - heights[size_t(3 * p + 3)]);
     const double h_below = std::max(1e-9, heights[size_t(3 * p + 3)] - heights[size_t(3 * p + 6)]);
     for (int k = 0; k < f.k; ++k) {
-      const int n = mode_of_coefficient(f.closure, k);
-      const std::array<double, 4> above = f.solver->weights(n, 1.0, 1);
-      const std::array<double, 4> below = f.solver->weights(n, 0.0, 1);
       sys.cols.clear();
       sys.vals.clear();
-      for (int j = 0; j < 4; ++j) {
-        sys.cols.push_back(patch_rows[size_t(p)][size_t(j)] * f.k + k);
-        sys.vals.push_back(above[size_t(j)] / h_above);
-      }
-      // Curve 3p + 3 is the last of the patch above and the first of the patch below.
-      sys.vals[3] -= below[0] / h_below;
-      for (int j = 1; j < 4; ++j) {
-        sys.cols.push_back(patch_rows[size_t(p + 1)][size_t(j)] * f.k + k);
-        sys.vals.push_back(-below[size_t(j)] / h_below);
-      }
+      add_u_function(f, p, 1.0, 1, k, 1.0 / h_above, sys);
+      add_u_function(f, p + 1, 0.0, 1, k, -1.0 / h_below, sys);
       sys.accumulate(seam);
     }
   }
@@ -190,7 +190,6 @@ void add_welds(const FitLayout& f, const FaceModel& model, int samples_per_curve
 // curve is welded.
 void add_weld_slopes(const FitLayout& f, const FaceModel& model, const std::vector<double>& heights,
                      int samples_per_curve, double seam, NormalSystem& sys) {
-  const std::vector<std::array<int, 4>>& patch_rows = *f.patch_rows;
   Eigen::VectorXd basis(f.k);
   for (const CurveSplit& sp : model.splits) {
     const int p = sp.curve / 3 - 1;
@@ -204,15 +203,8 @@ void add_weld_slopes(const FitLayout& f, const FaceModel& model, const std::vect
       sys.cols.clear();
       sys.vals.clear();
       for (int k = 0; k < f.k; ++k) {
-        const int n = mode_of_coefficient(f.closure, k);
-        const std::array<double, 4> above = f.solver->weights(n, 1.0, 1);
-        const std::array<double, 4> below = f.solver->weights(n, 0.0, 1);
-        for (int j = 0; j < 4; ++j) {
-          sys.cols.push_back(patch_rows[size_t(p)][size_t(j)] * f.k + k);
-          sys.vals.push_back(basis[k] * above[size_t(j)] / h_above);
-          sys.cols.push_back(patch_rows[size_t(p + 1)][size_t(j)] * f.k + k);
-          sys.vals.push_back(-basis[k] * below[size_t(j)] / h_below);
-        }
+        add_u_function(f, p, 1.0, 1, k, basis[k] / h_above, sys);
+        add_u_function(f, p + 1, 0.0, 1, k, -basis[k] / h_below, sys);
       }
       sys.accumulate(seam * 2.0 / double(samples_per_curve));  // as heavy as a seam's per-mode rows
     }
@@ -220,22 +212,20 @@ void add_weld_slopes(const FitLayout& f, const FaceModel& model, const std::vect
 }
 
 // Fairness: the bending energy down the face, mode by mode (orthogonal in v like the seams).
-void add_fairness(const FitLayout& f, const std::vector<double>& heights, double fairness, NormalSystem& sys) {
+void add_fairness(const FitLayout& f, const FaceModel& model, const std::vector<double>& heights, double fairness,
+                  NormalSystem& sys) {
   constexpr int kFairSamples = 9;
   for (int p = 0; p < f.patches; ++p) {
-    const std::array<int, 4>& rows = (*f.patch_rows)[size_t(p)];
+    const std::array<int, 4> rows = {model.patch_curve(p, 0), model.patch_curve(p, 1), model.patch_curve(p, 2),
+                                     model.patch_curve(p, 3)};
     const double h = std::max(1e-9, heights[size_t(rows[0])] - heights[size_t(rows[3])]);
     const double weight = fairness * h / kFairSamples;
     for (int i = 0; i < kFairSamples; ++i) {
       const double u = double(i) / (kFairSamples - 1);
       for (int k = 0; k < f.k; ++k) {
-        const std::array<double, 4> w2 = f.solver->weights(mode_of_coefficient(f.closure, k), u, 2);
         sys.cols.clear();
         sys.vals.clear();
-        for (int j = 0; j < 4; ++j) {
-          sys.cols.push_back(rows[size_t(j)] * f.k + k);
-          sys.vals.push_back(w2[size_t(j)] / (h * h));
-        }
+        add_u_function(f, p, u, 2, k, 1.0 / (h * h), sys);
         sys.accumulate(weight);
       }
     }
@@ -259,9 +249,13 @@ void add_across(const FitLayout& f, double across, Eigen::MatrixXd& ata) {
 Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                               int samples_per_curve, double mu, double ridge, double seam,
                                               const std::vector<double>& heights, double weld,
-                                              double fairness, double across) {
-  Expected<PatchSolver> solver = PatchSolver::create(model.smoothing, model.modes, model.closure);
-  if (!solver) return solver.status();
+                                              double fairness, double across,
+                                              const std::vector<double>& point_weights) {
+  if (!point_weights.empty() && point_weights.size() != params.size()) {
+    return invalid_argument("one weight per data point", "point_weights");
+  }
+  Expected<SurfaceStencil> stencil = SurfaceStencil::create(model);
+  if (!stencil) return stencil.status();
   SurfaceFitter f;
   f.curves_ = model.curve_count();
   f.patches_ = model.patch_count();
@@ -271,17 +265,14 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
   f.samples_ = samples_per_curve;
   f.mu_ = mu;
   f.ridge_ = ridge;
-  f.solver_.push_back(*solver);
-  for (int p = 0; p < f.patches_; ++p) {
-    f.patch_rows_.push_back({model.patch_curve(p, 0), model.patch_curve(p, 1), model.patch_curve(p, 2),
-                             model.patch_curve(p, 3)});
-  }
-  const FitLayout layout{f.curves_, f.patches_, f.k_, f.modes_, f.closure_, &f.solver_[0], &f.patch_rows_};
+  f.stencil_.push_back(*stencil);
+  const FitLayout layout{f.curves_, f.patches_, f.k_, f.modes_, f.closure_, &f.stencil_[0]};
   const int unknowns = f.curves_ * f.k_;
   NormalSystem sys{Eigen::MatrixXd::Zero(unknowns, unknowns), {}, {}};
   for (const SurfaceParameter& sp : params) {
     f.row(sp, sys.cols, sys.vals);
-    sys.accumulate(1.0);
+    f.point_weights_.push_back(point_weights.empty() ? 1.0 : point_weights[f.cols_.size()]);
+    sys.accumulate(f.point_weights_.back());
     f.cols_.push_back(sys.cols);
     f.vals_.push_back(sys.vals);
   }
@@ -302,7 +293,7 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
   if (seam > 0 && have_heights) add_seams(layout, model, heights, seam, sys);
   if (weld > 0) add_welds(layout, model, samples_per_curve, weld, sys);
   if (seam > 0 && have_heights) add_weld_slopes(layout, model, heights, samples_per_curve, seam, sys);
-  if (fairness > 0 && have_heights) add_fairness(layout, heights, fairness, sys);
+  if (fairness > 0 && have_heights) add_fairness(layout, model, heights, fairness, sys);
   sys.ata.diagonal().array() += ridge;
   if (across > 0) add_across(layout, across, sys.ata);
   f.factor_.compute(sys.ata);
@@ -317,7 +308,8 @@ Eigen::MatrixXd SurfaceFitter::solve(const Eigen::MatrixX3d& points, const std::
   for (int d = 0; d < 3; ++d) {
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(unknowns);
     for (size_t i = 0; i < cols_.size(); ++i) {
-      for (size_t a = 0; a < cols_[i].size(); ++a) rhs[cols_[i][a]] += vals_[i][a] * points(Eigen::Index(i), d);
+      const double target = point_weights_[i] * points(Eigen::Index(i), d);
+      for (size_t a = 0; a < cols_[i].size(); ++a) rhs[cols_[i][a]] += vals_[i][a] * target;
     }
     size_t r = 0;
     for (int c = 0; c < curves_; ++c) {
@@ -333,6 +325,18 @@ Eigen::MatrixXd SurfaceFitter::solve(const Eigen::MatrixX3d& points, const std::
     for (int c = 0; c < curves_; ++c) {
       for (int k = 0; k < k_; ++k) out(c, k * 3 + d) = x[c * k_ + k];
     }
+  }
+  return out;
+}
+
+Eigen::VectorXd SurfaceFitter::residuals(const Eigen::MatrixX3d& points, const Eigen::MatrixXd& coefficients) const {
+  Eigen::VectorXd out(Eigen::Index(cols_.size()));
+  for (size_t i = 0; i < cols_.size(); ++i) {
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    for (size_t a = 0; a < cols_[i].size(); ++a) {
+      for (int d = 0; d < 3; ++d) x(d) += vals_[i][a] * coefficients(cols_[i][a] / k_, (cols_[i][a] % k_) * 3 + d);
+    }
+    out(Eigen::Index(i)) = (x - points.row(Eigen::Index(i)).transpose()).norm();
   }
   return out;
 }

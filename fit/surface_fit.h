@@ -15,6 +15,7 @@
 
 #include "core/model/face_model.h"
 #include "core/math/pde_patch.h"
+#include "core/surface/surface_stencil.h"
 #include "core/base/status.h"
 #include "fit/curve_extraction.h"
 #include "fit/surface_distance.h"
@@ -53,10 +54,15 @@ class SurfaceFitter {
   // does not have; the term trades them against fit error. across > 0 adds
   // across * sum_k n_k^4 |M[c, k]|^2 for every curve c (n_k the coefficient's mode): the curves'
   // bending along v, which damps the high modes' ringing beside features they cannot hold.
+  // point_weights (empty: all 1, else one per point, >= 0) weigh the data points' rows.
   static Expected<SurfaceFitter> create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                         int samples_per_curve, double mu, double ridge, double seam = 0,
                                         const std::vector<double>& heights = {}, double weld = 0,
-                                        double fairness = 0, double across = 0);
+                                        double fairness = 0, double across = 0,
+                                        const std::vector<double>& point_weights = {});
+  // Per data point, the distance (model units) between `coefficients`' surface at the point's
+  // parameters and the point.
+  Eigen::VectorXd residuals(const Eigen::MatrixX3d& points, const Eigen::MatrixXd& coefficients) const;
   // points: params.size() x 3 targets; curve_samples: per curve S x 3; initial: curves x 3K (for
   // the ridge). Returns curves x 3K.
   Eigen::MatrixXd solve(const Eigen::MatrixX3d& points, const std::vector<Eigen::MatrixXd>& curve_samples,
@@ -76,10 +82,10 @@ class SurfaceFitter {
   double mu_ = 1, ridge_ = 0;
   Closure closure_ = Closure::kReflect;
   int modes_ = 0;
-  std::vector<PatchSolver> solver_;  // one element
-  std::vector<std::array<int, 4>> patch_rows_;  // coefficient rows of each patch's curves
+  std::vector<SurfaceStencil> stencil_;  // one element
   std::vector<std::vector<int>> cols_;
   std::vector<std::vector<double>> vals_;
+  std::vector<double> point_weights_;  // one per data point
   std::vector<std::vector<int>> curve_cols_;
   std::vector<std::vector<double>> curve_vals_;
   Eigen::LDLT<Eigen::MatrixXd> factor_;

@@ -19,7 +19,7 @@ endfunction()
 
 pdeface_gtest(pdeface_core_tests
   SOURCES core_avatar_test.cpp core_makehuman_avatar_test.cpp core_fourier_curve_test.cpp core_grid_test.cpp core_model_io_test.cpp
-          core_pde_patch_test.cpp core_tessellate_test.cpp core_writers_test.cpp
+          core_pde_patch_test.cpp core_spline_test.cpp core_tessellate_test.cpp core_writers_test.cpp
   LIBRARIES pdeface_core
   DEFINITIONS PDEFACE_MODELS_DIR="${PDEFACE_SOURCE_DIR}/models")
 

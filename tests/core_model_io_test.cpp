@@ -142,10 +142,10 @@ TEST(ModelIo, BadSplitsAreRejectedNamingTheField) {
 
 TEST(ModelIo, NewerVersionIsAClearError) {
   std::string bytes = *save_pdef(make_analytic_head_model());
-  bytes[4] = 4;
+  bytes[4] = 5;
   auto r = load_pdef(bytes);
   ASSERT_FALSE(r.has_value());
-  EXPECT_NE(r.status().message().find("version 4"), std::string::npos);
+  EXPECT_NE(r.status().message().find("version 5"), std::string::npos);
 }
 
 // The analytic head (AU1, AU2, AU4, AU6, AU9, AU12, L12, R12, AU15, AU17) with a name table

@@ -88,8 +88,10 @@ bool get_matrix(ByteReader& rd, Eigen::Index rows, Eigen::Index cols, Coefficien
 
 Status corrupt(const std::string& what) { return data_loss("model file is corrupt: " + what, "model"); }
 
-// The lowest version that holds the model: 3 with a name table, 2 with splits, else 1.
+// The lowest version that holds the model: 4 for the spline form, 3 with a name table, 2 with
+// splits, else 1.
 uint16_t pdef_version(const FaceModel& m) {
+  if (m.form != SurfaceForm::kPatches) return kPdefVersion4;
   if (!m.arkit_names.empty()) return kPdefVersion3;
   return m.splits.empty() ? kPdefVersion1 : kPdefVersion;
 }
@@ -106,7 +108,7 @@ Expected<std::string> save_pdef(const FaceModel& model, const PdefWriteOptions& 
   p.u16(uint16_t(model.curve_count()));
   p.u16(uint16_t(model.descriptors.size()));
   p.u8(model.uv.size() != 0 ? 1 : 0);
-  p.u8(0);
+  p.u8(uint8_t(model.form));
   p.f64(model.smoothing);
   p.str16(model.id);
   p.str16(model.name);
@@ -179,8 +181,8 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   const uint16_t flags = h.u16();
   const uint32_t stored_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
   const uint32_t raw_len = uint32_t(h.u16()) | uint32_t(h.u16()) << 16;
-  if (version != kPdefVersion1 && version != kPdefVersion && version != kPdefVersion3) {
-    return data_loss("unsupported .pdef version " + std::to_string(version) + " (this build reads versions 1 to 3)",
+  if (version != kPdefVersion1 && version != kPdefVersion && version != kPdefVersion3 && version != kPdefVersion4) {
+    return data_loss("unsupported .pdef version " + std::to_string(version) + " (this build reads versions 1 to 4)",
                      "model");
   }
   if ((flags & ~kFlagDeflate) != 0) return corrupt("unknown flags");
@@ -224,7 +226,9 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
   if (modes > kMaxModes) return corrupt("modes over the cap");
   if (curves < 4 || curves > kMaxCurves) return corrupt("bad curve count");
   if (descriptor_count > kMaxDescriptors) return corrupt("descriptor count over the cap");
-  if (has_uv > 1 || reserved != 0) return corrupt("bad header flags");
+  if (has_uv > 1 || (version < kPdefVersion4 && reserved != 0)) return corrupt("bad header flags");
+  if (reserved > uint8_t(SurfaceForm::kSpline)) return corrupt("unknown surface form");
+  m.form = SurfaceForm(reserved);
   const auto enc = CoefficientEncoding(enc_byte);
   m.closure = Closure(closure);
   m.modes = modes;
@@ -275,7 +279,7 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
     // The name table: every count is checked before it sizes anything; validate_model then
     // checks the names, their order, the descriptors they name and the weights.
     const uint16_t shapes = rd.u16();
-    if (!rd.ok() || shapes == 0 || shapes > kMaxNamedShapes) return corrupt("bad name table size");
+    if (!rd.ok() || (shapes == 0 && version < kPdefVersion4) || shapes > kMaxNamedShapes) return corrupt("bad name table size");
     m.arkit_names.resize(shapes);
     for (ArkitShape& shape : m.arkit_names) {
       shape.name = rd.str16(kMaxNameBytes);
@@ -338,6 +342,7 @@ Expected<std::string> save_model_json(const FaceModel& m) {
   j["modes"] = m.modes;
   j["closure"] = closure_name(m.closure);
   j["smoothing"] = m.smoothing;
+  if (m.form != SurfaceForm::kPatches) j["surface_form"] = surface_form_name(m.form);
   if (!m.splits.empty()) {
     j["splits"] = nlohmann::ordered_json::array();
     for (const CurveSplit& sp : m.splits) {
@@ -413,10 +418,19 @@ Expected<FaceModel> load_model_json(std::string_view text) {
   }
   if (!j.contains("version") || !j["version"].is_number_integer() ||
       (j["version"].get<int64_t>() != kPdefVersion1 && j["version"].get<int64_t>() != kPdefVersion &&
-       j["version"].get<int64_t>() != kPdefVersion3)) {
-    return invalid_argument("unsupported version (this build reads versions 1 to 3)", "version");
+       j["version"].get<int64_t>() != kPdefVersion3 && j["version"].get<int64_t>() != kPdefVersion4)) {
+    return invalid_argument("unsupported version (this build reads versions 1 to 4)", "version");
   }
   FaceModel m;
+  if (j.contains("surface_form")) {
+    if (j["version"].get<int64_t>() < 4) return invalid_argument("surface_form needs version 4", "surface_form");
+    const json& f = j["surface_form"];
+    if (f.is_string() && f.get<std::string>() == "spline") {
+      m.form = SurfaceForm::kSpline;
+    } else if (!(f.is_string() && f.get<std::string>() == "patches")) {
+      return invalid_argument("must be \"patches\" or \"spline\"", "surface_form");
+    }
+  }
   if (j.contains("splits")) {
     if (j["version"].get<int64_t>() < 2) return invalid_argument("splits need version 2", "splits");
     const json& sj = j["splits"];

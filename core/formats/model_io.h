@@ -18,10 +18,13 @@ namespace pdeface {
 // Files with split curves (eye and mouth openings) are version 2; models without are still
 // written as version 1, the lowest version that holds them. A model with a name table of its own
 // (FaceModel::arkit_names) is version 3: version 2's layout plus the table after the last
-// descriptor. Loaders read all three.
+// descriptor. A model of the spline surface form (FaceModel::form) is version 4: version 3's
+// layout with the header's reserved byte holding the form (0 patches, 1 spline; 0 in versions
+// 1 to 3). Loaders read all four.
 inline constexpr uint16_t kPdefVersion = 2;
 inline constexpr uint16_t kPdefVersion1 = 1;
 inline constexpr uint16_t kPdefVersion3 = 3;
+inline constexpr uint16_t kPdefVersion4 = 4;
 // Largest .pdef file accepted (and largest inflated payload): far above any real model.
 inline constexpr size_t kMaxModelFileBytes = 64u << 20;
 

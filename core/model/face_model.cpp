@@ -14,6 +14,10 @@ double FaceModel::metres_per_unit() const {
   return 1.0;
 }
 
+const char* surface_form_name(SurfaceForm form) {
+  return form == SurfaceForm::kSpline ? "spline" : "patches";
+}
+
 int FaceModel::patch_curve(int p, int j) const {
   if (j == 0 && p > 0) {
     for (size_t s = 0; s < splits.size(); ++s) {
@@ -110,6 +114,9 @@ Status validate_model(const FaceModel& m) {
     return invalid_argument("units must be m, cm or mm", "units");
   }
   if (m.modes < 0 || m.modes > kMaxModes) return out_of_range("modes must be in 0..64", "modes");
+  if (m.form != SurfaceForm::kPatches && m.form != SurfaceForm::kSpline) {
+    return invalid_argument("unknown surface form (expected patches or spline)", "form");
+  }
   if (!std::isfinite(m.smoothing) || m.smoothing < kMinSmoothing || m.smoothing > kMaxSmoothing) {
     return out_of_range("smoothing must be in [0.05, 8]", "smoothing");
   }

@@ -55,6 +55,19 @@ inline constexpr size_t kMaxNamedShapes = 128;
 inline constexpr size_t kMaxNameTerms = 8;
 inline constexpr int kMaxOpeningsPerSplit = 8;
 
+// How the surface between the curves is made (format v4 names it; earlier files are kPatches).
+//   kPatches: the thesis's patches, each the PDE solution through four positional curves
+//     (u = 0, 1/3, 2/3, 1), patches sharing their end curves: position-continuous at the seams.
+//   kSpline: each third of a patch, between two neighbouring curves, is a PDE patch of the
+//     position-and-derivative form (thesis 3.13-3.16) whose derivative conditions are the
+//     central differences of the neighbouring curves (at a split's two margins, of the curves
+//     beside the split; one-sided, second order, at the first and the last curve). Neighbouring
+//     segments share position and slope at every curve, so the surface is slope-continuous
+//     everywhere, across welded margins too; a point still depends on four curves
+//     (core/surface/surface_stencil.h).
+enum class SurfaceForm : uint8_t { kPatches = 0, kSpline = 1 };
+const char* surface_form_name(SurfaceForm form);  // "patches", "spline"
+
 struct FaceModel {
   std::string id;        // short key ("ict-hifi"); [A-Za-z0-9._-], 1..64 bytes
   std::string name;      // human-readable title
@@ -64,6 +77,7 @@ struct FaceModel {
   int modes = 5;         // N
   Closure closure = Closure::kReflect;
   double smoothing = 1.0;  // the PDE's a
+  SurfaceForm form = SurfaceForm::kPatches;
   // curve_count x (3 K): position coefficients, layout of fourier_curve.h. curve_count = 3P + 1
   // + S: rows 0..3P are the patch curves (v1), then one lower margin per split, in order.
   Eigen::MatrixXd neutral;

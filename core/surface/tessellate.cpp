@@ -1,5 +1,7 @@
 #include "core/surface/tessellate.h"
 
+#include "core/surface/surface_stencil.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -60,14 +62,10 @@ GridRows grid_rows(const FaceModel& model, int u_per_patch) {
 
 Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Resolution& resolution) {
   PDEFACE_RETURN_IF_ERROR(validate_resolution(resolution, model));
-  PDEFACE_ASSIGN_OR_RETURN(const PatchSolver patch, PatchSolver::create(model.smoothing, model.modes, model.closure));
+  PDEFACE_ASSIGN_OR_RETURN(const SurfaceStencil stencil, SurfaceStencil::create(model));
   SurfaceSolver s;
   s.resolution_ = resolution;
   s.grid_ = grid_rows(model, resolution.u_per_patch);
-  for (int p = 0; p < model.patch_count(); ++p) {
-    s.patch_rows_.push_back({model.patch_curve(p, 0), model.patch_curve(p, 1), model.patch_curve(p, 2),
-                             model.patch_curve(p, 3)});
-  }
   s.patches_ = model.patch_count();
   s.curves_ = model.curve_count();
   s.modes_ = model.modes;
@@ -75,12 +73,27 @@ Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Reso
   s.reflect_ = model.closure == Closure::kReflect;
   for (int k = 0; k < s.k_; ++k) s.mode_of_k_.push_back(mode_of_coefficient(model.closure, k));
   const int upp = resolution.u_per_patch;
-  s.weights_.resize(size_t(2) * size_t(upp + 1) * size_t(s.modes_ + 1));
-  for (int order = 0; order < 2; ++order) {
-    for (int i = 0; i <= upp; ++i) {
-      for (int n = 0; n <= s.modes_; ++n) {
-        s.weights_[(size_t(order) * size_t(upp + 1) + size_t(i)) * size_t(s.modes_ + 1) + size_t(n)] =
-            patch.weights(n, double(i) / upp, order);
+  s.step_rows_.resize(size_t(s.patches_) * size_t(upp + 1));
+  s.patch_shape_.resize(size_t(s.patches_));
+  std::array<int, SurfaceStencil::kShapes> example;
+  example.fill(-1);
+  for (int p = 0; p < s.patches_; ++p) {
+    for (int i = 0; i <= upp; ++i) s.step_rows_[size_t(p) * size_t(upp + 1) + size_t(i)] = stencil.rows(p, double(i) / upp);
+    s.patch_shape_[size_t(p)] = stencil.shape(p);
+    if (example[size_t(stencil.shape(p))] < 0) example[size_t(stencil.shape(p))] = p;
+  }
+  const size_t per_shape = size_t(2) * size_t(upp + 1) * size_t(s.modes_ + 1);
+  const int shapes = 1 + *std::max_element(s.patch_shape_.begin(), s.patch_shape_.end());
+  s.weights_.resize(per_shape * size_t(shapes));
+  for (int shape = 0; shape < shapes; ++shape) {
+    if (example[size_t(shape)] < 0) continue;
+    for (int order = 0; order < 2; ++order) {
+      for (int i = 0; i <= upp; ++i) {
+        for (int n = 0; n <= s.modes_; ++n) {
+          s.weights_[per_shape * size_t(shape) +
+                     (size_t(order) * size_t(upp + 1) + size_t(i)) * size_t(s.modes_ + 1) + size_t(n)] =
+              stencil.weights(example[size_t(shape)], n, double(i) / upp, order);
+        }
       }
     }
   }
@@ -158,7 +171,8 @@ Expected<SurfaceSolver> SurfaceSolver::create(const FaceModel& model, const Reso
 }
 
 size_t SurfaceSolver::bytes() const {
-  return weights_.size() * sizeof(weights_[0]) + size_t(b0_.size() + b1_.size() + b2_.size()) * sizeof(double) +
+  return weights_.size() * sizeof(weights_[0]) + step_rows_.size() * sizeof(step_rows_[0]) +
+         patch_shape_.size() * sizeof(int) + size_t(b0_.size() + b1_.size() + b2_.size()) * sizeof(double) +
          mode_of_k_.size() * sizeof(int);
 }
 
@@ -177,9 +191,9 @@ void SurfaceSolver::row_coefficients(const Eigen::MatrixXd& m, int dims, int d, 
   out.resize(k_, grid_rows);
   for (int r = 0; r < grid_rows; ++r) {
     const int p = grid_.patch[size_t(r)], i = grid_.step[size_t(r)];
-    const std::array<int, 4>& q = patch_rows_[size_t(p)];
+    const std::array<int, 4>& q = step_rows(p, i);
     for (int k = 0; k < k_; ++k) {
-      const std::array<double, 4>& w = weight(order, i, mode_of_k_[size_t(k)]);
+      const std::array<double, 4>& w = weight(p, order, i, mode_of_k_[size_t(k)]);
       const Eigen::Index c = Eigen::Index(k) * dims + d;
       out(k, r) = w[0] * m(q[0], c) + w[1] * m(q[1], c) + w[2] * m(q[2], c) + w[3] * m(q[3], c);
     }
@@ -191,10 +205,10 @@ void SurfaceSolver::above_coefficients(const Eigen::MatrixXd& m, int d, Eigen::M
   out.resize(k_, patches_ - 1);
   for (int p = 1; p < patches_; ++p) {
     const int q = p - 1;  // the patch above the shared curve 3p, at its u = 1
+    const std::array<int, 4>& t = step_rows(q, upp);
     for (int k = 0; k < k_; ++k) {
-      const std::array<double, 4>& w = weight(1, upp, mode_of_k_[size_t(k)]);
+      const std::array<double, 4>& w = weight(q, 1, upp, mode_of_k_[size_t(k)]);
       const Eigen::Index c = Eigen::Index(k) * 3 + d;
-      const std::array<int, 4>& t = patch_rows_[size_t(q)];
       out(k, q) = w[0] * m(t[0], c) + w[1] * m(t[1], c) + w[2] * m(t[2], c) + w[3] * m(t[3], c);
     }
   }

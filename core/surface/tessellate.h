@@ -144,20 +144,26 @@ class SurfaceSolver {
   void row_coefficients(const Eigen::MatrixXd& m, int dims, int d, int order, Eigen::MatrixXd& out) const;
   // Same for the shared rows as seen from the patch above (u = 1 of patch p - 1): K x (P - 1).
   void above_coefficients(const Eigen::MatrixXd& m, int d, Eigen::MatrixXd& out) const;
-  const std::array<double, 4>& weight(int order, int i, int n) const {
-    return weights_[(size_t(order) * size_t(resolution_.u_per_patch + 1) + size_t(i)) * size_t(modes_ + 1) +
-                    size_t(n)];
+  // Weights of mode n at step i (u = i / u_per_patch) of patch p, and the four rows they weigh.
+  const std::array<double, 4>& weight(int p, int order, int i, int n) const {
+    const size_t upp1 = size_t(resolution_.u_per_patch + 1);
+    return weights_[size_t(patch_shape_[size_t(p)]) * 2 * upp1 * size_t(modes_ + 1) +
+                    (size_t(order) * upp1 + size_t(i)) * size_t(modes_ + 1) + size_t(n)];
+  }
+  const std::array<int, 4>& step_rows(int p, int i) const {
+    return step_rows_[size_t(p) * size_t(resolution_.u_per_patch + 1) + size_t(i)];
   }
 
   Resolution resolution_;
   GridRows grid_;
-  std::vector<std::array<int, 4>> patch_rows_;  // coefficient rows of each patch's four curves
+  std::vector<std::array<int, 4>> step_rows_;   // [p][i]: the coefficient rows of step i of patch p
+  std::vector<int> patch_shape_;                // SurfaceStencil::shape of each patch
   std::vector<SurfaceSamples::Split> splits_;   // parted columns per split
   std::vector<MeshOpening> openings_;            // SurfaceSamples::openings
   int patches_ = 0, curves_ = 0, modes_ = 0, k_ = 0;
   bool reflect_ = false;
   std::vector<int> mode_of_k_;
-  std::vector<std::array<double, 4>> weights_;  // [order][i = u index 0..upp][n]
+  std::vector<std::array<double, 4>> weights_;  // [shape][order][i = u index 0..upp][n]
   Eigen::MatrixXd b0_, b1_, b2_;                // cols x K: the v basis, d/dv, d2/dv2
 };
 
