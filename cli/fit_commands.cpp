@@ -1,6 +1,7 @@
 // `pdeface fit` and `pdeface report`: thin wrappers over pdeface_fit.
 #include "cli/fit_commands.h"
 
+#include <algorithm>
 #include <chrono>
 #include <zlib.h>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include "cli/cli_util.h"
 #include "core/formats/model_io.h"
 #include "core/formats/avatar_io.h"
+#include "core/export/avatar_scene.h"
 #include "core/request/face_mesh.h"
 #include "core/request/face_request.h"
 #include "fit/avatar_build.h"
@@ -98,9 +100,22 @@ int run_report(const ReportArgs& a) {
   return 0;
 }
 
-// Front and three-quarter renders of the avatar (parts coloured by material through the
-// heat map: skin grey, eyes blue, irises cyan, pupils green, teeth yellow, mouth interior red),
-// framing the whole head or, zoomed, the face part alone.
+// The colour each avatar material is drawn in: the skin in the report's grey, the other parts
+// in the page's materials (avatar_materials, linear RGB) as a screen shows them (sRGB).
+Eigen::Vector3d avatar_render_colour(AvatarMaterial m) {
+  if (m == AvatarMaterial::kSkin) return fit::Light{}.base;
+  const SceneMaterial mat = avatar_materials()[size_t(m)];
+  Eigen::Vector3d c;
+  for (int k = 0; k < 3; ++k) {
+    const double l = std::clamp(double(mat.base_color[k]), 0.0, 1.0);
+    c(k) = l <= 0.0031308 ? 12.92 * l : 1.055 * std::pow(l, 1 / 2.4) - 0.055;
+  }
+  return c;
+}
+
+// Front and three-quarter renders of the avatar (the skin grey, the sclera, irises, pupils,
+// teeth and mouth interior in the page's colours, with the report's highlight), framing the
+// whole head or, zoomed, the face part alone.
 Status render_avatar(const FaceModel& model, const AvatarModel& avatar, const std::string& expression,
                      const std::vector<std::pair<std::string, double>>& aus, const std::string& path,
                      bool zoomed = false) {
@@ -118,16 +133,16 @@ Status render_avatar(const FaceModel& model, const AvatarModel& avatar, const st
   rm.positions.resize(Eigen::Index(nv), 3);
   rm.normals.resize(Eigen::Index(nv), 3);
   rm.triangles.resize(Eigen::Index(nt), 3);
-  rm.scalars.assign(nv, 0.0);
+  rm.colours.resize(Eigen::Index(nv), 3);
   size_t v0 = 0, t0 = 0;
   for (const AvatarMeshPart& p : parts) {
-    const double colour[] = {std::nan(""), 0.0, 0.72, 0.95, 0.3, 0.5};
+    const Eigen::Vector3d colour = avatar_render_colour(p.material);
     for (size_t i = 0; i < p.mesh.vertex_count(); ++i) {
       for (int c = 0; c < 3; ++c) {
         rm.positions(Eigen::Index(v0 + i), c) = p.mesh.positions[3 * i + size_t(c)];
         rm.normals(Eigen::Index(v0 + i), c) = p.mesh.normals[3 * i + size_t(c)];
       }
-      rm.scalars[v0 + i] = colour[int(p.material)];
+      rm.colours.row(Eigen::Index(v0 + i)) = colour.transpose();
     }
     for (size_t t = 0; t < p.mesh.triangle_count(); ++t) {
       for (int c = 0; c < 3; ++c) rm.triangles(Eigen::Index(t0 + t), c) = int(v0 + p.mesh.indices[3 * t + size_t(c)]);
@@ -137,8 +152,11 @@ Status render_avatar(const FaceModel& model, const AvatarModel& avatar, const st
   }
   const auto framed = rm.positions.topRows(zoomed ? Eigen::Index(parts[0].mesh.vertex_count()) : rm.positions.rows());
   const Eigen::Vector3d lo = framed.colwise().minCoeff().transpose(), hi = framed.colwise().maxCoeff().transpose();
-  PDEFACE_ASSIGN_OR_RETURN(const fit::Image front, fit::render(rm, fit::framing_view(lo, hi, 0), {}, 1.0));
-  PDEFACE_ASSIGN_OR_RETURN(const fit::Image three, fit::render(rm, fit::framing_view(lo, hi, 35), {}, 1.0));
+  fit::Light light;
+  light.specular = 0.18;
+  light.shininess = 24;
+  PDEFACE_ASSIGN_OR_RETURN(const fit::Image front, fit::render(rm, fit::framing_view(lo, hi, 0), light));
+  PDEFACE_ASSIGN_OR_RETURN(const fit::Image three, fit::render(rm, fit::framing_view(lo, hi, 35), light));
   PDEFACE_ASSIGN_OR_RETURN(const fit::Image both, fit::side_by_side(front, three));
   PDEFACE_ASSIGN_OR_RETURN(const std::string png, fit::encode_png(both));
   return write_file_atomic(path, png);

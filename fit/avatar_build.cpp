@@ -83,6 +83,27 @@ struct Sclera {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
 };
 
+// An eye's axis at rest, from its centre `c`: toward the cornea's apex (the sclera vertex
+// farthest from `c`) when the cornea bulges out of the ball by more than kCorneaBulge of its
+// median radius (ICT's eyeballs), else the face's front, +z, where gaze turns from
+// (core/model/gaze.h): on a plain ball (MakeHuman's helper eyes, radii equal within 0.05%)
+// the farthest vertex is any vertex, up and back as likely as forward.
+constexpr double kCorneaBulge = 0.01;
+Eigen::Vector3d eye_axis(const AvatarPart& sclera, const Eigen::Vector3d& c) {
+  std::vector<double> radii;
+  double far = -1;
+  Eigen::Vector3d apex = Eigen::Vector3d::UnitZ();
+  for (size_t v = 0; v < sclera.vertex_count(); ++v) {
+    const Eigen::Vector3d q(sclera.positions[3 * v], sclera.positions[3 * v + 1], sclera.positions[3 * v + 2]);
+    radii.push_back((q - c).norm());
+    if (radii.back() > far) far = radii.back(), apex = (q - c).normalized();
+  }
+  if (radii.empty()) return Eigen::Vector3d::UnitZ();
+  std::nth_element(radii.begin(), radii.begin() + std::ptrdiff_t(radii.size() / 2), radii.end());
+  const double median = radii[radii.size() / 2];
+  return far > (1 + kCorneaBulge) * median ? apex : Eigen::Vector3d::UnitZ();
+}
+
 // An eye cap as its own mesh: rings from `from` to `to` degrees off the eye's axis (a centre
 // vertex when `from` is 0), kCapSegments around, each vertex where the ray from the eye's
 // centre leaves the sclera, plus kCapLiftM; wound counter-clockwise seen from outside; UVs
@@ -596,11 +617,7 @@ Expected<AvatarModel> build_avatar(const FitConfig& config, const SourceData& so
       a.eyes.push_back(eye);
       Sclera sc;
       sc.centre = c;
-      double far = -1;
-      for (size_t v = 0; v < part.vertex_count(); ++v) {
-        const Eigen::Vector3d q(part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]);
-        if ((q - c).norm() > far) far = (q - c).norm(), sc.axis = (q - c).normalized();
-      }
+      sc.axis = eye_axis(part, c);
       scleras[spec.eye_group] = {pi, sc};
     }
     part_source.push_back(std::move(src));

@@ -35,7 +35,8 @@ struct AvatarPartSpec {
   std::string eye_group;     // parts of one eye share the sclera's centre ("left", "right")
   // An eye cap (iris or pupil; "cap_deg": [from, to], degrees): a mesh of its own, the band
   // (a disc when `from` is 0) between `from` and `to` degrees off the eye's axis (its centre
-  // toward the cornea's apex, the sclera vertex farthest from the centre), laid on the sclera
+  // toward the cornea's apex, the sclera vertex farthest from the centre, or +z when the
+  // sclera is a plain ball with no cornea standing out of it), laid on the sclera
   // (where the ray from the centre leaves the sclera's triangles) plus kCapLiftM, so it shows
   // in front of the opaque eyeball and stays under the closed lids (seated 0.3 mm off it,
   // core/avatar/avatar.h). ICT's own iris is an inner ball under a cornea its renderer makes clear;

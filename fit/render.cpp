@@ -79,6 +79,9 @@ Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& li
     return invalid_argument("need one scalar per vertex", "mesh.scalars");
   }
   if (mesh.normals.rows() != mesh.positions.rows()) return invalid_argument("need one normal per vertex", "mesh.normals");
+  if (mesh.colours.rows() != 0 && mesh.colours.rows() != mesh.positions.rows()) {
+    return invalid_argument("need one colour per vertex", "mesh.colours");
+  }
   const int s = view.supersample;
   const int w = view.width * s, h = view.height * s;
   const double scale = 0.5 * h / view.half_height_m;  // pixels per metre
@@ -102,7 +105,7 @@ Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& li
   for (size_t p = 0; p < size_t(w) * size_t(h); ++p) {
     for (int k = 0; k < 3; ++k) colour[3 * p + k] = float(light.background[k]);
   }
-  const bool heat = !mesh.scalars.empty();
+  const bool heat = !mesh.scalars.empty(), tinted = mesh.colours.rows() != 0;
   for (Eigen::Index t = 0; t < mesh.triangles.rows(); ++t) {
     const int i0 = mesh.triangles(t, 0), i1 = mesh.triangles(t, 1), i2 = mesh.triangles(t, 2);
     const Eigen::Vector3d a = screen.row(i0).transpose(), b = screen.row(i1).transpose(), c = screen.row(i2).transpose();
@@ -138,6 +141,8 @@ Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& li
         Eigen::Vector3d base = light.base;
         if (scalar_ok) {
           base = heat_colour((w0 * s0 + w1 * s1 + w2 * s2) / scalar_max);
+        } else if (tinted) {
+          base = (w0 * mesh.colours.row(i0) + w1 * mesh.colours.row(i1) + w2 * mesh.colours.row(i2)).transpose();
         }
         const double highlight =
             light.specular > 0 ? light.specular * std::pow(std::max(0.0, n.dot(halfway)), light.shininess) : 0.0;

@@ -39,6 +39,9 @@ struct RenderMesh {
   Eigen::MatrixX3d normals;
   Eigen::MatrixX3i triangles;
   std::vector<double> scalars;  // empty, or one per vertex
+  // Empty, or one RGB base colour per vertex (0..1, as written to the image), drawn in place
+  // of Light::base where the vertex has no scalar.
+  Eigen::MatrixX3d colours;
 };
 
 // A scan: the triangles listed in `triangle_ids` (all when empty) of `mesh`, with
@@ -74,7 +77,7 @@ Eigen::Vector3d heat_colour(double t);
 // Draws `mesh` (scalars, when given, are divided by `scalar_max` and drawn through
 // heat_colour, shaded by the same light). Faces turned away from the camera are lit as if
 // facing it (two-sided), so the inside of a lip is not black. Invalid argument for an empty
-// image size, a supersample outside 1..4 or scalars of the wrong count.
+// image size, a supersample outside 1..4 or scalars or colours of the wrong count.
 Expected<Image> render(const RenderMesh& mesh, const View& view, const Light& light = {}, double scalar_max = 30.0);
 
 // Left and right images of one height, joined with a `gap` pixel column of the background

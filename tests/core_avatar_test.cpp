@@ -17,6 +17,7 @@
 #include "core/request/face_request.h"
 #include "core/formats/model_io.h"
 #include "tests/support/bundled_avatar.h"
+#include "tests/support/eye_checks.h"
 
 namespace pdeface {
 namespace {
@@ -328,6 +329,11 @@ TEST(Avatar, JawOpenMovesTheLowerTeethAndTheAvatarEncodes) {
   ASSERT_FALSE(obj.has_value());
   EXPECT_EQ(obj.status().field(), "part");
 }
+
+// The eyes from the front, as a viewer sees them (tests/support/eye_checks.h): within the
+// lids a white sclera on both sides of the iris, the iris and its pupil at their shares of
+// the opening; gaze moves the pupils.
+TEST(Avatar, TheEyesReadAsEyesFromTheFront) { test::check_eyes_front(bundled(), "ict-hifi"); }
 
 }  // namespace
 }  // namespace pdeface

@@ -18,6 +18,7 @@
 #include "core/request/face_request.h"
 #include "core/formats/model_io.h"
 #include "tests/support/bundled_avatar.h"
+#include "tests/support/eye_checks.h"
 
 namespace pdeface {
 namespace {
@@ -150,6 +151,11 @@ TEST(MakeHumanAvatar, JawDropMovesTheTeethAndTongueNotTheEyes) {
   }
   EXPECT_EQ(checked, 4u);
 }
+
+// The eyes from the front, as a viewer sees them (tests/support/eye_checks.h): within the
+// lids a white sclera on both sides of the iris, the iris and its pupil at their shares of
+// the opening; gaze moves the pupils.
+TEST(MakeHumanAvatar, TheEyesReadAsEyesFromTheFront) { test::check_eyes_front(bundled(), "makehuman-facs"); }
 
 }  // namespace
 }  // namespace pdeface

@@ -637,6 +637,113 @@ Expected<EyeLidMeasure> measure_lids_eyes(const AvatarModel& avatar, const std::
 
 namespace {
 
+// An orthographic front view (along -z) of a window of the xy plane: per pixel the depth and
+// the material of the nearest surface (-1: none).
+struct FrontView {
+  double x0 = 0, y0 = 0, pixel = 1;
+  int nx = 0, ny = 0;
+  std::vector<double> depth;
+  std::vector<int> material;
+  int& at_material(int x, int y) { return material[size_t(y) * size_t(nx) + size_t(x)]; }
+  // Draws one triangle of `mesh` (pixel centres inside it, either winding).
+  void draw(const Mesh& mesh, size_t t, int mat) {
+    const V3 a = at(mesh.positions, mesh.indices[t]), b = at(mesh.positions, mesh.indices[t + 1]),
+             c = at(mesh.positions, mesh.indices[t + 2]);
+    auto px = [&](double x) { return (x - x0) / pixel - 0.5; };
+    auto py = [&](double y) { return (y - y0) / pixel - 0.5; };
+    const int xa = std::max(0, int(std::ceil(std::min({px(a.x), px(b.x), px(c.x)}))));
+    const int xb = std::min(nx - 1, int(std::floor(std::max({px(a.x), px(b.x), px(c.x)}))));
+    const int ya = std::max(0, int(std::ceil(std::min({py(a.y), py(b.y), py(c.y)}))));
+    const int yb = std::min(ny - 1, int(std::floor(std::max({py(a.y), py(b.y), py(c.y)}))));
+    if (xa > xb || ya > yb) return;
+    const double area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    if (!(std::abs(area) > 0)) return;
+    for (int y = ya; y <= yb; ++y) {
+      for (int x = xa; x <= xb; ++x) {
+        const double qx = x0 + (x + 0.5) * pixel, qy = y0 + (y + 0.5) * pixel;
+        const double w0 = ((b.x - qx) * (c.y - qy) - (b.y - qy) * (c.x - qx)) / area;
+        const double w1 = ((c.x - qx) * (a.y - qy) - (c.y - qy) * (a.x - qx)) / area;
+        const double w2 = 1 - w0 - w1;
+        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+        const double z = w0 * a.z + w1 * b.z + w2 * c.z;
+        const size_t i = size_t(y) * size_t(nx) + size_t(x);
+        if (z > depth[i]) depth[i] = z, material[i] = mat;
+      }
+    }
+  }
+};
+
+// One eye's EyeView from its front view.
+EyeView eye_view(FrontView& f) {
+  EyeView e;
+  double sx = 0, sy = 0;
+  for (int y = 0; y < f.ny; ++y) {
+    for (int x = 0; x < f.nx; ++x) {
+      const int m = f.at_material(x, y);
+      if (m == int(AvatarMaterial::kEye)) ++e.opening_pixels;
+      if (m == int(AvatarMaterial::kIris)) ++e.opening_pixels, ++e.iris_pixels;
+      if (m == int(AvatarMaterial::kPupil)) ++e.opening_pixels, ++e.pupil_pixels, sx += x, sy += y;
+    }
+  }
+  if (e.opening_pixels) {
+    e.iris_share = double(e.iris_pixels + e.pupil_pixels) / double(e.opening_pixels);
+    e.pupil_share = double(e.pupil_pixels) / double(e.opening_pixels);
+  }
+  if (!e.pupil_pixels) {
+    e.pupil_x = e.pupil_y = std::numeric_limits<double>::quiet_NaN();
+    return e;
+  }
+  const double cx = sx / double(e.pupil_pixels), cy = sy / double(e.pupil_pixels);
+  e.pupil_x = f.x0 + (cx + 0.5) * f.pixel;
+  e.pupil_y = f.y0 + (cy + 0.5) * f.pixel;
+  const int row = std::clamp(int(std::lround(cy)), 0, f.ny - 1);
+  int first = f.nx, last = -1;
+  for (int x = 0; x < f.nx; ++x) {
+    const int m = f.at_material(x, row);
+    if (m == int(AvatarMaterial::kIris) || m == int(AvatarMaterial::kPupil)) first = std::min(first, x), last = std::max(last, x);
+  }
+  bool left = false, right = false;
+  for (int x = 0; x < f.nx; ++x) {
+    if (f.at_material(x, row) != int(AvatarMaterial::kEye)) continue;
+    left = left || x < first;
+    right = right || x > last;
+  }
+  e.sclera_both_sides = left && right;
+  return e;
+}
+
+}  // namespace
+
+Expected<std::vector<EyeView>> measure_eyes_front(const AvatarModel& avatar, const std::vector<AvatarMeshPart>& parts,
+                                                  double pixel_m) {
+  if (parts.size() != avatar.parts.size() + 1) return invalid_argument("not this avatar's parts", "parts");
+  if (!(pixel_m >= 1e-5 && pixel_m <= 1e-2)) return invalid_argument("must be in 1e-5..1e-2 m", "pixel_m");
+  std::vector<EyeView> out;
+  for (const EyeBall& b : eyeballs(avatar, parts)) {
+    double lo[2] = {1e30, 1e30}, hi[2] = {-1e30, -1e30};
+    for (size_t i = 0; i < b.mesh->vertex_count(); ++i) {
+      for (int k = 0; k < 2; ++k) {
+        lo[k] = std::min(lo[k], double(b.mesh->positions[3 * i + size_t(k)]));
+        hi[k] = std::max(hi[k], double(b.mesh->positions[3 * i + size_t(k)]));
+      }
+    }
+    FrontView f;
+    f.x0 = lo[0], f.y0 = lo[1], f.pixel = pixel_m;
+    f.nx = std::max(1, int(std::ceil((hi[0] - lo[0]) / pixel_m)));
+    f.ny = std::max(1, int(std::ceil((hi[1] - lo[1]) / pixel_m)));
+    if (size_t(f.nx) * size_t(f.ny) > (size_t(1) << 24)) return invalid_argument("too many pixels for the eyeball's size", "pixel_m");
+    f.depth.assign(size_t(f.nx) * size_t(f.ny), -std::numeric_limits<double>::infinity());
+    f.material.assign(f.depth.size(), -1);
+    for (const AvatarMeshPart& p : parts) {
+      for (size_t t = 0; t + 2 < p.mesh.indices.size(); t += 3) f.draw(p.mesh, t, int(p.material));
+    }
+    out.push_back(eye_view(f));
+  }
+  return out;
+}
+
+namespace {
+
 // The face's boundary vertices (on an edge of exactly one triangle), as flags.
 std::vector<char> boundary_flags(const Mesh& face) {
   std::vector<uint64_t> keys;

@@ -168,6 +168,25 @@ struct EyeLidMeasure {
 };
 Expected<EyeLidMeasure> measure_lids_eyes(const AvatarModel& avatar, const std::vector<AvatarMeshPart>& parts);
 
+// Each eye as a viewer sees it from the front: the assembled avatar (parts from
+// assemble_avatar) drawn orthographically along -z (the camera on the +z side) into square
+// pixels of `pixel_m` over the posed eyeball's extent in x and y, each pixel taking the
+// nearest surface. The opening is the pixels that show the eyeball, its iris or its pupil
+// (material kEye, kIris, kPupil); the iris share is the iris and pupil's part of it. One per
+// AvatarModel::eyes entry whose part is a sclera, in that order.
+struct EyeView {
+  size_t opening_pixels = 0, iris_pixels = 0, pupil_pixels = 0;  // iris_pixels excludes the pupil's
+  double iris_share = 0;   // (iris + pupil) / opening; 0 when no opening shows
+  double pupil_share = 0;  // pupil / opening
+  // The pupil's centroid (m, x and y; NaN when no pupil shows), and whether, on the pixel
+  // row through it, the sclera shows on both sides of the iris (left of its leftmost and
+  // right of its rightmost iris or pupil pixel).
+  double pupil_x = 0, pupil_y = 0;
+  bool sclera_both_sides = false;
+};
+Expected<std::vector<EyeView>> measure_eyes_front(const AvatarModel& avatar, const std::vector<AvatarMeshPart>& parts,
+                                                  double pixel_m = 0.0001);
+
 // Lids that meet the eyeballs: moves the face's vertices (parts[0]) of an assembled avatar
 // onto the posed eyeballs, along rays from each eyeball's centre (r: where the ray leaves
 // the eyeball's triangles, so the cornea's bulge counts; r' = r + margin_m).
