@@ -121,6 +121,27 @@ TEST(Render, RejectsBadSizesAndScalarCounts) {
   RenderMesh m = sphere(4, 8);
   m.scalars = {1.0, 2.0};
   EXPECT_FALSE(render(m, view));
+  m.scalars.clear();
+  m.colours = Eigen::MatrixX3d::Ones(2, 3);
+  EXPECT_FALSE(render(m, view));
+}
+
+// Per-vertex colours take the base colour's place: a sphere coloured pure red renders with
+// no green or blue where it is lit (the light's highlight off), the background unchanged.
+TEST(Render, VertexColoursReplaceTheBaseColour) {
+  RenderMesh m = sphere(16, 32);
+  m.colours = Eigen::MatrixX3d::Zero(m.positions.rows(), 3);
+  m.colours.col(0).setOnes();
+  View view;
+  view.width = view.height = 64;
+  view.half_height_m = 1.2;
+  Expected<Image> img = render(m, view);
+  ASSERT_TRUE(img) << img.status().to_string();
+  const Eigen::Vector3i centre = img->pixel(32, 32), corner = img->pixel(0, 0);
+  EXPECT_GT(centre[0], 150);
+  EXPECT_EQ(centre[1], 0);
+  EXPECT_EQ(centre[2], 0);
+  EXPECT_EQ(corner, Eigen::Vector3i::Constant(int(0.12 * 255 + 0.5)));
 }
 
 TEST(Render, PngBytesStartWithTheSignature) {
