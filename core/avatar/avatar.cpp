@@ -709,6 +709,7 @@ EyeView eye_view(FrontView& f) {
     right = right || x > last;
   }
   e.sclera_both_sides = left && right;
+  e.iris_width_m = last >= first ? (last - first + 1) * f.pixel : 0;
   return e;
 }
 

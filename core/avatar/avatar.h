@@ -183,6 +183,7 @@ struct EyeView {
   // right of its rightmost iris or pupil pixel).
   double pupil_x = 0, pupil_y = 0;
   bool sclera_both_sides = false;
+  double iris_width_m = 0;  // the iris's extent on that row (m)
 };
 Expected<std::vector<EyeView>> measure_eyes_front(const AvatarModel& avatar, const std::vector<AvatarMeshPart>& parts,
                                                   double pixel_m = 0.0001);

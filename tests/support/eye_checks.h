@@ -44,9 +44,9 @@ inline void print_eyes(const char* label, const std::vector<EyeView>& eyes) {
   for (size_t i = 0; i < eyes.size(); ++i) {
     const EyeView& e = eyes[i];
     std::printf("%s eye %zu: opening %zu px (0.1 mm), iris share %.3f, pupil share %.3f, sclera both sides %d, "
-                "pupil at (%.2f, %.2f) mm\n",
-                label, i, e.opening_pixels, e.iris_share, e.pupil_share, int(e.sclera_both_sides), 1e3 * e.pupil_x,
-                1e3 * e.pupil_y);
+                "iris %.2f mm across, pupil at (%.2f, %.2f) mm\n",
+                label, i, e.opening_pixels, e.iris_share, e.pupil_share, int(e.sclera_both_sides), 1e3 * e.iris_width_m,
+                1e3 * e.pupil_x, 1e3 * e.pupil_y);
   }
 }
 
