@@ -7,6 +7,8 @@
 # animations (part=avatar on GET /v1/rig, POST /v1/animate, `pdeface rig|animate --part avatar`):
 # the same bytes from both, one mesh per part each with the targets that move it, gaze on the
 # eyes; the face rig stays the default; part=avatar for a model without an avatar is a 404.
+# Seen from the front, the served eyes show a pupil within an iris within the sclera
+# (tests/server/eyes_in_gltf.py).
 . "$(dirname "$0")/../support/server_script.sh"  # out, root, start_server, stop_server, check
 model=$root/models/ict-hifi.pdef
 start_server --model "$model" --model "$root/models/ict-thesis.pdef"
@@ -142,6 +144,9 @@ code=$(curl -sS -o "$out/error.json" -w '%{http_code}' -H 'Content-Type: applica
   -d '{"part": "hat", "preset": "thesis"}' "$base/v1/animate")
 check "POST /v1/animate part hat is a 400" test "$code" = 400
 check "the server kept serving" curl -sSf -o /dev/null "$base/readyz"
+# From the front, the served eyes show pupil, iris and sclera where a viewer expects them.
+curl -sS -f -o "$out/avatar-neutral.gltf" "$base/v1/face?part=avatar&compression=none&format=gltf"
+python3 "$root/tests/server/eyes_in_gltf.py" "$out/avatar-neutral.gltf" "$out/avatar-plain-glb.server" || fails=$((fails + 1))
 node "$root/tests/js/validate_gltf.mjs" "$out/avatar-draco-glb.server" "$out/avatar-plain-glb.server" \
   "$out/avatar-gltf.server" "$out/avatar-gaze.server" "$out/avatar-rig.server" "$out/avatar-rig-arkit-meshopt.server" \
   "$out/avatar-rig-gltf.server" "$out/avatar-anim.server" || fails=$((fails + 1))

@@ -3,7 +3,8 @@
 # MakeHuman's base.obj helper groups) through the real pdeface-server: `part=avatar` on GET
 # /v1/face (with FACSHuman's jaw drop, AU26) and GET /v1/rig give the bytes the CLI writes, hold
 # the head, mouth, tongue, teeth, eyeballs, irises and pupils, and pass the Khronos validator
-# with 0 errors; GET /v1/models/makehuman-facs/avatar is the file byte for byte.
+# with 0 errors; GET /v1/models/makehuman-facs/avatar is the file byte for byte; seen from the
+# front, the served eyes show a pupil within an iris within the sclera (eyes_in_gltf.py).
 . "$(dirname "$0")/../support/server_script.sh"  # out, root, start_server, stop_server, check
 model=$root/models/makehuman-facs.pdef
 start_server --model "$model"
@@ -31,6 +32,9 @@ assert "jawOpen" in rig["teeth"] and "jawOpen" in rig["gums_tongue"], (rig["teet
 assert "jawOpen" in rig["face"] and "eyeBlinkLeft" in rig["face"], rig["face"][:8]
 print("ok: avatar meshes %s; teeth targets %s" % (" ".join(names), rig["teeth"]))
 PY
+# From the front, the served eyes show pupil, iris and sclera where a viewer expects them.
+curl -sS -f -o "$out/neutral.gltf" "$base/v1/face?part=avatar&compression=none&format=gltf"
+python3 "$root/tests/server/eyes_in_gltf.py" "$out/neutral.gltf" "$out/happy.gltf" || fails=$((fails + 1))
 node "$root/tests/js/validate_gltf.mjs" "$out/jaw.server" "$out/happy.gltf" "$out/rig.server" || fails=$((fails + 1))
 [ "$fails" = 0 ] || { echo "$fails check(s) failed"; exit 1; }
 echo "all makehuman-facs avatar checks passed"
