@@ -144,9 +144,9 @@ code=$(curl -sS -o "$out/error.json" -w '%{http_code}' -H 'Content-Type: applica
   -d '{"part": "hat", "preset": "thesis"}' "$base/v1/animate")
 check "POST /v1/animate part hat is a 400" test "$code" = 400
 check "the server kept serving" curl -sSf -o /dev/null "$base/readyz"
-# From the front, the served eyes show pupil, iris and sclera where a viewer expects them.
+# From the front, the served eyes (mesh and rig at rest) show pupil, iris and sclera where a viewer expects them.
 curl -sS -f -o "$out/avatar-neutral.gltf" "$base/v1/face?part=avatar&compression=none&format=gltf"
-python3 "$root/tests/server/eyes_in_gltf.py" "$out/avatar-neutral.gltf" "$out/avatar-plain-glb.server" || fails=$((fails + 1))
+python3 "$root/tests/server/eyes_in_gltf.py" "$out/avatar-neutral.gltf" "$out/avatar-plain-glb.server" "$out/avatar-rig.server" || fails=$((fails + 1))
 node "$root/tests/js/validate_gltf.mjs" "$out/avatar-draco-glb.server" "$out/avatar-plain-glb.server" \
   "$out/avatar-gltf.server" "$out/avatar-gaze.server" "$out/avatar-rig.server" "$out/avatar-rig-arkit-meshopt.server" \
   "$out/avatar-rig-gltf.server" "$out/avatar-anim.server" || fails=$((fails + 1))

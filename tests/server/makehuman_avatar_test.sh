@@ -32,9 +32,9 @@ assert "jawOpen" in rig["teeth"] and "jawOpen" in rig["gums_tongue"], (rig["teet
 assert "jawOpen" in rig["face"] and "eyeBlinkLeft" in rig["face"], rig["face"][:8]
 print("ok: avatar meshes %s; teeth targets %s" % (" ".join(names), rig["teeth"]))
 PY
-# From the front, the served eyes show pupil, iris and sclera where a viewer expects them.
+# From the front, the served eyes (mesh and rig at rest) show pupil, iris and sclera where a viewer expects them.
 curl -sS -f -o "$out/neutral.gltf" "$base/v1/face?part=avatar&compression=none&format=gltf"
-python3 "$root/tests/server/eyes_in_gltf.py" "$out/neutral.gltf" "$out/happy.gltf" || fails=$((fails + 1))
+python3 "$root/tests/server/eyes_in_gltf.py" "$out/neutral.gltf" "$out/happy.gltf" "$out/rig.server" || fails=$((fails + 1))
 node "$root/tests/js/validate_gltf.mjs" "$out/jaw.server" "$out/happy.gltf" "$out/rig.server" || fails=$((fails + 1))
 [ "$fails" = 0 ] || { echo "$fails check(s) failed"; exit 1; }
 echo "all makehuman-facs avatar checks passed"
