@@ -76,10 +76,27 @@ inline void damage_caps(const AvatarModel& avatar, std::vector<AvatarMeshPart>& 
   }
 }
 
-// The avatar at rest with both eyes turned by `gaze` (null: none), the face solved at the
+// The iris and pupil caps of assembled parts moved `metres` farther from their eye's centre
+// (a cap laid outside the lids).
+inline void lift_caps(const AvatarModel& avatar, std::vector<AvatarMeshPart>& parts, double metres) {
+  for (AvatarMeshPart& p : parts) {
+    if (p.material != AvatarMaterial::kIris && p.material != AvatarMaterial::kPupil) continue;
+    for (const AvatarEye& e : avatar.eyes) {
+      if (!p.mesh.vertex_count() || (p.mesh.positions[0] >= 0) != (e.centre[0] >= 0)) continue;
+      for (size_t v = 0; v < p.mesh.vertex_count(); ++v) {
+        float* q = &p.mesh.positions[3 * v];
+        const double d[3] = {q[0] - e.centre[0], q[1] - e.centre[1], q[2] - e.centre[2]};
+        const double r = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        for (int c = 0; c < 3; ++c) q[c] = float(q[c] + metres * d[c] / r);
+      }
+    }
+  }
+}
+
+// The avatar for `req` with both eyes turned by `gaze` (null: none), the face solved at the
 // default resolution.
-inline std::vector<AvatarMeshPart> assemble_gazed(const ModelWithAvatar& l, const Gaze* gaze) {
-  auto r = resolve_face(l.model, {});
+inline std::vector<AvatarMeshPart> assemble_gazed(const ModelWithAvatar& l, const Gaze* gaze, const FaceRequest& req = {}) {
+  auto r = resolve_face(l.model, req);
   EXPECT_TRUE(r.has_value());
   if (!r) return {};
   const Resolution res;
@@ -93,7 +110,8 @@ inline std::vector<AvatarMeshPart> assemble_gazed(const ModelWithAvatar& l, cons
 }
 
 // The shared test: at rest both eyes read as eyes, and not once their caps are damaged
-// (hidden behind the eyeball, or spread over the whole opening); gaze to the subject's
+// (hidden behind the eyeball, or spread over the whole opening); closed (AU45 at 1) no iris
+// or pupil pixel shows; gaze to the subject's
 // left (AU61) and up (AU63) at 0.5 moves both pupils that way by at least 1 mm and keeps
 // them in view.
 inline void check_eyes_front(const ModelWithAvatar& l, const char* label) {
@@ -110,6 +128,30 @@ inline void check_eyes_front(const ModelWithAvatar& l, const char* label) {
     print_eyes(grow > 0 ? "caps spread x2:" : "caps turned behind:", *bad);
     EXPECT_NE(eyes_read_as_eyes(*bad), "") << label << " damaged caps pass, grow " << grow;
   }
+  // Closed (AU45 at 1), the lids hide the iris and the pupil: no cap in front of them. At most
+  // 1% of the open eye's pixels: ict-hifi's left eye shows 10 iris pixels (0.1 mm^2, 0.06%)
+  // 3.8 mm below the pupil, where the closed lid stands 0.1 mm off the eyeball and the iris
+  // (lifted 0.1 mm) 6 um in front of it.
+  FaceRequest blink;
+  blink.aus = {{"AU45", 1.0}};
+  std::vector<AvatarMeshPart> shut = assemble_gazed(l, nullptr, blink);
+  auto closed = measure_eyes_front(l.avatar, shut);
+  ASSERT_TRUE(closed.has_value());
+  print_eyes((std::string(label) + " AU45 at 1:").c_str(), *closed);
+  auto shows_caps = [&](const std::vector<EyeView>& v) {
+    bool any = false;
+    for (size_t i = 0; i < v.size() && i < eyes->size(); ++i) {
+      any = any || double(v[i].iris_pixels + v[i].pupil_pixels) > 0.01 * double((*eyes)[i].opening_pixels);
+    }
+    return any;
+  };
+  ASSERT_EQ(closed->size(), eyes->size());
+  EXPECT_FALSE(shows_caps(*closed)) << label << " AU45 at 1";
+  lift_caps(l.avatar, shut, 0.001);
+  auto lifted = measure_eyes_front(l.avatar, shut);
+  ASSERT_TRUE(lifted.has_value());
+  print_eyes("caps lifted 1 mm, AU45 at 1:", *lifted);
+  EXPECT_TRUE(shows_caps(*lifted)) << label << " caps 1 mm out pass under closed lids";
   for (const char* au : {"AU61", "AU63"}) {
     Gaze g;
     g.add(*gaze_of_name(au), 0.5);
