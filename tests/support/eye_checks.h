@@ -2,6 +2,7 @@
 // checks ict-hifi's and makehuman-facs's avatar tests share, and the damage that shows they fail.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -15,11 +16,12 @@
 
 namespace pdeface::test {
 
-// The share of the visible opening the iris (with its pupil) covers, front view, at rest:
-// ict-hifi's eyes measure 0.42 and 0.42 (models/ict-hifi.avatar); below the range the iris is
-// hidden (behind the eyeball or the lids), above it the opening shows no sclera.
+// The share of the visible opening the iris (with its pupil) covers, front view: ict-hifi's
+// eyes measure 0.563 and 0.564 at rest, 0.476 (R5) to 0.674 (L6) under its descriptors at
+// weight 1 (makehuman-facs: 0.567 at rest, 0.401 to 0.598); below the range the iris is hidden
+// (behind the eyeball or the lids), above it the opening shows almost no sclera.
 inline constexpr double kIrisShareMin = 0.3, kIrisShareMax = 0.75;
-// The pupil's share: ict-hifi 0.02.
+// The pupil's share at rest: ict-hifi 0.040, makehuman-facs 0.036.
 inline constexpr double kPupilShareMin = 0.01, kPupilShareMax = 0.1;
 
 // Empty when both eyes read as eyes: an opening of at least `min_pixels`, an iris and pupil
@@ -92,6 +94,11 @@ inline void lift_caps(const AvatarModel& avatar, std::vector<AvatarMeshPart>& pa
     }
   }
 }
+
+// Under every descriptor of the model at weight 1: the iris share of each eye whose opening
+// shows at least `min_pixels` (lids not closed), smallest first, with its descriptor.
+inline std::vector<std::pair<double, std::string>> iris_shares_under_every_descriptor(const ModelWithAvatar& l,
+                                                                                       size_t min_pixels = 2000);
 
 // The avatar for `req` with both eyes turned by `gaze` (null: none), the face solved at the
 // default resolution.
@@ -167,6 +174,23 @@ inline void check_eyes_front(const ModelWithAvatar& l, const char* label) {
       EXPECT_GT((*turned)[i].pupil_pixels, 0u) << label << " " << au << " eye " << i;
     }
   }
+}
+
+inline std::vector<std::pair<double, std::string>> iris_shares_under_every_descriptor(const ModelWithAvatar& l,
+                                                                                       size_t min_pixels) {
+  std::vector<std::pair<double, std::string>> out;
+  for (const Descriptor& d : l.model.descriptors) {
+    FaceRequest req;
+    req.aus = {{d.name, 1.0}};
+    auto eyes = measure_eyes_front(l.avatar, assemble_gazed(l, nullptr, req));
+    EXPECT_TRUE(eyes.has_value()) << d.name;
+    if (!eyes) continue;
+    for (const EyeView& e : *eyes) {
+      if (e.opening_pixels >= min_pixels) out.push_back({e.iris_share, d.name});
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace pdeface::test
