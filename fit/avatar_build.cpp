@@ -85,9 +85,9 @@ struct Sclera {
 
 // An eye's axis at rest, from its centre `c`: toward the cornea's apex (the sclera vertex
 // farthest from `c`) when the cornea bulges out of the ball by more than kCorneaBulge of its
-// median radius (ICT's eyeballs), else the face's front, +z, where gaze turns from
-// (core/model/gaze.h): on a plain ball (MakeHuman's helper eyes, radii equal within 0.05%)
-// the farthest vertex is any vertex, up and back as likely as forward.
+// median radius (ICT's eyeballs: 6.5%), else the face's front, +z, where gaze turns from
+// (core/model/gaze.h): on a plain ball (MakeHuman's helper eyes: 0.04%) the farthest vertex
+// is any vertex, up and back as likely as forward (hm08's: 112 degrees off +z).
 constexpr double kCorneaBulge = 0.01;
 Eigen::Vector3d eye_axis(const AvatarPart& sclera, const Eigen::Vector3d& c) {
   std::vector<double> radii;
