@@ -18,6 +18,7 @@
 #include "core/request/face_request.h"
 #include "core/formats/model_io.h"
 #include "tests/support/bundled_avatar.h"
+#include "tests/support/eye_checks.h"
 
 namespace pdeface {
 namespace {
@@ -149,6 +150,23 @@ TEST(MakeHumanAvatar, JawDropMovesTheTeethAndTongueNotTheEyes) {
     }
   }
   EXPECT_EQ(checked, 4u);
+}
+
+// The eyes from the front, as a viewer sees them (tests/support/eye_checks.h): within the
+// lids a white sclera on both sides of the iris, the iris and its pupil at their shares of
+// the opening; gaze moves the pupils.
+TEST(MakeHumanAvatar, TheEyesReadAsEyesFromTheFront) { test::check_eyes_front(bundled(), "makehuman-facs"); }
+
+// Under every descriptor at weight 1, each open eye (at least 2000 pixels of 0.1 mm) keeps its
+// iris share within the range (the caps move with the eyeball, the lids do not bury them).
+TEST(MakeHumanAvatar, EveryDescriptorKeepsTheIrisInView) {
+  const auto shares = test::iris_shares_under_every_descriptor(bundled());
+  ASSERT_FALSE(shares.empty());
+  std::printf("makehuman-facs: iris share of the open eyes over %zu (eye, descriptor) at weight 1: %.3f (%s) to %.3f (%s)\n",
+              shares.size(), shares.front().first, shares.front().second.c_str(), shares.back().first,
+              shares.back().second.c_str());
+  EXPECT_GE(shares.front().first, test::kIrisShareMin) << shares.front().second;
+  EXPECT_LE(shares.back().first, test::kIrisShareMax) << shares.back().second;
 }
 
 }  // namespace
