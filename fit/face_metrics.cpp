@@ -272,6 +272,19 @@ Eigen::MatrixX3i mesh_triangles(const Mesh& mesh) {
   return t;
 }
 
+std::vector<double> point_roughness_deg(const Eigen::MatrixX3d& points, const Eigen::MatrixX3d& normals,
+                                        const std::vector<int>& ids, double radius_m) {
+  const PointGrid grid(points, ids, radius_m);
+  std::vector<double> out;
+  out.reserve(ids.size());
+  for (int v : ids) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    grid.within(points.row(v).transpose(), radius_m, [&](int w) { sum += normals.row(w).transpose(); });
+    out.push_back(angle_to_mean(normals.row(v).transpose(), sum));
+  }
+  return out;
+}
+
 SmoothSkin smooth_skin_roughness(const Eigen::MatrixX3d& scan_points, const Eigen::MatrixX3d& scan_normals,
                                  const std::vector<int>& candidates, const Mesh& pde, const MeshBvh& pde_bvh,
                                  double radius_m) {

@@ -106,6 +106,12 @@ Eigen::MatrixX3d mesh_positions(const Mesh& mesh);
 Eigen::MatrixX3d mesh_normals(const Mesh& mesh);
 Eigen::MatrixX3i mesh_triangles(const Mesh& mesh);
 
+// Per vertex of `ids` (indices into points, V x 3 m), the angle (deg) between its normal (unit)
+// and the mean normal over the vertices of `ids` within radius_m: the roughness of a surface at
+// that scale, the scan's side of smooth_skin_roughness.
+std::vector<double> point_roughness_deg(const Eigen::MatrixX3d& points, const Eigen::MatrixX3d& normals,
+                                        const std::vector<int>& ids, double radius_m = 3e-3);
+
 struct SmoothSkin {
   int points = 0;           // candidates measured (smoother than the scan's median)
   double scan_p95_deg = 0;  // the scan's roughness over them

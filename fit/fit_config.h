@@ -175,6 +175,11 @@ struct FitConfig {
   // this from the fitted surface weigh surface_robust_mm / distance (nostril interiors, the
   // lips' inner faces, lid folds: what a sheet seen from the front cannot reach).
   double surface_robust_mm = 0;
+  // kSurface: > 0 adds this bending energy down the face at the data points where the scan is
+  // smooth (its roughness at 3 mm, point_roughness_deg, at most its median: weight 1, falling to
+  // 0 at twice the median), on top of surface_fairness_weight: smooth skin stays smooth and the
+  // features keep their shape (surface_fit.h's point_fairness).
+  double surface_smooth_fairness_weight = 0;
   double surface_across_fairness_weight = 0;  // kSurface: weight of the curves' bending along v (surface_fit.h)
   double surface_descriptor_fairness_weight = -1;  // kSurface: the same for the AUs' changes from the neutral (< 0: fit whole AUs)
   double surface_weld_weight = 1;             // kSurface: weight of the two margins' agreement outside openings

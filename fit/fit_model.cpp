@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "core/math/fourier_curve.h"
+#include "fit/face_metrics.h"
 #include "fit/obj_reader.h"
 #include "fit/preprocess.h"
 #include "fit/surface_distance.h"
@@ -279,6 +280,29 @@ CoveredPoints covered_points(const SourceData& src) {
   return c;
 }
 
+// The pointwise fairness of the surface fit (surface_smooth_fairness_weight): per covered point,
+// the weight times 1 where the scan's roughness at 3 mm is at most its median, falling to 0 at
+// twice the median. Empty when the weight is 0.
+std::vector<double> smooth_skin_fairness(const FitConfig& config, const SourceData& src, const CoveredPoints& covered) {
+  if (!(config.surface_smooth_fairness_weight > 0) || covered.ids.empty()) return {};
+  Eigen::MatrixX3i tris(Eigen::Index(src.surface_ids.size()), 3);
+  for (size_t t = 0; t < src.surface_ids.size(); ++t) tris.row(Eigen::Index(t)) = src.neutral.triangles.row(src.surface_ids[t]);
+  const Eigen::MatrixX3d normals = area_weighted_normals(src.neutral.vertices, tris);
+  const std::vector<double> r = point_roughness_deg(src.neutral.vertices, normals, covered.ids);
+  std::vector<double> finite;
+  for (double x : r) {
+    if (std::isfinite(x)) finite.push_back(x);
+  }
+  if (finite.empty()) return {};
+  std::nth_element(finite.begin(), finite.begin() + std::ptrdiff_t(finite.size() / 2), finite.end());
+  const double median = std::max(1e-9, finite[finite.size() / 2]);
+  std::vector<double> out(r.size(), 0.0);
+  for (size_t i = 0; i < r.size(); ++i) {
+    if (std::isfinite(r[i])) out[i] = config.surface_smooth_fairness_weight * std::clamp(2.0 - r[i] / median, 0.0, 1.0);
+  }
+  return out;
+}
+
 // Step 3: the surface refinement for `m`'s smoothing: sets m.neutral and, when `aus_out` is
 // given, the AU coefficient matrices (the curve fits when the method is curves only).
 Status refine_surface(const FitConfig& config, const SourceData& src, const CurveFits& fits,
@@ -293,12 +317,14 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
     params[i] = parameter_from_projection(src.curves, points.row(Eigen::Index(i)).transpose());
   }
   std::vector<double> point_weights;  // the robust fit's, from the previous round
+  const std::vector<double> point_fairness = smooth_skin_fairness(config, src, covered);
   for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
     Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                            config.surface_regularization, config.surface_seam_weight,
                                                            src.curves.heights, config.surface_weld_weight,
                                                            config.surface_fairness_weight,
-                                                           config.surface_across_fairness_weight, point_weights);
+                                                           config.surface_across_fairness_weight, point_weights,
+                                                           point_fairness);
     if (!fitter) return fitter.status();
     m.neutral = fitter->solve(points, fits.neutral_samples, fits.neutral);
     if (it + 1 < config.surface_iterations) {
@@ -329,7 +355,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                  SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                        config.surface_regularization, config.surface_seam_weight,
                                                        src.curves.heights, config.surface_weld_weight, au_fairness,
-                                                       config.surface_across_fairness_weight, point_weights));
+                                                       config.surface_across_fairness_weight, point_weights,
+                                                       point_fairness));
       }
       auto fit_au = [&](const SurfaceFitter& f, const Eigen::MatrixX3d& targets, size_t a) {
         return change ? f.solve_change(targets, fits.au_samples[a], fits.aus[a], m.neutral)
@@ -355,7 +382,7 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                                     config.surface_seam_weight, src.curves.heights,
                                                                     config.surface_weld_weight, au_fairness,
                                                                     config.surface_across_fairness_weight,
-                                                                    point_weights);
+                                                                    point_weights, point_fairness);
           if (!au_fitter) return au_fitter.status();
           (*aus_out)[a] = fit_au(*au_fitter, targets, a);
         }

@@ -73,7 +73,8 @@ SurfaceParameter parameter_from_surface(const PdeSurface& surface, int u_per_pat
   return out;
 }
 
-void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std::vector<double>& vals) const {
+void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std::vector<double>& vals,
+                        int order) const {
   const int p = std::clamp(sp.patch >= 0 ? sp.patch : int(std::floor(sp.U)), 0, patches_ - 1);
   const double u = std::clamp(sp.U - p, 0.0, 1.0), v = sp.v;
   Eigen::VectorXd phi(k_);
@@ -82,7 +83,7 @@ void SurfaceFitter::row(const SurfaceParameter& sp, std::vector<int>& cols, std:
   vals.clear();
   const SurfaceStencil& stencil = stencil_[0];
   std::vector<std::array<double, 4>> w(static_cast<size_t>(modes_ + 1));
-  for (int n = 0; n <= modes_; ++n) w[size_t(n)] = stencil.weights(p, n, u, 0);
+  for (int n = 0; n <= modes_; ++n) w[size_t(n)] = stencil.weights(p, n, u, order);
   const std::array<int, 4> rows = stencil.rows(p, u);
   for (int j = 0; j < 4; ++j) {
     for (int k = 0; k < k_; ++k) {
@@ -250,9 +251,13 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
                                               int samples_per_curve, double mu, double ridge, double seam,
                                               const std::vector<double>& heights, double weld,
                                               double fairness, double across,
-                                              const std::vector<double>& point_weights) {
+                                              const std::vector<double>& point_weights,
+                                              const std::vector<double>& point_fairness) {
   if (!point_weights.empty() && point_weights.size() != params.size()) {
     return invalid_argument("one weight per data point", "point_weights");
+  }
+  if (!point_fairness.empty() && (point_fairness.size() != params.size() || heights.empty())) {
+    return invalid_argument("one fairness weight per data point, and the curves' heights", "point_fairness");
   }
   Expected<SurfaceStencil> stencil = SurfaceStencil::create(model);
   if (!stencil) return stencil.status();
@@ -275,6 +280,17 @@ Expected<SurfaceFitter> SurfaceFitter::create(const FaceModel& model, const std:
     sys.accumulate(f.point_weights_.back());
     f.cols_.push_back(sys.cols);
     f.vals_.push_back(sys.vals);
+  }
+  // Pointwise fairness: X_uu at the point's parameters, in metres per m^2 of height down the face
+  // (the patch's height h: d2X/dy2 = X_uu / h^2).
+  for (size_t i = 0; i < point_fairness.size(); ++i) {
+    if (!(point_fairness[i] > 0)) continue;
+    const SurfaceParameter& sp = params[i];
+    const int p = std::clamp(sp.patch >= 0 ? sp.patch : int(std::floor(sp.U)), 0, f.patches_ - 1);
+    const double h = std::max(1e-9, heights[size_t(model.patch_curve(p, 0))] - heights[size_t(model.patch_curve(p, 3))]);
+    f.row(sp, sys.cols, sys.vals, 2);
+    for (double& x : sys.vals) x /= h * h;
+    sys.accumulate(point_fairness[i]);
   }
   // Curve samples: a point on curve c is X at U = c / 3 (the last curve closes the last patch).
   Eigen::VectorXd phi(f.k_);

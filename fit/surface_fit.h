@@ -55,11 +55,15 @@ class SurfaceFitter {
   // across * sum_k n_k^4 |M[c, k]|^2 for every curve c (n_k the coefficient's mode): the curves'
   // bending along v, which damps the high modes' ringing beside features they cannot hold.
   // point_weights (empty: all 1, else one per point, >= 0) weigh the data points' rows.
+  // point_fairness (empty, or one per point, >= 0) adds point_fairness_i * |d2X/dy2|^2 at each
+  // point's parameters: a bending energy down the face where the data ask for it (the fit
+  // weighs it where the scan is smooth), beside the per-mode fairness that holds everywhere.
   static Expected<SurfaceFitter> create(const FaceModel& model, const std::vector<SurfaceParameter>& params,
                                         int samples_per_curve, double mu, double ridge, double seam = 0,
                                         const std::vector<double>& heights = {}, double weld = 0,
                                         double fairness = 0, double across = 0,
-                                        const std::vector<double>& point_weights = {});
+                                        const std::vector<double>& point_weights = {},
+                                        const std::vector<double>& point_fairness = {});
   // Per data point, the distance (model units) between `coefficients`' surface at the point's
   // parameters and the point.
   Eigen::VectorXd residuals(const Eigen::MatrixX3d& points, const Eigen::MatrixXd& coefficients) const;
@@ -77,7 +81,7 @@ class SurfaceFitter {
  private:
   SurfaceFitter() = default;
   // Non-zero design entries of a point: column = curve * K + k.
-  void row(const SurfaceParameter& sp, std::vector<int>& cols, std::vector<double>& vals) const;
+  void row(const SurfaceParameter& sp, std::vector<int>& cols, std::vector<double>& vals, int order = 0) const;
   int curves_ = 0, patches_ = 0, k_ = 0, samples_ = 0;
   double mu_ = 1, ridge_ = 0;
   Closure closure_ = Closure::kReflect;
