@@ -136,9 +136,11 @@ Expected<Bands> measure_bands(const BandInputs& in) {
   out.worst_smooth = rest_skin.ratio;
   out.worst_smooth_name = "neutral";
   ordered_json rows = ordered_json::array();
+  double worst_p99 = kNaN;  // the roughest pose's own one-ring p99 (deg), the ratio's numerator
   for (const Pose& p : poses) {
     const Mesh posed = build_mesh(basis.evaluate(p.weights), mpu, served.u_per_patch);
-    const double ratio = one_ring_p99(mesh_normals(posed), tris, region) / rest_p99;
+    const double p99 = one_ring_p99(mesh_normals(posed), tris, region), ratio = p99 / rest_p99;
+    if (!(p99 <= worst_p99)) worst_p99 = p99;
     ordered_json row = {{"pose", p.name}, {"one_ring_ratio", number_or_null(ratio, 3)}};
     if (!(ratio <= out.worst_one_ring)) out.worst_one_ring = ratio, out.worst_one_ring_name = p.name;
     if (p.has_scan) {
@@ -168,6 +170,7 @@ Expected<Bands> measure_bands(const BandInputs& in) {
       {"scan_neutral_one_ring_p99_deg", number_or_null(scan_rest_p99, 3)},
       {"neutral_smooth_skin", skin_json(rest_skin)},
       {"worst_one_ring_ratio", number_or_null(out.worst_one_ring, 3)}, {"worst_one_ring_pose", out.worst_one_ring_name},
+      {"worst_pose_one_ring_p99_deg", number_or_null(worst_p99, 3)},
       {"scan_worst_one_ring_ratio", number_or_null(out.scan_worst_one_ring, 3)},
       {"worst_smooth_skin_ratio", number_or_null(out.worst_smooth, 3)}, {"worst_smooth_skin_pose", out.worst_smooth_name},
       {"poses", rows}};
@@ -192,7 +195,8 @@ std::string bands_markdown(const ordered_json& b) {
         num(rs["scan_p95_deg"]) + " (ratio " + num(rs["ratio"]) + ", " + std::to_string(rs["points"].get<int>()) +
         " points). Worst one-ring ratio " + num(b["worst_one_ring_ratio"]) + " (" +
         b["worst_one_ring_pose"].get<std::string>() + "; the scan's own worst over the same poses " +
-        num(b["scan_worst_one_ring_ratio"]) + "), worst smooth-skin ratio " + num(b["worst_smooth_skin_ratio"]) + " (" +
+        num(b["scan_worst_one_ring_ratio"]) + "; the roughest pose's own one-ring p99 " +
+        num(b.contains("worst_pose_one_ring_p99_deg") ? b["worst_pose_one_ring_p99_deg"] : ordered_json()) + " deg), worst smooth-skin ratio " + num(b["worst_smooth_skin_ratio"]) + " (" +
         b["worst_smooth_skin_pose"].get<std::string>() + ").\n\n";
   md += "| pose | one-ring ratio | scan's one-ring ratio | smooth skin PDE / scan (deg) | ratio |\n|---|---|---|---|---|\n";
   for (const auto& r : b["poses"]) {

@@ -485,6 +485,12 @@ Status parse_fit_options(const json& j, FitConfig& c) {
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_across_fairness_weight", "", c.surface_across_fairness_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_robust_mm", "", c.surface_robust_mm, 0, 1000));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_smooth_fairness_weight", "", c.surface_smooth_fairness_weight, 0, 1e9));
+  PDEFACE_RETURN_IF_ERROR(get_int(j, "surface_normal_rounds", "", c.surface_normal_rounds, 0, 20));
+  if (j.contains("surface_au_motion")) {
+    if (!j.at("surface_au_motion").is_boolean()) return invalid_argument("must be true or false", "surface_au_motion");
+    c.surface_au_motion = j.at("surface_au_motion").get<bool>();
+  }
+  PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_tangential_weight", "", c.surface_tangential_weight, 0, 1));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "surface_descriptor_fairness_weight", "", c.surface_descriptor_fairness_weight, 0, 1e9));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "quantum_mm", "", c.quantum_mm, 0, 10));
   PDEFACE_RETURN_IF_ERROR(get_number(j, "descriptor_quantum_mm", "", c.descriptor_quantum_mm, 0, 10));

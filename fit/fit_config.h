@@ -180,6 +180,13 @@ struct FitConfig {
   // 0 at twice the median), on top of surface_fairness_weight: smooth skin stays smooth and the
   // features keep their shape (surface_fit.h's point_fairness).
   double surface_smooth_fairness_weight = 0;
+  // kSurface: > 0 rounds of the fit along the data's normals (SurfaceFitter::solve_along_normals),
+  // the tangential residuals weighed surface_tangential_weight of the normal ones.
+  int surface_normal_rounds = 0;
+  // kSurface: each AU is the fitted neutral plus the fit of the scan's motion (AU minus neutral
+  // vertices) at the neutral's parameters, instead of a fit of its own (no AU rounds then).
+  bool surface_au_motion = false;
+  double surface_tangential_weight = 1;
   double surface_across_fairness_weight = 0;  // kSurface: weight of the curves' bending along v (surface_fit.h)
   double surface_descriptor_fairness_weight = -1;  // kSurface: the same for the AUs' changes from the neutral (< 0: fit whole AUs)
   double surface_weld_weight = 1;             // kSurface: weight of the two margins' agreement outside openings

@@ -280,14 +280,28 @@ CoveredPoints covered_points(const SourceData& src) {
   return c;
 }
 
+// The face triangles of the source (its neutral's surface_ids).
+Eigen::MatrixX3i face_triangles(const SourceData& src) {
+  Eigen::MatrixX3i tris(Eigen::Index(src.surface_ids.size()), 3);
+  for (size_t t = 0; t < src.surface_ids.size(); ++t) tris.row(Eigen::Index(t)) = src.neutral.triangles.row(src.surface_ids[t]);
+  return tris;
+}
+
+// Unit normals of a pose of the source (the neutral's topology) at the covered points.
+Eigen::MatrixX3d covered_normals(const Eigen::MatrixX3d& vertices, const Eigen::MatrixX3i& tris,
+                                 const CoveredPoints& covered) {
+  const Eigen::MatrixX3d n = area_weighted_normals(vertices, tris);
+  Eigen::MatrixX3d out(Eigen::Index(covered.ids.size()), 3);
+  for (size_t i = 0; i < covered.ids.size(); ++i) out.row(Eigen::Index(i)) = n.row(covered.ids[i]);
+  return out;
+}
+
 // The pointwise fairness of the surface fit (surface_smooth_fairness_weight): per covered point,
 // the weight times 1 where the scan's roughness at 3 mm is at most its median, falling to 0 at
 // twice the median. Empty when the weight is 0.
 std::vector<double> smooth_skin_fairness(const FitConfig& config, const SourceData& src, const CoveredPoints& covered) {
   if (!(config.surface_smooth_fairness_weight > 0) || covered.ids.empty()) return {};
-  Eigen::MatrixX3i tris(Eigen::Index(src.surface_ids.size()), 3);
-  for (size_t t = 0; t < src.surface_ids.size(); ++t) tris.row(Eigen::Index(t)) = src.neutral.triangles.row(src.surface_ids[t]);
-  const Eigen::MatrixX3d normals = area_weighted_normals(src.neutral.vertices, tris);
+  const Eigen::MatrixX3d normals = area_weighted_normals(src.neutral.vertices, face_triangles(src));
   const std::vector<double> r = point_roughness_deg(src.neutral.vertices, normals, covered.ids);
   std::vector<double> finite;
   for (double x : r) {
@@ -318,6 +332,9 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
   }
   std::vector<double> point_weights;  // the robust fit's, from the previous round
   const std::vector<double> point_fairness = smooth_skin_fairness(config, src, covered);
+  const Eigen::MatrixX3i tris = face_triangles(src);
+  const Eigen::MatrixX3d neutral_normals =
+      config.surface_normal_rounds > 0 ? covered_normals(src.neutral.vertices, tris, covered) : Eigen::MatrixX3d();
   for (int it = 0; it < std::max(1, config.surface_iterations); ++it) {
     Expected<SurfaceFitter> fitter = SurfaceFitter::create(m, params, src.curves.samples(), config.surface_curve_weight,
                                                            config.surface_regularization, config.surface_seam_weight,
@@ -326,7 +343,8 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                            config.surface_across_fairness_weight, point_weights,
                                                            point_fairness);
     if (!fitter) return fitter.status();
-    m.neutral = fitter->solve(points, fits.neutral_samples, fits.neutral);
+    m.neutral = fitter->solve_along_normals(points, neutral_normals, fits.neutral_samples, fits.neutral,
+                                            config.surface_normal_rounds, config.surface_tangential_weight);
     if (it + 1 < config.surface_iterations) {
       if (config.surface_robust_mm > 0) {
         const Eigen::VectorXd r = fitter->residuals(points, m.neutral) * (1e3 * m.metres_per_unit());
@@ -359,14 +377,34 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                        point_fairness));
       }
       auto fit_au = [&](const SurfaceFitter& f, const Eigen::MatrixX3d& targets, size_t a) {
-        return change ? f.solve_change(targets, fits.au_samples[a], fits.aus[a], m.neutral)
-                      : f.solve(targets, fits.au_samples[a], fits.aus[a]);
+        if (change) return f.solve_change(targets, fits.au_samples[a], fits.aus[a], m.neutral);
+        if (config.surface_normal_rounds == 0) return f.solve(targets, fits.au_samples[a], fits.aus[a]);
+        return f.solve_along_normals(targets, covered_normals(src.aus[a].mesh.vertices, tris, covered),
+                                     fits.au_samples[a], fits.aus[a], config.surface_normal_rounds,
+                                     config.surface_tangential_weight);
       };
       for (size_t a = 0; a < src.aus.size(); ++a) {
         if (!src.aus[a].same_topology) continue;  // no vertex correspondence: keep the curve fit
         Eigen::MatrixX3d targets(Eigen::Index(covered.ids.size()), 3);
         for (size_t i = 0; i < covered.ids.size(); ++i) {
           targets.row(Eigen::Index(i)) = src.aus[a].mesh.vertices.row(covered.ids[i]);
+        }
+        if (config.surface_au_motion) {
+          // The AU as the neutral plus the fit of the scan's own motion (AU vertices minus
+          // neutral vertices) at the neutral's parameters: every weight blends one
+          // correspondence, whatever the neutral's fit did along the surface.
+          std::vector<Eigen::MatrixXd> motion_samples = fits.au_samples[a];
+          for (size_t c = 0; c < motion_samples.size(); ++c) motion_samples[c] -= fits.neutral_samples[c];
+          (*aus_out)[a] = m.neutral + fitter->solve(targets - points, motion_samples, fits.aus[a] - fits.neutral);
+          if (config.surface_normal_rounds > 0) {
+            // Then along the AU's normals from there: the motion keeps the neutral's
+            // correspondence, the normal rounds put the sheet on the pose.
+            const Eigen::MatrixXd start = (*aus_out)[a];
+            (*aus_out)[a] = fitter->solve_along_normals(targets, covered_normals(src.aus[a].mesh.vertices, tris, covered),
+                                                        fits.au_samples[a], fits.aus[a], config.surface_normal_rounds,
+                                                        config.surface_tangential_weight, &start);
+          }
+          continue;
         }
         (*aus_out)[a] = fit_au(change ? *change_fitter : *fitter, targets, a);
         for (int extra = 0; extra < config.surface_au_iterations; ++extra) {

@@ -345,16 +345,39 @@ Eigen::MatrixXd SurfaceFitter::solve(const Eigen::MatrixX3d& points, const std::
   return out;
 }
 
-Eigen::VectorXd SurfaceFitter::residuals(const Eigen::MatrixX3d& points, const Eigen::MatrixXd& coefficients) const {
-  Eigen::VectorXd out(Eigen::Index(cols_.size()));
+Eigen::MatrixX3d SurfaceFitter::surface_points(const Eigen::MatrixXd& coefficients) const {
+  Eigen::MatrixX3d out(Eigen::Index(cols_.size()), 3);
   for (size_t i = 0; i < cols_.size(); ++i) {
     Eigen::Vector3d x = Eigen::Vector3d::Zero();
     for (size_t a = 0; a < cols_[i].size(); ++a) {
       for (int d = 0; d < 3; ++d) x(d) += vals_[i][a] * coefficients(cols_[i][a] / k_, (cols_[i][a] % k_) * 3 + d);
     }
-    out(Eigen::Index(i)) = (x - points.row(Eigen::Index(i)).transpose()).norm();
+    out.row(Eigen::Index(i)) = x.transpose();
   }
   return out;
+}
+
+Eigen::VectorXd SurfaceFitter::residuals(const Eigen::MatrixX3d& points, const Eigen::MatrixXd& coefficients) const {
+  return (surface_points(coefficients) - points).rowwise().norm();
+}
+
+Eigen::MatrixXd SurfaceFitter::solve_along_normals(const Eigen::MatrixX3d& points, const Eigen::MatrixX3d& normals,
+                                                   const std::vector<Eigen::MatrixXd>& curve_samples,
+                                                   const Eigen::MatrixXd& initial, int rounds,
+                                                   double tangential, const Eigen::MatrixXd* start) const {
+  Eigen::MatrixXd m = start ? *start : solve(points, curve_samples, initial);
+  for (int r = 0; r < rounds; ++r) {
+    const Eigen::MatrixX3d x = surface_points(m);
+    Eigen::MatrixX3d targets(points.rows(), 3);
+    for (Eigen::Index i = 0; i < points.rows(); ++i) {
+      const Eigen::Vector3d res = (points.row(i) - x.row(i)).transpose();
+      const Eigen::Vector3d n = normals.row(i).transpose();
+      const Eigen::Vector3d along = n * n.dot(res);
+      targets.row(i) = (x.row(i).transpose() + along + tangential * (res - along)).transpose();
+    }
+    m = solve(targets, curve_samples, initial);
+  }
+  return m;
 }
 
 Eigen::MatrixXd SurfaceFitter::solve_change(const Eigen::MatrixX3d& points,

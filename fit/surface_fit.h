@@ -64,6 +64,20 @@ class SurfaceFitter {
                                         double fairness = 0, double across = 0,
                                         const std::vector<double>& point_weights = {},
                                         const std::vector<double>& point_fairness = {});
+  // The fit with the data points' tangential residuals weighed `tangential` (0..1) of their
+  // normal ones: after the plain solve, `rounds` times the targets are moved to the fitted
+  // surface point plus (tangential I + (1 - tangential) n n^T) of the residual (n: the data's
+  // unit normals, points.rows() x 3) and solved again, with the same factor. A sheet whose
+  // parameters come from closest points then follows the data across the surface, not along it:
+  // the points do not drag the parameterisation (which bends the sheet between curves) where the
+  // sheet is already on them. rounds 0 is solve(). `start` (may be null) replaces the plain
+  // solve the rounds begin from.
+  Eigen::MatrixXd solve_along_normals(const Eigen::MatrixX3d& points, const Eigen::MatrixX3d& normals,
+                                      const std::vector<Eigen::MatrixXd>& curve_samples,
+                                      const Eigen::MatrixXd& initial, int rounds, double tangential,
+                                      const Eigen::MatrixXd* start = nullptr) const;
+  // The surface of `coefficients` at every data point's parameters (points x 3, model units).
+  Eigen::MatrixX3d surface_points(const Eigen::MatrixXd& coefficients) const;
   // Per data point, the distance (model units) between `coefficients`' surface at the point's
   // parameters and the point.
   Eigen::VectorXd residuals(const Eigen::MatrixX3d& points, const Eigen::MatrixXd& coefficients) const;

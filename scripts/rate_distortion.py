@@ -67,6 +67,7 @@ STEPS = [
 ]
 # One change at a time from the sweep's choice, N 24 at 0.1 mm steps, rows > 0.2 mm (the third
 # table): the bands' remedies; the bundled ict-hifi is the last combination.
+HIFI = {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-5}
 BUNDLED = [
     ("b_seam01", "+ seam weight 0.1 (0.01)", {"surface_seam_weight": 0.1}),
     ("b_seam1", "+ seam weight 1", {"surface_seam_weight": 1.0}),
@@ -80,8 +81,27 @@ BUNDLED = [
     ("b_dm16w10", "+ descriptors' modes 0-16, weld weight 10", {"descriptor_modes": 16, "surface_weld_weight": 10.0}),
     ("b_ac1e5", "+ fairness across 1e-5", {"surface_across_fairness_weight": 1e-5}),
     ("b_ac1e4", "+ fairness across 1e-4", {"surface_across_fairness_weight": 1e-4}),
-    ("b_dm16w10ac1e5", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-5 (ict-hifi)",
+    ("b_dm16w10ac1e5", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-5 (ict-hifi before)",
      {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-5}),
+    ("b_n3t01", "+ those three, fit along the normals: 3 rounds, tangential weight 0.1 (ict-hifi)",
+     {**HIFI, "surface_normal_rounds": 3, "surface_tangential_weight": 0.1}),
+    ("b_n3t03", "+ those three, fit along the normals: 3 rounds, tangential weight 0.3",
+     {**HIFI, "surface_normal_rounds": 3, "surface_tangential_weight": 0.3}),
+    ("b_n1t03", "+ those three, fit along the normals: 1 round, tangential weight 0.3",
+     {**HIFI, "surface_normal_rounds": 1, "surface_tangential_weight": 0.3}),
+    ("b_n1t06", "+ those three, fit along the normals: 1 round, tangential weight 0.6",
+     {**HIFI, "surface_normal_rounds": 1, "surface_tangential_weight": 0.6}),
+    ("b_n3q025", "+ those three, along the normals (3, 0.1), descriptor steps 0.025 mm, rows > 0.05 mm",
+     {**HIFI, "surface_normal_rounds": 3, "surface_tangential_weight": 0.1, "descriptor_quantum_mm": 0.025,
+      "descriptor_threshold_mm": 0.05}),
+    ("b_n3m", "+ those three, along the normals (3, 0.1), AUs as the neutral plus the scan's motion",
+     {**HIFI, "surface_normal_rounds": 3, "surface_tangential_weight": 0.1, "surface_au_motion": True}),
+    ("b_rb1", "+ those three, robust fit (Huber) at 1 mm",
+     {**HIFI, "surface_robust_mm": 1.0}),
+    ("b_spline", "+ those three, surface form spline",
+     {**HIFI, "surface_form": "spline"}),
+    ("b_splinef3e6", "+ those three, surface form spline, fairness down 3e-6",
+     {**HIFI, "surface_form": "spline", "surface_fairness_weight": 3e-6}),
     ("b_dm16w10ac1e4", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-4",
      {"descriptor_modes": 16, "surface_weld_weight": 10.0, "surface_across_fairness_weight": 1e-4}),
     ("b_dm16w10ac1e3", "+ descriptors' modes 0-16, weld weight 10, fairness across 1e-3",
@@ -108,7 +128,8 @@ BUNDLED = [
 # models/ict-hifi.config.json does.
 DEFAULTS = {"modes": 24, "curves.samples": 121, "descriptor_quantum_mm": 0.1, "descriptor_threshold_mm": 0.2,
             "surface_fairness_weight": 3e-7, "curves.count": 46, "surface_seam_weight": 0.01, "surface_weld_weight": 1.0,
-            "descriptor_modes": None, "surface_across_fairness_weight": None}  # None: the key left out
+            "descriptor_modes": None, "surface_across_fairness_weight": None, "surface_normal_rounds": None,
+            "surface_tangential_weight": None}  # None: the key left out
 
 
 def fit_digest(config):
