@@ -556,7 +556,9 @@ Expected<SubjectResults> measure_subjects(const FitConfig& config, const FaceMod
         worst_back_max = back.max_mm;
         worst_back_name = s.name;
       }
-      if (si < descriptor_subjects && (s.name == "AU27" || s.name == "AU45")) {
+      // The jaw drop (AU27, or FACSHuman's AU26 where the model has no AU27) and the blink.
+      const bool jaw = s.name == "AU27" || (s.name == "AU26" && !model.find_descriptor("AU27"));
+      if (si < descriptor_subjects && (jaw || s.name == "AU45")) {
         const std::string file = "render-" + file_safe(s.name) + ".png";
         if (progress) progress("rendering " + s.name);
         PDEFACE_RETURN_IF_ERROR(write_pair_png(out_dir, file, pose, pde->mesh, views));
