@@ -4,7 +4,8 @@
 # rim landmarks, shapes read from FACSHuman .target files. Small resolution (37 samples a curve,
 # four AUs, report mesh 8 x 65) so it runs in well under a minute; the bounds it checks:
 #   neutral source -> PDE RMS <= 0.6 mm, coverage >= 0.95, two split curves (eyes, mouth),
-#   every AU's median motion error <= 0.35, the report refits the model byte for byte.
+#   every AU's median motion error <= 0.35, the report refits the model byte for byte and
+#   renders AU26 (the jaw drop) beside the scan.
 # usage: makehuman_fit_test.sh SOURCE_DIR DATA_DIR WORK_DIR (PDEFACE = the binary). Exits 77
 # (skipped) when DATA_DIR is absent.
 set -euo pipefail
@@ -31,6 +32,12 @@ print("neutral RMS %.3f mm (bound 0.6), coverage %.4f (bound 0.95)" % (rms, cov)
 if not rms <= 0.6: fails.append("neutral RMS %.3f mm > 0.6" % rms)
 if not cov >= 0.95: fails.append("coverage %.4f < 0.95" % cov)
 if j["model"].get("refit_reproduces_model_bytes") is not True: fails.append("refit does not reproduce the model")
+# FACSHuman has no AU27: the jaw drop the report renders beside the scan is AU26.
+import os
+jaw = [r["png"] for r in j["renders"] if r["subject"] == "AU26"]
+print("jaw-drop render: %s" % jaw)
+if not jaw or not os.path.isfile(os.path.join(os.path.dirname(sys.argv[1]), jaw[0])):
+    fails.append("no AU26 render (render-AU26.png) in the report")
 for e in j["action_units"]:
     m = e["motion"]["median_relative_error"]
     print("%s motion error %.3f (bound 0.35)" % (e["name"], m))
