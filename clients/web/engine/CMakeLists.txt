@@ -7,7 +7,7 @@
 set(PDEFACE_WASM_CORE_SOURCES
   base/status.cpp math/fourier_curve.cpp math/pde_patch.cpp
   model/action_units.cpp model/arkit.cpp model/face_model.cpp model/gaze.cpp model/model_names.cpp
-  surface/tessellate.cpp avatar/avatar.cpp formats/model_io.cpp formats/avatar_io.cpp
+  surface/tessellate.cpp surface/surface_stencil.cpp avatar/avatar.cpp formats/model_io.cpp formats/avatar_io.cpp
   request/face_request.cpp)
 list(TRANSFORM PDEFACE_WASM_CORE_SOURCES PREPEND ${PDEFACE_SOURCE_DIR}/core/)
 
