@@ -2,8 +2,8 @@
 // the real pdeface-server, in Debian's chromium (playwright-core, headless):
 //   - the module is served with its content types (application/wasm, JavaScript) and the
 //     model file by GET /v1/models/{id}/file with ETag, Cache-Control and a 304 on revalidation;
-//   - for both bundled models (ict-hifi: format v2 with split curves and openings; ict-thesis:
-//     v1) and several AU sets (FACS, one-sided AU12L / R6, ARKit and ICT names, an expression
+//   - for both bundled models (ict-hifi and ict-thesis: format v2 with split curves and
+//     openings) and several AU sets (FACS, one-sided AU12L / R6, ARKit and ICT names, an expression
 //     with AUs, closed lids and parted lips) at the default and two other resolutions, the
 //     positions the page computes equal the server's (POST /v1/synthesize, glb without
 //     compression) within 1e-6 m, the triangles are the same, and the normals agree;
