@@ -4,8 +4,10 @@
 # models/makehuman-facs.config.json at a small resolution (37 samples a curve, AU26 and AU45,
 # report mesh 8 x 65), only the data folder changed. Checks per person: the person differs from
 # the base mesh (max vertex offset >= 2 mm), the same seed makes the same mesh, the fit
-# succeeds (the layout follows the landmarks), neutral RMS <= 0.6 mm over the covered vertices
-# (the whole inner face's is printed; bench/people.sh measures the goals), coverage >= 0.95,
+# succeeds (the layout follows the landmarks), neutral RMS <= 0.7 mm over the covered vertices
+# (the config's smooth-skin fairness and robust weights trade RMS for smooth skin: hm08 itself
+# 0.373 -> 0.462 mm, these three 0.59-0.64 mm; the whole inner face's is printed;
+# bench/people.sh measures the goals), coverage >= 0.95,
 # 46 curves + 2 margins. And a config whose bottom landmark offset puts the last curves below
 # the chin fails naming curves.bottom and the landmark.
 # usage: people_fit_test.sh SOURCE_DIR DATA_DIR MODIFIER_DIR WORK_DIR (PDEFACE = the binary).
@@ -63,11 +65,11 @@ for seed in (7, 8, 9):
     inner = j["inner_face"]["source_to_pde_all"]["rms_mm"]
     cov = j["coverage"]["share_visible"]
     rows = json.load(open(os.path.join(d, "inspect.txt")))["curves"]
-    print("seed %d: %d modifiers, max offset %.1f mm; neutral RMS %.3f mm (bound 0.6), inner-face RMS %.3f mm, "
+    print("seed %d: %d modifiers, max offset %.1f mm; neutral RMS %.3f mm (bound 0.7), inner-face RMS %.3f mm, "
           "coverage %.4f, rows %d" % (seed, len(json.load(open(os.path.join(d, "person.json")))["modifiers"]), moved, rms,
                                       inner, cov, rows))
     if not moved >= 2: fails.append("seed %d: the person is the base mesh (%.2f mm)" % (seed, moved))
-    if not rms <= 0.6: fails.append("seed %d: neutral RMS %.3f mm > 0.6" % (seed, rms))
+    if not rms <= 0.7: fails.append("seed %d: neutral RMS %.3f mm > 0.7" % (seed, rms))
     if not cov >= 0.95: fails.append("seed %d: coverage %.4f < 0.95" % (seed, cov))
     if rows != 48: fails.append("seed %d: %d curve rows, not 46 + 2 margins" % (seed, rows))
 if fails:
