@@ -376,11 +376,11 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
                                                        config.surface_across_fairness_weight, point_weights,
                                                        point_fairness));
       }
+      Eigen::MatrixX3d au_normals;  // the AU shape's normals at the covered points (normal rounds only)
       auto fit_au = [&](const SurfaceFitter& f, const Eigen::MatrixX3d& targets, size_t a) {
         if (change) return f.solve_change(targets, fits.au_samples[a], fits.aus[a], m.neutral);
         if (config.surface_normal_rounds == 0) return f.solve(targets, fits.au_samples[a], fits.aus[a]);
-        return f.solve_along_normals(targets, covered_normals(src.aus[a].mesh.vertices, tris, covered),
-                                     fits.au_samples[a], fits.aus[a], config.surface_normal_rounds,
+        return f.solve_along_normals(targets, au_normals, fits.au_samples[a], fits.aus[a], config.surface_normal_rounds,
                                      config.surface_tangential_weight);
       };
       for (size_t a = 0; a < src.aus.size(); ++a) {
@@ -389,6 +389,7 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
         for (size_t i = 0; i < covered.ids.size(); ++i) {
           targets.row(Eigen::Index(i)) = src.aus[a].mesh.vertices.row(covered.ids[i]);
         }
+        if (config.surface_normal_rounds > 0) au_normals = covered_normals(src.aus[a].mesh.vertices, tris, covered);
         if (config.surface_au_motion) {
           // The AU as the neutral plus the fit of the scan's own motion (AU vertices minus
           // neutral vertices) at the neutral's parameters: every weight blends one
@@ -400,9 +401,9 @@ Status refine_surface(const FitConfig& config, const SourceData& src, const Curv
             // Then along the AU's normals from there: the motion keeps the neutral's
             // correspondence, the normal rounds put the sheet on the pose.
             const Eigen::MatrixXd start = (*aus_out)[a];
-            (*aus_out)[a] = fitter->solve_along_normals(targets, covered_normals(src.aus[a].mesh.vertices, tris, covered),
-                                                        fits.au_samples[a], fits.aus[a], config.surface_normal_rounds,
-                                                        config.surface_tangential_weight, &start);
+            (*aus_out)[a] = fitter->solve_along_normals(targets, au_normals, fits.au_samples[a], fits.aus[a],
+                                                        config.surface_normal_rounds, config.surface_tangential_weight,
+                                                        &start);
           }
           continue;
         }
