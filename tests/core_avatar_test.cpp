@@ -337,15 +337,7 @@ TEST(Avatar, TheEyesReadAsEyesFromTheFront) { test::check_eyes_front(bundled(), 
 
 // Under every descriptor at weight 1, each open eye (at least 2000 pixels of 0.1 mm) keeps its
 // iris share within the range (the caps move with the eyeball, the lids do not bury them).
-TEST(Avatar, EveryDescriptorKeepsTheIrisInView) {
-  const auto shares = test::iris_shares_under_every_descriptor(bundled());
-  ASSERT_FALSE(shares.empty());
-  std::printf("ict-hifi: iris share of the open eyes over %zu (eye, descriptor) at weight 1: %.3f (%s) to %.3f (%s)\n",
-              shares.size(), shares.front().first, shares.front().second.c_str(), shares.back().first,
-              shares.back().second.c_str());
-  EXPECT_GE(shares.front().first, test::kIrisShareMin) << shares.front().second;
-  EXPECT_LE(shares.back().first, test::kIrisShareMax) << shares.back().second;
-}
+TEST(Avatar, EveryDescriptorKeepsTheIrisInView) { test::check_iris_in_view(bundled(), "ict-hifi"); }
 
 }  // namespace
 }  // namespace pdeface

@@ -279,7 +279,10 @@ Expected<FaceModel> load_pdef(std::string_view bytes) {
     // The name table: every count is checked before it sizes anything; validate_model then
     // checks the names, their order, the descriptors they name and the weights.
     const uint16_t shapes = rd.u16();
-    if (!rd.ok() || (shapes == 0 && version < kPdefVersion4) || shapes > kMaxNamedShapes) return corrupt("bad name table size");
+    // Version 3 holds a table only when there is one; version 4 always writes the count.
+    if (!rd.ok() || (shapes == 0 && version < kPdefVersion4) || shapes > kMaxNamedShapes) {
+      return corrupt("bad name table size");
+    }
     m.arkit_names.resize(shapes);
     for (ArkitShape& shape : m.arkit_names) {
       shape.name = rd.str16(kMaxNameBytes);

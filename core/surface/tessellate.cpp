@@ -1,7 +1,5 @@
 #include "core/surface/tessellate.h"
 
-#include "core/surface/surface_stencil.h"
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -9,6 +7,8 @@
 #include <string>
 
 #include <Eigen/Geometry>
+
+#include "core/surface/surface_stencil.h"
 
 namespace pdeface {
 

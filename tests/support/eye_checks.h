@@ -193,4 +193,16 @@ inline std::vector<std::pair<double, std::string>> iris_shares_under_every_descr
   return out;
 }
 
+// Every open eye under every descriptor at weight 1 keeps its iris share within
+// [kIrisShareMin, kIrisShareMax]; prints the range under `label`.
+inline void check_iris_in_view(const ModelWithAvatar& l, const char* label) {
+  const auto shares = iris_shares_under_every_descriptor(l);
+  ASSERT_FALSE(shares.empty());
+  std::printf("%s: iris share of the open eyes over %zu (eye, descriptor) at weight 1: %.3f (%s) to %.3f (%s)\n", label,
+              shares.size(), shares.front().first, shares.front().second.c_str(), shares.back().first,
+              shares.back().second.c_str());
+  EXPECT_GE(shares.front().first, kIrisShareMin) << shares.front().second;
+  EXPECT_LE(shares.back().first, kIrisShareMax) << shares.back().second;
+}
+
 }  // namespace pdeface::test
